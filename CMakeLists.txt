@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.25)
+project(calib VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(CALIB_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(CALIB_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(CALIB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(CALIB_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED)
+find_package(NLopt 2.7 CONFIG REQUIRED
+             HINTS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/nlopt_cxx)
+find_package(Ceres 2.1 REQUIRED)
+find_package(HDF5 1.10 REQUIRED COMPONENTS C CXX)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+
+# The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
+add_subdirectory(libcalib)
+add_subdirectory(objectives)
+add_subdirectory(fitters)
+add_subdirectory(io)
+add_subdirectory(apps)
+
+if(CALIB_BUILD_TESTS)
+  enable_testing()
+  find_package(Catch2 2.13 REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(CALIB_BUILD_BENCHMARKS)
+  find_package(benchmark 1.7 REQUIRED)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,9 @@
+add_executable(calib
+  main.cpp
+  commands/evaluate.cpp
+  commands/synth.cpp
+  commands/table.cpp
+  commands/validate.cpp)
+target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib PRIVATE calib::io calib::fitters CLI11::CLI11 TBB::tbb)
+set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -1,0 +1,116 @@
+#include <iostream>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/grid.hpp"
+#include "calib/io/atomic_file.hpp"
+#include "calib/io/detections_file.hpp"
+#include "calib/io/evaluation_json.hpp"
+#include "calib/io/sha256.hpp"
+#include "calib/split.hpp"
+#include "commands/commands.hpp"
+#include "commands/table.hpp"
+
+namespace calib::app {
+namespace {
+
+struct EvaluateFlags {
+  std::string data;
+  std::string part = "all";
+  double calib_fraction = 0.4;
+  std::string thresholds = "0.05:0.60:0.05";
+  std::string json;
+  std::string mca_variant = "design";
+  bool no_curves = false;
+};
+
+std::string GridSummary(const std::vector<double>& grid) {
+  std::ostringstream s;
+  s << grid.size() << " threshold" << (grid.size() == 1 ? "" : "s");
+  if (!grid.empty()) s << " from " << grid.front() << " to " << grid.back();
+  return s.str();
+}
+
+int RunEvaluate(const EvaluateFlags& flags) {
+  const Part part = ParsePart(flags.part, "--part");
+  const std::vector<double> thresholds = ParseThresholdGrid(flags.thresholds, "--thresholds");
+  if (!(flags.calib_fraction >= 0.0 && flags.calib_fraction <= 1.0)) {
+    ThrowUsage("--calib-fraction: " + std::to_string(flags.calib_fraction) +
+               " is outside [0, 1]");
+  }
+  EvaluationOptions options;
+  if (flags.mca_variant == "design") {
+    options.mca_variant = McaVariant::kDesign;
+  } else if (flags.mca_variant == "uncertainty-toolbox") {
+    options.mca_variant = McaVariant::kUncertaintyToolbox;
+  } else {
+    ThrowUsage("--mca-variant: '" + flags.mca_variant +
+               "' is not a variant; use design or uncertainty-toolbox");
+  }
+  options.keep_curves = !flags.no_curves;
+
+  const Detections d = io::ReadDetections(flags.data);
+  const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
+  const EvaluationInput input = MakeEvaluationInput(d, rows);
+  const Evaluation e = Evaluate(input, thresholds, options);
+
+  io::EvaluationContext ctx;
+  ctx.path = flags.data;
+  ctx.part = std::string(PartName(part));
+  ctx.calib_fraction = flags.calib_fraction;
+  ctx.n_detections = static_cast<Eigen::Index>(rows.size());
+  ctx.label = "uncalibrated";
+  ctx.confidence_source = input.confidence_source;
+  ctx.variance_source = input.variance_source;
+  ctx.regression_absent_reason = input.regression_absent_reason;
+  ctx.mca_variant = flags.mca_variant;
+
+  const bool json_to_stdout = flags.json == "-";
+  if (!json_to_stdout) {
+    std::cout << "calib evaluate: " << flags.data << " (part " << ctx.part << ", "
+              << rows.size() << " detections, " << GridSummary(thresholds) << ")\n"
+              << "confidence: "
+              << (input.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
+              << ", variances: " << input.variance_source
+              << ", MCA: " << flags.mca_variant << "\n"
+              << "figures: mean over thresholds; the last row averages the classes present "
+                 "with equal weight; dets/TPs at the lowest threshold\n\n";
+    PrintEvaluationTable(std::cout, e, d.class_names);
+    if (!input.regression_absent_reason.empty()) {
+      std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
+    }
+  }
+  if (!flags.json.empty()) {
+    ctx.sha256 = io::Sha256OfFile(flags.data);
+    const std::string text = io::EvaluationToJson(e, d.class_names, ctx).dump(1) + "\n";
+    if (json_to_stdout) {
+      std::cout << text;
+    } else {
+      io::WriteTextAtomically(flags.json, text);
+      std::cout << "\nwrote " << flags.json << "\n";
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command RegisterEvaluate(CLI::App& app) {
+  auto flags = std::make_shared<EvaluateFlags>();
+  app.add_option("--data", flags->data, "detections file (HDF5)")->required();
+  app.add_option("--part", flags->part, "calib, test or all (the sequential split by sample)")
+      ->capture_default_str();
+  app.add_option("--calib-fraction", flags->calib_fraction,
+                 "share of the samples that form the calibration part")
+      ->capture_default_str();
+  app.add_option("--thresholds", flags->thresholds, "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05")
+      ->capture_default_str();
+  app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
+  app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
+      ->capture_default_str();
+  app.add_flag("--no-curves", flags->no_curves,
+               "leave reliability bins and coverage curves out of --json");
+  return [flags]() { return RunEvaluate(*flags); };
+}
+
+}  // namespace calib::app

@@ -1,0 +1,108 @@
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+#include <set>
+
+#include "calib/error.hpp"
+#include "calib/io/detections_file.hpp"
+#include "calib/math.hpp"
+#include "calib/simulate.hpp"
+#include "commands/commands.hpp"
+
+namespace calib::app {
+namespace {
+
+struct SynthFlags {
+  std::string out;
+  SimulationOptions sim;
+  bool no_shift = false;
+  bool float64 = false;
+};
+
+struct SplitJob {
+  int corruption = -1;
+  int severity = 0;
+  std::filesystem::path path;
+};
+
+std::string SplitLabel(const SplitJob& job) {
+  if (job.corruption < 0) return "val";
+  return std::string(Corruptions()[job.corruption].name) + " s" + std::to_string(job.severity);
+}
+
+int RunSynth(const SynthFlags& flags) {
+  std::string why;
+  if (!flags.sim.IsValid(&why)) ThrowUsage("synth: " + why);
+  const std::filesystem::path dir(flags.out);
+  std::error_code ec;
+  std::filesystem::create_directories(dir / "shift", ec);
+  if (ec) {
+    throw Error(ErrorCode::kOther, "synth --out " + flags.out + ": cannot create the folder (" +
+                                       ec.message() + ")");
+  }
+  std::vector<SplitJob> jobs = {{-1, 0, dir / "val.h5"}};
+  if (!flags.no_shift) {
+    for (int c = 0; c < static_cast<int>(Corruptions().size()); ++c) {
+      for (int s = 1; s <= 3; ++s) {
+        jobs.push_back({c, s,
+                        dir / "shift" /
+                            (std::string(Corruptions()[c].name) + "-" + std::to_string(s) + ".h5")});
+      }
+    }
+  }
+  io::WriteOptions write;
+  write.floats = flags.float64 ? io::FloatStorage::kFloat64 : io::FloatStorage::kFloat32;
+  const auto start = std::chrono::steady_clock::now();
+  std::mutex hdf5_and_output;  // the HDF5 library is not thread-safe
+  tbb::parallel_for(size_t{0}, jobs.size(), [&](size_t j) {
+    const SplitJob& job = jobs[j];
+    const Detections d = SimulateSplit(flags.sim, job.corruption, job.severity);
+    std::set<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
+    Eigen::Index above = 0, tp_above = 0;
+    for (Eigen::Index i = 0; i < d.size(); ++i) {
+      if (math::Sigmoid(d.logit(i)) >= 0.05) {
+        ++above;
+        tp_above += d.matched(i);
+      }
+    }
+    std::lock_guard<std::mutex> lock(hdf5_and_output);
+    io::WriteDetections(job.path, d, write);
+    std::cout << std::left << std::setw(24) << SplitLabel(job) << std::right << std::setw(8)
+              << d.size() << " detections, " << std::setw(5) << samples.size() << " samples, "
+              << std::fixed << std::setprecision(1) << std::setw(5)
+              << static_cast<double>(above) / static_cast<double>(samples.size())
+              << " per sample >= 0.05, precision " << std::setprecision(3)
+              << (above ? static_cast<double>(tp_above) / static_cast<double>(above) : 0.0)
+              << "  -> " << job.path.string() << "\n";
+  });
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << "synth: wrote " << jobs.size() << " files to " << dir.string() << " in "
+            << std::setprecision(1) << seconds << " s (seed " << flags.sim.seed << ")\n";
+  return 0;
+}
+
+}  // namespace
+
+Command RegisterSynth(CLI::App& app) {
+  auto flags = std::make_shared<SynthFlags>();
+  app.add_option("--out", flags->out, "output folder (val.h5 and shift/*.h5)")->required();
+  app.add_option("--seed", flags->sim.seed, "random seed; the same seed gives the same files")
+      ->capture_default_str();
+  app.add_option("--samples", flags->sim.samples, "frames of the validation split")
+      ->capture_default_str();
+  app.add_option("--shift-samples", flags->sim.shift_samples, "frames of each shifted split")
+      ->capture_default_str();
+  app.add_option("--candidates", flags->sim.candidates_per_sample,
+                 "mean detection candidates per frame")
+      ->capture_default_str();
+  app.add_flag("--no-shift", flags->no_shift, "write only the validation split");
+  app.add_flag("--float64", flags->float64, "store floats as float64 (default float32)");
+  return [flags]() { return RunSynth(*flags); };
+}
+
+}  // namespace calib::app

@@ -1,0 +1,47 @@
+#include <iostream>
+#include <set>
+
+#include "calib/io/detections_file.hpp"
+#include "commands/commands.hpp"
+
+namespace calib::app {
+
+Command RegisterValidate(CLI::App& app) {
+  auto path = std::make_shared<std::string>();
+  app.add_option("file", *path, "detections file (HDF5)")->required();
+  return [path]() {
+    const Detections d = io::ReadDetections(*path);
+    std::set<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
+    std::cout << *path << ": valid detections file (schema_version 1)\n"
+              << "  " << d.size() << " detections, " << samples.size() << " samples, "
+              << d.num_classes() << " classes";
+    if (!d.split.empty()) std::cout << ", split " << d.split;
+    if (!d.corruption.empty()) {
+      std::cout << ", corruption " << d.corruption;
+      if (d.severity) std::cout << " severity " << *d.severity;
+    }
+    std::cout << "\n  optional datasets:";
+    const std::pair<const char*, bool> optional[] = {
+        {"ego_dist", d.ego_dist.has_value()}, {"density", d.density.has_value()},
+        {"z_dens", d.z_dens.has_value()},     {"mean", d.mean.has_value()},
+        {"var", d.var.has_value()},           {"gt", d.gt.has_value()},
+        {"score_calibrated", d.score_calibrated.has_value()},
+        {"var_calibrated", d.var_calibrated.has_value()}};
+    bool any = false;
+    for (auto [name, has] : optional) {
+      if (has) {
+        std::cout << " " << name;
+        any = true;
+      }
+    }
+    if (!any) std::cout << " none";
+    std::cout << "\n";
+    const std::string missing = DescribeMissingBoxes(d);
+    if (!missing.empty() && (d.mean || d.var || d.gt)) {
+      std::cout << "  note: regression metrics and fits " << missing << "\n";
+    }
+    return 0;
+  };
+}
+
+}  // namespace calib::app

@@ -1,0 +1,49 @@
+// calib: measures and fits post-hoc uncertainty calibration of 3D detectors.
+// Exit status: 0 success, 2 usage error, 3 invalid input data, 4 fit failed,
+// 1 anything else.
+#include <iostream>
+#include <map>
+#include <string>
+
+#include "calib/error.hpp"
+#include "calib/version.hpp"
+#include "commands/commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"calib: measure and fit post-hoc uncertainty calibration of 3D object detectors"};
+  app.set_version_flag("--version", std::string(calib::Version()));
+  app.require_subcommand(1);
+  std::map<CLI::App*, calib::app::Command> commands;
+  auto add = [&](const char* name, const char* help, auto registrar) {
+    CLI::App* sub = app.add_subcommand(name, help);
+    commands[sub] = registrar(*sub);
+  };
+  add("synth", "write simulated detector caches (val + shifted splits)", calib::app::RegisterSynth);
+  add("validate", "check a detections file against the schema", calib::app::RegisterValidate);
+  add("evaluate", "measure calibration over a threshold grid", calib::app::RegisterEvaluate);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "calib: " << e.what() << "\n(run 'calib --help' or 'calib <command> --help')\n";
+    return static_cast<int>(calib::ErrorCode::kUsage);
+  }
+  try {
+    for (auto& [sub, run] : commands) {
+      if (sub->parsed()) return run();
+    }
+    return static_cast<int>(calib::ErrorCode::kUsage);
+  } catch (const calib::Error& e) {
+    std::cerr << "calib: " << e.what() << "\n";
+    return e.exit_status();
+  } catch (const std::exception& e) {
+    std::cerr << "calib: unexpected failure: " << e.what() << "\n";
+    return static_cast<int>(calib::ErrorCode::kOther);
+  }
+}

@@ -1,0 +1,464 @@
+#include "calib/io/detections_file.hpp"
+
+#include <H5Cpp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+#include <vector>
+
+#include "calib/error.hpp"
+#include "calib/io/atomic_file.hpp"
+
+namespace calib::io {
+namespace {
+
+constexpr const char* kGroup = "detections";
+
+[[noreturn]] void Reject(const std::filesystem::path& path, const Violation& v) {
+  std::ostringstream msg;
+  msg << path.string() << ": ";
+  static const std::vector<std::string> root_attributes = {
+      "schema", "schema_version", "class_names", "split", "corruption", "severity"};
+  if (std::find(root_attributes.begin(), root_attributes.end(), v.dataset) !=
+      root_attributes.end()) {
+    msg << "root attribute '" << v.dataset << "'";
+  } else {
+    msg << "dataset '/detections/" << v.dataset << "'";
+  }
+  if (v.row >= 0) msg << ", row " << v.row;
+  msg << ": " << v.rule;
+  ThrowInvalidData(msg.str());
+}
+
+[[noreturn]] void Reject(const std::filesystem::path& path, std::string dataset,
+                         Eigen::Index row, std::string rule) {
+  Reject(path, Violation{std::move(dataset), row, std::move(rule)});
+}
+
+// --- attributes -------------------------------------------------------------
+
+hsize_t ElementCount(const H5::DataSpace& space) {
+  return static_cast<hsize_t>(space.getSimpleExtentNpoints());
+}
+
+std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr) {
+  const H5::DataType type = attr.getDataType();
+  const hsize_t count = ElementCount(attr.getSpace());
+  std::vector<std::string> out;
+  if (type.getClass() != H5T_STRING) return out;
+  const H5::StrType file_type = attr.getStrType();
+  if (file_type.isVariableStr()) {
+    std::vector<char*> ptrs(count, nullptr);
+    H5::StrType mem(H5::PredType::C_S1, H5T_VARIABLE);
+    mem.setCset(file_type.getCset());
+    attr.read(mem, ptrs.data());
+    for (char* p : ptrs) out.emplace_back(p ? p : "");
+    H5::DataSpace space = attr.getSpace();
+    H5Dvlen_reclaim(mem.getId(), space.getId(), H5P_DEFAULT, ptrs.data());
+  } else {
+    const size_t len = file_type.getSize();
+    std::vector<char> buffer(count * len);
+    attr.read(file_type, buffer.data());
+    for (hsize_t i = 0; i < count; ++i) {
+      std::string s(buffer.data() + i * len, len);
+      // Fixed-length strings are NUL-terminated or NUL/space padded.
+      s.erase(std::find(s.begin(), s.end(), '\0'), s.end());
+      while (!s.empty() && s.back() == ' ') s.pop_back();
+      out.push_back(s);
+    }
+  }
+  return out;
+}
+
+std::optional<std::string> OptionalString(const H5::H5File& file,
+                                          const std::filesystem::path& path,
+                                          const char* name) {
+  if (!file.attrExists(name)) return std::nullopt;
+  const auto values = ReadStringAttribute(file.openAttribute(name));
+  if (values.size() != 1) {
+    Reject(path, name, -1, "must be a single string");
+  }
+  return values[0];
+}
+
+std::optional<std::int64_t> OptionalInteger(const H5::H5File& file,
+                                            const std::filesystem::path& path,
+                                            const char* name) {
+  if (!file.attrExists(name)) return std::nullopt;
+  const H5::Attribute attr = file.openAttribute(name);
+  if (attr.getTypeClass() != H5T_INTEGER || ElementCount(attr.getSpace()) != 1) {
+    Reject(path, name, -1, "must be a single integer");
+  }
+  std::int64_t v = 0;
+  attr.read(H5::PredType::NATIVE_INT64, &v);
+  return v;
+}
+
+// --- datasets -----------------------------------------------------------------
+
+struct DatasetShape {
+  int rank = 0;
+  hsize_t rows = 0, cols = 1;
+};
+
+DatasetShape ShapeOf(const H5::DataSet& ds) {
+  const H5::DataSpace space = ds.getSpace();
+  DatasetShape shape;
+  shape.rank = space.getSimpleExtentNdims();
+  hsize_t dims[2] = {0, 1};
+  if (shape.rank == 1 || shape.rank == 2) space.getSimpleExtentDims(dims);
+  shape.rows = dims[0];
+  shape.cols = shape.rank == 2 ? dims[1] : 1;
+  return shape;
+}
+
+// Reads rows [begin, begin + count) of a rank-1 or rank-2 dataset into `out`
+// (row-major) converting to `mem_type`.
+void ReadRows(const H5::DataSet& ds, const DatasetShape& shape, hsize_t begin, hsize_t count,
+              const H5::DataType& mem_type, void* out) {
+  H5::DataSpace file_space = ds.getSpace();
+  hsize_t offset[2] = {begin, 0};
+  hsize_t extent[2] = {count, shape.cols};
+  file_space.selectHyperslab(H5S_SELECT_SET, extent, offset);
+  H5::DataSpace mem_space(shape.rank, extent);
+  ds.read(out, mem_type, mem_space, file_space);
+}
+
+class DatasetReader {
+ public:
+  DatasetReader(const H5::Group& group, const std::filesystem::path& path, Eigen::Index rows,
+                Eigen::Index chunk)
+      : group_(group), path_(path), rows_(rows), chunk_(chunk) {}
+
+  bool Has(const char* name) const { return group_.nameExists(name); }
+
+  // Opens `name` and checks its shape ([N] or [N, 7]) and type class.
+  H5::DataSet Open(const char* name, int cols, bool integer) const {
+    H5::DataSet ds = group_.openDataSet(name);
+    const DatasetShape shape = ShapeOf(ds);
+    const bool shape_ok = cols == 1 ? shape.rank == 1
+                                    : (shape.rank == 2 && shape.cols == static_cast<hsize_t>(cols));
+    if (!shape_ok || shape.rows != static_cast<hsize_t>(rows_)) {
+      std::ostringstream msg;
+      msg << "has shape " << DescribeShape(shape) << " but must be ["
+          << rows_ << (cols == 1 ? "]" : ", 7]") << " (one row per detection, like logit)";
+      Reject(path_, name, -1, msg.str());
+    }
+    const H5T_class_t cls = ds.getTypeClass();
+    const bool type_ok = integer ? (cls == H5T_INTEGER || cls == H5T_ENUM)
+                                 : (cls == H5T_FLOAT || cls == H5T_INTEGER);
+    if (!type_ok) {
+      Reject(path_, name, -1,
+             integer ? "must hold integers" : "must hold floating-point numbers (float32 or float64)");
+    }
+    return ds;
+  }
+
+  Eigen::ArrayXd Floats(const char* name) const {
+    const H5::DataSet ds = Open(name, 1, false);
+    Eigen::ArrayXd out(rows_);
+    ForEachChunk([&](hsize_t begin, hsize_t count) {
+      ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_DOUBLE, out.data() + begin);
+    });
+    return out;
+  }
+
+  BoxArray Boxes(const char* name) const {
+    const H5::DataSet ds = Open(name, kBoxDims, false);
+    BoxArray out(rows_, kBoxDims);
+    std::vector<double> buffer;
+    ForEachChunk([&](hsize_t begin, hsize_t count) {
+      buffer.resize(count * kBoxDims);
+      ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_DOUBLE, buffer.data());
+      for (hsize_t i = 0; i < count; ++i)
+        for (int k = 0; k < kBoxDims; ++k)
+          out(static_cast<Eigen::Index>(begin + i), k) = buffer[i * kBoxDims + k];
+    });
+    return out;
+  }
+
+  // Integers of any width (and h5py's boolean enum), chunk by chunk, each
+  // handed to `sink(row, value)` so that narrowing can be checked first.
+  template <typename Sink>
+  void Integers(const char* name, Sink sink) const {
+    const H5::DataSet ds = Open(name, 1, true);
+    std::vector<std::int64_t> buffer;
+    const bool is_enum = ds.getTypeClass() == H5T_ENUM;
+    std::vector<std::int8_t> small;
+    ForEachChunk([&](hsize_t begin, hsize_t count) {
+      buffer.resize(count);
+      if (is_enum) {
+        // HDF5 does not convert enums to integers; numpy's bool enum has a
+        // one-byte integer base whose values are 0 and 1.
+        hid_t native = H5Tget_native_type(ds.getDataType().getId(), H5T_DIR_ASCEND);
+        const size_t size = H5Tget_size(native);
+        if (size != 1) {
+          H5Tclose(native);
+          Reject(path_, name, -1, "is an enumeration wider than one byte; store integers");
+        }
+        small.resize(count);
+        H5::DataType mem(native);
+        ReadRows(ds, ShapeOf(ds), begin, count, mem, small.data());
+        H5Tclose(native);
+        for (hsize_t i = 0; i < count; ++i) buffer[i] = small[i];
+      } else {
+        ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_INT64, buffer.data());
+      }
+      for (hsize_t i = 0; i < count; ++i) sink(static_cast<Eigen::Index>(begin + i), buffer[i]);
+    });
+  }
+
+ private:
+  static std::string DescribeShape(const DatasetShape& s) {
+    std::ostringstream out;
+    if (s.rank == 0) return "scalar";
+    if (s.rank > 2) return "rank " + std::to_string(s.rank);
+    out << "[" << s.rows;
+    if (s.rank == 2) out << ", " << s.cols;
+    out << "]";
+    return out.str();
+  }
+
+  template <typename F>
+  void ForEachChunk(F f) const {
+    for (Eigen::Index begin = 0; begin < rows_; begin += chunk_) {
+      f(static_cast<hsize_t>(begin),
+        static_cast<hsize_t>(std::min<Eigen::Index>(chunk_, rows_ - begin)));
+    }
+  }
+
+  const H5::Group& group_;
+  const std::filesystem::path& path_;
+  Eigen::Index rows_;
+  Eigen::Index chunk_;
+};
+
+Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& options) {
+  H5::H5File file;
+  try {
+    file.openFile(path.string(), H5F_ACC_RDONLY);
+  } catch (const H5::Exception&) {
+    ThrowInvalidData(path.string() + ": cannot open as an HDF5 file (does it exist, and is it "
+                                     "a detections file written with h5py or HDF5?)");
+  }
+  const auto schema = OptionalString(file, path, "schema");
+  if (!schema) Reject(path, "schema", -1, "is missing; set it to \"calib.detections\"");
+  if (*schema != kDetectionsSchema) {
+    Reject(path, "schema", -1, "is \"" + *schema + "\", not \"calib.detections\": this is not a "
+                               "detections file");
+  }
+  const auto version = OptionalInteger(file, path, "schema_version");
+  if (!version) Reject(path, "schema_version", -1, "is missing; set it to 1");
+  if (*version > kDetectionsSchemaVersion) {
+    Reject(path, "schema_version", -1,
+           "is " + std::to_string(*version) + ", newer than this calib reads (1); upgrade calib");
+  }
+  if (*version < 1) {
+    Reject(path, "schema_version", -1, "is " + std::to_string(*version) + "; versions start at 1");
+  }
+
+  Detections d;
+  if (!file.attrExists("class_names")) {
+    Reject(path, "class_names", -1, "is missing; it must list the class names by index");
+  }
+  {
+    const H5::Attribute attr = file.openAttribute("class_names");
+    if (attr.getTypeClass() != H5T_STRING) {
+      Reject(path, "class_names", -1, "must be an array of strings");
+    }
+    d.class_names = ReadStringAttribute(attr);
+  }
+  d.split = OptionalString(file, path, "split").value_or("");
+  d.corruption = OptionalString(file, path, "corruption").value_or("");
+  d.severity = OptionalInteger(file, path, "severity");
+
+  if (!file.nameExists(kGroup)) {
+    ThrowInvalidData(path.string() + ": the group /detections is missing; the datasets of "
+                                     "DESIGN section 3 live in it");
+  }
+  const H5::Group group = file.openGroup(kGroup);
+  for (const char* required : {"sample", "label", "logit", "matched", "center_dist"}) {
+    if (!group.nameExists(required)) {
+      Reject(path, required, -1, "is missing; it is required (DESIGN section 3)");
+    }
+  }
+  // logit fixes N; every other dataset is checked against it.
+  const DatasetShape logit_shape = ShapeOf(group.openDataSet("logit"));
+  if (logit_shape.rank != 1) Reject(path, "logit", -1, "must be one-dimensional, [N]");
+  const auto n = static_cast<Eigen::Index>(logit_shape.rows);
+  DatasetReader reader(group, path, n, std::max<Eigen::Index>(1, options.chunk_rows));
+
+  d.logit = reader.Floats("logit");
+  d.sample.resize(n);
+  reader.Integers("sample", [&](Eigen::Index i, std::int64_t v) { d.sample(i) = v; });
+  d.label.resize(n);
+  reader.Integers("label", [&](Eigen::Index i, std::int64_t v) {
+    if (v < 0 || v >= static_cast<std::int64_t>(d.class_names.size())) {
+      Reject(path, "label", i,
+             "label " + std::to_string(v) + " is outside [0, " +
+                 std::to_string(d.class_names.size()) + "), the range of class_names");
+    }
+    d.label(i) = static_cast<int>(v);
+  });
+  d.matched.resize(n);
+  reader.Integers("matched", [&](Eigen::Index i, std::int64_t v) {
+    if (v != 0 && v != 1) {
+      Reject(path, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
+    }
+    d.matched(i) = static_cast<std::uint8_t>(v);
+  });
+  d.center_dist = reader.Floats("center_dist");
+  if (reader.Has("ego_dist")) d.ego_dist = reader.Floats("ego_dist");
+  if (reader.Has("density")) d.density = reader.Floats("density");
+  if (reader.Has("z_dens")) d.z_dens = reader.Floats("z_dens");
+  if (reader.Has("score_calibrated")) d.score_calibrated = reader.Floats("score_calibrated");
+  if (reader.Has("mean")) d.mean = reader.Boxes("mean");
+  if (reader.Has("var")) d.var = reader.Boxes("var");
+  if (reader.Has("gt")) d.gt = reader.Boxes("gt");
+  if (reader.Has("var_calibrated")) d.var_calibrated = reader.Boxes("var_calibrated");
+  return d;
+}
+
+// --- writing ------------------------------------------------------------------
+
+void WriteStringAttribute(H5::H5Object& target, const char* name,
+                          const std::vector<std::string>& values, bool scalar) {
+  H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+  type.setCset(H5T_CSET_UTF8);
+  std::vector<const char*> ptrs;
+  for (const auto& v : values) ptrs.push_back(v.c_str());
+  const hsize_t dims[1] = {values.size()};
+  H5::DataSpace space = scalar ? H5::DataSpace(H5S_SCALAR) : H5::DataSpace(1, dims);
+  H5::Attribute attr = target.createAttribute(name, type, space);
+  attr.write(type, ptrs.data());
+}
+
+void WriteIntegerAttribute(H5::H5Object& target, const char* name, std::int64_t value) {
+  H5::Attribute attr =
+      target.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
+  attr.write(H5::PredType::NATIVE_INT64, &value);
+}
+
+class DatasetWriter {
+ public:
+  DatasetWriter(H5::Group& group, Eigen::Index rows, const WriteOptions& options)
+      : group_(group), rows_(rows), options_(options) {}
+
+  template <typename T>
+  void Column(const char* name, const T* data, const H5::PredType& file_type,
+              const H5::PredType& mem_type) {
+    H5::DataSet ds = Create(name, 1, file_type);
+    if (rows_ > 0) {
+      hsize_t dims[1] = {static_cast<hsize_t>(rows_)};
+      H5::DataSpace space(1, dims);
+      ds.write(data, mem_type, space, space);
+    }
+  }
+
+  void Floats(const char* name, const Eigen::ArrayXd& values) {
+    Column(name, values.data(), FloatType(), H5::PredType::NATIVE_DOUBLE);
+  }
+
+  void Boxes(const char* name, const BoxArray& box) {
+    H5::DataSet ds = Create(name, kBoxDims, FloatType());
+    std::vector<double> buffer;
+    for (Eigen::Index begin = 0; begin < rows_; begin += options_.chunk_rows) {
+      const Eigen::Index count = std::min(options_.chunk_rows, rows_ - begin);
+      buffer.resize(static_cast<size_t>(count * kBoxDims));
+      for (Eigen::Index i = 0; i < count; ++i)
+        for (int k = 0; k < kBoxDims; ++k)
+          buffer[static_cast<size_t>(i * kBoxDims + k)] = box(begin + i, k);
+      hsize_t offset[2] = {static_cast<hsize_t>(begin), 0};
+      hsize_t extent[2] = {static_cast<hsize_t>(count), kBoxDims};
+      H5::DataSpace file_space = ds.getSpace();
+      file_space.selectHyperslab(H5S_SELECT_SET, extent, offset);
+      H5::DataSpace mem_space(2, extent);
+      ds.write(buffer.data(), H5::PredType::NATIVE_DOUBLE, mem_space, file_space);
+    }
+  }
+
+ private:
+  const H5::PredType& FloatType() const {
+    return options_.floats == FloatStorage::kFloat32 ? H5::PredType::IEEE_F32LE
+                                                     : H5::PredType::IEEE_F64LE;
+  }
+
+  H5::DataSet Create(const char* name, int cols, const H5::PredType& type) {
+    hsize_t dims[2] = {static_cast<hsize_t>(rows_), static_cast<hsize_t>(cols)};
+    const int rank = cols == 1 ? 1 : 2;
+    H5::DataSpace space(rank, dims);
+    H5::DSetCreatPropList props;
+    if (rows_ > 0) {
+      hsize_t chunk[2] = {
+          static_cast<hsize_t>(std::min<Eigen::Index>(rows_, options_.chunk_rows)),
+          static_cast<hsize_t>(cols)};
+      props.setChunk(rank, chunk);
+      if (options_.deflate_level > 0) {
+        props.setShuffle();
+        props.setDeflate(options_.deflate_level);
+      }
+    }
+    return group_.createDataSet(name, type, space, props);
+  }
+
+  H5::Group& group_;
+  Eigen::Index rows_;
+  const WriteOptions& options_;
+};
+
+}  // namespace
+
+Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
+  H5::Exception::dontPrint();
+  Detections d;
+  try {
+    d = ReadUnchecked(path, options);
+  } catch (const H5::Exception& e) {
+    ThrowInvalidData(path.string() + ": HDF5 could not read the file (" + e.getDetailMsg() +
+                     "); is it complete and a detections file?");
+  }
+  if (auto v = FindShapeViolation(d)) Reject(path, *v);
+  if (auto v = FindRowViolation(d, 0, d.size())) Reject(path, *v);
+  return d;
+}
+
+void WriteDetections(const std::filesystem::path& path, const Detections& d,
+                     const WriteOptions& options) {
+  H5::Exception::dontPrint();
+  WriteAtomically(path, [&](const std::filesystem::path& tmp) {
+    try {
+      H5::H5File file(tmp.string(), H5F_ACC_TRUNC);
+      WriteStringAttribute(file, "schema", {kDetectionsSchema}, true);
+      WriteIntegerAttribute(file, "schema_version", kDetectionsSchemaVersion);
+      WriteStringAttribute(file, "class_names", d.class_names, false);
+      if (!d.split.empty()) WriteStringAttribute(file, "split", {d.split}, true);
+      if (!d.corruption.empty()) WriteStringAttribute(file, "corruption", {d.corruption}, true);
+      if (d.severity) WriteIntegerAttribute(file, "severity", *d.severity);
+
+      H5::Group group = file.createGroup(kGroup);
+      const Eigen::Index n = d.size();
+      DatasetWriter w(group, n, options);
+      w.Column("sample", d.sample.data(), H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
+      w.Column("label", d.label.data(), H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
+      w.Floats("logit", d.logit);
+      w.Column("matched", d.matched.data(), H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8);
+      w.Floats("center_dist", d.center_dist);
+      if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
+      if (d.density) w.Floats("density", *d.density);
+      if (d.z_dens) w.Floats("z_dens", *d.z_dens);
+      if (d.mean) w.Boxes("mean", *d.mean);
+      if (d.var) w.Boxes("var", *d.var);
+      if (d.gt) w.Boxes("gt", *d.gt);
+      if (d.score_calibrated) w.Floats("score_calibrated", *d.score_calibrated);
+      if (d.var_calibrated) w.Boxes("var_calibrated", *d.var_calibrated);
+      file.close();
+    } catch (const H5::Exception& e) {
+      throw Error(ErrorCode::kOther, path.string() + ": HDF5 could not write the file (" +
+                                         e.getDetailMsg() + "); is the folder writable?");
+    }
+  });
+}
+
+}  // namespace calib::io

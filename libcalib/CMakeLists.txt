@@ -1,0 +1,15 @@
+configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
+add_library(calib_core
+  src/detections.cpp
+  src/grid.cpp
+  src/math.cpp
+  src/metrics.cpp
+  src/evaluate.cpp
+  src/rng.cpp
+  src/simulate.cpp
+  src/split.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
+add_library(calib::core ALIAS calib_core)
+target_include_directories(calib_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(calib_core PUBLIC Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)

@@ -1,0 +1,80 @@
+// The detections of one split in structure-of-arrays form (DESIGN section 3).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace calib {
+
+// The seven regression outputs: x, y, z, l, w, h (metres) and yaw (rad).
+inline constexpr int kBoxDims = 7;
+inline constexpr int kYawColumn = 6;
+inline constexpr std::array<std::string_view, kBoxDims> kOutputNames = {
+    "x", "y", "z", "l", "w", "h", "yaw"};
+
+// Column-major N x 7: each output is contiguous, which is how every
+// per-output metric and calibrator reads it.
+using BoxArray = Eigen::Array<double, Eigen::Dynamic, kBoxDims>;
+using ByteArray = Eigen::Array<std::uint8_t, Eigen::Dynamic, 1>;
+using Int64Array = Eigen::Array<std::int64_t, Eigen::Dynamic, 1>;
+
+struct Detections {
+  // Root attributes.
+  std::vector<std::string> class_names;
+  std::string split;                  // empty when the file has none
+  std::string corruption;             // empty when not a shifted split
+  std::optional<std::int64_t> severity;
+
+  // Required, one row per detection.
+  Int64Array sample;
+  Eigen::ArrayXi label;
+  Eigen::ArrayXd logit;
+  ByteArray matched;
+  Eigen::ArrayXd center_dist;  // NaN where unmatched
+
+  // Optional; std::nullopt when the file lacks the dataset.
+  std::optional<Eigen::ArrayXd> ego_dist;
+  std::optional<Eigen::ArrayXd> density;
+  std::optional<Eigen::ArrayXd> z_dens;
+  std::optional<BoxArray> mean;
+  std::optional<BoxArray> var;  // sigma^2; column 6 is the yaw concentration
+  std::optional<BoxArray> gt;   // NaN rows where unmatched
+  std::optional<Eigen::ArrayXd> score_calibrated;
+  std::optional<BoxArray> var_calibrated;
+
+  Eigen::Index size() const { return logit.size(); }
+  int num_classes() const { return static_cast<int>(class_names.size()); }
+  bool has_boxes() const { return mean && var && gt; }
+};
+
+// One broken rule: the dataset, the row (-1 when the rule is not about a row)
+// and what was wrong, phrased so that a user can fix the file.
+struct Violation {
+  std::string dataset;
+  Eigen::Index row = -1;
+  std::string rule;
+};
+
+// Checks every row rule of DESIGN section 3 on rows [begin, end): labels in
+// range, finite logits, matched in {0, 1}, finite centre distance and ground
+// truth on matched rows, positive finite variances and kappa, non-negative
+// finite ego distance, density in [0, 1], calibrated scores in [0, 1].
+// Shapes must already agree. Returns the first violation, if any.
+std::optional<Violation> FindRowViolation(const Detections& d,
+                                          Eigen::Index begin,
+                                          Eigen::Index end);
+
+// Checks shapes and attributes (equal lengths, at least one class name).
+std::optional<Violation> FindShapeViolation(const Detections& d);
+
+// Detections that `mean`, `var` and `gt` mark as partially present, or an
+// empty string when all three or none are there. Used to explain why the
+// regression figures are absent.
+std::string DescribeMissingBoxes(const Detections& d);
+
+}  // namespace calib

@@ -1,0 +1,92 @@
+// The evaluation protocol of DESIGN sections 4 and 5: thresholds select on the
+// detector's own score, metrics are computed per predicted class and averaged
+// with equal weight over the classes present, and headline figures are the
+// mean over the threshold grid.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "calib/detections.hpp"
+#include "calib/metrics.hpp"
+
+namespace calib {
+
+enum class Metric { kDece, kLaece, kLaace, kNll, kBrier, kMcaXyz, kMcaLwh, kMcaYaw, kKsXyz };
+inline constexpr int kNumMetrics = 9;
+inline constexpr int kNumClassificationMetrics = 5;  // the first five
+inline constexpr std::array<std::string_view, kNumMetrics> kMetricNames = {
+    "dece", "laece", "laace", "nll", "brier", "mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"};
+inline bool IsClassificationMetric(int m) { return m < kNumClassificationMetrics; }
+
+// Reported units: percent for D-ECE, LaECE, LaACE, MCA and KS; nats per
+// detection for NLL; a mean for Brier. std::nullopt marks a figure that
+// cannot be computed (no detection, no true positive, or no box data).
+using MetricValues = std::array<std::optional<double>, kNumMetrics>;
+
+struct EvaluationOptions {
+  ClassificationOptions classification;
+  McaVariant mca_variant = McaVariant::kDesign;
+  // Keep reliability bins and coverage curves (for plots). They cost memory
+  // proportional to thresholds x classes, not to detections.
+  bool keep_curves = true;
+
+  bool IsValid(std::string* error) const;
+};
+
+// The rows of one part, gathered once; thresholds then select from them.
+struct EvaluationInput {
+  int num_classes = 0;
+  Eigen::ArrayXi label;
+  Eigen::ArrayXd selection_score;  // sigmoid(logit): thresholds select on it
+  Eigen::ArrayXd confidence;       // the confidence measured
+  ByteArray matched;
+  Eigen::ArrayXd center_dist;
+  std::optional<BoxArray> mean, var, gt;  // var: the variances measured
+  std::string confidence_source = "logit";   // or "score_calibrated"
+  std::string variance_source = "var";       // or "var_calibrated"
+  std::string regression_absent_reason;      // non-empty when no box data
+};
+
+// Gathers `rows` of `d`. Confidences are score_calibrated where the file has
+// it, else sigmoid(logit); variances are var_calibrated where present.
+EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen::Index>& rows);
+
+struct ClassResult {
+  Eigen::Index n_detections = 0;
+  Eigen::Index n_true_positives = 0;
+  MetricValues metrics;
+  std::optional<ReliabilityBins> reliability;          // keep_curves only
+  std::vector<CoverageCurve> coverage;                 // 7 outputs; keep_curves only
+};
+
+struct ThresholdResult {
+  double threshold = 0;
+  Eigen::Index n_detections = 0;
+  Eigen::Index n_true_positives = 0;
+  MetricValues metrics;              // class-averaged
+  std::vector<ClassResult> classes;  // indexed by class
+};
+
+struct Evaluation {
+  std::vector<ThresholdResult> per_threshold;
+  MetricValues metrics;                   // threshold mean of the class averages
+  std::vector<MetricValues> class_means;  // per class, mean over thresholds present
+};
+
+// Metrics at one threshold.
+ThresholdResult EvaluateThreshold(const EvaluationInput& input, double threshold,
+                                  const EvaluationOptions& options);
+
+// Threshold means of already computed per-threshold results.
+Evaluation Summarise(std::vector<ThresholdResult> per_threshold, int num_classes);
+
+// Every threshold of the grid (in parallel; the result does not depend on the
+// number of threads), then Summarise.
+Evaluation Evaluate(const EvaluationInput& input, const std::vector<double>& thresholds,
+                    const EvaluationOptions& options);
+
+}  // namespace calib

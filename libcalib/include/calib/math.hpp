@@ -1,0 +1,36 @@
+// Special functions used across calib. Boost.Math is called with one
+// project-wide policy that keeps doubles in double (its default promotes to
+// long double and is several times slower); see src/math.cpp.
+#pragma once
+
+#include <cmath>
+
+namespace calib::math {
+
+inline constexpr double kPi = 3.14159265358979323846;
+
+// Numerically stable logistic function.
+inline double Sigmoid(double logit) {
+  if (logit >= 0.0) return 1.0 / (1.0 + std::exp(-logit));
+  const double e = std::exp(logit);
+  return e / (1.0 + e);
+}
+
+// Wraps an angle to [-pi, pi).
+inline double WrapAngle(double a) {
+  const double two_pi = 2.0 * kPi;
+  double w = a - two_pi * std::floor((a + kPi) / two_pi);
+  // Rounding can land exactly on +pi; the interval is half-open.
+  if (w >= kPi) w -= two_pi;
+  if (w < -kPi) w = -kPi;
+  return w;
+}
+
+// Standard normal CDF and quantile (quantile(0) = -inf, quantile(1) = +inf).
+double NormalCdf(double x);
+double NormalQuantile(double p);
+
+// CDF of the chi-square distribution with `dof` degrees of freedom.
+double ChiSquareCdf(double x, double dof);
+
+}  // namespace calib::math

@@ -1,0 +1,87 @@
+// Calibration metrics of DESIGN section 5 on one slice of detections. These
+// functions return fractions (0.031, not 3.1); the evaluation layer reports
+// percentages. Inputs are contiguous arrays of equal length.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace calib {
+
+// Per-bin data of a reliability diagram; empty bins hold NaN means.
+struct ReliabilityBins {
+  std::vector<std::int64_t> count;
+  std::vector<double> mean_confidence;
+  std::vector<double> precision;  // mean of matched
+  std::vector<double> mean_lq;    // mean localisation quality
+};
+
+struct ClassificationOptions {
+  // Equal-width bins on [0, 1]; the paper uses 25 for D-ECE and LaECE.
+  int bins = 25;
+  // Localisation threshold tau (metres): lq = 1 - min(d, tau) / tau.
+  double tau = 2.0;
+  // NLL and Brier clip confidences to [clip, 1 - clip] so that a confident
+  // mistake costs a finite amount.
+  double clip = 1e-6;
+};
+
+struct ClassificationMetrics {
+  double dece = 0, laece = 0, laace = 0, nll = 0, brier = 0;
+  ReliabilityBins reliability;
+};
+
+// Localisation quality of one detection: 1 - min(d, tau) / tau for a true
+// positive, 0 for a false positive.
+double LocalisationQuality(bool matched, double center_dist, double tau);
+
+// D-ECE, LaECE, LaACE, NLL and Brier of confidences `s` against `matched`.
+// `center_dist` is read only where matched. Requires n >= 1.
+ClassificationMetrics ComputeClassificationMetrics(std::span<const double> s,
+                                                   std::span<const std::uint8_t> matched,
+                                                   std::span<const double> center_dist,
+                                                   const ClassificationOptions& options);
+
+enum class McaVariant {
+  // DESIGN: levels k/100, k = 0..100; trapezoid integral of |c_k - p_k|.
+  kDesign,
+  // uncertainty-toolbox's miscalibration_area: 100 levels linspace(0, 1, 100),
+  // exact area between the piecewise-linear curve and the diagonal, with
+  // crossings split at the intersection.
+  kUncertaintyToolbox,
+};
+
+// Empirical coverage of centred normal intervals at the variant's nominal
+// levels: coverage[k] = fraction of |r| <= Phi^-1(0.5 + level[k] / 2).
+struct CoverageCurve {
+  std::vector<double> levels;
+  std::vector<double> coverage;
+};
+
+// The nominal levels of a variant and their interval half-widths
+// Phi^-1(0.5 + p / 2) (0 at p = 0, +inf at p = 1).
+struct CoverageLevels {
+  std::vector<double> levels;
+  std::vector<double> half_widths;
+};
+const CoverageLevels& LevelsOf(McaVariant variant);
+
+// Coverage curve of standardised residuals in O(n + levels): each residual is
+// placed in the first level whose interval holds it, found from its normal
+// CDF and confirmed against the exact half-widths, then counts accumulate.
+// Requires n >= 1.
+CoverageCurve ComputeCoverage(std::span<const double> residuals, McaVariant variant);
+
+// Miscalibration area of a coverage curve under the variant's integration rule.
+double MiscalibrationArea(const CoverageCurve& curve, McaVariant variant);
+
+// Standardised residual (gt - mu) / sqrt(v); for yaw the residual is wrapped
+// to [-pi, pi) and v is the concentration kappa, so sigma^2 = 1 / kappa.
+double StandardisedResidual(double gt, double mu, double v, bool yaw);
+
+// One-sample Kolmogorov-Smirnov statistic sup |F_n - F| of `sample` against
+// the chi-square CDF with `dof` degrees of freedom. Requires n >= 1.
+double KsChiSquare(std::span<const double> sample, double dof);
+
+}  // namespace calib

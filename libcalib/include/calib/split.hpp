@@ -1,0 +1,23 @@
+// The sequential calibration/test split of DESIGN section 4.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+#include "calib/detections.hpp"
+
+namespace calib {
+
+enum class Part { kCalib, kTest, kAll };
+
+// "calib", "test", "all"; throws a usage Error naming `flag` otherwise.
+Part ParsePart(std::string_view text, std::string_view flag);
+std::string_view PartName(Part part);
+
+// Rows (in file order) of `part`: of the S distinct sample values in
+// ascending order, the first floor(fraction * S) are the calibration part and
+// the rest the test part. floor is taken of the double product, exactly as
+// numpy would compute it.
+std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double fraction);
+
+}  // namespace calib

@@ -1,0 +1,158 @@
+#include "calib/detections.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace calib {
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+Violation Row(std::string dataset, Eigen::Index row, std::string rule) {
+  return Violation{std::move(dataset), row, std::move(rule)};
+}
+
+// First row of a box array whose values in `row` break `ok`, for any column.
+template <typename Predicate>
+std::optional<Violation> CheckBoxRow(const BoxArray& box, std::string_view name,
+                                     Eigen::Index row, Predicate ok,
+                                     std::string_view rule) {
+  for (int k = 0; k < kBoxDims; ++k) {
+    const double v = box(row, k);
+    if (!ok(v, k)) {
+      std::ostringstream msg;
+      msg << "column " << k << " (" << kOutputNames[k] << ") is " << Num(v)
+          << "; " << rule;
+      return Row(std::string(name), row, msg.str());
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<Violation> FindShapeViolation(const Detections& d) {
+  if (d.class_names.empty()) {
+    return Violation{"class_names", -1,
+                     "the root attribute class_names is empty; it must name "
+                     "every class index"};
+  }
+  const Eigen::Index n = d.logit.size();
+  auto check = [&](Eigen::Index size, const char* name) -> std::optional<Violation> {
+    if (size == n) return std::nullopt;
+    std::ostringstream msg;
+    msg << "has " << size << " rows but logit has " << n
+        << "; every dataset of /detections needs one row per detection";
+    return Violation{name, -1, msg.str()};
+  };
+  if (auto v = check(d.sample.size(), "sample")) return v;
+  if (auto v = check(d.label.size(), "label")) return v;
+  if (auto v = check(d.matched.size(), "matched")) return v;
+  if (auto v = check(d.center_dist.size(), "center_dist")) return v;
+  if (d.ego_dist) if (auto v = check(d.ego_dist->size(), "ego_dist")) return v;
+  if (d.density) if (auto v = check(d.density->size(), "density")) return v;
+  if (d.z_dens) if (auto v = check(d.z_dens->size(), "z_dens")) return v;
+  if (d.score_calibrated)
+    if (auto v = check(d.score_calibrated->size(), "score_calibrated")) return v;
+  if (d.mean) if (auto v = check(d.mean->rows(), "mean")) return v;
+  if (d.var) if (auto v = check(d.var->rows(), "var")) return v;
+  if (d.gt) if (auto v = check(d.gt->rows(), "gt")) return v;
+  if (d.var_calibrated)
+    if (auto v = check(d.var_calibrated->rows(), "var_calibrated")) return v;
+  return std::nullopt;
+}
+
+std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begin,
+                                          Eigen::Index end) {
+  const int num_classes = d.num_classes();
+  auto positive = [](double v, int) { return std::isfinite(v) && v > 0.0; };
+  auto finite = [](double v, int) { return std::isfinite(v); };
+  for (Eigen::Index i = begin; i < end; ++i) {
+    const int label = d.label(i);
+    if (label < 0 || label >= num_classes) {
+      return Row("label", i,
+                 "label " + std::to_string(label) + " is outside [0, " +
+                     std::to_string(num_classes) + "), the range of class_names");
+    }
+    if (!std::isfinite(d.logit(i))) {
+      return Row("logit", i, "logit is " + Num(d.logit(i)) + "; logits must be finite");
+    }
+    const std::uint8_t m = d.matched(i);
+    if (m > 1) {
+      return Row("matched", i,
+                 "matched is " + std::to_string(m) + "; it must be 0 or 1");
+    }
+    if (m == 1) {
+      const double cd = d.center_dist(i);
+      if (!std::isfinite(cd) || cd < 0.0) {
+        return Row("center_dist", i,
+                   "matched row has center_dist " + Num(cd) +
+                       "; a true positive needs a finite, non-negative centre distance");
+      }
+    }
+    if (d.ego_dist) {
+      const double e = (*d.ego_dist)(i);
+      if (!std::isfinite(e) || e < 0.0) {
+        return Row("ego_dist", i,
+                   "ego_dist is " + Num(e) + "; it must be finite and >= 0");
+      }
+    }
+    if (d.density) {
+      const double q = (*d.density)(i);
+      if (!(q >= 0.0 && q <= 1.0)) {
+        return Row("density", i,
+                   "density is " + Num(q) + "; the normalised log-density must lie in [0, 1]");
+      }
+    }
+    if (d.z_dens && !std::isfinite((*d.z_dens)(i))) {
+      return Row("z_dens", i, "z_dens is " + Num((*d.z_dens)(i)) + "; it must be finite");
+    }
+    if (d.score_calibrated) {
+      const double s = (*d.score_calibrated)(i);
+      if (!(s >= 0.0 && s <= 1.0)) {
+        return Row("score_calibrated", i,
+                   "score_calibrated is " + Num(s) + "; a confidence must lie in [0, 1]");
+      }
+    }
+    if (d.mean) {
+      if (auto v = CheckBoxRow(*d.mean, "mean", i, finite, "box values must be finite"))
+        return v;
+    }
+    if (d.var) {
+      if (auto v = CheckBoxRow(*d.var, "var", i, positive,
+                               "variances and kappa must be finite and > 0"))
+        return v;
+    }
+    if (d.var_calibrated) {
+      if (auto v = CheckBoxRow(*d.var_calibrated, "var_calibrated", i, positive,
+                               "variances and kappa must be finite and > 0"))
+        return v;
+    }
+    if (d.gt && m == 1) {
+      if (auto v = CheckBoxRow(*d.gt, "gt", i, finite,
+                               "a matched row needs a finite ground-truth box"))
+        return v;
+    }
+  }
+  return std::nullopt;
+}
+
+std::string DescribeMissingBoxes(const Detections& d) {
+  const int present = int(d.mean.has_value()) + int(d.var.has_value()) +
+                      int(d.gt.has_value());
+  if (present == 3) return {};
+  std::string missing;
+  for (auto [name, has] : {std::pair{"mean", d.mean.has_value()},
+                           std::pair{"var", d.var.has_value()},
+                           std::pair{"gt", d.gt.has_value()}}) {
+    if (!has) missing += std::string(missing.empty() ? "" : ", ") + name;
+  }
+  return "needs /detections/mean, var and gt; the file lacks " + missing;
+}
+
+}  // namespace calib

@@ -1,0 +1,150 @@
+#include "calib/metrics.hpp"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+#include "calib/math.hpp"
+
+namespace calib {
+
+double LocalisationQuality(bool matched, double center_dist, double tau) {
+  if (!matched) return 0.0;
+  return 1.0 - std::min(center_dist, tau) / tau;
+}
+
+ClassificationMetrics ComputeClassificationMetrics(std::span<const double> s,
+                                                   std::span<const std::uint8_t> matched,
+                                                   std::span<const double> center_dist,
+                                                   const ClassificationOptions& options) {
+  const size_t n = s.size();
+  assert(n >= 1 && matched.size() == n && center_dist.size() == n);
+  const int num_bins = options.bins;
+  ClassificationMetrics out;
+  std::vector<double> sum_s(num_bins, 0.0), sum_y(num_bins, 0.0), sum_lq(num_bins, 0.0);
+  std::vector<std::int64_t> count(num_bins, 0);
+  double sum_abs_lq = 0.0, sum_nll = 0.0, sum_brier = 0.0;
+  const double lo = options.clip, hi = 1.0 - options.clip;
+  for (size_t i = 0; i < n; ++i) {
+    const double si = s[i];
+    const bool yi = matched[i] != 0;
+    const double lq = LocalisationQuality(yi, center_dist[i], options.tau);
+    const int b = std::min(static_cast<int>(std::floor(si * num_bins)), num_bins - 1);
+    ++count[b];
+    sum_s[b] += si;
+    sum_y[b] += yi ? 1.0 : 0.0;
+    sum_lq[b] += lq;
+    sum_abs_lq += std::abs(si - lq);
+    const double c = std::clamp(si, lo, hi);
+    sum_nll -= yi ? std::log(c) : std::log1p(-c);
+    sum_brier += (c - (yi ? 1.0 : 0.0)) * (c - (yi ? 1.0 : 0.0));
+  }
+  const double nd = static_cast<double>(n);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out.reliability.count = count;
+  out.reliability.mean_confidence.assign(num_bins, nan);
+  out.reliability.precision.assign(num_bins, nan);
+  out.reliability.mean_lq.assign(num_bins, nan);
+  for (int b = 0; b < num_bins; ++b) {
+    if (count[b] == 0) continue;
+    const double cb = static_cast<double>(count[b]);
+    const double ms = sum_s[b] / cb, my = sum_y[b] / cb, mlq = sum_lq[b] / cb;
+    out.reliability.mean_confidence[b] = ms;
+    out.reliability.precision[b] = my;
+    out.reliability.mean_lq[b] = mlq;
+    out.dece += cb / nd * std::abs(ms - my);
+    out.laece += cb / nd * std::abs(ms - mlq);
+  }
+  out.laace = sum_abs_lq / nd;
+  out.nll = sum_nll / nd;
+  out.brier = sum_brier / nd;
+  return out;
+}
+
+namespace {
+
+CoverageLevels MakeLevels(McaVariant variant) {
+  CoverageLevels l;
+  const int count = variant == McaVariant::kDesign ? 101 : 100;
+  for (int k = 0; k < count; ++k) {
+    // linspace(0, 1, count) and k / 100 agree on these formulas.
+    const double p = variant == McaVariant::kDesign ? k / 100.0
+                                                   : static_cast<double>(k) / (count - 1);
+    l.levels.push_back(p);
+    l.half_widths.push_back(k == 0 ? 0.0 : math::NormalQuantile(0.5 + p / 2.0));
+  }
+  l.half_widths.back() = std::numeric_limits<double>::infinity();
+  return l;
+}
+
+}  // namespace
+
+const CoverageLevels& LevelsOf(McaVariant variant) {
+  static const CoverageLevels design = MakeLevels(McaVariant::kDesign);
+  static const CoverageLevels toolbox = MakeLevels(McaVariant::kUncertaintyToolbox);
+  return variant == McaVariant::kDesign ? design : toolbox;
+}
+
+CoverageCurve ComputeCoverage(std::span<const double> residuals, McaVariant variant) {
+  const CoverageLevels& levels = LevelsOf(variant);
+  const auto& q = levels.half_widths;
+  const int last = static_cast<int>(q.size()) - 1;
+  const double spacing = levels.levels[1] - levels.levels[0];
+  std::vector<std::int64_t> first_holding(q.size(), 0);
+  for (double r : residuals) {
+    const double a = std::abs(r);
+    // |r| <= q_k  <=>  p_k >= 2 Phi(|r|) - 1; start from that guess, then
+    // settle on the exact first k by comparing with the stored half-widths.
+    const double needed = std::erf(a / std::sqrt(2.0));
+    int k = std::clamp(static_cast<int>(std::ceil(needed / spacing)), 0, last);
+    while (k > 0 && a <= q[k - 1]) --k;
+    while (k < last && a > q[k]) ++k;
+    ++first_holding[k];
+  }
+  CoverageCurve curve;
+  curve.levels = levels.levels;
+  curve.coverage.resize(q.size());
+  const double n = static_cast<double>(residuals.size());
+  std::int64_t cumulative = 0;
+  for (size_t k = 0; k < q.size(); ++k) {
+    cumulative += first_holding[k];
+    curve.coverage[k] = static_cast<double>(cumulative) / n;
+  }
+  return curve;
+}
+
+double MiscalibrationArea(const CoverageCurve& curve, McaVariant variant) {
+  double area = 0.0;
+  for (size_t k = 0; k + 1 < curve.levels.size(); ++k) {
+    const double h = curve.levels[k + 1] - curve.levels[k];
+    const double d0 = curve.coverage[k] - curve.levels[k];
+    const double d1 = curve.coverage[k + 1] - curve.levels[k + 1];
+    if (variant == McaVariant::kDesign || d0 * d1 >= 0.0) {
+      area += 0.5 * h * (std::abs(d0) + std::abs(d1));
+    } else {
+      // The curve crosses the diagonal inside the segment: two triangles.
+      area += 0.5 * h * (d0 * d0 + d1 * d1) / (std::abs(d0) + std::abs(d1));
+    }
+  }
+  return area;
+}
+
+double StandardisedResidual(double gt, double mu, double v, bool yaw) {
+  if (yaw) return math::WrapAngle(gt - mu) * std::sqrt(v);
+  return (gt - mu) / std::sqrt(v);
+}
+
+double KsChiSquare(std::span<const double> sample, double dof) {
+  std::vector<double> sorted(sample.begin(), sample.end());
+  std::sort(sorted.begin(), sorted.end());
+  const double n = static_cast<double>(sorted.size());
+  double d = 0.0;
+  for (size_t i = 0; i < sorted.size(); ++i) {
+    const double f = math::ChiSquareCdf(sorted[i], dof);
+    d = std::max({d, static_cast<double>(i + 1) / n - f, f - static_cast<double>(i) / n});
+  }
+  return d;
+}
+
+}  // namespace calib

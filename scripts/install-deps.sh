@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of calib from Debian 12 packages.
+# Idempotent: packages already present are left alone, and nothing is fetched
+# when all are installed. Runs as root, or through sudo when not root.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libeigen3-dev          # Eigen 3.4
+  libnlopt-cxx-dev       # NLopt 2.7, C++ API (NLopt::nlopt_cxx)
+  libceres-dev           # Ceres 2.1
+  libboost-dev           # Boost.Math 1.74 (header-only)
+  libhdf5-dev            # HDF5 1.10 with the C++ API
+  catch2                 # Catch2 2.13
+  nlohmann-json3-dev     # nlohmann-json 3.11
+  libcli11-dev           # CLI11 2.1
+  libtbb-dev             # oneTBB 2021
+  libbenchmark-dev       # Google Benchmark 1.7
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+if [ "$(id -u)" -eq 0 ]; then
+  SUDO=()
+elif command -v sudo >/dev/null 2>&1; then
+  SUDO=(sudo)
+else
+  echo "install-deps: need root or sudo to install: ${missing[*]}" >&2
+  exit 1
+fi
+
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+"${SUDO[@]}" apt-get update -qq
+"${SUDO[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
