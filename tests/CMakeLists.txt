@@ -1,1 +1,23 @@
-
+add_executable(calib_tests
+  support.cpp
+  test_cli.cpp
+  test_coverage.cpp
+  test_detections_file.cpp
+  test_evaluate.cpp
+  test_golden_evaluate.cpp
+  test_golden_metrics.cpp
+  test_grid_split.cpp
+  test_metrics_hand.cpp
+  test_rng.cpp
+  test_sha256.cpp
+  test_simulate.cpp)
+target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib_tests PRIVATE calib::io calib::core Catch2::Catch2WithMain
+                      hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
+target_compile_definitions(calib_tests PRIVATE
+  CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"
+  CALIB_BINARY="$<TARGET_FILE:calib>"
+  CALIB_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+add_dependencies(calib_tests calib)
+include(Catch)
+catch_discover_tests(calib_tests)

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <mutex>
 #include <set>
+#include <sstream>
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
@@ -57,7 +58,8 @@ int RunSynth(const SynthFlags& flags) {
   io::WriteOptions write;
   write.floats = flags.float64 ? io::FloatStorage::kFloat64 : io::FloatStorage::kFloat32;
   const auto start = std::chrono::steady_clock::now();
-  std::mutex hdf5_and_output;  // the HDF5 library is not thread-safe
+  std::mutex hdf5;  // the HDF5 library is not thread-safe
+  std::vector<std::string> lines(jobs.size());
   tbb::parallel_for(size_t{0}, jobs.size(), [&](size_t j) {
     const SplitJob& job = jobs[j];
     const Detections d = SimulateSplit(flags.sim, job.corruption, job.severity);
@@ -69,16 +71,21 @@ int RunSynth(const SynthFlags& flags) {
         tp_above += d.matched(i);
       }
     }
-    std::lock_guard<std::mutex> lock(hdf5_and_output);
-    io::WriteDetections(job.path, d, write);
-    std::cout << std::left << std::setw(24) << SplitLabel(job) << std::right << std::setw(8)
+    {
+      std::lock_guard<std::mutex> lock(hdf5);
+      io::WriteDetections(job.path, d, write);
+    }
+    std::ostringstream line;
+    line << std::left << std::setw(24) << SplitLabel(job) << std::right << std::setw(8)
               << d.size() << " detections, " << std::setw(5) << samples.size() << " samples, "
               << std::fixed << std::setprecision(1) << std::setw(5)
               << static_cast<double>(above) / static_cast<double>(samples.size())
               << " per sample >= 0.05, precision " << std::setprecision(3)
               << (above ? static_cast<double>(tp_above) / static_cast<double>(above) : 0.0)
               << "  -> " << job.path.string() << "\n";
+    lines[j] = line.str();
   });
+  for (const auto& line : lines) std::cout << line;
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::cout << "synth: wrote " << jobs.size() << " files to " << dir.string() << " in "

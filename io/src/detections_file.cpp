@@ -343,29 +343,33 @@ void WriteIntegerAttribute(H5::H5Object& target, const char* name, std::int64_t 
 
 class DatasetWriter {
  public:
-  DatasetWriter(H5::Group& group, Eigen::Index rows, const WriteOptions& options)
-      : group_(group), rows_(rows), options_(options) {}
+  DatasetWriter(H5::Group& group, const WriteOptions& options)
+      : group_(group), options_(options) {}
 
-  template <typename T>
-  void Column(const char* name, const T* data, const H5::PredType& file_type,
+  // Each dataset is written with its own length: the writer stores what it
+  // is given, so that the reader's shape checks can be exercised.
+  template <typename Array>
+  void Column(const char* name, const Array& values, const H5::PredType& file_type,
               const H5::PredType& mem_type) {
-    H5::DataSet ds = Create(name, 1, file_type);
-    if (rows_ > 0) {
-      hsize_t dims[1] = {static_cast<hsize_t>(rows_)};
+    const Eigen::Index rows = values.size();
+    H5::DataSet ds = Create(name, rows, 1, file_type);
+    if (rows > 0) {
+      hsize_t dims[1] = {static_cast<hsize_t>(rows)};
       H5::DataSpace space(1, dims);
-      ds.write(data, mem_type, space, space);
+      ds.write(values.data(), mem_type, space, space);
     }
   }
 
   void Floats(const char* name, const Eigen::ArrayXd& values) {
-    Column(name, values.data(), FloatType(), H5::PredType::NATIVE_DOUBLE);
+    Column(name, values, FloatType(), H5::PredType::NATIVE_DOUBLE);
   }
 
   void Boxes(const char* name, const BoxArray& box) {
-    H5::DataSet ds = Create(name, kBoxDims, FloatType());
+    const Eigen::Index rows = box.rows();
+    H5::DataSet ds = Create(name, rows, kBoxDims, FloatType());
     std::vector<double> buffer;
-    for (Eigen::Index begin = 0; begin < rows_; begin += options_.chunk_rows) {
-      const Eigen::Index count = std::min(options_.chunk_rows, rows_ - begin);
+    for (Eigen::Index begin = 0; begin < rows; begin += options_.chunk_rows) {
+      const Eigen::Index count = std::min(options_.chunk_rows, rows - begin);
       buffer.resize(static_cast<size_t>(count * kBoxDims));
       for (Eigen::Index i = 0; i < count; ++i)
         for (int k = 0; k < kBoxDims; ++k)
@@ -385,14 +389,16 @@ class DatasetWriter {
                                                      : H5::PredType::IEEE_F64LE;
   }
 
-  H5::DataSet Create(const char* name, int cols, const H5::PredType& type) {
-    hsize_t dims[2] = {static_cast<hsize_t>(rows_), static_cast<hsize_t>(cols)};
+  H5::DataSet Create(const char* name, Eigen::Index rows, int cols, const H5::PredType& type) {
+    hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
     const int rank = cols == 1 ? 1 : 2;
     H5::DataSpace space(rank, dims);
     H5::DSetCreatPropList props;
-    if (rows_ > 0) {
+    // No modification times in object headers: the same data gives the same bytes.
+    H5Pset_obj_track_times(props.getId(), false);
+    if (rows > 0) {
       hsize_t chunk[2] = {
-          static_cast<hsize_t>(std::min<Eigen::Index>(rows_, options_.chunk_rows)),
+          static_cast<hsize_t>(std::min<Eigen::Index>(rows, options_.chunk_rows)),
           static_cast<hsize_t>(cols)};
       props.setChunk(rank, chunk);
       if (options_.deflate_level > 0) {
@@ -404,7 +410,6 @@ class DatasetWriter {
   }
 
   H5::Group& group_;
-  Eigen::Index rows_;
   const WriteOptions& options_;
 };
 
@@ -437,13 +442,18 @@ void WriteDetections(const std::filesystem::path& path, const Detections& d,
       if (!d.corruption.empty()) WriteStringAttribute(file, "corruption", {d.corruption}, true);
       if (d.severity) WriteIntegerAttribute(file, "severity", *d.severity);
 
-      H5::Group group = file.createGroup(kGroup);
-      const Eigen::Index n = d.size();
-      DatasetWriter w(group, n, options);
-      w.Column("sample", d.sample.data(), H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
-      w.Column("label", d.label.data(), H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
+      hid_t group_props = H5Pcreate(H5P_GROUP_CREATE);
+      H5Pset_obj_track_times(group_props, false);
+      const hid_t group_id = H5Gcreate2(file.getId(), kGroup, H5P_DEFAULT, group_props, H5P_DEFAULT);
+      H5Pclose(group_props);
+      if (group_id < 0) throw H5::GroupIException("WriteDetections", "cannot create /detections");
+      H5::Group group(group_id);
+      H5Gclose(group_id);
+      DatasetWriter w(group, options);
+      w.Column("sample", d.sample, H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
+      w.Column("label", d.label, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
       w.Floats("logit", d.logit);
-      w.Column("matched", d.matched.data(), H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8);
+      w.Column("matched", d.matched, H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8);
       w.Floats("center_dist", d.center_dist);
       if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
       if (d.density) w.Floats("density", *d.density);

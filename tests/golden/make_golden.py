@@ -412,7 +412,8 @@ MARGIN = 1e-9
 
 
 def simulate(seed, n_samples, sample_pool, rows_per_sample, class_weights,
-             match_prob, sigma_scale, kappa_scale, logit_shift=None, logit_cap=None):
+             match_prob, sigma_scale, kappa_scale, logit_shift=None, logit_cap=None,
+             class_logit_cap=None):
     """Simulated DETR-like detections, rows shuffled, sample ids non-contiguous."""
     rng = np.random.default_rng(seed)
     samples = np.sort(rng.choice(sample_pool, size=n_samples, replace=False))
@@ -427,6 +428,9 @@ def simulate(seed, n_samples, sample_pool, rows_per_sample, class_weights,
         logit = logit + np.asarray(logit_shift)[label]
     if logit_cap is not None:
         logit = np.minimum(logit, logit_cap)
+    for c, cap in (class_logit_cap or {}).items():
+        over = (label == c) & (logit > cap)
+        logit[over] = cap - rng.uniform(0.0, 0.5, over.sum())
     center_dist = np.full(n, np.nan)
     center_dist[matched] = np.minimum(np.abs(rng.normal(0, 0.6, matched.sum())), 2.0)
     ego = rng.uniform(2.0, 60.0, n)
@@ -616,18 +620,20 @@ def build_files():
                   "var_calibrated measured; thresholds still on sigmoid(logit)"))
 
     # sparse_classes: only car, barrier (no TP ever), pedestrian, traffic_cone
-    # (low logits: present at low thresholds only); part all; 0.99 selects nothing
+    # (logit capped at -0.75, sigmoid < 0.3208: present at thresholds <= 0.30
+    # only); part all; 0.99 selects nothing (all logits <= 4, sigmoid < 0.983)
     cw = [0.45, 0, 0, 0, 0, 0.15, 0, 0, 0.30, 0.10]
     mp = [0.55, 0, 0, 0, 0, 0.0, 0, 0, 0.45, 0.5]
     shift = [0, 0, 0, 0, 0, 0, 0, 0, 0, -2.5]
     d = simulate(405, 40, pool, 30, cw, mp, sigma_scale=[1.0, 1.2, 0.9, 1.0, 1.0, 1.0],
-                 kappa_scale=1.0, logit_shift=shift, logit_cap=4.0)
+                 kappa_scale=1.0, logit_shift=shift, logit_cap=4.0,
+                 class_logit_cap={9: -0.75})
     enforce_margins(d, np.float32)
     files.append(("sparse_classes", d, np.float32,
                   dict(split="val", extra_attrs={"corruption": "snow", "severity": 2}),
                   dict(part="all", calib_fraction=0.4, thresholds=GRID + [0.99]),
                   "6 classes without detections, barrier without any TP, traffic_cone "
-                  "only at low thresholds; part all; threshold 0.99 selects nothing; "
+                  "only at thresholds <= 0.30; part all; threshold 0.99 selects nothing; "
                   "corruption/severity attributes"))
     return files
 

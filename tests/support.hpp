@@ -1,0 +1,33 @@
+// Shared helpers of the test suite.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "calib/detections.hpp"
+
+namespace calib::test {
+
+// A fresh, empty folder under the build tree for one test.
+std::filesystem::path TempDir(const std::string& name);
+
+nlohmann::json LoadJson(const std::filesystem::path& path);
+
+// |a - b| <= 1e-9 * max(1, |b|), or both absent (JSON null / nullopt).
+bool Close(const std::optional<double>& actual, const nlohmann::json& expected,
+           double rel = 1e-9);
+
+// A small valid detections table with every optional dataset: n rows over
+// three classes, every second row matched.
+Detections SmallDetections(int n = 8);
+
+struct CommandResult {
+  int exit_status = -1;
+  std::string output;  // stdout and stderr together
+};
+// Runs the calib binary with `args` (a shell-quoted string).
+CommandResult RunCalib(const std::string& args);
+
+}  // namespace calib::test

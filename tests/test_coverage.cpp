@@ -1,0 +1,91 @@
+// The O(N) coverage curve against the direct definition of DESIGN section 5,
+// and MCA on residuals whose curve is known in closed form.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <vector>
+
+#include "calib/math.hpp"
+#include "calib/metrics.hpp"
+#include "calib/rng.hpp"
+
+using namespace calib;
+
+namespace {
+
+// Direct definition: one pass over the residuals per nominal level.
+std::vector<double> DirectCoverage(const std::vector<double>& r, const std::vector<double>& p) {
+  std::vector<double> c;
+  for (double level : p) {
+    const double half = level >= 1.0 ? INFINITY : math::NormalQuantile(0.5 + level / 2.0);
+    double count = 0;
+    for (double v : r) count += std::abs(v) <= half ? 1 : 0;
+    c.push_back(count / r.size());
+  }
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("O(N) coverage equals the per-level definition", "[mca]") {
+  Rng rng(7);
+  for (McaVariant variant : {McaVariant::kDesign, McaVariant::kUncertaintyToolbox}) {
+    for (double scale : {0.3, 1.0, 2.5}) {
+      std::vector<double> r;
+      for (int i = 0; i < 3000; ++i) r.push_back(scale * rng.Normal());
+      r.push_back(0.0);  // exactly zero: counted from level 0 on
+      // Residuals exactly on interval edges.
+      const auto& levels = LevelsOf(variant);
+      r.push_back(levels.half_widths[37]);
+      r.push_back(-levels.half_widths[80]);
+      const CoverageCurve fast = ComputeCoverage(r, variant);
+      const auto direct = DirectCoverage(r, levels.levels);
+      REQUIRE(fast.coverage.size() == direct.size());
+      for (size_t k = 0; k < direct.size(); ++k) {
+        CHECK(std::abs(fast.coverage[k] - direct[k]) <= 1e-12);
+      }
+    }
+  }
+}
+
+TEST_CASE("MCA of a single residual has a closed form", "[mca]") {
+  // r = 1: covered from the first level p >= 2 Phi(1) - 1 = 0.6827 on, i.e.
+  // k >= 69. Trapezoid over |c_k - p_k| with c = 0 below and 1 from k = 69.
+  const std::vector<double> r = {1.0};
+  const CoverageCurve c = ComputeCoverage(r, McaVariant::kDesign);
+  for (int k = 0; k <= 100; ++k) CHECK(c.coverage[k] == (k >= 69 ? 1.0 : 0.0));
+  double expected = 0;
+  for (int k = 0; k < 100; ++k) {
+    auto d = [](int j) { return std::abs((j >= 69 ? 1.0 : 0.0) - j / 100.0); };
+    expected += 0.005 * (d(k) + d(k + 1));
+  }
+  CHECK(MiscalibrationArea(c, McaVariant::kDesign) == Approx(expected).epsilon(1e-12));
+}
+
+TEST_CASE("MCA of a calibrated Gaussian sample is near zero and grows with mis-scaling",
+          "[mca]") {
+  Rng rng(11);
+  std::vector<double> z;
+  for (int i = 0; i < 20000; ++i) z.push_back(rng.Normal());
+  auto mca_at = [&](double scale) {
+    std::vector<double> r;
+    for (double v : z) r.push_back(v * scale);
+    return MiscalibrationArea(ComputeCoverage(r, McaVariant::kDesign), McaVariant::kDesign);
+  };
+  // The sampling error of the coverage is at most 0.5 / sqrt(n) = 0.0035.
+  CHECK(mca_at(1.0) < 0.01);
+  CHECK(mca_at(1.5) > mca_at(1.2));
+  CHECK(mca_at(1.2) > mca_at(1.0));
+  CHECK(mca_at(0.5) > mca_at(0.8));
+  CHECK(mca_at(0.8) > mca_at(1.0));
+}
+
+TEST_CASE("toolbox area splits a crossing of the diagonal", "[mca]") {
+  // A curve 0.1 above the diagonal then 0.1 below over one segment of width
+  // h = 0.5: two triangles of base h / 2 and height 0.1 (0.0125 each); the
+  // trapezoid rule instead takes h * (0.1 + 0.1) / 2.
+  CoverageCurve c;
+  c.levels = {0.0, 0.5};
+  c.coverage = {0.1, 0.4};
+  CHECK(MiscalibrationArea(c, McaVariant::kUncertaintyToolbox) == Approx(0.025));
+  CHECK(MiscalibrationArea(c, McaVariant::kDesign) == Approx(0.05));
+}

@@ -1,0 +1,109 @@
+// The evaluation protocol on hand-made inputs: selection on the detector's
+// score, class-wise averaging over present classes, threshold means.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "calib/evaluate.hpp"
+#include "calib/math.hpp"
+
+using namespace calib;
+
+namespace {
+
+// Three classes; class 2 never detected. Logits chosen so that scores are
+// 0.2, 0.4, 0.6 and 0.8 (rounded), confidence equal to the score.
+EvaluationInput FourDetections() {
+  EvaluationInput in;
+  in.num_classes = 3;
+  in.label.resize(4);
+  in.label << 0, 0, 1, 1;
+  in.selection_score.resize(4);
+  in.selection_score << 0.2, 0.4, 0.6, 0.8;
+  in.confidence = in.selection_score;
+  in.matched.resize(4);
+  in.matched << 0, 1, 1, 0;
+  in.center_dist.resize(4);
+  in.center_dist << NAN, 1.0, 0.0, NAN;
+  in.regression_absent_reason = "no boxes";
+  return in;
+}
+
+}  // namespace
+
+TEST_CASE("class-wise average weighs present classes equally", "[evaluate]") {
+  const EvaluationInput in = FourDetections();
+  EvaluationOptions options;
+  const ThresholdResult t = EvaluateThreshold(in, 0.1, options);
+  // Class 0: bins 5 (0.2, y 0) and 10 (0.4, y 1): D-ECE = (0.2 + 0.6) / 2.
+  // Class 1: bins 15 (0.6, y 1) and 20 (0.8, y 0): (0.4 + 0.8) / 2.
+  REQUIRE(t.classes[0].metrics[int(Metric::kDece)]);
+  CHECK(*t.classes[0].metrics[int(Metric::kDece)] == Approx(40.0));
+  CHECK(*t.classes[1].metrics[int(Metric::kDece)] == Approx(60.0));
+  CHECK_FALSE(t.classes[2].metrics[int(Metric::kDece)]);
+  CHECK(*t.metrics[int(Metric::kDece)] == Approx(50.0));
+  // No box data: regression figures absent everywhere.
+  CHECK_FALSE(t.metrics[int(Metric::kMcaXyz)]);
+  CHECK(t.n_detections == 4);
+  CHECK(t.n_true_positives == 2);
+}
+
+TEST_CASE("thresholds select on the detector's score, not the measured confidence",
+          "[evaluate]") {
+  EvaluationInput in = FourDetections();
+  // Calibrated confidences all 0.05: a threshold of 0.5 still keeps the two
+  // rows whose own score is >= 0.5.
+  in.confidence.setConstant(0.05);
+  const ThresholdResult t = EvaluateThreshold(in, 0.5, EvaluationOptions{});
+  CHECK(t.n_detections == 2);
+  CHECK(t.classes[0].n_detections == 0);
+  // Class 1 only: |0.05 - 0.5| in one bin.
+  CHECK(*t.metrics[int(Metric::kDece)] == Approx(45.0));
+  // A threshold equal to a score keeps it (>=).
+  CHECK(EvaluateThreshold(in, 0.8, EvaluationOptions{}).n_detections == 1);
+}
+
+TEST_CASE("a threshold that leaves nothing is absent, and the mean skips it", "[evaluate]") {
+  const EvaluationInput in = FourDetections();
+  const Evaluation e = Evaluate(in, {0.1, 0.5, 0.95}, EvaluationOptions{});
+  REQUIRE(e.per_threshold.size() == 3);
+  CHECK_FALSE(e.per_threshold[2].metrics[int(Metric::kDece)]);
+  // 50 at 0.1; at 0.5 only class 1 (0.6 y 1, 0.8 y 0): 60.
+  CHECK(*e.metrics[int(Metric::kDece)] == Approx((50.0 + 60.0) / 2));
+  // Class 0 appears only at 0.1: its mean is its value there.
+  CHECK(*e.class_means[0][int(Metric::kDece)] == Approx(40.0));
+  CHECK_FALSE(e.class_means[2][int(Metric::kDece)]);
+}
+
+TEST_CASE("regression metrics need a true positive of the class", "[evaluate]") {
+  EvaluationInput in = FourDetections();
+  in.regression_absent_reason.clear();
+  in.mean = BoxArray::Zero(4, kBoxDims);
+  in.var = BoxArray::Ones(4, kBoxDims);
+  in.gt = BoxArray::Constant(4, kBoxDims, NAN);
+  in.gt->row(1).setConstant(0.5);
+  in.matched << 0, 1, 0, 0;  // class 1 has detections but no true positive
+  const ThresholdResult t = EvaluateThreshold(in, 0.1, EvaluationOptions{});
+  CHECK(t.classes[0].metrics[int(Metric::kMcaXyz)]);
+  CHECK_FALSE(t.classes[1].metrics[int(Metric::kMcaXyz)]);
+  CHECK(t.classes[1].metrics[int(Metric::kDece)]);
+  // One residual of 0.5 in every output: covered from p >= 2 Phi(0.5) - 1 =
+  // 0.3829, i.e. k >= 39; the class mean is the class-0 value.
+  double expected = 0;
+  for (int k = 0; k < 100; ++k) {
+    auto d = [](int j) { return std::abs((j >= 39 ? 1.0 : 0.0) - j / 100.0); };
+    expected += 0.005 * (d(k) + d(k + 1));
+  }
+  CHECK(*t.metrics[int(Metric::kMcaXyz)] == Approx(100 * expected));
+  // KS of M^2 = 0.75 against chi2(3): max(F, 1 - F).
+  const double f = math::ChiSquareCdf(0.75, 3);
+  CHECK(*t.metrics[int(Metric::kKsXyz)] == Approx(100 * std::max(f, 1 - f)));
+}
+
+TEST_CASE("evaluation results do not depend on the thread count", "[evaluate]") {
+  const EvaluationInput in = FourDetections();
+  const auto a = Evaluate(in, {0.1, 0.3, 0.5, 0.7}, EvaluationOptions{});
+  const auto b = Summarise({EvaluateThreshold(in, 0.1, {}), EvaluateThreshold(in, 0.3, {}),
+                            EvaluateThreshold(in, 0.5, {}), EvaluateThreshold(in, 0.7, {})},
+                           3);
+  for (int m = 0; m < kNumMetrics; ++m) CHECK(a.metrics[m] == b.metrics[m]);
+}
