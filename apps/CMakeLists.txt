@@ -1,6 +1,8 @@
 add_executable(calib
   main.cpp
+  commands/apply.cpp
   commands/evaluate.cpp
+  commands/fit.cpp
   commands/synth.cpp
   commands/table.cpp
   commands/validate.cpp)

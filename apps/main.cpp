@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   add("synth", "write simulated detector caches (val + shifted splits)", calib::app::RegisterSynth);
   add("validate", "check a detections file against the schema", calib::app::RegisterValidate);
   add("evaluate", "measure calibration over a threshold grid", calib::app::RegisterEvaluate);
+  add("fit", "fit a calibrator over a threshold grid into an artefact", calib::app::RegisterFit);
+  add("apply", "write a copy of a detections file with calibrated outputs", calib::app::RegisterApply);
 
   try {
     app.parse(argc, argv);

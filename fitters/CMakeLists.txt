@@ -1,5 +1,14 @@
-# Differential evolution (our own), NLopt global search and Ceres local
-# refinement. Filled in with the calibrators' fits; see objectives/.
-add_library(calib_fitters INTERFACE)
+# Differential evolution (our own), NLopt global search, Ceres local
+# refinement, and the fits of the calibrators over a threshold grid.
+add_library(calib_fitters
+  src/ceres_refine.cpp
+  src/differential_evolution.cpp
+  src/fit_classification.cpp
+  src/fit_result.cpp
+  src/nlopt_search.cpp
+  src/sobol.cpp)
 add_library(calib::fitters ALIAS calib_fitters)
-target_link_libraries(calib_fitters INTERFACE calib::objectives)
+target_include_directories(calib_fitters PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(calib_fitters PUBLIC calib::objectives
+                      PRIVATE NLopt::nlopt_cxx Ceres::ceres TBB::tbb)

@@ -1,4 +1,5 @@
 add_library(calib_io
+  src/artefact_json.cpp
   src/atomic_file.cpp
   src/detections_file.cpp
   src/evaluation_json.cpp

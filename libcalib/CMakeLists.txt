@@ -1,5 +1,8 @@
 configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 add_library(calib_core
+  src/artefact.cpp
+  src/calibrators.cpp
+  src/density.cpp
   src/detections.cpp
   src/grid.cpp
   src/math.cpp

@@ -1,7 +1,8 @@
-# Loss functions over a data slice (NLL, Brier, MCA, Gaussian NLL) for the
-# calibrators' fits. The parametric objectives arrive with the classification
-# and regression calibrators; the target exists now so that the dependency
-# direction apps -> fitters -> objectives -> libcalib is fixed from the start.
-add_library(calib_objectives INTERFACE)
+# Loss functions over a data slice for the calibrators' fits.
+add_library(calib_objectives
+  src/confidence_objectives.cpp
+  src/objective.cpp)
 add_library(calib::objectives ALIAS calib_objectives)
-target_link_libraries(calib_objectives INTERFACE calib::core)
+target_include_directories(calib_objectives PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_link_libraries(calib_objectives PUBLIC calib::core)

@@ -12,5 +12,7 @@ using Command = std::function<int()>;
 Command RegisterSynth(CLI::App& app);
 Command RegisterValidate(CLI::App& app);
 Command RegisterEvaluate(CLI::App& app);
+Command RegisterFit(CLI::App& app);
+Command RegisterApply(CLI::App& app);
 
 }  // namespace calib::app

@@ -1,8 +1,12 @@
 #include <iostream>
 #include <sstream>
 
+#include <tbb/parallel_for.h>
+
+#include "calib/artefact.hpp"
 #include "calib/error.hpp"
 #include "calib/grid.hpp"
+#include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
@@ -18,7 +22,8 @@ struct EvaluateFlags {
   std::string data;
   std::string part = "all";
   double calib_fraction = 0.4;
-  std::string thresholds = "0.05:0.60:0.05";
+  std::optional<std::string> thresholds;  // default: the artefact's grid, else the paper's
+  std::vector<std::string> artefacts;
   std::string json;
   std::string mca_variant = "design";
   bool no_curves = false;
@@ -31,9 +36,33 @@ std::string GridSummary(const std::vector<double>& grid) {
   return s.str();
 }
 
+std::string ArtefactLabel(const Artefact& a) {
+  std::ostringstream s;
+  s << ClsMethodName(a.method) << " " << ScopeName(a.scope);
+  if (IsDensityAware(a.method)) s << " g=" << a.gamma;
+  return s.str();
+}
+
 int RunEvaluate(const EvaluateFlags& flags) {
   const Part part = ParsePart(flags.part, "--part");
-  const std::vector<double> thresholds = ParseThresholdGrid(flags.thresholds, "--thresholds");
+  std::vector<Artefact> artefacts;
+  for (const auto& path : flags.artefacts) artefacts.push_back(io::ReadArtefact(path));
+  const std::vector<double> thresholds =
+      flags.thresholds ? ParseThresholdGrid(*flags.thresholds, "--thresholds")
+      : artefacts.empty() ? DefaultThresholds()
+                          : [&] {
+                              std::vector<double> grid;
+                              for (const auto& f : artefacts.front().fits) grid.push_back(f.threshold);
+                              return grid;
+                            }();
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    for (double t : thresholds) {
+      if (!artefacts[k].FitAt(t)) {
+        ThrowUsage("--thresholds: " + flags.artefacts[k] + " has no fit at threshold " +
+                   std::to_string(t) + "; evaluate at thresholds of its grid");
+      }
+    }
+  }
   if (!(flags.calib_fraction >= 0.0 && flags.calib_fraction <= 1.0)) {
     ThrowUsage("--calib-fraction: " + std::to_string(flags.calib_fraction) +
                " is outside [0, 1]");
@@ -53,6 +82,18 @@ int RunEvaluate(const EvaluateFlags& flags) {
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
   const EvaluationInput input = MakeEvaluationInput(d, rows);
   const Evaluation e = Evaluate(input, thresholds, options);
+  std::vector<Evaluation> calibrated;
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    CheckSameClasses(artefacts[k], d, flags.data);
+    std::vector<ThresholdResult> per_threshold(thresholds.size());
+    tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
+      EvaluationInput at = input;
+      at.confidence =
+          CalibratedConfidences(artefacts[k], *artefacts[k].FitAt(thresholds[t]), d, rows, flags.data);
+      per_threshold[t] = EvaluateThreshold(at, thresholds[t], options);
+    });
+    calibrated.push_back(Summarise(std::move(per_threshold), d.num_classes()));
+  }
 
   io::EvaluationContext ctx;
   ctx.path = flags.data;
@@ -75,14 +116,42 @@ int RunEvaluate(const EvaluateFlags& flags) {
               << ", MCA: " << flags.mca_variant << "\n"
               << "figures: mean over thresholds; the last row averages the classes present "
                  "with equal weight; dets/TPs at the lowest threshold\n\n";
-    PrintEvaluationTable(std::cout, e, d.class_names);
+    if (artefacts.empty()) {
+      PrintEvaluationTable(std::cout, e, d.class_names);
+    } else {
+      std::vector<std::string> labels = {"uncalibrated"};
+      std::vector<const Evaluation*> all = {&e};
+      for (size_t k = 0; k < artefacts.size(); ++k) {
+        labels.push_back(ArtefactLabel(artefacts[k]));
+        all.push_back(&calibrated[k]);
+      }
+      PrintComparisonTables(std::cout, labels, all, d.class_names);
+    }
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
     }
   }
   if (!flags.json.empty()) {
     ctx.sha256 = io::Sha256OfFile(flags.data);
-    const std::string text = io::EvaluationToJson(e, d.class_names, ctx).dump(1) + "\n";
+    nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+    if (!artefacts.empty()) {
+      nlohmann::json results = nlohmann::json::array({out});
+      for (size_t k = 0; k < artefacts.size(); ++k) {
+        io::EvaluationContext c = ctx;
+        c.label = ArtefactLabel(artefacts[k]);
+        c.confidence_source = "artefact " + flags.artefacts[k];
+        nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+        r["artefact"] = {{"path", flags.artefacts[k]},
+                         {"task", std::string(TaskName(artefacts[k].task))},
+                         {"method", std::string(ClsMethodName(artefacts[k].method))},
+                         {"scope", std::string(ScopeName(artefacts[k].scope))},
+                         {"gamma", artefacts[k].gamma}};
+        results.push_back(std::move(r));
+      }
+      out = results[1];
+      if (artefacts.size() > 1) out["results"] = results;
+    }
+    const std::string text = out.dump(1) + "\n";
     if (json_to_stdout) {
       std::cout << text;
     } else {
@@ -103,8 +172,11 @@ Command RegisterEvaluate(CLI::App& app) {
   app.add_option("--calib-fraction", flags->calib_fraction,
                  "share of the samples that form the calibration part")
       ->capture_default_str();
-  app.add_option("--thresholds", flags->thresholds, "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05")
-      ->capture_default_str();
+  app.add_option("--thresholds", flags->thresholds,
+                 "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05 (default: the first artefact's grid, "
+                 "else 0.05:0.60:0.05)");
+  app.add_option("--artefact", flags->artefacts,
+                 "artefact(s) to apply at each threshold, compared side by side");
   app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
   app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
       ->capture_default_str();

@@ -70,4 +70,33 @@ void PrintEvaluationTable(std::ostream& out, const Evaluation& e,
   table.Print(out);
 }
 
+void PrintComparisonTables(std::ostream& out, const std::vector<std::string>& labels,
+                           const std::vector<const Evaluation*>& evaluations,
+                           const std::vector<std::string>& class_names) {
+  const char* titles[kNumMetrics] = {"D-ECE%", "LaECE%", "LaACE%", "NLL",   "Brier",
+                                     "MCAxyz%", "MCAlwh%", "MCAyaw%", "KSxyz%"};
+  TextTable headline;
+  headline.header = {"calibration"};
+  for (const char* t : titles) headline.header.push_back(t);
+  for (size_t k = 0; k < labels.size(); ++k) {
+    std::vector<std::string> row = {labels[k]};
+    for (int m = 0; m < kNumMetrics; ++m)
+      row.push_back(FormatValue(evaluations[k]->metrics[m], m == 4 ? 4 : 3));
+    headline.rows.push_back(std::move(row));
+  }
+  headline.Print(out);
+  for (int metric : {int(Metric::kDece), int(Metric::kMcaXyz)}) {
+    out << "\n" << titles[metric] << " by class\n";
+    TextTable per_class;
+    per_class.header = {"class"};
+    for (const auto& l : labels) per_class.header.push_back(l);
+    for (size_t c = 0; c < class_names.size(); ++c) {
+      std::vector<std::string> row = {class_names[c]};
+      for (const Evaluation* e : evaluations) row.push_back(FormatValue(e->class_means[c][metric]));
+      per_class.rows.push_back(std::move(row));
+    }
+    per_class.Print(out);
+  }
+}
+
 }  // namespace calib::app

@@ -25,4 +25,10 @@ std::string FormatValue(const std::optional<double>& v, int decimals = 3);
 void PrintEvaluationTable(std::ostream& out, const Evaluation& e,
                           const std::vector<std::string>& class_names);
 
+// Several evaluations of the same data side by side: the headline figures,
+// then the class-wise D-ECE and MCA_xyz of each.
+void PrintComparisonTables(std::ostream& out, const std::vector<std::string>& labels,
+                           const std::vector<const Evaluation*>& evaluations,
+                           const std::vector<std::string>& class_names);
+
 }  // namespace calib::app

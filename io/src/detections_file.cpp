@@ -471,4 +471,37 @@ void WriteDetections(const std::filesystem::path& path, const Detections& d,
   });
 }
 
+void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesystem::path& out,
+                         const std::optional<Eigen::ArrayXd>& score,
+                         const std::optional<BoxArray>& var) {
+  H5::Exception::dontPrint();
+  WriteAtomically(out, [&](const std::filesystem::path& tmp) {
+    std::error_code ec;
+    std::filesystem::copy_file(source, tmp, std::filesystem::copy_options::overwrite_existing, ec);
+    if (ec) {
+      throw Error(ErrorCode::kOther, out.string() + ": cannot copy " + source.string() + " (" +
+                                         ec.message() + ")");
+    }
+    try {
+      H5::H5File file(tmp.string(), H5F_ACC_RDWR);
+      H5::Group group = file.openGroup(kGroup);
+      WriteOptions options;
+      options.floats = FloatStorage::kFloat64;
+      DatasetWriter w(group, options);
+      if (score) {
+        if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
+        w.Floats("score_calibrated", *score);
+      }
+      if (var) {
+        if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
+        w.Boxes("var_calibrated", *var);
+      }
+      file.close();
+    } catch (const H5::Exception& e) {
+      throw Error(ErrorCode::kOther, out.string() + ": HDF5 could not add the calibrated outputs (" +
+                                         e.getDetailMsg() + ")");
+    }
+  });
+}
+
 }  // namespace calib::io

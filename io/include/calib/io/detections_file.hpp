@@ -36,4 +36,11 @@ struct WriteOptions {
 void WriteDetections(const std::filesystem::path& path, const Detections& d,
                      const WriteOptions& options = {});
 
+// Writes `out` as a byte copy of `source` with /detections/score_calibrated
+// and/or /detections/var_calibrated (float64) added or replaced, atomically.
+// Every other dataset and attribute of the source is kept as it was.
+void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesystem::path& out,
+                         const std::optional<Eigen::ArrayXd>& score,
+                         const std::optional<BoxArray>& var);
+
 }  // namespace calib::io

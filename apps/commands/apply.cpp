@@ -1,0 +1,56 @@
+#include <iostream>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/io/artefact_json.hpp"
+#include "calib/io/detections_file.hpp"
+#include "commands/commands.hpp"
+
+namespace calib::app {
+namespace {
+
+struct ApplyFlags {
+  std::string data, out;
+  std::vector<std::string> artefacts;
+  double threshold = 0.0;
+};
+
+int RunApply(const ApplyFlags& f) {
+  const Detections d = io::ReadDetections(f.data);
+  std::optional<Eigen::ArrayXd> score;
+  std::vector<Eigen::Index> rows(static_cast<size_t>(d.size()));
+  for (Eigen::Index i = 0; i < d.size(); ++i) rows[static_cast<size_t>(i)] = i;
+  for (const auto& path : f.artefacts) {
+    const Artefact a = io::ReadArtefact(path);
+    const ThresholdFit* fit = a.FitAt(f.threshold);
+    if (!fit) {
+      std::ostringstream grid;
+      for (size_t k = 0; k < a.fits.size(); ++k) grid << (k ? "," : "") << a.fits[k].threshold;
+      std::ostringstream msg;
+      msg << "--threshold " << f.threshold << ": " << path
+          << " has no fit at that threshold; its grid is " << grid.str();
+      ThrowUsage(msg.str());
+    }
+    if (a.task == Task::kClassification) {
+      if (score) ThrowUsage("--artefact: give at most one classification artefact");
+      score = CalibratedConfidences(a, *fit, d, rows, f.data);
+    }
+  }
+  io::WriteCalibratedCopy(f.data, f.out, score, std::nullopt);
+  std::cout << "calib apply: wrote " << f.out << " (" << d.size() << " detections"
+            << (score ? ", score_calibrated" : "") << ")\n";
+  return 0;
+}
+
+}  // namespace
+
+Command RegisterApply(CLI::App& app) {
+  auto f = std::make_shared<ApplyFlags>();
+  app.add_option("--data", f->data, "detections file (HDF5)")->required();
+  app.add_option("--artefact", f->artefacts, "artefact(s): one per task")->required();
+  app.add_option("--threshold", f->threshold, "the fit of the artefact's grid to apply")->required();
+  app.add_option("--out", f->out, "output file: a copy of --data with calibrated outputs")->required();
+  return [f]() { return RunApply(*f); };
+}
+
+}  // namespace calib::app

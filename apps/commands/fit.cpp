@@ -1,0 +1,220 @@
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/fitters/fit_classification.hpp"
+#include "calib/grid.hpp"
+#include "calib/io/artefact_json.hpp"
+#include "calib/io/detections_file.hpp"
+#include "calib/io/sha256.hpp"
+#include "calib/split.hpp"
+#include "commands/commands.hpp"
+
+namespace calib::app {
+namespace {
+
+struct FitFlags {
+  std::string data, task, method, scope, out;
+  std::string thresholds = "0.05:0.60:0.05";
+  std::optional<double> gamma;
+  std::string fitter = "de";
+  std::string objective = "nll";
+  std::uint64_t seed = 0;
+  std::string part = "calib";
+  double calib_fraction = 0.4;
+  int min_class_samples = 50;
+  int hb_bins = 15;
+  std::string bounds;
+  std::string de_strategy = "best1bin";
+  int de_popsize = 15;
+  std::string de_mutation = "0.5,1";
+  double de_recombination = 0.7;
+  double de_tol = 0.01;
+  double de_atol = 0.0;
+  int de_maxiter = 1000;
+  std::string de_init = "latinhypercube";
+  std::string de_updating = "immediate";
+  std::string de_polish = "ceres";
+  std::string nlopt_algorithm = "GN_CRS2_LM";
+  int nlopt_maxeval = 20000;
+  int threads = 0;
+  bool quiet = false;
+};
+
+// "lo,hi" or "F".
+void ParseMutation(const std::string& text, DeOptions* de) {
+  std::istringstream in(text);
+  std::string a, b;
+  std::getline(in, a, ',');
+  std::getline(in, b);
+  try {
+    size_t used = 0;
+    de->mutation_lo = std::stod(a, &used);
+    if (used != a.size()) throw std::invalid_argument(a);
+    de->mutation_hi = de->mutation_lo;
+    if (!b.empty()) {
+      de->mutation_hi = std::stod(b, &used);
+      if (used != b.size()) throw std::invalid_argument(b);
+    }
+  } catch (const std::exception&) {
+    ThrowUsage("--de-mutation: '" + text + "' must be F (e.g. 0.8) or lo,hi (e.g. 0.5,1)");
+  }
+}
+
+// "T=0.1:10,s_T=-5:5".
+std::map<std::string, std::pair<double, double>> ParseBounds(const std::string& text) {
+  std::map<std::string, std::pair<double, double>> out;
+  if (text.empty()) return out;
+  std::istringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    const auto eq = item.find('='), colon = item.find(':');
+    if (eq == std::string::npos || colon == std::string::npos || colon < eq) {
+      ThrowUsage("--bounds: '" + item + "' must be name=lo:hi, e.g. T=0.1:10");
+    }
+    try {
+      out[item.substr(0, eq)] = {std::stod(item.substr(eq + 1, colon - eq - 1)),
+                                 std::stod(item.substr(colon + 1))};
+    } catch (const std::exception&) {
+      ThrowUsage("--bounds: '" + item + "' has a bound that is not a number");
+    }
+  }
+  return out;
+}
+
+template <typename T>
+T Require(std::optional<T> v, const std::string& flag, const std::string& text,
+          const std::string& choices) {
+  if (!v) ThrowUsage(flag + ": '" + text + "' is not one of " + choices);
+  return *v;
+}
+
+std::string ParamsText(const ClassificationCalibrator& c) {
+  std::ostringstream s;
+  s << std::setprecision(5);
+  const auto& names = ParameterNames(c.method);
+  for (size_t j = 0; j < names.size(); ++j) s << (j ? " " : "") << names[j] << "=" << c.params[j];
+  if (c.method == ClsMethod::kIR || c.method == ClsMethod::kDAIR)
+    s << (names.empty() ? "" : " ") << c.isotonic.x.size() << " isotonic points";
+  if (c.method == ClsMethod::kHB) s << c.histogram.values.size() << " bins";
+  return s.str();
+}
+
+int RunFit(const FitFlags& f) {
+  if (f.task == "reg") {
+    ThrowUsage("--task reg: regression calibration is not available in this build yet; use --task cls");
+  }
+  if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
+  ClassificationFitOptions o;
+  o.method = Require(ParseClsMethod(f.method), "--method", f.method,
+                     "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR");
+  if (f.scope == "global") o.scope = Scope::kGlobal;
+  else if (f.scope == "classwise") o.scope = Scope::kClasswise;
+  else ThrowUsage("--scope: '" + f.scope + "' must be global or classwise");
+  o.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
+  o.gamma = f.gamma.value_or(0.2);
+  o.fitter = Require(ParseFitter(f.fitter), "--fitter", f.fitter, "de, nlopt, ceres");
+  if (f.objective == "nll") o.loss = ConfidenceLoss::kNll;
+  else if (f.objective == "brier") o.loss = ConfidenceLoss::kBrier;
+  else ThrowUsage("--objective: '" + f.objective + "' must be nll or brier for --task cls");
+  o.seed = f.seed;
+  o.min_class_samples = f.min_class_samples;
+  o.hb_bins = f.hb_bins;
+  o.bounds = ParseBounds(f.bounds);
+  o.de.strategy = Require(ParseDeStrategy(f.de_strategy), "--de-strategy", f.de_strategy,
+                          "best1bin, rand1bin, currenttobest1bin, randtobest1bin, best2bin, "
+                          "rand2bin (or the *exp variants)");
+  o.de.popsize = f.de_popsize;
+  ParseMutation(f.de_mutation, &o.de);
+  o.de.recombination = f.de_recombination;
+  o.de.tol = f.de_tol;
+  o.de.atol = f.de_atol;
+  o.de.maxiter = f.de_maxiter;
+  o.de.init = Require(ParseDeInit(f.de_init), "--de-init", f.de_init, "latinhypercube, sobol, random");
+  o.de.updating = Require(ParseDeUpdating(f.de_updating), "--de-updating", f.de_updating,
+                          "immediate, deferred");
+  if (f.de_polish == "none") o.de.polish = false;
+  else if (f.de_polish != "ceres") ThrowUsage("--de-polish: '" + f.de_polish + "' must be ceres or none");
+  o.de.threads = f.threads;
+  o.nlopt.algorithm = Require(ParseNloptAlgorithm(f.nlopt_algorithm), "--nlopt-algorithm",
+                              f.nlopt_algorithm, "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L, G_MLSL_LDS");
+  o.nlopt.max_evaluations = f.nlopt_maxeval;
+  std::string why;
+  if (!o.IsValid(&why)) ThrowUsage(why);
+  if (!(f.calib_fraction >= 0.0 && f.calib_fraction <= 1.0))
+    ThrowUsage("--calib-fraction must lie in [0, 1]");
+  const Part part = ParsePart(f.part, "--part");
+
+  const Detections d = io::ReadDetections(f.data);
+  const auto rows = SelectPart(d.sample, part, f.calib_fraction);
+  ArtefactInput input;
+  input.path = f.data;
+  input.sha256 = io::Sha256OfFile(f.data);
+  input.part = std::string(PartName(part));
+  input.calib_fraction = f.calib_fraction;
+  input.n_detections = static_cast<std::int64_t>(rows.size());
+  const Artefact a = FitClassificationArtefact(d, rows, o, input);
+  io::WriteArtefact(f.out, a);
+  if (!f.quiet) {
+    std::cout << "calib fit: " << ClsMethodName(a.method) << " " << ScopeName(a.scope)
+              << " (gamma " << a.gamma << ", fitter " << f.fitter << ", objective " << f.objective
+              << ") on " << f.data << " part " << input.part << " (" << rows.size()
+              << " detections)\n";
+    for (const auto& fit : a.fits) {
+      int fallbacks = 0;
+      for (const auto& c : fit.classes) fallbacks += c.fallback;
+      std::cout << "  t=" << std::setw(4) << fit.threshold << "  n=" << std::setw(7) << fit.n
+                << "  global " << ParamsText(fit.global) << "  " << f.objective << "="
+                << std::setprecision(6) << fit.fit.objective_value << "  "
+                << fit.fit.evaluations << " evals " << std::setprecision(3) << fit.fit.seconds
+                << " s" << (fit.fit.converged ? "" : "  NOT CONVERGED");
+      if (a.scope == Scope::kClasswise) std::cout << "  (" << fallbacks << " classes fall back)";
+      std::cout << "\n";
+    }
+    std::cout << "wrote " << f.out << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command RegisterFit(CLI::App& app) {
+  auto f = std::make_shared<FitFlags>();
+  app.add_option("--data", f->data, "detections file (HDF5)")->required();
+  app.add_option("--task", f->task, "cls (confidences) or reg (box variances)")->required();
+  app.add_option("--method", f->method, "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR")->required();
+  app.add_option("--scope", f->scope, "global or classwise")->required();
+  app.add_option("--out", f->out, "artefact to write (JSON)")->required();
+  app.add_option("--thresholds", f->thresholds, "GRID of fit thresholds")->capture_default_str();
+  app.add_option("--gamma", f->gamma, "phi_gamma gain of the density-aware methods (default 0.2)");
+  app.add_option("--fitter", f->fitter, "de, nlopt or ceres")->capture_default_str();
+  app.add_option("--objective", f->objective, "nll or brier")->capture_default_str();
+  app.add_option("--seed", f->seed, "seed; the same seed gives the same artefact")->capture_default_str();
+  app.add_option("--part", f->part, "calib, test or all")->capture_default_str();
+  app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part")
+      ->capture_default_str();
+  app.add_option("--min-class-samples", f->min_class_samples,
+                 "smaller classes fall back to the global fit")->capture_default_str();
+  app.add_option("--hb-bins", f->hb_bins, "equal-mass bins of HB")->capture_default_str();
+  app.add_option("--bounds", f->bounds, "search bounds, e.g. T=0.1:10,s_T=-5:5");
+  app.add_option("--de-strategy", f->de_strategy, "DE strategy (scipy names)")->capture_default_str();
+  app.add_option("--de-popsize", f->de_popsize, "DE population multiplier")->capture_default_str();
+  app.add_option("--de-mutation", f->de_mutation, "F, or lo,hi for dithering")->capture_default_str();
+  app.add_option("--de-recombination", f->de_recombination, "crossover probability")->capture_default_str();
+  app.add_option("--de-tol", f->de_tol, "relative convergence tolerance")->capture_default_str();
+  app.add_option("--de-atol", f->de_atol, "absolute convergence tolerance")->capture_default_str();
+  app.add_option("--de-maxiter", f->de_maxiter, "maximum generations")->capture_default_str();
+  app.add_option("--de-init", f->de_init, "latinhypercube, sobol or random")->capture_default_str();
+  app.add_option("--de-updating", f->de_updating, "immediate or deferred (parallel)")->capture_default_str();
+  app.add_option("--de-polish", f->de_polish, "ceres or none")->capture_default_str();
+  app.add_option("--nlopt-algorithm", f->nlopt_algorithm,
+                 "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L or G_MLSL_LDS")->capture_default_str();
+  app.add_option("--nlopt-maxeval", f->nlopt_maxeval, "NLopt evaluation budget")->capture_default_str();
+  app.add_option("--threads", f->threads, "threads for DE population evaluation (0 = all)")
+      ->capture_default_str();
+  app.add_flag("--quiet", f->quiet, "print nothing on success");
+  return [f]() { return RunFit(*f); };
+}
+
+}  // namespace calib::app

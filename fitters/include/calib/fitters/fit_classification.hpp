@@ -1,0 +1,66 @@
+// Fitting a confidence calibrator over a threshold grid, global or class-wise
+// (DESIGN sections 4, 6 and 7), into an Artefact.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "calib/artefact.hpp"
+#include "calib/detections.hpp"
+#include "calib/fitters/ceres_refine.hpp"
+#include "calib/fitters/differential_evolution.hpp"
+#include "calib/fitters/nlopt_search.hpp"
+#include "calib/objectives/confidence_objectives.hpp"
+
+namespace calib {
+
+enum class Fitter { kDe, kNlopt, kCeres };
+std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres"
+std::optional<Fitter> ParseFitter(std::string_view text);
+
+// Search bounds of each parameter (documented in docs/fitting.md).
+Bounds DefaultClassificationBounds(ClsMethod method);
+// The identity map: T = 1, a = 1, b = 0, s_* = 0 (DA-IR: w_s = 1, w_d = 0, b = 0).
+std::vector<double> IdentityParameters(ClsMethod method);
+
+struct ClassificationFitOptions {
+  ClsMethod method = ClsMethod::kTS;
+  Scope scope = Scope::kGlobal;
+  // phi_gamma gain of the density-aware methods, fixed during the fit.
+  double gamma = 0.2;
+  std::vector<double> thresholds;  // empty: the paper's 0.05..0.60 grid
+  Fitter fitter = Fitter::kDe;
+  ConfidenceLoss loss = ConfidenceLoss::kNll;
+  // Classes with fewer calibration detections at a threshold use the global
+  // parameter set (class-wise scope).
+  int min_class_samples = 50;
+  // Equal-mass bins of histogram binning.
+  int hb_bins = 15;
+  // Replaces DefaultClassificationBounds per parameter name.
+  std::map<std::string, std::pair<double, double>> bounds;
+  // Polish DE's best member with Ceres (smooth methods only).
+  bool de_polish_with_ceres = true;
+  DeOptions de;
+  NloptOptions nlopt;
+  CeresOptions ceres;
+  // Every (threshold, class) fit derives its own seed from this one, so the
+  // artefact does not depend on the order the fits run in.
+  std::uint64_t seed = 0;
+  // Fit thresholds in parallel (each fit is seeded independently).
+  bool parallel_thresholds = true;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Fits on `rows` of `d` (the calibration part). Throws Error: kInvalidData
+// when a density-aware method meets a file without density or z_dens,
+// kFitFailed when a threshold leaves no calibration detection or a fitter
+// fails, kUsage for a fitter that does not apply to the method.
+Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen::Index>& rows,
+                                   const ClassificationFitOptions& options,
+                                   const ArtefactInput& input);
+
+}  // namespace calib

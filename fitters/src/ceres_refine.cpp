@@ -1,0 +1,106 @@
+#include "calib/fitters/ceres_refine.hpp"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ostream>
+
+#include "calib/error.hpp"
+
+namespace calib {
+namespace {
+
+// The loss as a function of the unbounded parameters u.
+template <class Map>
+struct BoundedLoss {
+  const ConfidenceSlice& slice;
+  ConfidenceLoss loss;
+  double gamma;
+  const Bounds& bounds;
+
+  template <typename T>
+  bool operator()(const T* u, T* cost) const {
+    T x[Map::kNumParams];
+    for (int j = 0; j < Map::kNumParams; ++j) {
+      using std::exp;
+      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) / (1.0 + exp(-u[j]));
+    }
+    *cost = MeanConfidenceLoss<Map, T>(slice, loss, gamma, x);
+    return true;
+  }
+};
+
+template <class Map>
+FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
+                 const Bounds& bounds, const std::vector<double>& start,
+                 const CeresOptions& options) {
+  constexpr int k = Map::kNumParams;
+  const auto t0 = std::chrono::steady_clock::now();
+  double u[k];
+  for (int j = 0; j < k; ++j) {
+    const double width = bounds.upper[j] - bounds.lower[j];
+    // Strictly inside: a start on a bound would need u = +-inf.
+    const double frac = std::clamp((start[j] - bounds.lower[j]) / width, 1e-9, 1.0 - 1e-9);
+    u[j] = std::log(frac / (1.0 - frac));
+  }
+  ceres::GradientProblem problem(
+      new ceres::AutoDiffFirstOrderFunction<BoundedLoss<Map>, k>(
+          new BoundedLoss<Map>{slice, loss, gamma, bounds}));
+  ceres::GradientProblemSolver::Options solver;
+  solver.line_search_direction_type = ceres::LBFGS;
+  solver.max_num_iterations = options.max_iterations;
+  solver.function_tolerance = options.function_tolerance;
+  solver.gradient_tolerance = options.gradient_tolerance;
+  solver.parameter_tolerance = options.parameter_tolerance;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  ceres::GradientProblemSolver::Summary summary;
+  ceres::Solve(solver, problem, u, &summary);
+  if (summary.termination_type == ceres::FAILURE) {
+    throw Error(ErrorCode::kFitFailed, "Ceres refinement failed: " + summary.message);
+  }
+  FitResult r;
+  r.fitter = "ceres";
+  r.x.resize(k);
+  for (int j = 0; j < k; ++j)
+    r.x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) / (1.0 + std::exp(-u[j]));
+  r.value = summary.final_cost;
+  r.evaluations = summary.num_cost_evaluations + summary.num_gradient_evaluations;
+  r.generations = static_cast<std::int64_t>(summary.iterations.size());
+  r.converged = summary.termination_type == ceres::CONVERGENCE;
+  r.message = summary.message;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (options.verbosity > 0 && options.log) *options.log << summary.BriefReport() << "\n";
+  return r;
+}
+
+}  // namespace
+
+bool CeresOptions::IsValid(std::string* error) const {
+  if (max_iterations < 1) {
+    *error = "max_iterations must be >= 1";
+    return false;
+  }
+  return true;
+}
+
+FitResult CeresRefineConfidence(ClsMethod method, ConfidenceLoss loss,
+                                const ConfidenceSlice& slice, double gamma, const Bounds& bounds,
+                                const std::vector<double>& start, const CeresOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
+  if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
+  switch (method) {
+    case ClsMethod::kTS: return Refine<TsMap>(loss, slice, gamma, bounds, start, options);
+    case ClsMethod::kPS: return Refine<PsMap>(loss, slice, gamma, bounds, start, options);
+    case ClsMethod::kDATS: return Refine<DaTsMap>(loss, slice, gamma, bounds, start, options);
+    case ClsMethod::kDAPS: return Refine<DaPsMap>(loss, slice, gamma, bounds, start, options);
+    default:
+      ThrowUsage("ceres refines only the smooth methods TS, PS, DA-TS and DA-PS; " +
+                 std::string(ClsMethodName(method)) + " is fitted by de or nlopt");
+  }
+}
+
+}  // namespace calib

@@ -1,0 +1,377 @@
+#include "calib/fitters/fit_classification.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/grid.hpp"
+#include "calib/math.hpp"
+#include "calib/version.hpp"
+
+namespace calib {
+namespace {
+
+std::uint64_t DeriveSeed(std::uint64_t seed, size_t threshold_index, int label) {
+  // splitmix64 of a combination: distinct streams for every fit.
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (threshold_index + 1) +
+                    0xbf58476d1ce4e5b9ULL * static_cast<std::uint64_t>(label + 2);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+Bounds BoundsFor(const ClassificationFitOptions& o) {
+  Bounds b = DefaultClassificationBounds(o.method);
+  const auto& names = ParameterNames(o.method);
+  for (size_t j = 0; j < names.size(); ++j) {
+    const auto it = o.bounds.find(names[j]);
+    if (it != o.bounds.end()) {
+      b.lower[j] = it->second.first;
+      b.upper[j] = it->second.second;
+    }
+  }
+  return b;
+}
+
+std::string DescribeBounds(ClsMethod m, const Bounds& b) {
+  std::ostringstream s;
+  const auto& names = ParameterNames(m);
+  for (size_t j = 0; j < names.size(); ++j)
+    s << (j ? "," : "") << names[j] << "=" << b.lower[j] << ":" << b.upper[j];
+  return s.str();
+}
+
+Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
+  Settings s;
+  s["gamma"] = o.gamma;
+  s["min_class_samples"] = static_cast<std::int64_t>(o.min_class_samples);
+  s["base_seed"] = static_cast<std::int64_t>(o.seed);
+  if (o.method == ClsMethod::kHB) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
+  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) return s;
+  s["bounds"] = DescribeBounds(o.method, bounds);
+  switch (o.fitter) {
+    case Fitter::kDe:
+      s["strategy"] = std::string(DeStrategyName(o.de.strategy));
+      s["popsize"] = static_cast<std::int64_t>(o.de.popsize);
+      s["mutation_lo"] = o.de.mutation_lo;
+      s["mutation_hi"] = o.de.mutation_hi;
+      s["recombination"] = o.de.recombination;
+      s["tol"] = o.de.tol;
+      s["atol"] = o.de.atol;
+      s["maxiter"] = static_cast<std::int64_t>(o.de.maxiter);
+      s["init"] = std::string(DeInitName(o.de.init));
+      s["updating"] = std::string(DeUpdatingName(o.de.updating));
+      s["polish"] = std::string(o.de.polish && o.de_polish_with_ceres && IsParametric(o.method)
+                                    ? "ceres"
+                                    : "none");
+      break;
+    case Fitter::kNlopt:
+      s["algorithm"] = std::string(NloptAlgorithmName(o.nlopt.algorithm));
+      s["max_evaluations"] = static_cast<std::int64_t>(o.nlopt.max_evaluations);
+      s["ftol_rel"] = o.nlopt.ftol_rel;
+      s["xtol_rel"] = o.nlopt.xtol_rel;
+      s["polish"] = std::string(o.nlopt.polish && IsParametric(o.method) ? "LD_LBFGS" : "none");
+      break;
+    case Fitter::kCeres:
+      s["max_iterations"] = static_cast<std::int64_t>(o.ceres.max_iterations);
+      s["function_tolerance"] = o.ceres.function_tolerance;
+      s["gradient_tolerance"] = o.ceres.gradient_tolerance;
+      s["start"] = std::string("identity");
+      break;
+  }
+  return s;
+}
+
+double ClippedMeanLoss(ConfidenceLoss loss, const ConfidenceSlice& slice,
+                       const ClassificationCalibrator& c) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < slice.size(); ++i) {
+    const double s = std::clamp(c.Apply(slice.logit(i), slice.z(i)), 1e-6, 1.0 - 1e-6);
+    const double y = slice.y(i);
+    sum += loss == ConfidenceLoss::kNll ? -(y * std::log(s) + (1 - y) * std::log1p(-s))
+                                        : (s - y) * (s - y);
+  }
+  return sum / static_cast<double>(slice.size());
+}
+
+struct OneFit {
+  ClassificationCalibrator calibrator;
+  FitRecord record;
+};
+
+OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, std::uint64_t seed,
+              const Settings& settings) {
+  OneFit out;
+  out.calibrator.method = o.method;
+  out.calibrator.gamma = o.gamma;
+  FitRecord& rec = out.record;
+  rec.objective = std::string(ConfidenceLossName(o.loss));
+  rec.settings = settings;
+  rec.seed = seed;
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> p(static_cast<size_t>(slice.size())), y(p.size());
+  for (Eigen::Index i = 0; i < slice.size(); ++i) {
+    p[static_cast<size_t>(i)] = math::Sigmoid(slice.logit(i));
+    y[static_cast<size_t>(i)] = slice.y(i);
+  }
+  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) {
+    if (o.method == ClsMethod::kIR) {
+      out.calibrator.isotonic = FitIsotonic(p, y);
+      rec.fitter = "pava";
+    } else {
+      out.calibrator.histogram = FitHistogram(p, y, o.hb_bins);
+      rec.fitter = "binning";
+    }
+    rec.evaluations = 1;
+    rec.converged = true;
+    rec.objective_value = ClippedMeanLoss(o.loss, slice, out.calibrator);
+    rec.message = "closed form";
+    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+  }
+
+  const Bounds bounds = BoundsFor(o);
+  const std::vector<double> start = IdentityParameters(o.method);
+  std::unique_ptr<Objective> objective =
+      o.method == ClsMethod::kDAIR ? MakeDaIrObjective(o.loss, slice)
+                                   : MakeParametricConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  FitResult r;
+  switch (o.fitter) {
+    case Fitter::kDe: {
+      DeOptions de = o.de;
+      de.seed = seed;
+      PolishFunction polish;
+      if (o.de_polish_with_ceres && IsParametric(o.method)) {
+        polish = [&](const std::vector<double>& x0) {
+          return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
+        };
+      }
+      r = DifferentialEvolution(*objective, bounds, de, polish);
+      break;
+    }
+    case Fitter::kNlopt: {
+      NloptOptions nl = o.nlopt;
+      nl.seed = seed;
+      r = NloptSearch(*objective, bounds, start, nl);
+      break;
+    }
+    case Fitter::kCeres:
+      r = CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
+      break;
+  }
+  if (!std::isfinite(r.value)) {
+    throw Error(ErrorCode::kFitFailed, std::string(ClsMethodName(o.method)) +
+                                           ": the fit reached no finite objective value (" +
+                                           r.message + ")");
+  }
+  out.calibrator.params = r.x;
+  if (o.method == ClsMethod::kDAIR) out.calibrator.isotonic = FitDaIrMap(slice, r.x.data());
+  rec.fitter = r.fitter;
+  rec.evaluations = r.evaluations;
+  rec.generations = r.generations;
+  rec.objective_value = r.value;
+  rec.converged = r.converged;
+  rec.message = r.message;
+  rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+ConfidenceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& rows,
+                       const std::vector<double>& z) {
+  ConfidenceSlice s;
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  s.logit.resize(n);
+  s.z.resize(n);
+  s.y.resize(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const Eigen::Index i = rows[static_cast<size_t>(j)];
+    s.logit(j) = d.logit(i);
+    s.z(j) = z[static_cast<size_t>(j)];
+    s.y(j) = d.matched(i) ? 1.0 : 0.0;
+  }
+  return s;
+}
+
+ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
+                          const ClassificationFitOptions& o, size_t k, double t,
+                          const Settings& settings) {
+  ThresholdFit fit;
+  fit.threshold = t;
+  std::vector<Eigen::Index> selected;
+  for (Eigen::Index i : rows)
+    if (math::Sigmoid(d.logit(i)) >= t) selected.push_back(i);
+  if (selected.empty()) {
+    std::ostringstream msg;
+    msg << "no calibration detection has sigmoid(logit) >= " << t
+        << "; lower the threshold grid (--thresholds) or use a larger calibration part";
+    throw Error(ErrorCode::kFitFailed, msg.str());
+  }
+  fit.n = static_cast<std::int64_t>(selected.size());
+  std::vector<double> z(selected.size(), 0.0);
+  if (IsDensityAware(o.method)) {
+    if (d.z_dens) {
+      fit.density_from_file = true;
+      for (size_t j = 0; j < selected.size(); ++j) z[j] = (*d.z_dens)(selected[j]);
+    } else {
+      std::vector<int> labels;
+      std::vector<double> q;
+      for (Eigen::Index i : selected) {
+        labels.push_back(d.label(i));
+        q.push_back((*d.density)(i));
+      }
+      fit.density = FitDensityStandardiser(labels, q, d.num_classes());
+      for (size_t j = 0; j < selected.size(); ++j) z[j] = fit.density->Z(labels[j], q[j]);
+    }
+  }
+  const ConfidenceSlice all = Gather(d, selected, z);
+  OneFit global = FitOne(o, all, DeriveSeed(o.seed, k, -1), settings);
+  fit.global = global.calibrator;
+  fit.fit = global.record;
+  if (o.scope == Scope::kClasswise) {
+    fit.classes.resize(static_cast<size_t>(d.num_classes()));
+    double weighted = 0.0, fitted_n = 0.0;
+    for (int c = 0; c < d.num_classes(); ++c) {
+      std::vector<Eigen::Index> class_rows;
+      std::vector<double> class_z;
+      for (size_t j = 0; j < selected.size(); ++j) {
+        if (d.label(selected[j]) == c) {
+          class_rows.push_back(selected[j]);
+          class_z.push_back(z[j]);
+        }
+      }
+      ClassFit& cf = fit.classes[static_cast<size_t>(c)];
+      cf.n = static_cast<std::int64_t>(class_rows.size());
+      if (cf.n < o.min_class_samples) {
+        cf.fallback = true;
+        cf.calibrator = fit.global;
+        continue;
+      }
+      const ConfidenceSlice slice = Gather(d, class_rows, class_z);
+      OneFit one = FitOne(o, slice, DeriveSeed(o.seed, k, c), settings);
+      cf.calibrator = one.calibrator;
+      fit.fit.evaluations += one.record.evaluations;
+      fit.fit.generations += one.record.generations;
+      fit.fit.seconds += one.record.seconds;
+      fit.fit.converged = fit.fit.converged && one.record.converged;
+      weighted += one.record.objective_value * static_cast<double>(cf.n);
+      fitted_n += static_cast<double>(cf.n);
+      cf.fit = std::move(one.record);
+    }
+    if (fitted_n > 0) fit.fit.objective_value = weighted / fitted_n;
+    fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
+                      "detection-weighted mean over the classes fitted";
+  }
+  return fit;
+}
+
+}  // namespace
+
+std::string_view FitterName(Fitter f) {
+  switch (f) {
+    case Fitter::kDe: return "de";
+    case Fitter::kNlopt: return "nlopt";
+    case Fitter::kCeres: return "ceres";
+  }
+  return "?";
+}
+
+std::optional<Fitter> ParseFitter(std::string_view text) {
+  for (Fitter f : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres})
+    if (FitterName(f) == text) return f;
+  return std::nullopt;
+}
+
+Bounds DefaultClassificationBounds(ClsMethod method) {
+  switch (method) {
+    case ClsMethod::kTS: return {{0.05}, {20.0}};
+    case ClsMethod::kPS: return {{0.01, -10.0}, {10.0, 10.0}};
+    case ClsMethod::kDATS: return {{0.05, -10.0}, {20.0, 10.0}};
+    case ClsMethod::kDAPS: return {{0.01, -10.0, -10.0, -10.0}, {10.0, 10.0, 10.0, 10.0}};
+    case ClsMethod::kDAIR: return {{0.0, -1.0, -1.0}, {1.0, 1.0, 1.0}};
+    case ClsMethod::kIR:
+    case ClsMethod::kHB: return {};
+  }
+  return {};
+}
+
+std::vector<double> IdentityParameters(ClsMethod method) {
+  switch (method) {
+    case ClsMethod::kTS: return {1.0};
+    case ClsMethod::kPS: return {1.0, 0.0};
+    case ClsMethod::kDATS: return {1.0, 0.0};
+    case ClsMethod::kDAPS: return {1.0, 0.0, 0.0, 0.0};
+    case ClsMethod::kDAIR: return {1.0, 0.0, 0.0};
+    case ClsMethod::kIR:
+    case ClsMethod::kHB: return {};
+  }
+  return {};
+}
+
+bool ClassificationFitOptions::IsValid(std::string* error) const {
+  if (!(gamma >= 0.0 && gamma < 1.0)) {
+    *error = "gamma must lie in [0, 1) so that phi stays positive";
+    return false;
+  }
+  if (min_class_samples < 1) {
+    *error = "min_class_samples must be >= 1";
+    return false;
+  }
+  if (hb_bins < 1) {
+    *error = "hb_bins must be >= 1";
+    return false;
+  }
+  if (fitter == Fitter::kCeres && !IsParametric(method) && method != ClsMethod::kIR &&
+      method != ClsMethod::kHB) {
+    *error = std::string(ClsMethodName(method)) +
+             " is not smooth in its parameters: fit it with de or nlopt, not ceres";
+    return false;
+  }
+  const auto& names = ParameterNames(method);
+  for (const auto& [name, range] : bounds) {
+    if (std::find(names.begin(), names.end(), name) == names.end()) {
+      *error = "bounds name '" + name + "', which is not a parameter of " +
+               std::string(ClsMethodName(method));
+      return false;
+    }
+    if (!(range.first < range.second)) {
+      *error = "bounds of '" + name + "' need lower < upper";
+      return false;
+    }
+  }
+  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error);
+}
+
+Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen::Index>& rows,
+                                   const ClassificationFitOptions& options,
+                                   const ArtefactInput& input) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage(why);
+  if (IsDensityAware(options.method) && !d.density && !d.z_dens) {
+    ThrowInvalidData(input.path + ": " + std::string(ClsMethodName(options.method)) +
+                     " needs the dataset /detections/density (or z_dens); the file has neither");
+  }
+  Artefact a;
+  a.calib_version = std::string(Version());
+  a.task = Task::kClassification;
+  a.method = options.method;
+  a.scope = options.scope;
+  a.gamma = options.gamma;
+  a.class_names = d.class_names;
+  a.input = input;
+  const std::vector<double> grid =
+      options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
+  const Settings settings = SettingsOf(options, BoundsFor(options));
+  a.fits.resize(grid.size());
+  auto fit_one = [&](size_t k) { a.fits[k] = FitThreshold(d, rows, options, k, grid[k], settings); };
+  if (options.parallel_thresholds) {
+    tbb::parallel_for(size_t{0}, grid.size(), fit_one);
+  } else {
+    for (size_t k = 0; k < grid.size(); ++k) fit_one(k);
+  }
+  return a;
+}
+
+}  // namespace calib

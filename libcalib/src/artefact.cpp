@@ -1,0 +1,75 @@
+#include "calib/artefact.hpp"
+
+#include <cassert>
+#include <cmath>
+
+#include "calib/error.hpp"
+
+namespace calib {
+
+const ThresholdFit* Artefact::FitAt(double threshold) const {
+  for (const auto& f : fits)
+    if (f.threshold == threshold) return &f;
+  return nullptr;
+}
+
+double ApplyClassification(const Artefact& a, const ThresholdFit& f, int label, double logit,
+                           std::optional<double> density, std::optional<double> z_from_file) {
+  const ClassificationCalibrator& c =
+      a.scope == Scope::kClasswise ? f.classes[static_cast<size_t>(label)].calibrator : f.global;
+  double z = 0.0;
+  if (IsDensityAware(a.method)) {
+    if (z_from_file) {
+      z = *z_from_file;
+    } else {
+      assert(density && f.density);
+      z = f.density->Z(label, *density);
+    }
+  }
+  return c.Apply(logit, z);
+}
+
+void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source) {
+  if (a.class_names != d.class_names) {
+    std::string have, want;
+    for (const auto& n : d.class_names) have += (have.empty() ? "" : ",") + n;
+    for (const auto& n : a.class_names) want += (want.empty() ? "" : ",") + n;
+    ThrowInvalidData(source + ": class_names (" + have + ") differ from the artefact's (" + want +
+                     "); apply an artefact fitted on data with the same classes");
+  }
+}
+
+Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                                     const std::vector<Eigen::Index>& rows,
+                                     const std::string& source) {
+  CheckSameClasses(a, d, source);
+  const bool density_aware = IsDensityAware(a.method);
+  if (density_aware) {
+    if (f.density_from_file && !d.z_dens) {
+      ThrowInvalidData(source + ": the artefact standardised density with z_dens; the file has no "
+                                "/detections/z_dens");
+    }
+    if (!f.density_from_file && !d.density) {
+      ThrowInvalidData(source + ": " + std::string(ClsMethodName(a.method)) +
+                       " needs /detections/density; the file has none");
+    }
+  }
+  Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
+  for (size_t j = 0; j < rows.size(); ++j) {
+    const Eigen::Index i = rows[j];
+    std::optional<double> q, z;
+    if (density_aware) {
+      if (f.density_from_file) z = (*d.z_dens)(i);
+      else q = (*d.density)(i);
+    }
+    out(static_cast<Eigen::Index>(j)) = ApplyClassification(a, f, d.label(i), d.logit(i), q, z);
+  }
+  return out;
+}
+
+std::string_view ScopeName(Scope s) { return s == Scope::kGlobal ? "global" : "classwise"; }
+std::string_view TaskName(Task t) {
+  return t == Task::kClassification ? "classification" : "regression";
+}
+
+}  // namespace calib

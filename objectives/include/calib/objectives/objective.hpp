@@ -1,0 +1,23 @@
+// The interface every fitter minimises: a function of a parameter vector,
+// optionally with its gradient. One call evaluates the whole data slice; the
+// per-detection loop inside is a plain, allocation-free pass.
+#pragma once
+
+#include <string>
+
+namespace calib {
+
+class Objective {
+ public:
+  virtual ~Objective() = default;
+  virtual int dimension() const = 0;
+  // Name recorded in artefacts: "nll", "brier", "mca", "gaussian-nll".
+  virtual std::string name() const = 0;
+  // Must be safe to call concurrently from several threads.
+  virtual double Value(const double* x) const = 0;
+  virtual bool HasGradient() const { return false; }
+  // Value and gradient (dimension() entries); only when HasGradient().
+  virtual double ValueAndGradient(const double* x, double* gradient) const;
+};
+
+}  // namespace calib
