@@ -1,9 +1,12 @@
 add_executable(calib_tests
   support.cpp
+  test_calibrators.cpp
   test_cli.cpp
   test_coverage.cpp
+  test_de.cpp
   test_detections_file.cpp
   test_evaluate.cpp
+  test_fit_classification.cpp
   test_golden_evaluate.cpp
   test_golden_metrics.cpp
   test_grid_split.cpp
@@ -12,7 +15,7 @@ add_executable(calib_tests
   test_sha256.cpp
   test_simulate.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calib_tests PRIVATE calib::io calib::core Catch2::Catch2WithMain
+target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"

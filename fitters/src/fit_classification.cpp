@@ -133,35 +133,7 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
     return out;
   }
 
-  const Bounds bounds = BoundsFor(o);
-  const std::vector<double> start = IdentityParameters(o.method);
-  std::unique_ptr<Objective> objective =
-      o.method == ClsMethod::kDAIR ? MakeDaIrObjective(o.loss, slice)
-                                   : MakeParametricConfidenceObjective(o.method, o.loss, slice, o.gamma);
-  FitResult r;
-  switch (o.fitter) {
-    case Fitter::kDe: {
-      DeOptions de = o.de;
-      de.seed = seed;
-      PolishFunction polish;
-      if (o.de_polish_with_ceres && IsParametric(o.method)) {
-        polish = [&](const std::vector<double>& x0) {
-          return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
-        };
-      }
-      r = DifferentialEvolution(*objective, bounds, de, polish);
-      break;
-    }
-    case Fitter::kNlopt: {
-      NloptOptions nl = o.nlopt;
-      nl.seed = seed;
-      r = NloptSearch(*objective, bounds, start, nl);
-      break;
-    }
-    case Fitter::kCeres:
-      r = CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
-      break;
-  }
+  const FitResult r = FitConfidenceMap(o, slice, seed);
   if (!std::isfinite(r.value)) {
     throw Error(ErrorCode::kFitFailed, std::string(ClsMethodName(o.method)) +
                                            ": the fit reached no finite objective value (" +
@@ -268,6 +240,46 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
 }
 
 }  // namespace
+
+FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSlice& slice,
+                           std::uint64_t seed) {
+  const Bounds bounds = BoundsFor(o);
+  const std::vector<double> start = IdentityParameters(o.method);
+  std::unique_ptr<Objective> objective =
+      o.method == ClsMethod::kDAIR ? MakeDaIrObjective(o.loss, slice)
+                                   : MakeParametricConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  switch (o.fitter) {
+    case Fitter::kDe: {
+      DeOptions de = o.de;
+      de.seed = seed;
+      PolishFunction polish;
+      if (o.de_polish_with_ceres && IsParametric(o.method)) {
+        // Refine from DE's best member and from the identity map, keeping
+        // the better: with scipy's loose default tol DE can stop while its
+        // best member sits in a corner basin where the saturating density
+        // gain creates a local minimum.
+        polish = [&](const std::vector<double>& x0) {
+          FitResult best = CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
+          const FitResult other =
+              CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
+          const std::int64_t evaluations = best.evaluations + other.evaluations;
+          if (other.value < best.value) best = other;
+          best.evaluations = evaluations;
+          return best;
+        };
+      }
+      return DifferentialEvolution(*objective, bounds, de, polish);
+    }
+    case Fitter::kNlopt: {
+      NloptOptions nl = o.nlopt;
+      nl.seed = seed;
+      return NloptSearch(*objective, bounds, start, nl);
+    }
+    case Fitter::kCeres:
+      return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
+  }
+  return {};
+}
 
 std::string_view FitterName(Fitter f) {
   switch (f) {

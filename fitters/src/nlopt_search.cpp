@@ -174,19 +174,25 @@ FitResult NloptSearch(const Objective& objective, const Bounds& bounds,
                  << " after " << data.evaluations << " evaluations (" << global.message << ")\n";
   }
   if (options.polish && objective.HasGradient()) {
-    nlopt::opt local(nlopt::LD_LBFGS, n);
-    local.set_lower_bounds(bounds.lower);
-    local.set_upper_bounds(bounds.upper);
-    local.set_min_objective(Callback, &data);
-    local.set_maxeval(10000);
-    local.set_ftol_rel(1e-15);
-    local.set_xtol_rel(1e-12);
-    const PhaseResult polished = RunPhase(local, global.x, data, "LD_LBFGS polish");
-    if (polished.value < result.value) {
-      result.x = polished.x;
-      result.value = polished.value;
+    // Refine from the global best and from the start point: a saturating
+    // density gain makes the far corners of the box local minima that a
+    // stochastic global phase can settle in, while the start (the identity
+    // map for calibrators) lies in the basin of the interior optimum.
+    for (const std::vector<double>* from : {&global.x, &x}) {
+      nlopt::opt local(nlopt::LD_LBFGS, n);
+      local.set_lower_bounds(bounds.lower);
+      local.set_upper_bounds(bounds.upper);
+      local.set_min_objective(Callback, &data);
+      local.set_maxeval(10000);
+      local.set_ftol_rel(1e-15);
+      local.set_xtol_rel(1e-12);
+      const PhaseResult polished = RunPhase(local, *from, data, "LD_LBFGS polish");
+      if (polished.value < result.value) {
+        result.x = polished.x;
+        result.value = polished.value;
+      }
+      if (from == &global.x) result.message += "; " + polished.message;
     }
-    result.message += "; " + polished.message;
   }
   result.evaluations = data.evaluations;
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

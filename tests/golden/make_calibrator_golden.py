@@ -117,6 +117,30 @@ def ir_model(x, y):
     return m
 
 
+def pava_predict(x, y, q):
+    """Plain weighted PAVA (exact ties merged), used only as a cross-check
+    of scikit-learn: linear interpolation, clipped outside [min x, max x]."""
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    ux, inv = np.unique(x, return_inverse=True)
+    w = np.bincount(inv).astype(np.float64)
+    s = np.bincount(inv, weights=y)
+    blocks = []                                   # [sum, weight, count]
+    for si, wi in zip(s, w):
+        blocks.append([si, wi, 1])
+        while len(blocks) > 1 and \
+                blocks[-2][0] / blocks[-2][1] > blocks[-1][0] / blocks[-1][1]:
+            b2 = blocks.pop()
+            blocks[-1] = [blocks[-1][0] + b2[0], blocks[-1][1] + b2[1],
+                          blocks[-1][2] + b2[2]]
+    fy = np.concatenate([[b[0] / b[1]] * b[2] for b in blocks])
+    fy = np.clip(fy, 0.0, 1.0)
+    q = np.clip(np.asarray(q, dtype=np.float64), ux[0], ux[-1])
+    if len(ux) == 1:
+        return np.full(q.shape, fy[0])
+    return np.interp(q, ux, fy)
+
+
 def ir_predict(m, q):
     q = np.asarray(q, dtype=np.float64)
     out = m.predict(q)
@@ -167,6 +191,7 @@ def ir_case(name, x, y, q=None, rng=None, note=None):
         q = make_queries(x, m, rng)
     q = np.asarray(q, dtype=np.float64)
     exp = ir_predict(m, q)
+    assert np.allclose(exp, pava_predict(x, y, q), rtol=0, atol=1e-12), name
     c = {"name": name}
     if note:
         c["note"] = note
@@ -306,6 +331,7 @@ def dair_case(name, seed, n, params, true_map):
     qu = w_s * qp + w_d * qz + b0
     assert np.any(qu < ulo) and np.any(qu > uhi), name
     exp = ir_predict(m, qu)
+    assert np.allclose(exp, pava_predict(u, y, qu), rtol=0, atol=1e-12), name
     if w_d == 0.0:
         # an increasing affine map of p leaves the isotonic fit unchanged
         e2 = ir_predict(ir_model(p, y), qp)
@@ -508,9 +534,12 @@ def parametric_case(name, seed, n, true_map, mu=0.5, sd=2.0):
 
 def parametric_cases():
     return [
-        parametric_case("daps_1000", 401, 1000, (0.6, -0.3, 1.5, -1.0)),
-        parametric_case("daps_2500", 402, 2500, (1.3, 0.4, -0.8, 2.0)),
-        parametric_case("daps_4000", 403, 4000, (0.6, -0.3, 1.5, -1.0)),
+        # Seeds chosen so that every optimum is interior and the Hessians are
+        # not too flat (with gamma = 0.2 the s parameters are weakly
+        # determined; some seeds put s_b at a bound).
+        parametric_case("daps_1000", 500, 1000, (0.6, -1.0, 1.5, -1.0)),
+        parametric_case("daps_2500", 501, 2500, (1.3, 0.4, -0.8, 2.0)),
+        parametric_case("daps_4000", 503, 4000, (0.6, -0.3, 1.5, -1.0)),
     ]
 
 

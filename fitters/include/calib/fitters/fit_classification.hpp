@@ -55,6 +55,12 @@ struct ClassificationFitOptions {
   bool IsValid(std::string* error) const;
 };
 
+// One fit of a parametric method or DA-IR on a slice by the chosen route:
+// what FitClassificationArtefact runs for each threshold and class. DE's
+// polish (Ceres) starts from DE's best member and from the identity map.
+FitResult FitConfidenceMap(const ClassificationFitOptions& options, const ConfidenceSlice& slice,
+                           std::uint64_t seed);
+
 // Fits on `rows` of `d` (the calibration part). Throws Error: kInvalidData
 // when a density-aware method meets a file without density or z_dens,
 // kFitFailed when a threshold leaves no calibration detection or a fitter

@@ -32,9 +32,9 @@ struct NloptOptions {
   double xtol_rel = 1e-10;
   // 0: NLopt's default population (CRS2 and ISRES).
   int population = 0;
-  // After the global phase, refine with LD_LBFGS from its best point when the
-  // objective has a gradient (MLSL's local optimiser is LD_LBFGS, or
-  // LN_BOBYQA without gradient).
+  // After the global phase, refine with LD_LBFGS from its best point and from
+  // the start point when the objective has a gradient, keeping the best
+  // (MLSL's own local optimiser is LD_LBFGS, or LN_BOBYQA without gradient).
   bool polish = true;
   std::uint64_t seed = 0;
   int verbosity = 0;
