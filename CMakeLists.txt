@@ -14,6 +14,11 @@ option(CALIB_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CALIB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 reports -Wrestrict inside libstdc++ for ordinary std::string
+# concatenation at -O2 (GCC bug 105651, a false positive fixed in GCC 13).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-restrict)
+endif()
 if(CALIB_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -1,7 +1,9 @@
 add_executable(calib_tests
   support.cpp
+  test_artefact.cpp
   test_calibrators.cpp
   test_cli.cpp
+  test_cli_fit.cpp
   test_coverage.cpp
   test_de.cpp
   test_detections_file.cpp

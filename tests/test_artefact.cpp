@@ -1,0 +1,152 @@
+// Artefacts: fit -> write -> read -> apply gives identical probabilities;
+// corrupted, truncated, newer-version and malformed artefacts are rejected.
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "calib/error.hpp"
+#include "calib/fitters/fit_classification.hpp"
+#include "calib/io/artefact_json.hpp"
+#include "calib/math.hpp"
+#include "calib/rng.hpp"
+#include "support.hpp"
+
+using namespace calib;
+using nlohmann::json;
+
+namespace {
+
+Detections Data(int n) {
+  Rng rng(12);
+  Detections d;
+  d.class_names = {"car", "truck", "pedestrian"};
+  d.sample.resize(n);
+  d.label.resize(n);
+  d.logit.resize(n);
+  d.matched.resize(n);
+  d.center_dist = Eigen::ArrayXd::Constant(n, 0.4);
+  d.density = Eigen::ArrayXd(n);
+  for (int i = 0; i < n; ++i) {
+    d.sample(i) = i / 20;
+    d.label(i) = i % 3;
+    d.logit(i) = rng.Normal(0.3, 2.0);
+    (*d.density)(i) = rng.Uniform();
+    d.matched(i) = rng.Uniform() < math::Sigmoid(0.6 * d.logit(i) + (*d.density)(i) - 0.5) ? 1 : 0;
+  }
+  return d;
+}
+
+std::vector<Eigen::Index> Rows(const Detections& d) {
+  std::vector<Eigen::Index> r;
+  for (Eigen::Index i = 0; i < d.size(); ++i) r.push_back(i);
+  return r;
+}
+
+std::string Rejection(const std::filesystem::path& path) {
+  try {
+    io::ReadArtefact(path);
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kInvalidData);
+    CHECK(std::string(e.what()).find(path.string()) != std::string::npos);
+    return e.what();
+  }
+  FAIL("accepted " << path);
+  return {};
+}
+
+}  // namespace
+
+TEST_CASE("every method and scope round-trips to identical probabilities", "[artefact]") {
+  const Detections d = Data(3000);
+  const auto rows = Rows(d);
+  const auto dir = test::TempDir("artefact_roundtrip");
+  for (ClsMethod m : kAllClsMethods) {
+    for (Scope scope : {Scope::kGlobal, Scope::kClasswise}) {
+      DYNAMIC_SECTION(ClsMethodName(m) << " " << ScopeName(scope)) {
+        ClassificationFitOptions o;
+        o.method = m;
+        o.scope = scope;
+        o.thresholds = {0.05, 0.4};
+        o.fitter = IsParametric(m) ? Fitter::kCeres : Fitter::kDe;
+        o.min_class_samples = 600;
+        const Artefact a = FitClassificationArtefact(d, rows, o, ArtefactInput{"data.h5", "ab", "calib", 0.4, 3000});
+        const auto path = dir / (std::string(ClsMethodName(m)) + "-" + std::string(ScopeName(scope)) + ".json");
+        io::WriteArtefact(path, a);
+        const Artefact b = io::ReadArtefact(path);
+        CHECK(b.method == m);
+        CHECK(b.scope == scope);
+        CHECK(b.input.sha256 == "ab");
+        REQUIRE(b.fits.size() == 2);
+        for (size_t k = 0; k < 2; ++k) {
+          const Eigen::ArrayXd pa = CalibratedConfidences(a, a.fits[k], d, rows, "data");
+          const Eigen::ArrayXd pb = CalibratedConfidences(b, b.fits[k], d, rows, "data");
+          CHECK((pa == pb).all());
+          CHECK(b.fits[k].fit.fitter == a.fits[k].fit.fitter);
+          CHECK(b.fits[k].fit.evaluations == a.fits[k].fit.evaluations);
+          CHECK(b.fits[k].fit.seed == a.fits[k].fit.seed);
+          CHECK(b.fits[k].fit.objective_value == a.fits[k].fit.objective_value);
+        }
+        // The record says what ran.
+        const json j = test::LoadJson(path);
+        const json& fit = j["fits"][0]["fit"];
+        for (const char* key : {"fitter", "objective", "settings", "seed", "evaluations", "generations",
+                                "objective_value", "converged", "seconds"})
+          CHECK(fit.contains(key));
+        if (scope == Scope::kClasswise) {
+          CHECK(j["fits"][0]["classes"].size() == 3);
+          CHECK(j["fits"][0]["classes"]["car"].contains("fallback"));
+        }
+        if (IsDensityAware(m)) CHECK(j["fits"][0]["density"]["per_class"].contains("truck"));
+      }
+    }
+  }
+}
+
+TEST_CASE("broken artefacts are rejected with a clear message", "[artefact][reject]") {
+  const Detections d = Data(1000);
+  ClassificationFitOptions o;
+  o.method = ClsMethod::kDATS;
+  o.thresholds = {0.1};
+  o.fitter = Fitter::kCeres;
+  const Artefact a = FitClassificationArtefact(d, Rows(d), o, ArtefactInput{});
+  const auto dir = test::TempDir("artefact_reject");
+  const std::string text = io::ArtefactToJson(a).dump(1);
+  auto write = [&](const std::string& name, const std::string& content) {
+    const auto p = dir / name;
+    std::ofstream(p) << content;
+    return p;
+  };
+  CHECK(Rejection(write("truncated.json", text.substr(0, text.size() / 2))).find("truncated") !=
+        std::string::npos);
+  CHECK(Rejection(write("garbage.json", "\x01\x02 not json")).find("not valid JSON") != std::string::npos);
+  auto edited = [&](const std::function<void(json&)>& edit) {
+    json j = io::ArtefactToJson(a);
+    edit(j);
+    return j.dump();
+  };
+  CHECK(Rejection(write("newer.json", edited([](json& j) { j["schema_version"] = 2; })))
+            .find("newer") != std::string::npos);
+  CHECK(Rejection(write("schema.json", edited([](json& j) { j["schema"] = "calib.evaluation"; })))
+            .find("not a calib artefact") != std::string::npos);
+  CHECK(Rejection(write("method.json", edited([](json& j) { j["method"] = "XS"; }))).find("method") !=
+        std::string::npos);
+  CHECK(Rejection(write("param.json", edited([](json& j) { j["fits"][0]["global"]["params"].erase("s_T"); })))
+            .find("fits[0].global.params: missing 's_T'") != std::string::npos);
+  CHECK(Rejection(write("temp.json", edited([](json& j) { j["fits"][0]["global"]["params"]["T"] = -1.0; })))
+            .find("> 0") != std::string::npos);
+  CHECK(Rejection(write("sigma.json", edited([](json& j) { j["fits"][0]["density"]["pooled"]["sigma"] = 0.0; })))
+            .find("sigma") != std::string::npos);
+  CHECK(Rejection(write("dup.json", edited([](json& j) { j["fits"].push_back(j["fits"][0]); })))
+            .find("repeats") != std::string::npos);
+  CHECK(Rejection(dir / "absent.json").find("cannot open") != std::string::npos);
+}
+
+TEST_CASE("applying to data with other classes is refused", "[artefact]") {
+  const Detections d = Data(600);
+  ClassificationFitOptions o;
+  o.thresholds = {0.1};
+  o.fitter = Fitter::kCeres;
+  const Artefact a = FitClassificationArtefact(d, Rows(d), o, ArtefactInput{});
+  Detections other = d;
+  other.class_names = {"car", "truck", "bus"};
+  CHECK_THROWS_AS(CalibratedConfidences(a, a.fits[0], other, Rows(other), "other.h5"), Error);
+}

@@ -1,0 +1,121 @@
+// calib fit / apply / evaluate --artefact end to end on simulated data.
+#include <catch2/catch.hpp>
+
+#include "calib/io/detections_file.hpp"
+#include "support.hpp"
+
+using calib::test::RunCalib;
+using nlohmann::json;
+
+namespace {
+
+// One small simulated validation split shared by the tests of this file.
+std::filesystem::path SimulatedVal() {
+  static const std::filesystem::path dir = [] {
+    const auto d = calib::test::TempDir("cli_fit_data");
+    const auto r = RunCalib("synth --out '" + d.string() + "' --samples 2500 --shift-samples 100 --seed 5");
+    REQUIRE(r.exit_status == 0);
+    return d;
+  }();
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("class-wise calibration lowers the test D-ECE", "[cli][fit]") {
+  const auto data = SimulatedVal();
+  const auto val = (data / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_classwise");
+  std::string artefacts;
+  for (const char* method : {"PS", "DA-PS", "IR", "HB", "DA-IR", "TS", "DA-TS"}) {
+    const auto out = dir / (std::string(method) + ".json");
+    const auto fit = RunCalib("fit --data '" + val + "' --task cls --method " + method +
+                              " --scope classwise --thresholds 0.1,0.3 --min-class-samples 30 --out '" +
+                              out.string() + "' --quiet");
+    INFO(fit.output);
+    REQUIRE(fit.exit_status == 0);
+    artefacts += " --artefact '" + out.string() + "'";
+  }
+  const auto eval = RunCalib("evaluate --data '" + val + "' --part test --json -" + artefacts + " --no-curves");
+  INFO(eval.output.substr(0, 2000));
+  REQUIRE(eval.exit_status == 0);
+  const json j = json::parse(eval.output);
+  REQUIRE(j["results"].size() == 8);
+  CHECK(j["results"][0]["label"] == "uncalibrated");
+  const double raw = j["results"][0]["metrics"]["dece"].get<double>();
+  for (size_t k = 1; k < 8; ++k) {
+    INFO(j["results"][k]["label"]);
+    // Each class-wise calibrator removes at least a fifth of the
+    // miscalibration, the Platt-type ones (PS, DA-PS) at least 40 %; what
+    // remains is largely the sampling noise of 25 bins on the rare classes.
+    const double limit = k <= 2 ? 0.6 : 0.8;
+    CHECK(j["results"][k]["metrics"]["dece"].get<double>() < limit * raw);
+  }
+  // metrics is the first artefact's.
+  CHECK(j["metrics"] == j["results"][1]["metrics"]);
+  // The variance figures are untouched by a confidence calibrator.
+  CHECK(j["results"][1]["metrics"]["mca_xyz"] == j["results"][0]["metrics"]["mca_xyz"]);
+}
+
+TEST_CASE("apply writes the calibrated confidences evaluate measures", "[cli][fit]") {
+  const auto data = SimulatedVal();
+  const auto val = (data / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_apply");
+  const auto art = (dir / "dats.json").string();
+  REQUIRE(RunCalib("fit --data '" + val + "' --task cls --method DA-TS --scope global --thresholds 0.2 --fitter ceres --out '" + art + "' --quiet").exit_status == 0);
+  const auto out = (dir / "calibrated.h5").string();
+  const auto apply = RunCalib("apply --data '" + val + "' --artefact '" + art + "' --threshold 0.2 --out '" + out + "'");
+  INFO(apply.output);
+  REQUIRE(apply.exit_status == 0);
+  const calib::Detections d = calib::io::ReadDetections(out);
+  REQUIRE(d.score_calibrated);
+  CHECK(d.ego_dist);  // the rest of the file is kept
+  // Evaluating the applied file equals evaluating with the artefact.
+  const auto a = json::parse(RunCalib("evaluate --data '" + out + "' --thresholds 0.2 --part test --json - --no-curves").output);
+  const auto b = json::parse(RunCalib("evaluate --data '" + val + "' --artefact '" + art + "' --part test --json - --no-curves").output);
+  CHECK(a["sources"]["confidence"] == "score_calibrated");
+  for (const char* m : {"dece", "laece", "laace", "nll", "brier"})
+    CHECK(a["metrics"][m].get<double>() == Approx(b["metrics"][m].get<double>()).epsilon(1e-12));
+  // A threshold outside the grid is a usage error.
+  CHECK(RunCalib("apply --data '" + val + "' --artefact '" + art + "' --threshold 0.3 --out '" + out + "x'").exit_status == 2);
+}
+
+TEST_CASE("fit is deterministic across thread counts", "[cli][fit][determinism]") {
+  const auto val = (SimulatedVal() / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_threads");
+  auto fit = [&](int threads) {
+    const auto out = dir / ("t" + std::to_string(threads) + ".json");
+    const auto r = RunCalib("fit --data '" + val + "' --task cls --method DA-PS --scope classwise --thresholds 0.1 --de-updating deferred --threads " + std::to_string(threads) + " --seed 4 --out '" + out.string() + "' --quiet");
+    REQUIRE(r.exit_status == 0);
+    json j = calib::test::LoadJson(out);
+    return j["fits"][0];
+  };
+  const json a = fit(1), b = fit(2);
+  CHECK(a["global"] == b["global"]);
+  CHECK(a["fit"]["evaluations"] == b["fit"]["evaluations"]);
+  for (const auto& [name, c] : a["classes"].items()) CHECK(c["params"] == b["classes"][name]["params"]);
+}
+
+TEST_CASE("fit reports bad flags and inputs with their exit status", "[cli][fit]") {
+  const auto val = (SimulatedVal() / "val.h5").string();
+  const auto out = (calib::test::TempDir("cli_fit_errors") / "x.json").string();
+  auto status = [&](const std::string& args) { return RunCalib(args).exit_status; };
+  const std::string base = "fit --data '" + val + "' --task cls --out '" + out + "' ";
+  CHECK(status(base + "--method XS --scope global") == 2);
+  CHECK(status(base + "--method TS --scope sideways") == 2);
+  CHECK(status(base + "--method DA-IR --scope global --fitter ceres") == 2);
+  CHECK(status(base + "--method TS --scope global --de-strategy best9bin") == 2);
+  CHECK(status(base + "--method TS --scope global --bounds Q=0:1") == 2);
+  CHECK(status(base + "--method TS --scope global --thresholds 0.999999") == 4);
+  CHECK_FALSE(std::filesystem::exists(out));
+  // A density-aware method on a file without density or z_dens: invalid data.
+  calib::Detections d = calib::io::ReadDetections(val);
+  d.density.reset();
+  const auto no_density = (calib::test::TempDir("cli_fit_nodensity") / "nodensity.h5").string();
+  calib::io::WriteDetections(no_density, d);
+  const auto r = RunCalib("fit --data '" + no_density + "' --task cls --method DA-TS --scope global --out '" + out + "'");
+  CHECK(r.exit_status == 3);
+  CHECK(r.output.find("density") != std::string::npos);
+  CHECK(r.output.find(no_density) != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out));
+}
