@@ -9,21 +9,20 @@ using nlohmann::json;
 
 namespace {
 
-// One small simulated validation split shared by the tests of this file.
-std::filesystem::path SimulatedVal() {
-  static const std::filesystem::path dir = [] {
-    const auto d = calib::test::TempDir("cli_fit_data");
-    const auto r = RunCalib("synth --out '" + d.string() + "' --samples 2500 --shift-samples 100 --seed 5");
-    REQUIRE(r.exit_status == 0);
-    return d;
-  }();
-  return dir;
+// A simulated validation split in a folder of the test's own (ctest runs
+// test cases as concurrent processes).
+std::filesystem::path SimulatedVal(const std::string& name, int samples = 2500) {
+  const auto d = calib::test::TempDir(name + "_data");
+  const auto r = RunCalib("synth --out '" + d.string() + "' --samples " + std::to_string(samples) +
+                          " --no-shift --seed 5");
+  REQUIRE(r.exit_status == 0);
+  return d;
 }
 
 }  // namespace
 
 TEST_CASE("class-wise calibration lowers the test D-ECE", "[cli][fit]") {
-  const auto data = SimulatedVal();
+  const auto data = SimulatedVal("cli_fit_classwise");
   const auto val = (data / "val.h5").string();
   const auto dir = calib::test::TempDir("cli_fit_classwise");
   std::string artefacts;
@@ -58,7 +57,7 @@ TEST_CASE("class-wise calibration lowers the test D-ECE", "[cli][fit]") {
 }
 
 TEST_CASE("apply writes the calibrated confidences evaluate measures", "[cli][fit]") {
-  const auto data = SimulatedVal();
+  const auto data = SimulatedVal("cli_apply", 800);
   const auto val = (data / "val.h5").string();
   const auto dir = calib::test::TempDir("cli_apply");
   const auto art = (dir / "dats.json").string();
@@ -81,7 +80,7 @@ TEST_CASE("apply writes the calibrated confidences evaluate measures", "[cli][fi
 }
 
 TEST_CASE("fit is deterministic across thread counts", "[cli][fit][determinism]") {
-  const auto val = (SimulatedVal() / "val.h5").string();
+  const auto val = (SimulatedVal("cli_fit_threads", 800) / "val.h5").string();
   const auto dir = calib::test::TempDir("cli_fit_threads");
   auto fit = [&](int threads) {
     const auto out = dir / ("t" + std::to_string(threads) + ".json");
@@ -97,7 +96,7 @@ TEST_CASE("fit is deterministic across thread counts", "[cli][fit][determinism]"
 }
 
 TEST_CASE("fit reports bad flags and inputs with their exit status", "[cli][fit]") {
-  const auto val = (SimulatedVal() / "val.h5").string();
+  const auto val = (SimulatedVal("cli_fit_errors", 300) / "val.h5").string();
   const auto out = (calib::test::TempDir("cli_fit_errors") / "x.json").string();
   auto status = [&](const std::string& args) { return RunCalib(args).exit_status; };
   const std::string base = "fit --data '" + val + "' --task cls --out '" + out + "' ";

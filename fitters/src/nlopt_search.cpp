@@ -71,8 +71,11 @@ struct PhaseResult {
   bool converged;
 };
 
+// Runs one optimisation. A local polish may fail (NLopt's L-BFGS reports a
+// generic failure when its line search cannot progress, typically at an
+// optimum): with `tolerate_failure` that returns an infinite value instead.
 PhaseResult RunPhase(nlopt::opt& opt, std::vector<double> x, CallbackData& data,
-                     std::string_view phase) {
+                     std::string_view phase, bool tolerate_failure = false) {
   double value = HUGE_VAL;
   PhaseResult out;
   try {
@@ -95,6 +98,13 @@ PhaseResult RunPhase(nlopt::opt& opt, std::vector<double> x, CallbackData& data,
     throw Error(ErrorCode::kFitFailed, std::string("NLopt ") + std::string(phase) + " ran out of memory");
   } catch (const std::runtime_error& e) {
     if (data.error) std::rethrow_exception(data.error);
+    if (tolerate_failure) {
+      out.x = x;
+      out.value = HUGE_VAL;
+      out.message = std::string(phase) + ": " + e.what() + " (kept the previous point)";
+      out.converged = false;
+      return out;
+    }
     throw Error(ErrorCode::kFitFailed, std::string("NLopt ") + std::string(phase) +
                                            " failed: " + e.what());
   }
@@ -186,7 +196,7 @@ FitResult NloptSearch(const Objective& objective, const Bounds& bounds,
       local.set_maxeval(10000);
       local.set_ftol_rel(1e-15);
       local.set_xtol_rel(1e-12);
-      const PhaseResult polished = RunPhase(local, *from, data, "LD_LBFGS polish");
+      const PhaseResult polished = RunPhase(local, *from, data, "LD_LBFGS polish", true);
       if (polished.value < result.value) {
         result.x = polished.x;
         result.value = polished.value;
