@@ -11,6 +11,7 @@ add_library(calib_core
   src/rng.cpp
   src/simulate.cpp
   src/split.cpp
+  src/variance_maps.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)
 target_include_directories(calib_core PUBLIC

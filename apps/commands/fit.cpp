@@ -37,7 +37,7 @@ struct FitFlags {
   std::string de_updating = "immediate";
   std::string de_polish = "ceres";
   std::string nlopt_algorithm = "GN_CRS2_LM";
-  int nlopt_maxeval = 20000;
+  int nlopt_maxeval = 0;  // 0: 20000 for smooth objectives, 2000 for DA-IR
   int threads = 0;
   bool quiet = false;
 };
@@ -139,7 +139,11 @@ int RunFit(const FitFlags& f) {
   o.de.threads = f.threads;
   o.nlopt.algorithm = Require(ParseNloptAlgorithm(f.nlopt_algorithm), "--nlopt-algorithm",
                               f.nlopt_algorithm, "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L, G_MLSL_LDS");
-  o.nlopt.max_evaluations = f.nlopt_maxeval;
+  // Each DA-IR evaluation refits an isotonic map (a sort of the slice), and
+  // its piecewise-constant objective never meets NLopt's ftol: a smaller
+  // default budget keeps the fit in minutes.
+  o.nlopt.max_evaluations =
+      f.nlopt_maxeval > 0 ? f.nlopt_maxeval : (o.method == ClsMethod::kDAIR ? 2000 : 20000);
   std::string why;
   if (!o.IsValid(&why)) ThrowUsage(why);
   if (!(f.calib_fraction >= 0.0 && f.calib_fraction <= 1.0))
@@ -210,7 +214,7 @@ Command RegisterFit(CLI::App& app) {
   app.add_option("--de-polish", f->de_polish, "ceres or none")->capture_default_str();
   app.add_option("--nlopt-algorithm", f->nlopt_algorithm,
                  "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L or G_MLSL_LDS")->capture_default_str();
-  app.add_option("--nlopt-maxeval", f->nlopt_maxeval, "NLopt evaluation budget")->capture_default_str();
+  app.add_option("--nlopt-maxeval", f->nlopt_maxeval, "NLopt evaluation budget (default 20000; 2000 for DA-IR)");
   app.add_option("--threads", f->threads, "threads for DE population evaluation (0 = all)")
       ->capture_default_str();
   app.add_flag("--quiet", f->quiet, "print nothing on success");

@@ -78,6 +78,14 @@ CoverageLevels MakeLevels(McaVariant variant) {
   return l;
 }
 
+// Area between the curve and the diagonal over one segment of width h whose
+// ends lie d0 and d1 off it: the trapezoid of |d|, or, for the toolbox
+// variant where the curve crosses the diagonal, the two triangles.
+double SegmentArea(double h, double d0, double d1, McaVariant variant) {
+  if (variant == McaVariant::kDesign || d0 * d1 >= 0.0) return 0.5 * h * (std::abs(d0) + std::abs(d1));
+  return 0.5 * h * (d0 * d0 + d1 * d1) / (std::abs(d0) + std::abs(d1));
+}
+
 }  // namespace
 
 const CoverageLevels& LevelsOf(McaVariant variant) {
@@ -88,44 +96,41 @@ const CoverageLevels& LevelsOf(McaVariant variant) {
 
 CoverageCurve ComputeCoverage(std::span<const double> residuals, McaVariant variant) {
   const CoverageLevels& levels = LevelsOf(variant);
-  const auto& q = levels.half_widths;
-  const int last = static_cast<int>(q.size()) - 1;
   const double spacing = levels.levels[1] - levels.levels[0];
-  std::vector<std::int64_t> first_holding(q.size(), 0);
-  for (double r : residuals) {
-    const double a = std::abs(r);
-    // |r| <= q_k  <=>  p_k >= 2 Phi(|r|) - 1; start from that guess, then
-    // settle on the exact first k by comparing with the stored half-widths.
-    const double needed = std::erf(a / std::sqrt(2.0));
-    int k = std::clamp(static_cast<int>(std::ceil(needed / spacing)), 0, last);
-    while (k > 0 && a <= q[k - 1]) --k;
-    while (k < last && a > q[k]) ++k;
-    ++first_holding[k];
-  }
+  std::vector<std::int64_t> first_holding(levels.levels.size(), 0);
+  for (double r : residuals) ++first_holding[static_cast<size_t>(CoverageBucket(std::abs(r), levels, spacing))];
   CoverageCurve curve;
   curve.levels = levels.levels;
-  curve.coverage.resize(q.size());
+  curve.coverage.resize(levels.levels.size());
   const double n = static_cast<double>(residuals.size());
   std::int64_t cumulative = 0;
-  for (size_t k = 0; k < q.size(); ++k) {
+  for (size_t k = 0; k < levels.levels.size(); ++k) {
     cumulative += first_holding[k];
     curve.coverage[k] = static_cast<double>(cumulative) / n;
   }
   return curve;
 }
 
+double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n,
+                                     McaVariant variant) {
+  const CoverageLevels& levels = LevelsOf(variant);
+  const size_t count = levels.levels.size();
+  double area = 0.0, previous = 0.0;
+  std::int64_t cumulative = 0;
+  for (size_t k = 0; k < count; ++k) {
+    cumulative += buckets[k];
+    const double d = static_cast<double>(cumulative) / static_cast<double>(n) - levels.levels[k];
+    if (k > 0) area += SegmentArea(levels.levels[k] - levels.levels[k - 1], previous, d, variant);
+    previous = d;
+  }
+  return area;
+}
+
 double MiscalibrationArea(const CoverageCurve& curve, McaVariant variant) {
   double area = 0.0;
   for (size_t k = 0; k + 1 < curve.levels.size(); ++k) {
-    const double h = curve.levels[k + 1] - curve.levels[k];
-    const double d0 = curve.coverage[k] - curve.levels[k];
-    const double d1 = curve.coverage[k + 1] - curve.levels[k + 1];
-    if (variant == McaVariant::kDesign || d0 * d1 >= 0.0) {
-      area += 0.5 * h * (std::abs(d0) + std::abs(d1));
-    } else {
-      // The curve crosses the diagonal inside the segment: two triangles.
-      area += 0.5 * h * (d0 * d0 + d1 * d1) / (std::abs(d0) + std::abs(d1));
-    }
+    area += SegmentArea(curve.levels[k + 1] - curve.levels[k], curve.coverage[k] - curve.levels[k],
+                        curve.coverage[k + 1] - curve.levels[k + 1], variant);
   }
   return area;
 }

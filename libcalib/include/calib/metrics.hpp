@@ -3,6 +3,8 @@
 // percentages. Inputs are contiguous arrays of equal length.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -66,6 +68,24 @@ struct CoverageLevels {
   std::vector<double> half_widths;
 };
 const CoverageLevels& LevelsOf(McaVariant variant);
+
+// Index of the first level whose interval holds a residual of absolute value
+// `abs_r`: found from its normal CDF, then confirmed against the exact
+// half-widths, so that it equals the per-level definition.
+inline int CoverageBucket(double abs_r, const CoverageLevels& levels, double spacing) {
+  const auto& q = levels.half_widths;
+  const int last = static_cast<int>(q.size()) - 1;
+  const double needed = std::erf(abs_r * 0.70710678118654752440);
+  int k = std::clamp(static_cast<int>(std::ceil(needed / spacing)), 0, last);
+  while (k > 0 && abs_r <= q[static_cast<size_t>(k - 1)]) --k;
+  while (k < last && abs_r > q[static_cast<size_t>(k)]) ++k;
+  return k;
+}
+
+// Miscalibration area from per-bucket counts (bucket k: residuals first
+// covered at level k) of n residuals: the cumulative counts are the coverage.
+double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n,
+                                     McaVariant variant);
 
 // Coverage curve of standardised residuals in O(n + levels): each residual is
 // placed in the first level whose interval holds it, found from its normal
