@@ -18,6 +18,7 @@ struct ApplyFlags {
 int RunApply(const ApplyFlags& f) {
   const Detections d = io::ReadDetections(f.data);
   std::optional<Eigen::ArrayXd> score;
+  std::optional<BoxArray> var;
   std::vector<Eigen::Index> rows(static_cast<size_t>(d.size()));
   for (Eigen::Index i = 0; i < d.size(); ++i) rows[static_cast<size_t>(i)] = i;
   for (const auto& path : f.artefacts) {
@@ -34,11 +35,14 @@ int RunApply(const ApplyFlags& f) {
     if (a.task == Task::kClassification) {
       if (score) ThrowUsage("--artefact: give at most one classification artefact");
       score = CalibratedConfidences(a, *fit, d, rows, f.data);
+    } else {
+      if (var) ThrowUsage("--artefact: give at most one regression artefact");
+      var = CalibratedVariances(a, *fit, d, rows, f.data);
     }
   }
-  io::WriteCalibratedCopy(f.data, f.out, score, std::nullopt);
+  io::WriteCalibratedCopy(f.data, f.out, score, var);
   std::cout << "calib apply: wrote " << f.out << " (" << d.size() << " detections"
-            << (score ? ", score_calibrated" : "") << ")\n";
+            << (score ? ", score_calibrated" : "") << (var ? ", var_calibrated" : "") << ")\n";
   return 0;
 }
 

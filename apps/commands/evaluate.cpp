@@ -38,8 +38,8 @@ std::string GridSummary(const std::vector<double>& grid) {
 
 std::string ArtefactLabel(const Artefact& a) {
   std::ostringstream s;
-  s << ClsMethodName(a.method) << " " << ScopeName(a.scope);
-  if (IsDensityAware(a.method)) s << " g=" << a.gamma;
+  s << (a.task == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
+  if (a.DensityAware()) s << " g=" << a.gamma;
   return s.str();
 }
 
@@ -88,8 +88,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
     std::vector<ThresholdResult> per_threshold(thresholds.size());
     tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
       EvaluationInput at = input;
-      at.confidence =
-          CalibratedConfidences(artefacts[k], *artefacts[k].FitAt(thresholds[t]), d, rows, flags.data);
+      const ThresholdFit& fit = *artefacts[k].FitAt(thresholds[t]);
+      if (artefacts[k].task == Task::kClassification) {
+        at.confidence = CalibratedConfidences(artefacts[k], fit, d, rows, flags.data);
+      } else if (at.var) {
+        at.var = CalibratedVariances(artefacts[k], fit, d, rows, flags.data);
+      }
       per_threshold[t] = EvaluateThreshold(at, thresholds[t], options);
     });
     calibrated.push_back(Summarise(std::move(per_threshold), d.num_classes()));
@@ -139,11 +143,15 @@ int RunEvaluate(const EvaluateFlags& flags) {
       for (size_t k = 0; k < artefacts.size(); ++k) {
         io::EvaluationContext c = ctx;
         c.label = ArtefactLabel(artefacts[k]);
-        c.confidence_source = "artefact " + flags.artefacts[k];
+        if (artefacts[k].task == Task::kClassification) {
+          c.confidence_source = "artefact " + flags.artefacts[k];
+        } else {
+          c.variance_source = "artefact " + flags.artefacts[k];
+        }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task))},
-                         {"method", std::string(ClsMethodName(artefacts[k].method))},
+                         {"method", std::string(artefacts[k].MethodName())},
                          {"scope", std::string(ScopeName(artefacts[k].scope))},
                          {"gamma", artefacts[k].gamma}};
         results.push_back(std::move(r));

@@ -4,6 +4,7 @@
 
 #include "calib/error.hpp"
 #include "calib/fitters/fit_classification.hpp"
+#include "calib/fitters/fit_regression.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/detections_file.hpp"
@@ -19,7 +20,8 @@ struct FitFlags {
   std::string thresholds = "0.05:0.60:0.05";
   std::optional<double> gamma;
   std::string fitter = "de";
-  std::string objective = "nll";
+  std::string objective;  // default: nll (cls), mca (reg)
+  std::string mca_variant = "design";
   std::uint64_t seed = 0;
   std::string part = "calib";
   double calib_fraction = 0.4;
@@ -101,44 +103,135 @@ std::string ParamsText(const ClassificationCalibrator& c) {
   return s.str();
 }
 
-int RunFit(const FitFlags& f) {
-  if (f.task == "reg") {
-    ThrowUsage("--task reg: regression calibration is not available in this build yet; use --task cls");
+// The DE and NLopt flags, shared by both tasks.
+void ApplySearchFlags(const FitFlags& f, DeOptions* de, NloptOptions* nlopt) {
+  de->strategy = Require(ParseDeStrategy(f.de_strategy), "--de-strategy", f.de_strategy,
+                         "best1bin, rand1bin, currenttobest1bin, randtobest1bin, best2bin, "
+                         "rand2bin (or the *exp variants)");
+  de->popsize = f.de_popsize;
+  ParseMutation(f.de_mutation, de);
+  de->recombination = f.de_recombination;
+  de->tol = f.de_tol;
+  de->atol = f.de_atol;
+  de->maxiter = f.de_maxiter;
+  de->init = Require(ParseDeInit(f.de_init), "--de-init", f.de_init, "latinhypercube, sobol, random");
+  de->updating = Require(ParseDeUpdating(f.de_updating), "--de-updating", f.de_updating,
+                         "immediate, deferred");
+  if (f.de_polish == "none") de->polish = false;
+  else if (f.de_polish != "ceres") ThrowUsage("--de-polish: '" + f.de_polish + "' must be ceres or none");
+  de->threads = f.threads;
+  nlopt->algorithm = Require(ParseNloptAlgorithm(f.nlopt_algorithm), "--nlopt-algorithm",
+                             f.nlopt_algorithm, "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L, G_MLSL_LDS");
+}
+
+struct FitInput {
+  Detections d;
+  std::vector<Eigen::Index> rows;
+  ArtefactInput input;
+};
+
+FitInput LoadFitInput(const FitFlags& f) {
+  if (!(f.calib_fraction >= 0.0 && f.calib_fraction <= 1.0))
+    ThrowUsage("--calib-fraction must lie in [0, 1]");
+  const Part part = ParsePart(f.part, "--part");
+  FitInput in;
+  in.d = io::ReadDetections(f.data);
+  in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
+  in.input.path = f.data;
+  in.input.sha256 = io::Sha256OfFile(f.data);
+  in.input.part = std::string(PartName(part));
+  in.input.calib_fraction = f.calib_fraction;
+  in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
+  return in;
+}
+
+void PrintHeader(const FitFlags& f, const Artefact& a, const FitInput& in, const std::string& objective) {
+  std::cout << "calib fit: " << TaskName(a.task) << " " << a.MethodName() << " " << ScopeName(a.scope)
+            << " (gamma " << a.gamma << ", fitter " << f.fitter << ", objective " << objective
+            << ") on " << f.data << " part " << in.input.part << " (" << in.rows.size()
+            << " detections)\n";
+}
+
+void PrintFitLine(const ThresholdFit& fit, const Artefact& a, const std::string& params,
+                  const std::string& objective) {
+  int fallbacks = 0;
+  for (const auto& c : fit.classes) fallbacks += c.fallback;
+  std::cout << "  t=" << std::setw(4) << fit.threshold << "  n=" << std::setw(7) << fit.n << "  global "
+            << params << "  " << objective << "=" << std::setprecision(6) << fit.fit.objective_value
+            << "  " << fit.fit.evaluations << " evals " << std::setprecision(3) << fit.fit.seconds
+            << " s" << (fit.fit.converged ? "" : "  NOT CONVERGED");
+  if (a.scope == Scope::kClasswise) std::cout << "  (" << fallbacks << " classes fall back)";
+  std::cout << "\n";
+}
+
+Scope ParseScope(const std::string& text) {
+  if (text == "global") return Scope::kGlobal;
+  if (text == "classwise") return Scope::kClasswise;
+  ThrowUsage("--scope: '" + text + "' must be global or classwise");
+}
+
+int RunFitRegression(const FitFlags& f) {
+  RegressionFitOptions o;
+  o.method = Require(ParseRegMethod(f.method), "--method", f.method, "Depth, TS, DA-TS (for --task reg)");
+  o.scope = ParseScope(f.scope);
+  o.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
+  o.gamma = f.gamma.value_or(0.3);
+  o.fitter = Require(ParseFitter(f.fitter), "--fitter", f.fitter, "de, nlopt, ceres");
+  const std::string objective = f.objective.empty() ? "mca" : f.objective;
+  if (objective == "mca") o.loss = VarianceLoss::kMca;
+  else if (objective == "gaussian-nll") o.loss = VarianceLoss::kGaussianNll;
+  else ThrowUsage("--objective: '" + objective + "' must be mca or gaussian-nll for --task reg");
+  if (f.mca_variant == "design") o.mca_variant = McaVariant::kDesign;
+  else if (f.mca_variant == "uncertainty-toolbox") o.mca_variant = McaVariant::kUncertaintyToolbox;
+  else ThrowUsage("--mca-variant: '" + f.mca_variant + "' must be design or uncertainty-toolbox");
+  o.seed = f.seed;
+  o.min_class_samples = f.min_class_samples;
+  if (!f.bounds.empty()) ThrowUsage("--bounds applies to --task cls; regression bounds scale with the data");
+  ApplySearchFlags(f, &o.de, &o.nlopt);
+  o.nlopt.max_evaluations = f.nlopt_maxeval > 0 ? f.nlopt_maxeval : 20000;
+  std::string why;
+  if (!o.IsValid(&why)) ThrowUsage(why);
+  const FitInput in = LoadFitInput(f);
+  const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
+  io::WriteArtefact(f.out, a);
+  if (!f.quiet) {
+    PrintHeader(f, a, in, objective);
+    for (const auto& fit : a.fits) {
+      std::ostringstream params;
+      params << std::setprecision(4);
+      const auto& names = ParameterNames(a.reg_method);
+      for (int k : {0, 3, 6}) {
+        params << kOutputNames[k] << "(";
+        for (size_t j = 0; j < names.size(); ++j)
+          params << (j ? " " : "") << names[j] << "=" << fit.reg_global.params[static_cast<size_t>(k)][j];
+        params << ") ";
+      }
+      PrintFitLine(fit, a, params.str(), objective);
+    }
+    std::cout << "wrote " << f.out << "\n";
   }
+  return 0;
+}
+
+int RunFit(const FitFlags& f) {
+  if (f.task == "reg") return RunFitRegression(f);
   if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
   ClassificationFitOptions o;
   o.method = Require(ParseClsMethod(f.method), "--method", f.method,
-                     "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR");
-  if (f.scope == "global") o.scope = Scope::kGlobal;
-  else if (f.scope == "classwise") o.scope = Scope::kClasswise;
-  else ThrowUsage("--scope: '" + f.scope + "' must be global or classwise");
+                     "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (for --task cls)");
+  o.scope = ParseScope(f.scope);
   o.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
   o.gamma = f.gamma.value_or(0.2);
   o.fitter = Require(ParseFitter(f.fitter), "--fitter", f.fitter, "de, nlopt, ceres");
-  if (f.objective == "nll") o.loss = ConfidenceLoss::kNll;
-  else if (f.objective == "brier") o.loss = ConfidenceLoss::kBrier;
-  else ThrowUsage("--objective: '" + f.objective + "' must be nll or brier for --task cls");
+  const std::string objective = f.objective.empty() ? "nll" : f.objective;
+  if (objective == "nll") o.loss = ConfidenceLoss::kNll;
+  else if (objective == "brier") o.loss = ConfidenceLoss::kBrier;
+  else ThrowUsage("--objective: '" + objective + "' must be nll or brier for --task cls");
   o.seed = f.seed;
   o.min_class_samples = f.min_class_samples;
   o.hb_bins = f.hb_bins;
   o.bounds = ParseBounds(f.bounds);
-  o.de.strategy = Require(ParseDeStrategy(f.de_strategy), "--de-strategy", f.de_strategy,
-                          "best1bin, rand1bin, currenttobest1bin, randtobest1bin, best2bin, "
-                          "rand2bin (or the *exp variants)");
-  o.de.popsize = f.de_popsize;
-  ParseMutation(f.de_mutation, &o.de);
-  o.de.recombination = f.de_recombination;
-  o.de.tol = f.de_tol;
-  o.de.atol = f.de_atol;
-  o.de.maxiter = f.de_maxiter;
-  o.de.init = Require(ParseDeInit(f.de_init), "--de-init", f.de_init, "latinhypercube, sobol, random");
-  o.de.updating = Require(ParseDeUpdating(f.de_updating), "--de-updating", f.de_updating,
-                          "immediate, deferred");
-  if (f.de_polish == "none") o.de.polish = false;
-  else if (f.de_polish != "ceres") ThrowUsage("--de-polish: '" + f.de_polish + "' must be ceres or none");
-  o.de.threads = f.threads;
-  o.nlopt.algorithm = Require(ParseNloptAlgorithm(f.nlopt_algorithm), "--nlopt-algorithm",
-                              f.nlopt_algorithm, "GN_CRS2_LM, GN_ISRES, GN_DIRECT_L, G_MLSL_LDS");
+  ApplySearchFlags(f, &o.de, &o.nlopt);
   // Each DA-IR evaluation refits an isotonic map (a sort of the slice), and
   // its piecewise-constant objective never meets NLopt's ftol: a smaller
   // default budget keeps the fit in minutes.
@@ -146,36 +239,12 @@ int RunFit(const FitFlags& f) {
       f.nlopt_maxeval > 0 ? f.nlopt_maxeval : (o.method == ClsMethod::kDAIR ? 2000 : 20000);
   std::string why;
   if (!o.IsValid(&why)) ThrowUsage(why);
-  if (!(f.calib_fraction >= 0.0 && f.calib_fraction <= 1.0))
-    ThrowUsage("--calib-fraction must lie in [0, 1]");
-  const Part part = ParsePart(f.part, "--part");
-
-  const Detections d = io::ReadDetections(f.data);
-  const auto rows = SelectPart(d.sample, part, f.calib_fraction);
-  ArtefactInput input;
-  input.path = f.data;
-  input.sha256 = io::Sha256OfFile(f.data);
-  input.part = std::string(PartName(part));
-  input.calib_fraction = f.calib_fraction;
-  input.n_detections = static_cast<std::int64_t>(rows.size());
-  const Artefact a = FitClassificationArtefact(d, rows, o, input);
+  const FitInput in = LoadFitInput(f);
+  const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
-    std::cout << "calib fit: " << ClsMethodName(a.method) << " " << ScopeName(a.scope)
-              << " (gamma " << a.gamma << ", fitter " << f.fitter << ", objective " << f.objective
-              << ") on " << f.data << " part " << input.part << " (" << rows.size()
-              << " detections)\n";
-    for (const auto& fit : a.fits) {
-      int fallbacks = 0;
-      for (const auto& c : fit.classes) fallbacks += c.fallback;
-      std::cout << "  t=" << std::setw(4) << fit.threshold << "  n=" << std::setw(7) << fit.n
-                << "  global " << ParamsText(fit.global) << "  " << f.objective << "="
-                << std::setprecision(6) << fit.fit.objective_value << "  "
-                << fit.fit.evaluations << " evals " << std::setprecision(3) << fit.fit.seconds
-                << " s" << (fit.fit.converged ? "" : "  NOT CONVERGED");
-      if (a.scope == Scope::kClasswise) std::cout << "  (" << fallbacks << " classes fall back)";
-      std::cout << "\n";
-    }
+    PrintHeader(f, a, in, objective);
+    for (const auto& fit : a.fits) PrintFitLine(fit, a, ParamsText(fit.global), objective);
     std::cout << "wrote " << f.out << "\n";
   }
   return 0;
@@ -187,13 +256,15 @@ Command RegisterFit(CLI::App& app) {
   auto f = std::make_shared<FitFlags>();
   app.add_option("--data", f->data, "detections file (HDF5)")->required();
   app.add_option("--task", f->task, "cls (confidences) or reg (box variances)")->required();
-  app.add_option("--method", f->method, "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR")->required();
+  app.add_option("--method", f->method, "cls: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR; reg: Depth, TS, DA-TS")->required();
   app.add_option("--scope", f->scope, "global or classwise")->required();
   app.add_option("--out", f->out, "artefact to write (JSON)")->required();
   app.add_option("--thresholds", f->thresholds, "GRID of fit thresholds")->capture_default_str();
-  app.add_option("--gamma", f->gamma, "phi_gamma gain of the density-aware methods (default 0.2)");
+  app.add_option("--gamma", f->gamma, "phi_gamma gain of the density-aware methods (default 0.2 cls, 0.3 reg)");
   app.add_option("--fitter", f->fitter, "de, nlopt or ceres")->capture_default_str();
-  app.add_option("--objective", f->objective, "nll or brier")->capture_default_str();
+  app.add_option("--objective", f->objective, "cls: nll (default) or brier; reg: mca (default) or gaussian-nll");
+  app.add_option("--mca-variant", f->mca_variant, "reg MCA objective: design or uncertainty-toolbox")
+      ->capture_default_str();
   app.add_option("--seed", f->seed, "seed; the same seed gives the same artefact")->capture_default_str();
   app.add_option("--part", f->part, "calib, test or all")->capture_default_str();
   app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part")

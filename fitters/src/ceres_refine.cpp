@@ -12,6 +12,14 @@
 namespace calib {
 namespace {
 
+// A cost (and, for Jets, its gradient) that Ceres may use; otherwise the
+// evaluation is reported as failed and the line search backs off.
+inline bool Finite(double v) { return std::isfinite(v); }
+template <int N>
+bool Finite(const ceres::Jet<double, N>& v) {
+  return std::isfinite(v.a) && v.v.allFinite();
+}
+
 // The loss as a function of the unbounded parameters u.
 template <class Map>
 struct BoundedLoss {
@@ -23,20 +31,33 @@ struct BoundedLoss {
   template <typename T>
   bool operator()(const T* u, T* cost) const {
     T x[Map::kNumParams];
-    for (int j = 0; j < Map::kNumParams; ++j) {
-      using std::exp;
-      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) / (1.0 + exp(-u[j]));
-    }
+    for (int j = 0; j < Map::kNumParams; ++j)
+      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
     *cost = MeanConfidenceLoss<Map, T>(slice, loss, gamma, x);
-    return true;
+    return Finite(*cost);
   }
 };
 
 template <class Map>
-FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
-                 const Bounds& bounds, const std::vector<double>& start,
-                 const CeresOptions& options) {
-  constexpr int k = Map::kNumParams;
+struct BoundedVarianceNll {
+  const VarianceSlice& slice;
+  double gamma;
+  const Bounds& bounds;
+
+  template <typename T>
+  bool operator()(const T* u, T* cost) const {
+    T x[Map::kNumParams];
+    for (int j = 0; j < Map::kNumParams; ++j)
+      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+    *cost = MeanGaussianNll<Map, T>(slice, gamma, x);
+    return Finite(*cost);
+  }
+};
+
+// L-BFGS on `functor` (a bounded loss of k parameters) from `start`.
+template <int k, class Functor>
+FitResult Minimise(Functor* functor, const Bounds& bounds, const std::vector<double>& start,
+                   const CeresOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   double u[k];
   for (int j = 0; j < k; ++j) {
@@ -45,9 +66,7 @@ FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma
     const double frac = std::clamp((start[j] - bounds.lower[j]) / width, 1e-9, 1.0 - 1e-9);
     u[j] = std::log(frac / (1.0 - frac));
   }
-  ceres::GradientProblem problem(
-      new ceres::AutoDiffFirstOrderFunction<BoundedLoss<Map>, k>(
-          new BoundedLoss<Map>{slice, loss, gamma, bounds}));
+  ceres::GradientProblem problem(new ceres::AutoDiffFirstOrderFunction<Functor, k>(functor));
   ceres::GradientProblemSolver::Options solver;
   solver.line_search_direction_type = ceres::LBFGS;
   solver.max_num_iterations = options.max_iterations;
@@ -65,7 +84,7 @@ FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma
   r.fitter = "ceres";
   r.x.resize(k);
   for (int j = 0; j < k; ++j)
-    r.x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) / (1.0 + std::exp(-u[j]));
+    r.x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
   r.value = summary.final_cost;
   r.evaluations = summary.num_cost_evaluations + summary.num_gradient_evaluations;
   r.generations = static_cast<std::int64_t>(summary.iterations.size());
@@ -76,7 +95,36 @@ FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma
   return r;
 }
 
+template <class Map>
+FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
+                 const Bounds& bounds, const std::vector<double>& start,
+                 const CeresOptions& options) {
+  return Minimise<Map::kNumParams>(new BoundedLoss<Map>{slice, loss, gamma, bounds}, bounds, start,
+                                   options);
+}
+
+template <class Map>
+FitResult RefineVariance(const VarianceSlice& slice, double gamma, const Bounds& bounds,
+                         const std::vector<double>& start, const CeresOptions& options) {
+  return Minimise<Map::kNumParams>(new BoundedVarianceNll<Map>{slice, gamma, bounds}, bounds, start,
+                                   options);
+}
+
 }  // namespace
+
+FitResult CeresRefineVariance(RegMethod method, const VarianceSlice& slice, double gamma,
+                              const Bounds& bounds, const std::vector<double>& start,
+                              const CeresOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
+  if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
+  switch (method) {
+    case RegMethod::kDepth: return RefineVariance<DepthVarMap>(slice, gamma, bounds, start, options);
+    case RegMethod::kTS: return RefineVariance<TsVarMap>(slice, gamma, bounds, start, options);
+    case RegMethod::kDATS: return RefineVariance<DaTsVarMap>(slice, gamma, bounds, start, options);
+  }
+  return {};
+}
 
 bool CeresOptions::IsValid(std::string* error) const {
   if (max_iterations < 1) {

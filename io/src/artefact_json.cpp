@@ -33,6 +33,28 @@ json FitRecordToJson(const FitRecord& r) {
           {"message", r.message}};
 }
 
+json FitRecordToJsonWithOutputs(const FitRecord& r) {
+  json out = FitRecordToJson(r);
+  if (!r.output_values.empty()) {
+    json outputs = json::object();
+    for (size_t k = 0; k < r.output_values.size(); ++k)
+      outputs[std::string(kOutputNames[k])] = r.output_values[k];
+    out["outputs"] = outputs;
+  }
+  return out;
+}
+
+json RegressionToJson(const RegressionCalibrator& c) {
+  json params = json::object();
+  const auto& names = ParameterNames(c.method);
+  for (int k = 0; k < kBoxDims; ++k) {
+    json p = json::object();
+    for (size_t j = 0; j < names.size(); ++j) p[names[j]] = c.params[static_cast<size_t>(k)][j];
+    params[std::string(kOutputNames[k])] = p;
+  }
+  return {{"params", params}};
+}
+
 json CalibratorToJson(const ClassificationCalibrator& c) {
   json out = json::object();
   json params = json::object();
@@ -119,6 +141,26 @@ class Reader {
     return c;
   }
 
+  RegressionCalibrator Regression(const json& j, const std::string& where, RegMethod m,
+                                  double gamma) const {
+    RegressionCalibrator c;
+    c.method = m;
+    c.gamma = gamma;
+    const json& params = Member(j, where, "params");
+    for (int k = 0; k < kBoxDims; ++k) {
+      const std::string output(kOutputNames[k]);
+      const std::string wo = where + ".params." + output;
+      if (!params.is_object() || !params.contains(output)) Fail(where + ".params", "missing output '" + output + "'");
+      for (const auto& name : ParameterNames(m)) {
+        if (!params[output].contains(name)) Fail(wo, "missing '" + name + "'");
+        c.params[static_cast<size_t>(k)].push_back(Number(params[output][name], wo + "." + name));
+      }
+      if (m == RegMethod::kTS && !(c.params[static_cast<size_t>(k)][0] > 0.0))
+        Fail(wo + ".T", "temperature must be > 0");
+    }
+    return c;
+  }
+
   DensityStats Stats(const json& j, const std::string& where) const {
     DensityStats s;
     s.mu = Number(Member(j, where, "mu"), where + ".mu");
@@ -146,6 +188,11 @@ class Reader {
     r.converged = j.value("converged", false);
     r.seconds = j.value("seconds", 0.0);
     r.message = j.value("message", std::string());
+    if (j.contains("outputs") && j["outputs"].is_object()) {
+      for (const auto& name : kOutputNames)
+        if (j["outputs"].contains(std::string(name)))
+          r.output_values.push_back(Number(j["outputs"][std::string(name)], where + ".outputs"));
+    }
     return r;
   }
 
@@ -161,7 +208,7 @@ json ArtefactToJson(const Artefact& a) {
   out["schema_version"] = kArtefactSchemaVersion;
   out["calib_version"] = a.calib_version;
   out["task"] = std::string(TaskName(a.task));
-  out["method"] = std::string(ClsMethodName(a.method));
+  out["method"] = std::string(a.MethodName());
   out["scope"] = std::string(ScopeName(a.scope));
   out["gamma"] = a.gamma;
   out["class_names"] = a.class_names;
@@ -187,20 +234,21 @@ json ArtefactToJson(const Artefact& a) {
                        {"pooled", StatsToJson(f.density->pooled)},
                        {"per_class", per_class}};
     }
-    jf["global"] = CalibratorToJson(f.global);
+    const bool regression = a.task == Task::kRegression;
+    jf["global"] = regression ? RegressionToJson(f.reg_global) : CalibratorToJson(f.global);
     if (a.scope == Scope::kClasswise) {
       json classes = json::object();
       for (size_t c = 0; c < f.classes.size(); ++c) {
         const ClassFit& cf = f.classes[c];
-        json jc = CalibratorToJson(cf.calibrator);
+        json jc = regression ? RegressionToJson(cf.reg) : CalibratorToJson(cf.calibrator);
         jc["n"] = cf.n;
         jc["fallback"] = cf.fallback ? json("global") : json(nullptr);
-        if (cf.fit) jc["fit"] = FitRecordToJson(*cf.fit);
+        if (cf.fit) jc["fit"] = FitRecordToJsonWithOutputs(*cf.fit);
         classes[a.class_names[c]] = std::move(jc);
       }
       jf["classes"] = std::move(classes);
     }
-    jf["fit"] = FitRecordToJson(f.fit);
+    jf["fit"] = FitRecordToJsonWithOutputs(f.fit);
     fits.push_back(std::move(jf));
   }
   out["fits"] = std::move(fits);
@@ -227,14 +275,20 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
   if (task == "classification") {
     a.task = Task::kClassification;
   } else if (task == "regression") {
-    r.Fail("task", "regression artefacts are not supported by this calib build");
+    a.task = Task::kRegression;
   } else {
     r.Fail("task", "is '" + task + "'; expected classification or regression");
   }
   const std::string method = r.String(r.Member(j, "", "method"), "method");
-  const auto m = ParseClsMethod(method);
-  if (!m) r.Fail("method", "'" + method + "' is not a classification method");
-  a.method = *m;
+  if (a.task == Task::kClassification) {
+    const auto m = ParseClsMethod(method);
+    if (!m) r.Fail("method", "'" + method + "' is not a classification method");
+    a.method = *m;
+  } else {
+    const auto m = ParseRegMethod(method);
+    if (!m) r.Fail("method", "'" + method + "' is not a regression method (Depth, TS, DA-TS)");
+    a.reg_method = *m;
+  }
   const std::string scope = r.String(r.Member(j, "", "scope"), "scope");
   if (scope == "global") a.scope = Scope::kGlobal;
   else if (scope == "classwise") a.scope = Scope::kClasswise;
@@ -260,7 +314,7 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
     f.threshold = r.Number(r.Member(jf, where, "threshold"), where + ".threshold");
     if (a.FitAt(f.threshold)) r.Fail(where + ".threshold", "repeats an earlier threshold");
     f.n = jf.value("n", std::int64_t{0});
-    if (IsDensityAware(a.method)) {
+    if (a.DensityAware()) {
       const json& jd = r.Member(jf, where, "density");
       const std::string src = r.String(r.Member(jd, where + ".density", "source"), where + ".density.source");
       if (src == "z_dens") {
@@ -281,7 +335,12 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
         r.Fail(where + ".density.source", "must be density or z_dens");
       }
     }
-    f.global = r.Calibrator(r.Member(jf, where, "global"), where + ".global", a.method, a.gamma);
+    const bool regression = a.task == Task::kRegression;
+    if (regression) {
+      f.reg_global = r.Regression(r.Member(jf, where, "global"), where + ".global", a.reg_method, a.gamma);
+    } else {
+      f.global = r.Calibrator(r.Member(jf, where, "global"), where + ".global", a.method, a.gamma);
+    }
     if (a.scope == Scope::kClasswise) {
       const json& classes = r.Member(jf, where, "classes");
       for (const auto& name : a.class_names) {
@@ -289,7 +348,11 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
         if (!classes.contains(name)) r.Fail(where + ".classes", "missing class '" + name + "'");
         const json& jc = classes[name];
         ClassFit cf;
-        cf.calibrator = r.Calibrator(jc, wc, a.method, a.gamma);
+        if (regression) {
+          cf.reg = r.Regression(jc, wc, a.reg_method, a.gamma);
+        } else {
+          cf.calibrator = r.Calibrator(jc, wc, a.method, a.gamma);
+        }
         cf.n = jc.value("n", std::int64_t{0});
         cf.fallback = jc.contains("fallback") && !jc["fallback"].is_null();
         if (jc.contains("fit")) cf.fit = r.Record(jc["fit"], wc + ".fit");

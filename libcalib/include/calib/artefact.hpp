@@ -12,6 +12,7 @@
 #include "calib/calibrators.hpp"
 #include "calib/density.hpp"
 #include "calib/detections.hpp"
+#include "calib/variance_maps.hpp"
 
 namespace calib {
 
@@ -33,10 +34,13 @@ struct FitRecord {
   bool converged = false;
   double seconds = 0.0;
   std::string message;
+  // Regression: the objective value of each output (x y z l w h yaw).
+  std::vector<double> output_values;
 };
 
 struct ClassFit {
   ClassificationCalibrator calibrator;  // the global one where fallback
+  RegressionCalibrator reg;             // regression artefacts
   std::int64_t n = 0;                   // calibration detections of the class
   bool fallback = false;                // too small: uses the global set
   std::optional<FitRecord> fit;         // absent where fallback
@@ -47,7 +51,8 @@ struct ThresholdFit {
   std::optional<DensityStandardiser> density;  // density-aware methods only
   bool density_from_file = false;              // z_dens used as is
   ClassificationCalibrator global;
-  std::int64_t n = 0;
+  RegressionCalibrator reg_global;  // regression artefacts
+  std::int64_t n = 0;               // calibration detections (true positives for regression)
   std::vector<ClassFit> classes;  // class-wise scope: one per class
   FitRecord fit;                  // the global fit (aggregate for class-wise)
 };
@@ -61,7 +66,8 @@ struct ArtefactInput {
 struct Artefact {
   std::string calib_version;
   Task task = Task::kClassification;
-  ClsMethod method = ClsMethod::kTS;
+  ClsMethod method = ClsMethod::kTS;     // classification artefacts
+  RegMethod reg_method = RegMethod::kTS;  // regression artefacts
   Scope scope = Scope::kGlobal;
   double gamma = 0.2;
   std::vector<std::string> class_names;
@@ -70,6 +76,9 @@ struct Artefact {
 
   // The fit at exactly `threshold`, or nullptr.
   const ThresholdFit* FitAt(double threshold) const;
+  // "DA-TS" etc. of the task's method.
+  std::string_view MethodName() const;
+  bool DensityAware() const;
 };
 
 // The calibrated confidence of one detection under the fit `f`: picks the
@@ -84,6 +93,12 @@ double ApplyClassification(const Artefact& a, const ThresholdFit& f, int label, 
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                      const std::vector<Eigen::Index>& rows,
                                      const std::string& source);
+
+// Calibrated variances (kappa in column 6) of `rows` of `d` under the
+// regression fit `f`. Throws kInvalidData (naming `source`) when the file
+// lacks `var`, `ego_dist` (Depth) or density (DA-TS).
+BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                             const std::vector<Eigen::Index>& rows, const std::string& source);
 
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);

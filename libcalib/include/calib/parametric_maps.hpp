@@ -20,6 +20,16 @@ inline double PhiPrime(double gamma, double x) {
   return gamma * (1.0 - t * t);
 }
 
+// Logistic function that never divides infinity by infinity, so that its
+// automatic derivative stays finite for any argument.
+template <typename T>
+T StableSigmoid(const T& u) {
+  using std::exp;
+  if (u >= 0.0) return 1.0 / (1.0 + exp(-u));
+  const T e = exp(u);
+  return e / (1.0 + e);
+}
+
 // TS: m = l / T.
 struct TsMap {
   static constexpr int kNumParams = 1;

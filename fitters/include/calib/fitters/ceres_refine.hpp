@@ -10,6 +10,7 @@
 #include "calib/calibrators.hpp"
 #include "calib/fitters/fit_result.hpp"
 #include "calib/objectives/confidence_objectives.hpp"
+#include "calib/objectives/variance_objectives.hpp"
 
 namespace calib {
 
@@ -30,5 +31,10 @@ struct CeresOptions {
 FitResult CeresRefineConfidence(ClsMethod method, ConfidenceLoss loss,
                                 const ConfidenceSlice& slice, double gamma, const Bounds& bounds,
                                 const std::vector<double>& start, const CeresOptions& options);
+
+// Minimises the mean Gaussian NLL of a variance calibrator on one output.
+FitResult CeresRefineVariance(RegMethod method, const VarianceSlice& slice, double gamma,
+                              const Bounds& bounds, const std::vector<double>& start,
+                              const CeresOptions& options);
 
 }  // namespace calib

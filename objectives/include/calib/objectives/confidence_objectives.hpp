@@ -36,7 +36,7 @@ T ConfidenceLossOfLogit(ConfidenceLoss loss, const T& m, double y) {
     const T positive_part = m > 0.0 ? m : T(0.0);
     return positive_part + log1p(exp(-abs(m))) - y * m;
   }
-  const T s = 1.0 / (1.0 + exp(-m));
+  const T s = StableSigmoid(m);
   return (s - y) * (s - y);
 }
 

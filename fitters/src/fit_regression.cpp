@@ -1,0 +1,320 @@
+#include "calib/fitters/fit_regression.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/grid.hpp"
+#include "calib/math.hpp"
+#include "calib/version.hpp"
+
+namespace calib {
+namespace {
+
+std::uint64_t DeriveSeed(std::uint64_t seed, size_t threshold_index, int label, int output) {
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (threshold_index + 1) +
+                    0xbf58476d1ce4e5b9ULL * static_cast<std::uint64_t>(label + 2) +
+                    0x94d049bb133111ebULL * static_cast<std::uint64_t>(output + 1);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+double Median(const Eigen::ArrayXd& a) {
+  std::vector<double> v(a.data(), a.data() + a.size());
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+Settings SettingsOf(const RegressionFitOptions& o) {
+  Settings s;
+  s["gamma"] = o.gamma;
+  s["min_class_samples"] = static_cast<std::int64_t>(o.min_class_samples);
+  s["base_seed"] = static_cast<std::int64_t>(o.seed);
+  s["bounds"] = std::string("scaled by the data: docs/fitting.md");
+  if (o.loss == VarianceLoss::kMca)
+    s["mca_variant"] = std::string(o.mca_variant == McaVariant::kDesign ? "design" : "uncertainty-toolbox");
+  switch (o.fitter) {
+    case Fitter::kDe:
+      s["strategy"] = std::string(DeStrategyName(o.de.strategy));
+      s["popsize"] = static_cast<std::int64_t>(o.de.popsize);
+      s["mutation_lo"] = o.de.mutation_lo;
+      s["mutation_hi"] = o.de.mutation_hi;
+      s["recombination"] = o.de.recombination;
+      s["tol"] = o.de.tol;
+      s["atol"] = o.de.atol;
+      s["maxiter"] = static_cast<std::int64_t>(o.de.maxiter);
+      s["init"] = std::string(DeInitName(o.de.init));
+      s["updating"] = std::string(DeUpdatingName(o.de.updating));
+      s["polish"] = std::string(o.de.polish && o.loss == VarianceLoss::kGaussianNll ? "ceres" : "none");
+      break;
+    case Fitter::kNlopt:
+      s["algorithm"] = std::string(NloptAlgorithmName(o.nlopt.algorithm));
+      s["max_evaluations"] = static_cast<std::int64_t>(o.nlopt.max_evaluations);
+      s["polish"] = std::string(o.nlopt.polish && o.loss == VarianceLoss::kGaussianNll ? "LD_LBFGS" : "none");
+      break;
+    case Fitter::kCeres:
+      s["max_iterations"] = static_cast<std::int64_t>(o.ceres.max_iterations);
+      break;
+  }
+  return s;
+}
+
+struct SliceSet {
+  std::array<VarianceSlice, kBoxDims> outputs;
+  std::int64_t n = 0;
+};
+
+SliceSet Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
+                const std::vector<double>& z) {
+  SliceSet set;
+  const auto n = static_cast<Eigen::Index>(tps.size());
+  set.n = n;
+  for (int k = 0; k < kBoxDims; ++k) {
+    VarianceSlice& s = set.outputs[static_cast<size_t>(k)];
+    s.yaw = k == kYawColumn;
+    s.v.resize(n);
+    s.ego_dist.resize(n);
+    s.z.resize(n);
+    s.residual.resize(n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      const Eigen::Index i = tps[static_cast<size_t>(j)];
+      s.v(j) = (*d.var)(i, k);
+      s.ego_dist(j) = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
+      s.z(j) = z[static_cast<size_t>(j)];
+      const double r = (*d.gt)(i, k) - (*d.mean)(i, k);
+      s.residual(j) = s.yaw ? math::WrapAngle(r) : r;
+    }
+  }
+  return set;
+}
+
+struct OneFit {
+  RegressionCalibrator calibrator;
+  FitRecord record;
+};
+
+OneFit FitAllOutputs(const RegressionFitOptions& o, const SliceSet& set, size_t k, int label,
+                     const Settings& settings) {
+  OneFit out;
+  out.calibrator.method = o.method;
+  out.calibrator.gamma = o.gamma;
+  FitRecord& rec = out.record;
+  rec.objective = std::string(VarianceLossName(o.loss));
+  rec.settings = settings;
+  rec.seed = DeriveSeed(o.seed, k, label, -1);
+  rec.converged = true;
+  double total = 0.0;
+  std::string fitter;
+  for (int j = 0; j < kBoxDims; ++j) {
+    const FitResult r = FitVarianceMap(o, set.outputs[static_cast<size_t>(j)], DeriveSeed(o.seed, k, label, j));
+    if (!std::isfinite(r.value)) {
+      throw Error(ErrorCode::kFitFailed, std::string(RegMethodName(o.method)) + " output " +
+                                             std::string(kOutputNames[j]) +
+                                             ": the fit reached no finite objective value");
+    }
+    out.calibrator.params[static_cast<size_t>(j)] = r.x;
+    rec.evaluations += r.evaluations;
+    rec.generations += r.generations;
+    rec.converged = rec.converged && r.converged;
+    rec.seconds += r.seconds;
+    rec.output_values.push_back(r.value);
+    total += r.value;
+    fitter = r.fitter;
+  }
+  rec.fitter = fitter;
+  rec.objective_value = total / kBoxDims;
+  rec.message = "seven outputs fitted separately; objective is their mean, per output in outputs";
+  return out;
+}
+
+ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
+                          const RegressionFitOptions& o, size_t k, double t, const Settings& settings) {
+  ThresholdFit fit;
+  fit.threshold = t;
+  std::vector<Eigen::Index> selected;
+  for (Eigen::Index i : rows)
+    if (math::Sigmoid(d.logit(i)) >= t) selected.push_back(i);
+  if (IsDensityAware(o.method)) {
+    if (d.z_dens) {
+      fit.density_from_file = true;
+    } else {
+      std::vector<int> labels;
+      std::vector<double> q;
+      for (Eigen::Index i : selected) {
+        labels.push_back(d.label(i));
+        q.push_back((*d.density)(i));
+      }
+      fit.density = FitDensityStandardiser(labels, q, d.num_classes());
+    }
+  }
+  std::vector<Eigen::Index> tps;
+  std::vector<double> z;
+  for (Eigen::Index i : selected) {
+    if (!d.matched(i)) continue;
+    tps.push_back(i);
+    double zi = 0.0;
+    if (IsDensityAware(o.method))
+      zi = fit.density_from_file ? (*d.z_dens)(i) : fit.density->Z(d.label(i), (*d.density)(i));
+    z.push_back(zi);
+  }
+  if (tps.empty()) {
+    std::ostringstream msg;
+    msg << "no calibration true positive has sigmoid(logit) >= " << t
+        << "; lower the threshold grid (--thresholds) or use a larger calibration part";
+    throw Error(ErrorCode::kFitFailed, msg.str());
+  }
+  fit.n = static_cast<std::int64_t>(tps.size());
+  const SliceSet all = Gather(d, tps, z);
+  OneFit global = FitAllOutputs(o, all, k, -1, settings);
+  fit.reg_global = global.calibrator;
+  fit.fit = global.record;
+  if (o.scope == Scope::kClasswise) {
+    fit.classes.resize(static_cast<size_t>(d.num_classes()));
+    double weighted = 0.0, fitted = 0.0;
+    for (int c = 0; c < d.num_classes(); ++c) {
+      std::vector<Eigen::Index> class_tps;
+      std::vector<double> class_z;
+      for (size_t j = 0; j < tps.size(); ++j) {
+        if (d.label(tps[j]) == c) {
+          class_tps.push_back(tps[j]);
+          class_z.push_back(z[j]);
+        }
+      }
+      ClassFit& cf = fit.classes[static_cast<size_t>(c)];
+      cf.n = static_cast<std::int64_t>(class_tps.size());
+      if (cf.n < o.min_class_samples) {
+        cf.fallback = true;
+        cf.reg = fit.reg_global;
+        continue;
+      }
+      OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
+      cf.reg = one.calibrator;
+      fit.fit.evaluations += one.record.evaluations;
+      fit.fit.generations += one.record.generations;
+      fit.fit.seconds += one.record.seconds;
+      fit.fit.converged = fit.fit.converged && one.record.converged;
+      weighted += one.record.objective_value * static_cast<double>(cf.n);
+      fitted += static_cast<double>(cf.n);
+      cf.fit = std::move(one.record);
+    }
+    if (fitted > 0) fit.fit.objective_value = weighted / fitted;
+    fit.fit.output_values.clear();
+    fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
+                      "true-positive-weighted mean over the classes fitted";
+  }
+  return fit;
+}
+
+}  // namespace
+
+Bounds VarianceBounds(RegMethod method, const VarianceSlice& slice) {
+  const double v = Median(slice.v);
+  switch (method) {
+    case RegMethod::kTS: return {{0.01}, {100.0}};
+    case RegMethod::kDATS: return {{0.01, 0.0, -10.0}, {100.0, 10.0 * v, 10.0}};
+    case RegMethod::kDepth: {
+      const double d = std::max(Median(slice.ego_dist), 1e-6);
+      return {{-20.0 * v / d, -20.0 * v}, {20.0 * v / d, 20.0 * v}};
+    }
+  }
+  return {};
+}
+
+std::vector<double> VarianceStart(RegMethod method, const VarianceSlice& slice) {
+  switch (method) {
+    case RegMethod::kTS: return {1.0};
+    case RegMethod::kDATS: return {1.0, 0.0, 0.0};
+    case RegMethod::kDepth: return {0.0, Median(slice.v)};
+  }
+  return {};
+}
+
+FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& slice,
+                         std::uint64_t seed) {
+  const Bounds bounds = VarianceBounds(o.method, slice);
+  const std::vector<double> start = VarianceStart(o.method, slice);
+  const auto objective = MakeVarianceObjective(o.method, o.loss, slice, o.gamma, o.mca_variant);
+  switch (o.fitter) {
+    case Fitter::kDe: {
+      DeOptions de = o.de;
+      de.seed = seed;
+      PolishFunction polish;
+      if (o.loss == VarianceLoss::kGaussianNll) {
+        polish = [&](const std::vector<double>& x0) {
+          FitResult best = CeresRefineVariance(o.method, slice, o.gamma, bounds, x0, o.ceres);
+          const FitResult other = CeresRefineVariance(o.method, slice, o.gamma, bounds, start, o.ceres);
+          const std::int64_t evaluations = best.evaluations + other.evaluations;
+          if (other.value < best.value) best = other;
+          best.evaluations = evaluations;
+          return best;
+        };
+      }
+      return DifferentialEvolution(*objective, bounds, de, polish);
+    }
+    case Fitter::kNlopt: {
+      NloptOptions nl = o.nlopt;
+      nl.seed = seed;
+      return NloptSearch(*objective, bounds, start, nl);
+    }
+    case Fitter::kCeres:
+      return CeresRefineVariance(o.method, slice, o.gamma, bounds, start, o.ceres);
+  }
+  return {};
+}
+
+bool RegressionFitOptions::IsValid(std::string* error) const {
+  if (!(gamma >= 0.0 && gamma < 1.0)) {
+    *error = "gamma must lie in [0, 1) so that phi stays positive";
+    return false;
+  }
+  if (min_class_samples < 1) {
+    *error = "min_class_samples must be >= 1";
+    return false;
+  }
+  if (fitter == Fitter::kCeres && loss == VarianceLoss::kMca) {
+    *error = "the MCA objective is not smooth: fit it with de or nlopt, or use "
+             "--objective gaussian-nll with ceres";
+    return false;
+  }
+  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error);
+}
+
+Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Index>& rows,
+                               const RegressionFitOptions& options, const ArtefactInput& input) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage(why);
+  if (!d.has_boxes()) ThrowInvalidData(input.path + ": regression fits " + DescribeMissingBoxes(d));
+  if (options.method == RegMethod::kDepth && !d.ego_dist) {
+    ThrowInvalidData(input.path + ": Depth needs the dataset /detections/ego_dist; the file has none");
+  }
+  if (IsDensityAware(options.method) && !d.density && !d.z_dens) {
+    ThrowInvalidData(input.path + ": DA-TS needs the dataset /detections/density (or z_dens); the "
+                                  "file has neither");
+  }
+  Artefact a;
+  a.calib_version = std::string(Version());
+  a.task = Task::kRegression;
+  a.reg_method = options.method;
+  a.scope = options.scope;
+  a.gamma = options.gamma;
+  a.class_names = d.class_names;
+  a.input = input;
+  const std::vector<double> grid = options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
+  const Settings settings = SettingsOf(options);
+  a.fits.resize(grid.size());
+  auto fit_one = [&](size_t k) { a.fits[k] = FitThreshold(d, rows, options, k, grid[k], settings); };
+  if (options.parallel_thresholds) {
+    tbb::parallel_for(size_t{0}, grid.size(), fit_one);
+  } else {
+    for (size_t k = 0; k < grid.size(); ++k) fit_one(k);
+  }
+  return a;
+}
+
+}  // namespace calib

@@ -1,0 +1,62 @@
+// MCA and Gaussian-NLL objectives of the variance calibrators over the true
+// positives of one regression output (DESIGN sections 5-7).
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <string_view>
+
+#include "calib/metrics.hpp"
+#include "calib/objectives/objective.hpp"
+#include "calib/variance_maps.hpp"
+
+namespace calib {
+
+enum class VarianceLoss { kMca, kGaussianNll };
+std::string_view VarianceLossName(VarianceLoss loss);  // "mca", "gaussian-nll"
+
+// True positives of one output, gathered contiguously.
+struct VarianceSlice {
+  Eigen::ArrayXd v;         // predicted sigma^2 (kappa for yaw)
+  Eigen::ArrayXd ego_dist;  // zeros when unused
+  Eigen::ArrayXd z;         // zeros when unused
+  Eigen::ArrayXd residual;  // gt - mu (wrapped to [-pi, pi) for yaw)
+  bool yaw = false;         // v is a concentration
+  Eigen::Index size() const { return v.size(); }
+};
+
+// Per-detection Gaussian NLL of a residual under calibrated output w:
+// 0.5 log(2 pi w) + 0.5 r^2 / w for a variance, 0.5 log(2 pi / w) + 0.5 w r^2
+// for a concentration.
+template <typename T>
+T GaussianNllOf(const T& w, double residual, bool yaw) {
+  using std::log;
+  constexpr double kHalfLog2Pi = 0.91893853320467274178;
+  if (yaw) return kHalfLog2Pi - 0.5 * log(w) + 0.5 * w * residual * residual;
+  return kHalfLog2Pi + 0.5 * log(w) + 0.5 * residual * residual / w;
+}
+
+// The calibrated output with its positivity floor, for any scalar type.
+template <class Map, typename T>
+T FlooredOutput(const T* p, double v, double d, double z, double gamma) {
+  const T w = Map::Output(p, v, d, z, gamma);
+  return w > kMinCalibratedVariance ? w : T(kMinCalibratedVariance);
+}
+
+template <class Map, typename T>
+T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
+  T sum(0.0);
+  for (Eigen::Index i = 0; i < s.size(); ++i)
+    sum += GaussianNllOf(FlooredOutput<Map, T>(p, s.v(i), s.ego_dist(i), s.z(i), gamma), s.residual(i), s.yaw);
+  return sum / static_cast<double>(s.size());
+}
+
+// MCA (in percent) of the calibrated output: one pass, no allocation, the
+// coverage counted per level bucket. No gradient.
+// Gaussian NLL: with analytic gradients.
+// The slice must outlive the objective.
+std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
+                                                 const VarianceSlice& slice, double gamma,
+                                                 McaVariant variant = McaVariant::kDesign);
+
+}  // namespace calib

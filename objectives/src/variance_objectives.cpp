@@ -1,0 +1,103 @@
+#include "calib/objectives/variance_objectives.hpp"
+
+#include <algorithm>
+#include <array>
+#include <vector>
+#include <cmath>
+
+namespace calib {
+
+std::string_view VarianceLossName(VarianceLoss loss) {
+  return loss == VarianceLoss::kMca ? "mca" : "gaussian-nll";
+}
+
+namespace {
+
+// Coverage buckets from squared standardised residuals: |r| <= q_k is
+// r^2 <= q_k^2, so each detection costs a division and a binary search over
+// the squared half-widths, with no square root or error function.
+template <class Map>
+class McaObjective final : public Objective {
+ public:
+  McaObjective(const VarianceSlice& s, double gamma, McaVariant variant)
+      : s_(s), gamma_(gamma), variant_(variant), squared_residual_(s.residual.square()) {
+    const auto& q = LevelsOf(variant).half_widths;
+    for (double h : q) squared_half_width_.push_back(h * h);
+  }
+  int dimension() const override { return Map::kNumParams; }
+  std::string name() const override { return "mca"; }
+
+  double Value(const double* p) const override {
+    std::array<std::int64_t, 101> buckets{};
+    const Eigen::Index n = s_.size();
+    const double* first = squared_half_width_.data();
+    const double* last = first + squared_half_width_.size() - 1;  // the last level holds all
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double w = FlooredOutput<Map, double>(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
+      const double r2 = s_.yaw ? squared_residual_(i) * w : squared_residual_(i) / w;
+      ++buckets[static_cast<size_t>(std::lower_bound(first, last, r2) - first)];
+    }
+    return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), n, variant_);
+  }
+
+ private:
+  const VarianceSlice& s_;
+  double gamma_;
+  McaVariant variant_;
+  Eigen::ArrayXd squared_residual_;
+  std::vector<double> squared_half_width_;
+};
+
+template <class Map>
+class GaussianNllObjective final : public Objective {
+ public:
+  GaussianNllObjective(const VarianceSlice& s, double gamma) : s_(s), gamma_(gamma) {}
+  int dimension() const override { return Map::kNumParams; }
+  std::string name() const override { return "gaussian-nll"; }
+  double Value(const double* p) const override { return MeanGaussianNll<Map, double>(s_, gamma_, p); }
+  bool HasGradient() const override { return true; }
+
+  double ValueAndGradient(const double* p, double* gradient) const override {
+    constexpr int k = Map::kNumParams;
+    double sum = 0.0, g[k] = {}, dw[k];
+    for (Eigen::Index i = 0; i < s_.size(); ++i) {
+      const double raw = Map::Output(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
+      const double w = raw > kMinCalibratedVariance ? raw : kMinCalibratedVariance;
+      const double r = s_.residual(i);
+      sum += GaussianNllOf(w, r, s_.yaw);
+      if (raw <= kMinCalibratedVariance) continue;  // flat at the floor
+      const double dl = s_.yaw ? -0.5 / w + 0.5 * r * r : 0.5 / w - 0.5 * r * r / (w * w);
+      Map::Gradient(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_, dw);
+      for (int j = 0; j < k; ++j) g[j] += dl * dw[j];
+    }
+    const double n = static_cast<double>(s_.size());
+    for (int j = 0; j < k; ++j) gradient[j] = g[j] / n;
+    return sum / n;
+  }
+
+ private:
+  const VarianceSlice& s_;
+  double gamma_;
+};
+
+template <class Map>
+std::unique_ptr<Objective> Make(VarianceLoss loss, const VarianceSlice& s, double gamma,
+                                McaVariant variant) {
+  if (loss == VarianceLoss::kMca) return std::make_unique<McaObjective<Map>>(s, gamma, variant);
+  return std::make_unique<GaussianNllObjective<Map>>(s, gamma);
+}
+
+}  // namespace
+
+std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
+                                                 const VarianceSlice& slice, double gamma,
+                                                 McaVariant variant) {
+  switch (method) {
+    case RegMethod::kDepth: return Make<DepthVarMap>(loss, slice, gamma, variant);
+    case RegMethod::kTS: return Make<TsVarMap>(loss, slice, gamma, variant);
+    case RegMethod::kDATS: return Make<DaTsVarMap>(loss, slice, gamma, variant);
+  }
+  return nullptr;
+}
+
+}  // namespace calib
