@@ -9,6 +9,7 @@ add_executable(calib_tests
   test_detections_file.cpp
   test_evaluate.cpp
   test_fit_classification.cpp
+  test_fit_regression.cpp
   test_golden_evaluate.cpp
   test_golden_metrics.cpp
   test_grid_split.cpp

@@ -118,3 +118,47 @@ TEST_CASE("fit reports bad flags and inputs with their exit status", "[cli][fit]
   CHECK(r.output.find(no_density) != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(out));
 }
+
+TEST_CASE("class-wise variance calibration lowers the test MCA_xyz", "[cli][fit][reg]") {
+  const auto val = (SimulatedVal("cli_fit_reg", 1500) / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_reg");
+  std::string artefacts;
+  for (const char* method : {"TS", "DA-TS", "Depth"}) {
+    const auto out = dir / (std::string(method) + ".json");
+    const auto fit = RunCalib("fit --data '" + val + "' --task reg --method " + method +
+                              " --scope classwise --thresholds 0.1,0.4 --out '" + out.string() + "' --quiet");
+    INFO(fit.output);
+    REQUIRE(fit.exit_status == 0);
+    artefacts += " --artefact '" + out.string() + "'";
+  }
+  const auto eval = RunCalib("evaluate --data '" + val + "' --part test --json - --no-curves" + artefacts);
+  REQUIRE(eval.exit_status == 0);
+  const json j = json::parse(eval.output);
+  const json& raw = j["results"][0]["metrics"];
+  for (size_t k = 1; k <= 3; ++k) {
+    const json& m = j["results"][k]["metrics"];
+    INFO(j["results"][k]["label"] << ": " << m.dump());
+    CHECK(m["mca_xyz"].get<double>() < 0.6 * raw["mca_xyz"].get<double>());
+    CHECK(m["ks_xyz"].get<double>() < raw["ks_xyz"].get<double>());
+    CHECK(m["dece"] == raw["dece"]);  // confidences untouched
+    CHECK(j["results"][k]["sources"]["variance"].get<std::string>().find("artefact") == 0);
+  }
+  // The terminal shows both tasks' figures side by side.
+  const auto table = RunCalib("evaluate --data '" + val + "' --part test" + artefacts);
+  CHECK(table.output.find("reg DA-TS classwise g=0.3") != std::string::npos);
+  CHECK(table.output.find("MCAxyz% by class") != std::string::npos);
+  // apply writes var_calibrated, which evaluate then measures.
+  const auto applied = (dir / "applied.h5").string();
+  REQUIRE(RunCalib("apply --data '" + val + "' --artefact '" + (dir / "DA-TS.json").string() +
+                   "' --threshold 0.4 --out '" + applied + "'").exit_status == 0);
+  const auto a = json::parse(RunCalib("evaluate --data '" + applied + "' --part test --thresholds 0.4 --json - --no-curves").output);
+  const auto b = json::parse(RunCalib("evaluate --data '" + val + "' --part test --thresholds 0.4 --json - --no-curves --artefact '" + (dir / "DA-TS.json").string() + "'").output);
+  CHECK(a["sources"]["variance"] == "var_calibrated");
+  for (const char* m : {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"})
+    CHECK(a["metrics"][m].get<double>() == Approx(b["metrics"][m].get<double>()).epsilon(1e-12));
+  // MCA is not smooth: ceres does not apply to it.
+  CHECK(RunCalib("fit --data '" + val + "' --task reg --method TS --scope global --fitter ceres --out '" +
+                 (dir / "x.json").string() + "'").exit_status == 2);
+  CHECK(RunCalib("fit --data '" + val + "' --task reg --method PS --scope global --out '" +
+                 (dir / "x.json").string() + "'").exit_status == 2);
+}

@@ -1,0 +1,314 @@
+// Variance calibrators: the MCA objective against the per-level definition,
+// recovery of known variance laws, class-wise against global, Gaussian-NLL
+// optima in closed form, and the artefact round trip.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "calib/error.hpp"
+#include "calib/fitters/fit_regression.hpp"
+#include "calib/io/artefact_json.hpp"
+#include "calib/math.hpp"
+#include "calib/rng.hpp"
+#include "support.hpp"
+
+using namespace calib;
+
+namespace {
+
+// MCA in percent by the direct definition of DESIGN section 5: one pass over
+// the residuals per level, then the trapezoid rule.
+double DirectMca(const std::vector<double>& r) {
+  std::vector<double> c;
+  for (int k = 0; k <= 100; ++k) {
+    const double p = k / 100.0;
+    const double q = k == 100 ? INFINITY : (k == 0 ? 0.0 : math::NormalQuantile(0.5 + p / 2));
+    double count = 0;
+    for (double v : r) count += std::abs(v) <= q;
+    c.push_back(count / r.size());
+  }
+  double area = 0;
+  for (int k = 0; k < 100; ++k) area += 0.005 * (std::abs(c[k] - k / 100.0) + std::abs(c[k + 1] - (k + 1) / 100.0));
+  return 100 * area;
+}
+
+// Residuals drawn with true variance truth(v, d, z); predicted v log-normal.
+template <typename F>
+VarianceSlice Simulate(int n, bool yaw, std::uint64_t seed, F truth) {
+  Rng rng(seed);
+  VarianceSlice s;
+  s.yaw = yaw;
+  s.v.resize(n);
+  s.ego_dist.resize(n);
+  s.z.resize(n);
+  s.residual.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.ego_dist(i) = rng.Uniform(2, 60);
+    s.z(i) = rng.Normal();
+    const double sd = 0.3 * std::exp(rng.Normal(0, 0.4));
+    s.v(i) = yaw ? 1 / (sd * sd) : sd * sd;
+    const double true_var = truth(s.v(i), s.ego_dist(i), s.z(i));  // a variance, also for yaw
+    const double r = rng.Normal(0, std::sqrt(true_var));
+    s.residual(i) = yaw ? math::WrapAngle(r) : r;
+  }
+  return s;
+}
+
+RegressionFitOptions Options(RegMethod m, VarianceLoss loss = VarianceLoss::kMca) {
+  RegressionFitOptions o;
+  o.method = m;
+  o.loss = loss;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("the MCA objective equals the direct definition", "[reg][mca]") {
+  const VarianceSlice s = Simulate(5000, false, 1, [](double v, double, double) { return 1.7 * v; });
+  for (RegMethod m : kAllRegMethods) {
+    const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, s, 0.3);
+    const std::vector<std::vector<double>> params = {{0.004, 0.02}, {1.3}, {0.8, 0.01, 0.5}};
+    const auto& p = params[static_cast<size_t>(m)];
+    std::vector<double> r;
+    for (Eigen::Index i = 0; i < s.size(); ++i) {
+      RegressionCalibrator c;
+      c.method = m;
+      c.gamma = 0.3;
+      c.params[0] = p;
+      r.push_back(s.residual(i) / std::sqrt(c.Apply(0, s.v(i), s.ego_dist(i), s.z(i))));
+    }
+    CHECK(std::abs(f->Value(p.data()) - DirectMca(r)) <= 1e-12);
+  }
+  // Yaw: r = residual * sqrt(kappa').
+  const VarianceSlice y = Simulate(3000, true, 2, [](double k, double, double) { return 2.0 / k; });
+  const auto f = MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, y, 0.3);
+  const double T = 0.7;
+  std::vector<double> r;
+  for (Eigen::Index i = 0; i < y.size(); ++i) r.push_back(y.residual(i) * std::sqrt(y.v(i) / T));
+  CHECK(std::abs(f->Value(&T) - DirectMca(r)) <= 1e-12);
+}
+
+TEST_CASE("MCA is near zero when calibrated and grows away from the truth", "[reg][mca]") {
+  const VarianceSlice s = Simulate(40000, false, 3, [](double v, double, double) { return v; });
+  const auto f = MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, s, 0.3);
+  auto at = [&](double t) { return f->Value(&t); };
+  CHECK(at(1.0) < 1.0);  // percent; sampling error about 0.25
+  CHECK(at(0.8) > at(0.9));
+  CHECK(at(0.9) > at(1.0));
+  CHECK(at(1.25) > at(1.1));
+  CHECK(at(1.1) > at(1.0));
+}
+
+TEST_CASE("TS recovers a known variance scale", "[reg][recovery]") {
+  for (bool yaw : {false, true}) {
+    DYNAMIC_SECTION((yaw ? "yaw" : "linear")) {
+      // The truth is v / T0 for variances, and a concentration v / T0 (a
+      // variance T0 / v) for yaw.
+      const double T0 = yaw ? 0.6 : 2.5;
+      const VarianceSlice s = Simulate(50000, yaw, 4, [&](double v, double, double) {
+        return yaw ? T0 / v : v / T0;
+      });
+      for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
+        const FitResult r = FitVarianceMap(Options(RegMethod::kTS, loss), s, 7);
+        INFO(r.BriefReport());
+        // MCA coverage errors are O(1/sqrt(n)) = 0.5 %, i.e. about 1 % in scale.
+        CHECK(r.x[0] == Approx(T0).epsilon(0.03));
+      }
+    }
+  }
+}
+
+TEST_CASE("Gaussian-NLL TS has its closed-form optimum by every route", "[reg][golden]") {
+  // d/dT of mean(0.5 log(v/T) + 0.5 r^2 T / v) = 0 gives T = 1 / mean(r^2 / v);
+  // for a concentration, T = mean(kappa r^2).
+  for (bool yaw : {false, true}) {
+    const VarianceSlice s = Simulate(8000, yaw, 5, [&](double v, double, double) { return yaw ? 1.4 / v : 0.6 * v; });
+    double acc = 0;
+    for (Eigen::Index i = 0; i < s.size(); ++i)
+      acc += yaw ? s.v(i) * s.residual(i) * s.residual(i) : s.residual(i) * s.residual(i) / s.v(i);
+    const double closed = yaw ? acc / s.size() : s.size() / acc;
+    for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres}) {
+      RegressionFitOptions o = Options(RegMethod::kTS, VarianceLoss::kGaussianNll);
+      o.fitter = fitter;
+      const FitResult r = FitVarianceMap(o, s, 3);
+      INFO(r.BriefReport());
+      CHECK(r.x[0] == Approx(closed).epsilon(1e-6));
+    }
+  }
+}
+
+TEST_CASE("DA-TS recovers a density-dependent scale", "[reg][recovery]") {
+  // True variance (1.6 v) phi(0.9 z), gamma 0.3.
+  const VarianceSlice s = Simulate(30000, false, 6, [](double v, double, double z) {
+    return 1.6 * v * (1 + 0.3 * std::tanh(0.9 * z));
+  });
+  const FitResult ts = FitVarianceMap(Options(RegMethod::kTS), s, 8);
+  for (VarianceLoss loss : {VarianceLoss::kGaussianNll, VarianceLoss::kMca}) {
+    DYNAMIC_SECTION(VarianceLossName(loss)) {
+      const FitResult r = FitVarianceMap(Options(RegMethod::kDATS, loss), s, 8);
+      INFO(r.BriefReport() << " s=" << r.x[0] << " b=" << r.x[1] << " s_sigma=" << r.x[2]);
+      RegressionCalibrator c;
+      c.method = RegMethod::kDATS;
+      c.gamma = 0.3;
+      c.params[0] = r.x;
+      // The likelihood pins the law down; MCA sees only the marginal
+      // coverage, in which a scale mixture shows as mildly heavy tails, so
+      // it identifies the density sensitivity more loosely.
+      const double tolerance = loss == VarianceLoss::kGaussianNll ? 0.03 : 0.12;
+      for (double z : {-2.0, -1.0, 0.0, 1.0, 2.0}) {
+        const double v = 0.09;
+        const double truth = 1.6 * v * (1 + 0.3 * std::tanh(0.9 * z));
+        CHECK(c.Apply(0, v, 10, z) == Approx(truth).epsilon(tolerance));
+      }
+      if (loss == VarianceLoss::kGaussianNll) CHECK(r.x[2] == Approx(0.9).epsilon(0.1));
+      CHECK(r.x[2] > 0.2);
+      // TS can be calibrated on average (MCA is marginal) but not among the
+      // low-density detections, whose variance it overestimates.
+      std::vector<double> r_dats, r_ts;
+      for (Eigen::Index i = 0; i < s.size(); ++i) {
+        if (s.z(i) > -1.0) continue;
+        r_dats.push_back(s.residual(i) / std::sqrt(c.Apply(0, s.v(i), 0, s.z(i))));
+        r_ts.push_back(s.residual(i) * std::sqrt(ts.x[0] / s.v(i)));
+      }
+      INFO("low-density MCA: DA-TS " << DirectMca(r_dats) << ", TS " << DirectMca(r_ts));
+      CHECK(DirectMca(r_dats) < 0.6 * DirectMca(r_ts));
+    }
+  }
+}
+
+TEST_CASE("Depth recovers an affine variance-distance law", "[reg][recovery]") {
+  const double a0 = 0.004, b0 = 0.02;
+  const VarianceSlice s = Simulate(60000, false, 7, [&](double, double d, double) { return a0 * d + b0; });
+  for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
+    const FitResult r = FitVarianceMap(Options(RegMethod::kDepth, loss), s, 9);
+    INFO(r.BriefReport() << " a=" << r.x[0] << " b=" << r.x[1]);
+    // Checked where the data are: the law at 10, 30 and 50 m.
+    for (double d : {10.0, 30.0, 50.0}) CHECK(r.x[0] * d + r.x[1] == Approx(a0 * d + b0).epsilon(0.05));
+  }
+}
+
+namespace {
+
+// Two classes whose variances are off in opposite directions.
+Detections TwoClassBoxes(int n, std::uint64_t seed) {
+  Rng rng(seed);
+  Detections d;
+  d.class_names = {"car", "pedestrian"};
+  d.sample.resize(n);
+  d.label.resize(n);
+  d.logit.resize(n);
+  d.matched = ByteArray::Ones(n);
+  d.center_dist = Eigen::ArrayXd::Constant(n, 0.3);
+  d.ego_dist = Eigen::ArrayXd(n);
+  d.density = Eigen::ArrayXd(n);
+  d.mean = BoxArray::Zero(n, kBoxDims);
+  d.var = BoxArray(n, kBoxDims);
+  d.gt = BoxArray(n, kBoxDims);
+  for (int i = 0; i < n; ++i) {
+    d.sample(i) = i / 10;
+    d.label(i) = i % 2;
+    d.logit(i) = rng.Normal(1, 1);
+    (*d.ego_dist)(i) = rng.Uniform(2, 50);
+    (*d.density)(i) = rng.Uniform();
+    const double scale = d.label(i) == 0 ? 0.4 : 2.5;  // true variance / predicted
+    for (int k = 0; k < kBoxDims; ++k) {
+      const double sd = 0.2 * std::exp(rng.Normal(0, 0.3));
+      (*d.var)(i, k) = k == kYawColumn ? 1 / (sd * sd) : sd * sd;
+      (*d.gt)(i, k) = rng.Normal(0, sd * std::sqrt(scale));
+    }
+  }
+  return d;
+}
+
+std::vector<Eigen::Index> Rows(const Detections& d, bool first_half) {
+  std::vector<Eigen::Index> r;
+  for (Eigen::Index i = 0; i < d.size(); ++i)
+    if ((i < d.size() / 2) == first_half) r.push_back(i);
+  return r;
+}
+
+double MeanMcaOn(const Detections& d, const std::vector<Eigen::Index>& rows, const BoxArray& var) {
+  // Class-averaged MCA over the seven outputs.
+  double total = 0;
+  for (int c = 0; c < 2; ++c) {
+    for (int k = 0; k < kBoxDims; ++k) {
+      std::vector<double> r;
+      for (size_t j = 0; j < rows.size(); ++j) {
+        const Eigen::Index i = rows[j];
+        if (d.label(i) != c) continue;
+        r.push_back(StandardisedResidual((*d.gt)(i, k), (*d.mean)(i, k), var(static_cast<Eigen::Index>(j), k), k == kYawColumn));
+      }
+      total += MiscalibrationArea(ComputeCoverage(r, McaVariant::kDesign), McaVariant::kDesign);
+    }
+  }
+  return 100 * total / 14;
+}
+
+}  // namespace
+
+TEST_CASE("class-wise fits beat global ones when classes differ", "[reg]") {
+  const Detections d = TwoClassBoxes(40000, 10);
+  const auto calib_rows = Rows(d, true), test_rows = Rows(d, false);
+  RegressionFitOptions o = Options(RegMethod::kTS);
+  o.thresholds = {0.0};
+  const Artefact global = FitRegressionArtefact(d, calib_rows, o, ArtefactInput{});
+  o.scope = Scope::kClasswise;
+  const Artefact classwise = FitRegressionArtefact(d, calib_rows, o, ArtefactInput{});
+  const double g = MeanMcaOn(d, test_rows, CalibratedVariances(global, global.fits[0], d, test_rows, "d"));
+  const double c = MeanMcaOn(d, test_rows, CalibratedVariances(classwise, classwise.fits[0], d, test_rows, "d"));
+  INFO("global " << g << " classwise " << c);
+  CHECK(c < 0.5 * g);
+  // The class temperatures are the inverse scales (v' = v / T, truth 0.4 v and 2.5 v).
+  CHECK(classwise.fits[0].classes[0].reg.params[0][0] == Approx(1 / 0.4).epsilon(0.05));
+  CHECK(classwise.fits[0].classes[1].reg.params[0][0] == Approx(1 / 2.5).epsilon(0.05));
+  // Yaw is a concentration: kappa' = kappa / T with truth kappa / 0.4.
+  CHECK(classwise.fits[0].classes[0].reg.params[6][0] == Approx(0.4).epsilon(0.05));
+}
+
+TEST_CASE("regression artefacts round-trip to identical variances", "[reg][artefact]") {
+  const Detections d = TwoClassBoxes(3000, 11);
+  const auto rows = Rows(d, true);
+  const auto dir = test::TempDir("reg_artefact");
+  for (RegMethod m : kAllRegMethods) {
+    for (Scope scope : {Scope::kGlobal, Scope::kClasswise}) {
+      DYNAMIC_SECTION(RegMethodName(m) << " " << ScopeName(scope)) {
+        RegressionFitOptions o = Options(m);
+        o.scope = scope;
+        o.thresholds = {0.1, 0.5};
+        const Artefact a = FitRegressionArtefact(d, rows, o, ArtefactInput{});
+        const auto path = dir / (std::string(RegMethodName(m)) + std::string(ScopeName(scope)) + ".json");
+        io::WriteArtefact(path, a);
+        const Artefact b = io::ReadArtefact(path);
+        CHECK(b.task == Task::kRegression);
+        CHECK(b.reg_method == m);
+        for (size_t k = 0; k < 2; ++k) {
+          CHECK((CalibratedVariances(a, a.fits[k], d, rows, "d") == CalibratedVariances(b, b.fits[k], d, rows, "d")).all());
+          CHECK(b.fits[k].fit.output_values == a.fits[k].fit.output_values);
+        }
+        const auto j = test::LoadJson(path);
+        CHECK(j["fits"][0]["global"]["params"].contains("yaw"));
+        CHECK(j["task"] == "regression");
+      }
+    }
+  }
+}
+
+TEST_CASE("regression fits that cannot run fail clearly", "[reg]") {
+  Detections d = TwoClassBoxes(400, 12);
+  RegressionFitOptions o = Options(RegMethod::kTS);
+  o.fitter = Fitter::kCeres;  // with MCA
+  std::string why;
+  CHECK_FALSE(o.IsValid(&why));
+  o.fitter = Fitter::kDe;
+  o.method = RegMethod::kDepth;
+  d.ego_dist.reset();
+  CHECK_THROWS_AS(FitRegressionArtefact(d, Rows(d, true), o, ArtefactInput{}), Error);
+  d = TwoClassBoxes(400, 12);
+  d.gt.reset();
+  try {
+    FitRegressionArtefact(d, Rows(d, true), Options(RegMethod::kTS), ArtefactInput{"f.h5", "", "", 0.4, 0});
+    FAIL("fitted without gt");
+  } catch (const Error& e) {
+    CHECK(e.code() == ErrorCode::kInvalidData);
+    CHECK(std::string(e.what()).find("gt") != std::string::npos);
+  }
+}
