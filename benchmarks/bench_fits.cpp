@@ -1,0 +1,107 @@
+// Micro-benchmarks of the fit objectives and of whole DE fits.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <vector>
+
+#include "calib/fitters/fit_classification.hpp"
+#include "calib/fitters/fit_regression.hpp"
+#include "calib/math.hpp"
+#include "calib/rng.hpp"
+
+using namespace calib;
+
+namespace {
+
+ConfidenceSlice Confidences(int n) {
+  Rng rng(1);
+  ConfidenceSlice s;
+  s.logit.resize(n);
+  s.z.resize(n);
+  s.y.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.logit(i) = rng.Normal(0.3, 2.0);
+    s.z(i) = rng.Normal();
+    s.y(i) = rng.Uniform() < math::Sigmoid(0.6 * s.logit(i) - 0.3 + 0.3 * s.z(i)) ? 1.0 : 0.0;
+  }
+  return s;
+}
+
+VarianceSlice Variances(int n) {
+  Rng rng(2);
+  VarianceSlice s;
+  s.v.resize(n);
+  s.ego_dist.resize(n);
+  s.z.resize(n);
+  s.residual.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.v(i) = 0.05 * std::exp(rng.Normal(0, 0.4));
+    s.ego_dist(i) = rng.Uniform(2, 60);
+    s.z(i) = rng.Normal();
+    s.residual(i) = rng.Normal(0, std::sqrt(1.5 * s.v(i)));
+  }
+  return s;
+}
+
+void BM_NllValue_DAPS(benchmark::State& state) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  const auto f = MakeParametricConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
+  const double x[4] = {0.6, -0.3, 0.5, -0.5};
+  for (auto _ : state) benchmark::DoNotOptimize(f->Value(x));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_NllValue_DAPS)->Arg(84000);
+
+void BM_NllGradient_DAPS(benchmark::State& state) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  const auto f = MakeParametricConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
+  const double x[4] = {0.6, -0.3, 0.5, -0.5};
+  double g[4];
+  for (auto _ : state) benchmark::DoNotOptimize(f->ValueAndGradient(x, g));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_NllGradient_DAPS)->Arg(84000);
+
+void BM_McaObjective_DATS(benchmark::State& state) {
+  const VarianceSlice s = Variances(static_cast<int>(state.range(0)));
+  const auto f = MakeVarianceObjective(RegMethod::kDATS, VarianceLoss::kMca, s, 0.3);
+  const double x[3] = {1.2, 0.001, 0.4};
+  for (auto _ : state) benchmark::DoNotOptimize(f->Value(x));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_McaObjective_DATS)->Arg(36000);
+
+// The same MCA by the metric path: residual array, O(N) coverage curve, area.
+void BM_McaViaCoverageCurve_DATS(benchmark::State& state) {
+  const VarianceSlice s = Variances(static_cast<int>(state.range(0)));
+  RegressionCalibrator c;
+  c.method = RegMethod::kDATS;
+  c.gamma = 0.3;
+  c.params[0] = {1.2, 0.001, 0.4};
+  std::vector<double> r(static_cast<size_t>(s.size()));
+  for (auto _ : state) {
+    for (Eigen::Index i = 0; i < s.size(); ++i)
+      r[static_cast<size_t>(i)] = s.residual(i) / std::sqrt(c.Apply(0, s.v(i), s.ego_dist(i), s.z(i)));
+    benchmark::DoNotOptimize(MiscalibrationArea(ComputeCoverage(r, McaVariant::kDesign), McaVariant::kDesign));
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_McaViaCoverageCurve_DATS)->Arg(36000);
+
+void BM_DeFit_DATS_Nll(benchmark::State& state) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  ClassificationFitOptions o;
+  o.method = ClsMethod::kDATS;
+  for (auto _ : state) benchmark::DoNotOptimize(FitConfidenceMap(o, s, 1));
+}
+BENCHMARK(BM_DeFit_DATS_Nll)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_DeFit_DATS_Mca(benchmark::State& state) {
+  const VarianceSlice s = Variances(static_cast<int>(state.range(0)));
+  RegressionFitOptions o;
+  o.method = RegMethod::kDATS;
+  for (auto _ : state) benchmark::DoNotOptimize(FitVarianceMap(o, s, 1));
+}
+BENCHMARK(BM_DeFit_DATS_Mca)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
