@@ -4,6 +4,7 @@ add_library(calib_fitters
   src/ceres_refine.cpp
   src/differential_evolution.cpp
   src/fit_classification.cpp
+  src/fit_common.cpp
   src/fit_regression.cpp
   src/fit_result.cpp
   src/nlopt_search.cpp

@@ -10,18 +10,10 @@
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
 #include "calib/version.hpp"
+#include "fit_common.hpp"
 
 namespace calib {
 namespace {
-
-std::uint64_t DeriveSeed(std::uint64_t seed, size_t threshold_index, int label) {
-  // splitmix64 of a combination: distinct streams for every fit.
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (threshold_index + 1) +
-                    0xbf58476d1ce4e5b9ULL * static_cast<std::uint64_t>(label + 2);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
 
 Bounds BoundsFor(const ClassificationFitOptions& o) {
   Bounds b = DefaultClassificationBounds(o.method);
@@ -52,36 +44,8 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   if (o.method == ClsMethod::kHB) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
   if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) return s;
   s["bounds"] = DescribeBounds(o.method, bounds);
-  switch (o.fitter) {
-    case Fitter::kDe:
-      s["strategy"] = std::string(DeStrategyName(o.de.strategy));
-      s["popsize"] = static_cast<std::int64_t>(o.de.popsize);
-      s["mutation_lo"] = o.de.mutation_lo;
-      s["mutation_hi"] = o.de.mutation_hi;
-      s["recombination"] = o.de.recombination;
-      s["tol"] = o.de.tol;
-      s["atol"] = o.de.atol;
-      s["maxiter"] = static_cast<std::int64_t>(o.de.maxiter);
-      s["init"] = std::string(DeInitName(o.de.init));
-      s["updating"] = std::string(DeUpdatingName(o.de.updating));
-      s["polish"] = std::string(o.de.polish && o.de_polish_with_ceres && IsParametric(o.method)
-                                    ? "ceres"
-                                    : "none");
-      break;
-    case Fitter::kNlopt:
-      s["algorithm"] = std::string(NloptAlgorithmName(o.nlopt.algorithm));
-      s["max_evaluations"] = static_cast<std::int64_t>(o.nlopt.max_evaluations);
-      s["ftol_rel"] = o.nlopt.ftol_rel;
-      s["xtol_rel"] = o.nlopt.xtol_rel;
-      s["polish"] = std::string(o.nlopt.polish && IsParametric(o.method) ? "LD_LBFGS" : "none");
-      break;
-    case Fitter::kCeres:
-      s["max_iterations"] = static_cast<std::int64_t>(o.ceres.max_iterations);
-      s["function_tolerance"] = o.ceres.function_tolerance;
-      s["gradient_tolerance"] = o.ceres.gradient_tolerance;
-      s["start"] = std::string("identity");
-      break;
-  }
+  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, IsParametric(o.method), &s);
+  if (o.fitter == Fitter::kCeres) s["start"] = std::string("identity");
   return s;
 }
 
@@ -172,9 +136,7 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
                           const Settings& settings) {
   ThresholdFit fit;
   fit.threshold = t;
-  std::vector<Eigen::Index> selected;
-  for (Eigen::Index i : rows)
-    if (math::Sigmoid(d.logit(i)) >= t) selected.push_back(i);
+  const std::vector<Eigen::Index> selected = fit_internal::RowsAtThreshold(d, rows, t);
   if (selected.empty()) {
     std::ostringstream msg;
     msg << "no calibration detection has sigmoid(logit) >= " << t
@@ -182,24 +144,11 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
     throw Error(ErrorCode::kFitFailed, msg.str());
   }
   fit.n = static_cast<std::int64_t>(selected.size());
-  std::vector<double> z(selected.size(), 0.0);
-  if (IsDensityAware(o.method)) {
-    if (d.z_dens) {
-      fit.density_from_file = true;
-      for (size_t j = 0; j < selected.size(); ++j) z[j] = (*d.z_dens)(selected[j]);
-    } else {
-      std::vector<int> labels;
-      std::vector<double> q;
-      for (Eigen::Index i : selected) {
-        labels.push_back(d.label(i));
-        q.push_back((*d.density)(i));
-      }
-      fit.density = FitDensityStandardiser(labels, q, d.num_classes());
-      for (size_t j = 0; j < selected.size(); ++j) z[j] = fit.density->Z(labels[j], q[j]);
-    }
-  }
+  const std::vector<double> z = IsDensityAware(o.method)
+                                    ? fit_internal::StandardiseDensity(d, selected, &fit)
+                                    : std::vector<double>(selected.size(), 0.0);
   const ConfidenceSlice all = Gather(d, selected, z);
-  OneFit global = FitOne(o, all, DeriveSeed(o.seed, k, -1), settings);
+  OneFit global = FitOne(o, all, fit_internal::DeriveFitSeed(o.seed, k, -1), settings);
   fit.global = global.calibrator;
   fit.fit = global.record;
   if (o.scope == Scope::kClasswise) {
@@ -222,12 +171,9 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
         continue;
       }
       const ConfidenceSlice slice = Gather(d, class_rows, class_z);
-      OneFit one = FitOne(o, slice, DeriveSeed(o.seed, k, c), settings);
+      OneFit one = FitOne(o, slice, fit_internal::DeriveFitSeed(o.seed, k, c), settings);
       cf.calibrator = one.calibrator;
-      fit.fit.evaluations += one.record.evaluations;
-      fit.fit.generations += one.record.generations;
-      fit.fit.seconds += one.record.seconds;
-      fit.fit.converged = fit.fit.converged && one.record.converged;
+      fit_internal::AddClassRecord(one.record, &fit.fit);
       weighted += one.record.objective_value * static_cast<double>(cf.n);
       fitted_n += static_cast<double>(cf.n);
       cf.fit = std::move(one.record);
@@ -253,20 +199,14 @@ FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSl
       DeOptions de = o.de;
       de.seed = seed;
       PolishFunction polish;
-      if (o.de_polish_with_ceres && IsParametric(o.method)) {
-        // Refine from DE's best member and from the identity map, keeping
-        // the better: with scipy's loose default tol DE can stop while its
-        // best member sits in a corner basin where the saturating density
-        // gain creates a local minimum.
-        polish = [&](const std::vector<double>& x0) {
-          FitResult best = CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
-          const FitResult other =
-              CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
-          const std::int64_t evaluations = best.evaluations + other.evaluations;
-          if (other.value < best.value) best = other;
-          best.evaluations = evaluations;
-          return best;
-        };
+      // Two starts: with scipy's loose default tol DE can stop while its
+      // best member sits in a corner basin of the saturating density gain.
+      if (o.de.polish && IsParametric(o.method)) {
+        polish = fit_internal::TwoStartPolish(
+            [&](const std::vector<double>& x0) {
+              return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
+            },
+            start);
       }
       return DifferentialEvolution(*objective, bounds, de, polish);
     }

@@ -11,18 +11,10 @@
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
 #include "calib/version.hpp"
+#include "fit_common.hpp"
 
 namespace calib {
 namespace {
-
-std::uint64_t DeriveSeed(std::uint64_t seed, size_t threshold_index, int label, int output) {
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (threshold_index + 1) +
-                    0xbf58476d1ce4e5b9ULL * static_cast<std::uint64_t>(label + 2) +
-                    0x94d049bb133111ebULL * static_cast<std::uint64_t>(output + 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
 
 double Median(const Eigen::ArrayXd& a) {
   std::vector<double> v(a.data(), a.data() + a.size());
@@ -39,29 +31,7 @@ Settings SettingsOf(const RegressionFitOptions& o) {
   s["bounds"] = std::string("scaled by the data: docs/fitting.md");
   if (o.loss == VarianceLoss::kMca)
     s["mca_variant"] = std::string(o.mca_variant == McaVariant::kDesign ? "design" : "uncertainty-toolbox");
-  switch (o.fitter) {
-    case Fitter::kDe:
-      s["strategy"] = std::string(DeStrategyName(o.de.strategy));
-      s["popsize"] = static_cast<std::int64_t>(o.de.popsize);
-      s["mutation_lo"] = o.de.mutation_lo;
-      s["mutation_hi"] = o.de.mutation_hi;
-      s["recombination"] = o.de.recombination;
-      s["tol"] = o.de.tol;
-      s["atol"] = o.de.atol;
-      s["maxiter"] = static_cast<std::int64_t>(o.de.maxiter);
-      s["init"] = std::string(DeInitName(o.de.init));
-      s["updating"] = std::string(DeUpdatingName(o.de.updating));
-      s["polish"] = std::string(o.de.polish && o.loss == VarianceLoss::kGaussianNll ? "ceres" : "none");
-      break;
-    case Fitter::kNlopt:
-      s["algorithm"] = std::string(NloptAlgorithmName(o.nlopt.algorithm));
-      s["max_evaluations"] = static_cast<std::int64_t>(o.nlopt.max_evaluations);
-      s["polish"] = std::string(o.nlopt.polish && o.loss == VarianceLoss::kGaussianNll ? "LD_LBFGS" : "none");
-      break;
-    case Fitter::kCeres:
-      s["max_iterations"] = static_cast<std::int64_t>(o.ceres.max_iterations);
-      break;
-  }
+  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll, &s);
   return s;
 }
 
@@ -107,12 +77,12 @@ OneFit FitAllOutputs(const RegressionFitOptions& o, const SliceSet& set, size_t 
   FitRecord& rec = out.record;
   rec.objective = std::string(VarianceLossName(o.loss));
   rec.settings = settings;
-  rec.seed = DeriveSeed(o.seed, k, label, -1);
+  rec.seed = fit_internal::DeriveFitSeed(o.seed, k, label, -1);
   rec.converged = true;
   double total = 0.0;
   std::string fitter;
   for (int j = 0; j < kBoxDims; ++j) {
-    const FitResult r = FitVarianceMap(o, set.outputs[static_cast<size_t>(j)], DeriveSeed(o.seed, k, label, j));
+    const FitResult r = FitVarianceMap(o, set.outputs[static_cast<size_t>(j)], fit_internal::DeriveFitSeed(o.seed, k, label, j));
     if (!std::isfinite(r.value)) {
       throw Error(ErrorCode::kFitFailed, std::string(RegMethodName(o.method)) + " output " +
                                              std::string(kOutputNames[j]) +
@@ -137,31 +107,18 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
                           const RegressionFitOptions& o, size_t k, double t, const Settings& settings) {
   ThresholdFit fit;
   fit.threshold = t;
-  std::vector<Eigen::Index> selected;
-  for (Eigen::Index i : rows)
-    if (math::Sigmoid(d.logit(i)) >= t) selected.push_back(i);
-  if (IsDensityAware(o.method)) {
-    if (d.z_dens) {
-      fit.density_from_file = true;
-    } else {
-      std::vector<int> labels;
-      std::vector<double> q;
-      for (Eigen::Index i : selected) {
-        labels.push_back(d.label(i));
-        q.push_back((*d.density)(i));
-      }
-      fit.density = FitDensityStandardiser(labels, q, d.num_classes());
-    }
-  }
+  const std::vector<Eigen::Index> selected = fit_internal::RowsAtThreshold(d, rows, t);
+  // Density statistics come from all calibration detections at the
+  // threshold; the fit itself uses the true positives among them.
+  const std::vector<double> z_selected = IsDensityAware(o.method)
+                                             ? fit_internal::StandardiseDensity(d, selected, &fit)
+                                             : std::vector<double>(selected.size(), 0.0);
   std::vector<Eigen::Index> tps;
   std::vector<double> z;
-  for (Eigen::Index i : selected) {
-    if (!d.matched(i)) continue;
-    tps.push_back(i);
-    double zi = 0.0;
-    if (IsDensityAware(o.method))
-      zi = fit.density_from_file ? (*d.z_dens)(i) : fit.density->Z(d.label(i), (*d.density)(i));
-    z.push_back(zi);
+  for (size_t j = 0; j < selected.size(); ++j) {
+    if (!d.matched(selected[j])) continue;
+    tps.push_back(selected[j]);
+    z.push_back(z_selected[j]);
   }
   if (tps.empty()) {
     std::ostringstream msg;
@@ -195,10 +152,7 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
       }
       OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
       cf.reg = one.calibrator;
-      fit.fit.evaluations += one.record.evaluations;
-      fit.fit.generations += one.record.generations;
-      fit.fit.seconds += one.record.seconds;
-      fit.fit.converged = fit.fit.converged && one.record.converged;
+      fit_internal::AddClassRecord(one.record, &fit.fit);
       weighted += one.record.objective_value * static_cast<double>(cf.n);
       fitted += static_cast<double>(cf.n);
       cf.fit = std::move(one.record);
@@ -245,15 +199,12 @@ FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& sli
       DeOptions de = o.de;
       de.seed = seed;
       PolishFunction polish;
-      if (o.loss == VarianceLoss::kGaussianNll) {
-        polish = [&](const std::vector<double>& x0) {
-          FitResult best = CeresRefineVariance(o.method, slice, o.gamma, bounds, x0, o.ceres);
-          const FitResult other = CeresRefineVariance(o.method, slice, o.gamma, bounds, start, o.ceres);
-          const std::int64_t evaluations = best.evaluations + other.evaluations;
-          if (other.value < best.value) best = other;
-          best.evaluations = evaluations;
-          return best;
-        };
+      if (o.loss == VarianceLoss::kGaussianNll && o.de.polish) {
+        polish = fit_internal::TwoStartPolish(
+            [&](const std::vector<double>& x0) {
+              return CeresRefineVariance(o.method, slice, o.gamma, bounds, x0, o.ceres);
+            },
+            start);
       }
       return DifferentialEvolution(*objective, bounds, de, polish);
     }

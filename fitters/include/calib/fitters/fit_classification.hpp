@@ -41,8 +41,7 @@ struct ClassificationFitOptions {
   int hb_bins = 15;
   // Replaces DefaultClassificationBounds per parameter name.
   std::map<std::string, std::pair<double, double>> bounds;
-  // Polish DE's best member with Ceres (smooth methods only).
-  bool de_polish_with_ceres = true;
+  // de.polish: polish DE's result with Ceres (smooth methods only).
   DeOptions de;
   NloptOptions nlopt;
   CeresOptions ceres;

@@ -1,0 +1,42 @@
+// Pieces shared by the classification and regression fits over a threshold
+// grid (private to fitters/).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "calib/artefact.hpp"
+#include "calib/detections.hpp"
+#include "calib/fitters/fit_classification.hpp"
+
+namespace calib::fit_internal {
+
+// The seed of one fit (threshold, class, output; -1 for global / all),
+// a splitmix64 hash, so that results do not depend on the order fits run in.
+std::uint64_t DeriveFitSeed(std::uint64_t seed, size_t threshold_index, int label, int output = -1);
+
+// The settings of the chosen route, recorded in every fit record. `polish`
+// names the polish that runs ("ceres", "LD_LBFGS" or "none").
+void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nlopt,
+                      const CeresOptions& ceres, bool smooth, Settings* settings);
+
+// Rows of `rows` whose detector score sigmoid(logit) is at least t.
+std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
+                                          double t);
+
+// Standardised density deviations of `selected` (DESIGN section 4): z_dens as
+// is where the file has it, else per-class statistics of `selected`, stored
+// in `fit`.
+std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
+                                       ThresholdFit* fit);
+
+// Adds one class's fit to a class-wise threshold's totals.
+void AddClassRecord(const FitRecord& one, FitRecord* total);
+
+// A DE polish that refines from DE's best member and from `start`, keeping
+// the better (see docs/fitting.md for why two starts).
+PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,
+                              std::vector<double> start);
+
+}  // namespace calib::fit_internal
