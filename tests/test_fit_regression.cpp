@@ -108,10 +108,14 @@ TEST_CASE("TS recovers a known variance scale", "[reg][recovery]") {
         return yaw ? T0 / v : v / T0;
       });
       for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
-        const FitResult r = FitVarianceMap(Options(RegMethod::kTS, loss), s, 7);
-        INFO(r.BriefReport());
-        // MCA coverage errors are O(1/sqrt(n)) = 0.5 %, i.e. about 1 % in scale.
-        CHECK(r.x[0] == Approx(T0).epsilon(0.03));
+        for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt}) {
+          RegressionFitOptions o = Options(RegMethod::kTS, loss);
+          o.fitter = fitter;  // NLopt: derivative-free CRS2 for MCA
+          const FitResult r = FitVarianceMap(o, s, 7);
+          INFO(r.BriefReport());
+          // MCA coverage errors are O(1/sqrt(n)) = 0.5 %, i.e. about 1 % in scale.
+          CHECK(r.x[0] == Approx(T0).epsilon(0.03));
+        }
       }
     }
   }
