@@ -13,29 +13,28 @@ std::string_view VarianceLossName(VarianceLoss loss) {
 
 namespace {
 
-// Coverage buckets from squared standardised residuals: |r| <= q_k is
-// r^2 <= q_k^2, so each detection costs a division and a binary search over
-// the squared half-widths, with no square root or error function.
+// Coverage by level bucket: each detection's standardised residual goes to
+// the first level whose interval holds it (CoverageBucket: a guess from the
+// error function, confirmed against the exact half-widths). A binary search
+// over squared half-widths, without square root or error function, measured
+// 1.5x slower (3.06 against 2.02 ms on 36,000 rows, benchmarks/bench_fits.cpp):
+// its branches do not predict.
 template <class Map>
 class McaObjective final : public Objective {
  public:
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant)
-      : s_(s), gamma_(gamma), variant_(variant), squared_residual_(s.residual.square()) {
-    const auto& q = LevelsOf(variant).half_widths;
-    for (double h : q) squared_half_width_.push_back(h * h);
-  }
+      : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
+        spacing_(levels_.levels[1] - levels_.levels[0]), abs_residual_(s.residual.abs()) {}
   int dimension() const override { return Map::kNumParams; }
   std::string name() const override { return "mca"; }
 
   double Value(const double* p) const override {
     std::array<std::int64_t, 101> buckets{};
     const Eigen::Index n = s_.size();
-    const double* first = squared_half_width_.data();
-    const double* last = first + squared_half_width_.size() - 1;  // the last level holds all
     for (Eigen::Index i = 0; i < n; ++i) {
       const double w = FlooredOutput<Map, double>(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
-      const double r2 = s_.yaw ? squared_residual_(i) * w : squared_residual_(i) / w;
-      ++buckets[static_cast<size_t>(std::lower_bound(first, last, r2) - first)];
+      const double abs_r = s_.yaw ? abs_residual_(i) * std::sqrt(w) : abs_residual_(i) / std::sqrt(w);
+      ++buckets[static_cast<size_t>(CoverageBucket(abs_r, levels_, spacing_))];
     }
     return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), n, variant_);
   }
@@ -44,8 +43,9 @@ class McaObjective final : public Objective {
   const VarianceSlice& s_;
   double gamma_;
   McaVariant variant_;
-  Eigen::ArrayXd squared_residual_;
-  std::vector<double> squared_half_width_;
+  const CoverageLevels& levels_;
+  double spacing_;
+  Eigen::ArrayXd abs_residual_;
 };
 
 template <class Map>
