@@ -20,6 +20,13 @@ bool Finite(const ceres::Jet<double, N>& v) {
   return std::isfinite(v.a) && v.v.allFinite();
 }
 
+// x = lb + (ub - lb) sigmoid(u): the bounded parameters of unbounded u.
+template <typename T>
+void FromUnbounded(const T* u, const Bounds& bounds, int k, T* x) {
+  for (int j = 0; j < k; ++j)
+    x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+}
+
 // The loss as a function of the unbounded parameters u.
 template <class Map>
 struct BoundedLoss {
@@ -31,8 +38,7 @@ struct BoundedLoss {
   template <typename T>
   bool operator()(const T* u, T* cost) const {
     T x[Map::kNumParams];
-    for (int j = 0; j < Map::kNumParams; ++j)
-      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+    FromUnbounded(u, bounds, Map::kNumParams, x);
     *cost = MeanConfidenceLoss<Map, T>(slice, loss, gamma, x);
     return Finite(*cost);
   }
@@ -47,8 +53,7 @@ struct BoundedVarianceNll {
   template <typename T>
   bool operator()(const T* u, T* cost) const {
     T x[Map::kNumParams];
-    for (int j = 0; j < Map::kNumParams; ++j)
-      x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+    FromUnbounded(u, bounds, Map::kNumParams, x);
     *cost = MeanGaussianNll<Map, T>(slice, gamma, x);
     return Finite(*cost);
   }
@@ -83,8 +88,7 @@ FitResult Minimise(Functor* functor, const Bounds& bounds, const std::vector<dou
   FitResult r;
   r.fitter = "ceres";
   r.x.resize(k);
-  for (int j = 0; j < k; ++j)
-    r.x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+  FromUnbounded(u, bounds, k, r.x.data());
   r.value = summary.final_cost;
   r.evaluations = summary.num_cost_evaluations + summary.num_gradient_evaluations;
   r.generations = static_cast<std::int64_t>(summary.iterations.size());

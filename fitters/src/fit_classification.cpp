@@ -152,33 +152,16 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
   fit.global = global.calibrator;
   fit.fit = global.record;
   if (o.scope == Scope::kClasswise) {
-    fit.classes.resize(static_cast<size_t>(d.num_classes()));
-    double weighted = 0.0, fitted_n = 0.0;
-    for (int c = 0; c < d.num_classes(); ++c) {
-      std::vector<Eigen::Index> class_rows;
-      std::vector<double> class_z;
-      for (size_t j = 0; j < selected.size(); ++j) {
-        if (d.label(selected[j]) == c) {
-          class_rows.push_back(selected[j]);
-          class_z.push_back(z[j]);
-        }
-      }
-      ClassFit& cf = fit.classes[static_cast<size_t>(c)];
-      cf.n = static_cast<std::int64_t>(class_rows.size());
-      if (cf.n < o.min_class_samples) {
-        cf.fallback = true;
-        cf.calibrator = fit.global;
-        continue;
-      }
-      const ConfidenceSlice slice = Gather(d, class_rows, class_z);
-      OneFit one = FitOne(o, slice, fit_internal::DeriveFitSeed(o.seed, k, c), settings);
-      cf.calibrator = one.calibrator;
-      fit_internal::AddClassRecord(one.record, &fit.fit);
-      weighted += one.record.objective_value * static_cast<double>(cf.n);
-      fitted_n += static_cast<double>(cf.n);
-      cf.fit = std::move(one.record);
-    }
-    if (fitted_n > 0) fit.fit.objective_value = weighted / fitted_n;
+    fit_internal::FitClasses(
+        d, selected, z, o.min_class_samples, [&](ClassFit* cf) { cf->calibrator = fit.global; },
+        [&](int c, const std::vector<Eigen::Index>& class_rows, const std::vector<double>& class_z,
+            ClassFit* cf) {
+          OneFit one = FitOne(o, Gather(d, class_rows, class_z),
+                              fit_internal::DeriveFitSeed(o.seed, k, c), settings);
+          cf->calibrator = one.calibrator;
+          return one.record;
+        },
+        &fit);
     fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
                       "detection-weighted mean over the classes fitted";
   }

@@ -71,11 +71,38 @@ std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Ei
   return z;
 }
 
-void AddClassRecord(const FitRecord& one, FitRecord* total) {
-  total->evaluations += one.evaluations;
-  total->generations += one.generations;
-  total->seconds += one.seconds;
-  total->converged = total->converged && one.converged;
+void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,
+                const std::vector<double>& z, int min_samples,
+                const std::function<void(ClassFit*)>& use_global, const ClassFitter& fit_class,
+                ThresholdFit* fit) {
+  fit->classes.resize(static_cast<size_t>(d.num_classes()));
+  double weighted = 0.0, fitted = 0.0;
+  for (int c = 0; c < d.num_classes(); ++c) {
+    std::vector<Eigen::Index> class_rows;
+    std::vector<double> class_z;
+    for (size_t j = 0; j < rows.size(); ++j) {
+      if (d.label(rows[j]) == c) {
+        class_rows.push_back(rows[j]);
+        class_z.push_back(z[j]);
+      }
+    }
+    ClassFit& cf = fit->classes[static_cast<size_t>(c)];
+    cf.n = static_cast<std::int64_t>(class_rows.size());
+    if (cf.n < min_samples) {
+      cf.fallback = true;
+      use_global(&cf);
+      continue;
+    }
+    FitRecord record = fit_class(c, class_rows, class_z, &cf);
+    fit->fit.evaluations += record.evaluations;
+    fit->fit.generations += record.generations;
+    fit->fit.seconds += record.seconds;
+    fit->fit.converged = fit->fit.converged && record.converged;
+    weighted += record.objective_value * static_cast<double>(cf.n);
+    fitted += static_cast<double>(cf.n);
+    cf.fit = std::move(record);
+  }
+  if (fitted > 0) fit->fit.objective_value = weighted / fitted;
 }
 
 PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,

@@ -31,8 +31,18 @@ std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector
 std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
                                        ThresholdFit* fit);
 
-// Adds one class's fit to a class-wise threshold's totals.
-void AddClassRecord(const FitRecord& one, FitRecord* total);
+// The class-wise part of a threshold fit. For each class, its rows of `rows`
+// (with their z) are fitted by `fit_class`, which fills the ClassFit's
+// calibrator and returns the fit record; a class with fewer than
+// `min_samples` rows is marked fallback and handed to `use_global`. The
+// records' totals go into fit->fit, whose objective_value becomes the
+// row-weighted mean over the classes fitted.
+using ClassFitter = std::function<FitRecord(int label, const std::vector<Eigen::Index>& rows,
+                                            const std::vector<double>& z, ClassFit* out)>;
+void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,
+                const std::vector<double>& z, int min_samples,
+                const std::function<void(ClassFit*)>& use_global, const ClassFitter& fit_class,
+                ThresholdFit* fit);
 
 // A DE polish that refines from DE's best member and from `start`, keeping
 // the better (see docs/fitting.md for why two starts).

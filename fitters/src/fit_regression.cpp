@@ -132,32 +132,15 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
   fit.reg_global = global.calibrator;
   fit.fit = global.record;
   if (o.scope == Scope::kClasswise) {
-    fit.classes.resize(static_cast<size_t>(d.num_classes()));
-    double weighted = 0.0, fitted = 0.0;
-    for (int c = 0; c < d.num_classes(); ++c) {
-      std::vector<Eigen::Index> class_tps;
-      std::vector<double> class_z;
-      for (size_t j = 0; j < tps.size(); ++j) {
-        if (d.label(tps[j]) == c) {
-          class_tps.push_back(tps[j]);
-          class_z.push_back(z[j]);
-        }
-      }
-      ClassFit& cf = fit.classes[static_cast<size_t>(c)];
-      cf.n = static_cast<std::int64_t>(class_tps.size());
-      if (cf.n < o.min_class_samples) {
-        cf.fallback = true;
-        cf.reg = fit.reg_global;
-        continue;
-      }
-      OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
-      cf.reg = one.calibrator;
-      fit_internal::AddClassRecord(one.record, &fit.fit);
-      weighted += one.record.objective_value * static_cast<double>(cf.n);
-      fitted += static_cast<double>(cf.n);
-      cf.fit = std::move(one.record);
-    }
-    if (fitted > 0) fit.fit.objective_value = weighted / fitted;
+    fit_internal::FitClasses(
+        d, tps, z, o.min_class_samples, [&](ClassFit* cf) { cf->reg = fit.reg_global; },
+        [&](int c, const std::vector<Eigen::Index>& class_tps, const std::vector<double>& class_z,
+            ClassFit* cf) {
+          OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
+          cf->reg = one.calibrator;
+          return one.record;
+        },
+        &fit);
     fit.fit.output_values.clear();
     fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
                       "true-positive-weighted mean over the classes fitted";
