@@ -24,6 +24,17 @@ int main(int argc, char** argv) {
   add("fit", "fit a calibrator over a threshold grid into an artefact", calib::app::RegisterFit);
   add("apply", "write a copy of a detections file with calibrated outputs", calib::app::RegisterApply);
 
+  // An unknown command word would otherwise be reported as a missing one.
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string word = argv[1];
+    bool known = false;
+    for (auto& [sub, run] : commands) known = known || sub->get_name() == word;
+    if (!known) {
+      std::cerr << "calib: unknown command '" << word
+                << "'; the commands are synth, validate, evaluate, fit, apply (calib --help)\n";
+      return static_cast<int>(calib::ErrorCode::kUsage);
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -95,7 +95,15 @@ TEST_CASE("every method and scope round-trips to identical probabilities", "[art
           CHECK(j["fits"][0]["classes"].size() == 3);
           CHECK(j["fits"][0]["classes"]["car"].contains("fallback"));
         }
-        if (IsDensityAware(m)) CHECK(j["fits"][0]["density"]["per_class"].contains("truck"));
+        // DESIGN section 8's layout: density per class, classes always present.
+        CHECK(j["fits"][0].contains("density"));
+        CHECK(j["fits"][0].contains("classes"));
+        if (IsDensityAware(m)) {
+          CHECK(j["fits"][0]["density"]["truck"].contains("mu"));
+          CHECK(j["fits"][0]["density"]["truck"].contains("sigma"));
+        } else {
+          CHECK(j["fits"][0]["density"].empty());
+        }
       }
     }
   }
@@ -133,11 +141,29 @@ TEST_CASE("broken artefacts are rejected with a clear message", "[artefact][reje
             .find("fits[0].global.params: missing 's_T'") != std::string::npos);
   CHECK(Rejection(write("temp.json", edited([](json& j) { j["fits"][0]["global"]["params"]["T"] = -1.0; })))
             .find("> 0") != std::string::npos);
-  CHECK(Rejection(write("sigma.json", edited([](json& j) { j["fits"][0]["density"]["pooled"]["sigma"] = 0.0; })))
+  CHECK(Rejection(write("sigma.json", edited([](json& j) { j["fits"][0]["density"]["car"]["sigma"] = 0.0; })))
             .find("sigma") != std::string::npos);
+  CHECK(Rejection(write("gamma.json", edited([](json& j) { j["gamma"] = 1.5; }))).find("gamma") !=
+        std::string::npos);
   CHECK(Rejection(write("dup.json", edited([](json& j) { j["fits"].push_back(j["fits"][0]); })))
             .find("repeats") != std::string::npos);
   CHECK(Rejection(dir / "absent.json").find("cannot open") != std::string::npos);
+}
+
+TEST_CASE("isotonic and histogram values outside [0, 1] are rejected", "[artefact][reject]") {
+  const Detections d = Data(1000);
+  const auto dir = test::TempDir("artefact_reject_maps");
+  for (ClsMethod m : {ClsMethod::kIR, ClsMethod::kHB}) {
+    ClassificationFitOptions o;
+    o.method = m;
+    o.thresholds = {0.1};
+    json j = io::ArtefactToJson(FitClassificationArtefact(d, Rows(d), o, ArtefactInput{}));
+    if (m == ClsMethod::kIR) j["fits"][0]["global"]["isotonic"]["y"][0] = -3.0;
+    else j["fits"][0]["global"]["histogram"]["values"][0] = -0.5;
+    const auto p = dir / (std::string(ClsMethodName(m)) + ".json");
+    std::ofstream(p) << j.dump();
+    CHECK(Rejection(p).find("[0, 1]") != std::string::npos);
+  }
 }
 
 TEST_CASE("applying to data with other classes is refused", "[artefact]") {

@@ -29,6 +29,10 @@ TEST_CASE("isotonic regression pools violators and interpolates", "[calibrators]
   const IsotonicMap t = FitIsotonic(std::vector<double>{1, 1, 2}, std::vector<double>{0, 1, 0});
   CHECK(t.Predict(1) == Approx(1.0 / 3));
   CHECK(t.Predict(2) == Approx(1.0 / 3));
+  // Values within 1e-15 of the first of a group are ties, as in scikit-learn
+  // (which predicts 0.5 at 0.1 here).
+  const IsotonicMap near = FitIsotonic(std::vector<double>{0.1, 0.1 + 3e-16, 0.9}, std::vector<double>{0, 1, 1});
+  CHECK(near.Predict(0.1) == 0.5);
 }
 
 TEST_CASE("histogram binning uses equal-mass bins", "[calibrators][hb]") {

@@ -70,6 +70,7 @@ TEST_CASE("usage errors exit 2 and name the flag", "[cli]") {
   CHECK(r.exit_status == 2);
   r = RunCalib("frobnicate");
   CHECK(r.exit_status == 2);
+  CHECK(r.output.find("unknown command 'frobnicate'") != std::string::npos);
   r = RunCalib("synth --out /tmp/never --samples 0");
   CHECK(r.exit_status == 2);
 }

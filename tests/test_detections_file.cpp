@@ -204,6 +204,41 @@ TEST_CASE("unknown schema and newer versions are rejected", "[io][reject]") {
   }
 }
 
+TEST_CASE("class names must be distinct UTF-8 text", "[io][reject]") {
+  auto set_names = [](const std::filesystem::path& path, std::vector<std::string> names) {
+    EditFile(path, [&](H5::H5File& f) {
+      f.removeAttr("class_names");
+      H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+      std::vector<const char*> ptrs;
+      for (const auto& n : names) ptrs.push_back(n.c_str());
+      const hsize_t dims[1] = {names.size()};
+      H5::Attribute a = f.createAttribute("class_names", type, H5::DataSpace(1, dims));
+      if (!names.empty()) a.write(type, ptrs.data());
+    });
+  };
+  const auto latin1 = Write("latin1_names", test::SmallDetections());
+  set_names(latin1, {"car", "caf\xe9", "pedestrian"});
+  CHECK(Rejection(latin1).find("UTF-8") != std::string::npos);
+  const auto dup = Write("duplicate_names", test::SmallDetections());
+  set_names(dup, {"car", "truck", "car"});
+  CHECK(Rejection(dup).find("distinct") != std::string::npos);
+  const auto empty = Write("empty_names", test::SmallDetections());
+  set_names(empty, {});
+  CHECK(Rejection(empty).find("'class_names'") != std::string::npos);
+}
+
+TEST_CASE("a group where a dataset belongs is rejected by name", "[io][reject]") {
+  const auto path = Write("logit_group", test::SmallDetections());
+  EditFile(path, [](H5::H5File& f) {
+    H5::Group g = f.openGroup("detections");
+    g.unlink("logit");
+    g.createGroup("logit");
+  });
+  const std::string message = Rejection(path);
+  CHECK(message.find("'/detections/logit'") != std::string::npos);
+  CHECK(message.find("not a dataset") != std::string::npos);
+}
+
 TEST_CASE("a file that is not HDF5 is rejected, not crashed on", "[io][reject]") {
   const auto path = test::TempDir("detections_garbage") / "garbage.h5";
   { std::ofstream(path) << "not an hdf5 file"; }

@@ -58,6 +58,8 @@ void ParseMutation(const std::string& text, DeOptions* de) {
     if (!b.empty()) {
       de->mutation_hi = std::stod(b, &used);
       if (used != b.size()) throw std::invalid_argument(b);
+      // scipy accepts the pair in either order.
+      if (de->mutation_hi < de->mutation_lo) std::swap(de->mutation_lo, de->mutation_hi);
     }
   } catch (const std::exception&) {
     ThrowUsage("--de-mutation: '" + text + "' must be F (e.g. 0.8) or lo,hi (e.g. 0.5,1)");
@@ -265,7 +267,9 @@ Command RegisterFit(CLI::App& app) {
   app.add_option("--objective", f->objective, "cls: nll (default) or brier; reg: mca (default) or gaussian-nll");
   app.add_option("--mca-variant", f->mca_variant, "reg MCA objective: design or uncertainty-toolbox")
       ->capture_default_str();
-  app.add_option("--seed", f->seed, "seed; the same seed gives the same artefact")->capture_default_str();
+  app.add_option("--seed", f->seed, "seed; the same seed gives the same artefact")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   app.add_option("--part", f->part, "calib, test or all")->capture_default_str();
   app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part")
       ->capture_default_str();

@@ -40,7 +40,7 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   Settings s;
   s["gamma"] = o.gamma;
   s["min_class_samples"] = static_cast<std::int64_t>(o.min_class_samples);
-  s["base_seed"] = static_cast<std::int64_t>(o.seed);
+  s["base_seed"] = o.seed;
   if (o.method == ClsMethod::kHB) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
   if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) return s;
   s["bounds"] = DescribeBounds(o.method, bounds);
@@ -271,8 +271,12 @@ bool ClassificationFitOptions::IsValid(std::string* error) const {
                std::string(ClsMethodName(method));
       return false;
     }
-    if (!(range.first < range.second)) {
-      *error = "bounds of '" + name + "' need lower < upper";
+    if (!(range.first < range.second) || !std::isfinite(range.first) || !std::isfinite(range.second)) {
+      *error = "bounds of '" + name + "' need finite lower < upper";
+      return false;
+    }
+    if (name == "T" && !(range.first > 0.0)) {
+      *error = "bounds of 'T' need lower > 0: a temperature is positive";
       return false;
     }
   }

@@ -1,5 +1,8 @@
 #include "fit_common.hpp"
 
+#include <limits>
+
+#include "calib/error.hpp"
 #include "calib/math.hpp"
 
 namespace calib::fit_internal {
@@ -107,9 +110,23 @@ void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,
 
 PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,
                               std::vector<double> start) {
-  return [refine = std::move(refine), start = std::move(start)](const std::vector<double>& x0) {
-    FitResult best = refine(x0);
-    const FitResult other = refine(start);
+  // A refinement that fails leaves the point it started from: as scipy keeps
+  // DE's result when its polish does not succeed.
+  auto attempt = [refine](const std::vector<double>& from) {
+    try {
+      return refine(from);
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kFitFailed) throw;
+      FitResult failed;
+      failed.x = from;
+      failed.value = std::numeric_limits<double>::infinity();
+      failed.message = e.what();
+      return failed;
+    }
+  };
+  return [attempt, start = std::move(start)](const std::vector<double>& x0) {
+    FitResult best = attempt(x0);
+    const FitResult other = attempt(start);
     const std::int64_t evaluations = best.evaluations + other.evaluations;
     if (other.value < best.value) best = other;
     best.evaluations = evaluations;

@@ -27,7 +27,7 @@ Settings SettingsOf(const RegressionFitOptions& o) {
   Settings s;
   s["gamma"] = o.gamma;
   s["min_class_samples"] = static_cast<std::int64_t>(o.min_class_samples);
-  s["base_seed"] = static_cast<std::int64_t>(o.seed);
+  s["base_seed"] = o.seed;
   s["bounds"] = std::string("scaled by the data: docs/fitting.md");
   if (o.loss == VarianceLoss::kMca)
     s["mca_variant"] = std::string(o.mca_variant == McaVariant::kDesign ? "design" : "uncertainty-toolbox");

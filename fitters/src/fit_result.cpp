@@ -11,7 +11,8 @@ bool Bounds::IsValid(std::string* error) const {
     return false;
   }
   for (size_t i = 0; i < lower.size(); ++i) {
-    if (!std::isfinite(lower[i]) || !std::isfinite(upper[i]) || !(lower[i] < upper[i])) {
+    if (!std::isfinite(lower[i]) || !std::isfinite(upper[i]) || !(lower[i] < upper[i]) ||
+        !std::isfinite(upper[i] - lower[i])) {
       std::ostringstream s;
       s << "bound " << i << " is [" << lower[i] << ", " << upper[i]
         << "]; it must be finite with lower < upper";

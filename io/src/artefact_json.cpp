@@ -123,6 +123,8 @@ class Reader {
       c.isotonic.y = Numbers(Member(iso, where + ".isotonic", "y"), where + ".isotonic.y");
       if (c.isotonic.x.empty() || c.isotonic.x.size() != c.isotonic.y.size())
         Fail(where + ".isotonic", "x and y must be non-empty and of equal length");
+      for (double v : c.isotonic.y)
+        if (!(v >= 0.0 && v <= 1.0)) Fail(where + ".isotonic.y", "values must lie in [0, 1]");
       for (size_t i = 1; i < c.isotonic.x.size(); ++i) {
         if (c.isotonic.x[i] < c.isotonic.x[i - 1] || c.isotonic.y[i] < c.isotonic.y[i - 1])
           Fail(where + ".isotonic", "x and y must be non-decreasing");
@@ -132,6 +134,8 @@ class Reader {
       const json& h = Member(j, where, "histogram");
       c.histogram.edges = Numbers(Member(h, where + ".histogram", "edges"), where + ".histogram.edges");
       c.histogram.values = Numbers(Member(h, where + ".histogram", "values"), where + ".histogram.values");
+      for (double v : c.histogram.values)
+        if (!(v >= 0.0 && v <= 1.0)) Fail(where + ".histogram.values", "values must lie in [0, 1]");
       if (c.histogram.values.size() != c.histogram.edges.size() + 1)
         Fail(where + ".histogram", "needs one more value than inner edges");
       for (size_t i = 1; i < c.histogram.edges.size(); ++i)
@@ -176,6 +180,7 @@ class Reader {
     if (j.contains("settings") && j["settings"].is_object()) {
       for (const auto& [key, value] : j["settings"].items()) {
         if (value.is_boolean()) r.settings[key] = value.get<bool>();
+        else if (value.is_number_unsigned()) r.settings[key] = value.get<std::uint64_t>();
         else if (value.is_number_integer()) r.settings[key] = value.get<std::int64_t>();
         else if (value.is_number()) r.settings[key] = value.get<double>();
         else if (value.is_string()) r.settings[key] = value.get<std::string>();
@@ -222,22 +227,26 @@ json ArtefactToJson(const Artefact& a) {
     json jf;
     jf["threshold"] = f.threshold;
     jf["n"] = f.n;
-    if (f.density_from_file) {
-      jf["density"] = {{"source", "z_dens"}};
-    } else if (f.density) {
-      json per_class = json::object();
-      for (size_t c = 0; c < a.class_names.size(); ++c) {
-        const auto& s = f.density->per_class[c];
-        per_class[a.class_names[c]] = s ? StatsToJson(*s) : json(nullptr);
+    // DESIGN section 8: density holds {mu, sigma} per class. A class without
+    // statistics of its own carries the pooled ones, marked "pooled".
+    json density = json::object();
+    if (a.DensityAware()) {
+      jf["density_source"] = f.density_from_file ? "z_dens" : "density";
+      if (f.density) {
+        for (size_t c = 0; c < a.class_names.size(); ++c) {
+          const auto& s = f.density->per_class[c];
+          json entry = StatsToJson(s ? *s : f.density->pooled);
+          if (!s) entry["pooled"] = true;
+          density[a.class_names[c]] = std::move(entry);
+        }
+        jf["density_pooled"] = StatsToJson(f.density->pooled);
       }
-      jf["density"] = {{"source", "density"},
-                       {"pooled", StatsToJson(f.density->pooled)},
-                       {"per_class", per_class}};
     }
+    jf["density"] = std::move(density);
     const bool regression = a.task == Task::kRegression;
     jf["global"] = regression ? RegressionToJson(f.reg_global) : CalibratorToJson(f.global);
+    json classes = json::object();
     if (a.scope == Scope::kClasswise) {
-      json classes = json::object();
       for (size_t c = 0; c < f.classes.size(); ++c) {
         const ClassFit& cf = f.classes[c];
         json jc = regression ? RegressionToJson(cf.reg) : CalibratorToJson(cf.calibrator);
@@ -246,8 +255,8 @@ json ArtefactToJson(const Artefact& a) {
         if (cf.fit) jc["fit"] = FitRecordToJsonWithOutputs(*cf.fit);
         classes[a.class_names[c]] = std::move(jc);
       }
-      jf["classes"] = std::move(classes);
     }
+    jf["classes"] = std::move(classes);
     jf["fit"] = FitRecordToJsonWithOutputs(f.fit);
     fits.push_back(std::move(jf));
   }
@@ -294,6 +303,7 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
   else if (scope == "classwise") a.scope = Scope::kClasswise;
   else r.Fail("scope", "is '" + scope + "'; expected global or classwise");
   a.gamma = r.Number(r.Member(j, "", "gamma"), "gamma");
+  if (!(a.gamma >= 0.0 && a.gamma < 1.0)) r.Fail("gamma", "must lie in [0, 1) so that phi stays positive");
   const json& names = r.Member(j, "", "class_names");
   if (!names.is_array() || names.empty()) r.Fail("class_names", "must be a non-empty array");
   for (const auto& n : names) a.class_names.push_back(r.String(n, "class_names"));
@@ -315,24 +325,26 @@ Artefact ArtefactFromJson(const json& j, const std::string& source) {
     if (a.FitAt(f.threshold)) r.Fail(where + ".threshold", "repeats an earlier threshold");
     f.n = jf.value("n", std::int64_t{0});
     if (a.DensityAware()) {
-      const json& jd = r.Member(jf, where, "density");
-      const std::string src = r.String(r.Member(jd, where + ".density", "source"), where + ".density.source");
+      const std::string src = jf.contains("density_source")
+                                  ? r.String(jf["density_source"], where + ".density_source")
+                                  : std::string("density");
       if (src == "z_dens") {
         f.density_from_file = true;
       } else if (src == "density") {
         DensityStandardiser s;
-        s.pooled = r.Stats(r.Member(jd, where + ".density", "pooled"), where + ".density.pooled");
-        const json& pc = r.Member(jd, where + ".density", "per_class");
+        s.pooled = r.Stats(r.Member(jf, where, "density_pooled"), where + ".density_pooled");
+        const json& pc = r.Member(jf, where, "density");
         for (const auto& name : a.class_names) {
-          if (!pc.contains(name) || pc[name].is_null()) {
+          if (!pc.contains(name)) r.Fail(where + ".density", "missing class '" + name + "'");
+          if (pc[name].value("pooled", false)) {
             s.per_class.emplace_back(std::nullopt);
           } else {
-            s.per_class.emplace_back(r.Stats(pc[name], where + ".density.per_class." + name));
+            s.per_class.emplace_back(r.Stats(pc[name], where + ".density." + name));
           }
         }
         f.density = std::move(s);
       } else {
-        r.Fail(where + ".density.source", "must be density or z_dens");
+        r.Fail(where + ".density_source", "must be density or z_dens");
       }
     }
     const bool regression = a.task == Task::kRegression;

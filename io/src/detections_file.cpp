@@ -39,6 +39,32 @@ constexpr const char* kGroup = "detections";
 
 // --- attributes -------------------------------------------------------------
 
+// Well-formed UTF-8 (no overlong forms, surrogates or values above U+10FFFF):
+// names travel into JSON outputs, which must be UTF-8.
+bool IsValidUtf8(const std::string& s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int extra;
+    std::uint32_t cp;
+    if (c < 0x80) { ++i; continue; }
+    if ((c & 0xE0) == 0xC0) { extra = 1; cp = c & 0x1F; }
+    else if ((c & 0xF0) == 0xE0) { extra = 2; cp = c & 0x0F; }
+    else if ((c & 0xF8) == 0xF0) { extra = 3; cp = c & 0x07; }
+    else return false;
+    if (i + static_cast<size_t>(extra) >= s.size()) return false;  // truncated sequence
+    for (int k = 1; k <= extra; ++k) {
+      const auto b = static_cast<unsigned char>(s[i + static_cast<size_t>(k)]);
+      if ((b & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    const std::uint32_t min[] = {0, 0x80, 0x800, 0x10000};
+    if (cp < min[extra] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += static_cast<size_t>(extra) + 1;
+  }
+  return true;
+}
+
 hsize_t ElementCount(const H5::DataSpace& space) {
   return static_cast<hsize_t>(space.getSimpleExtentNpoints());
 }
@@ -47,7 +73,7 @@ std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr) {
   const H5::DataType type = attr.getDataType();
   const hsize_t count = ElementCount(attr.getSpace());
   std::vector<std::string> out;
-  if (type.getClass() != H5T_STRING) return out;
+  if (type.getClass() != H5T_STRING || count == 0) return out;
   const H5::StrType file_type = attr.getStrType();
   if (file_type.isVariableStr()) {
     std::vector<char*> ptrs(count, nullptr);
@@ -136,6 +162,9 @@ class DatasetReader {
 
   // Opens `name` and checks its shape ([N] or [N, 7]) and type class.
   H5::DataSet Open(const char* name, int cols, bool integer) const {
+    if (group_.childObjType(name) != H5O_TYPE_DATASET) {
+      Reject(path_, name, -1, "is not a dataset (a group or another object has that name)");
+    }
     H5::DataSet ds = group_.openDataSet(name);
     const DatasetShape shape = ShapeOf(ds);
     const bool shape_ok = cols == 1 ? shape.rank == 1
@@ -270,8 +299,27 @@ Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& o
     }
     d.class_names = ReadStringAttribute(attr);
   }
+  if (d.class_names.empty()) {
+    Reject(path, "class_names", -1, "is empty; it must name every class index");
+  }
+  for (size_t c = 0; c < d.class_names.size(); ++c) {
+    if (!IsValidUtf8(d.class_names[c])) {
+      Reject(path, "class_names", -1,
+             "entry " + std::to_string(c) + " is not valid UTF-8; write the names as UTF-8 text "
+             "(h5py does for Python str)");
+    }
+    for (size_t e = 0; e < c; ++e) {
+      if (d.class_names[e] == d.class_names[c]) {
+        Reject(path, "class_names", -1, "entries " + std::to_string(e) + " and " + std::to_string(c) +
+                                            " are both '" + d.class_names[c] + "'; names must be distinct");
+      }
+    }
+  }
   d.split = OptionalString(file, path, "split").value_or("");
   d.corruption = OptionalString(file, path, "corruption").value_or("");
+  for (auto [name, value] : {std::pair{"split", &d.split}, std::pair{"corruption", &d.corruption}}) {
+    if (!IsValidUtf8(*value)) Reject(path, name, -1, "is not valid UTF-8 text");
+  }
   d.severity = OptionalInteger(file, path, "severity");
 
   if (!file.nameExists(kGroup)) {
@@ -285,6 +333,9 @@ Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& o
     }
   }
   // logit fixes N; every other dataset is checked against it.
+  if (group.childObjType("logit") != H5O_TYPE_DATASET) {
+    Reject(path, "logit", -1, "is not a dataset (a group or another object has that name)");
+  }
   const DatasetShape logit_shape = ShapeOf(group.openDataSet("logit"));
   if (logit_shape.rank != 1) Reject(path, "logit", -1, "must be one-dimensional, [N]");
   const auto n = static_cast<Eigen::Index>(logit_shape.rows);
@@ -475,6 +526,11 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
                          const std::optional<Eigen::ArrayXd>& score,
                          const std::optional<BoxArray>& var) {
   H5::Exception::dontPrint();
+  const std::filesystem::path folder = out.parent_path().empty() ? "." : out.parent_path();
+  if (!std::filesystem::is_directory(folder)) {
+    throw Error(ErrorCode::kOther, "--out " + out.string() + ": the folder " + folder.string() +
+                                       " does not exist; create it first");
+  }
   WriteAtomically(out, [&](const std::filesystem::path& tmp) {
     std::error_code ec;
     std::filesystem::copy_file(source, tmp, std::filesystem::copy_options::overwrite_existing, ec);

@@ -71,11 +71,14 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
     return x[a] < x[b] || (x[a] == x[b] && y[a] < y[b]);
   });
   // Pool ties in x: one point per distinct x with the mean y and a weight.
+  // As scikit-learn's _make_unique, a value within 1e-15 (double's
+  // resolution) above the first of its group joins the group.
+  constexpr double kTieResolution = 1e-15;
   std::vector<double> ux, uy, w;
   for (size_t k = 0; k < n;) {
     size_t j = k;
     double sum = 0.0;
-    while (j < n && x[order[j]] == x[order[k]]) sum += y[order[j++]];
+    while (j < n && x[order[j]] - x[order[k]] < kTieResolution) sum += y[order[j++]];
     ux.push_back(x[order[k]]);
     uy.push_back(sum / static_cast<double>(j - k));
     w.push_back(static_cast<double>(j - k));

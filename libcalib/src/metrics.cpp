@@ -30,7 +30,9 @@ ClassificationMetrics ComputeClassificationMetrics(std::span<const double> s,
     const double si = s[i];
     const bool yi = matched[i] != 0;
     const double lq = LocalisationQuality(yi, center_dist[i], options.tau);
-    const int b = std::min(static_cast<int>(std::floor(si * num_bins)), num_bins - 1);
+    // Confidences lie in [0, 1] (the reader and the artefact reader enforce
+    // it); the clamp keeps a bin index in range whatever the input.
+    const int b = std::clamp(static_cast<int>(std::floor(si * num_bins)), 0, num_bins - 1);
     ++count[b];
     sum_s[b] += si;
     sum_y[b] += yi ? 1.0 : 0.0;
@@ -68,9 +70,11 @@ CoverageLevels MakeLevels(McaVariant variant) {
   CoverageLevels l;
   const int count = variant == McaVariant::kDesign ? 101 : 100;
   for (int k = 0; k < count; ++k) {
-    // linspace(0, 1, count) and k / 100 agree on these formulas.
+    // Design: k / 100. Toolbox: numpy's linspace(0, 1, 100), which computes
+    // k * (1 / 99) and sets the last level to exactly 1.
     const double p = variant == McaVariant::kDesign ? k / 100.0
-                                                   : static_cast<double>(k) / (count - 1);
+                     : k == count - 1                ? 1.0
+                                                     : static_cast<double>(k) * (1.0 / (count - 1));
     l.levels.push_back(p);
     l.half_widths.push_back(k == 0 ? 0.0 : math::NormalQuantile(0.5 + p / 2.0));
   }

@@ -19,7 +19,7 @@ namespace calib {
 enum class Task { kClassification, kRegression };
 enum class Scope { kGlobal, kClasswise };
 
-using SettingValue = std::variant<bool, std::int64_t, double, std::string>;
+using SettingValue = std::variant<bool, std::int64_t, std::uint64_t, double, std::string>;
 using Settings = std::map<std::string, SettingValue>;
 
 // What a fit did: DESIGN section 7's record.
