@@ -75,6 +75,10 @@ TEST_CASE("apply writes the calibrated confidences evaluate measures", "[cli][fi
   CHECK(a["sources"]["confidence"] == "score_calibrated");
   for (const char* m : {"dece", "laece", "laace", "nll", "brier"})
     CHECK(a["metrics"][m].get<double>() == Approx(b["metrics"][m].get<double>()).epsilon(1e-12));
+  // An output folder that does not exist is named, and nothing is written.
+  const auto missing = RunCalib("apply --data '" + val + "' --artefact '" + art + "' --threshold 0.2 --out '" + (dir / "no" / "x.h5").string() + "'");
+  CHECK(missing.exit_status == 1);
+  CHECK(missing.output.find("does not exist") != std::string::npos);
   // A threshold outside the grid is a usage error.
   CHECK(RunCalib("apply --data '" + val + "' --artefact '" + art + "' --threshold 0.3 --out '" + out + "x'").exit_status == 2);
 }
