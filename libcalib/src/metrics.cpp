@@ -79,6 +79,13 @@ CoverageLevels MakeLevels(McaVariant variant) {
     l.half_widths.push_back(k == 0 ? 0.0 : math::NormalQuantile(0.5 + p / 2.0));
   }
   l.half_widths.back() = std::numeric_limits<double>::infinity();
+  // First level holding |r| = j * step, by direct comparison.
+  for (int j = 0; j <= CoverageLevels::kBucketTable; ++j) {
+    const double a = j * CoverageLevels::kBucketStep;
+    int k = 0;
+    while (a > l.half_widths[static_cast<size_t>(k)]) ++k;
+    l.bucket_at.push_back(k);
+  }
   return l;
 }
 
@@ -100,9 +107,8 @@ const CoverageLevels& LevelsOf(McaVariant variant) {
 
 CoverageCurve ComputeCoverage(std::span<const double> residuals, McaVariant variant) {
   const CoverageLevels& levels = LevelsOf(variant);
-  const double spacing = levels.levels[1] - levels.levels[0];
   std::vector<std::int64_t> first_holding(levels.levels.size(), 0);
-  for (double r : residuals) ++first_holding[static_cast<size_t>(CoverageBucket(std::abs(r), levels, spacing))];
+  for (double r : residuals) ++first_holding[static_cast<size_t>(CoverageBucket(std::abs(r), levels))];
   CoverageCurve curve;
   curve.levels = levels.levels;
   curve.coverage.resize(levels.levels.size());

@@ -14,17 +14,17 @@ std::string_view VarianceLossName(VarianceLoss loss) {
 namespace {
 
 // Coverage by level bucket: each detection's standardised residual goes to
-// the first level whose interval holds it (CoverageBucket: a guess from the
-// error function, confirmed against the exact half-widths). A binary search
-// over squared half-widths, without square root or error function, measured
-// 1.5x slower (3.06 against 2.02 ms on 36,000 rows, benchmarks/bench_fits.cpp):
-// its branches do not predict.
+// the first level whose interval holds it (CoverageBucket: a table lookup,
+// confirmed against the exact half-widths). Measured on 36,000 rows
+// (benchmarks/bench_fits.cpp): a binary search over squared half-widths took
+// 3.06 ms, a guess from the error function 2.02 ms; see docs/benchmarks.md
+// for the table's figure.
 template <class Map>
 class McaObjective final : public Objective {
  public:
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant)
       : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
-        spacing_(levels_.levels[1] - levels_.levels[0]), abs_residual_(s.residual.abs()) {}
+        abs_residual_(s.residual.abs()) {}
   int dimension() const override { return Map::kNumParams; }
   std::string name() const override { return "mca"; }
 
@@ -34,7 +34,7 @@ class McaObjective final : public Objective {
     for (Eigen::Index i = 0; i < n; ++i) {
       const double w = FlooredOutput<Map, double>(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
       const double abs_r = s_.yaw ? abs_residual_(i) * std::sqrt(w) : abs_residual_(i) / std::sqrt(w);
-      ++buckets[static_cast<size_t>(CoverageBucket(abs_r, levels_, spacing_))];
+      ++buckets[static_cast<size_t>(CoverageBucket(abs_r, levels_))];
     }
     return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), n, variant_);
   }
@@ -44,7 +44,6 @@ class McaObjective final : public Objective {
   double gamma_;
   McaVariant variant_;
   const CoverageLevels& levels_;
-  double spacing_;
   Eigen::ArrayXd abs_residual_;
 };
 

@@ -66,18 +66,25 @@ struct CoverageCurve {
 struct CoverageLevels {
   std::vector<double> levels;
   std::vector<double> half_widths;
+  // bucket_at[j] is the first level holding |r| = j * kBucketStep: a lower
+  // bound of the bucket of every |r| in [j, j + 1) steps, since buckets grow
+  // with |r|. Filled by LevelsOf.
+  static constexpr double kBucketStep = 1.0 / 512;
+  static constexpr int kBucketTable = 4 * 512;  // |r| up to 4
+  std::vector<int> bucket_at;
 };
 const CoverageLevels& LevelsOf(McaVariant variant);
 
 // Index of the first level whose interval holds a residual of absolute value
-// `abs_r`: found from its normal CDF, then confirmed against the exact
-// half-widths, so that it equals the per-level definition.
-inline int CoverageBucket(double abs_r, const CoverageLevels& levels, double spacing) {
+// `abs_r` (|r| <= half_widths[k]): a table lookup gives a lower bound, exact
+// comparisons with the half-widths settle it, so it equals the per-level
+// definition.
+inline int CoverageBucket(double abs_r, const CoverageLevels& levels) {
   const auto& q = levels.half_widths;
   const int last = static_cast<int>(q.size()) - 1;
-  const double needed = std::erf(abs_r * 0.70710678118654752440);
-  int k = std::clamp(static_cast<int>(std::ceil(needed / spacing)), 0, last);
-  while (k > 0 && abs_r <= q[static_cast<size_t>(k - 1)]) --k;
+  const double cell = abs_r / CoverageLevels::kBucketStep;
+  int k = cell < CoverageLevels::kBucketTable ? levels.bucket_at[static_cast<size_t>(cell)]
+                                              : levels.bucket_at.back();
   while (k < last && abs_r > q[static_cast<size_t>(k)]) ++k;
   return k;
 }
