@@ -16,7 +16,8 @@ add_executable(calib_tests
   test_metrics_hand.cpp
   test_rng.cpp
   test_sha256.cpp
-  test_simulate.cpp)
+  test_simulate.cpp
+  test_sweep.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)

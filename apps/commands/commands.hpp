@@ -14,5 +14,6 @@ Command RegisterValidate(CLI::App& app);
 Command RegisterEvaluate(CLI::App& app);
 Command RegisterFit(CLI::App& app);
 Command RegisterApply(CLI::App& app);
+Command RegisterSweep(CLI::App& app);
 
 }  // namespace calib::app

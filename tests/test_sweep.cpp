@@ -1,0 +1,112 @@
+// calib sweep: results equal calib evaluate's, re-runs resume, shards cover
+// the unsharded run, and an interrupted run finishes to the same results.
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <sstream>
+
+#include "support.hpp"
+
+using calib::test::RunCalib;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// metrics/*.json by name.
+std::map<std::string, std::string> Metrics(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::directory_iterator(dir / "metrics"))
+    if (e.path().extension() == ".json") out[e.path().filename().string()] = ReadAll(e.path());
+  return out;
+}
+
+struct SweepData {
+  fs::path root;
+  std::string args;  // everything but --out
+};
+
+SweepData Data(const std::string& name) {
+  SweepData d;
+  d.root = calib::test::TempDir(name);
+  REQUIRE(RunCalib("synth --out '" + (d.root / "data").string() + "' --samples 300 --shift-samples 80 --seed 2").exit_status == 0);
+  d.args = "sweep --data '" + (d.root / "data" / "val.h5").string() + "' --shift '" +
+           (d.root / "data" / "shift" / "snow-3.h5").string() +
+           "' --methods cls:TS,cls:DA-PS,cls:IR,reg:TS --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres";
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("sweep results equal calib evaluate on the same artefact and split", "[sweep][cli]") {
+  const SweepData d = Data("sweep_equal");
+  const fs::path out = d.root / "out";
+  const auto r = RunCalib(d.args + " --out '" + out.string() + "' --jobs 2");
+  INFO(r.output);
+  REQUIRE(r.exit_status == 0);
+  // 1 uncalibrated + TS x2 + DA-PS x2 scopes x2 gammas + IR x2 + reg TS x2 = 11 jobs.
+  CHECK(r.output.find("ran 11 of 11 jobs") != std::string::npos);
+  CHECK(Metrics(out).size() == 22);
+  for (const char* id : {"cls-DA-PS-classwise-g0.1", "reg-TS-global"}) {
+    const json sweep = calib::test::LoadJson(out / "metrics" / (std::string(id) + "__snow-3.json"));
+    const auto e = RunCalib("evaluate --data '" + (d.root / "data" / "shift" / "snow-3.h5").string() +
+                            "' --artefact '" + (out / "artefacts" / (std::string(id) + ".json")).string() +
+                            "' --json - --no-curves");
+    REQUIRE(e.exit_status == 0);
+    CHECK(json::parse(e.output)["metrics"] == sweep["metrics"]);
+    const json val = calib::test::LoadJson(out / "metrics" / (std::string(id) + "__val-test.json"));
+    CHECK(val["input"]["part"] == "test");
+  }
+}
+
+TEST_CASE("sweep resumes, shards and interruptions give the same results", "[sweep][cli]") {
+  const SweepData d = Data("sweep_resume");
+  const fs::path whole = d.root / "whole";
+  REQUIRE(RunCalib(d.args + " --out '" + whole.string() + "'").exit_status == 0);
+  const auto reference = Metrics(whole);
+
+  // Three shards into one folder equal the unsharded run.
+  const fs::path sharded = d.root / "sharded";
+  for (int k = 1; k <= 3; ++k)
+    REQUIRE(RunCalib(d.args + " --out '" + sharded.string() + "' --shard " + std::to_string(k) + "/3").exit_status == 0);
+  CHECK(Metrics(sharded) == reference);
+
+  // A re-run keeps valid results and redoes missing or damaged ones.
+  fs::remove(whole / "metrics" / "cls-TS-global__snow-3.json");
+  { std::ofstream(whole / "artefacts" / "cls-IR-classwise.json") << "{\"schema\": \"calib.arte"; }
+  { std::ofstream(whole / "metrics" / "reg-TS-global__val-test.json") << "truncated"; }
+  const auto again = RunCalib(d.args + " --out '" + whole.string() + "'");
+  REQUIRE(again.exit_status == 0);
+  CHECK(Metrics(whole) == reference);
+  const std::string log = ReadAll(whole / "sweep.log");
+  CHECK(log.find("kept cls-DA-PS-global-g0.1") != std::string::npos);
+
+  // Killed part-way (SIGKILL, three times, at different points of the
+  // remaining work; the whole run takes about 0.4 s here), then re-run.
+  const fs::path killed = d.root / "killed";
+  for (const char* after : {"0.05", "0.15", "0.1"}) {
+    std::system(("timeout -s KILL " + std::string(after) + " '" + std::string(CALIB_BINARY) + "' " + d.args +
+                 " --out '" + killed.string() + "' > /dev/null 2>&1").c_str());
+  }
+  REQUIRE(RunCalib(d.args + " --out '" + killed.string() + "'").exit_status == 0);
+  CHECK(Metrics(killed) == reference);
+
+  // Interrupted with SIGINT, then re-run.
+  const fs::path interrupted = d.root / "interrupted";
+  std::system(("timeout -s INT 0.2 '" + std::string(CALIB_BINARY) + "' " + d.args +
+               " --out '" + interrupted.string() + "' > /dev/null 2>&1").c_str());
+  REQUIRE(RunCalib(d.args + " --out '" + interrupted.string() + "'").exit_status == 0);
+  CHECK(Metrics(interrupted) == reference);
+}
+
+TEST_CASE("sweep rejects bad flags", "[sweep][cli]") {
+  CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --shard 4/3").exit_status == 2);
+  CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --methods TS").exit_status == 2);
+  CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --scopes sideways").exit_status == 2);
+}
