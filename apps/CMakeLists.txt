@@ -3,6 +3,7 @@ add_executable(calib
   commands/apply.cpp
   commands/evaluate.cpp
   commands/fit.cpp
+  commands/report.cpp
   commands/sweep.cpp
   commands/synth.cpp
   commands/table.cpp

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   add("fit", "fit a calibrator over a threshold grid into an artefact", calib::app::RegisterFit);
   add("apply", "write a copy of a detections file with calibrated outputs", calib::app::RegisterApply);
   add("sweep", "fit every method x scope (x gamma) and evaluate each on every split", calib::app::RegisterSweep);
+  add("report", "tables (Markdown, CSV, LaTeX) from a sweep's results", calib::app::RegisterReport);
 
   // An unknown command word would otherwise be reported as a missing one.
   if (argc > 1 && argv[1][0] != '-') {
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
     for (auto& [sub, run] : commands) known = known || sub->get_name() == word;
     if (!known) {
       std::cerr << "calib: unknown command '" << word
-                << "'; the commands are synth, validate, evaluate, fit, apply, sweep (calib --help)\n";
+                << "'; the commands are synth, validate, evaluate, fit, apply, sweep, report (calib --help)\n";
       return static_cast<int>(calib::ErrorCode::kUsage);
     }
   }

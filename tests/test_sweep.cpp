@@ -38,7 +38,7 @@ SweepData Data(const std::string& name) {
   REQUIRE(RunCalib("synth --out '" + (d.root / "data").string() + "' --samples 300 --shift-samples 80 --seed 2").exit_status == 0);
   d.args = "sweep --data '" + (d.root / "data" / "val.h5").string() + "' --shift '" +
            (d.root / "data" / "shift" / "snow-3.h5").string() +
-           "' --methods cls:TS,cls:DA-PS,cls:IR,reg:TS --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres";
+           "' --methods cls:TS,cls:PS,cls:DA-PS,cls:IR,reg:TS --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres";
   return d;
 }
 
@@ -50,9 +50,9 @@ TEST_CASE("sweep results equal calib evaluate on the same artefact and split", "
   const auto r = RunCalib(d.args + " --out '" + out.string() + "' --jobs 2");
   INFO(r.output);
   REQUIRE(r.exit_status == 0);
-  // 1 uncalibrated + TS x2 + DA-PS x2 scopes x2 gammas + IR x2 + reg TS x2 = 11 jobs.
-  CHECK(r.output.find("ran 11 of 11 jobs") != std::string::npos);
-  CHECK(Metrics(out).size() == 22);
+  // 1 uncalibrated + TS x2 + PS x2 + DA-PS x2 scopes x2 gammas + IR x2 + reg TS x2 = 13 jobs.
+  CHECK(r.output.find("ran 13 of 13 jobs") != std::string::npos);
+  CHECK(Metrics(out).size() == 26);
   for (const char* id : {"cls-DA-PS-classwise-g0.1", "reg-TS-global"}) {
     const json sweep = calib::test::LoadJson(out / "metrics" / (std::string(id) + "__snow-3.json"));
     const auto e = RunCalib("evaluate --data '" + (d.root / "data" / "shift" / "snow-3.h5").string() +
@@ -63,6 +63,34 @@ TEST_CASE("sweep results equal calib evaluate on the same artefact and split", "
     const json val = calib::test::LoadJson(out / "metrics" / (std::string(id) + "__val-test.json"));
     CHECK(val["input"]["part"] == "test");
   }
+  // The report's tables carry the same figures (CSV at full precision).
+  const auto report = RunCalib("report '" + out.string() + "'");
+  INFO(report.output);
+  REQUIRE(report.exit_status == 0);
+  for (const char* table : {"classification", "regression", "shift-classification", "shift-regression",
+                            "gamma-classification"}) {
+    CHECK(fs::exists(out / "report" / (std::string(table) + ".csv")));
+    CHECK(fs::exists(out / "report" / (std::string(table) + ".tex")));
+  }
+  const json val = calib::test::LoadJson(out / "metrics" / "cls-DA-PS-classwise-g0.1__val-test.json");
+  std::ifstream csv(out / "report" / "classification.csv");
+  std::string line;
+  bool found = false;
+  while (std::getline(csv, line)) {
+    if (line.rfind("DA-PS classwise g=0.1,", 0) != 0) continue;
+    found = true;
+    std::istringstream cells(line.substr(line.find(',') + 1));
+    std::string dece, laece;
+    std::getline(cells, dece, ',');
+    std::getline(cells, laece, ',');
+    CHECK(std::stod(dece) == val["metrics"]["dece"].get<double>());
+    CHECK(std::stod(laece) == val["metrics"]["laece"].get<double>());
+    // Marked better or worse than class-wise PS.
+    CHECK(line.find("dece:") != std::string::npos);
+  }
+  CHECK(found);
+  CHECK(report.output.find("| uncalibrated |") != std::string::npos);
+  CHECK(RunCalib("report '" + (d.root / "absent").string() + "'").exit_status == 3);
 }
 
 TEST_CASE("sweep resumes, shards and interruptions give the same results", "[sweep][cli]") {

@@ -15,5 +15,6 @@ Command RegisterEvaluate(CLI::App& app);
 Command RegisterFit(CLI::App& app);
 Command RegisterApply(CLI::App& app);
 Command RegisterSweep(CLI::App& app);
+Command RegisterReport(CLI::App& app);
 
 }  // namespace calib::app
