@@ -4,6 +4,7 @@ add_executable(calib
   commands/evaluate.cpp
   commands/fit.cpp
   commands/report.cpp
+  commands/report_plots.cpp
   commands/sweep.cpp
   commands/synth.cpp
   commands/table.cpp

@@ -1,14 +1,27 @@
 #!/usr/bin/env bash
 # The main job: set up, build, synthesise the default simulated detector
-# caches into data/ and print the uncalibrated detector's calibration on the
-# test part of the validation split at the paper's threshold grid.
+# caches into data/, print the uncalibrated detector's calibration on the test
+# part of the validation split, then sweep every method x scope (fitted on the
+# calibration part, evaluated on the test part and on all 24 shifted splits)
+# and write the report: headline tables on the terminal, tables and plots in
+# results/report/. About 6 minutes on 2 cores; a re-run resumes.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CALIB_BUILD_DIR:-$root/build}
 data=${CALIB_DATA_DIR:-$root/data}
+results=${CALIB_RESULTS_DIR:-$root/results}
 bash "$root/scripts/build.sh"
 calib="$build/bin/calib"
 "$calib" synth --out "$data"
 echo
 "$calib" evaluate --data "$data/val.h5" --part test --thresholds 0.05:0.60:0.05 \
   --json "$data/val-test-uncalibrated.json"
+echo
+# Ceres for the smooth objectives keeps the sweep in minutes; IR, HB, DA-IR
+# and the MCA fits use their own routes (docs/sweep.md).
+"$calib" sweep --data "$data/val.h5" --shift "$data"/shift/*.h5 --out "$results" \
+  --fitter ceres --jobs 2
+echo
+"$calib" report "$results"
+echo
+echo "report: $results/report/index.html (plots), $results/report/tables.md (tables)"

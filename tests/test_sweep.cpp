@@ -90,6 +90,16 @@ TEST_CASE("sweep results equal calib evaluate on the same artefact and split", "
   }
   CHECK(found);
   CHECK(report.output.find("| uncalibrated |") != std::string::npos);
+  // One offline HTML page: reliability and coverage per split, the
+  // Mahalanobis CDF per split, the density histograms.
+  const std::string html = ReadAll(out / "report" / "index.html");
+  for (const char* part : {"Reliability diagrams", "Coverage curves", "Mahalanobis", "Query density",
+                           "val-test: precision by confidence", "snow-3: CDF of M^2", "chi-square(3)"})
+    CHECK(html.find(part) != std::string::npos);
+  size_t svgs = 0;
+  for (size_t at = html.find("<svg"); at != std::string::npos; at = html.find("<svg", at + 1)) ++svgs;
+  CHECK(svgs == 7);  // 2 splits x 3 kinds + 1 density chart
+  CHECK(html.find("http") == html.find("http://www.w3.org/2000/svg"));  // nothing fetched from the web
   CHECK(RunCalib("report '" + (d.root / "absent").string() + "'").exit_status == 3);
 }
 

@@ -16,6 +16,7 @@
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "commands/commands.hpp"
+#include "commands/report_plots.hpp"
 
 namespace calib::app {
 namespace {
@@ -28,6 +29,7 @@ struct Result {
   double gamma = 0;
   bool calibrated = false;
   json metrics;
+  json file;
 };
 
 // One table: a title, column names, and rows of a label, cells and marks.
@@ -149,6 +151,7 @@ int RunReport(const std::string& dir_text) {
     r.id = j.value("label", std::string());
     r.split = j.value("split", std::string());
     r.metrics = j["metrics"];
+    r.file = j;
     if (j.contains("artefact")) {
       r.calibrated = true;
       r.task = j["artefact"].value("task", std::string());
@@ -300,7 +303,12 @@ int RunReport(const std::string& dir_text) {
     io::WriteTextAtomically(out / (t.name + ".tex"), Latex(t));
   }
   io::WriteTextAtomically(out / "tables.md", markdown);
-  std::cout << markdown << "wrote " << out.string() << "/tables.md and one .csv and .tex per table\n";
+  std::vector<ReportFile> files;
+  for (const auto& r : results)
+    files.push_back({r.split, RowLabel(r), r.id, r.task, r.calibrated, r.file});
+  io::WriteTextAtomically(out / "index.html", ReportHtml(files, dir / "artefacts"));
+  std::cout << markdown << "wrote " << out.string() << "/tables.md, one .csv and .tex per table, and "
+            << out.string() << "/index.html (plots)\n";
   return 0;
 }
 
