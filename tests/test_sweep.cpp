@@ -109,11 +109,16 @@ TEST_CASE("sweep resumes, shards and interruptions give the same results", "[swe
   REQUIRE(RunCalib(d.args + " --out '" + whole.string() + "'").exit_status == 0);
   const auto reference = Metrics(whole);
 
-  // Three shards into one folder equal the unsharded run.
+  // Three shards into one folder equal the unsharded run, and so do the
+  // report's tables made from them.
   const fs::path sharded = d.root / "sharded";
   for (int k = 1; k <= 3; ++k)
     REQUIRE(RunCalib(d.args + " --out '" + sharded.string() + "' --shard " + std::to_string(k) + "/3").exit_status == 0);
   CHECK(Metrics(sharded) == reference);
+  REQUIRE(RunCalib("report '" + whole.string() + "'").exit_status == 0);
+  REQUIRE(RunCalib("report '" + sharded.string() + "'").exit_status == 0);
+  for (const char* table : {"classification.csv", "regression.csv", "shift-classification.csv", "gamma-classification.csv"})
+    CHECK(ReadAll(whole / "report" / table) == ReadAll(sharded / "report" / table));
 
   // A re-run keeps valid results and redoes missing or damaged ones.
   fs::remove(whole / "metrics" / "cls-TS-global__snow-3.json");
