@@ -218,9 +218,12 @@ int RunReport(const std::string& dir_text) {
     Table t{"shift-" + task, "Distribution shift, " + metric + " (mean over severities)", {}, {}};
     for (const auto& [c, splits] : corruptions) t.columns.push_back(c);
     t.columns.push_back("mean");
-    std::set<std::string> ids;
+    // Rows in the ranked order of `results`, each id once.
+    std::vector<std::string> ids;
     for (const auto& r : results)
-      if (r.split != "val-test" && (!r.calibrated || r.task == task)) ids.insert(r.id);
+      if (r.split != "val-test" && (!r.calibrated || r.task == task) &&
+          std::find(ids.begin(), ids.end(), r.id) == ids.end())
+        ids.push_back(r.id);
     for (const auto& id : ids) {
       Table::Row row;
       double all = 0;
