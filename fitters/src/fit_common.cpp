@@ -1,5 +1,7 @@
 #include "fit_common.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <limits>
 
 #include "calib/error.hpp"
@@ -72,6 +74,20 @@ std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Ei
   fit->density = FitDensityStandardiser(labels, q, d.num_classes());
   for (size_t j = 0; j < selected.size(); ++j) z[j] = fit->density->Z(labels[j], q[j]);
   return z;
+}
+
+void FitEachThreshold(size_t count, bool parallel, const std::string& path,
+                      const std::function<void(size_t)>& fit_one) {
+  try {
+    if (parallel) {
+      tbb::parallel_for(size_t{0}, count, fit_one);
+    } else {
+      for (size_t k = 0; k < count; ++k) fit_one(k);
+    }
+  } catch (const Error& e) {
+    if (e.code() != ErrorCode::kFitFailed || path.empty()) throw;
+    throw Error(e.code(), path + ": " + e.what());
+  }
 }
 
 void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "calib/artefact.hpp"
@@ -30,6 +31,12 @@ std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector
 // in `fit`.
 std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
                                        ThresholdFit* fit);
+
+// Runs fit_one(k) for every threshold index k of a grid of `count`, in
+// parallel or in order, and prefixes a kFitFailed error with `path` (the file
+// the fit ran on).
+void FitEachThreshold(size_t count, bool parallel, const std::string& path,
+                      const std::function<void(size_t)>& fit_one);
 
 // The class-wise part of a threshold fit. For each class, its rows of `rows`
 // (with their z) are fitted by `fit_class`, which fills the ClassFit's

@@ -1,6 +1,5 @@
 #include "calib/fitters/fit_regression.hpp"
 
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <chrono>
@@ -243,17 +242,7 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   const Settings settings = SettingsOf(options);
   a.fits.resize(grid.size());
   auto fit_one = [&](size_t k) { a.fits[k] = FitThreshold(d, rows, options, k, grid[k], settings); };
-  try {
-    if (options.parallel_thresholds) {
-      tbb::parallel_for(size_t{0}, grid.size(), fit_one);
-    } else {
-      for (size_t k = 0; k < grid.size(); ++k) fit_one(k);
-    }
-  } catch (const Error& e) {
-    // Name the file the fit ran on.
-    if (e.code() != ErrorCode::kFitFailed || input.path.empty()) throw;
-    throw Error(e.code(), input.path + ": " + e.what());
-  }
+  fit_internal::FitEachThreshold(grid.size(), options.parallel_thresholds, input.path, fit_one);
   return a;
 }
 
