@@ -5,6 +5,7 @@ set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -36,10 +37,14 @@ find_package(Threads REQUIRED)
 
 # The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
 add_subdirectory(libcalib)
+add_subdirectory(runtime)
 add_subdirectory(objectives)
 add_subdirectory(fitters)
 add_subdirectory(io)
 add_subdirectory(apps)
+# cmake --install: libcalib, the runtime headers, the calib program and the
+# package config behind find_package(calib).
+include(cmake/install.cmake)
 
 if(CALIB_BUILD_TESTS)
   enable_testing()

@@ -2,6 +2,7 @@ add_executable(calib
   main.cpp
   commands/apply.cpp
   commands/evaluate.cpp
+  commands/export.cpp
   commands/fit.cpp
   commands/report.cpp
   commands/report_plots.cpp

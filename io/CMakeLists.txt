@@ -1,11 +1,21 @@
+# The per-detection kernels that exported headers copy (one text of the formulas).
+set(CALIB_KERNELS_SOURCE ${PROJECT_SOURCE_DIR}/runtime/include/calib/runtime_kernels.hpp)
+file(READ ${CALIB_KERNELS_SOURCE} CALIB_RUNTIME_KERNELS)
+configure_file(src/runtime_kernels_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/runtime_kernels_text.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CALIB_KERNELS_SOURCE})
+
 add_library(calib_io
+  ${CMAKE_CURRENT_BINARY_DIR}/runtime_kernels_text.cpp
   src/artefact_json.cpp
   src/atomic_file.cpp
   src/detections_file.cpp
   src/evaluation_json.cpp
+  src/export_header.cpp
+  src/export_json.cpp
   src/sha256.cpp)
 add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
                       PRIVATE hdf5::hdf5_cpp hdf5::hdf5)

@@ -4,6 +4,7 @@ add_library(calib_core
   src/calibrators.cpp
   src/density.cpp
   src/detections.cpp
+  src/golden_vectors.cpp
   src/grid.cpp
   src/math.cpp
   src/metrics.cpp
@@ -15,5 +16,7 @@ add_library(calib_core
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)
 target_include_directories(calib_core PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+set_target_properties(calib_core PROPERTIES EXPORT_NAME core)
 target_link_libraries(calib_core PUBLIC Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)

@@ -16,5 +16,6 @@ Command RegisterFit(CLI::App& app);
 Command RegisterApply(CLI::App& app);
 Command RegisterSweep(CLI::App& app);
 Command RegisterReport(CLI::App& app);
+Command RegisterExport(CLI::App& app);
 
 }  // namespace calib::app

@@ -1,0 +1,338 @@
+#include <cassert>
+#include <cctype>
+#include <charconv>
+#include <cstdio>
+#include <sstream>
+
+#include "calib/golden_vectors.hpp"
+#include "calib/io/export.hpp"
+#include "calib/version.hpp"
+#include "runtime_kernels_text.hpp"
+
+namespace calib::io {
+namespace {
+
+// The shortest decimal that reads back as exactly v, as a double literal.
+std::string Num(double v) {
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof buffer, v);
+  std::string s(buffer, result.ptr);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
+// A C++ string literal of arbitrary bytes: octal escapes (at most three
+// digits, so the next character can never join them) for anything unusual.
+std::string Quoted(const std::string& text) {
+  std::string out = "\"";
+  for (unsigned char c : text) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += static_cast<char>(c);
+    } else if (c < 0x20 || c >= 0x7f || c == '?') {
+      char esc[8];
+      std::snprintf(esc, sizeof esc, "\\%03o", c);
+      out += esc;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out + "\"";
+}
+
+template <typename Range, typename Format>
+std::string List(const Range& values, Format format) {
+  std::string out;
+  bool first = true;
+  for (const auto& v : values) {
+    if (!first) out += ", ";
+    out += format(v);
+    first = false;
+  }
+  return out;
+}
+
+std::string NumList(const std::vector<double>& v) { return List(v, Num); }
+
+const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
+  if (!a.DensityAware()) return "ignored";
+  return f.density_from_file ? "z_dens" : "raw";
+}
+
+// The parameter sets in the order Calibrate indexes them.
+std::vector<const ClassificationCalibrator*> ClassificationSets(const Artefact& a, const ThresholdFit& f) {
+  std::vector<const ClassificationCalibrator*> out;
+  if (a.scope == Scope::kGlobal) return {&f.global};
+  for (const ClassFit& c : f.classes) out.push_back(&c.calibrator);
+  return out;
+}
+std::vector<const RegressionCalibrator*> RegressionSets(const Artefact& a, const ThresholdFit& f) {
+  std::vector<const RegressionCalibrator*> out;
+  if (a.scope == Scope::kGlobal) return {&f.reg_global};
+  for (const ClassFit& c : f.classes) out.push_back(&c.reg);
+  return out;
+}
+
+// Per-class density statistics where the method standardises raw density.
+void WriteDensityTables(std::ostream& o, const Artefact& a, const ThresholdFit& f) {
+  if (!a.DensityAware() || f.density_from_file || !f.density) return;
+  std::vector<double> mu, sigma;
+  for (size_t c = 0; c < a.class_names.size(); ++c) {
+    const auto& own = f.density->per_class[c];
+    const DensityStats s = own ? *own : f.density->pooled;
+    mu.push_back(s.mu);
+    sigma.push_back(s.sigma);
+  }
+  o << "// Density statistics of each class over the calibration detections at the\n"
+       "// threshold (the pooled ones where a class had too few): z = (density - mu) / sigma.\n"
+    << "inline constexpr double kDensityMu[kNumClasses] = {" << NumList(mu) << "};\n"
+    << "inline constexpr double kDensitySigma[kNumClasses] = {" << NumList(sigma) << "};\n\n";
+}
+
+// The line of Calibrate that computes z.
+std::string DeviationLine(const Artefact& a, const ThresholdFit& f) {
+  if (!a.DensityAware()) return "";
+  if (f.density_from_file) return "  const double z = density;\n";
+  return "  const double z = (density - kDensityMu[label]) / kDensitySigma[label];\n";
+}
+
+// The kernels of calib/runtime_kernels.hpp, copied between their markers.
+void WriteKernels(std::ostream& o) {
+  const std::string_view text = internal::kRuntimeKernelsHeader;
+  constexpr std::string_view kBegin = "// calib-export-kernels-begin\n";
+  constexpr std::string_view kEnd = "// calib-export-kernels-end";
+  const size_t begin = text.find(kBegin), end = text.find(kEnd);
+  assert(begin != std::string_view::npos && end != std::string_view::npos && begin < end);
+  o << "namespace detail {\n\n"
+    << text.substr(begin + kBegin.size(), end - begin - kBegin.size()) << "\n}  // namespace detail\n\n";
+}
+
+void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit& f,
+                         const GoldenVectors& g) {
+  const auto sets = ClassificationSets(a, f);
+  const std::string set_index = a.scope == Scope::kGlobal ? "0" : "label";
+  const auto& names = ParameterNames(a.method);
+  o << "inline constexpr int kNumParamSets = " << sets.size() << ";  // "
+    << (a.scope == Scope::kGlobal ? "global: one for every class" : "class-wise: one per class")
+    << "\n";
+  if (!names.empty()) {
+    o << "inline constexpr int kNumParams = " << names.size() << ";  // "
+      << List(names, [](const std::string& s) { return s; }) << "\n"
+      << "inline constexpr double kParams[kNumParamSets][kNumParams] = {\n";
+    for (const auto* c : sets) o << "    {" << NumList(c->params) << "},\n";
+    o << "};\n";
+  }
+  const bool isotonic = a.method == ClsMethod::kIR || a.method == ClsMethod::kDAIR;
+  if (isotonic || a.method == ClsMethod::kHB) {
+    // Knots (or edges and values) of every set, concatenated; set s owns
+    // [kBegin[s], kBegin[s + 1]) of kX. HB's values have one entry more per set.
+    std::vector<double> x, y;
+    std::vector<size_t> begin_x = {0}, begin_y = {0};
+    for (const auto* c : sets) {
+      const auto& xs = isotonic ? c->isotonic.x : c->histogram.edges;
+      const auto& ys = isotonic ? c->isotonic.y : c->histogram.values;
+      x.insert(x.end(), xs.begin(), xs.end());
+      y.insert(y.end(), ys.begin(), ys.end());
+      begin_x.push_back(x.size());
+      begin_y.push_back(y.size());
+    }
+    const bool empty_x = x.empty();  // HB with one bin: no inner edges at all
+    if (empty_x) x.push_back(0.0);
+    auto sizes = [](const std::vector<size_t>& v) {
+      return List(v, [](size_t s) { return std::to_string(s); });
+    };
+    o << (isotonic ? "// Isotonic knots (x rising, y the calibrated confidence) of each set.\n"
+                   : "// Inner bin edges and bin values of each set.\n")
+      << "inline constexpr std::size_t kXBegin[kNumParamSets + 1] = {" << sizes(begin_x) << "};\n"
+      << "inline constexpr double kX[] = {" << NumList(x) << "};"
+      << (empty_x ? "  // one unused entry: no set has inner edges" : "") << "\n"
+      << "inline constexpr std::size_t kYBegin[kNumParamSets + 1] = {" << sizes(begin_y) << "};\n"
+      << "inline constexpr double kY[] = {" << NumList(y) << "};\n";
+  }
+  o << "\n";
+  WriteDensityTables(o, a, f);
+  WriteKernels(o);
+
+  const bool density_used = a.DensityAware();
+  o << "// The calibrated confidence of a detection with this logit and predicted class\n"
+       "// `label` (an index of kClassNames); NaN where the label is out of range.\n"
+    << "inline double Calibrate(double logit, int label, double "
+    << (density_used ? "density" : "/*density: unused by " + std::string(a.MethodName()) + "*/")
+    << " = 0.0) noexcept {\n"
+    << "  if (label < 0 || label >= kNumClasses) return std::numeric_limits<double>::quiet_NaN();\n"
+    << DeviationLine(a, f);
+  if (!names.empty()) o << "  const double* p = kParams[" << set_index << "];\n";
+  const std::string range_x = "kX + kXBegin[" + set_index + "]";
+  const std::string range_y = "kY + kYBegin[" + set_index + "]";
+  const std::string count_x = "kXBegin[" + set_index + " + 1] - kXBegin[" + set_index + "]";
+  switch (a.method) {
+    case ClsMethod::kTS: o << "  return detail::Sigmoid(logit / p[0]);\n"; break;
+    case ClsMethod::kPS: o << "  return detail::Sigmoid(p[0] * logit + p[1]);\n"; break;
+    case ClsMethod::kDATS:
+      o << "  return detail::Sigmoid(logit / (p[0] * detail::Phi(kGamma, p[1] * z)));\n";
+      break;
+    case ClsMethod::kDAPS:
+      o << "  return detail::Sigmoid(p[0] * logit * detail::Phi(kGamma, p[2] * z) + p[1] * detail::Phi(kGamma, p[3] * z));\n";
+      break;
+    case ClsMethod::kIR:
+      o << "  return detail::Interpolate(" << range_x << ", " << range_y << ", " << count_x
+        << ", detail::Sigmoid(logit));\n";
+      break;
+    case ClsMethod::kHB:
+      o << "  return detail::BinValue(" << range_x << ", " << count_x << ", " << range_y
+        << ", detail::Sigmoid(logit));\n";
+      break;
+    case ClsMethod::kDAIR:
+      o << "  return detail::Interpolate(" << range_x << ", " << range_y << ", " << count_x
+        << ", p[0] * detail::Sigmoid(logit) + p[1] * z + p[2]);\n";
+      break;
+  }
+  o << "}\n\n";
+
+  o << "// Golden vectors: inputs and the confidence `calib apply` gives them.\n"
+       "struct GoldenCase {\n  int label;\n  double logit;\n  double density;\n  double expected;\n};\n"
+       "inline constexpr GoldenCase kGolden[] = {\n";
+  for (Eigen::Index i = 0; i < g.size(); ++i)
+    o << "    {" << g.label(i) << ", " << Num(g.logit(i)) << ", " << Num(g.density(i)) << ", "
+      << Num(g.confidence(i)) << "},\n";
+  o << "};\n\n"
+       "// The largest |Calibrate - expected| over kGolden (infinity where one is NaN):\n"
+       "// 0 when this build computes what calib computed. Run it once at start-up.\n"
+       "inline double GoldenMaxError() noexcept {\n"
+       "  double worst = 0.0;\n"
+       "  for (const GoldenCase& c : kGolden) {\n"
+       "    const double e = std::fabs(Calibrate(c.logit, c.label, c.density) - c.expected);\n"
+       "    if (std::isnan(e)) return std::numeric_limits<double>::infinity();\n"
+       "    worst = std::max(worst, e);\n"
+       "  }\n"
+       "  return worst;\n"
+       "}\n";
+}
+
+void WriteRegression(std::ostream& o, const Artefact& a, const ThresholdFit& f,
+                     const GoldenVectors& g) {
+  const auto sets = RegressionSets(a, f);
+  const std::string set_index = a.scope == Scope::kGlobal ? "0" : "label";
+  const auto& names = ParameterNames(a.reg_method);
+  o << "inline constexpr int kNumParamSets = " << sets.size() << ";  // "
+    << (a.scope == Scope::kGlobal ? "global: one for every class" : "class-wise: one per class")
+    << "\n"
+    << "inline constexpr int kNumOutputs = 7;  // x y z l w h yaw\n"
+    << "inline constexpr int kNumParams = " << names.size() << ";  // "
+    << List(names, [](const std::string& s) { return s; }) << "\n"
+    << "inline constexpr double kParams[kNumParamSets][kNumOutputs][kNumParams] = {\n";
+  for (const auto* c : sets) {
+    o << "    {";
+    for (int k = 0; k < kBoxDims; ++k) o << (k ? ", " : "") << "{" << NumList(c->params[static_cast<size_t>(k)]) << "}";
+    o << "},\n";
+  }
+  o << "};\n"
+    << "// Calibrated outputs are floored here so that they stay strictly positive.\n"
+    << "inline constexpr double kMinCalibratedVariance = " << Num(kMinCalibratedVariance) << ";\n\n";
+  WriteDensityTables(o, a, f);
+  WriteKernels(o);
+
+  const bool depth = a.reg_method == RegMethod::kDepth;
+  const bool density_used = a.DensityAware();
+  o << "// Calibrates the seven outputs of a detection of class `label`: var holds\n"
+       "// sigma^2 of x, y, z, l, w, h and the yaw concentration kappa; out (may alias\n"
+       "// var) receives the calibrated ones, all NaN where the label is out of range.\n"
+    << "inline void Calibrate(const double* " << (depth ? "/*var: unused by Depth*/" : "var")
+    << ", int label, double " << (depth ? "ego_dist" : "/*ego_dist: unused*/") << ", double "
+    << (density_used ? "density" : "/*density: unused*/") << ", double* out) noexcept {\n"
+    << "  if (label < 0 || label >= kNumClasses) {\n"
+    << "    for (int k = 0; k < kNumOutputs; ++k) out[k] = std::numeric_limits<double>::quiet_NaN();\n"
+    << "    return;\n  }\n"
+    << DeviationLine(a, f)
+    << "  for (int k = 0; k < kNumOutputs; ++k) {\n"
+    << "    const double* p = kParams[" << set_index << "][k];\n";
+  switch (a.reg_method) {
+    case RegMethod::kDepth: o << "    const double v = p[0] * ego_dist + p[1];\n"; break;
+    case RegMethod::kTS: o << "    const double v = var[k] / p[0];\n"; break;
+    case RegMethod::kDATS: o << "    const double v = (p[0] * var[k] + p[1]) * detail::Phi(kGamma, p[2] * z);\n"; break;
+  }
+  o << "    out[k] = std::max(v, kMinCalibratedVariance);\n  }\n}\n\n";
+
+  o << "// Golden vectors: inputs and the outputs `calib apply` gives them.\n"
+       "struct GoldenCase {\n  int label;\n  double ego_dist;\n  double density;\n"
+       "  double var[kNumOutputs];\n  double expected[kNumOutputs];\n};\n"
+       "inline constexpr GoldenCase kGolden[] = {\n";
+  for (Eigen::Index i = 0; i < g.size(); ++i) {
+    std::vector<double> v, e;
+    for (int k = 0; k < kBoxDims; ++k) {
+      v.push_back(g.var(i, k));
+      e.push_back(g.variance(i, k));
+    }
+    o << "    {" << g.label(i) << ", " << Num(g.ego_dist(i)) << ", " << Num(g.density(i)) << ", {"
+      << NumList(v) << "}, {" << NumList(e) << "}},\n";
+  }
+  o << "};\n\n"
+       "// The largest |Calibrate - expected| over kGolden and the seven outputs\n"
+       "// (infinity where one is NaN): 0 when this build computes what calib computed.\n"
+       "inline double GoldenMaxError() noexcept {\n"
+       "  double worst = 0.0;\n"
+       "  for (const GoldenCase& c : kGolden) {\n"
+       "    double out[kNumOutputs];\n"
+       "    Calibrate(c.var, c.label, c.ego_dist, c.density, out);\n"
+       "    for (int k = 0; k < kNumOutputs; ++k) {\n"
+       "      const double e = std::fabs(out[k] - c.expected[k]);\n"
+       "      if (std::isnan(e)) return std::numeric_limits<double>::infinity();\n"
+       "      worst = std::max(worst, e);\n"
+       "    }\n"
+       "  }\n"
+       "  return worst;\n"
+       "}\n";
+}
+
+}  // namespace
+
+bool IsValidNamespace(const std::string& name) {
+  if (name.empty()) return false;
+  size_t start = 0;
+  while (true) {
+    const size_t end = name.find("::", start);
+    const std::string part = name.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    if (part.empty() || std::isdigit(static_cast<unsigned char>(part[0]))) return false;
+    for (char c : part)
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
+    if (end == std::string::npos) return true;
+    start = end + 2;
+  }
+}
+
+std::string CHeaderExport(const Artefact& a, const ThresholdFit& f, const ExportSource& source,
+                          const HeaderOptions& options) {
+  const GoldenVectors g = MakeGoldenVectors(a, f);
+  const bool classification = a.task == Task::kClassification;
+  std::ostringstream o;
+  o << "// " << options.name_space << ": "
+    << (classification ? "calibrated confidences" : "calibrated box variances") << " of the "
+    << a.MethodName() << " " << ScopeName(a.scope) << " fit at threshold " << Num(f.threshold)
+    << ".\n"
+    << "// Generated by calib " << Version() << " (`calib export --format c-header`) from\n"
+    << "// " << source.path << " (sha256 " << source.sha256 << ").\n"
+    << "// Do not edit: export again. Self-contained C++17; no JSON at run time, no\n"
+       "// allocation, noexcept. Numbers are written in their shortest exact form, so the\n"
+       "// tables hold the artefact's doubles to the bit; build without -ffast-math to\n"
+       "// get calib's outputs to the bit too (check with GoldenMaxError()).\n"
+    << "#pragma once\n\n#include <algorithm>\n#include <cmath>\n#include <cstddef>\n#include <limits>\n\n"
+    << "namespace " << options.name_space << " {\n\n"
+    << "inline constexpr const char* kTask = \"" << TaskName(a.task) << "\";\n"
+    << "inline constexpr const char* kMethod = \"" << a.MethodName() << "\";\n"
+    << "inline constexpr const char* kScope = \"" << ScopeName(a.scope) << "\";\n"
+    << "inline constexpr const char* kArtefactSha256 = \"" << source.sha256 << "\";\n"
+    << "inline constexpr double kThreshold = " << Num(f.threshold) << ";\n"
+    << "inline constexpr double kGamma = " << Num(a.gamma) << ";\n"
+    << "// What Calibrate's `density` argument is: \"raw\" (the detector's normalised\n"
+       "// density, standardised here), \"z_dens\" (already standardised) or \"ignored\".\n"
+    << "inline constexpr const char* kDensityInput = \"" << DensityInputName(a, f) << "\";\n"
+    << "inline constexpr int kNumClasses = " << a.class_names.size() << ";\n"
+    << "inline constexpr const char* kClassNames[kNumClasses] = {" << List(a.class_names, Quoted)
+    << "};\n\n";
+  if (classification) WriteClassification(o, a, f, g);
+  else WriteRegression(o, a, f, g);
+  o << "\n}  // namespace " << options.name_space << "\n";
+  return o.str();
+}
+
+}  // namespace calib::io

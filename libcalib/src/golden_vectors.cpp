@@ -1,0 +1,121 @@
+#include "calib/golden_vectors.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace calib {
+namespace {
+
+// Logits spanning the useful range, both signs, and zero.
+constexpr double kProbeLogits[] = {-9.0, -4.5, -2.0, -1.0, -0.25, 0.0, 0.3, 1.0, 2.5, 5.0, 9.0};
+// At most this many knots or edges of a map are probed per class.
+constexpr size_t kMaxProbedKnots = 8;
+
+double LogitOf(double p) { return std::log(p / (1.0 - p)); }
+
+// The densities that probe a density-aware fit for class c (a single 0
+// where the method ignores density).
+std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int c) {
+  if (!a.DensityAware()) return {0.0};
+  if (f.density_from_file || !f.density) return {-1.5, 0.0, 1.5};
+  const auto& own = f.density->per_class[static_cast<size_t>(c)];
+  const DensityStats s = own ? *own : f.density->pooled;
+  std::vector<double> out;
+  for (double k : {-1.5, 0.0, 1.5}) out.push_back(std::clamp(s.mu + k * s.sigma, 0.0, 1.0));
+  return out;
+}
+
+// Confidences p at which the class's map changes slope or value: isotonic
+// knots (in p; DA-IR's knots are in u = w_s p + w_d z + b, inverted at z = 0)
+// and histogram edges, with the midpoints to the next one.
+std::vector<double> KnotConfidences(ClsMethod m, const ClassificationCalibrator& c) {
+  std::vector<double> knots;
+  if (m == ClsMethod::kIR) knots = c.isotonic.x;
+  if (m == ClsMethod::kHB) knots = c.histogram.edges;
+  if (m == ClsMethod::kDAIR && c.params[0] != 0.0) {
+    for (double u : c.isotonic.x) knots.push_back((u - c.params[2]) / c.params[0]);
+  }
+  std::vector<double> out;
+  if (knots.empty()) return out;
+  const size_t step = std::max<size_t>(1, knots.size() / kMaxProbedKnots);
+  for (size_t k = 0; k < knots.size(); k += step) {
+    out.push_back(knots[k]);
+    if (k + 1 < knots.size()) out.push_back(0.5 * (knots[k] + knots[k + 1]));
+  }
+  std::vector<double> inside;
+  for (double p : out)
+    if (p > 1e-12 && p < 1.0 - 1e-12) inside.push_back(p);
+  return inside;
+}
+
+}  // namespace
+
+GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
+  std::vector<int> label;
+  std::vector<double> logit, density, ego;
+  std::vector<std::array<double, kBoxDims>> var;
+  const bool regression = a.task == Task::kRegression;
+  // sigma^2 of x, y, z, l, w, h and kappa of yaw at scale 1.
+  constexpr std::array<double, kBoxDims> kBaseVariance = {0.04, 0.04, 0.01, 0.02, 0.01, 0.01, 10.0};
+  for (int c = 0; c < static_cast<int>(a.class_names.size()); ++c) {
+    const std::vector<double> densities = ProbeDensities(a, f, c);
+    if (regression) {
+      for (double scale : {0.25, 1.0, 4.0}) {
+        for (double d : {3.0, 25.0, 60.0}) {
+          for (double q : densities) {
+            std::array<double, kBoxDims> v{};
+            for (int k = 0; k < kBoxDims; ++k) v[static_cast<size_t>(k)] = kBaseVariance[static_cast<size_t>(k)] * scale;
+            label.push_back(c);
+            ego.push_back(d);
+            density.push_back(q);
+            var.push_back(v);
+          }
+        }
+      }
+      continue;
+    }
+    const ClassificationCalibrator& cal =
+        a.scope == Scope::kClasswise ? f.classes[static_cast<size_t>(c)].calibrator : f.global;
+    std::vector<double> logits(std::begin(kProbeLogits), std::end(kProbeLogits));
+    for (double p : KnotConfidences(a.method, cal)) logits.push_back(LogitOf(p));
+    for (double l : logits) {
+      for (double q : densities) {
+        label.push_back(c);
+        logit.push_back(l);
+        density.push_back(q);
+      }
+    }
+  }
+
+  const auto n = static_cast<Eigen::Index>(label.size());
+  GoldenVectors g;
+  g.label = Eigen::Map<const Eigen::ArrayXi>(label.data(), n);
+  g.density = Eigen::Map<const Eigen::ArrayXd>(density.data(), n);
+  // The rows as a detections table, calibrated by the functions `calib apply` calls.
+  Detections d;
+  d.class_names = a.class_names;
+  d.label = g.label;
+  if (a.DensityAware()) {
+    if (f.density_from_file) d.z_dens = g.density;
+    else d.density = g.density;
+  }
+  std::vector<Eigen::Index> rows(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) rows[static_cast<size_t>(i)] = i;
+  if (regression) {
+    g.ego_dist = Eigen::Map<const Eigen::ArrayXd>(ego.data(), n);
+    g.var.resize(n, kBoxDims);
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (int k = 0; k < kBoxDims; ++k) g.var(i, k) = var[static_cast<size_t>(i)][static_cast<size_t>(k)];
+    d.logit = Eigen::ArrayXd::Zero(n);
+    d.ego_dist = g.ego_dist;
+    d.var = g.var;
+    g.variance = CalibratedVariances(a, f, d, rows, "golden vectors");
+  } else {
+    g.logit = Eigen::Map<const Eigen::ArrayXd>(logit.data(), n);
+    d.logit = g.logit;
+    g.confidence = CalibratedConfidences(a, f, d, rows, "golden vectors");
+  }
+  return g;
+}
+
+}  // namespace calib
