@@ -1,3 +1,6 @@
+include(Catch)
+add_subdirectory(deploy)
+
 add_executable(calib_tests
   support.cpp
   test_artefact.cpp
@@ -8,6 +11,7 @@ add_executable(calib_tests
   test_de.cpp
   test_detections_file.cpp
   test_evaluate.cpp
+  test_export_apply.cpp
   test_fit_classification.cpp
   test_fit_regression.cpp
   test_golden_evaluate.cpp
@@ -24,7 +28,7 @@ target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core C
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"
   CALIB_BINARY="$<TARGET_FILE:calib>"
-  CALIB_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
-add_dependencies(calib_tests calib)
-include(Catch)
+  CALIB_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
+  CALIB_DEPLOY_DIR="${CALIB_DEPLOY_DIR}")
+add_dependencies(calib_tests calib calib_deploy_fixtures)
 catch_discover_tests(calib_tests)

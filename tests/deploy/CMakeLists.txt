@@ -1,0 +1,22 @@
+# Deployment tests: the runtime and the exports, built as C++17 (the
+# standard they promise) against fixtures that generate.cmake fits and
+# exports with the calib program at build time.
+set(CALIB_DEPLOY_DIR ${CMAKE_CURRENT_BINARY_DIR}/fixtures)
+set(CALIB_DEPLOY_DIR ${CALIB_DEPLOY_DIR} PARENT_SCOPE)
+add_custom_command(
+  OUTPUT ${CALIB_DEPLOY_DIR}/cases.inc
+  COMMAND ${CMAKE_COMMAND} -DCALIB=$<TARGET_FILE:calib> -DOUT=${CALIB_DEPLOY_DIR}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/generate.cmake
+  DEPENDS calib ${CMAKE_CURRENT_SOURCE_DIR}/generate.cmake
+  COMMENT "Fitting and exporting the deployment test artefacts")
+add_custom_target(calib_deploy_fixtures DEPENDS ${CALIB_DEPLOY_DIR}/cases.inc)
+
+add_executable(calib_deploy_tests test_runtime.cpp test_exports.cpp test_runtime_alloc.cpp)
+set_target_properties(calib_deploy_tests PROPERTIES CXX_STANDARD 17 CXX_EXTENSIONS OFF)
+target_include_directories(calib_deploy_tests PRIVATE ${CALIB_DEPLOY_DIR} ${CALIB_DEPLOY_DIR}/include)
+target_link_libraries(calib_deploy_tests PRIVATE calib::runtime Catch2::Catch2WithMain)
+target_compile_definitions(calib_deploy_tests PRIVATE
+  CALIB_DEPLOY_DIR="${CALIB_DEPLOY_DIR}"
+  CALIB_DEPLOY_TMP="${CMAKE_CURRENT_BINARY_DIR}")
+add_dependencies(calib_deploy_tests calib_deploy_fixtures)
+catch_discover_tests(calib_deploy_tests TEST_PREFIX "deploy: ")

@@ -1,0 +1,158 @@
+// The golden vectors of every export are what `calib apply` computes: the
+// deployment fixtures' inputs (tests/deploy/generate.cmake) go into a
+// detections file, `calib apply` calibrates it with the full artefact, and
+// its score_calibrated / var_calibrated must equal the exported expectations.
+// Also the errors of `calib export`.
+#include <catch2/catch.hpp>
+#include <fstream>
+
+#include "calib/io/detections_file.hpp"
+#include "support.hpp"
+
+namespace {
+
+using nlohmann::json;
+
+const std::string kDeploy = CALIB_DEPLOY_DIR;
+
+std::vector<std::string> DeployIds() {
+  std::vector<std::string> ids;
+  std::ifstream in(kDeploy + "/cases.inc");
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto open = line.find('('), comma = line.find(',');
+    if (open != std::string::npos && comma != std::string::npos)
+      ids.push_back(line.substr(open + 1, comma - open - 1));
+  }
+  return ids;
+}
+
+// A detections file holding the golden inputs of one export.
+calib::Detections GoldenDetections(const json& artefact, const json& golden) {
+  const json& in = golden["inputs"];
+  const auto n = static_cast<Eigen::Index>(golden["n"].get<size_t>());
+  calib::Detections d;
+  d.class_names = artefact["class_names"].get<std::vector<std::string>>();
+  d.sample.resize(n);
+  d.label.resize(n);
+  d.logit.resize(n);
+  d.matched = calib::ByteArray::Zero(n);
+  d.center_dist = Eigen::ArrayXd::Constant(n, std::nan(""));
+  const bool regression = artefact["task"] == "regression";
+  const std::string density_input = golden["density_input"];
+  if (density_input == "raw") d.density = Eigen::ArrayXd(n);
+  if (density_input == "z_dens") d.z_dens = Eigen::ArrayXd(n);
+  if (regression) {
+    d.ego_dist = Eigen::ArrayXd(n);
+    d.mean = calib::BoxArray::Zero(n, calib::kBoxDims);
+    d.var = calib::BoxArray(n, calib::kBoxDims);
+    d.gt = calib::BoxArray::Constant(n, calib::kBoxDims, std::nan(""));
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto j = static_cast<size_t>(i);
+    d.sample(i) = i;
+    d.label(i) = in["label"][j].get<int>();
+    d.logit(i) = regression ? 0.0 : in["logit"][j].get<double>();
+    if (d.density) (*d.density)(i) = in["density"][j].get<double>();
+    if (d.z_dens) (*d.z_dens)(i) = in["density"][j].get<double>();
+    if (regression) {
+      (*d.ego_dist)(i) = in["ego_dist"][j].get<double>();
+      for (int k = 0; k < calib::kBoxDims; ++k) (*d.var)(i, k) = in["var"][j][static_cast<size_t>(k)].get<double>();
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("export: golden vectors equal calib apply's outputs for every method x scope") {
+  const auto ids = DeployIds();
+  REQUIRE(ids.size() == 22);
+  const auto dir = calib::test::TempDir("export_apply");
+  for (const std::string& id : ids) {
+    INFO(id);
+    const json minimal = calib::test::LoadJson(kDeploy + "/" + id + ".min.json");
+    const json& golden = minimal["fits"][0]["golden"];
+    const auto data = dir / (id + ".h5");
+    const auto out = dir / (id + ".out.h5");
+    calib::io::WriteDetections(data, GoldenDetections(minimal, golden));
+    // The full artefact at the exported threshold, and the minimal export.
+    for (const std::string& artefact : {kDeploy + "/" + id + ".json", kDeploy + "/" + id + ".min.json"}) {
+      const auto r = calib::test::RunCalib("apply --data '" + data.string() + "' --artefact '" +
+                                           artefact + "' --threshold 0.3 --out '" + out.string() + "'");
+      REQUIRE(r.exit_status == 0);
+      const calib::Detections applied = calib::io::ReadDetections(out);
+      double worst = 0.0;
+      if (minimal["task"] == "classification") {
+        REQUIRE(applied.score_calibrated);
+        for (Eigen::Index i = 0; i < applied.size(); ++i)
+          worst = std::max(worst, std::fabs((*applied.score_calibrated)(i) -
+                                            golden["expected"]["confidence"][static_cast<size_t>(i)].get<double>()));
+      } else {
+        REQUIRE(applied.var_calibrated);
+        for (Eigen::Index i = 0; i < applied.size(); ++i)
+          for (int k = 0; k < calib::kBoxDims; ++k)
+            worst = std::max(worst, std::fabs((*applied.var_calibrated)(i, k) -
+                                              golden["expected"]["var_calibrated"][static_cast<size_t>(i)][static_cast<size_t>(k)].get<double>()));
+      }
+      CHECK(worst <= 1e-12);
+    }
+  }
+}
+
+TEST_CASE("export: the minimal JSON keeps what applying needs and drops the rest") {
+  const json full = calib::test::LoadJson(kDeploy + "/cls_da_ps_classwise.json");
+  const json minimal = calib::test::LoadJson(kDeploy + "/cls_da_ps_classwise.min.json");
+  REQUIRE(full["fits"].size() == 2);
+  REQUIRE(minimal["fits"].size() == 1);
+  const json& f = full["fits"][1];
+  const json& m = minimal["fits"][0];
+  CHECK(m["threshold"] == 0.3);
+  CHECK(m["global"] == f["global"]);
+  CHECK(m["density"] == f["density"]);
+  for (const auto& [name, c] : f["classes"].items()) {
+    INFO(name);
+    CHECK(m["classes"][name]["params"] == c["params"]);
+    CHECK(m["classes"][name]["fallback"] == c["fallback"]);
+    CHECK_FALSE(m["classes"][name].contains("fit"));
+  }
+  CHECK_FALSE(m["fit"].contains("settings"));
+  CHECK(m["fit"]["objective_value"] == f["fit"]["objective_value"]);
+  CHECK_FALSE(minimal["input"].contains("path"));
+  CHECK(minimal["exported_from"]["sha256"].get<std::string>().size() == 64);
+  CHECK(m["golden"]["density_input"] == "raw");
+}
+
+TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
+  const std::string art = kDeploy + "/cls_ts_global.json";
+  const auto dir = calib::test::TempDir("export_errors");
+  const std::string out = (dir / "x.hpp").string();
+  auto r = calib::test::RunCalib("export --artefact '" + art + "' --format yaml --out '" + out + "'");
+  CHECK(r.exit_status == 2);
+  CHECK_THAT(r.output, Catch::Contains("--format 'yaml': expected c-header or json"));
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --out '" + out + "'");
+  CHECK(r.exit_status == 2);
+  CHECK_THAT(r.output, Catch::Contains("a c-header holds one fit") && Catch::Contains("grid 0.1,0.3"));
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.2 --out '" + out + "'");
+  CHECK(r.exit_status == 2);
+  CHECK_THAT(r.output, Catch::Contains("--threshold 0.2") && Catch::Contains("its grid is 0.1,0.3"));
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.3 --namespace 9bad --out '" + out + "'");
+  CHECK(r.exit_status == 2);
+  CHECK_THAT(r.output, Catch::Contains("--namespace '9bad'"));
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format json --namespace ns --out '" + out + "'");
+  CHECK(r.exit_status == 2);
+  r = calib::test::RunCalib("export --artefact '" + (dir / "missing.json").string() + "' --format json --out '" + out + "'");
+  CHECK(r.exit_status == 3);
+  CHECK_THAT(r.output, Catch::Contains("missing.json: cannot open the artefact"));
+  CHECK_FALSE(std::filesystem::exists(out));
+  // Without --threshold a JSON export keeps every fit, each with its golden vectors.
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format json --out '" + out + "'");
+  REQUIRE(r.exit_status == 0);
+  const json all = calib::test::LoadJson(out);
+  REQUIRE(all["fits"].size() == 2);
+  CHECK(all["fits"][0]["golden"]["n"] == 110);  // 10 classes x 11 logits
+  // --out - writes the header to standard output.
+  r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.1 --namespace a::b --out -");
+  REQUIRE(r.exit_status == 0);
+  CHECK_THAT(r.output, Catch::Contains("namespace a::b {") && Catch::Contains("kThreshold = 0.1;"));
+}
