@@ -19,4 +19,6 @@ target_include_directories(calib_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 set_target_properties(calib_core PROPERTIES EXPORT_NAME core)
+# Its public headers use C++20 (std::span); consumers get the standard with the target.
+target_compile_features(calib_core PUBLIC cxx_std_20)
 target_link_libraries(calib_core PUBLIC Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)

@@ -20,3 +20,11 @@ target_compile_definitions(calib_deploy_tests PRIVATE
   CALIB_DEPLOY_TMP="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(calib_deploy_tests calib_deploy_fixtures)
 catch_discover_tests(calib_deploy_tests TEST_PREFIX "deploy: ")
+
+# The example consumer, built from an install prefix (needs everything built).
+add_test(NAME "deploy: the example consumer builds against the installed package and runs"
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer -DARTEFACT=${CALIB_DEPLOY_DIR}/cls_da_ts_classwise.json
+          -DCXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer_test.cmake)
+set_tests_properties("deploy: the example consumer builds against the installed package and runs"
+  PROPERTIES TIMEOUT 600)
