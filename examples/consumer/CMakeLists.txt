@@ -1,6 +1,6 @@
 # An example perception-stack component that uses an installed calib:
 #   cmake -S examples/consumer -B build-consumer \
-#         -DCMAKE_PREFIX_PATH=/opt/calib -DCALIB_ARTEFACT=results/artefacts/cls__DA-IR__classwise.json
+#         -DCMAKE_PREFIX_PATH=/opt/calib -DCALIB_ARTEFACT=$PWD/results/artefacts/cls-DA-IR-classwise-g0.2.json
 #   cmake --build build-consumer && build-consumer/consumer
 # It calibrates detections twice: with calib::runtime loading the artefact at
 # run time, and with a header that `calib export` (the installed program,
