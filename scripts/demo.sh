@@ -4,7 +4,8 @@
 # part of the validation split, then sweep every method x scope (fitted on the
 # calibration part, evaluated on the test part and on all 24 shifted splits)
 # and write the report: headline tables on the terminal, tables and plots in
-# results/report/. About 6 minutes on 2 cores; a re-run resumes.
+# results/report/, and export two calibrators for deployment into
+# results/deploy/. About 6 minutes on 2 cores; a re-run resumes.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CALIB_BUILD_DIR:-$root/build}
@@ -24,4 +25,15 @@ echo
 echo
 "$calib" report "$results"
 echo
+# The deployable form of the density-aware calibrators at threshold 0.3
+# (docs/deployment.md): a minimal JSON for calib/runtime.hpp and a C++ header.
+mkdir -p "$results/deploy"
+for id in cls-DA-IR-classwise-g0.2 reg-DA-TS-classwise-g0.3; do
+  "$calib" export --artefact "$results/artefacts/$id.json" --format json --threshold 0.3 \
+    --out "$results/deploy/$id.json"
+  "$calib" export --artefact "$results/artefacts/$id.json" --format c-header --threshold 0.3 \
+    --namespace "$(echo "$id" | tr -- '-.' '__')" --out "$results/deploy/$id.hpp"
+done
+echo
 echo "report: $results/report/index.html (plots), $results/report/tables.md (tables)"
+echo "deploy: $results/deploy/ (calib export; docs/deployment.md)"
