@@ -15,6 +15,9 @@ option(CALIB_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CALIB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# No fused multiply-add contraction: the same bits whatever -march says, and
+# the arithmetic that the runtime and exported headers reproduce exactly.
+add_compile_options(-ffp-contract=off)
 # GCC 12 reports -Wrestrict inside libstdc++ for ordinary std::string
 # concatenation at -O2 (GCC bug 105651, a false positive fixed in GCC 13).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)

@@ -139,8 +139,27 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.3 --namespace 9bad --out '" + out + "'");
   CHECK(r.exit_status == 2);
   CHECK_THAT(r.output, Catch::Contains("--namespace '9bad'"));
+  for (const char* bad : {"int", "a::std", "calib::runtime", "_X", "a__b", "a::", "a b"}) {
+    INFO(bad);
+    r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.3 --namespace '" +
+                              bad + "' --out '" + out + "'");
+    CHECK(r.exit_status == 2);
+  }
   r = calib::test::RunCalib("export --artefact '" + art + "' --format json --namespace ns --out '" + out + "'");
   CHECK(r.exit_status == 2);
+  // A fit whose map overflows is refused, naming the artefact and the class.
+  json overflow = calib::test::LoadJson(kDeploy + "/reg_ts_global.json");
+  for (auto& [name, p] : overflow["fits"][1]["global"]["params"].items()) {
+    (void)name;
+    p["T"] = 5e-324;
+  }
+  const auto overflow_path = dir / "overflow.json";
+  std::ofstream(overflow_path) << overflow.dump();
+  r = calib::test::RunCalib("export --artefact '" + overflow_path.string() +
+                            "' --format c-header --threshold 0.3 --out '" + out + "'");
+  CHECK(r.exit_status == 3);
+  CHECK_THAT(r.output, Catch::Contains("overflow.json: the fit at threshold 0.3 gives a non-finite output for car") &&
+                           Catch::Contains("refit with tighter --bounds"));
   r = calib::test::RunCalib("export --artefact '" + (dir / "missing.json").string() + "' --format json --out '" + out + "'");
   CHECK(r.exit_status == 3);
   CHECK_THAT(r.output, Catch::Contains("missing.json: cannot open the artefact"));
@@ -150,7 +169,7 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   REQUIRE(r.exit_status == 0);
   const json all = calib::test::LoadJson(out);
   REQUIRE(all["fits"].size() == 2);
-  CHECK(all["fits"][0]["golden"]["n"] == 110);  // 10 classes x 11 logits
+  CHECK(all["fits"][0]["golden"]["n"] == 350);  // 10 classes x (11 logits + 24 random)
   // --out - writes the header to standard output.
   r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.1 --namespace a::b --out -");
   REQUIRE(r.exit_status == 0);

@@ -56,7 +56,8 @@ int RunExport(const ExportFlags& f) {
   if (!f.name_space.empty()) header.name_space = f.name_space;
   if (!io::IsValidNamespace(header.name_space))
     ThrowUsage("--namespace '" + header.name_space +
-               "': expected a C++ namespace such as calib_export or perception::calib");
+               "': expected a C++ namespace such as calib_export or perception::calibration "
+               "(identifiers joined by ::, no keyword, std or reserved name, not inside calib::)");
   const Artefact a = io::ReadArtefact(f.artefact);
   const std::vector<const ThresholdFit*> fits = SelectFits(a, f);
   const io::ExportSource source{f.artefact, io::Sha256OfFile(f.artefact)};
@@ -69,7 +70,7 @@ int RunExport(const ExportFlags& f) {
   }
   io::WriteTextAtomically(f.out, text);
   Eigen::Index golden = 0;
-  for (const ThresholdFit* fit : fits) golden += MakeGoldenVectors(a, *fit).size();
+  for (const ThresholdFit* fit : fits) golden += io::ExportGoldenVectors(a, *fit, source).size();
   std::ostringstream thresholds;
   for (size_t k = 0; k < fits.size(); ++k) thresholds << (k ? "," : "") << fits[k]->threshold;
   std::cout << "calib export: wrote " << f.out << " (" << f.format << ", " << a.MethodName() << " "

@@ -1,4 +1,7 @@
-#include "calib/golden_vectors.hpp"
+#include <cmath>
+#include <sstream>
+
+#include "calib/error.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/export.hpp"
 
@@ -29,8 +32,8 @@ const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
   return f.density_from_file ? "z_dens" : "raw";
 }
 
-json GoldenJson(const Artefact& a, const ThresholdFit& f) {
-  const GoldenVectors g = MakeGoldenVectors(a, f);
+json GoldenJson(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {
+  const GoldenVectors g = ExportGoldenVectors(a, f, source);
   json inputs = {{"label", Values(g.label)}, {"density", Values(g.density)}};
   json expected;
   if (a.task == Task::kClassification) {
@@ -56,6 +59,23 @@ json ReducedRecord(const json& record) {
 
 }  // namespace
 
+GoldenVectors ExportGoldenVectors(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {
+  GoldenVectors g = MakeGoldenVectors(a, f);
+  const bool classification = a.task == Task::kClassification;
+  for (Eigen::Index i = 0; i < g.size(); ++i) {
+    const bool finite = classification ? std::isfinite(g.confidence(i)) : g.variance.row(i).isFinite().all();
+    if (!finite) {
+      std::ostringstream msg;
+      msg << source.path << ": the fit at threshold " << f.threshold << " gives a non-finite output for "
+          << a.class_names[static_cast<size_t>(g.label(i))]
+          << " detections (golden vector " << i << "): its parameters overflow double arithmetic; "
+          << "refit with tighter --bounds before deploying it";
+      ThrowInvalidData(msg.str());
+    }
+  }
+  return g;
+}
+
 json MinimalArtefactJson(const Artefact& a, const std::vector<const ThresholdFit*>& fits,
                          const ExportSource& source) {
   Artefact selected = a;
@@ -72,7 +92,7 @@ json MinimalArtefactJson(const Artefact& a, const std::vector<const ThresholdFit
       (void)name;
       jc.erase("fit");
     }
-    jf["golden"] = GoldenJson(a, *fits[k]);
+    jf["golden"] = GoldenJson(a, *fits[k], source);
   }
   return out;
 }

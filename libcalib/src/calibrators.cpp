@@ -122,6 +122,8 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
 
 double IsotonicMap::Predict(double v) const {
   assert(!x.empty());
+  // NaN fails every comparison below and would index before the first knot.
+  if (std::isnan(v)) return v;
   if (v <= x.front()) return y.front();
   if (v >= x.back()) return y.back();
   // First fitted point strictly above v; v lies in [x[k-1], x[k]).
@@ -164,6 +166,7 @@ HistogramMap FitHistogram(std::span<const double> p, std::span<const double> y, 
 }
 
 double HistogramMap::Predict(double p) const {
+  if (std::isnan(p)) return p;
   const auto b = static_cast<size_t>(std::upper_bound(edges.begin(), edges.end(), p) - edges.begin());
   return values[b];
 }

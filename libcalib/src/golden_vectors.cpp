@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calib/rng.hpp"
+
 namespace calib {
 namespace {
 
@@ -10,6 +12,11 @@ namespace {
 constexpr double kProbeLogits[] = {-9.0, -4.5, -2.0, -1.0, -0.25, 0.0, 0.3, 1.0, 2.5, 5.0, 9.0};
 // At most this many knots or edges of a map are probed per class.
 constexpr size_t kMaxProbedKnots = 8;
+// Pseudo-random probes per class on top of the fixed ones: arbitrary
+// doubles, so that a build whose arithmetic differs from calib's in the last
+// bit (e.g. contracted to FMA) shows up in GoldenMaxError().
+constexpr int kRandomProbes = 24;
+constexpr std::uint64_t kProbeSeed = 20261213;
 
 double LogitOf(double p) { return std::log(p / (1.0 - p)); }
 
@@ -25,6 +32,15 @@ std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int
   return out;
 }
 
+// The interval random probes draw the density argument from.
+std::pair<double, double> DensityRange(const Artefact& a, const ThresholdFit& f, int c) {
+  if (!a.DensityAware()) return {0.0, 0.0};
+  if (f.density_from_file || !f.density) return {-3.0, 3.0};
+  const auto& own = f.density->per_class[static_cast<size_t>(c)];
+  const DensityStats s = own ? *own : f.density->pooled;
+  return {std::clamp(s.mu - 3.0 * s.sigma, 0.0, 1.0), std::clamp(s.mu + 3.0 * s.sigma, 0.0, 1.0)};
+}
+
 // Confidences p at which the class's map changes slope or value: isotonic
 // knots (in p; DA-IR's knots are in u = w_s p + w_d z + b, inverted at z = 0)
 // and histogram edges, with the midpoints to the next one.
@@ -37,7 +53,7 @@ std::vector<double> KnotConfidences(ClsMethod m, const ClassificationCalibrator&
   }
   std::vector<double> out;
   if (knots.empty()) return out;
-  const size_t step = std::max<size_t>(1, knots.size() / kMaxProbedKnots);
+  const size_t step = std::max<size_t>(1, (knots.size() + kMaxProbedKnots - 1) / kMaxProbedKnots);
   for (size_t k = 0; k < knots.size(); k += step) {
     out.push_back(knots[k]);
     if (k + 1 < knots.size()) out.push_back(0.5 * (knots[k] + knots[k + 1]));
@@ -59,7 +75,18 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
   constexpr std::array<double, kBoxDims> kBaseVariance = {0.04, 0.04, 0.01, 0.02, 0.01, 0.01, 10.0};
   for (int c = 0; c < static_cast<int>(a.class_names.size()); ++c) {
     const std::vector<double> densities = ProbeDensities(a, f, c);
+    const auto [density_lo, density_hi] = DensityRange(a, f, c);
+    Rng rng(kProbeSeed, static_cast<std::uint64_t>(c));
     if (regression) {
+      for (int r = 0; r < kRandomProbes; ++r) {
+        std::array<double, kBoxDims> v{};
+        for (int k = 0; k < kBoxDims; ++k)
+          v[static_cast<size_t>(k)] = kBaseVariance[static_cast<size_t>(k)] * std::exp(rng.Uniform(-2.0, 2.0));
+        label.push_back(c);
+        ego.push_back(rng.Uniform(1.0, 80.0));
+        density.push_back(rng.Uniform(density_lo, density_hi));
+        var.push_back(v);
+      }
       for (double scale : {0.25, 1.0, 4.0}) {
         for (double d : {3.0, 25.0, 60.0}) {
           for (double q : densities) {
@@ -84,6 +111,11 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
         logit.push_back(l);
         density.push_back(q);
       }
+    }
+    for (int r = 0; r < kRandomProbes; ++r) {
+      label.push_back(c);
+      logit.push_back(rng.Uniform(-8.0, 8.0));
+      density.push_back(rng.Uniform(density_lo, density_hi));
     }
   }
 

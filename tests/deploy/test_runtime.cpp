@@ -88,6 +88,49 @@ TEST_CASE("runtime: DA-TS standardises raw density per class, pooled statistics 
   CHECK(std::isnan(c.Calibrate(3.0, 0, std::nan(""))));
 }
 
+TEST_CASE("runtime: a class marked pooled uses density_pooled, whatever its own entry holds") {
+  json fit = Fit(0.3, {{"params", {{"T", 1.5}, {"s_T", 0.5}}}});
+  fit["density_source"] = "density";
+  fit["density"] = {{"a", {{"mu", 0.5}, {"sigma", 0.1}}},
+                    {"b", {{"mu", 0.9}, {"sigma", 0.9}, {"pooled", true}}}};
+  fit["density_pooled"] = {{"mu", 0.4}, {"sigma", 0.2}};
+  const auto c = ConfidenceCalibrator::FromJson(Artefact("DA-TS", "global", fit));
+  CHECK(Near(c.Calibrate(3.0, 1, 0.1), 0.9081313280574107));  // z = (0.1-0.4)/0.2, as above
+  fit["density"]["b"] = {{"pooled", true}};  // no statistics of its own at all
+  const auto d = ConfidenceCalibrator::FromJson(Artefact("DA-TS", "global", fit));
+  CHECK(Near(d.Calibrate(3.0, 1, 0.1), 0.9081313280574107));
+}
+
+TEST_CASE("runtime: every fit is checked, not only the one loaded") {
+  json doc = Artefact("TS", "global", Fit(0.1, {{"params", {{"T", -2.0}}}}));
+  doc["fits"].push_back(Fit(0.3, {{"params", {{"T", 4.0}}}}));
+  LoadOptions at;
+  at.threshold = 0.3;
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
+                    "a.json: fits[0].global.params.T: temperature must be > 0");
+  doc["fits"][0] = Fit(0.3, {{"params", {{"T", 2.0}}}});
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
+                    "a.json: fits[1].threshold: repeats an earlier threshold");
+  // Class-wise: the global set must be there and valid too.
+  const json classes = {{"a", {{"params", {{"T", 2.0}}}}}, {"b", {{"params", {{"T", 3.0}}}}}};
+  json cw = Artefact("TS", "classwise", Fit(0.3, {{"params", {{"T", 0.0}}}}, classes));
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(cw, {}, "a.json"),
+                    "a.json: fits[0].global.params.T: temperature must be > 0");
+  cw["fits"][0].erase("global");
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(cw, {}, "a.json"), "a.json: fits[0]: missing 'global'");
+}
+
+TEST_CASE("runtime: extreme thresholds still give a LoadError with the grid") {
+  json doc = Artefact("TS", "global", Fit(1e-310, {{"params", {{"T", 2.0}}}}));
+  doc["fits"].push_back(Fit(1.7976931348623157e308, {{"params", {{"T", 2.0}}}}));
+  LoadOptions at;
+  at.threshold = 1e-320;
+  at.threshold_tolerance = 0.0;
+  CHECK_THROWS_AS(ConfidenceCalibrator::FromJson(doc, at, "a.json"), LoadError);
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
+                    "a.json: fits: has no fit at threshold 1e-320; its grid is 1e-310,1.7976931348623157e+308");
+}
+
 TEST_CASE("runtime: density_source z_dens takes the density argument as z") {
   json fit = Fit(0.3, {{"params", {{"T", 1.5}, {"s_T", 0.5}}}});
   fit["density_source"] = "z_dens";
@@ -222,7 +265,14 @@ TEST_CASE("runtime: bad artefacts are rejected with the member and the fix") {
   doc = Artefact("PS", "classwise", Fit(0.3, {{"params", {{"a", 1.0}, {"b", 0.0}}}}));
   CHECK(LoadMessage(doc) == "test.json: fits[0].classes: missing class 'a'");
   doc = Artefact("DA-TS", "global", Fit(0.3, {{"params", {{"T", 1.0}, {"s_T", 0.0}}}}));
+  CHECK(LoadMessage(doc) == "test.json: fits[0]: missing 'density_pooled'");
+  doc["fits"][0]["density_pooled"] = {{"mu", 0.5}, {"sigma", 0.1}};
   CHECK(LoadMessage(doc) == "test.json: fits[0]: missing 'density'");
+  doc["fits"][0]["density"] = {{"a", {{"pooled", 1}}}, {"b", {{"pooled", true}}}};
+  CHECK(LoadMessage(doc) == "test.json: fits[0].density.a.pooled: must be true or false");
+  doc = good;
+  doc["fits"][0].erase("fit");
+  CHECK(LoadMessage(doc) == "test.json: fits[0]: missing 'fit'");
   CHECK_THAT(LoadMessage(json::array()), Catch::Contains("is not a JSON object"));
   CHECK_THROWS_WITH(VarianceCalibrator::FromJson(good, {}, "test.json"),
                     Catch::Contains("task: is classification; load it with ConfidenceCalibrator"));

@@ -28,7 +28,9 @@ struct GoldenVectors {
 // DA-IR, logits at and between the map's knots or bin edges; for regression,
 // three variance scales and three ego distances. Density-aware methods cross
 // these with densities at mu - 1.5 sigma, mu and mu + 1.5 sigma of the class
-// (clipped to [0, 1]), or z_dens of -1.5, 0 and 1.5.
+// (clipped to [0, 1]), or z_dens of -1.5, 0 and 1.5. Then 24 pseudo-random
+// probes per class (fixed seed): logits in [-8, 8] or variance scales in
+// [e^-2, e^2] and ego distances in [1, 80] m, densities within 3 sigma.
 GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f);
 
 }  // namespace calib

@@ -8,8 +8,10 @@
 // an out-of-range label or a NaN input gives NaN, never a crash.
 //
 // The formulas and their floating-point evaluation order are those of
-// libcalib (calib apply), so the outputs agree to the last bit when both are
-// built with the same compiler flags (no -ffast-math).
+// libcalib (calib apply), so the outputs agree to the last bit when built as
+// calib is: without -ffast-math and with -ffp-contract=off (GCC fuses
+// multiply-adds by default where the target has FMA, e.g. -march=native or
+// aarch64, which moves results by an ulp or so).
 //
 //   auto cls = calib::runtime::ConfidenceCalibrator::FromFile("DA-TS.json", {0.3});
 //   double s = cls.Calibrate(logit, label, density);
@@ -151,21 +153,29 @@ struct Common {
   bool classwise = false;
   double gamma = 0.0;
   std::vector<std::string> class_names;
-  const json* fit = nullptr;  // the selected fit
-  std::string fit_where;      // "fits[k]"
+  const json* fits = nullptr;  // the document's fits (only while loading)
+  std::size_t chosen = 0;      // the index of the fit LoadOptions selects
+  const json* fit = nullptr;   // the fit being read (only while loading)
+  std::string fit_where;       // "fits[k]"
   double threshold = 0.0;
   DensityInput density_input = DensityInput::kIgnored;
   std::vector<DensityStats> density;  // per class where kRaw
 };
 
 // The fewest digits (up to 17) that read back as v: 0.1, not 0.10000000000000001.
+// Streams in the classic locale, and no exceptions (a subnormal or huge v just
+// takes more digits).
 inline std::string Digits(double v) {
   for (int precision = 1;; ++precision) {
     std::ostringstream out;
     out.imbue(std::locale::classic());
     out.precision(precision);
     out << v;
-    if (precision >= 17 || std::stod(out.str()) == v) return out.str();
+    std::istringstream in(out.str());
+    in.imbue(std::locale::classic());
+    double back = 0.0;
+    in >> back;
+    if (precision >= 17 || (!in.fail() && back == v)) return out.str();
   }
 }
 
@@ -180,7 +190,7 @@ inline std::string Grid(const json& fits) {
 }
 
 inline Common ReadCommon(const json& j, const Reader& r, const LoadOptions& options,
-                         Task expected_task, bool (*density_aware)(const std::string&)) {
+                         Task expected_task) {
   std::string invalid;
   if (!options.IsValid(&invalid)) r.Fail("LoadOptions", invalid);
   if (!j.is_object()) r.Fail("", "is not a JSON object; is it an artefact written by calib fit?");
@@ -219,67 +229,98 @@ inline Common ReadCommon(const json& j, const Reader& r, const LoadOptions& opti
 
   const json& fits = r.Member(j, "", "fits");
   if (!fits.is_array() || fits.empty()) r.Fail("fits", "must be a non-empty array");
-  std::size_t chosen = fits.size();
+  c.fits = &fits;
+  std::vector<double> thresholds;
+  for (std::size_t k = 0; k < fits.size(); ++k) {
+    const std::string where = "fits[" + std::to_string(k) + "]";
+    const double t = r.Number(r.Member(fits[k], where, "threshold"), where + ".threshold");
+    if (std::find(thresholds.begin(), thresholds.end(), t) != thresholds.end())
+      r.Fail(where + ".threshold", "repeats an earlier threshold");
+    thresholds.push_back(t);
+  }
   if (!options.threshold) {
     if (fits.size() != 1)
       r.Fail("fits", "holds " + std::to_string(fits.size()) +
                          " thresholds; choose one with LoadOptions::threshold (grid " + Grid(fits) +
                          ")");
-    chosen = 0;
+    c.chosen = 0;
   } else {
+    c.chosen = fits.size();
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < fits.size(); ++k) {
-      const std::string where = "fits[" + std::to_string(k) + "]";
-      const double t = r.Number(r.Member(fits[k], where, "threshold"), where + ".threshold");
-      const double gap = std::fabs(t - *options.threshold);
+      const double gap = std::fabs(thresholds[k] - *options.threshold);
       if (gap <= options.threshold_tolerance && gap < best) {
         best = gap;
-        chosen = k;
+        c.chosen = k;
       }
     }
-    if (chosen == fits.size()) {
+    if (c.chosen == fits.size()) {
       r.Fail("fits", "has no fit at threshold " + Digits(*options.threshold) + "; its grid is " +
                          Grid(fits));
-    }
-  }
-  c.fit = &fits[chosen];
-  c.fit_where = "fits[" + std::to_string(chosen) + "]";
-  c.threshold = r.Number(r.Member(*c.fit, c.fit_where, "threshold"), c.fit_where + ".threshold");
-
-  if (density_aware(c.method_key)) {
-    const json& f = *c.fit;
-    const std::string src = f.contains("density_source")
-                                ? r.String(f["density_source"], c.fit_where + ".density_source")
-                                : std::string("density");
-    if (src == "z_dens") {
-      c.density_input = DensityInput::kStandardised;
-    } else if (src == "density") {
-      c.density_input = DensityInput::kRaw;
-      const json& per_class = r.Member(f, c.fit_where, "density");
-      for (const auto& name : c.class_names) {
-        const std::string w = c.fit_where + ".density." + name;
-        if (!per_class.contains(name)) r.Fail(c.fit_where + ".density", "missing class '" + name + "'");
-        // A class without statistics of its own carries the pooled ones.
-        DensityStats s;
-        s.mu = r.Number(r.Member(per_class[name], w, "mu"), w + ".mu");
-        s.sigma = r.Number(r.Member(per_class[name], w, "sigma"), w + ".sigma");
-        if (!(s.sigma > 0.0)) r.Fail(w + ".sigma", "must be > 0");
-        c.density.push_back(s);
-      }
-    } else {
-      r.Fail(c.fit_where + ".density_source", "must be density or z_dens");
     }
   }
   return c;
 }
 
+inline DensityStats ReadStats(const json& j, const Reader& r, const std::string& where) {
+  DensityStats s;
+  s.mu = r.Number(r.Member(j, where, "mu"), where + ".mu");
+  s.sigma = r.Number(r.Member(j, where, "sigma"), where + ".sigma");
+  if (!(s.sigma > 0.0)) r.Fail(where + ".sigma", "must be > 0");
+  return s;
+}
+
+// Points `c` at fit k and reads what every method of it shares: the
+// threshold, the fit record and, for density-aware methods, the density
+// statistics (a class marked "pooled" uses density_pooled, as calib does).
+inline void ReadFit(Common& c, const Reader& r, std::size_t k, bool density_aware) {
+  c.fit = &(*c.fits)[k];
+  c.fit_where = "fits[" + std::to_string(k) + "]";
+  const json& f = *c.fit;
+  c.threshold = r.Number(r.Member(f, c.fit_where, "threshold"), c.fit_where + ".threshold");
+  const json& record = r.Member(f, c.fit_where, "fit");
+  r.String(r.Member(record, c.fit_where + ".fit", "fitter"), c.fit_where + ".fit.fitter");
+  r.String(r.Member(record, c.fit_where + ".fit", "objective"), c.fit_where + ".fit.objective");
+  c.density_input = DensityInput::kIgnored;
+  c.density.clear();
+  if (!density_aware) return;
+  const std::string src = f.contains("density_source")
+                              ? r.String(f["density_source"], c.fit_where + ".density_source")
+                              : std::string("density");
+  if (src == "z_dens") {
+    c.density_input = DensityInput::kStandardised;
+  } else if (src == "density") {
+    c.density_input = DensityInput::kRaw;
+    const DensityStats pooled =
+        ReadStats(r.Member(f, c.fit_where, "density_pooled"), r, c.fit_where + ".density_pooled");
+    const json& per_class = r.Member(f, c.fit_where, "density");
+    for (const auto& name : c.class_names) {
+      const std::string w = c.fit_where + ".density." + name;
+      if (!per_class.is_object() || !per_class.contains(name))
+        r.Fail(c.fit_where + ".density", "missing class '" + name + "'");
+      const json& entry = per_class[name];
+      bool is_pooled = false;
+      if (entry.is_object() && entry.contains("pooled")) {
+        if (!entry["pooled"].is_boolean()) r.Fail(w + ".pooled", "must be true or false");
+        is_pooled = entry["pooled"].get<bool>();
+      }
+      c.density.push_back(is_pooled ? pooled : ReadStats(entry, r, w));
+    }
+  } else {
+    r.Fail(c.fit_where + ".density_source", "must be density or z_dens");
+  }
+}
+
+// The global parameter object of the fit being read.
+inline const json& GlobalSet(const Common& c, const Reader& r, std::string* where) {
+  *where = c.fit_where + ".global";
+  return r.Member(*c.fit, c.fit_where, "global");
+}
+
 // The parameter object of class c: the class's own in class-wise scope.
 inline const json& ParameterSet(const Common& c, const Reader& r, std::size_t cls,
                                 std::string* where) {
-  if (!c.classwise) {
-    *where = c.fit_where + ".global";
-    return r.Member(*c.fit, c.fit_where, "global");
-  }
+  if (!c.classwise) return GlobalSet(c, r, where);
   const json& classes = r.Member(*c.fit, c.fit_where, "classes");
   const std::string& name = c.class_names[cls];
   if (!classes.is_object() || !classes.contains(name))
@@ -341,65 +382,22 @@ class ConfidenceCalibrator : public detail::FitInfo {
  public:
   enum class Method { kTS, kPS, kIR, kHB, kDATS, kDAPS, kDAIR };
 
+  // Checks every fit of the artefact, as calib does, and keeps the one
+  // `options` selects.
   static ConfidenceCalibrator FromJson(const nlohmann::json& artefact, const LoadOptions& options = {},
                                        const std::string& source = "artefact") {
     const detail::Reader r(source);
-    const detail::Common c = detail::ReadCommon(artefact, r, options, Task::kClassification,
-                                                &ConfidenceCalibrator::DensityAwareKey);
-    ConfidenceCalibrator out;
-    out.method_ = ParseMethod(c, r);
-    out.common_ = c;
-    out.common_.fit = nullptr;  // the document may not outlive this calibrator
-    const auto& names = ParameterNames(out.method_);
-    for (std::size_t cls = 0; cls < c.class_names.size(); ++cls) {
-      std::string where;
-      const nlohmann::json& set = detail::ParameterSet(c, r, cls, &where);
-      Entry e;
-      const nlohmann::json& params = r.Member(set, where, "params");
-      for (std::size_t p = 0; p < names.size(); ++p)
-        e.params[p] = r.Number(r.Member(params, where + ".params", names[p]),
-                               where + ".params." + names[p]);
-      if ((out.method_ == Method::kTS || out.method_ == Method::kDATS) && !(e.params[0] > 0.0))
-        r.Fail(where + ".params.T", "temperature must be > 0");
-      if (out.method_ == Method::kIR || out.method_ == Method::kDAIR) {
-        const nlohmann::json& iso = r.Member(set, where, "isotonic");
-        const auto x = r.Numbers(r.Member(iso, where + ".isotonic", "x"), where + ".isotonic.x");
-        const auto y = r.Numbers(r.Member(iso, where + ".isotonic", "y"), where + ".isotonic.y");
-        if (x.empty() || x.size() != y.size())
-          r.Fail(where + ".isotonic", "x and y must be non-empty and of equal length");
-        for (std::size_t i = 0; i < y.size(); ++i) {
-          if (!(y[i] >= 0.0 && y[i] <= 1.0)) r.Fail(where + ".isotonic.y", "values must lie in [0, 1]");
-          if (i > 0 && (x[i] < x[i - 1] || y[i] < y[i - 1]))
-            r.Fail(where + ".isotonic", "x and y must be non-decreasing");
-        }
-        e.begin = out.table_x_.size();
-        out.table_x_.insert(out.table_x_.end(), x.begin(), x.end());
-        out.table_y_.insert(out.table_y_.end(), y.begin(), y.end());
-        e.size = x.size();
-      }
-      if (out.method_ == Method::kHB) {
-        const nlohmann::json& h = r.Member(set, where, "histogram");
-        const auto edges =
-            r.Numbers(r.Member(h, where + ".histogram", "edges"), where + ".histogram.edges");
-        const auto values =
-            r.Numbers(r.Member(h, where + ".histogram", "values"), where + ".histogram.values");
-        if (values.size() != edges.size() + 1)
-          r.Fail(where + ".histogram", "needs one more value than inner edges");
-        for (double v : values)
-          if (!(v >= 0.0 && v <= 1.0)) r.Fail(where + ".histogram.values", "values must lie in [0, 1]");
-        for (std::size_t i = 1; i < edges.size(); ++i)
-          if (edges[i] < edges[i - 1]) r.Fail(where + ".histogram.edges", "must be non-decreasing");
-        // Edges go to table_x_ and values to table_y_, both from `begin`;
-        // table_x_ gets one padding entry so that the two stay aligned.
-        e.begin = out.table_x_.size();
-        out.table_x_.insert(out.table_x_.end(), edges.begin(), edges.end());
-        out.table_x_.push_back(0.0);
-        out.table_y_.insert(out.table_y_.end(), values.begin(), values.end());
-        e.size = edges.size();
-      }
-      out.entries_.push_back(e);
+    detail::Common c = detail::ReadCommon(artefact, r, options, Task::kClassification);
+    const Method method = ParseMethod(c, r);
+    ConfidenceCalibrator chosen;
+    for (std::size_t k = 0; k < c.fits->size(); ++k) {
+      detail::ReadFit(c, r, k, method == Method::kDATS || method == Method::kDAPS ||
+                                   method == Method::kDAIR);
+      ConfidenceCalibrator candidate = Build(method, c, r);
+      if (k == c.chosen) chosen = std::move(candidate);
     }
-    return out;
+    chosen.common_.fits = chosen.common_.fit = nullptr;  // the document may not outlive it
+    return chosen;
   }
 
   static ConfidenceCalibrator FromFile(const std::string& path, const LoadOptions& options = {}) {
@@ -467,8 +465,72 @@ class ConfidenceCalibrator : public detail::FitInfo {
     std::size_t begin = 0, size = 0;  // the class's knots or bins in the tables
   };
 
-  static bool DensityAwareKey(const std::string& key) {
-    return key == "DATS" || key == "DAPS" || key == "DAIR";
+  // The calibrator of the fit `c` points at; in class-wise scope the global
+  // set is checked too (classes that fall back carry a copy of it).
+  static ConfidenceCalibrator Build(Method method, const detail::Common& c, const detail::Reader& r) {
+    ConfidenceCalibrator out;
+    out.method_ = method;
+    out.common_ = c;
+    std::string where;
+    if (c.classwise) {
+      ConfidenceCalibrator scratch;
+      scratch.method_ = method;
+      scratch.ParseSet(detail::GlobalSet(c, r, &where), where, r);
+    }
+    for (std::size_t cls = 0; cls < c.class_names.size(); ++cls) {
+      const nlohmann::json& set = detail::ParameterSet(c, r, cls, &where);
+      out.entries_.push_back(out.ParseSet(set, where, r));
+    }
+    return out;
+  }
+
+  // One parameter set; its isotonic knots or histogram bins go to the tables.
+  Entry ParseSet(const nlohmann::json& set, const std::string& where, const detail::Reader& r) {
+    Entry e;
+    const auto& names = ParameterNames(method_);
+    const nlohmann::json& params = r.Member(set, where, "params");
+    for (std::size_t p = 0; p < names.size(); ++p)
+      e.params[p] = r.Number(r.Member(params, where + ".params", names[p]),
+                             where + ".params." + names[p]);
+    if ((method_ == Method::kTS || method_ == Method::kDATS) && !(e.params[0] > 0.0))
+      r.Fail(where + ".params.T", "temperature must be > 0");
+    if (method_ == Method::kIR || method_ == Method::kDAIR) {
+      const nlohmann::json& iso = r.Member(set, where, "isotonic");
+      const auto x = r.Numbers(r.Member(iso, where + ".isotonic", "x"), where + ".isotonic.x");
+      const auto y = r.Numbers(r.Member(iso, where + ".isotonic", "y"), where + ".isotonic.y");
+      if (x.empty() || x.size() != y.size())
+        r.Fail(where + ".isotonic", "x and y must be non-empty and of equal length");
+      for (std::size_t i = 0; i < y.size(); ++i) {
+        if (!(y[i] >= 0.0 && y[i] <= 1.0)) r.Fail(where + ".isotonic.y", "values must lie in [0, 1]");
+        if (i > 0 && (x[i] < x[i - 1] || y[i] < y[i - 1]))
+          r.Fail(where + ".isotonic", "x and y must be non-decreasing");
+      }
+      e.begin = table_x_.size();
+      table_x_.insert(table_x_.end(), x.begin(), x.end());
+      table_y_.insert(table_y_.end(), y.begin(), y.end());
+      e.size = x.size();
+    }
+    if (method_ == Method::kHB) {
+      const nlohmann::json& h = r.Member(set, where, "histogram");
+      const auto edges =
+          r.Numbers(r.Member(h, where + ".histogram", "edges"), where + ".histogram.edges");
+      const auto values =
+          r.Numbers(r.Member(h, where + ".histogram", "values"), where + ".histogram.values");
+      for (double v : values)
+        if (!(v >= 0.0 && v <= 1.0)) r.Fail(where + ".histogram.values", "values must lie in [0, 1]");
+      if (values.size() != edges.size() + 1)
+        r.Fail(where + ".histogram", "needs one more value than inner edges");
+      for (std::size_t i = 1; i < edges.size(); ++i)
+        if (edges[i] < edges[i - 1]) r.Fail(where + ".histogram.edges", "must be non-decreasing");
+      // Edges go to table_x_ and values to table_y_, both from `begin`;
+      // table_x_ gets one padding entry so that the two stay aligned.
+      e.begin = table_x_.size();
+      table_x_.insert(table_x_.end(), edges.begin(), edges.end());
+      table_x_.push_back(0.0);
+      table_y_.insert(table_y_.end(), values.begin(), values.end());
+      e.size = edges.size();
+    }
+    return e;
   }
 
   static Method ParseMethod(const detail::Common& c, const detail::Reader& r) {
@@ -504,36 +566,33 @@ class VarianceCalibrator : public detail::FitInfo {
  public:
   enum class Method { kDepth, kTS, kDATS };
 
+  // Checks every fit of the artefact, as calib does, and keeps the one
+  // `options` selects.
   static VarianceCalibrator FromJson(const nlohmann::json& artefact, const LoadOptions& options = {},
                                      const std::string& source = "artefact") {
     const detail::Reader r(source);
-    const detail::Common c = detail::ReadCommon(artefact, r, options, Task::kRegression,
-                                                &VarianceCalibrator::DensityAwareKey);
-    VarianceCalibrator out;
-    if (c.method_key == "DEPTH") out.method_ = Method::kDepth;
-    else if (c.method_key == "TS") out.method_ = Method::kTS;
-    else if (c.method_key == "DATS") out.method_ = Method::kDATS;
+    detail::Common c = detail::ReadCommon(artefact, r, options, Task::kRegression);
+    Method method = Method::kTS;
+    if (c.method_key == "DEPTH") method = Method::kDepth;
+    else if (c.method_key == "TS") method = Method::kTS;
+    else if (c.method_key == "DATS") method = Method::kDATS;
     else r.Fail("method", "'" + c.method + "' is not a regression method (Depth, TS, DA-TS)");
-    out.common_ = c;
-    out.common_.fit = nullptr;
-    const auto& names = ParameterNames(out.method_);
-    for (std::size_t cls = 0; cls < c.class_names.size(); ++cls) {
+    VarianceCalibrator chosen;
+    for (std::size_t k = 0; k < c.fits->size(); ++k) {
+      detail::ReadFit(c, r, k, method == Method::kDATS);
+      VarianceCalibrator candidate;
+      candidate.method_ = method;
+      candidate.common_ = c;
       std::string where;
-      const nlohmann::json& set = detail::ParameterSet(c, r, cls, &where);
-      const nlohmann::json& params = r.Member(set, where, "params");
-      Entry e;
-      for (int k = 0; k < kNumOutputs; ++k) {
-        const std::string output = kOutputNames[static_cast<std::size_t>(k)];
-        const std::string wo = where + ".params." + output;
-        const nlohmann::json& po = r.Member(params, where + ".params", output);
-        for (std::size_t p = 0; p < names.size(); ++p)
-          e.params[static_cast<std::size_t>(k)][p] = r.Number(r.Member(po, wo, names[p]), wo + "." + names[p]);
-        if (out.method_ == Method::kTS && !(e.params[static_cast<std::size_t>(k)][0] > 0.0))
-          r.Fail(wo + ".T", "temperature must be > 0");
+      if (c.classwise) candidate.ParseSet(detail::GlobalSet(c, r, &where), where, r);
+      for (std::size_t cls = 0; cls < c.class_names.size(); ++cls) {
+        const nlohmann::json& set = detail::ParameterSet(c, r, cls, &where);
+        candidate.entries_.push_back(candidate.ParseSet(set, where, r));
       }
-      out.entries_.push_back(e);
+      if (k == c.chosen) chosen = std::move(candidate);
     }
-    return out;
+    chosen.common_.fits = chosen.common_.fit = nullptr;  // the document may not outlive it
+    return chosen;
   }
 
   static VarianceCalibrator FromFile(const std::string& path, const LoadOptions& options = {}) {
@@ -593,7 +652,21 @@ class VarianceCalibrator : public detail::FitInfo {
     std::array<std::array<double, 3>, kNumOutputs> params{};
   };
 
-  static bool DensityAwareKey(const std::string& key) { return key == "DATS"; }
+  // One parameter set: the method's parameters for each of the seven outputs.
+  Entry ParseSet(const nlohmann::json& set, const std::string& where, const detail::Reader& r) const {
+    Entry e;
+    const auto& names = ParameterNames(method_);
+    const nlohmann::json& params = r.Member(set, where, "params");
+    for (std::size_t k = 0; k < static_cast<std::size_t>(kNumOutputs); ++k) {
+      const std::string output = kOutputNames[k];
+      const std::string wo = where + ".params." + output;
+      const nlohmann::json& po = r.Member(params, where + ".params", output);
+      for (std::size_t p = 0; p < names.size(); ++p)
+        e.params[k][p] = r.Number(r.Member(po, wo, names[p]), wo + "." + names[p]);
+      if (method_ == Method::kTS && !(e.params[k][0] > 0.0)) r.Fail(wo + ".T", "temperature must be > 0");
+    }
+    return e;
+  }
 
   static const std::vector<std::string>& ParameterNames(Method m) {
     static const std::vector<std::string> depth = {"a", "b"}, ts = {"T"},

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "calib/artefact.hpp"
+#include "calib/golden_vectors.hpp"
 
 namespace calib::io {
 
@@ -17,6 +18,11 @@ struct ExportSource {
   std::string path;    // the artefact file as given
   std::string sha256;  // of its bytes
 };
+
+// The golden vectors of fit `f`. Throws a kInvalidData Error naming the
+// artefact when one of their outputs is not finite (parameters so extreme
+// that the map overflows): such a fit is not fit to deploy.
+GoldenVectors ExportGoldenVectors(const Artefact& a, const ThresholdFit& f, const ExportSource& source);
 
 // A schema_version 1 artefact with only what applying needs: the selected
 // fits with their parameters, maps and density statistics, a fit record
@@ -32,7 +38,10 @@ struct HeaderOptions {
   std::string name_space = "calib_export";
 };
 
-// True where `name` is usable as HeaderOptions::name_space.
+// True where `name` is usable as HeaderOptions::name_space: identifiers
+// joined by "::", none a C++ keyword, reserved (leading underscore, double
+// underscore) or "std", and not inside calib's own namespace (whose
+// calib::runtime::detail the header would collide with).
 bool IsValidNamespace(const std::string& name);
 
 // One fit as a header: constexpr tables, an inline noexcept Calibrate and
