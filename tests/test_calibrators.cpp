@@ -181,3 +181,12 @@ TEST_CASE("IR and DA-IR match scikit-learn", "[calibrators][golden]") {
     }
   }
 }
+
+TEST_CASE("IR and HB maps give NaN for a NaN input instead of reading outside their tables") {
+  const calib::IsotonicMap iso{{0.2, 0.6}, {0.1, 0.5}};
+  CHECK(std::isnan(iso.Predict(std::nan(""))));
+  CHECK(iso.Predict(0.4) == Approx(0.3).epsilon(1e-15));
+  const calib::HistogramMap hb{{0.5}, {0.2, 0.8}};
+  CHECK(std::isnan(hb.Predict(std::nan(""))));
+  CHECK(hb.Predict(0.5) == 0.8);
+}
