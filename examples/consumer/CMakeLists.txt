@@ -8,6 +8,10 @@
 cmake_minimum_required(VERSION 3.16)
 project(calib_consumer LANGUAGES CXX)
 
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
 find_package(calib 0.1 REQUIRED)
 
 set(CALIB_ARTEFACT "" CACHE FILEPATH "classification artefact (calib fit or calib sweep) to deploy")

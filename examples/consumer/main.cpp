@@ -71,9 +71,16 @@ int main(int argc, char** argv) {
   }
   const size_t n = logit.size();
   std::vector<double> calibrated(n), from_header(n);
-  const auto start = std::chrono::steady_clock::now();
-  runtime.CalibrateBatch(n, logit.data(), label.data(), density.data(), calibrated.data());
-  const auto stop = std::chrono::steady_clock::now();
+  // The median of 21 passes over the split, in nanoseconds per detection.
+  std::vector<double> pass_ns;
+  for (int pass = 0; pass < 21; ++pass) {
+    const auto start = std::chrono::steady_clock::now();
+    runtime.CalibrateBatch(n, logit.data(), label.data(), density.data(), calibrated.data());
+    const auto stop = std::chrono::steady_clock::now();
+    pass_ns.push_back(std::chrono::duration<double, std::nano>(stop - start).count() / static_cast<double>(n));
+  }
+  std::nth_element(pass_ns.begin(), pass_ns.begin() + 10, pass_ns.end());
+  const double ns = pass_ns[10];
   double disagreement = 0.0;
   for (size_t i = 0; i < n; ++i) {
     from_header[i] = fitted::Calibrate(logit[i], label[i], density[i]);
@@ -83,10 +90,9 @@ int main(int argc, char** argv) {
   const calib::ClassificationOptions metrics;
   const double dece_raw = calib::ComputeClassificationMetrics(raw, matched, center_dist, metrics).dece;
   const double dece_cal = calib::ComputeClassificationMetrics(calibrated, matched, center_dist, metrics).dece;
-  const double ns = std::chrono::duration<double, std::nano>(stop - start).count() / static_cast<double>(n);
   std::printf("simulated split: %zu detections above the threshold; header vs runtime max |diff| %g\n",
               n, disagreement);
-  std::printf("D-ECE (all classes pooled): %.2f%% uncalibrated, %.2f%% calibrated; runtime %.1f ns per detection\n",
+  std::printf("D-ECE (all classes pooled): %.2f%% uncalibrated, %.2f%% calibrated; runtime %.1f ns per detection (median of 21 passes)\n",
               100.0 * dece_raw, 100.0 * dece_cal, ns);
   std::printf("consumer: %s\n", ok ? "ok" : "MISMATCH");
   return ok ? 0 : 1;
