@@ -235,7 +235,7 @@ json ArtefactToJson(const Artefact& a) {
       if (f.density) {
         for (size_t c = 0; c < a.class_names.size(); ++c) {
           const auto& s = f.density->per_class[c];
-          json entry = StatsToJson(s ? *s : f.density->pooled);
+          json entry = StatsToJson(f.density->StatsOf(static_cast<int>(c)));
           if (!s) entry["pooled"] = true;
           density[a.class_names[c]] = std::move(entry);
         }

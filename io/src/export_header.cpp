@@ -65,11 +65,6 @@ std::string CommentText(const std::string& text) {
   return out;
 }
 
-const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
-  if (!a.DensityAware()) return "ignored";
-  return f.density_from_file ? "z_dens" : "raw";
-}
-
 // The parameter sets in the order Calibrate indexes them.
 std::vector<const ClassificationCalibrator*> ClassificationSets(const Artefact& a, const ThresholdFit& f) {
   std::vector<const ClassificationCalibrator*> out;
@@ -89,8 +84,7 @@ void WriteDensityTables(std::ostream& o, const Artefact& a, const ThresholdFit& 
   if (!a.DensityAware() || f.density_from_file || !f.density) return;
   std::vector<double> mu, sigma;
   for (size_t c = 0; c < a.class_names.size(); ++c) {
-    const auto& own = f.density->per_class[c];
-    const DensityStats s = own ? *own : f.density->pooled;
+    const DensityStats& s = f.density->StatsOf(static_cast<int>(c));
     mu.push_back(s.mu);
     sigma.push_back(s.sigma);
   }

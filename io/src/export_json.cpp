@@ -27,11 +27,6 @@ json Values(const Array& a) {
   return out;
 }
 
-const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
-  if (!a.DensityAware()) return "ignored";
-  return f.density_from_file ? "z_dens" : "raw";
-}
-
 json GoldenJson(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {
   const GoldenVectors g = ExportGoldenVectors(a, f, source);
   json inputs = {{"label", Values(g.label)}, {"density", Values(g.density)}};
@@ -58,6 +53,11 @@ json ReducedRecord(const json& record) {
 }
 
 }  // namespace
+
+const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
+  if (!a.DensityAware()) return "ignored";
+  return f.density_from_file ? "z_dens" : "raw";
+}
 
 GoldenVectors ExportGoldenVectors(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {
   GoldenVectors g = MakeGoldenVectors(a, f);

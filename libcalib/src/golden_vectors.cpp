@@ -25,8 +25,7 @@ double LogitOf(double p) { return std::log(p / (1.0 - p)); }
 std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int c) {
   if (!a.DensityAware()) return {0.0};
   if (f.density_from_file || !f.density) return {-1.5, 0.0, 1.5};
-  const auto& own = f.density->per_class[static_cast<size_t>(c)];
-  const DensityStats s = own ? *own : f.density->pooled;
+  const DensityStats& s = f.density->StatsOf(c);
   std::vector<double> out;
   for (double k : {-1.5, 0.0, 1.5}) out.push_back(std::clamp(s.mu + k * s.sigma, 0.0, 1.0));
   return out;
@@ -36,8 +35,7 @@ std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int
 std::pair<double, double> DensityRange(const Artefact& a, const ThresholdFit& f, int c) {
   if (!a.DensityAware()) return {0.0, 0.0};
   if (f.density_from_file || !f.density) return {-3.0, 3.0};
-  const auto& own = f.density->per_class[static_cast<size_t>(c)];
-  const DensityStats s = own ? *own : f.density->pooled;
+  const DensityStats& s = f.density->StatsOf(c);
   return {std::clamp(s.mu - 3.0 * s.sigma, 0.0, 1.0), std::clamp(s.mu + 3.0 * s.sigma, 0.0, 1.0)};
 }
 

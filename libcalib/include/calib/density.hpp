@@ -22,9 +22,14 @@ struct DensityStandardiser {
   // Over all calibration detections at the threshold.
   DensityStats pooled;
 
-  double Z(int label, double density) const {
+  // The statistics class `label` is standardised with: its own, or pooled.
+  const DensityStats& StatsOf(int label) const {
     const auto& s = per_class[static_cast<size_t>(label)];
-    const DensityStats& use = s ? *s : pooled;
+    return s ? *s : pooled;
+  }
+
+  double Z(int label, double density) const {
+    const DensityStats& use = StatsOf(label);
     return (density - use.mu) / use.sigma;
   }
 };

@@ -19,6 +19,11 @@ struct ExportSource {
   std::string sha256;  // of its bytes
 };
 
+// What an export's `density` argument is for fit `f`: "raw" (the detector's
+// normalised density, standardised with the fit's statistics), "z_dens"
+// (already standardised) or "ignored" (a density-free method).
+const char* DensityInputName(const Artefact& a, const ThresholdFit& f);
+
 // The golden vectors of fit `f`. Throws a kInvalidData Error naming the
 // artefact when one of their outputs is not finite (parameters so extreme
 // that the map overflows): such a fit is not fit to deploy.
