@@ -4,6 +4,7 @@ add_executable(calib
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
+  commands/methods.cpp
   commands/report.cpp
   commands/report_plots.cpp
   commands/sweep.cpp

@@ -45,7 +45,7 @@ VarianceSlice Variances(int n) {
 
 void BM_NllValue_DAPS(benchmark::State& state) {
   const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
-  const auto f = MakeParametricConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
+  const auto f = MakeConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
   const double x[4] = {0.6, -0.3, 0.5, -0.5};
   for (auto _ : state) benchmark::DoNotOptimize(f->Value(x));
   state.SetItemsProcessed(state.iterations() * state.range(0));
@@ -54,7 +54,7 @@ BENCHMARK(BM_NllValue_DAPS)->Arg(84000);
 
 void BM_NllGradient_DAPS(benchmark::State& state) {
   const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
-  const auto f = MakeParametricConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
+  const auto f = MakeConfidenceObjective(ClsMethod::kDAPS, ConfidenceLoss::kNll, s, 0.2);
   const double x[4] = {0.6, -0.3, 0.5, -0.5};
   double g[4];
   for (auto _ : state) benchmark::DoNotOptimize(f->ValueAndGradient(x, g));

@@ -113,7 +113,7 @@ void BM_RuntimeConfidence(benchmark::State& state) {
   state.SetLabel(std::string(ClsMethodName(m)));
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(in.logit.size()));
 }
-BENCHMARK(BM_RuntimeConfidence)->DenseRange(0, 6);
+BENCHMARK(BM_RuntimeConfidence)->DenseRange(0, static_cast<int>(kAllClsMethods.size()) - 1);
 
 void BM_LibcalibConfidence(benchmark::State& state) {
   const auto m = kAllClsMethods[state.range(0)];
@@ -127,7 +127,7 @@ void BM_LibcalibConfidence(benchmark::State& state) {
   state.SetLabel(std::string(ClsMethodName(m)));
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(rows.size()));
 }
-BENCHMARK(BM_LibcalibConfidence)->DenseRange(0, 6);
+BENCHMARK(BM_LibcalibConfidence)->DenseRange(0, static_cast<int>(kAllClsMethods.size()) - 1);
 
 void BM_RuntimeVariance(benchmark::State& state) {
   const auto m = kAllRegMethods[state.range(0)];
@@ -143,6 +143,6 @@ void BM_RuntimeVariance(benchmark::State& state) {
   state.SetLabel(std::string(RegMethodName(m)));
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(in.label.size()));
 }
-BENCHMARK(BM_RuntimeVariance)->DenseRange(0, 2);
+BENCHMARK(BM_RuntimeVariance)->DenseRange(0, static_cast<int>(kAllRegMethods.size()) - 1);
 
 }  // namespace

@@ -1,17 +1,19 @@
 # What `cmake --install` puts under the prefix:
 #   lib/libcalib_core.a            libcalib (calib::core)
-#   include/calib/*.hpp            its headers and the header-only runtime (calib::runtime)
+#   include/calib/*.hpp            its headers, the definitions (calib::definitions) and the
+#                                  header-only runtime (calib::runtime)
 #   bin/calib                      the command-line program (calib::calib), so a consumer's
 #                                  build can run `calib export` itself
 #   lib/cmake/calib/               calibConfig.cmake and its version file
 include(CMakePackageConfigHelpers)
 
-install(TARGETS calib_core calib_runtime calib
+install(TARGETS calib_definitions calib_core calib_runtime calib
   EXPORT calibTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/libcalib/include/calib
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/definitions/include/calib
+                  ${PROJECT_SOURCE_DIR}/libcalib/include/calib
                   ${PROJECT_SOURCE_DIR}/runtime/include/calib
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 

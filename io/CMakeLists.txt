@@ -1,11 +1,13 @@
-# The per-detection kernels that exported headers copy (one text of the formulas).
-set(CALIB_KERNELS_SOURCE ${PROJECT_SOURCE_DIR}/runtime/include/calib/runtime_kernels.hpp)
-file(READ ${CALIB_KERNELS_SOURCE} CALIB_RUNTIME_KERNELS)
-configure_file(src/runtime_kernels_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/runtime_kernels_text.cpp @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CALIB_KERNELS_SOURCE})
+# The definitions that exported headers copy (the one text of every map).
+set(CALIB_DEFINITIONS_DIR ${PROJECT_SOURCE_DIR}/definitions/include/calib/definitions)
+file(READ ${CALIB_DEFINITIONS_DIR}/scalar.hpp CALIB_SCALAR_DEFINITIONS)
+file(READ ${CALIB_DEFINITIONS_DIR}/maps.hpp CALIB_MAP_DEFINITIONS)
+configure_file(src/definitions_text.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/definitions_text.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             ${CALIB_DEFINITIONS_DIR}/scalar.hpp ${CALIB_DEFINITIONS_DIR}/maps.hpp)
 
 add_library(calib_io
-  ${CMAKE_CURRENT_BINARY_DIR}/runtime_kernels_text.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/definitions_text.cpp
   src/artefact_json.cpp
   src/atomic_file.cpp
   src/detections_file.cpp

@@ -12,7 +12,6 @@ add_library(calib_core
   src/rng.cpp
   src/simulate.cpp
   src/split.cpp
-  src/variance_maps.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)
 target_include_directories(calib_core PUBLIC
@@ -21,4 +20,4 @@ target_include_directories(calib_core PUBLIC
 set_target_properties(calib_core PROPERTIES EXPORT_NAME core)
 # Its public headers use C++20 (std::span); consumers get the standard with the target.
 target_compile_features(calib_core PUBLIC cxx_std_20)
-target_link_libraries(calib_core PUBLIC Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)
+target_link_libraries(calib_core PUBLIC calib::definitions Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)

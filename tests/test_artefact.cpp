@@ -72,7 +72,7 @@ TEST_CASE("every method and scope round-trips to identical probabilities", "[art
         const auto path = dir / (std::string(ClsMethodName(m)) + "-" + std::string(ScopeName(scope)) + ".json");
         io::WriteArtefact(path, a);
         const Artefact b = io::ReadArtefact(path);
-        CHECK(b.method == m);
+        CHECK(std::get<ClsMethod>(b.method) == m);
         CHECK(b.scope == scope);
         CHECK(b.input.sha256 == "ab");
         REQUIRE(b.fits.size() == 2);

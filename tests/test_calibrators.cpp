@@ -106,14 +106,22 @@ TEST_CASE("analytic gradients match finite differences", "[objectives]") {
     slice.z(i) = rng.Normal();
     slice.y(i) = rng.Uniform() < 0.4 ? 1.0 : 0.0;
   }
-  const std::vector<std::pair<ClsMethod, std::vector<double>>> cases = {
-      {ClsMethod::kTS, {1.7}},
-      {ClsMethod::kPS, {0.6, -0.3}},
-      {ClsMethod::kDATS, {1.4, 0.8}},
-      {ClsMethod::kDAPS, {0.6, -0.3, 1.2, -0.7}}};
+  // Every smooth method of the table, at an interior point of its bounds.
+  std::vector<std::pair<ClsMethod, std::vector<double>>> cases;
+  for (ClsMethod m : kAllClsMethods) {
+    const maps::MethodTraits& t = maps::TraitsOf(m);
+    if (t.kind != maps::FitKind::kSmooth) continue;
+    std::vector<double> x;
+    for (int j = 0; j < t.num_params; ++j) {
+      const maps::ParameterTraits& p = t.params[static_cast<size_t>(j)];
+      x.push_back(p.lower + (p.upper - p.lower) * (0.07 + 0.13 * j));
+    }
+    cases.emplace_back(m, x);
+  }
+  REQUIRE(cases.size() >= 4);
   for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
     for (const auto& [method, x] : cases) {
-      const auto f = MakeParametricConfidenceObjective(method, loss, slice, 0.3);
+      const auto f = MakeConfidenceObjective(method, loss, slice, 0.3);
       std::vector<double> g(x.size());
       const double v = f->ValueAndGradient(x.data(), g.data());
       CHECK(v == Approx(f->Value(x.data())).epsilon(1e-14));
@@ -136,7 +144,7 @@ TEST_CASE("the NLL objective equals the clipped metric away from the clip", "[ob
   slice.z = Eigen::ArrayXd::Zero(5);
   slice.y.resize(5);
   slice.y << 0, 1, 0, 1, 1;
-  const auto f = MakeParametricConfidenceObjective(ClsMethod::kTS, ConfidenceLoss::kNll, slice, 0.2);
+  const auto f = MakeConfidenceObjective(ClsMethod::kTS, ConfidenceLoss::kNll, slice, 0.2);
   const double T = 1.5;
   double expected = 0;
   for (int i = 0; i < 5; ++i) {
@@ -173,11 +181,11 @@ TEST_CASE("IR and DA-IR match scikit-learn", "[calibrators][golden]") {
       }
       // Through the objective's own map (p from the logit round trip moves by
       // an ulp at most, far below the tolerance).
-      const IsotonicMap m = FitDaIrMap(slice, params.data());
+      const IsotonicMap m = FitIsotonicOfFeature(ClsMethod::kDAIR, slice, params.data());
       const auto qp = c["query_p"].get<std::vector<double>>(), qz = c["query_z"].get<std::vector<double>>();
       const auto e = c["expected"].get<std::vector<double>>();
       for (size_t i = 0; i < qp.size(); ++i)
-        CHECK(m.Predict(DaIrFeature(params.data(), qp[i], qz[i])) == Approx(e[i]).margin(1e-9));
+        CHECK(m.Predict(params[0] * qp[i] + params[1] * qz[i] + params[2]) == Approx(e[i]).margin(1e-9));
     }
   }
 }

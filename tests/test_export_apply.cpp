@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 #include <fstream>
 
+#include "calib/calibrators.hpp"
 #include "calib/io/detections_file.hpp"
 #include "support.hpp"
 
@@ -67,7 +68,8 @@ calib::Detections GoldenDetections(const json& artefact, const json& golden) {
 
 TEST_CASE("export: golden vectors equal calib apply's outputs for every method x scope") {
   const auto ids = DeployIds();
-  REQUIRE(ids.size() == 22);
+  // Both scopes of every method of the table, and two z_dens copies.
+  REQUIRE(ids.size() == 2 * (calib::kAllClsMethods.size() + calib::kAllRegMethods.size()) + 2);
   const auto dir = calib::test::TempDir("export_apply");
   for (const std::string& id : ids) {
     INFO(id);
@@ -147,7 +149,7 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   }
   r = calib::test::RunCalib("export --artefact '" + art + "' --format json --namespace ns --out '" + out + "'");
   CHECK(r.exit_status == 2);
-  // A fit whose map overflows is refused, naming the artefact and the class.
+  // A fit whose map overflows is refused when read, naming the artefact and the member.
   json overflow = calib::test::LoadJson(kDeploy + "/reg_ts_global.json");
   for (auto& [name, p] : overflow["fits"][1]["global"]["params"].items()) {
     (void)name;
@@ -158,8 +160,9 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   r = calib::test::RunCalib("export --artefact '" + overflow_path.string() +
                             "' --format c-header --threshold 0.3 --out '" + out + "'");
   CHECK(r.exit_status == 3);
-  CHECK_THAT(r.output, Catch::Contains("overflow.json: the fit at threshold 0.3 gives a non-finite output for car") &&
-                           Catch::Contains("refit with tighter --bounds"));
+  CHECK_THAT(r.output, Catch::Contains("overflow.json: fits[1].global.params.x: the parameters give a "
+                                       "non-finite or non-positive output") &&
+                           Catch::Contains("refit the artefact"));
   r = calib::test::RunCalib("export --artefact '" + (dir / "missing.json").string() + "' --format json --out '" + out + "'");
   CHECK(r.exit_status == 3);
   CHECK_THAT(r.output, Catch::Contains("missing.json: cannot open the artefact"));

@@ -9,7 +9,6 @@
 #include "calib/error.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/math.hpp"
-#include "calib/parametric_maps.hpp"
 #include "calib/rng.hpp"
 #include "support.hpp"
 
@@ -17,6 +16,10 @@ using namespace calib;
 using nlohmann::json;
 
 namespace {
+
+const ClassificationCalibrator& Cls(const ParameterSet& set) {
+  return std::get<ClassificationCalibrator>(set);
+}
 
 ConfidenceSlice SliceFrom(const json& c) {
   ConfidenceSlice s;
@@ -154,7 +157,7 @@ TEST_CASE("known maps are recovered within their statistical error", "[fit][reco
         return std::log(p / (1 - p));
       });
       const FitResult r = FitBy(Fitter::kCeres, c.method, s, 0);
-      const auto f = MakeParametricConfidenceObjective(c.method, ConfidenceLoss::kNll, s, 0.2);
+      const auto f = MakeConfidenceObjective(c.method, ConfidenceLoss::kNll, s, 0.2);
       const auto se = StandardErrors(*f, r.x, n);
       for (size_t j = 0; j < c.truth.size(); ++j) {
         INFO("parameter " << ParameterNames(c.method)[j] << ": " << r.x[j] << " vs " << c.truth[j]
@@ -222,8 +225,8 @@ TEST_CASE("class-wise fits recover each class's temperature", "[fit][recovery]")
     s.logit = Eigen::Map<Eigen::ArrayXd>(l.data(), static_cast<Eigen::Index>(l.size()));
     s.y = Eigen::Map<Eigen::ArrayXd>(y.data(), static_cast<Eigen::Index>(y.size()));
     s.z = Eigen::ArrayXd::Zero(s.logit.size());
-    const auto obj = MakeParametricConfidenceObjective(ClsMethod::kTS, ConfidenceLoss::kNll, s, 0.2);
-    const double t_hat = f.classes[static_cast<size_t>(c)].calibrator.params[0];
+    const auto obj = MakeConfidenceObjective(ClsMethod::kTS, ConfidenceLoss::kNll, s, 0.2);
+    const double t_hat = std::get<ClassificationCalibrator>(f.classes[static_cast<size_t>(c)].set).params[0];
     const double se = StandardErrors(*obj, {t_hat}, static_cast<double>(l.size()))[0];
     INFO(d.class_names[static_cast<size_t>(c)] << ": " << t_hat << " vs " << temps[static_cast<size_t>(c)] << " se " << se);
     CHECK(std::abs(t_hat - temps[static_cast<size_t>(c)]) <= 4 * se);
@@ -231,8 +234,8 @@ TEST_CASE("class-wise fits recover each class's temperature", "[fit][recovery]")
     CHECK(f.classes[static_cast<size_t>(c)].n == static_cast<std::int64_t>(l.size()));
   }
   // The global temperature lies between the class extremes.
-  CHECK(f.global.params[0] > 0.7);
-  CHECK(f.global.params[0] < 2.5);
+  CHECK(Cls(f.global).params[0] > 0.7);
+  CHECK(Cls(f.global).params[0] < 2.5);
 }
 
 TEST_CASE("small classes fall back to the global parameters", "[fit]") {
@@ -246,10 +249,10 @@ TEST_CASE("small classes fall back to the global parameters", "[fit]") {
   const Artefact a = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
   for (const auto& f : a.fits) {
     CHECK(f.classes[2].fallback);
-    CHECK(f.classes[2].calibrator.params == f.global.params);
+    CHECK(Cls(f.classes[2].set).params == Cls(f.global).params);
     CHECK_FALSE(f.classes[2].fit);
     CHECK_FALSE(f.classes[0].fallback);
-    CHECK(f.classes[0].calibrator.params != f.global.params);
+    CHECK(Cls(f.classes[0].set).params != Cls(f.global).params);
   }
 }
 
@@ -269,10 +272,10 @@ TEST_CASE("fits are reproducible and independent of threads", "[fit][determinism
       o.parallel_thresholds = false;
       const Artefact b = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
       for (size_t k = 0; k < a.fits.size(); ++k) {
-        CHECK(a.fits[k].global.params == b.fits[k].global.params);
-        CHECK(a.fits[k].global.isotonic.y == b.fits[k].global.isotonic.y);
+        CHECK(Cls(a.fits[k].global).params == Cls(b.fits[k].global).params);
+        CHECK(Cls(a.fits[k].global).isotonic.y == Cls(b.fits[k].global).isotonic.y);
         for (size_t c = 0; c < 3; ++c)
-          CHECK(a.fits[k].classes[c].calibrator.params == b.fits[k].classes[c].calibrator.params);
+          CHECK(Cls(a.fits[k].classes[c].set).params == Cls(b.fits[k].classes[c].set).params);
       }
     }
   }
@@ -332,5 +335,5 @@ TEST_CASE("DA-IR improves on IR where density carries information", "[fit]") {
   o.method = ClsMethod::kDAIR;
   const Artefact dair = FitClassificationArtefact(d, AllRows(d), o, {});
   CHECK(dair.fits[0].fit.objective_value < ir - 0.02);
-  CHECK(dair.fits[0].global.params[1] > 0.0);  // weight on density is positive
+  CHECK(Cls(dair.fits[0].global).params[1] > 0.0);  // weight on density is positive
 }

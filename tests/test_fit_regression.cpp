@@ -262,10 +262,10 @@ TEST_CASE("class-wise fits beat global ones when classes differ", "[reg]") {
   INFO("global " << g << " classwise " << c);
   CHECK(c < 0.5 * g);
   // The class temperatures are the inverse scales (v' = v / T, truth 0.4 v and 2.5 v).
-  CHECK(classwise.fits[0].classes[0].reg.params[0][0] == Approx(1 / 0.4).epsilon(0.05));
-  CHECK(classwise.fits[0].classes[1].reg.params[0][0] == Approx(1 / 2.5).epsilon(0.05));
+  CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[0].set).params[0][0] == Approx(1 / 0.4).epsilon(0.05));
+  CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[1].set).params[0][0] == Approx(1 / 2.5).epsilon(0.05));
   // Yaw is a concentration: kappa' = kappa / T with truth kappa / 0.4.
-  CHECK(classwise.fits[0].classes[0].reg.params[6][0] == Approx(0.4).epsilon(0.05));
+  CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[0].set).params[6][0] == Approx(0.4).epsilon(0.05));
 }
 
 TEST_CASE("regression artefacts round-trip to identical variances", "[reg][artefact]") {
@@ -282,8 +282,8 @@ TEST_CASE("regression artefacts round-trip to identical variances", "[reg][artef
         const auto path = dir / (std::string(RegMethodName(m)) + std::string(ScopeName(scope)) + ".json");
         io::WriteArtefact(path, a);
         const Artefact b = io::ReadArtefact(path);
-        CHECK(b.task == Task::kRegression);
-        CHECK(b.reg_method == m);
+        CHECK(b.task() == Task::kRegression);
+        CHECK(std::get<RegMethod>(b.method) == m);
         for (size_t k = 0; k < 2; ++k) {
           CHECK((CalibratedVariances(a, a.fits[k], d, rows, "d") == CalibratedVariances(b, b.fits[k], d, rows, "d")).all());
           CHECK(b.fits[k].fit.output_values == a.fits[k].fit.output_values);

@@ -32,7 +32,7 @@ int RunApply(const ApplyFlags& f) {
           << " has no fit at that threshold; its grid is " << grid.str();
       ThrowUsage(msg.str());
     }
-    if (a.task == Task::kClassification) {
+    if (a.task() == Task::kClassification) {
       if (score) ThrowUsage("--artefact: give at most one classification artefact");
       score = CalibratedConfidences(a, *fit, d, rows, f.data);
     } else {

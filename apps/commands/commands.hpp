@@ -17,5 +17,6 @@ Command RegisterApply(CLI::App& app);
 Command RegisterSweep(CLI::App& app);
 Command RegisterReport(CLI::App& app);
 Command RegisterExport(CLI::App& app);
+Command RegisterMethods(CLI::App& app);
 
 }  // namespace calib::app

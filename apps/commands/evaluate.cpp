@@ -38,7 +38,7 @@ std::string GridSummary(const std::vector<double>& grid) {
 
 std::string ArtefactLabel(const Artefact& a) {
   std::ostringstream s;
-  s << (a.task == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
+  s << (a.task() == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
   if (a.DensityAware()) s << " g=" << a.gamma;
   return s.str();
 }
@@ -89,7 +89,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
     tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
       EvaluationInput at = input;
       const ThresholdFit& fit = *artefacts[k].FitAt(thresholds[t]);
-      if (artefacts[k].task == Task::kClassification) {
+      if (artefacts[k].task() == Task::kClassification) {
         at.confidence = CalibratedConfidences(artefacts[k], fit, d, rows, flags.data);
       } else if (at.var) {
         at.var = CalibratedVariances(artefacts[k], fit, d, rows, flags.data);
@@ -143,14 +143,14 @@ int RunEvaluate(const EvaluateFlags& flags) {
       for (size_t k = 0; k < artefacts.size(); ++k) {
         io::EvaluationContext c = ctx;
         c.label = ArtefactLabel(artefacts[k]);
-        if (artefacts[k].task == Task::kClassification) {
+        if (artefacts[k].task() == Task::kClassification) {
           c.confidence_source = "artefact " + flags.artefacts[k];
         } else {
           c.variance_source = "artefact " + flags.artefacts[k];
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
         r["artefact"] = {{"path", flags.artefacts[k]},
-                         {"task", std::string(TaskName(artefacts[k].task))},
+                         {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
                          {"scope", std::string(ScopeName(artefacts[k].scope))},
                          {"gamma", artefacts[k].gamma}};

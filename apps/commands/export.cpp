@@ -74,7 +74,7 @@ int RunExport(const ExportFlags& f) {
   std::ostringstream thresholds;
   for (size_t k = 0; k < fits.size(); ++k) thresholds << (k ? "," : "") << fits[k]->threshold;
   std::cout << "calib export: wrote " << f.out << " (" << f.format << ", " << a.MethodName() << " "
-            << ScopeName(a.scope) << " " << TaskName(a.task) << ", threshold "
+            << ScopeName(a.scope) << " " << TaskName(a.task()) << ", threshold "
             << thresholds.str() << ", " << golden << " golden vectors)\n";
   return 0;
 }

@@ -97,11 +97,12 @@ T Require(std::optional<T> v, const std::string& flag, const std::string& text,
 std::string ParamsText(const ClassificationCalibrator& c) {
   std::ostringstream s;
   s << std::setprecision(5);
-  const auto& names = ParameterNames(c.method);
+  const auto names = ParameterNames(c.method);
   for (size_t j = 0; j < names.size(); ++j) s << (j ? " " : "") << names[j] << "=" << c.params[j];
-  if (c.method == ClsMethod::kIR || c.method == ClsMethod::kDAIR)
+  const maps::FitKind kind = maps::TraitsOf(c.method).kind;
+  if (kind == maps::FitKind::kIsotonic)
     s << (names.empty() ? "" : " ") << c.isotonic.x.size() << " isotonic points";
-  if (c.method == ClsMethod::kHB) s << c.histogram.values.size() << " bins";
+  if (kind == maps::FitKind::kHistogram) s << c.histogram.values.size() << " bins";
   return s.str();
 }
 
@@ -148,7 +149,7 @@ FitInput LoadFitInput(const FitFlags& f) {
 }
 
 void PrintHeader(const FitFlags& f, const Artefact& a, const FitInput& in, const std::string& objective) {
-  std::cout << "calib fit: " << TaskName(a.task) << " " << a.MethodName() << " " << ScopeName(a.scope)
+  std::cout << "calib fit: " << TaskName(a.task()) << " " << a.MethodName() << " " << ScopeName(a.scope)
             << " (gamma " << a.gamma << ", fitter " << f.fitter << ", objective " << objective
             << ") on " << f.data << " part " << in.input.part << " (" << in.rows.size()
             << " detections)\n";
@@ -201,11 +202,11 @@ int RunFitRegression(const FitFlags& f) {
     for (const auto& fit : a.fits) {
       std::ostringstream params;
       params << std::setprecision(4);
-      const auto& names = ParameterNames(a.reg_method);
+      const auto names = ParameterNames(std::get<RegMethod>(a.method));
       for (int k : {0, 3, 6}) {
         params << kOutputNames[k] << "(";
         for (size_t j = 0; j < names.size(); ++j)
-          params << (j ? " " : "") << names[j] << "=" << fit.reg_global.params[static_cast<size_t>(k)][j];
+          params << (j ? " " : "") << names[j] << "=" << std::get<RegressionCalibrator>(fit.global).params[static_cast<size_t>(k)][j];
         params << ") ";
       }
       PrintFitLine(fit, a, params.str(), objective);
@@ -246,7 +247,7 @@ int RunFit(const FitFlags& f) {
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
     PrintHeader(f, a, in, objective);
-    for (const auto& fit : a.fits) PrintFitLine(fit, a, ParamsText(fit.global), objective);
+    for (const auto& fit : a.fits) PrintFitLine(fit, a, ParamsText(std::get<ClassificationCalibrator>(fit.global)), objective);
     std::cout << "wrote " << f.out << "\n";
   }
   return 0;
@@ -258,7 +259,7 @@ Command RegisterFit(CLI::App& app) {
   auto f = std::make_shared<FitFlags>();
   app.add_option("--data", f->data, "detections file (HDF5)")->required();
   app.add_option("--task", f->task, "cls (confidences) or reg (box variances)")->required();
-  app.add_option("--method", f->method, "cls: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR; reg: Depth, TS, DA-TS")->required();
+  app.add_option("--method", f->method, "cls: " + maps::MethodNameList<ClsMethod>() + "; reg: " + maps::MethodNameList<RegMethod>())->required();
   app.add_option("--scope", f->scope, "global or classwise")->required();
   app.add_option("--out", f->out, "artefact to write (JSON)")->required();
   app.add_option("--thresholds", f->thresholds, "GRID of fit thresholds")->capture_default_str();

@@ -246,7 +246,7 @@ int RunSweep(const SweepFlags& f) {
       EvaluationInput at = base;
       if (a) {
         const ThresholdFit* fit = a->FitAt(grid[t]);
-        if (a->task == Task::kClassification) {
+        if (a->task() == Task::kClassification) {
           at.confidence = CalibratedConfidences(*a, *fit, *s.data, s.rows, s.path);
         } else if (at.var) {
           at.var = CalibratedVariances(*a, *fit, *s.data, s.rows, s.path);
@@ -261,14 +261,14 @@ int RunSweep(const SweepFlags& f) {
     ctx.calib_fraction = f.calib_fraction;
     ctx.n_detections = static_cast<Eigen::Index>(s.rows.size());
     ctx.label = id;
-    ctx.confidence_source = a && a->task == Task::kClassification ? "artefact" : base.confidence_source;
-    ctx.variance_source = a && a->task == Task::kRegression ? "artefact" : base.variance_source;
+    ctx.confidence_source = a && a->task() == Task::kClassification ? "artefact" : base.confidence_source;
+    ctx.variance_source = a && a->task() == Task::kRegression ? "artefact" : base.variance_source;
     ctx.regression_absent_reason = base.regression_absent_reason;
     json j = io::EvaluationToJson(Summarise(std::move(per_threshold), s.data->num_classes()),
                                   s.data->class_names, ctx);
     j["split"] = s.name;
     if (a) {
-      j["artefact"] = {{"id", id}, {"task", std::string(TaskName(a->task))},
+      j["artefact"] = {{"id", id}, {"task", std::string(TaskName(a->task()))},
                        {"method", std::string(a->MethodName())}, {"scope", std::string(ScopeName(a->scope))},
                        {"gamma", a->gamma}};
     }
@@ -300,11 +300,14 @@ int RunSweep(const SweepFlags& f) {
           o.scope = job.scope;
           o.gamma = job.gamma;
           o.thresholds = grid;
-          o.fitter = IsParametric(o.method) || o.method == ClsMethod::kDAIR
-                         ? (o.method == ClsMethod::kDAIR && *fitter == Fitter::kCeres ? Fitter::kDe : *fitter)
-                         : Fitter::kDe;
+          // Closed-form methods ignore the fitter; non-smooth searches
+          // (DA-IR) cannot use Ceres and take DE instead.
+          const maps::MethodTraits& traits = maps::TraitsOf(o.method);
+          const bool smooth = traits.kind == maps::FitKind::kSmooth;
+          o.fitter = traits.num_params > 0 && (smooth || *fitter != Fitter::kCeres) ? *fitter
+                                                                                   : Fitter::kDe;
           o.seed = f.seed;
-          o.nlopt.max_evaluations = o.method == ClsMethod::kDAIR ? 2000 : 20000;
+          o.nlopt.max_evaluations = smooth ? 20000 : 2000;
           a = FitClassificationArtefact(*val, calib_rows, o, input);
         } else {
           RegressionFitOptions o;

@@ -24,7 +24,7 @@ bool Finite(const ceres::Jet<double, N>& v) {
 template <typename T>
 void FromUnbounded(const T* u, const Bounds& bounds, int k, T* x) {
   for (int j = 0; j < k; ++j)
-    x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * StableSigmoid(u[j]);
+    x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * maps::Sigmoid(u[j]);
 }
 
 // The loss as a function of the unbounded parameters u.
@@ -37,8 +37,8 @@ struct BoundedLoss {
 
   template <typename T>
   bool operator()(const T* u, T* cost) const {
-    T x[Map::kNumParams];
-    FromUnbounded(u, bounds, Map::kNumParams, x);
+    T x[Map::kTraits.num_params];
+    FromUnbounded(u, bounds, Map::kTraits.num_params, x);
     *cost = MeanConfidenceLoss<Map, T>(slice, loss, gamma, x);
     return Finite(*cost);
   }
@@ -52,8 +52,8 @@ struct BoundedVarianceNll {
 
   template <typename T>
   bool operator()(const T* u, T* cost) const {
-    T x[Map::kNumParams];
-    FromUnbounded(u, bounds, Map::kNumParams, x);
+    T x[Map::kTraits.num_params];
+    FromUnbounded(u, bounds, Map::kTraits.num_params, x);
     *cost = MeanGaussianNll<Map, T>(slice, gamma, x);
     return Finite(*cost);
   }
@@ -103,14 +103,14 @@ template <class Map>
 FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
                  const Bounds& bounds, const std::vector<double>& start,
                  const CeresOptions& options) {
-  return Minimise<Map::kNumParams>(new BoundedLoss<Map>{slice, loss, gamma, bounds}, bounds, start,
+  return Minimise<Map::kTraits.num_params>(new BoundedLoss<Map>{slice, loss, gamma, bounds}, bounds, start,
                                    options);
 }
 
 template <class Map>
 FitResult RefineVariance(const VarianceSlice& slice, double gamma, const Bounds& bounds,
                          const std::vector<double>& start, const CeresOptions& options) {
-  return Minimise<Map::kNumParams>(new BoundedVarianceNll<Map>{slice, gamma, bounds}, bounds, start,
+  return Minimise<Map::kTraits.num_params>(new BoundedVarianceNll<Map>{slice, gamma, bounds}, bounds, start,
                                    options);
 }
 
@@ -122,12 +122,9 @@ FitResult CeresRefineVariance(RegMethod method, const VarianceSlice& slice, doub
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
   if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
-  switch (method) {
-    case RegMethod::kDepth: return RefineVariance<DepthVarMap>(slice, gamma, bounds, start, options);
-    case RegMethod::kTS: return RefineVariance<TsVarMap>(slice, gamma, bounds, start, options);
-    case RegMethod::kDATS: return RefineVariance<DaTsVarMap>(slice, gamma, bounds, start, options);
-  }
-  return {};
+  return maps::VisitMap(method, [&](auto tag) {
+    return RefineVariance<typename decltype(tag)::type>(slice, gamma, bounds, start, options);
+  });
 }
 
 bool CeresOptions::IsValid(std::string* error) const {
@@ -144,15 +141,15 @@ FitResult CeresRefineConfidence(ClsMethod method, ConfidenceLoss loss,
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
   if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
-  switch (method) {
-    case ClsMethod::kTS: return Refine<TsMap>(loss, slice, gamma, bounds, start, options);
-    case ClsMethod::kPS: return Refine<PsMap>(loss, slice, gamma, bounds, start, options);
-    case ClsMethod::kDATS: return Refine<DaTsMap>(loss, slice, gamma, bounds, start, options);
-    case ClsMethod::kDAPS: return Refine<DaPsMap>(loss, slice, gamma, bounds, start, options);
-    default:
-      ThrowUsage("ceres refines only the smooth methods TS, PS, DA-TS and DA-PS; " +
-                 std::string(ClsMethodName(method)) + " is fitted by de or nlopt");
-  }
+  return maps::VisitMap(method, [&](auto tag) -> FitResult {
+    using Map = typename decltype(tag)::type;
+    if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
+      return Refine<Map>(loss, slice, gamma, bounds, start, options);
+    } else {
+      ThrowUsage(std::string("ceres refines only the smooth methods; ") + Map::kTraits.name +
+                 " is fitted by de or nlopt, or in closed form");
+    }
+  });
 }
 
 }  // namespace calib

@@ -40,8 +40,9 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   s["gamma"] = o.gamma;
   s["min_class_samples"] = static_cast<std::int64_t>(o.min_class_samples);
   s["base_seed"] = o.seed;
-  if (o.method == ClsMethod::kHB) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
-  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) return s;
+  const maps::MethodTraits& t = maps::TraitsOf(o.method);
+  if (t.kind == maps::FitKind::kHistogram) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
+  if (t.num_params == 0) return s;
   s["bounds"] = DescribeBounds(o.method, bounds);
   fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, IsParametric(o.method), &s);
   if (o.fitter == Fitter::kCeres) s["start"] = std::string("identity");
@@ -51,13 +52,31 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
 double ClippedMeanLoss(ConfidenceLoss loss, const ConfidenceSlice& slice,
                        const ClassificationCalibrator& c) {
   double sum = 0.0;
-  for (Eigen::Index i = 0; i < slice.size(); ++i) {
-    const double s = std::clamp(c.Apply(slice.logit(i), slice.z(i)), 1e-6, 1.0 - 1e-6);
-    const double y = slice.y(i);
-    sum += loss == ConfidenceLoss::kNll ? -(y * std::log(s) + (1 - y) * std::log1p(-s))
-                                        : (s - y) * (s - y);
-  }
+  for (Eigen::Index i = 0; i < slice.size(); ++i)
+    sum += ClippedConfidenceLoss(loss, c.Apply(slice.logit(i), slice.z(i)), slice.y(i));
   return sum / static_cast<double>(slice.size());
+}
+
+// The fit of a method without parameters: PAVA or equal-mass binning of its
+// feature. Returns the fitter's name.
+std::string FitClosedForm(const ClassificationFitOptions& o, const ConfidenceSlice& slice,
+                          ClassificationCalibrator* out) {
+  std::vector<double> u(static_cast<size_t>(slice.size())), y(u.size());
+  maps::VisitMap(o.method, [&](auto tag) {
+    using Map = typename decltype(tag)::type;
+    if constexpr (Map::kTraits.kind != maps::FitKind::kSmooth) {
+      for (Eigen::Index i = 0; i < slice.size(); ++i)
+        u[static_cast<size_t>(i)] = Map::Feature(static_cast<const double*>(nullptr),
+                                                 slice.logit(i), slice.z(i));
+    }
+  });
+  for (Eigen::Index i = 0; i < slice.size(); ++i) y[static_cast<size_t>(i)] = slice.y(i);
+  if (maps::TraitsOf(o.method).kind == maps::FitKind::kHistogram) {
+    out->histogram = FitHistogram(u, y, o.hb_bins);
+    return "binning";
+  }
+  out->isotonic = FitIsotonic(u, y);
+  return "pava";
 }
 
 struct OneFit {
@@ -75,19 +94,9 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
   rec.settings = settings;
   rec.seed = seed;
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<double> p(static_cast<size_t>(slice.size())), y(p.size());
-  for (Eigen::Index i = 0; i < slice.size(); ++i) {
-    p[static_cast<size_t>(i)] = math::Sigmoid(slice.logit(i));
-    y[static_cast<size_t>(i)] = slice.y(i);
-  }
-  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) {
-    if (o.method == ClsMethod::kIR) {
-      out.calibrator.isotonic = FitIsotonic(p, y);
-      rec.fitter = "pava";
-    } else {
-      out.calibrator.histogram = FitHistogram(p, y, o.hb_bins);
-      rec.fitter = "binning";
-    }
+  const maps::MethodTraits& traits = maps::TraitsOf(o.method);
+  if (traits.num_params == 0) {
+    rec.fitter = FitClosedForm(o, slice, &out.calibrator);
     rec.evaluations = 1;
     rec.converged = true;
     rec.objective_value = ClippedMeanLoss(o.loss, slice, out.calibrator);
@@ -98,12 +107,13 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
 
   const FitResult r = FitConfidenceMap(o, slice, seed);
   if (!std::isfinite(r.value)) {
-    throw Error(ErrorCode::kFitFailed, std::string(ClsMethodName(o.method)) +
+    throw Error(ErrorCode::kFitFailed, std::string(traits.name) +
                                            ": the fit reached no finite objective value (" +
                                            r.message + ")");
   }
   out.calibrator.params = r.x;
-  if (o.method == ClsMethod::kDAIR) out.calibrator.isotonic = FitDaIrMap(slice, r.x.data());
+  if (traits.kind == maps::FitKind::kIsotonic)
+    out.calibrator.isotonic = FitIsotonicOfFeature(o.method, slice, r.x.data());
   rec.fitter = r.fitter;
   rec.evaluations = r.evaluations;
   rec.generations = r.generations;
@@ -152,12 +162,12 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
   fit.fit = global.record;
   if (o.scope == Scope::kClasswise) {
     fit_internal::FitClasses(
-        d, selected, z, o.min_class_samples, [&](ClassFit* cf) { cf->calibrator = fit.global; },
+        d, selected, z, o.min_class_samples, [&](ClassFit* cf) { cf->set = fit.global; },
         [&](int c, const std::vector<Eigen::Index>& class_rows, const std::vector<double>& class_z,
             ClassFit* cf) {
           OneFit one = FitOne(o, Gather(d, class_rows, class_z),
                               fit_internal::DeriveFitSeed(o.seed, k, c), settings);
-          cf->calibrator = one.calibrator;
+          cf->set = one.calibrator;
           return one.record;
         },
         &fit);
@@ -173,9 +183,7 @@ FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSl
                            std::uint64_t seed) {
   const Bounds bounds = BoundsFor(o);
   const std::vector<double> start = IdentityParameters(o.method);
-  std::unique_ptr<Objective> objective =
-      o.method == ClsMethod::kDAIR ? MakeDaIrObjective(o.loss, slice)
-                                   : MakeParametricConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
   switch (o.fitter) {
     case Fitter::kDe: {
       DeOptions de = o.de;
@@ -183,7 +191,7 @@ FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSl
       PolishFunction polish;
       // Two starts: with scipy's loose default tol DE can stop while its
       // best member sits in a corner basin of the saturating density gain.
-      if (o.de.polish && IsParametric(o.method)) {
+      if (o.de.polish && IsSmooth(o.method)) {
         polish = fit_internal::TwoStartPolish(
             [&](const std::vector<double>& x0) {
               return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, x0, o.ceres);
@@ -219,29 +227,20 @@ std::optional<Fitter> ParseFitter(std::string_view text) {
 }
 
 Bounds DefaultClassificationBounds(ClsMethod method) {
-  switch (method) {
-    case ClsMethod::kTS: return {{0.05}, {20.0}};
-    case ClsMethod::kPS: return {{0.01, -10.0}, {10.0, 10.0}};
-    case ClsMethod::kDATS: return {{0.05, -10.0}, {20.0, 10.0}};
-    case ClsMethod::kDAPS: return {{0.01, -10.0, -10.0, -10.0}, {10.0, 10.0, 10.0, 10.0}};
-    case ClsMethod::kDAIR: return {{0.0, -1.0, -1.0}, {1.0, 1.0, 1.0}};
-    case ClsMethod::kIR:
-    case ClsMethod::kHB: return {};
+  const maps::MethodTraits& t = maps::TraitsOf(method);
+  Bounds b;
+  for (int j = 0; j < t.num_params; ++j) {
+    b.lower.push_back(t.params[static_cast<size_t>(j)].lower);
+    b.upper.push_back(t.params[static_cast<size_t>(j)].upper);
   }
-  return {};
+  return b;
 }
 
 std::vector<double> IdentityParameters(ClsMethod method) {
-  switch (method) {
-    case ClsMethod::kTS: return {1.0};
-    case ClsMethod::kPS: return {1.0, 0.0};
-    case ClsMethod::kDATS: return {1.0, 0.0};
-    case ClsMethod::kDAPS: return {1.0, 0.0, 0.0, 0.0};
-    case ClsMethod::kDAIR: return {1.0, 0.0, 0.0};
-    case ClsMethod::kIR:
-    case ClsMethod::kHB: return {};
-  }
-  return {};
+  const maps::MethodTraits& t = maps::TraitsOf(method);
+  std::vector<double> start;
+  for (int j = 0; j < t.num_params; ++j) start.push_back(t.params[static_cast<size_t>(j)].start);
+  return start;
 }
 
 bool ClassificationFitOptions::IsValid(std::string* error) const {
@@ -257,8 +256,8 @@ bool ClassificationFitOptions::IsValid(std::string* error) const {
     *error = "hb_bins must be >= 1";
     return false;
   }
-  if (fitter == Fitter::kCeres && !IsParametric(method) && method != ClsMethod::kIR &&
-      method != ClsMethod::kHB) {
+  const maps::MethodTraits& t = maps::TraitsOf(method);
+  if (fitter == Fitter::kCeres && t.kind != maps::FitKind::kSmooth && t.num_params > 0) {
     *error = std::string(ClsMethodName(method)) +
              " is not smooth in its parameters: fit it with de or nlopt, not ceres";
     return false;
@@ -274,8 +273,14 @@ bool ClassificationFitOptions::IsValid(std::string* error) const {
       *error = "bounds of '" + name + "' need finite lower < upper";
       return false;
     }
-    if (name == "T" && !(range.first > 0.0)) {
-      *error = "bounds of 'T' need lower > 0: a temperature is positive";
+    const maps::Domain domain =
+        t.params[static_cast<size_t>(maps::ParameterIndex(method, name))].domain;
+    if (domain == maps::Domain::kPositive && !(range.first > 0.0)) {
+      *error = "bounds of '" + name + "' need lower > 0: the parameter is positive";
+      return false;
+    }
+    if (domain == maps::Domain::kNonNegative && !(range.first >= 0.0)) {
+      *error = "bounds of '" + name + "' need lower >= 0: the parameter is non-negative";
       return false;
     }
   }
@@ -293,7 +298,6 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   }
   Artefact a;
   a.calib_version = std::string(Version());
-  a.task = Task::kClassification;
   a.method = options.method;
   a.scope = options.scope;
   a.gamma = options.gamma;

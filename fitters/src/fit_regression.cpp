@@ -128,15 +128,15 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
   fit.n = static_cast<std::int64_t>(tps.size());
   const SliceSet all = Gather(d, tps, z);
   OneFit global = FitAllOutputs(o, all, k, -1, settings);
-  fit.reg_global = global.calibrator;
+  fit.global = global.calibrator;
   fit.fit = global.record;
   if (o.scope == Scope::kClasswise) {
     fit_internal::FitClasses(
-        d, tps, z, o.min_class_samples, [&](ClassFit* cf) { cf->reg = fit.reg_global; },
+        d, tps, z, o.min_class_samples, [&](ClassFit* cf) { cf->set = fit.global; },
         [&](int c, const std::vector<Eigen::Index>& class_tps, const std::vector<double>& class_z,
             ClassFit* cf) {
           OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
-          cf->reg = one.calibrator;
+          cf->set = one.calibrator;
           return one.record;
         },
         &fit);
@@ -149,26 +149,41 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
 
 }  // namespace
 
-Bounds VarianceBounds(RegMethod method, const VarianceSlice& slice) {
-  const double v = Median(slice.v);
-  switch (method) {
-    case RegMethod::kTS: return {{0.01}, {100.0}};
-    case RegMethod::kDATS: return {{0.01, 0.0, -10.0}, {100.0, 10.0 * v, 10.0}};
-    case RegMethod::kDepth: {
-      const double d = std::max(Median(slice.ego_dist), 1e-6);
-      return {{-20.0 * v / d, -20.0 * v}, {20.0 * v / d, 20.0 * v}};
-    }
+namespace {
+
+// A bound or start scaled by the slice (BoundScale): value v_med, or
+// value v_med / d_med, multiplied in that order.
+double Scaled(double value, maps::BoundScale scale, const VarianceSlice& slice) {
+  switch (scale) {
+    case maps::BoundScale::kFixed: return value;
+    case maps::BoundScale::kMedianOutput: return value * Median(slice.v);
+    case maps::BoundScale::kMedianOutputPerDistance:
+      return value * Median(slice.v) / std::max(Median(slice.ego_dist), 1e-6);
   }
-  return {};
+  return value;
+}
+
+}  // namespace
+
+Bounds VarianceBounds(RegMethod method, const VarianceSlice& slice) {
+  const maps::MethodTraits& t = maps::TraitsOf(method);
+  Bounds b;
+  for (int j = 0; j < t.num_params; ++j) {
+    const maps::ParameterTraits& p = t.params[static_cast<size_t>(j)];
+    b.lower.push_back(Scaled(p.lower, p.scale, slice));
+    b.upper.push_back(Scaled(p.upper, p.scale, slice));
+  }
+  return b;
 }
 
 std::vector<double> VarianceStart(RegMethod method, const VarianceSlice& slice) {
-  switch (method) {
-    case RegMethod::kTS: return {1.0};
-    case RegMethod::kDATS: return {1.0, 0.0, 0.0};
-    case RegMethod::kDepth: return {0.0, Median(slice.v)};
+  const maps::MethodTraits& t = maps::TraitsOf(method);
+  std::vector<double> start;
+  for (int j = 0; j < t.num_params; ++j) {
+    const maps::ParameterTraits& p = t.params[static_cast<size_t>(j)];
+    start.push_back(Scaled(p.start, p.scale, slice));
   }
-  return {};
+  return start;
 }
 
 FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& slice,
@@ -223,17 +238,18 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage(why);
   if (!d.has_boxes()) ThrowInvalidData(input.path + ": regression fits " + DescribeMissingBoxes(d));
-  if (options.method == RegMethod::kDepth && !d.ego_dist) {
-    ThrowInvalidData(input.path + ": Depth needs the dataset /detections/ego_dist; the file has none");
+  const maps::MethodTraits& t = maps::TraitsOf(options.method);
+  if (t.uses_ego_distance && !d.ego_dist) {
+    ThrowInvalidData(input.path + ": " + t.name +
+                     " needs the dataset /detections/ego_dist; the file has none");
   }
-  if (IsDensityAware(options.method) && !d.density && !d.z_dens) {
-    ThrowInvalidData(input.path + ": DA-TS needs the dataset /detections/density (or z_dens); the "
-                                  "file has neither");
+  if (t.density_aware && !d.density && !d.z_dens) {
+    ThrowInvalidData(input.path + ": " + t.name +
+                     " needs the dataset /detections/density (or z_dens); the file has neither");
   }
   Artefact a;
   a.calib_version = std::string(Version());
-  a.task = Task::kRegression;
-  a.reg_method = options.method;
+  a.method = options.method;
   a.scope = options.scope;
   a.gamma = options.gamma;
   a.class_names = d.class_names;

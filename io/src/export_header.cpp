@@ -9,7 +9,7 @@
 #include "calib/error.hpp"
 #include "calib/io/export.hpp"
 #include "calib/version.hpp"
-#include "runtime_kernels_text.hpp"
+#include "definitions_text.hpp"
 
 namespace calib::io {
 namespace {
@@ -66,17 +66,20 @@ std::string CommentText(const std::string& text) {
 }
 
 // The parameter sets in the order Calibrate indexes them.
-std::vector<const ClassificationCalibrator*> ClassificationSets(const Artefact& a, const ThresholdFit& f) {
-  std::vector<const ClassificationCalibrator*> out;
-  if (a.scope == Scope::kGlobal) return {&f.global};
-  for (const ClassFit& c : f.classes) out.push_back(&c.calibrator);
+template <typename Calibrator>
+std::vector<const Calibrator*> SetsOf(const Artefact& a, const ThresholdFit& f) {
+  if (a.scope == Scope::kGlobal) return {&std::get<Calibrator>(f.global)};
+  std::vector<const Calibrator*> out;
+  for (const ClassFit& c : f.classes) out.push_back(&std::get<Calibrator>(c.set));
   return out;
 }
-std::vector<const RegressionCalibrator*> RegressionSets(const Artefact& a, const ThresholdFit& f) {
-  std::vector<const RegressionCalibrator*> out;
-  if (a.scope == Scope::kGlobal) return {&f.reg_global};
-  for (const ClassFit& c : f.classes) out.push_back(&c.reg);
-  return out;
+
+// The method's map in the exported header: its position in the method list
+// (calib/definitions/maps.hpp, embedded below), with its name as a comment.
+template <typename Method>
+std::string MapTypeOf(Method m, const char* list) {
+  return std::string("detail::MapAt<detail::") + list + ", " +
+         std::to_string(static_cast<int>(m)) + "> /*" + maps::TraitsOf(m).name + "*/";
 }
 
 // Per-class density statistics where the method standardises raw density.
@@ -98,30 +101,36 @@ void WriteDensityTables(std::ostream& o, const Artefact& a, const ThresholdFit& 
 std::string DeviationLine(const Artefact& a, const ThresholdFit& f) {
   if (!a.DensityAware()) return "";
   if (f.density_from_file) return "  const double z = density;\n";
-  return "  const double z = (density - kDensityMu[label]) / kDensitySigma[label];\n";
+  return "  const double z = detail::StandardisedDensity(density, kDensityMu[label], "
+         "kDensitySigma[label]);\n";
 }
 
-// The kernels of calib/runtime_kernels.hpp, copied between their markers.
-void WriteKernels(std::ostream& o) {
-  const std::string_view text = internal::kRuntimeKernelsHeader;
-  constexpr std::string_view kBegin = "// calib-export-kernels-begin";
-  constexpr std::string_view kEnd = "// calib-export-kernels-end";
-  const size_t marker = text.find(kBegin), end = text.find(kEnd);
-  const size_t begin = marker == std::string_view::npos ? marker : text.find('\n', marker);
-  if (begin == std::string_view::npos || end == std::string_view::npos || end < begin) {
-    throw Error(ErrorCode::kOther,
-                "this calib was built without the kernel markers of calib/runtime_kernels.hpp; "
-                "rebuild it from an unmodified source tree");
+// The definitions of calib/definitions/{scalar,maps}.hpp, copied between
+// their markers: the exported header calls the one text of every map.
+void WriteDefinitions(std::ostream& o) {
+  constexpr std::string_view kBegin = "// calib-definitions-begin";
+  constexpr std::string_view kEnd = "// calib-definitions-end";
+  o << "namespace detail {\n\n";
+  for (const std::string_view text : {internal::kScalarDefinitions, internal::kMapDefinitions}) {
+    const size_t marker = text.find(kBegin), end = text.find(kEnd);
+    const size_t begin = marker == std::string_view::npos ? marker : text.find('\n', marker);
+    if (begin == std::string_view::npos || end == std::string_view::npos || end < begin) {
+      throw Error(ErrorCode::kOther,
+                  "this calib was built without the definition markers of "
+                  "calib/definitions/{scalar,maps}.hpp; rebuild it from an unmodified source tree");
+    }
+    o << text.substr(begin + 1, end - begin - 1) << "\n";
   }
-  o << "namespace detail {\n\n"
-    << text.substr(begin + 1, end - begin - 1) << "\n}  // namespace detail\n\n";
+  o << "}  // namespace detail\n\n";
 }
 
 void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit& f,
                          const GoldenVectors& g) {
-  const auto sets = ClassificationSets(a, f);
+  const auto sets = SetsOf<ClassificationCalibrator>(a, f);
+  const ClsMethod method = std::get<ClsMethod>(a.method);
+  const maps::MethodTraits& traits = maps::TraitsOf(method);
   const std::string set_index = a.scope == Scope::kGlobal ? "0" : "label";
-  const auto& names = ParameterNames(a.method);
+  const auto names = ParameterNames(method);
   o << "inline constexpr int kNumParamSets = " << sets.size() << ";  // "
     << (a.scope == Scope::kGlobal ? "global: one for every class" : "class-wise: one per class")
     << "\n";
@@ -132,8 +141,8 @@ void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit&
     for (const auto* c : sets) o << "    {" << NumList(c->params) << "},\n";
     o << "};\n";
   }
-  const bool isotonic = a.method == ClsMethod::kIR || a.method == ClsMethod::kDAIR;
-  if (isotonic || a.method == ClsMethod::kHB) {
+  const bool isotonic = traits.kind == maps::FitKind::kIsotonic;
+  if (traits.kind != maps::FitKind::kSmooth) {
     // Knots (or edges and values) of every set, concatenated; set s owns
     // [kBegin[s], kBegin[s + 1]) of kX. HB's values have one entry more per set.
     std::vector<double> x, y;
@@ -161,7 +170,7 @@ void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit&
   }
   o << "\n";
   WriteDensityTables(o, a, f);
-  WriteKernels(o);
+  WriteDefinitions(o);
 
   const bool density_used = a.DensityAware();
   o << "// The calibrated confidence of a detection with this logit and predicted class\n"
@@ -171,32 +180,16 @@ void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit&
     << " = 0.0) noexcept {\n"
     << "  if (label < 0 || label >= kNumClasses) return std::numeric_limits<double>::quiet_NaN();\n"
     << DeviationLine(a, f);
-  if (!names.empty()) o << "  const double* p = kParams[" << set_index << "];\n";
-  const std::string range_x = "kX + kXBegin[" + set_index + "]";
-  const std::string range_y = "kY + kYBegin[" + set_index + "]";
-  const std::string count_x = "kXBegin[" + set_index + " + 1] - kXBegin[" + set_index + "]";
-  switch (a.method) {
-    case ClsMethod::kTS: o << "  return detail::Sigmoid(logit / p[0]);\n"; break;
-    case ClsMethod::kPS: o << "  return detail::Sigmoid(p[0] * logit + p[1]);\n"; break;
-    case ClsMethod::kDATS:
-      o << "  return detail::Sigmoid(logit / (p[0] * detail::Phi(kGamma, p[1] * z)));\n";
-      break;
-    case ClsMethod::kDAPS:
-      o << "  return detail::Sigmoid(p[0] * logit * detail::Phi(kGamma, p[2] * z) + p[1] * detail::Phi(kGamma, p[3] * z));\n";
-      break;
-    case ClsMethod::kIR:
-      o << "  return detail::Interpolate(" << range_x << ", " << range_y << ", " << count_x
-        << ", detail::Sigmoid(logit));\n";
-      break;
-    case ClsMethod::kHB:
-      o << "  return detail::BinValue(" << range_x << ", " << count_x << ", " << range_y
-        << ", detail::Sigmoid(logit));\n";
-      break;
-    case ClsMethod::kDAIR:
-      o << "  return detail::Interpolate(" << range_x << ", " << range_y << ", " << count_x
-        << ", p[0] * detail::Sigmoid(logit) + p[1] * z + p[2]);\n";
-      break;
+  o << "  const double* p = " << (names.empty() ? "nullptr" : "kParams[" + set_index + "]")
+    << ";\n";
+  if (traits.kind == maps::FitKind::kSmooth) {
+    o << "  const detail::TableView table{};\n";
+  } else {
+    o << "  const detail::TableView table{kX + kXBegin[" << set_index << "], kXBegin[" << set_index
+      << " + 1] - kXBegin[" << set_index << "], kY + kYBegin[" << set_index << "]};\n";
   }
+  o << "  return detail::CalibratedConfidence<" << MapTypeOf(method, "ClassificationMaps")
+    << ">(p, table, logit, " << (density_used ? "z" : "0.0") << ", kGamma);\n";
   o << "}\n\n";
 
   o << "// Golden vectors: inputs and the confidence `calib apply` gives them.\n"
@@ -221,9 +214,11 @@ void WriteClassification(std::ostream& o, const Artefact& a, const ThresholdFit&
 
 void WriteRegression(std::ostream& o, const Artefact& a, const ThresholdFit& f,
                      const GoldenVectors& g) {
-  const auto sets = RegressionSets(a, f);
+  const auto sets = SetsOf<RegressionCalibrator>(a, f);
+  const RegMethod method = std::get<RegMethod>(a.method);
+  const maps::MethodTraits& traits = maps::TraitsOf(method);
   const std::string set_index = a.scope == Scope::kGlobal ? "0" : "label";
-  const auto& names = ParameterNames(a.reg_method);
+  const auto names = ParameterNames(method);
   o << "inline constexpr int kNumParamSets = " << sets.size() << ";  // "
     << (a.scope == Scope::kGlobal ? "global: one for every class" : "class-wise: one per class")
     << "\n"
@@ -236,19 +231,18 @@ void WriteRegression(std::ostream& o, const Artefact& a, const ThresholdFit& f,
     for (int k = 0; k < kBoxDims; ++k) o << (k ? ", " : "") << "{" << NumList(c->params[static_cast<size_t>(k)]) << "}";
     o << "},\n";
   }
-  o << "};\n"
-    << "// Calibrated outputs are floored here so that they stay strictly positive.\n"
-    << "inline constexpr double kMinCalibratedVariance = " << Num(kMinCalibratedVariance) << ";\n\n";
+  o << "};\n\n";
   WriteDensityTables(o, a, f);
-  WriteKernels(o);
+  WriteDefinitions(o);
 
-  const bool depth = a.reg_method == RegMethod::kDepth;
+  const bool reads_var = !traits.ignores_variance, reads_ego = traits.uses_ego_distance;
   const bool density_used = a.DensityAware();
   o << "// Calibrates the seven outputs of a detection of class `label`: var holds\n"
        "// sigma^2 of x, y, z, l, w, h and the yaw concentration kappa; out (may alias\n"
        "// var) receives the calibrated ones, all NaN where the label is out of range.\n"
-    << "inline void Calibrate(const double* " << (depth ? "/*var: unused by Depth*/" : "var")
-    << ", int label, double " << (depth ? "ego_dist" : "/*ego_dist: unused*/") << ", double "
+    << "inline void Calibrate(const double* "
+    << (reads_var ? std::string("var") : "/*var: unused by " + std::string(traits.name) + "*/")
+    << ", int label, double " << (reads_ego ? "ego_dist" : "/*ego_dist: unused*/") << ", double "
     << (density_used ? "density" : "/*density: unused*/") << ", double* out) noexcept {\n"
     << "  if (label < 0 || label >= kNumClasses) {\n"
     << "    for (int k = 0; k < kNumOutputs; ++k) out[k] = std::numeric_limits<double>::quiet_NaN();\n"
@@ -256,12 +250,10 @@ void WriteRegression(std::ostream& o, const Artefact& a, const ThresholdFit& f,
     << DeviationLine(a, f)
     << "  for (int k = 0; k < kNumOutputs; ++k) {\n"
     << "    const double* p = kParams[" << set_index << "][k];\n";
-  switch (a.reg_method) {
-    case RegMethod::kDepth: o << "    const double v = p[0] * ego_dist + p[1];\n"; break;
-    case RegMethod::kTS: o << "    const double v = var[k] / p[0];\n"; break;
-    case RegMethod::kDATS: o << "    const double v = (p[0] * var[k] + p[1]) * detail::Phi(kGamma, p[2] * z);\n"; break;
-  }
-  o << "    out[k] = std::max(v, kMinCalibratedVariance);\n  }\n}\n\n";
+  o << "    out[k] = detail::CalibratedVariance<" << MapTypeOf(method, "RegressionMaps") << ">(p, "
+    << (reads_var ? "var[k]" : "0.0") << ", " << (reads_ego ? "ego_dist" : "0.0") << ", "
+    << (density_used ? "z" : "0.0") << ", kGamma);\n  }\n}\n\n";
+
 
   o << "// Golden vectors: inputs and the outputs `calib apply` gives them.\n"
        "struct GoldenCase {\n  int label;\n  double ego_dist;\n  double density;\n"
@@ -329,7 +321,7 @@ bool IsValidNamespace(const std::string& name) {
 std::string CHeaderExport(const Artefact& a, const ThresholdFit& f, const ExportSource& source,
                           const HeaderOptions& options) {
   const GoldenVectors g = ExportGoldenVectors(a, f, source);
-  const bool classification = a.task == Task::kClassification;
+  const bool classification = a.task() == Task::kClassification;
   std::ostringstream o;
   o << "// " << options.name_space << ": "
     << (classification ? "calibrated confidences" : "calibrated box variances") << " of the "
@@ -342,9 +334,11 @@ std::string CHeaderExport(const Artefact& a, const ThresholdFit& f, const Export
        "// tables hold the artefact's doubles to the bit. Built without -ffast-math and\n"
        "// with -ffp-contract=off (no fused multiply-add), as calib is, it gives calib's\n"
        "// outputs to the bit; otherwise to an ulp or so. GoldenMaxError() tells which.\n"
-    << "#pragma once\n\n#include <algorithm>\n#include <cmath>\n#include <cstddef>\n#include <limits>\n\n"
+    << "#pragma once\n\n#include <algorithm>\n#include <array>\n#include <cctype>\n#include <cmath>\n"
+       "#include <cstddef>\n#include <limits>\n#include <optional>\n#include <string>\n"
+       "#include <string_view>\n#include <type_traits>\n#include <utility>\n\n"
     << "namespace " << options.name_space << " {\n\n"
-    << "inline constexpr const char* kTask = \"" << TaskName(a.task) << "\";\n"
+    << "inline constexpr const char* kTask = \"" << TaskName(a.task()) << "\";\n"
     << "inline constexpr const char* kMethod = \"" << a.MethodName() << "\";\n"
     << "inline constexpr const char* kScope = \"" << ScopeName(a.scope) << "\";\n"
     << "inline constexpr const char* kArtefactSha256 = \"" << source.sha256 << "\";\n"

@@ -31,7 +31,7 @@ json GoldenJson(const Artefact& a, const ThresholdFit& f, const ExportSource& so
   const GoldenVectors g = ExportGoldenVectors(a, f, source);
   json inputs = {{"label", Values(g.label)}, {"density", Values(g.density)}};
   json expected;
-  if (a.task == Task::kClassification) {
+  if (a.task() == Task::kClassification) {
     inputs["logit"] = Values(g.logit);
     expected["confidence"] = Values(g.confidence);
   } else {
@@ -61,7 +61,7 @@ const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
 
 GoldenVectors ExportGoldenVectors(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {
   GoldenVectors g = MakeGoldenVectors(a, f);
-  const bool classification = a.task == Task::kClassification;
+  const bool classification = a.task() == Task::kClassification;
   for (Eigen::Index i = 0; i < g.size(); ++i) {
     const bool finite = classification ? std::isfinite(g.confidence(i)) : g.variance.row(i).isFinite().all();
     if (!finite) {

@@ -1,41 +1,11 @@
 #include "calib/artefact.hpp"
 
-#include <cassert>
 #include <cmath>
+#include <sstream>
 
 #include "calib/error.hpp"
 
 namespace calib {
-
-const ThresholdFit* Artefact::FitAt(double threshold) const {
-  for (const auto& f : fits)
-    if (f.threshold == threshold) return &f;
-  return nullptr;
-}
-
-std::string_view Artefact::MethodName() const {
-  return task == Task::kClassification ? ClsMethodName(method) : RegMethodName(reg_method);
-}
-
-bool Artefact::DensityAware() const {
-  return task == Task::kClassification ? IsDensityAware(method) : IsDensityAware(reg_method);
-}
-
-double ApplyClassification(const Artefact& a, const ThresholdFit& f, int label, double logit,
-                           std::optional<double> density, std::optional<double> z_from_file) {
-  const ClassificationCalibrator& c =
-      a.scope == Scope::kClasswise ? f.classes[static_cast<size_t>(label)].calibrator : f.global;
-  double z = 0.0;
-  if (IsDensityAware(a.method)) {
-    if (z_from_file) {
-      z = *z_from_file;
-    } else {
-      assert(density && f.density);
-      z = f.density->Z(label, *density);
-    }
-  }
-  return c.Apply(logit, z);
-}
 
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source) {
   if (a.class_names != d.class_names) {
@@ -49,44 +19,55 @@ void CheckSameClasses(const Artefact& a, const Detections& d, const std::string&
 
 namespace {
 
-// The density deviation source of a density-aware fit, checked against `d`.
-void CheckDensityAvailable(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                           const std::string& source) {
-  if (!a.DensityAware()) return;
-  if (f.density_from_file && !d.z_dens) {
+// Checks what applying `a` to `d` needs: the same classes, the density (or
+// z_dens) of density-aware methods, the ego distance of methods using it.
+void CheckInputsAvailable(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                          const std::string& source) {
+  CheckSameClasses(a, d, source);
+  const maps::MethodTraits& t = a.traits();
+  if (t.density_aware && f.density_from_file && !d.z_dens) {
     ThrowInvalidData(source + ": the artefact standardised density with z_dens; the file has no "
                               "/detections/z_dens");
   }
-  if (!f.density_from_file && !d.density) {
-    ThrowInvalidData(source + ": " + std::string(a.MethodName()) +
-                     " needs /detections/density; the file has none");
+  if (t.density_aware && !f.density_from_file && !d.density) {
+    ThrowInvalidData(source + ": " + t.name + " needs /detections/density; the file has none");
+  }
+  if (t.uses_ego_distance && !d.ego_dist) {
+    ThrowInvalidData(source + ": " + t.name + " needs /detections/ego_dist; the file has none");
   }
 }
 
-double DensityDeviation(const ThresholdFit& f, const Detections& d, Eigen::Index i) {
+double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                        Eigen::Index i) {
+  if (!a.DensityAware()) return 0.0;
   return f.density_from_file ? (*d.z_dens)(i) : f.density->Z(d.label(i), (*d.density)(i));
+}
+
+[[noreturn]] void ThrowNonFinite(const std::string& source, Eigen::Index row, const char* what,
+                                 double value) {
+  std::ostringstream msg;
+  msg << source << ": row " << row << ": the artefact gives " << what << " " << value
+      << "; its fit is degenerate for this detection: refit the artefact";
+  ThrowInvalidData(msg.str());
 }
 
 }  // namespace
 
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const std::string& source) {
-  CheckSameClasses(a, d, source);
-  CheckDensityAvailable(a, f, d, source);
+  CheckInputsAvailable(a, f, d, source);
   if (!d.var) ThrowInvalidData(source + ": a regression artefact needs /detections/var; the file has none");
-  if (a.reg_method == RegMethod::kDepth && !d.ego_dist) {
-    ThrowInvalidData(source + ": Depth needs /detections/ego_dist; the file has none");
-  }
   BoxArray out(static_cast<Eigen::Index>(rows.size()), kBoxDims);
   for (size_t j = 0; j < rows.size(); ++j) {
     const Eigen::Index i = rows[j];
-    const RegressionCalibrator& c = a.scope == Scope::kClasswise
-                                        ? f.classes[static_cast<size_t>(d.label(i))].reg
-                                        : f.reg_global;
-    const double z = a.DensityAware() ? DensityDeviation(f, d, i) : 0.0;
+    const auto& c = std::get<RegressionCalibrator>(f.SetFor(a.scope, d.label(i)));
+    const double z = DensityDeviation(a, f, d, i);
     const double e = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
-    for (int k = 0; k < kBoxDims; ++k)
-      out(static_cast<Eigen::Index>(j), k) = c.Apply(k, (*d.var)(i, k), e, z);
+    for (int k = 0; k < kBoxDims; ++k) {
+      const double w = c.Apply(k, (*d.var)(i, k), e, z);
+      if (!(std::isfinite(w) && w > 0.0)) ThrowNonFinite(source, i, "the calibrated variance", w);
+      out(static_cast<Eigen::Index>(j), k) = w;
+    }
   }
   return out;
 }
@@ -94,25 +75,16 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                      const std::vector<Eigen::Index>& rows,
                                      const std::string& source) {
-  CheckSameClasses(a, d, source);
-  CheckDensityAvailable(a, f, d, source);
-  const bool density_aware = IsDensityAware(a.method);
+  CheckInputsAvailable(a, f, d, source);
   Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
   for (size_t j = 0; j < rows.size(); ++j) {
     const Eigen::Index i = rows[j];
-    std::optional<double> q, z;
-    if (density_aware) {
-      if (f.density_from_file) z = (*d.z_dens)(i);
-      else q = (*d.density)(i);
-    }
-    out(static_cast<Eigen::Index>(j)) = ApplyClassification(a, f, d.label(i), d.logit(i), q, z);
+    const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i)));
+    const double s = c.Apply(d.logit(i), DensityDeviation(a, f, d, i));
+    if (!(s >= 0.0 && s <= 1.0)) ThrowNonFinite(source, i, "the calibrated confidence", s);
+    out(static_cast<Eigen::Index>(j)) = s;
   }
   return out;
-}
-
-std::string_view ScopeName(Scope s) { return s == Scope::kGlobal ? "global" : "classwise"; }
-std::string_view TaskName(Task t) {
-  return t == Task::kClassification ? "classification" : "regression";
 }
 
 }  // namespace calib

@@ -2,65 +2,11 @@
 
 #include <algorithm>
 #include <cassert>
-#include <cctype>
 #include <cmath>
 #include <numeric>
 
-#include "calib/math.hpp"
-#include "calib/parametric_maps.hpp"
 
 namespace calib {
-
-std::string_view ClsMethodName(ClsMethod m) {
-  switch (m) {
-    case ClsMethod::kTS: return "TS";
-    case ClsMethod::kPS: return "PS";
-    case ClsMethod::kIR: return "IR";
-    case ClsMethod::kHB: return "HB";
-    case ClsMethod::kDATS: return "DA-TS";
-    case ClsMethod::kDAPS: return "DA-PS";
-    case ClsMethod::kDAIR: return "DA-IR";
-  }
-  return "?";
-}
-
-std::optional<ClsMethod> ParseClsMethod(std::string_view text) {
-  std::string key;
-  for (char c : text)
-    if (c != '-' && c != '_') key += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  for (ClsMethod m : kAllClsMethods) {
-    std::string name;
-    for (char c : ClsMethodName(m))
-      if (c != '-') name += c;
-    if (name == key) return m;
-  }
-  return std::nullopt;
-}
-
-bool IsDensityAware(ClsMethod m) {
-  return m == ClsMethod::kDATS || m == ClsMethod::kDAPS || m == ClsMethod::kDAIR;
-}
-
-bool IsParametric(ClsMethod m) {
-  return m == ClsMethod::kTS || m == ClsMethod::kPS || m == ClsMethod::kDATS ||
-         m == ClsMethod::kDAPS;
-}
-
-const std::vector<std::string>& ParameterNames(ClsMethod m) {
-  static const std::vector<std::string> ts = {"T"}, ps = {"a", "b"}, none = {},
-                                        dats = {"T", "s_T"}, daps = {"a", "b", "s_a", "s_b"},
-                                        dair = {"w_s", "w_d", "b"};
-  switch (m) {
-    case ClsMethod::kTS: return ts;
-    case ClsMethod::kPS: return ps;
-    case ClsMethod::kDATS: return dats;
-    case ClsMethod::kDAPS: return daps;
-    case ClsMethod::kDAIR: return dair;
-    case ClsMethod::kIR:
-    case ClsMethod::kHB: return none;
-  }
-  return none;
-}
 
 IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
   assert(x.size() == y.size() && !x.empty());
@@ -120,19 +66,6 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
   return map;
 }
 
-double IsotonicMap::Predict(double v) const {
-  assert(!x.empty());
-  // NaN fails every comparison below and would index before the first knot.
-  if (std::isnan(v)) return v;
-  if (v <= x.front()) return y.front();
-  if (v >= x.back()) return y.back();
-  // First fitted point strictly above v; v lies in [x[k-1], x[k]).
-  const size_t k = static_cast<size_t>(std::upper_bound(x.begin(), x.end(), v) - x.begin());
-  const double x0 = x[k - 1], x1 = x[k];
-  if (x1 == x0) return y[k];
-  return y[k - 1] + (v - x0) * (y[k] - y[k - 1]) / (x1 - x0);
-}
-
 HistogramMap FitHistogram(std::span<const double> p, std::span<const double> y, int bins) {
   assert(!p.empty() && bins >= 1 && p.size() == y.size());
   const size_t n = p.size();
@@ -163,26 +96,6 @@ HistogramMap FitHistogram(std::span<const double> p, std::span<const double> y, 
   }
   for (int b = 0; b < first_filled; ++b) map.values[b] = map.values[first_filled];
   return map;
-}
-
-double HistogramMap::Predict(double p) const {
-  if (std::isnan(p)) return p;
-  const auto b = static_cast<size_t>(std::upper_bound(edges.begin(), edges.end(), p) - edges.begin());
-  return values[b];
-}
-
-double ClassificationCalibrator::Apply(double l, double z) const {
-  switch (method) {
-    case ClsMethod::kTS: return math::Sigmoid(TsMap::Logit(params.data(), l, z, gamma));
-    case ClsMethod::kPS: return math::Sigmoid(PsMap::Logit(params.data(), l, z, gamma));
-    case ClsMethod::kDATS: return math::Sigmoid(DaTsMap::Logit(params.data(), l, z, gamma));
-    case ClsMethod::kDAPS: return math::Sigmoid(DaPsMap::Logit(params.data(), l, z, gamma));
-    case ClsMethod::kIR: return isotonic.Predict(math::Sigmoid(l));
-    case ClsMethod::kHB: return histogram.Predict(math::Sigmoid(l));
-    case ClsMethod::kDAIR:
-      return isotonic.Predict(DaIrFeature(params.data(), math::Sigmoid(l), z));
-  }
-  return math::Sigmoid(l);
 }
 
 }  // namespace calib

@@ -39,16 +39,22 @@ std::pair<double, double> DensityRange(const Artefact& a, const ThresholdFit& f,
   return {std::clamp(s.mu - 3.0 * s.sigma, 0.0, 1.0), std::clamp(s.mu + 3.0 * s.sigma, 0.0, 1.0)};
 }
 
-// Confidences p at which the class's map changes slope or value: isotonic
-// knots (in p; DA-IR's knots are in u = w_s p + w_d z + b, inverted at z = 0)
-// and histogram edges, with the midpoints to the next one.
-std::vector<double> KnotConfidences(ClsMethod m, const ClassificationCalibrator& c) {
+// Confidences p at which the class's map changes slope or value: the knots
+// of isotonic maps and the edges of histograms, mapped back from the method's
+// feature to p (at z = 0), with the midpoints to the next one.
+std::vector<double> KnotConfidences(const ClassificationCalibrator& c) {
   std::vector<double> knots;
-  if (m == ClsMethod::kIR) knots = c.isotonic.x;
-  if (m == ClsMethod::kHB) knots = c.histogram.edges;
-  if (m == ClsMethod::kDAIR && c.params[0] != 0.0) {
-    for (double u : c.isotonic.x) knots.push_back((u - c.params[2]) / c.params[0]);
-  }
+  maps::VisitMap(c.method, [&](auto tag) {
+    using Map = typename decltype(tag)::type;
+    if constexpr (Map::kTraits.kind != maps::FitKind::kSmooth) {
+      const maps::TableView table = c.Table();
+      for (size_t k = 0; k < table.x_size; ++k) {
+        const double p = Map::ProbabilityOfFeature(c.params.data(), table.x[k]);
+        if (std::isnan(p)) return;
+        knots.push_back(p);
+      }
+    }
+  });
   std::vector<double> out;
   if (knots.empty()) return out;
   const size_t step = std::max<size_t>(1, (knots.size() + kMaxProbedKnots - 1) / kMaxProbedKnots);
@@ -68,7 +74,7 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
   std::vector<int> label;
   std::vector<double> logit, density, ego;
   std::vector<std::array<double, kBoxDims>> var;
-  const bool regression = a.task == Task::kRegression;
+  const bool regression = a.task() == Task::kRegression;
   // sigma^2 of x, y, z, l, w, h and kappa of yaw at scale 1.
   constexpr std::array<double, kBoxDims> kBaseVariance = {0.04, 0.04, 0.01, 0.02, 0.01, 0.01, 10.0};
   for (int c = 0; c < static_cast<int>(a.class_names.size()); ++c) {
@@ -99,10 +105,9 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
       }
       continue;
     }
-    const ClassificationCalibrator& cal =
-        a.scope == Scope::kClasswise ? f.classes[static_cast<size_t>(c)].calibrator : f.global;
+    const auto& cal = std::get<ClassificationCalibrator>(f.SetFor(a.scope, c));
     std::vector<double> logits(std::begin(kProbeLogits), std::end(kProbeLogits));
-    for (double p : KnotConfidences(a.method, cal)) logits.push_back(LogitOf(p));
+    for (double p : KnotConfidences(cal)) logits.push_back(LogitOf(p));
     for (double l : logits) {
       for (double q : densities) {
         label.push_back(c);

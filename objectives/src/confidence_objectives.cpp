@@ -1,11 +1,9 @@
 #include "calib/objectives/confidence_objectives.hpp"
 
-#include <algorithm>
-#include <cassert>
-#include <cmath>
+#include <string>
 #include <vector>
 
-#include "calib/math.hpp"
+#include "calib/error.hpp"
 
 namespace calib {
 
@@ -16,12 +14,14 @@ std::string_view ConfidenceLossName(ConfidenceLoss loss) {
 namespace {
 
 template <class Map>
-class ParametricConfidenceObjective final : public Objective {
+class SmoothConfidenceObjective final : public Objective {
  public:
-  ParametricConfidenceObjective(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma)
+  static constexpr int kNumParams = Map::kTraits.num_params;
+
+  SmoothConfidenceObjective(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma)
       : loss_(loss), slice_(slice), gamma_(gamma) {}
 
-  int dimension() const override { return Map::kNumParams; }
+  int dimension() const override { return kNumParams; }
   std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
 
   double Value(const double* x) const override {
@@ -31,21 +31,20 @@ class ParametricConfidenceObjective final : public Objective {
   bool HasGradient() const override { return true; }
 
   double ValueAndGradient(const double* x, double* gradient) const override {
-    constexpr int k = Map::kNumParams;
-    double sum = 0.0, g[k] = {}, dm[k];
+    double sum = 0.0, g[kNumParams] = {}, dm[kNumParams];
     const Eigen::Index n = slice_.size();
     for (Eigen::Index i = 0; i < n; ++i) {
       const double l = slice_.logit(i), z = slice_.z(i), y = slice_.y(i);
       const double m = Map::Logit(x, l, z, gamma_);
       Map::Gradient(x, l, z, gamma_, dm);
       sum += ConfidenceLossOfLogit(loss_, m, y);
-      const double s = math::Sigmoid(m);
+      const double s = maps::Sigmoid(m);
       // d loss / dm: NLL s - y; Brier 2 (s - y) s (1 - s).
       const double dl = loss_ == ConfidenceLoss::kNll ? s - y : 2.0 * (s - y) * s * (1.0 - s);
-      for (int j = 0; j < k; ++j) g[j] += dl * dm[j];
+      for (int j = 0; j < kNumParams; ++j) g[j] += dl * dm[j];
     }
     const double nd = static_cast<double>(n);
-    for (int j = 0; j < k; ++j) gradient[j] = g[j] / nd;
+    for (int j = 0; j < kNumParams; ++j) gradient[j] = g[j] / nd;
     return sum / nd;
   }
 
@@ -55,25 +54,32 @@ class ParametricConfidenceObjective final : public Objective {
   double gamma_;
 };
 
-double ClippedLoss(ConfidenceLoss loss, double s, double y) {
-  const double c = std::clamp(s, 1e-6, 1.0 - 1e-6);
-  if (loss == ConfidenceLoss::kNll) return y > 0.5 ? -std::log(c) : -std::log1p(-c);
-  return (c - y) * (c - y);
+template <class Map>
+IsotonicMap FitOnFeature(const ConfidenceSlice& slice, const double* params) {
+  std::vector<double> u(static_cast<size_t>(slice.size())), y(u.size());
+  for (Eigen::Index i = 0; i < slice.size(); ++i) {
+    u[static_cast<size_t>(i)] = Map::Feature(params, slice.logit(i), slice.z(i));
+    y[static_cast<size_t>(i)] = slice.y(i);
+  }
+  return FitIsotonic(u, y);
 }
 
-class DaIrObjective final : public Objective {
+// The outer objective of an isotonic map of a parametrised feature: no gradient.
+template <class Map>
+class IsotonicFeatureObjective final : public Objective {
  public:
-  DaIrObjective(ConfidenceLoss loss, const ConfidenceSlice& slice) : loss_(loss), slice_(slice) {}
-  int dimension() const override { return 3; }
+  IsotonicFeatureObjective(ConfidenceLoss loss, const ConfidenceSlice& slice)
+      : loss_(loss), slice_(slice) {}
+  int dimension() const override { return Map::kTraits.num_params; }
   std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
 
   double Value(const double* x) const override {
-    const IsotonicMap map = FitDaIrMap(slice_, x);
+    const IsotonicMap map = FitOnFeature<Map>(slice_, x);
     double sum = 0.0;
     const Eigen::Index n = slice_.size();
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double u = DaIrFeature(x, math::Sigmoid(slice_.logit(i)), slice_.z(i));
-      sum += ClippedLoss(loss_, map.Predict(u), slice_.y(i));
+      const double u = Map::Feature(x, slice_.logit(i), slice_.z(i));
+      sum += ClippedConfidenceLoss(loss_, map.Predict(u), slice_.y(i));
     }
     return sum / static_cast<double>(n);
   }
@@ -85,36 +91,32 @@ class DaIrObjective final : public Objective {
 
 }  // namespace
 
-IsotonicMap FitDaIrMap(const ConfidenceSlice& slice, const double* params) {
-  std::vector<double> u(static_cast<size_t>(slice.size())), y(u.size());
-  for (Eigen::Index i = 0; i < slice.size(); ++i) {
-    u[static_cast<size_t>(i)] = DaIrFeature(params, math::Sigmoid(slice.logit(i)), slice.z(i));
-    y[static_cast<size_t>(i)] = slice.y(i);
-  }
-  return FitIsotonic(u, y);
+IsotonicMap FitIsotonicOfFeature(ClsMethod method, const ConfidenceSlice& slice,
+                                 const double* params) {
+  return maps::VisitMap(method, [&](auto tag) -> IsotonicMap {
+    using Map = typename decltype(tag)::type;
+    if constexpr (Map::kTraits.kind == maps::FitKind::kIsotonic) {
+      return FitOnFeature<Map>(slice, params);
+    } else {
+      throw Error(ErrorCode::kOther,
+                  std::string(Map::kTraits.name) + " is not an isotonic method");
+    }
+  });
 }
 
-std::unique_ptr<Objective> MakeParametricConfidenceObjective(ClsMethod method,
-                                                             ConfidenceLoss loss,
-                                                             const ConfidenceSlice& slice,
-                                                             double gamma) {
-  switch (method) {
-    case ClsMethod::kTS:
-      return std::make_unique<ParametricConfidenceObjective<TsMap>>(loss, slice, gamma);
-    case ClsMethod::kPS:
-      return std::make_unique<ParametricConfidenceObjective<PsMap>>(loss, slice, gamma);
-    case ClsMethod::kDATS:
-      return std::make_unique<ParametricConfidenceObjective<DaTsMap>>(loss, slice, gamma);
-    case ClsMethod::kDAPS:
-      return std::make_unique<ParametricConfidenceObjective<DaPsMap>>(loss, slice, gamma);
-    default:
-      assert(false && "not a parametric method");
-      return nullptr;
-  }
-}
-
-std::unique_ptr<Objective> MakeDaIrObjective(ConfidenceLoss loss, const ConfidenceSlice& slice) {
-  return std::make_unique<DaIrObjective>(loss, slice);
+std::unique_ptr<Objective> MakeConfidenceObjective(ClsMethod method, ConfidenceLoss loss,
+                                                   const ConfidenceSlice& slice, double gamma) {
+  return maps::VisitMap(method, [&](auto tag) -> std::unique_ptr<Objective> {
+    using Map = typename decltype(tag)::type;
+    constexpr maps::MethodTraits t = Map::kTraits;
+    if constexpr (t.kind == maps::FitKind::kSmooth) {
+      return std::make_unique<SmoothConfidenceObjective<Map>>(loss, slice, gamma);
+    } else if constexpr (t.kind == maps::FitKind::kIsotonic && t.num_params > 0) {
+      return std::make_unique<IsotonicFeatureObjective<Map>>(loss, slice);
+    } else {
+      ThrowUsage(std::string(t.name) + " is fitted in closed form; it has no objective to search");
+    }
+  });
 }
 
 }  // namespace calib

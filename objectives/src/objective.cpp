@@ -1,12 +1,13 @@
 #include "calib/objectives/objective.hpp"
 
-#include <cassert>
+#include "calib/error.hpp"
 
 namespace calib {
 
 double Objective::ValueAndGradient(const double*, double*) const {
-  assert(false && "ValueAndGradient called on an objective without gradient");
-  return 0.0;
+  // A fitter asks for a gradient only where HasGradient() says there is one.
+  throw Error(ErrorCode::kOther, "internal error: the " + name() +
+                                     " objective has no gradient, yet a fitter asked for one");
 }
 
 }  // namespace calib

@@ -25,7 +25,7 @@ class McaObjective final : public Objective {
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant)
       : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
         abs_residual_(s.residual.abs()) {}
-  int dimension() const override { return Map::kNumParams; }
+  int dimension() const override { return Map::kTraits.num_params; }
   std::string name() const override { return "mca"; }
 
   double Value(const double* p) const override {
@@ -51,20 +51,20 @@ template <class Map>
 class GaussianNllObjective final : public Objective {
  public:
   GaussianNllObjective(const VarianceSlice& s, double gamma) : s_(s), gamma_(gamma) {}
-  int dimension() const override { return Map::kNumParams; }
+  int dimension() const override { return Map::kTraits.num_params; }
   std::string name() const override { return "gaussian-nll"; }
   double Value(const double* p) const override { return MeanGaussianNll<Map, double>(s_, gamma_, p); }
   bool HasGradient() const override { return true; }
 
   double ValueAndGradient(const double* p, double* gradient) const override {
-    constexpr int k = Map::kNumParams;
+    constexpr int k = Map::kTraits.num_params;
     double sum = 0.0, g[k] = {}, dw[k];
     for (Eigen::Index i = 0; i < s_.size(); ++i) {
       const double raw = Map::Output(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
-      const double w = raw > kMinCalibratedVariance ? raw : kMinCalibratedVariance;
+      const double w = maps::FloorVariance(raw);
       const double r = s_.residual(i);
       sum += GaussianNllOf(w, r, s_.yaw);
-      if (raw <= kMinCalibratedVariance) continue;  // flat at the floor
+      if (raw <= maps::kMinCalibratedVariance) continue;  // flat at the floor
       const double dl = s_.yaw ? -0.5 / w + 0.5 * r * r : 0.5 / w - 0.5 * r * r / (w * w);
       Map::Gradient(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_, dw);
       for (int j = 0; j < k; ++j) g[j] += dl * dw[j];
@@ -91,12 +91,9 @@ std::unique_ptr<Objective> Make(VarianceLoss loss, const VarianceSlice& s, doubl
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant) {
-  switch (method) {
-    case RegMethod::kDepth: return Make<DepthVarMap>(loss, slice, gamma, variant);
-    case RegMethod::kTS: return Make<TsVarMap>(loss, slice, gamma, variant);
-    case RegMethod::kDATS: return Make<DaTsVarMap>(loss, slice, gamma, variant);
-  }
-  return nullptr;
+  return maps::VisitMap(method, [&](auto tag) {
+    return Make<typename decltype(tag)::type>(loss, slice, gamma, variant);
+  });
 }
 
 }  // namespace calib

@@ -23,14 +23,28 @@ file(MAKE_DIRECTORY ${OUT}/include)
 run(${CALIB} synth --out ${OUT}/data --samples 200 --seed 3)
 set(data ${OUT}/data/val.h5)
 
-# task method scope fitter
-set(cases
-  "cls TS global ceres" "cls TS classwise ceres" "cls PS global ceres" "cls PS classwise ceres"
-  "cls IR global de" "cls IR classwise de" "cls HB global de" "cls HB classwise de"
-  "cls DA-TS global ceres" "cls DA-TS classwise ceres" "cls DA-PS global ceres"
-  "cls DA-PS classwise ceres" "cls DA-IR global de" "cls DA-IR classwise de"
-  "reg Depth global de" "reg Depth classwise de" "reg TS global de" "reg TS classwise de"
-  "reg DA-TS global de" "reg DA-TS classwise de")
+# task method scope fitter: every method of the method table (`calib methods
+# --tsv`) in both scopes; smooth classification maps by ceres, the rest by de.
+execute_process(COMMAND ${CALIB} methods --tsv OUTPUT_VARIABLE table RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "deploy fixtures: 'calib methods --tsv' failed (${rc})")
+endif()
+string(REPLACE "\n" ";" rows "${table}")
+set(cases "")
+foreach(row IN LISTS rows)
+  if(row STREQUAL "")
+    continue()
+  endif()
+  string(REPLACE "\t" ";" fields "${row}")
+  list(GET fields 0 task)
+  list(GET fields 1 method)
+  list(GET fields 2 kind)
+  set(fitter de)
+  if(task STREQUAL "cls" AND kind STREQUAL "smooth")
+    set(fitter ceres)
+  endif()
+  list(APPEND cases "${task} ${method} global ${fitter}" "${task} ${method} classwise ${fitter}")
+endforeach()
 
 set(ids "")
 foreach(case IN LISTS cases)

@@ -174,6 +174,7 @@ TEST_CASE("exports: every method x scope of both tasks is exported") {
 #define CALIB_DEPLOY_CASE(id, task) (std::strcmp(#task, "cls") == 0 ? cls : reg) += 1;
 #include "cases.inc"
 #undef CALIB_DEPLOY_CASE
-  CHECK(cls == 7 * 2 + 1);  // + the z_dens copy
-  CHECK(reg == 3 * 2 + 1);
+  // Both scopes of every method of the table, + a z_dens copy of each task.
+  CHECK(cls == static_cast<int>(calib::maps::AllMethods<calib::maps::ClsMethod>().size()) * 2 + 1);
+  CHECK(reg == static_cast<int>(calib::maps::AllMethods<calib::maps::RegMethod>().size()) * 2 + 1);
 }

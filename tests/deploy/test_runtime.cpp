@@ -107,7 +107,7 @@ TEST_CASE("runtime: every fit is checked, not only the one loaded") {
   LoadOptions at;
   at.threshold = 0.3;
   CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
-                    "a.json: fits[0].global.params.T: temperature must be > 0");
+                    "a.json: fits[0].global.params.T: must be > 0 (T of TS)");
   doc["fits"][0] = Fit(0.3, {{"params", {{"T", 2.0}}}});
   CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
                     "a.json: fits[1].threshold: repeats an earlier threshold");
@@ -115,7 +115,7 @@ TEST_CASE("runtime: every fit is checked, not only the one loaded") {
   const json classes = {{"a", {{"params", {{"T", 2.0}}}}}, {"b", {{"params", {{"T", 3.0}}}}}};
   json cw = Artefact("TS", "classwise", Fit(0.3, {{"params", {{"T", 0.0}}}}, classes));
   CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(cw, {}, "a.json"),
-                    "a.json: fits[0].global.params.T: temperature must be > 0");
+                    "a.json: fits[0].global.params.T: must be > 0 (T of TS)");
   cw["fits"][0].erase("global");
   CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(cw, {}, "a.json"), "a.json: fits[0]: missing 'global'");
 }
@@ -187,7 +187,8 @@ TEST_CASE("runtime: DA-IR maps u = w_s p + w_d z + b through its knots") {
 
 TEST_CASE("runtime: regression maps each output, floored at 1e-12") {
   json depth_params = json::object(), ts_params = json::object(), da_params = json::object();
-  for (const char* o : calib::runtime::kOutputNames) {
+  for (const std::string_view name : calib::runtime::kOutputNames) {
+    const std::string o(name);
     depth_params[o] = {{"a", 0.01}, {"b", -0.1}};
     ts_params[o] = {{"T", 2.0}};
     da_params[o] = {{"s", 0.8}, {"b", 0.01}, {"s_sigma", 0.5}};
@@ -246,7 +247,7 @@ TEST_CASE("runtime: bad artefacts are rejected with the member and the fix") {
         "test.json: schema: is 'calib.metrics', not 'calib.artefact': this is not a calib artefact");
   doc = good;
   doc["schema_version"] = 2;
-  CHECK_THAT(LoadMessage(doc), Catch::Contains("newer than this runtime reads (1)"));
+  CHECK_THAT(LoadMessage(doc), Catch::Contains("newer than this reader reads (1)"));
   doc = good;
   doc["task"] = "regression";
   CHECK_THAT(LoadMessage(doc), Catch::Contains("task: is regression; load it with VarianceCalibrator"));
@@ -255,7 +256,7 @@ TEST_CASE("runtime: bad artefacts are rejected with the member and the fix") {
   CHECK_THAT(LoadMessage(doc), Catch::Contains("method: 'XX' is not a classification method"));
   doc = good;
   doc["fits"][0]["global"]["params"]["T"] = -1.0;
-  CHECK(LoadMessage(doc) == "test.json: fits[0].global.params.T: temperature must be > 0");
+  CHECK(LoadMessage(doc) == "test.json: fits[0].global.params.T: must be > 0 (T of TS)");
   doc = good;
   doc["fits"][0]["global"]["params"].erase("T");
   CHECK(LoadMessage(doc) == "test.json: fits[0].global.params: missing 'T'");

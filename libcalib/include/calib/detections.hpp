@@ -9,13 +9,14 @@
 #include <string_view>
 #include <vector>
 
+#include "calib/definitions/artefact_model.hpp"
+
 namespace calib {
 
-// The seven regression outputs: x, y, z, l, w, h (metres) and yaw (rad).
-inline constexpr int kBoxDims = 7;
+// The seven regression outputs: x, y, z, l, w, h (metres) and yaw (rad), in
+// the order of kOutputNames.
+inline constexpr int kBoxDims = kNumOutputs;
 inline constexpr int kYawColumn = 6;
-inline constexpr std::array<std::string_view, kBoxDims> kOutputNames = {
-    "x", "y", "z", "l", "w", "h", "yaw"};
 
 // Column-major N x 7: each output is contiguous, which is how every
 // per-output metric and calibrator reads it.

@@ -1,37 +1,5 @@
-// Expected failures (bad files, bad flags, fits that cannot succeed) travel as
-// calib::Error, an exception carrying a category that maps to the documented
-// exit status of the command line. Programmer errors are assertions.
+// calib::Error and its categories live with the definitions (shared by the
+// runtime); this header keeps libcalib's include path.
 #pragma once
 
-#include <stdexcept>
-#include <string>
-
-namespace calib {
-
-// Exit statuses of DESIGN section 9; the numeric values are the exit codes.
-enum class ErrorCode {
-  kOther = 1,        // anything else (I/O failure, internal inconsistency)
-  kUsage = 2,        // bad flag or argument
-  kInvalidData = 3,  // input file breaks the schema or a validation rule
-  kFitFailed = 4,    // a fit could not produce a result
-};
-
-class Error : public std::runtime_error {
- public:
-  Error(ErrorCode code, const std::string& message)
-      : std::runtime_error(message), code_(code) {}
-  ErrorCode code() const { return code_; }
-  int exit_status() const { return static_cast<int>(code_); }
-
- private:
-  ErrorCode code_;
-};
-
-[[noreturn]] inline void ThrowUsage(const std::string& message) {
-  throw Error(ErrorCode::kUsage, message);
-}
-[[noreturn]] inline void ThrowInvalidData(const std::string& message) {
-  throw Error(ErrorCode::kInvalidData, message);
-}
-
-}  // namespace calib
+#include "calib/definitions/error.hpp"

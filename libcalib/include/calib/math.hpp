@@ -5,16 +5,14 @@
 
 #include <cmath>
 
+#include "calib/definitions/scalar.hpp"
+
 namespace calib::math {
 
 inline constexpr double kPi = 3.14159265358979323846;
 
-// Numerically stable logistic function.
-inline double Sigmoid(double logit) {
-  if (logit >= 0.0) return 1.0 / (1.0 + std::exp(-logit));
-  const double e = std::exp(logit);
-  return e / (1.0 + e);
-}
+// Numerically stable logistic function (the one definition, maps::Sigmoid).
+inline double Sigmoid(double logit) { return maps::Sigmoid(logit); }
 
 // Wraps an angle to [-pi, pi).
 inline double WrapAngle(double a) {

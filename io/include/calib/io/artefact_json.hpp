@@ -5,17 +5,18 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/artefact.hpp"
+#include "calib/definitions/artefact_reader.hpp"
 
 namespace calib::io {
 
-inline constexpr const char* kArtefactSchema = "calib.artefact";
-inline constexpr int kArtefactSchemaVersion = 1;
+using calib::kArtefactSchema;
+using calib::kArtefactSchemaVersion;
 
 nlohmann::json ArtefactToJson(const Artefact& a);
 
-// Parses and checks an artefact: schema, version (newer is rejected), task,
-// method, scope, and every fit's parameters, maps and density statistics.
-// `source` names the file in messages. Errors are kInvalidData.
+// Parses and checks an artefact with the one parser
+// (calib/definitions/artefact_reader.hpp). `source` names the file in
+// messages. Errors are kInvalidData.
 Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& source);
 
 // Atomic write (temporary file, then rename).

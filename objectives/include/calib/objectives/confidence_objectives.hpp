@@ -1,5 +1,7 @@
 // NLL and Brier objectives of the confidence calibrators over a slice of
-// calibration detections (DESIGN sections 6 and 7).
+// calibration detections (DESIGN sections 6 and 7), for any method of the
+// method table: smooth maps with analytic gradients, isotonic maps of a
+// parametrised feature (DA-IR) as a derivative-free outer objective.
 #pragma once
 
 #include <Eigen/Core>
@@ -7,8 +9,8 @@
 #include <string_view>
 
 #include "calib/calibrators.hpp"
+#include "calib/definitions/maps.hpp"
 #include "calib/objectives/objective.hpp"
-#include "calib/parametric_maps.hpp"
 
 namespace calib {
 
@@ -23,49 +25,43 @@ struct ConfidenceSlice {
   Eigen::Index size() const { return logit.size(); }
 };
 
-// Per-detection loss of a calibrated logit m against outcome y, written so
-// that Ceres Jets pass through it. NLL is the exact -log sigmoid form
-// softplus(m) - y m (no clipping: smooth everywhere); Brier is
-// (sigmoid(m) - y)^2.
+// Per-detection loss of a calibrated logit m against outcome y, for any
+// scalar type (Ceres Jets included): NLL in its exact softplus form (no
+// clipping: smooth everywhere), or Brier (sigmoid(m) - y)^2.
 template <typename T>
 T ConfidenceLossOfLogit(ConfidenceLoss loss, const T& m, double y) {
-  using std::abs;
-  using std::exp;
-  using std::log1p;
-  if (loss == ConfidenceLoss::kNll) {
-    const T positive_part = m > 0.0 ? m : T(0.0);
-    return positive_part + log1p(exp(-abs(m))) - y * m;
-  }
-  const T s = StableSigmoid(m);
-  return (s - y) * (s - y);
+  return loss == ConfidenceLoss::kNll ? maps::NllOfLogit(m, y) : maps::BrierOfLogit(m, y);
 }
 
-// Mean loss of a parametric map over the slice, for any scalar type.
+// Per-detection loss of a confidence s (clipped to [1e-6, 1 - 1e-6]): the
+// objective of maps that reach 0 and 1.
+inline double ClippedConfidenceLoss(ConfidenceLoss loss, double s, double y) {
+  return loss == ConfidenceLoss::kNll ? maps::ClippedNll(s, y) : maps::ClippedBrier(s, y);
+}
+
+// Mean loss of a smooth map over the slice, for any parameter type.
 template <class Map, typename T>
 T MeanConfidenceLoss(const ConfidenceSlice& slice, ConfidenceLoss loss, double gamma,
                      const T* params) {
   T sum(0.0);
   const Eigen::Index n = slice.size();
   for (Eigen::Index i = 0; i < n; ++i) {
-    sum += ConfidenceLossOfLogit(loss, Map::Logit(params, slice.logit(i), slice.z(i), gamma),
+    sum += ConfidenceLossOfLogit(loss, T(Map::Logit(params, slice.logit(i), slice.z(i), gamma)),
                                  slice.y(i));
   }
   return sum / static_cast<double>(n);
 }
 
-// The objective of a parametric method (TS, PS, DA-TS, DA-PS) with analytic
-// gradients. The slice must outlive the objective.
-std::unique_ptr<Objective> MakeParametricConfidenceObjective(ClsMethod method,
-                                                             ConfidenceLoss loss,
-                                                             const ConfidenceSlice& slice,
-                                                             double gamma);
+// The objective of method `method` over the slice: for a smooth method the
+// mean loss with analytic gradients; for an isotonic map of a parametrised
+// feature (DA-IR) the loss of the isotonic map fitted, for each candidate,
+// on the feature. Methods fitted in closed form (IR, HB) have none: kUsage.
+// The slice must outlive the objective.
+std::unique_ptr<Objective> MakeConfidenceObjective(ClsMethod method, ConfidenceLoss loss,
+                                                   const ConfidenceSlice& slice, double gamma);
 
-// DA-IR's outer objective: for (w_s, w_d, b) fit the isotonic map of
-// u = w_s p + w_d z + b to y and score its NLL (clipped to [1e-6, 1 - 1e-6],
-// as isotonic maps reach 0 and 1) or Brier on the same slice. No gradient.
-std::unique_ptr<Objective> MakeDaIrObjective(ConfidenceLoss loss, const ConfidenceSlice& slice);
-
-// The isotonic map of DA-IR for given outer parameters.
-IsotonicMap FitDaIrMap(const ConfidenceSlice& slice, const double* params);
+// The isotonic map of an isotonic method for given feature parameters.
+IsotonicMap FitIsotonicOfFeature(ClsMethod method, const ConfidenceSlice& slice,
+                                 const double* params);
 
 }  // namespace calib

@@ -8,7 +8,8 @@
 
 #include "calib/metrics.hpp"
 #include "calib/objectives/objective.hpp"
-#include "calib/variance_maps.hpp"
+#include "calib/calibrators.hpp"
+#include "calib/definitions/maps.hpp"
 
 namespace calib {
 
@@ -39,8 +40,7 @@ T GaussianNllOf(const T& w, double residual, bool yaw) {
 // The calibrated output with its positivity floor, for any scalar type.
 template <class Map, typename T>
 T FlooredOutput(const T* p, double v, double d, double z, double gamma) {
-  const T w = Map::Output(p, v, d, z, gamma);
-  return w > kMinCalibratedVariance ? w : T(kMinCalibratedVariance);
+  return maps::FloorVariance(T(Map::Output(p, v, d, z, gamma)));
 }
 
 template <class Map, typename T>

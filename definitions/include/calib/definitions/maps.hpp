@@ -1,0 +1,406 @@
+// Every calibrator of DESIGN section 6, defined once: its map, its analytic
+// gradient where it is smooth, and its traits (name, task, parameter names,
+// bounds, start, whether it needs the density or the ego distance, how it is
+// fitted). Fit, apply, evaluate, sweep, report, the runtime, the exporter,
+// the Python package and the benchmarks take what they need from here; no
+// other list of methods exists. docs/adding-a-calibrator.md walks through
+// adding one.
+//
+// Header-only C++17, standard library only. Maps are templates on the
+// parameter type P (double, or a Ceres Jet when Ceres differentiates the
+// objective) and the input type X (double, or a SIMD batch), written without
+// branches (scalar.hpp's Select), and with the floating-point evaluation
+// order that calib's artefacts, golden vectors and exported headers fix.
+//
+// The text between the markers is copied into every exported header, which
+// calls these maps (io/src/export_header.cpp).
+#pragma once
+
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+
+#include "calib/definitions/scalar.hpp"
+
+namespace calib::maps {
+
+// calib-definitions-begin
+enum class Task { kClassification, kRegression };
+
+// How a method is fitted.
+enum class FitKind {
+  kSmooth,     // a parametric map of the logit; NLL or Brier by DE, NLopt or Ceres
+  kIsotonic,   // an isotonic (PAVA) map of the method's feature; the feature's
+               // parameters, if any, searched by DE or NLopt (not smooth)
+  kHistogram,  // equal-mass histogram binning of the method's feature
+};
+
+// What values a parameter may take in an artefact (checked when it is read).
+enum class Domain { kReal, kPositive, kNonNegative };
+
+// Regression bounds scale with the data (docs/fitting.md): the bound and the
+// start are multiplied by the slice's median output v_med, or by v_med / d_med
+// with d_med the median ego distance.
+enum class BoundScale { kFixed, kMedianOutput, kMedianOutputPerDistance };
+
+struct ParameterTraits {
+  const char* name = "";
+  double lower = 0.0, upper = 0.0;  // default search bounds
+  double start = 0.0;               // the identity (uncalibrated) map
+  Domain domain = Domain::kReal;
+  BoundScale scale = BoundScale::kFixed;
+};
+
+inline constexpr int kMaxParameters = 6;
+
+struct MethodTraits {
+  const char* name = "";
+  Task task = Task::kClassification;
+  int num_params = 0;
+  std::array<ParameterTraits, kMaxParameters> params{};
+  bool density_aware = false;
+  bool uses_ego_distance = false;
+  FitKind kind = FitKind::kSmooth;
+  const char* formula = "";  // the mapping as DESIGN section 6 writes it
+  bool ignores_variance = false;  // regression maps that do not read v (Depth)
+  // The density-free method a density-aware one is compared with (reports mark
+  // DA-TS against TS); empty for the density-free methods.
+  const char* baseline = "";
+};
+
+// ---- classification: the calibrated confidence of logit l, density deviation z
+
+// TS: sigmoid(l / T).
+struct TsMap {
+  static constexpr MethodTraits kTraits = {
+      "TS", Task::kClassification, 1, {{{"T", 0.05, 20.0, 1.0, Domain::kPositive}}},
+      false, false, FitKind::kSmooth, "sigmoid(l / T)"};
+  template <typename P, typename X>
+  static auto Logit(const P* p, const X& l, const X& /*z*/, double /*gamma*/) {
+    return l / p[0];
+  }
+  template <typename X>
+  static void Gradient(const double* p, const X& l, const X& /*z*/, double /*gamma*/, X* dm) {
+    dm[0] = -l / (p[0] * p[0]);
+  }
+};
+
+// PS: sigmoid(a l + b).
+struct PsMap {
+  static constexpr MethodTraits kTraits = {
+      "PS", Task::kClassification, 2,
+      {{{"a", 0.01, 10.0, 1.0}, {"b", -10.0, 10.0, 0.0}}},
+      false, false, FitKind::kSmooth, "sigmoid(a l + b)"};
+  template <typename P, typename X>
+  static auto Logit(const P* p, const X& l, const X& /*z*/, double /*gamma*/) {
+    return p[0] * l + p[1];
+  }
+  template <typename X>
+  static void Gradient(const double* /*p*/, const X& l, const X& /*z*/, double /*gamma*/, X* dm) {
+    dm[0] = l;
+    dm[1] = X(1.0);
+  }
+};
+
+// IR: isotonic map of p = sigmoid(l) to the outcome.
+struct IrMap {
+  static constexpr MethodTraits kTraits = {
+      "IR", Task::kClassification, 0, {}, false, false, FitKind::kIsotonic,
+      "isotonic (PAVA) map of p"};
+  template <typename P, typename X>
+  static X Feature(const P* /*p*/, const X& l, const X& /*z*/) {
+    return Sigmoid(l);
+  }
+  // The p whose feature is u at z = 0 (golden vectors probe the knots).
+  static double ProbabilityOfFeature(const double* /*p*/, double u) { return u; }
+};
+
+// HB: equal-mass histogram binning of p = sigmoid(l).
+struct HbMap {
+  static constexpr MethodTraits kTraits = {
+      "HB", Task::kClassification, 0, {}, false, false, FitKind::kHistogram,
+      "histogram binning of p (equal-mass bins)"};
+  template <typename P, typename X>
+  static X Feature(const P* /*p*/, const X& l, const X& /*z*/) {
+    return Sigmoid(l);
+  }
+  static double ProbabilityOfFeature(const double* /*p*/, double u) { return u; }
+};
+
+// DA-TS: sigmoid(l / (T phi(s_T z))).
+struct DaTsMap {
+  static constexpr MethodTraits kTraits = {
+      "DA-TS", Task::kClassification, 2,
+      {{{"T", 0.05, 20.0, 1.0, Domain::kPositive}, {"s_T", -10.0, 10.0, 0.0}}},
+      true, false, FitKind::kSmooth, "sigmoid(l / (T phi(s_T z)))", false, "TS"};
+  template <typename P, typename X>
+  static auto Logit(const P* p, const X& l, const X& z, double gamma) {
+    return l / (p[0] * Phi(gamma, p[1] * z));
+  }
+  template <typename X>
+  static void Gradient(const double* p, const X& l, const X& z, double gamma, X* dm) {
+    const X phi = Phi(gamma, p[1] * z);
+    dm[0] = -l / (p[0] * p[0] * phi);
+    dm[1] = -l / (p[0] * phi * phi) * PhiPrime(gamma, p[1] * z) * z;
+  }
+};
+
+// DA-PS: sigmoid(a l phi(s_a z) + b phi(s_b z)).
+struct DaPsMap {
+  static constexpr MethodTraits kTraits = {
+      "DA-PS", Task::kClassification, 4,
+      {{{"a", 0.01, 10.0, 1.0}, {"b", -10.0, 10.0, 0.0}, {"s_a", -10.0, 10.0, 0.0},
+        {"s_b", -10.0, 10.0, 0.0}}},
+      true, false, FitKind::kSmooth, "sigmoid(a l phi(s_a z) + b phi(s_b z))", false, "PS"};
+  template <typename P, typename X>
+  static auto Logit(const P* p, const X& l, const X& z, double gamma) {
+    return p[0] * l * Phi(gamma, p[2] * z) + p[1] * Phi(gamma, p[3] * z);
+  }
+  template <typename X>
+  static void Gradient(const double* p, const X& l, const X& z, double gamma, X* dm) {
+    dm[0] = l * Phi(gamma, p[2] * z);
+    dm[1] = Phi(gamma, p[3] * z);
+    dm[2] = p[0] * l * PhiPrime(gamma, p[2] * z) * z;
+    dm[3] = p[1] * PhiPrime(gamma, p[3] * z) * z;
+  }
+};
+
+// DA-IR: isotonic map of u = w_s p + w_d z + b to the outcome.
+struct DaIrMap {
+  static constexpr MethodTraits kTraits = {
+      "DA-IR", Task::kClassification, 3,
+      {{{"w_s", 0.0, 1.0, 1.0}, {"w_d", -1.0, 1.0, 0.0}, {"b", -1.0, 1.0, 0.0}}},
+      true, false, FitKind::kIsotonic, "isotonic map of u = w_s p + w_d z + b", false, "IR"};
+  template <typename P, typename X>
+  static X Feature(const P* p, const X& l, const X& z) {
+    return p[0] * Sigmoid(l) + p[1] * z + p[2];
+  }
+  // NaN where w_s = 0 (the feature does not depend on p).
+  static double ProbabilityOfFeature(const double* p, double u) {
+    return p[0] != 0.0 ? (u - p[2]) / p[0] : std::nan("");
+  }
+};
+
+// ---- regression: the calibrated output of v (sigma^2, or kappa for yaw),
+// ego distance d and density deviation z, one output at a time.
+
+// Depth: a d + b (ignores v).
+struct DepthVarMap {
+  static constexpr MethodTraits kTraits = {
+      "Depth", Task::kRegression, 2,
+      {{{"a", -20.0, 20.0, 0.0, Domain::kReal, BoundScale::kMedianOutputPerDistance},
+        {"b", -20.0, 20.0, 1.0, Domain::kReal, BoundScale::kMedianOutput}}},
+      false, true, FitKind::kSmooth, "a d + b", true};
+  template <typename P, typename X>
+  static auto Output(const P* p, const X& /*v*/, const X& d, const X& /*z*/, double /*gamma*/) {
+    return p[0] * d + p[1];
+  }
+  template <typename X>
+  static void Gradient(const double* /*p*/, const X& /*v*/, const X& d, const X& /*z*/,
+                       double /*gamma*/, X* dv) {
+    dv[0] = d;
+    dv[1] = X(1.0);
+  }
+};
+
+// TS: v / T.
+struct TsVarMap {
+  static constexpr MethodTraits kTraits = {
+      "TS", Task::kRegression, 1, {{{"T", 0.01, 100.0, 1.0, Domain::kPositive}}},
+      false, false, FitKind::kSmooth, "v / T"};
+  template <typename P, typename X>
+  static auto Output(const P* p, const X& v, const X& /*d*/, const X& /*z*/, double /*gamma*/) {
+    return v / p[0];
+  }
+  template <typename X>
+  static void Gradient(const double* p, const X& v, const X& /*d*/, const X& /*z*/,
+                       double /*gamma*/, X* dv) {
+    dv[0] = -v / (p[0] * p[0]);
+  }
+};
+
+// DA-TS: (s v + b) phi(s_sigma z).
+struct DaTsVarMap {
+  static constexpr MethodTraits kTraits = {
+      "DA-TS", Task::kRegression, 3,
+      {{{"s", 0.01, 100.0, 1.0},
+        {"b", 0.0, 10.0, 0.0, Domain::kReal, BoundScale::kMedianOutput},
+        {"s_sigma", -10.0, 10.0, 0.0}}},
+      true, false, FitKind::kSmooth, "(s v + b) phi(s_sigma z)", false, "TS"};
+  template <typename P, typename X>
+  static auto Output(const P* p, const X& v, const X& /*d*/, const X& z, double gamma) {
+    return (p[0] * v + p[1]) * Phi(gamma, p[2] * z);
+  }
+  template <typename X>
+  static void Gradient(const double* p, const X& v, const X& /*d*/, const X& z, double gamma,
+                       X* dv) {
+    const X phi = Phi(gamma, p[2] * z);
+    dv[0] = v * phi;
+    dv[1] = phi;
+    dv[2] = (p[0] * v + p[1]) * PhiPrime(gamma, p[2] * z) * z;
+  }
+};
+
+// ---- the lists: every method of each task, in the order of its enum.
+template <typename... Maps>
+struct MapList {
+  static constexpr std::size_t kSize = sizeof...(Maps);
+  static constexpr std::array<MethodTraits, kSize> kTraits = {Maps::kTraits...};
+};
+
+using ClassificationMaps =
+    MapList<TsMap, PsMap, IrMap, HbMap, DaTsMap, DaPsMap, DaIrMap>;
+enum class ClsMethod { kTS, kPS, kIR, kHB, kDATS, kDAPS, kDAIR };
+
+using RegressionMaps = MapList<TsVarMap, DepthVarMap, DaTsVarMap>;
+enum class RegMethod { kTS, kDepth, kDATS };
+
+template <typename Method>
+struct MapsOf;
+template <>
+struct MapsOf<ClsMethod> {
+  using type = ClassificationMaps;
+};
+template <>
+struct MapsOf<RegMethod> {
+  using type = RegressionMaps;
+};
+
+// Every method of a task, in enum order: for (auto m : AllMethods<ClsMethod>()).
+template <typename Method>
+constexpr std::array<Method, MapsOf<Method>::type::kSize> AllMethods() {
+  std::array<Method, MapsOf<Method>::type::kSize> out{};
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = static_cast<Method>(i);
+  return out;
+}
+
+template <typename Method>
+constexpr const MethodTraits& TraitsOf(Method m) {
+  return MapsOf<Method>::type::kTraits[static_cast<std::size_t>(m)];
+}
+
+// The map type at position I of a list: MapAt<ClassificationMaps, 4> is DaTsMap.
+template <typename List, std::size_t I>
+struct MapAtIndex;
+template <typename First, typename... Rest>
+struct MapAtIndex<MapList<First, Rest...>, 0> {
+  using type = First;
+};
+template <std::size_t I, typename First, typename... Rest>
+struct MapAtIndex<MapList<First, Rest...>, I> {
+  using type = typename MapAtIndex<MapList<Rest...>, I - 1>::type;
+};
+template <typename List, std::size_t I>
+using MapAt = typename MapAtIndex<List, I>::type;
+
+// Type-level dispatch: f(MapTag<Map>{}) with the map of method m.
+template <typename Map>
+struct MapTag {
+  using type = Map;
+};
+namespace internal {
+template <typename F, typename First, typename... Rest>
+decltype(auto) VisitAt(std::size_t index, F&& f, MapList<First, Rest...>) {
+  if constexpr (sizeof...(Rest) == 0) {
+    return f(MapTag<First>{});  // index is valid: it came from the enum
+  } else {
+    if (index == 0) return f(MapTag<First>{});
+    return VisitAt(index - 1, std::forward<F>(f), MapList<Rest...>{});
+  }
+}
+}  // namespace internal
+
+template <typename Method, typename F>
+decltype(auto) VisitMap(Method m, F&& f) {
+  return internal::VisitAt(static_cast<std::size_t>(m), std::forward<F>(f),
+                           typename MapsOf<Method>::type{});
+}
+
+// Method names compare case-insensitively with '-' and '_' ignored: "da_ts",
+// "DATS" and "DA-TS" are one method.
+inline std::string MethodKey(std::string_view text) {
+  std::string key;
+  for (char c : text)
+    if (c != '-' && c != '_') key += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return key;
+}
+
+template <typename Method>
+std::optional<Method> FindMethod(std::string_view name) {
+  const std::string key = MethodKey(name);
+  for (Method m : AllMethods<Method>())
+    if (MethodKey(TraitsOf(m).name) == key) return m;
+  return std::nullopt;
+}
+
+// "TS, PS, IR, ...": for messages and usage texts.
+template <typename Method>
+std::string MethodNameList(const char* separator = ", ") {
+  std::string out;
+  for (Method m : AllMethods<Method>()) {
+    if (!out.empty()) out += separator;
+    out += TraitsOf(m).name;
+  }
+  return out;
+}
+
+// The index of parameter `name` of method m, or -1.
+template <typename Method>
+int ParameterIndex(Method m, std::string_view name) {
+  const MethodTraits& t = TraitsOf(m);
+  for (int j = 0; j < t.num_params; ++j)
+    if (name == t.params[static_cast<std::size_t>(j)].name) return j;
+  return -1;
+}
+
+// ---- applying a fitted map
+
+// A fitted map's table: isotonic knots (x, y), or histogram inner edges (x)
+// and bin values (y, one more than the edges).
+struct TableView {
+  const double* x = nullptr;
+  std::size_t x_size = 0;
+  const double* y = nullptr;
+};
+
+// The calibrated confidence of one detection under map Map with parameters p.
+template <typename Map>
+double CalibratedConfidence(const double* p, const TableView& table, double logit, double z,
+                            double gamma) {
+  if constexpr (Map::kTraits.kind == FitKind::kSmooth) {
+    return Sigmoid(Map::Logit(p, logit, z, gamma));
+  } else if constexpr (Map::kTraits.kind == FitKind::kIsotonic) {
+    return Interpolate(table.x, table.y, table.x_size, Map::Feature(p, logit, z));
+  } else {
+    return BinValue(table.x, table.x_size, table.y, Map::Feature(p, logit, z));
+  }
+}
+
+inline double CalibratedConfidence(ClsMethod m, const double* p, const TableView& table,
+                                   double logit, double z, double gamma) {
+  return VisitMap(m, [&](auto tag) {
+    return CalibratedConfidence<typename decltype(tag)::type>(p, table, logit, z, gamma);
+  });
+}
+
+// The calibrated output (floored to stay positive) of one regression output.
+template <typename Map>
+double CalibratedVariance(const double* p, double v, double ego_dist, double z, double gamma) {
+  return FloorVariance(Map::Output(p, v, ego_dist, z, gamma));
+}
+
+inline double CalibratedVariance(RegMethod m, const double* p, double v, double ego_dist,
+                                 double z, double gamma) {
+  return VisitMap(m, [&](auto tag) {
+    return CalibratedVariance<typename decltype(tag)::type>(p, v, ego_dist, z, gamma);
+  });
+}
+// calib-definitions-end
+
+}  // namespace calib::maps

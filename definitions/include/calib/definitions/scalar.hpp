@@ -1,0 +1,141 @@
+// The scalar building blocks of every calibrator map (DESIGN sections 4-6):
+// the logistic function, the density gain phi, the clipped losses, the
+// variance floor, the density standardisation and the table lookups.
+//
+// Header-only C++17, standard library only. Each function is a template on
+// the value type, so that one text serves double, Ceres Jets and SIMD batch
+// types. Conditions go through Select(condition, if_true, if_false) rather
+// than `if`, so that a SIMD type turns the branch into a blend: a type whose
+// comparisons do not yield bool specialises SelectOps for itself.
+//
+// These texts are copied verbatim (between the markers) into every header
+// that `calib export --format c-header` writes: keep them free of anything
+// but the standard library.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace calib::maps {
+
+// calib-definitions-begin
+// Select(c, a, b) is c ? a : b. Both arguments are evaluated, as a SIMD blend
+// evaluates both lanes; the primary template serves types whose comparisons
+// give bool (double, float, Ceres Jets).
+template <typename Condition, typename T>
+struct SelectOps {
+  static T Do(const Condition& c, const T& a, const T& b) { return c ? a : b; }
+};
+template <typename Condition, typename T>
+inline T Select(const Condition& c, const T& a, const T& b) {
+  return SelectOps<Condition, T>::Do(c, a, b);
+}
+
+// The logistic function, numerically stable for any argument and with a
+// finite automatic derivative: with e = exp(-|u|), 1 / (1 + e) for u >= 0 and
+// e / (1 + e) below (the same bits as computing exp(-u) or exp(u) on each side).
+template <typename T>
+inline T Sigmoid(const T& u) {
+  using std::abs;
+  using std::exp;
+  const T e = exp(-abs(u));
+  return Select(u >= 0.0, T(1.0 / (1.0 + e)), T(e / (1.0 + e)));
+}
+
+// phi_gamma(x) = 1 + gamma tanh(x), the density modulation (DESIGN section 6),
+// and its derivative gamma (1 - tanh(x)^2).
+template <typename T>
+inline T Phi(double gamma, const T& x) {
+  using std::tanh;
+  return 1.0 + gamma * tanh(x);
+}
+template <typename T>
+inline T PhiPrime(double gamma, const T& x) {
+  using std::tanh;
+  const T t = tanh(x);
+  return gamma * (1.0 - t * t);
+}
+
+// Probabilities are clipped here before a logarithm (DESIGN section 5).
+inline constexpr double kProbabilityClip = 1e-6;
+
+template <typename T>
+inline T ClipProbability(const T& p, double clip = kProbabilityClip) {
+  return Select(p < clip, T(clip), Select(p > 1.0 - clip, T(1.0 - clip), p));
+}
+
+// NLL of a confidence s against outcome y in {0, 1}, s clipped first: the
+// metric of DESIGN section 5 and the objective of the non-smooth maps.
+template <typename T>
+inline T ClippedNll(const T& s, double y, double clip = kProbabilityClip) {
+  using std::log;
+  using std::log1p;
+  const T c = ClipProbability(s, clip);
+  return y > 0.5 ? T(-log(c)) : T(-log1p(-c));
+}
+
+// Brier score of a clipped confidence.
+template <typename T>
+inline T ClippedBrier(const T& s, double y, double clip = kProbabilityClip) {
+  const T c = ClipProbability(s, clip);
+  return (c - y) * (c - y);
+}
+
+// NLL of a calibrated logit m against y in softplus form, exact and smooth
+// everywhere (no clipping): softplus(m) - y m = max(m, 0) + log1p(exp(-|m|)) - y m.
+template <typename T>
+inline T NllOfLogit(const T& m, double y) {
+  using std::abs;
+  using std::exp;
+  using std::log1p;
+  const T positive_part = Select(m > 0.0, m, T(0.0));
+  return positive_part + log1p(exp(-abs(m))) - y * m;
+}
+
+// Brier score of the confidence sigmoid(m).
+template <typename T>
+inline T BrierOfLogit(const T& m, double y) {
+  const T s = Sigmoid(m);
+  return (s - y) * (s - y);
+}
+
+// Calibrated variances (and concentrations) are floored here so that they
+// stay strictly positive (only Depth's affine law reaches it). NaN stays NaN.
+inline constexpr double kMinCalibratedVariance = 1e-12;
+
+template <typename T>
+inline T FloorVariance(const T& w) {
+  return Select(w < kMinCalibratedVariance, T(kMinCalibratedVariance), w);
+}
+
+// z = (density - mu) / sigma: the density deviation standardised with a
+// class's calibration statistics (DESIGN section 4).
+template <typename T>
+inline T StandardisedDensity(const T& density, double mu, double sigma) {
+  return (density - mu) / sigma;
+}
+
+// Linear interpolation through the knots (x, y), clipped to the end values;
+// x non-decreasing, n >= 1. Repeated x take the right-hand value. NaN gives NaN.
+inline double Interpolate(const double* x, const double* y, std::size_t n, double v) noexcept {
+  if (std::isnan(v)) return v;
+  if (v <= x[0]) return y[0];
+  if (v >= x[n - 1]) return y[n - 1];
+  const auto k = static_cast<std::size_t>(std::upper_bound(x, x + n, v) - x);
+  const double x0 = x[k - 1], x1 = x[k];
+  if (x1 == x0) return y[k];
+  return y[k - 1] + (v - x0) * (y[k] - y[k - 1]) / (x1 - x0);
+}
+
+// The value of the bin holding p: bin b holds the p with exactly b inner
+// edges <= p; `values` has num_edges + 1 entries. NaN gives NaN.
+inline double BinValue(const double* edges, std::size_t num_edges, const double* values,
+                       double p) noexcept {
+  if (std::isnan(p)) return p;
+  const auto b = static_cast<std::size_t>(std::upper_bound(edges, edges + num_edges, p) - edges);
+  return values[b];
+}
+// calib-definitions-end
+
+}  // namespace calib::maps
