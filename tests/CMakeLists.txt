@@ -4,6 +4,7 @@ add_subdirectory(deploy)
 add_executable(calib_tests
   support.cpp
   test_artefact.cpp
+  test_beta.cpp
   test_calibrators.cpp
   test_cli.cpp
   test_cli_fit.cpp

@@ -187,6 +187,34 @@ struct DaIrMap {
   }
 };
 
+// Beta calibration (Kull, Silva Filho and Flach 2017):
+// sigmoid(a ln p - b ln(1 - p) + c), p = sigmoid(l) clipped to [1e-6, 1 - 1e-6];
+// ln(1 - p) is evaluated as log1p(-p). a = b = 1, c = 0 is the identity.
+struct BetaMap {
+  static constexpr MethodTraits kTraits = {
+      "Beta", Task::kClassification, 3,
+      {{{"a", 0.0, 20.0, 1.0, Domain::kNonNegative},
+        {"b", 0.0, 20.0, 1.0, Domain::kNonNegative},
+        {"c", -20.0, 20.0, 0.0}}},
+      false, false, FitKind::kSmooth, "sigmoid(a ln p - b ln(1 - p) + c)"};
+  template <typename P, typename X>
+  static auto Logit(const P* p, const X& l, const X& /*z*/, double /*gamma*/) {
+    using std::log;
+    using std::log1p;
+    const X s = ClipProbability(Sigmoid(l));
+    return p[0] * log(s) - p[1] * log1p(-s) + p[2];
+  }
+  template <typename X>
+  static void Gradient(const double* /*p*/, const X& l, const X& /*z*/, double /*gamma*/, X* dm) {
+    using std::log;
+    using std::log1p;
+    const X s = ClipProbability(Sigmoid(l));
+    dm[0] = log(s);
+    dm[1] = -log1p(-s);
+    dm[2] = X(1.0);
+  }
+};
+
 // ---- regression: the calibrated output of v (sigma^2, or kappa for yaw),
 // ego distance d and density deviation z, one output at a time.
 
@@ -255,8 +283,8 @@ struct MapList {
 };
 
 using ClassificationMaps =
-    MapList<TsMap, PsMap, IrMap, HbMap, DaTsMap, DaPsMap, DaIrMap>;
-enum class ClsMethod { kTS, kPS, kIR, kHB, kDATS, kDAPS, kDAIR };
+    MapList<TsMap, PsMap, IrMap, HbMap, DaTsMap, DaPsMap, DaIrMap, BetaMap>;
+enum class ClsMethod { kTS, kPS, kIR, kHB, kDATS, kDAPS, kDAIR, kBeta };
 
 using RegressionMaps = MapList<TsVarMap, DepthVarMap, DaTsVarMap>;
 enum class RegMethod { kTS, kDepth, kDATS };
