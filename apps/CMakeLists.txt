@@ -1,3 +1,12 @@
+# Flag text to typed options: the CLI's parsers, also linked by tests and
+# fuzz harnesses (include "options/flag_text.hpp").
+add_library(calib_cli_options STATIC
+  options/fit_options.cpp
+  options/flag_text.cpp)
+target_include_directories(calib_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib_cli_options PUBLIC calib::fitters CLI11::CLI11)
+add_library(calib::cli_options ALIAS calib_cli_options)
+
 add_executable(calib
   main.cpp
   commands/apply.cpp
@@ -7,9 +16,11 @@ add_executable(calib
   commands/report.cpp
   commands/report_plots.cpp
   commands/sweep.cpp
+  commands/sweep_fingerprint.cpp
   commands/synth.cpp
   commands/table.cpp
-  commands/validate.cpp)
+  commands/validate.cpp
+  steps/evaluation_step.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calib PRIVATE calib::io calib::fitters CLI11::CLI11 TBB::tbb)
+target_link_libraries(calib PRIVATE calib::cli_options calib::io calib::fitters CLI11::CLI11 TBB::tbb)
 set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

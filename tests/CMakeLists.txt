@@ -7,6 +7,7 @@ add_executable(calib_tests
   test_calibrators.cpp
   test_cli.cpp
   test_cli_fit.cpp
+  test_cli_flags.cpp
   test_coverage.cpp
   test_de.cpp
   test_detections_file.cpp
@@ -23,7 +24,7 @@ add_executable(calib_tests
   test_simulate.cpp
   test_sweep.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core Catch2::Catch2WithMain
+target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core calib::cli_options Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"

@@ -4,6 +4,7 @@
 #include "calib/error.hpp"
 #include "calib/grid.hpp"
 #include "calib/split.hpp"
+#include "options/flag_text.hpp"
 
 using namespace calib;
 

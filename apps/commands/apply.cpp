@@ -5,6 +5,7 @@
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/detections_file.hpp"
 #include "commands/commands.hpp"
+#include "options/flag_text.hpp"
 
 namespace calib::app {
 namespace {
@@ -16,6 +17,8 @@ struct ApplyFlags {
 };
 
 int RunApply(const ApplyFlags& f) {
+  // --out may be --data itself: the in-place update keeps every dataset.
+  for (const auto& path : f.artefacts) RefuseOutputOverInput(f.out, "--out", path, "--artefact");
   const Detections d = io::ReadDetections(f.data);
   std::optional<Eigen::ArrayXd> score;
   std::optional<BoxArray> var;
@@ -52,8 +55,10 @@ Command RegisterApply(CLI::App& app) {
   auto f = std::make_shared<ApplyFlags>();
   app.add_option("--data", f->data, "detections file (HDF5)")->required();
   app.add_option("--artefact", f->artefacts, "artefact(s): one per task")->required();
-  app.add_option("--threshold", f->threshold, "the fit of the artefact's grid to apply")->required();
-  app.add_option("--out", f->out, "output file: a copy of --data with calibrated outputs")->required();
+  app.add_option("--threshold", f->threshold, "the fit of the artefact's grid to apply, in [0, 1]")
+      ->check(RealIn(0.0, false, 1.0, false))
+      ->required();
+  app.add_option("--out", f->out, "output file: a copy of --data with calibrated outputs (--data itself updates it in place)")->required();
   return [f]() { return RunApply(*f); };
 }
 

@@ -1,8 +1,6 @@
 #include <iostream>
 #include <sstream>
 
-#include <tbb/parallel_for.h>
-
 #include "calib/artefact.hpp"
 #include "calib/error.hpp"
 #include "calib/grid.hpp"
@@ -14,6 +12,8 @@
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
 #include "commands/table.hpp"
+#include "options/flag_text.hpp"
+#include "steps/evaluation_step.hpp"
 
 namespace calib::app {
 namespace {
@@ -45,6 +45,13 @@ std::string ArtefactLabel(const Artefact& a) {
 
 int RunEvaluate(const EvaluateFlags& flags) {
   const Part part = ParsePart(flags.part, "--part");
+  if (flags.no_curves && flags.json.empty())
+    ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");
+  RefuseOutputOverInput(flags.json, "--json", flags.data, "--data");
+  for (const auto& path : flags.artefacts) RefuseOutputOverInput(flags.json, "--json", path, "--artefact");
+  EvaluationOptions options;
+  options.mca_variant = ParseMcaVariant(flags.mca_variant, "--mca-variant");
+  options.keep_curves = !flags.no_curves;
   std::vector<Artefact> artefacts;
   for (const auto& path : flags.artefacts) artefacts.push_back(io::ReadArtefact(path));
   const std::vector<double> thresholds =
@@ -55,48 +62,17 @@ int RunEvaluate(const EvaluateFlags& flags) {
                               for (const auto& f : artefacts.front().fits) grid.push_back(f.threshold);
                               return grid;
                             }();
-  for (size_t k = 0; k < artefacts.size(); ++k) {
-    for (double t : thresholds) {
-      if (!artefacts[k].FitAt(t)) {
-        ThrowUsage("--thresholds: " + flags.artefacts[k] + " has no fit at threshold " +
-                   std::to_string(t) + "; evaluate at thresholds of its grid");
-      }
-    }
-  }
-  if (!(flags.calib_fraction >= 0.0 && flags.calib_fraction <= 1.0)) {
-    ThrowUsage("--calib-fraction: " + std::to_string(flags.calib_fraction) +
-               " is outside [0, 1]");
-  }
-  EvaluationOptions options;
-  if (flags.mca_variant == "design") {
-    options.mca_variant = McaVariant::kDesign;
-  } else if (flags.mca_variant == "uncertainty-toolbox") {
-    options.mca_variant = McaVariant::kUncertaintyToolbox;
-  } else {
-    ThrowUsage("--mca-variant: '" + flags.mca_variant +
-               "' is not a variant; use design or uncertainty-toolbox");
-  }
-  options.keep_curves = !flags.no_curves;
+  for (size_t k = 0; k < artefacts.size(); ++k) RequireFitsAt(artefacts[k], flags.artefacts[k], thresholds);
 
   const Detections d = io::ReadDetections(flags.data);
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
   const EvaluationInput input = MakeEvaluationInput(d, rows);
-  const Evaluation e = Evaluate(input, thresholds, options);
+  const EvaluationRows evaluated{d, flags.data, rows};
+  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
     CheckSameClasses(artefacts[k], d, flags.data);
-    std::vector<ThresholdResult> per_threshold(thresholds.size());
-    tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
-      EvaluationInput at = input;
-      const ThresholdFit& fit = *artefacts[k].FitAt(thresholds[t]);
-      if (artefacts[k].task == Task::kClassification) {
-        at.confidence = CalibratedConfidences(artefacts[k], fit, d, rows, flags.data);
-      } else if (at.var) {
-        at.var = CalibratedVariances(artefacts[k], fit, d, rows, flags.data);
-      }
-      per_threshold[t] = EvaluateThreshold(at, thresholds[t], options);
-    });
-    calibrated.push_back(Summarise(std::move(per_threshold), d.num_classes()));
+    calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options));
   }
 
   io::EvaluationContext ctx;
@@ -178,7 +154,8 @@ Command RegisterEvaluate(CLI::App& app) {
   app.add_option("--part", flags->part, "calib, test or all (the sequential split by sample)")
       ->capture_default_str();
   app.add_option("--calib-fraction", flags->calib_fraction,
-                 "share of the samples that form the calibration part")
+                 "share of the samples that form the calibration part, in (0, 1)")
+      ->check(RealIn(0.0, true, 1.0, true))
       ->capture_default_str();
   app.add_option("--thresholds", flags->thresholds,
                  "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05 (default: the first artefact's grid, "

@@ -10,6 +10,7 @@
 #include "calib/io/export.hpp"
 #include "calib/io/sha256.hpp"
 #include "commands/commands.hpp"
+#include "options/flag_text.hpp"
 
 namespace calib::app {
 namespace {
@@ -58,6 +59,7 @@ int RunExport(const ExportFlags& f) {
     ThrowUsage("--namespace '" + header.name_space +
                "': expected a C++ namespace such as calib_export or perception::calibration "
                "(identifiers joined by ::, no keyword, std or reserved name, not inside calib::)");
+  RefuseOutputOverInput(f.out, "--out", f.artefact, "--artefact");
   const Artefact a = io::ReadArtefact(f.artefact);
   const std::vector<const ThresholdFit*> fits = SelectFits(a, f);
   const io::ExportSource source{f.artefact, io::Sha256OfFile(f.artefact)};
@@ -87,7 +89,8 @@ Command RegisterExport(CLI::App& app) {
   app.add_option("--format", f->format, "c-header (constexpr tables, one threshold) or json (minimal artefact)")
       ->required();
   app.add_option("--threshold", f->threshold,
-                 "the fit of the artefact's grid to export (json: all fits when absent)");
+                 "the fit of the artefact's grid to export, in [0, 1] (json: all fits when absent)")
+      ->check(RealIn(0.0, false, 1.0, false));
   app.add_option("--out", f->out, "file to write, or - for standard output")->required();
   app.add_option("--namespace", f->name_space, "c-header: C++ namespace of the tables (default calib_export)");
   return [f]() { return RunExport(*f); };

@@ -14,6 +14,7 @@
 #include "calib/math.hpp"
 #include "calib/metrics.hpp"
 #include "calib/split.hpp"
+#include "options/flag_text.hpp"  // ParsePart
 
 namespace calib::app {
 namespace {

@@ -1,7 +1,8 @@
 // calib sweep: every method x scope (x gamma) fitted on the calibration part
 // of a validation file and evaluated on its test part and on shifted files.
-// Results are files under DIR, each written atomically; a re-run keeps the
-// valid ones and redoes the rest. --shard K/N runs a fixed slice of the jobs.
+// Results are files under DIR, each written atomically with the fingerprint
+// of what made it; a re-run keeps those whose fingerprint matches and redoes
+// the rest, saying why. --shard K/N runs a fixed slice of the jobs.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <unistd.h>
@@ -19,7 +20,6 @@
 #include "calib/error.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
-#include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
@@ -27,6 +27,10 @@
 #include "calib/io/sha256.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
+#include "commands/sweep_fingerprint.hpp"
+#include "options/fit_options.hpp"
+#include "options/flag_text.hpp"
+#include "steps/evaluation_step.hpp"
 
 namespace calib::app {
 namespace {
@@ -40,12 +44,12 @@ struct SweepFlags {
   std::string methods = "all";
   std::string scopes = "global,classwise";
   std::string thresholds = "0.05:0.60:0.05";
-  std::string gammas;  // empty: 0.2 for cls, 0.3 for reg
-  std::string fitter = "de";
+  std::optional<std::string> gammas;  // absent: 0.2 for cls, 0.3 for reg
   std::string shard = "1/1";
   int jobs = 1;
-  std::uint64_t seed = 0;
   double calib_fraction = 0.4;
+  // --fitter and --seed; the other method settings keep calib fit's defaults.
+  MethodSettingFlags settings;
 };
 
 struct FitJob {
@@ -55,15 +59,6 @@ struct FitJob {
   double gamma;
   std::string id;  // file stem
 };
-
-std::vector<std::string> SplitList(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
 
 std::string GammaText(double g) {
   std::ostringstream s;
@@ -78,7 +73,7 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
     for (ClsMethod m : kAllClsMethods) methods.emplace_back(Task::kClassification, std::string(ClsMethodName(m)));
     for (RegMethod m : kAllRegMethods) methods.emplace_back(Task::kRegression, std::string(RegMethodName(m)));
   } else {
-    for (const auto& item : SplitList(f.methods)) {
+    for (const auto& item : ParseList(f.methods, "--methods")) {
       const auto colon = item.find(':');
       const std::string task = colon == std::string::npos ? "" : item.substr(0, colon);
       const std::string name = colon == std::string::npos ? item : item.substr(colon + 1);
@@ -90,25 +85,26 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
         ThrowUsage("--methods: '" + item + "' must be cls:NAME or reg:NAME (e.g. cls:DA-TS,reg:TS), or all");
       }
     }
+    for (size_t a = 0; a < methods.size(); ++a)
+      for (size_t b = 0; b < a; ++b)
+        if (methods[a] == methods[b]) ThrowUsage("--methods: " + methods[a].second + " is listed twice");
   }
   std::vector<Scope> scopes;
-  for (const auto& s : SplitList(f.scopes)) {
-    if (s == "global") scopes.push_back(Scope::kGlobal);
-    else if (s == "classwise") scopes.push_back(Scope::kClasswise);
-    else ThrowUsage("--scopes: '" + s + "' must be global or classwise");
-  }
+  for (const auto& s : ParseList(f.scopes, "--scopes")) scopes.push_back(ParseScope(s, "--scopes"));
   std::vector<double> gammas;
-  for (const auto& g : SplitList(f.gammas)) {
-    try {
-      gammas.push_back(std::stod(g));
-    } catch (const std::exception&) {
-      ThrowUsage("--gamma: '" + g + "' is not a number");
-    }
+  if (f.gammas) {
+    for (const auto& g : ParseList(*f.gammas, "--gamma")) gammas.push_back(ParseReal(g, "--gamma", 0.0, false, 1.0, true));
+    for (size_t a = 0; a < gammas.size(); ++a)
+      for (size_t b = 0; b < a; ++b)
+        if (GammaText(gammas[a]) == GammaText(gammas[b]))
+          ThrowUsage("--gamma: " + GammaText(gammas[a]) + " is listed twice (to 6 digits, as in the file names)");
   }
   std::vector<FitJob> jobs;
+  bool any_density_aware = false;
   for (const auto& [task, method] : methods) {
     const bool cls = task == Task::kClassification;
     const bool density_aware = cls ? IsDensityAware(*ParseClsMethod(method)) : IsDensityAware(*ParseRegMethod(method));
+    any_density_aware = any_density_aware || density_aware;
     std::vector<double> use = density_aware && !gammas.empty() ? gammas : std::vector<double>{cls ? 0.2 : 0.3};
     for (Scope scope : scopes) {
       for (double g : use) {
@@ -118,30 +114,52 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
       }
     }
   }
+  if (f.gammas && !any_density_aware)
+    ThrowUsage("--gamma does not apply here: no method of --methods uses the density");
   return jobs;
 }
 
-std::pair<int, int> ParseShard(const std::string& text) {
-  const auto slash = text.find('/');
-  try {
-    if (slash != std::string::npos) {
-      const int k = std::stoi(text.substr(0, slash)), n = std::stoi(text.substr(slash + 1));
-      if (n >= 1 && k >= 1 && k <= n) return {k, n};
-    }
-  } catch (const std::exception&) {
-  }
-  ThrowUsage("--shard: '" + text + "' must be K/N with 1 <= K <= N, e.g. 2/4");
+// --fitter names the route of the smooth objectives; IR and HB are closed
+// form, DA-IR and the MCA fits cannot use Ceres and run DE instead.
+Fitter SweepFitter(const FitJob& job, Fitter requested) {
+  if (requested != Fitter::kCeres) return requested;
+  if (job.task == Task::kRegression) return Fitter::kDe;  // MCA is not smooth
+  const ClsMethod m = *ParseClsMethod(job.method);
+  return IsParametric(m) || m == ClsMethod::kIR || m == ClsMethod::kHB ? requested : Fitter::kDe;
 }
 
-bool ValidJson(const fs::path& path, const char* schema) {
+// The fingerprint stored in a JSON file of `schema` at `path`: null when the
+// file is absent, a string saying why it cannot be used otherwise.
+json StoredFingerprint(const fs::path& path, const char* schema) {
   std::ifstream in(path);
-  if (!in) return false;
+  if (!in) return nullptr;
   try {
     const json j = json::parse(in);
-    return j.value("schema", std::string()) == schema;
+    if (j.value("schema", std::string()) != schema) return "unreadable";
+    return j.contains("fingerprint") ? j["fingerprint"] : json("no fingerprint stored");
   } catch (const std::exception&) {
-    return false;
+    return "unreadable";
   }
+}
+
+// Whether an output is kept, and why not; records the reasons of a redo.
+struct Verdict {
+  bool keep = false;
+  bool existed = false;
+  std::vector<std::string> why;
+};
+
+Verdict Judge(const json& stored, const Fingerprint& wanted) {
+  Verdict v;
+  if (stored.is_null()) return v;
+  v.existed = true;
+  if (stored.is_string()) {
+    v.why = {stored.get<std::string>()};
+    return v;
+  }
+  v.why = FingerprintDifferences(stored, wanted);
+  v.keep = v.why.empty();
+  return v;
 }
 
 std::string Duration(double seconds) {
@@ -159,12 +177,16 @@ class Progress {
     start_ = std::chrono::steady_clock::now();
   }
 
-  void Done(const std::string& job, const std::string& status, double seconds) {
+  void Done(const std::string& job, const std::string& status, double seconds,
+            const std::vector<std::string>& why) {
     std::lock_guard<std::mutex> lock(mutex_);
     ++done_;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::string reasons;
+    for (const auto& w : why) reasons += (reasons.empty() ? ": " : "; ") + w;
     std::ofstream(log_, std::ios::app) << Timestamp() << " " << status << " " << job << " "
-                                       << std::fixed << std::setprecision(2) << seconds << " s\n";
+                                       << std::fixed << std::setprecision(2) << seconds << " s" << reasons
+                                       << "\n";
     const double eta = done_ ? elapsed / done_ * (total_ - done_) : 0.0;
     std::cerr << (tty_ ? "\r" : "") << "sweep: " << done_ << "/" << total_ << " jobs done, "
               << Duration(elapsed) << " elapsed, ETA " << Duration(eta) << "  " << (tty_ ? "" : "\n")
@@ -199,22 +221,75 @@ struct Split {
   std::string sha256;
 };
 
-int RunSweep(const SweepFlags& f) {
-  const auto [shard, shards] = ParseShard(f.shard);
-  if (f.jobs < 1) ThrowUsage("--jobs must be >= 1");
-  const std::vector<double> grid = ParseThresholdGrid(f.thresholds, "--thresholds");
-  const auto fitter = ParseFitter(f.fitter);
-  if (!fitter) ThrowUsage("--fitter: '" + f.fitter + "' must be de, nlopt or ceres");
-  const std::vector<FitJob> fits = PlanFits(f);
+// Refuses inputs the sweep would write over, and shifted files whose metrics
+// would share a name.
+void RefuseCollidingPaths(const SweepFlags& f, const fs::path& dir) {
+  std::vector<std::pair<std::string, std::string>> inputs = {{"--data", f.data}};
+  for (const auto& s : f.shifts) inputs.emplace_back("--shift", s);
+  std::map<std::string, std::string> split_names = {{"val-test", f.data}};
+  for (const auto& [flag, path] : inputs) {
+    RefuseOutputOverInput(f.out, "--out", path, flag);
+    RefuseOutputOverInput((dir / "sweep.log").string(), "--out", path, flag);
+    if (flag != "--shift") continue;
+    const std::string name = fs::path(path).stem().string();
+    const auto [at, fresh] = split_names.emplace(name, path);
+    if (!fresh) {
+      ThrowUsage("--shift " + path + ": its split name '" + name + "' is also that of " + at->second +
+                 " (metrics are named by split); give each split file once, under distinct names");
+    }
+  }
+}
 
+// Whether a job's outputs were all kept, written anew, or redone, and why.
+struct JobOutcome {
+  std::string status;
+  std::vector<std::string> why;
+};
+
+JobOutcome Outcome(const std::vector<Verdict>& verdicts) {
+  bool wrote = false, redone = false;
+  JobOutcome out;
+  for (const Verdict& v : verdicts) {
+    wrote = wrote || !v.keep;
+    redone = redone || (!v.keep && v.existed);
+    if (v.keep) continue;
+    for (const auto& w : v.why)
+      if (std::find(out.why.begin(), out.why.end(), w) == out.why.end()) out.why.push_back(w);
+  }
+  out.status = !wrote ? "kept" : redone ? "redone" : "done";
+  return out;
+}
+
+int RunSweep(const SweepFlags& f) {
+  const auto [shard, shards] = ParseShard(f.shard, "--shard");
+  const std::vector<double> grid = ParseThresholdGrid(f.thresholds, "--thresholds");
+  const Fitter fitter = ParseFitter(f.settings.fitter, "--fitter");
+  const std::vector<FitJob> fits = PlanFits(f);
   const fs::path dir(f.out);
+  RefuseCollidingPaths(f, dir);
+
+  // The options of each fit, built as calib fit builds them (and checked
+  // before any work starts).
+  auto cls_options = [&](const FitJob& job) {
+    return MakeClassificationFitOptions(
+        f.settings, {*ParseClsMethod(job.method), job.scope, job.gamma, grid, SweepFitter(job, fitter)});
+  };
+  auto reg_options = [&](const FitJob& job) {
+    return MakeRegressionFitOptions(
+        f.settings, {*ParseRegMethod(job.method), job.scope, job.gamma, grid, SweepFitter(job, fitter)});
+  };
+  auto fingerprint = [&](const FitJob& job, const FitData& data) {
+    return job.task == Task::kClassification ? FitFingerprint(cls_options(job), data)
+                                             : FitFingerprint(reg_options(job), data);
+  };
+  for (const FitJob& job : fits) fingerprint(job, {});
+
   std::error_code ec;
-  fs::create_directories(dir / "artefacts", ec);
-  fs::create_directories(dir / "metrics", ec);
+  for (const char* sub : {"artefacts", "metrics", "fingerprints"}) fs::create_directories(dir / sub, ec);
   if (ec) throw Error(ErrorCode::kOther, "--out " + f.out + ": cannot create the folder (" + ec.message() + ")");
 
   // The validation file serves the fits (calibration part) and the test-part
-  // evaluation; every shifted file is evaluated whole.
+  // evaluation; every shifted file is evaluated whole. Each is hashed once.
   auto val = std::make_shared<const Detections>(io::ReadDetections(f.data));
   const std::string val_sha = io::Sha256OfFile(f.data);
   std::vector<Split> splits = {{"val-test", f.data, Part::kTest, val,
@@ -234,26 +309,20 @@ int RunSweep(const SweepFlags& f) {
     if (static_cast<int>(j % static_cast<size_t>(shards)) == shard - 1) mine.push_back(j);
   Progress progress(mine.size(), dir / "sweep.log");
 
-  // Returns whether it wrote the file (false: a valid one was there).
-  auto evaluate = [&](const std::optional<Artefact>& a, const std::string& id, const Split& s) {
+  EvaluationOptions options;
+  options.keep_curves = true;
+
+  // Writes the metrics file unless one with the same fingerprint is there.
+  auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
+                      const std::string& id, const Split& s) {
     const fs::path out = dir / "metrics" / (id + "__" + s.name + ".json");
-    if (ValidJson(out, "calib.evaluation")) return false;
-    EvaluationOptions options;
-    options.keep_curves = true;
+    const Fingerprint wanted = EvaluationFingerprint(
+        {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options,
+        a ? io::Sha256OfFile(artefact_path) : std::string(), fit);
+    Verdict v = Judge(StoredFingerprint(out, "calib.evaluation"), wanted);
+    if (v.keep) return v;
     const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
-    std::vector<ThresholdResult> per_threshold(grid.size());
-    for (size_t t = 0; t < grid.size(); ++t) {
-      EvaluationInput at = base;
-      if (a) {
-        const ThresholdFit* fit = a->FitAt(grid[t]);
-        if (a->task == Task::kClassification) {
-          at.confidence = CalibratedConfidences(*a, *fit, *s.data, s.rows, s.path);
-        } else if (at.var) {
-          at.var = CalibratedVariances(*a, *fit, *s.data, s.rows, s.path);
-        }
-      }
-      per_threshold[t] = EvaluateThreshold(at, grid[t], options);
-    }
+    Evaluation e = EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path, grid, options);
     io::EvaluationContext ctx;
     ctx.path = s.path;
     ctx.sha256 = s.sha256;
@@ -264,64 +333,74 @@ int RunSweep(const SweepFlags& f) {
     ctx.confidence_source = a && a->task == Task::kClassification ? "artefact" : base.confidence_source;
     ctx.variance_source = a && a->task == Task::kRegression ? "artefact" : base.variance_source;
     ctx.regression_absent_reason = base.regression_absent_reason;
-    json j = io::EvaluationToJson(Summarise(std::move(per_threshold), s.data->num_classes()),
-                                  s.data->class_names, ctx);
+    json j = io::EvaluationToJson(e, s.data->class_names, ctx);
     j["split"] = s.name;
     if (a) {
       j["artefact"] = {{"id", id}, {"task", std::string(TaskName(a->task))},
                        {"method", std::string(a->MethodName())}, {"scope", std::string(ScopeName(a->scope))},
                        {"gamma", a->gamma}};
     }
+    j["fingerprint"] = wanted;
     io::WriteTextAtomically(out, j.dump(1) + "\n");
-    return true;
+    for (auto& w : v.why) w = s.name + ": " + w;
+    return v;
   };
 
-  ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction, static_cast<std::int64_t>(calib_rows.size())};
+  // The artefact of a job: the stored one when its fingerprint matches and
+  // it reads back with a fit at every threshold, else a new fit.
+  const ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction,
+                            static_cast<std::int64_t>(calib_rows.size())};
+  auto fit_or_keep = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v) {
+    const fs::path path = dir / "artefacts" / (job.id + ".json");
+    const fs::path fingerprint_path = dir / "fingerprints" / (job.id + ".json");
+    std::optional<Artefact> a;
+    std::error_code no_throw;
+    if (fs::exists(path, no_throw)) {
+      *v = Judge(StoredFingerprint(fingerprint_path, "calib.fingerprint"), wanted);
+      v->existed = true;
+      if (v->why.empty() && !v->keep) v->why = {"no fingerprint stored"};
+      try {
+        if (v->keep) a = io::ReadArtefact(path);
+      } catch (const Error&) {
+        v->why = {"artefact unreadable"};
+      }
+      if (a && !HasFitsAt(*a, grid)) v->why = {"artefact lacks a fit of the grid"};
+      if (!v->why.empty()) a.reset();
+    }
+    v->keep = a.has_value();
+    if (a) return *a;
+    // The old fingerprint goes first: a run killed before the new one is
+    // written leaves an artefact that no fingerprint vouches for.
+    fs::remove(fingerprint_path, no_throw);
+    const Artefact fresh = job.task == Task::kClassification
+                               ? FitClassificationArtefact(*val, calib_rows, cls_options(job), input)
+                               : FitRegressionArtefact(*val, calib_rows, reg_options(job), input);
+    io::WriteArtefact(path, fresh);
+    io::WriteTextAtomically(
+        fingerprint_path,
+        json{{"schema", "calib.fingerprint"}, {"id", job.id}, {"fingerprint", wanted}}.dump(1) + "\n");
+    return fresh;
+  };
+
   auto run_job = [&](size_t j) {
     const auto t0 = std::chrono::steady_clock::now();
     std::string id = "uncalibrated";
-    bool wrote = false;
+    std::vector<Verdict> verdicts;
     if (j == 0) {
-      for (const Split& s : splits) wrote = evaluate(std::nullopt, id, s) || wrote;
+      for (const Split& s : splits) verdicts.push_back(evaluate(nullptr, "", nullptr, id, s));
     } else {
       const FitJob& job = fits[j - 1];
       id = job.id;
-      const fs::path path = dir / "artefacts" / (job.id + ".json");
-      std::optional<Artefact> a;
-      try {
-        if (fs::exists(path)) a = io::ReadArtefact(path);
-      } catch (const Error&) {
-        a.reset();  // unreadable: refit
-      }
-      if (!a) {
-        if (job.task == Task::kClassification) {
-          ClassificationFitOptions o;
-          o.method = *ParseClsMethod(job.method);
-          o.scope = job.scope;
-          o.gamma = job.gamma;
-          o.thresholds = grid;
-          o.fitter = IsParametric(o.method) || o.method == ClsMethod::kDAIR
-                         ? (o.method == ClsMethod::kDAIR && *fitter == Fitter::kCeres ? Fitter::kDe : *fitter)
-                         : Fitter::kDe;
-          o.seed = f.seed;
-          o.nlopt.max_evaluations = o.method == ClsMethod::kDAIR ? 2000 : 20000;
-          a = FitClassificationArtefact(*val, calib_rows, o, input);
-        } else {
-          RegressionFitOptions o;
-          o.method = *ParseRegMethod(job.method);
-          o.scope = job.scope;
-          o.gamma = job.gamma;
-          o.thresholds = grid;
-          o.fitter = *fitter == Fitter::kCeres ? Fitter::kDe : *fitter;  // MCA is not smooth
-          o.seed = f.seed;
-          a = FitRegressionArtefact(*val, calib_rows, o, input);
-        }
-        io::WriteArtefact(path, *a);
-        wrote = true;
-      }
-      for (const Split& s : splits) wrote = evaluate(a, job.id, s) || wrote;
+      const Fingerprint wanted = fingerprint(job, {val_sha, f.calib_fraction});
+      Verdict v;
+      const Artefact a = fit_or_keep(job, wanted, &v);
+      verdicts.push_back(v);
+      const std::string path = (dir / "artefacts" / (job.id + ".json")).string();
+      for (const Split& s : splits) verdicts.push_back(evaluate(&a, path, wanted, job.id, s));
     }
-    progress.Done(id, wrote ? "done" : "kept",  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    const JobOutcome outcome = Outcome(verdicts);
+    progress.Done(id, outcome.status, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                  outcome.why);
   };
   tbb::task_arena arena(f.jobs);
   arena.execute([&] {
@@ -339,17 +418,21 @@ Command RegisterSweep(CLI::App& app) {
   auto f = std::make_shared<SweepFlags>();
   app.add_option("--data", f->data, "validation file: fits on its calibration part, evaluates its test part")->required();
   app.add_option("--shift", f->shifts, "shifted files, each evaluated whole");
-  app.add_option("--out", f->out, "results folder (artefacts/, metrics/, sweep.log)")->required();
+  app.add_option("--out", f->out, "results folder (artefacts/, fingerprints/, metrics/, sweep.log)")->required();
   app.add_option("--methods", f->methods, "all, or cls:NAME,reg:NAME,...")->capture_default_str();
   app.add_option("--scopes", f->scopes, "global,classwise")->capture_default_str();
   app.add_option("--thresholds", f->thresholds, "GRID")->capture_default_str();
-  app.add_option("--gamma", f->gammas, "gammas for the density-aware methods, e.g. 0.1,0.2,0.3 (default 0.2 cls, 0.3 reg)");
-  app.add_option("--fitter", f->fitter, "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
+  app.add_option("--gamma", f->gammas,
+                 "gammas in [0, 1) for the density-aware methods, e.g. 0.1,0.2,0.3 (default 0.2 cls, 0.3 reg)");
+  app.add_option("--fitter", f->settings.fitter,
+                 "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
       ->capture_default_str();
-  app.add_option("--jobs", f->jobs, "fits running at once")->capture_default_str();
+  app.add_option("--jobs", f->jobs, "fits running at once")->check(IntegerIn(1, 1024))->capture_default_str();
   app.add_option("--shard", f->shard, "K/N: run the K-th of N fixed slices of the jobs")->capture_default_str();
-  app.add_option("--seed", f->seed, "seed of every fit")->check(CLI::NonNegativeNumber)->capture_default_str();
-  app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part")->capture_default_str();
+  app.add_option("--seed", f->settings.seed, "seed of every fit")->check(Seed())->capture_default_str();
+  app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part, in (0, 1)")
+      ->check(RealIn(0.0, true, 1.0, true))
+      ->capture_default_str();
   return [f]() { return RunSweep(*f); };
 }
 

@@ -13,6 +13,7 @@
 #include "calib/math.hpp"
 #include "calib/simulate.hpp"
 #include "commands/commands.hpp"
+#include "options/flag_text.hpp"
 
 namespace calib::app {
 namespace {
@@ -99,13 +100,17 @@ Command RegisterSynth(CLI::App& app) {
   auto flags = std::make_shared<SynthFlags>();
   app.add_option("--out", flags->out, "output folder (val.h5 and shift/*.h5)")->required();
   app.add_option("--seed", flags->sim.seed, "random seed; the same seed gives the same files")
+      ->check(Seed())
       ->capture_default_str();
   app.add_option("--samples", flags->sim.samples, "frames of the validation split")
+      ->check(IntegerIn(1, 10'000'000))
       ->capture_default_str();
   app.add_option("--shift-samples", flags->sim.shift_samples, "frames of each shifted split")
+      ->check(IntegerIn(1, 10'000'000))
       ->capture_default_str();
   app.add_option("--candidates", flags->sim.candidates_per_sample,
-                 "mean detection candidates per frame")
+                 "mean detection candidates per frame, in (0, 300]")
+      ->check(RealIn(0.0, true, 300.0, false))
       ->capture_default_str();
   app.add_flag("--no-shift", flags->no_shift, "write only the validation split");
   app.add_flag("--float64", flags->float64, "store floats as float64 (default float32)");

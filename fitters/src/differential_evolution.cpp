@@ -302,12 +302,6 @@ class Solver {
 
 std::string_view DeStrategyName(DeStrategy s) { return kStrategyNames[static_cast<size_t>(s)]; }
 
-std::optional<DeStrategy> ParseDeStrategy(std::string_view text) {
-  for (size_t i = 0; i < kStrategyNames.size(); ++i)
-    if (kStrategyNames[i] == text) return static_cast<DeStrategy>(i);
-  return std::nullopt;
-}
-
 std::string_view DeInitName(DeInit i) {
   switch (i) {
     case DeInit::kLatinHypercube: return "latinhypercube";
@@ -317,31 +311,19 @@ std::string_view DeInitName(DeInit i) {
   return "?";
 }
 
-std::optional<DeInit> ParseDeInit(std::string_view text) {
-  for (DeInit i : {DeInit::kLatinHypercube, DeInit::kSobol, DeInit::kRandom})
-    if (DeInitName(i) == text) return i;
-  return std::nullopt;
-}
-
 std::string_view DeUpdatingName(DeUpdating u) {
   return u == DeUpdating::kImmediate ? "immediate" : "deferred";
 }
 
-std::optional<DeUpdating> ParseDeUpdating(std::string_view text) {
-  if (text == "immediate") return DeUpdating::kImmediate;
-  if (text == "deferred") return DeUpdating::kDeferred;
-  return std::nullopt;
-}
-
 bool DeOptions::IsValid(std::string* error) const {
-  if (popsize < 1) {
-    *error = "popsize must be >= 1";
+  if (popsize < 1 || popsize > kMaxPopsize) {
+    *error = "popsize must lie in [1, " + std::to_string(kMaxPopsize) + "]";
   } else if (!(mutation_lo >= 0.0 && mutation_lo <= mutation_hi && mutation_hi <= 2.0)) {
     *error = "mutation must satisfy 0 <= lo <= hi <= 2";
   } else if (!(recombination >= 0.0 && recombination <= 1.0)) {
     *error = "recombination must lie in [0, 1]";
-  } else if (!(tol >= 0.0) || !(atol >= 0.0)) {
-    *error = "tol and atol must be >= 0";
+  } else if (!(tol >= 0.0) || !(atol >= 0.0) || !std::isfinite(tol) || !std::isfinite(atol)) {
+    *error = "tol and atol must be finite and >= 0";
   } else if (maxiter < 1) {
     *error = "maxiter must be >= 1";
   } else if (threads < 0) {

@@ -212,12 +212,6 @@ std::string_view FitterName(Fitter f) {
   return "?";
 }
 
-std::optional<Fitter> ParseFitter(std::string_view text) {
-  for (Fitter f : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres})
-    if (FitterName(f) == text) return f;
-  return std::nullopt;
-}
-
 Bounds DefaultClassificationBounds(ClsMethod method) {
   switch (method) {
     case ClsMethod::kTS: return {{0.05}, {20.0}};

@@ -118,12 +118,6 @@ PhaseResult RunPhase(nlopt::opt& opt, std::vector<double> x, CallbackData& data,
 
 std::string_view NloptAlgorithmName(NloptAlgorithm a) { return kNames[static_cast<size_t>(a)]; }
 
-std::optional<NloptAlgorithm> ParseNloptAlgorithm(std::string_view text) {
-  for (size_t i = 0; i < kNames.size(); ++i)
-    if (kNames[i] == text) return static_cast<NloptAlgorithm>(i);
-  return std::nullopt;
-}
-
 bool NloptOptions::IsValid(std::string* error) const {
   if (max_evaluations < 1) {
     *error = "max_evaluations must be >= 1";

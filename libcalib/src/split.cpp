@@ -8,14 +8,6 @@
 
 namespace calib {
 
-Part ParsePart(std::string_view text, std::string_view flag) {
-  if (text == "calib") return Part::kCalib;
-  if (text == "test") return Part::kTest;
-  if (text == "all") return Part::kAll;
-  ThrowUsage(std::string(flag) + ": '" + std::string(text) +
-             "' is not a part; use calib, test or all");
-}
-
 std::string_view PartName(Part part) {
   switch (part) {
     case Part::kCalib: return "calib";

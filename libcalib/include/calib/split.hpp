@@ -10,8 +10,8 @@ namespace calib {
 
 enum class Part { kCalib, kTest, kAll };
 
-// "calib", "test", "all"; throws a usage Error naming `flag` otherwise.
-Part ParsePart(std::string_view text, std::string_view flag);
+// "calib", "test", "all" (the CLI's ParsePart, apps/options/flag_text.hpp,
+// reads them).
 std::string_view PartName(Part part);
 
 // Rows (in file order) of `part`: of the S distinct sample values in

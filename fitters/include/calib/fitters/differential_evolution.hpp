@@ -28,18 +28,17 @@ enum class DeUpdating { kImmediate, kDeferred };
 // scipy's names: "best1bin", "currenttobest1exp", ...; "latinhypercube",
 // "sobol", "random"; "immediate", "deferred".
 std::string_view DeStrategyName(DeStrategy s);
-std::optional<DeStrategy> ParseDeStrategy(std::string_view text);
 std::string_view DeInitName(DeInit i);
-std::optional<DeInit> ParseDeInit(std::string_view text);
 std::string_view DeUpdatingName(DeUpdating u);
-std::optional<DeUpdating> ParseDeUpdating(std::string_view text);
 
 struct DeOptions {
   // Defaults are scipy's.
   DeStrategy strategy = DeStrategy::kBest1Bin;
   // Population = max(5, popsize * dimension) members (Sobol rounds up to a
   // power of two; strategies that draw k members need at least k + 1).
-  // Larger populations explore more and cost proportionally more.
+  // Larger populations explore more and cost proportionally more. At most
+  // kMaxPopsize, so that popsize * dimension cannot overflow.
+  static constexpr int kMaxPopsize = 10000;
   int popsize = 15;
   // Mutation F; with mutation_lo < mutation_hi, dithered: F is drawn
   // uniformly from [lo, hi) once per generation, which speeds convergence.

@@ -19,7 +19,6 @@ namespace calib {
 
 enum class Fitter { kDe, kNlopt, kCeres };
 std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres"
-std::optional<Fitter> ParseFitter(std::string_view text);
 
 // Search bounds of each parameter (documented in docs/fitting.md).
 Bounds DefaultClassificationBounds(ClsMethod method);

@@ -21,7 +21,6 @@ enum class NloptAlgorithm {
   kMlslLds,   // G_MLSL_LDS: multi-level single linkage with a local optimiser
 };
 std::string_view NloptAlgorithmName(NloptAlgorithm a);  // "GN_CRS2_LM", ...
-std::optional<NloptAlgorithm> ParseNloptAlgorithm(std::string_view text);
 
 struct NloptOptions {
   NloptAlgorithm algorithm = NloptAlgorithm::kCrs2Lm;

@@ -1,0 +1,131 @@
+#include "commands/sweep_fingerprint.hpp"
+
+#include "calib/version.hpp"
+#include "options/flag_text.hpp"
+
+namespace calib::app {
+namespace {
+
+using nlohmann::json;
+
+json DeJson(const DeOptions& de) {
+  return {{"strategy", std::string(DeStrategyName(de.strategy))},
+          {"popsize", de.popsize},
+          {"mutation", {de.mutation_lo, de.mutation_hi}},
+          {"recombination", de.recombination},
+          {"tol", de.tol},
+          {"atol", de.atol},
+          {"maxiter", de.maxiter},
+          {"max_evaluations", de.max_evaluations},
+          {"init", std::string(DeInitName(de.init))},
+          {"updating", std::string(DeUpdatingName(de.updating))},
+          {"polish", de.polish}};
+}
+
+json NloptJson(const NloptOptions& n) {
+  return {{"algorithm", std::string(NloptAlgorithmName(n.algorithm))},
+          {"max_evaluations", n.max_evaluations},
+          {"ftol_rel", n.ftol_rel},
+          {"xtol_rel", n.xtol_rel},
+          {"population", n.population},
+          {"polish", n.polish}};
+}
+
+json CeresJson(const CeresOptions& c) {
+  return {{"max_iterations", c.max_iterations},
+          {"function_tolerance", c.function_tolerance},
+          {"gradient_tolerance", c.gradient_tolerance},
+          {"parameter_tolerance", c.parameter_tolerance}};
+}
+
+// The route's members: what the chosen fitter reads. DE polishes with Ceres.
+void AddRoute(json* fp, Fitter fitter, std::uint64_t seed, const DeOptions& de, const NloptOptions& nlopt,
+              const CeresOptions& ceres, bool smooth) {
+  (*fp)["fitter"] = std::string(FitterName(fitter));
+  json settings;
+  if (fitter == Fitter::kDe) {
+    (*fp)["seed"] = seed;
+    settings["de"] = DeJson(de);
+    if (de.polish && smooth) settings["ceres"] = CeresJson(ceres);
+  } else if (fitter == Fitter::kNlopt) {
+    (*fp)["seed"] = seed;
+    settings["nlopt"] = NloptJson(nlopt);
+  } else {
+    settings["ceres"] = CeresJson(ceres);
+  }
+  (*fp)["search_settings"] = settings;
+}
+
+json Common(const FitData& data, const std::vector<double>& thresholds, double gamma, Scope scope) {
+  return {{"calib_version", std::string(Version())},
+          {"data", {{"sha256", data.sha256}}},
+          {"calib_fraction", data.calib_fraction},
+          {"thresholds", thresholds},
+          {"gamma", gamma},
+          {"scope", std::string(ScopeName(scope))}};
+}
+
+}  // namespace
+
+Fingerprint FitFingerprint(const ClassificationFitOptions& o, const FitData& data) {
+  json fp = Common(data, o.thresholds, o.gamma, o.scope);
+  fp["method"] = "cls:" + std::string(ClsMethodName(o.method));
+  fp["objective"] = std::string(ConfidenceLossName(o.loss));
+  fp["min_class_samples"] = o.min_class_samples;
+  if (o.method == ClsMethod::kHB) fp["hb_bins"] = o.hb_bins;
+  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) {
+    fp["fitter"] = "closed form";
+    return fp;
+  }
+  json bounds = json::object();
+  for (const auto& [name, range] : o.bounds) bounds[name] = {range.first, range.second};
+  fp["bounds"] = bounds;
+  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
+  return fp;
+}
+
+Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data) {
+  json fp = Common(data, o.thresholds, o.gamma, o.scope);
+  fp["method"] = "reg:" + std::string(RegMethodName(o.method));
+  fp["objective"] = std::string(VarianceLossName(o.loss));
+  if (o.loss == VarianceLoss::kMca) fp["mca_variant"] = std::string(McaVariantName(o.mca_variant));
+  fp["min_class_samples"] = o.min_class_samples;
+  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll);
+  return fp;
+}
+
+Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector<double>& thresholds,
+                                  const EvaluationOptions& options, const std::string& artefact_sha256,
+                                  const Fingerprint& fit) {
+  json fp = {{"calib_version", std::string(Version())},
+             {"data", {{"sha256", split.sha256}}},
+             {"part", split.part},
+             {"thresholds", thresholds},
+             {"evaluation",
+              {{"mca_variant", std::string(McaVariantName(options.mca_variant))},
+               {"keep_curves", options.keep_curves}}},
+             {"artefact", fit.is_null() ? json(nullptr) : json{{"sha256", artefact_sha256}, {"fit", fit}}}};
+  if (split.part != "all") fp["calib_fraction"] = split.calib_fraction;
+  return fp;
+}
+
+std::vector<std::string> FingerprintDifferences(const Fingerprint& stored, const Fingerprint& wanted) {
+  if (!stored.is_object()) return {"no fingerprint stored"};
+  std::vector<std::string> why;
+  auto note = [&](const std::string& key) {
+    std::string phrase = key;
+    for (char& c : phrase)
+      if (c == '_') c = ' ';
+    if (key == "data") phrase = "data changed (sha256)";
+    else if (key == "artefact") phrase = "artefact refitted";
+    else phrase += " changed";
+    why.push_back(phrase);
+  };
+  for (const auto& [key, value] : wanted.items())
+    if (!stored.contains(key) || stored[key] != value) note(key);
+  for (const auto& [key, value] : stored.items())
+    if (!wanted.contains(key)) note(key);
+  return why;
+}
+
+}  // namespace calib::app

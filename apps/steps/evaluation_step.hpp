@@ -1,0 +1,35 @@
+// The evaluation step shared by `calib evaluate` and `calib sweep`: the
+// metrics of some rows of a detections file at every threshold of a grid,
+// as the detector gives them or calibrated by an artefact's fit at each
+// threshold.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "calib/artefact.hpp"
+#include "calib/detections.hpp"
+#include "calib/evaluate.hpp"
+
+namespace calib::app {
+
+struct EvaluationRows {
+  const Detections& data;
+  const std::string& path;  // named in error messages
+  const std::vector<Eigen::Index>& rows;
+};
+
+// Thresholds run in parallel; the result does not depend on the thread
+// count. `artefact` may be null (the uncalibrated detector). Throws a usage
+// Error naming `artefact_path` when the artefact has no fit at a threshold,
+// so no path dereferences a fit that is not there.
+Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in, const Artefact* artefact,
+                          const std::string& artefact_path, const std::vector<double>& grid,
+                          const EvaluationOptions& options);
+
+// Whether `artefact` has a fit at every threshold of `grid`.
+bool HasFitsAt(const Artefact& artefact, const std::vector<double>& grid);
+// A usage Error naming `artefact_path` and the first threshold without a fit.
+void RequireFitsAt(const Artefact& artefact, const std::string& artefact_path, const std::vector<double>& grid);
+
+}  // namespace calib::app
