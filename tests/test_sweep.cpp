@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "calib/io/sha256.hpp"
 #include "support.hpp"
 
 using calib::test::RunCalib;
@@ -152,4 +153,117 @@ TEST_CASE("sweep rejects bad flags", "[sweep][cli]") {
   CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --shard 4/3").exit_status == 2);
   CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --methods TS").exit_status == 2);
   CHECK(RunCalib("sweep --data x.h5 --out /tmp/x --scopes sideways").exit_status == 2);
+}
+
+namespace {
+
+// The status of each job in the lines a run appended to sweep.log, e.g.
+// {"cls-TS-global": "redone: thresholds changed"}.
+struct RunLog {
+  std::map<std::string, std::string> status;  // job -> kept, done, redone
+  std::map<std::string, std::string> line;
+};
+
+RunLog RunAndLog(const std::string& args, const fs::path& out) {
+  const std::string before = fs::exists(out / "sweep.log") ? ReadAll(out / "sweep.log") : "";
+  const auto r = RunCalib(args + " --out '" + out.string() + "'");
+  INFO(r.output);
+  REQUIRE(r.exit_status == 0);
+  const std::string log = ReadAll(out / "sweep.log");
+  REQUIRE(log.compare(0, before.size(), before) == 0);
+  RunLog result;
+  std::istringstream lines(log.substr(before.size()));
+  std::string line;
+  while (std::getline(lines, line)) {
+    std::istringstream words(line);
+    std::string time, status, job;
+    words >> time >> status >> job;
+    result.status[job] = status;
+    result.line[job] = line;
+  }
+  return result;
+}
+
+}  // namespace
+
+TEST_CASE("a sweep re-run redoes exactly the outputs a changed setting or input affects", "[sweep][cli]") {
+  const fs::path root = calib::test::TempDir("sweep_fingerprint");
+  REQUIRE(RunCalib("synth --out '" + (root / "data").string() + "' --samples 120 --shift-samples 40 --seed 2").exit_status == 0);
+  const std::string val = (root / "data" / "val.h5").string();
+  const fs::path shift = root / "data" / "shift" / "fog-1.h5";
+  const std::string base = "sweep --data '" + val + "' --shift '" + shift.string() +
+                           "' --methods cls:TS,cls:IR,cls:DA-TS --scopes global";
+  const std::string settings = " --thresholds 0.3 --gamma 0.2 --fitter ceres";
+  const fs::path out = root / "out";
+  const std::vector<std::string> jobs = {"uncalibrated", "cls-TS-global", "cls-IR-global", "cls-DA-TS-global-g0.2"};
+
+  RunLog run = RunAndLog(base + settings, out);
+  for (const auto& job : jobs) CHECK(run.status[job] == "done");
+  run = RunAndLog(base + settings, out);
+  for (const auto& job : jobs) CHECK(run.status[job] == "kept");
+
+  // Thresholds: every output depends on the grid.
+  run = RunAndLog(base + " --thresholds 0.1,0.3 --gamma 0.2 --fitter ceres", out);
+  for (const auto& job : jobs) {
+    CHECK(run.status[job] == "redone");
+    CHECK(run.line[job].find("thresholds changed") != std::string::npos);
+  }
+  CHECK(calib::test::LoadJson(out / "metrics" / "cls-TS-global__fog-1.json")["per_threshold"].size() == 2);
+  // Back, after the metrics are gone: the artefacts of the other grid are
+  // refitted, not dereferenced (this crashed before fingerprints).
+  for (const auto& e : fs::directory_iterator(out / "metrics")) fs::remove(e.path());
+  run = RunAndLog(base + settings, out);
+  CHECK(run.status["cls-TS-global"] == "redone");
+  CHECK(run.line["cls-TS-global"].find("thresholds changed") != std::string::npos);
+  CHECK(run.status["uncalibrated"] == "done");
+
+  // Gamma: only the density-aware fit of the new gamma is made.
+  run = RunAndLog(base + " --thresholds 0.3 --gamma 0.3 --fitter ceres", out);
+  CHECK(run.status["cls-DA-TS-global-g0.3"] == "done");
+  for (const char* job : {"uncalibrated", "cls-TS-global", "cls-IR-global"}) CHECK(run.status[job] == "kept");
+  CHECK(run.status.count("cls-DA-TS-global-g0.2") == 0);
+
+  // Fitter: the fitted methods, not the closed-form IR nor the uncalibrated.
+  run = RunAndLog(base + " --thresholds 0.3 --gamma 0.2 --fitter de", out);
+  for (const char* job : {"cls-TS-global", "cls-DA-TS-global-g0.2"}) {
+    CHECK(run.status[job] == "redone");
+    CHECK(run.line[job].find("fitter changed") != std::string::npos);
+  }
+  for (const char* job : {"uncalibrated", "cls-IR-global"}) CHECK(run.status[job] == "kept");
+
+  // Seed (DE): the same.
+  run = RunAndLog(base + " --thresholds 0.3 --gamma 0.2 --fitter de --seed 5", out);
+  for (const char* job : {"cls-TS-global", "cls-DA-TS-global-g0.2"}) {
+    CHECK(run.status[job] == "redone");
+    CHECK(run.line[job].find("seed changed") != std::string::npos);
+  }
+  for (const char* job : {"uncalibrated", "cls-IR-global"}) CHECK(run.status[job] == "kept");
+  const std::string de_seed5 = settings.substr(0, settings.find(" --fitter")) + " --fitter de --seed 5";
+
+  // Data of a shifted file: its metrics only; the fits and the val-test
+  // metrics are kept.
+  const std::string ts_val_test = ReadAll(out / "metrics" / "cls-TS-global__val-test.json");
+  REQUIRE(RunCalib("synth --out '" + (root / "other").string() + "' --samples 120 --shift-samples 40 --seed 3").exit_status == 0);
+  fs::copy_file(root / "other" / "shift" / "fog-1.h5", shift, fs::copy_options::overwrite_existing);
+  run = RunAndLog(base + de_seed5, out);
+  for (const auto& job : jobs) {
+    CHECK(run.status[job] == "redone");
+    CHECK(run.line[job].find("fog-1: data changed (sha256)") != std::string::npos);
+    CHECK(run.line[job].find("val-test") == std::string::npos);
+  }
+  CHECK(ReadAll(out / "metrics" / "cls-TS-global__val-test.json") == ts_val_test);
+  CHECK(calib::test::LoadJson(out / "metrics" / "cls-TS-global__fog-1.json")["input"]["sha256"] ==
+        calib::io::Sha256OfFile(shift.string()));
+  // Data of the validation file: everything.
+  fs::copy_file(root / "other" / "val.h5", val, fs::copy_options::overwrite_existing);
+  run = RunAndLog(base + de_seed5, out);
+  for (const auto& job : jobs) {
+    CHECK(run.status[job] == "redone");
+    CHECK(run.line[job].find("data changed (sha256)") != std::string::npos);
+  }
+  // A result of the new settings equals a fresh sweep's.
+  const fs::path fresh = root / "fresh";
+  RunAndLog(base + de_seed5, fresh);
+  for (const char* file : {"cls-TS-global__fog-1.json", "cls-DA-TS-global-g0.2__val-test.json", "uncalibrated__fog-1.json"})
+    CHECK(ReadAll(out / "metrics" / file) == ReadAll(fresh / "metrics" / file));
 }

@@ -82,8 +82,7 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
   target.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
   target.gamma = f.gamma.value_or(target.gamma);
   target.fitter = ParseFitter(f.settings.fitter, "--fitter");
-  const RegressionFitOptions o = MakeRegressionFitOptions(f.settings, target);
-  RefuseInapplicableFlags(app, o);
+  const RegressionFitOptions o = MakeRegressionFitOptions(f.settings, target, &app);
   RefuseOutputOverInput(f.out, "--out", f.data, "--data");
   const std::string objective(VarianceLossName(o.loss));
   const FitInput in = LoadFitInput(f);
@@ -117,8 +116,7 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
   target.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
   target.gamma = f.gamma.value_or(target.gamma);
   target.fitter = ParseFitter(f.settings.fitter, "--fitter");
-  const ClassificationFitOptions o = MakeClassificationFitOptions(f.settings, target);
-  RefuseInapplicableFlags(app, o);
+  const ClassificationFitOptions o = MakeClassificationFitOptions(f.settings, target, &app);
   RefuseOutputOverInput(f.out, "--out", f.data, "--data");
   const std::string objective(ConfidenceLossName(o.loss));
   const FitInput in = LoadFitInput(f);

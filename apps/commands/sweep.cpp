@@ -317,8 +317,7 @@ int RunSweep(const SweepFlags& f) {
                       const std::string& id, const Split& s) {
     const fs::path out = dir / "metrics" / (id + "__" + s.name + ".json");
     const Fingerprint wanted = EvaluationFingerprint(
-        {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options,
-        a ? io::Sha256OfFile(artefact_path) : std::string(), fit);
+        {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
     Verdict v = Judge(StoredFingerprint(out, "calib.evaluation"), wanted);
     if (v.keep) return v;
     const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);

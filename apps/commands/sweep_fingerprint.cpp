@@ -95,8 +95,7 @@ Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data) {
 }
 
 Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector<double>& thresholds,
-                                  const EvaluationOptions& options, const std::string& artefact_sha256,
-                                  const Fingerprint& fit) {
+                                  const EvaluationOptions& options, const Fingerprint& fit) {
   json fp = {{"calib_version", std::string(Version())},
              {"data", {{"sha256", split.sha256}}},
              {"part", split.part},
@@ -104,7 +103,7 @@ Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector
              {"evaluation",
               {{"mca_variant", std::string(McaVariantName(options.mca_variant))},
                {"keep_curves", options.keep_curves}}},
-             {"artefact", fit.is_null() ? json(nullptr) : json{{"sha256", artefact_sha256}, {"fit", fit}}}};
+             {"fit", fit}};
   if (split.part != "all") fp["calib_fraction"] = split.calib_fraction;
   return fp;
 }
@@ -116,13 +115,16 @@ std::vector<std::string> FingerprintDifferences(const Fingerprint& stored, const
     std::string phrase = key;
     for (char& c : phrase)
       if (c == '_') c = ' ';
-    if (key == "data") phrase = "data changed (sha256)";
-    else if (key == "artefact") phrase = "artefact refitted";
-    else phrase += " changed";
-    why.push_back(phrase);
+    why.push_back(key == "data" ? "data changed (sha256)" : phrase + " changed");
   };
-  for (const auto& [key, value] : wanted.items())
-    if (!stored.contains(key) || stored[key] != value) note(key);
+  for (const auto& [key, value] : wanted.items()) {
+    if (stored.contains(key) && stored[key] == value) continue;
+    if (key == "fit" && value.is_object() && stored.contains(key) && stored[key].is_object()) {
+      for (const auto& phrase : FingerprintDifferences(stored[key], value)) why.push_back(phrase);
+    } else {
+      note(key);
+    }
+  }
   for (const auto& [key, value] : stored.items())
     if (!wanted.contains(key)) note(key);
   return why;

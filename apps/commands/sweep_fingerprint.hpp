@@ -31,19 +31,20 @@ Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data);
 
 // An evaluation: calib version, the split file's sha256, its part (and
 // calibration fraction for a part of it), the grid, the evaluation options,
-// and the artefact file's sha256 with its fit fingerprint (null for the
-// uncalibrated detector).
+// and the fingerprint of the fit it applies (null for the uncalibrated
+// detector). Not the artefact file's sha256: an artefact records its fit
+// times, so identical refits differ in bytes but not in their parameters.
 struct EvaluatedSplit {
   std::string sha256;
   std::string part;
   double calib_fraction = 0.4;
 };
 Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector<double>& thresholds,
-                                  const EvaluationOptions& options, const std::string& artefact_sha256,
-                                  const Fingerprint& fit);
+                                  const EvaluationOptions& options, const Fingerprint& fit);
 
 // Why `stored` does not match `wanted`, one phrase per differing member
-// ("thresholds changed", "data changed (sha256)"); empty when they match.
+// ("thresholds changed", "data changed (sha256)"; a changed fit gives the
+// phrases of its own members); empty when they match.
 std::vector<std::string> FingerprintDifferences(const Fingerprint& stored, const Fingerprint& wanted);
 
 }  // namespace calib::app

@@ -56,6 +56,26 @@ void RefuseOtherFittersFlags(const CLI::App& app, Fitter fitter, bool closed_for
     for (const char* flag : kNloptFlags) RefuseIfGiven(app, flag, "it sets NLopt (--fitter nlopt)");
 }
 
+void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions& o) {
+  const std::string method(ClsMethodName(o.method));
+  RefuseIfGiven(app, "--mca-variant", "it sets the MCA objective of --task reg");
+  if (o.method != ClsMethod::kHB) RefuseIfGiven(app, "--hb-bins", "it sets HB, not " + method);
+  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB)
+    RefuseIfGiven(app, "--bounds", method + " has no parameters to bound");
+  if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
+  if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
+  RefuseOtherFittersFlags(app, o.fitter, o.method == ClsMethod::kIR || o.method == ClsMethod::kHB, method);
+}
+
+void RefuseInapplicableFlags(const CLI::App& app, const RegressionFitOptions& o) {
+  const std::string method(RegMethodName(o.method));
+  RefuseIfGiven(app, "--hb-bins", "it sets HB of --task cls");
+  if (o.loss != VarianceLoss::kMca) RefuseIfGiven(app, "--mca-variant", "it sets --objective mca");
+  if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
+  if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
+  RefuseOtherFittersFlags(app, o.fitter, false, method);
+}
+
 }  // namespace
 
 void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
@@ -103,7 +123,7 @@ void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
 }
 
 ClassificationFitOptions MakeClassificationFitOptions(const MethodSettingFlags& f,
-                                                      const ClassificationTarget& target) {
+                                                      const ClassificationTarget& target, const CLI::App* given) {
   ClassificationFitOptions o;
   o.method = target.method;
   o.scope = target.scope;
@@ -120,12 +140,14 @@ ClassificationFitOptions MakeClassificationFitOptions(const MethodSettingFlags& 
   // its piecewise-constant objective never meets NLopt's ftol: a smaller
   // default budget keeps the fit in minutes.
   o.nlopt.max_evaluations = f.nlopt_maxeval.value_or(o.method == ClsMethod::kDAIR ? 2000 : 20000);
+  if (given) RefuseInapplicableFlags(*given, o);
   std::string why;
   if (!o.IsValid(&why)) ThrowUsage(why);
   return o;
 }
 
-RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const RegressionTarget& target) {
+RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const RegressionTarget& target,
+                                              const CLI::App* given) {
   RegressionFitOptions o;
   o.method = target.method;
   o.scope = target.scope;
@@ -136,32 +158,14 @@ RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const
   o.mca_variant = ParseMcaVariant(f.mca_variant, "--mca-variant");
   o.seed = f.seed;
   o.min_class_samples = f.min_class_samples;
-  if (!f.bounds.empty()) ThrowUsage("--bounds applies to --task cls; regression bounds scale with the data");
+  if (!f.bounds.empty())
+    ThrowUsage("--bounds does not apply here: it sets --task cls; regression bounds scale with the data");
   ApplySearchFlags(f, &o.de, &o.nlopt);
   o.nlopt.max_evaluations = f.nlopt_maxeval.value_or(20000);
+  if (given) RefuseInapplicableFlags(*given, o);
   std::string why;
   if (!o.IsValid(&why)) ThrowUsage(why);
   return o;
-}
-
-void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions& o) {
-  const std::string method(ClsMethodName(o.method));
-  RefuseIfGiven(app, "--mca-variant", "it sets the MCA objective of --task reg");
-  if (o.method != ClsMethod::kHB) RefuseIfGiven(app, "--hb-bins", "it sets HB, not " + method);
-  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB)
-    RefuseIfGiven(app, "--bounds", method + " has no parameters to bound");
-  if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
-  if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
-  RefuseOtherFittersFlags(app, o.fitter, o.method == ClsMethod::kIR || o.method == ClsMethod::kHB, method);
-}
-
-void RefuseInapplicableFlags(const CLI::App& app, const RegressionFitOptions& o) {
-  const std::string method(RegMethodName(o.method));
-  RefuseIfGiven(app, "--hb-bins", "it sets HB of --task cls");
-  if (o.loss != VarianceLoss::kMca) RefuseIfGiven(app, "--mca-variant", "it sets --objective mca");
-  if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
-  if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
-  RefuseOtherFittersFlags(app, o.fitter, false, method);
 }
 
 }  // namespace calib::app

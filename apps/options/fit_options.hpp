@@ -58,15 +58,14 @@ struct RegressionTarget {
 };
 
 // The fitters' options, validated (IsValid); a usage Error naming the flag
-// otherwise.
+// otherwise. With `given` (the command line the flags came from), a flag
+// given there that the chosen task, method, scope or fitter does not use is
+// a usage Error too (instead of being ignored), e.g. --hb-bins with
+// --method TS.
 ClassificationFitOptions MakeClassificationFitOptions(const MethodSettingFlags& f,
-                                                      const ClassificationTarget& target);
-RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const RegressionTarget& target);
-
-// A usage Error for a method-setting flag given on `app`'s command line that
-// the chosen task, method, scope or fitter does not use (instead of ignoring
-// it), e.g. --hb-bins with --method TS.
-void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions& o);
-void RefuseInapplicableFlags(const CLI::App& app, const RegressionFitOptions& o);
+                                                      const ClassificationTarget& target,
+                                                      const CLI::App* given = nullptr);
+RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const RegressionTarget& target,
+                                              const CLI::App* given = nullptr);
 
 }  // namespace calib::app
