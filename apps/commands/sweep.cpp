@@ -221,6 +221,24 @@ struct Split {
   std::string sha256;
 };
 
+// Why a metrics file is redone: its split's own members named with the split
+// ("fog-1: data changed (sha256)"), its fit's as they are (the same phrases
+// as the artefact's, so the job's log line gives them once).
+std::vector<std::string> MetricsDifferences(const json& stored, const Fingerprint& wanted, const std::string& split) {
+  json stored_split = stored, wanted_split = wanted;
+  stored_split.erase("fit");
+  wanted_split.erase("fit");
+  std::vector<std::string> why;
+  for (const auto& w : FingerprintDifferences(stored_split, wanted_split)) why.push_back(split + ": " + w);
+  const json stored_fit = stored.value("fit", json());
+  if (stored_fit != wanted["fit"]) {
+    const auto fit_why = wanted["fit"].is_object() ? FingerprintDifferences(stored_fit, wanted["fit"])
+                                                   : std::vector<std::string>{split + ": fit changed"};
+    why.insert(why.end(), fit_why.begin(), fit_why.end());
+  }
+  return why;
+}
+
 // Refuses inputs the sweep would write over, and shifted files whose metrics
 // would share a name.
 void RefuseCollidingPaths(const SweepFlags& f, const fs::path& dir) {
@@ -318,8 +336,10 @@ int RunSweep(const SweepFlags& f) {
     const fs::path out = dir / "metrics" / (id + "__" + s.name + ".json");
     const Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
-    Verdict v = Judge(StoredFingerprint(out, "calib.evaluation"), wanted);
+    const json stored = StoredFingerprint(out, "calib.evaluation");
+    Verdict v = Judge(stored, wanted);
     if (v.keep) return v;
+    if (stored.is_object()) v.why = MetricsDifferences(stored, wanted, s.name);
     const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
     Evaluation e = EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path, grid, options);
     io::EvaluationContext ctx;
@@ -341,7 +361,6 @@ int RunSweep(const SweepFlags& f) {
     }
     j["fingerprint"] = wanted;
     io::WriteTextAtomically(out, j.dump(1) + "\n");
-    for (auto& w : v.why) w = s.name + ": " + w;
     return v;
   };
 
