@@ -75,15 +75,16 @@ void PrintFitLine(const ThresholdFit& fit, const Artefact& a, const std::string&
   std::cout << "\n";
 }
 
-int RunFitRegression(const FitFlags& f, const CLI::App& app) {
-  RegressionTarget target;
-  target.method = ParseRegMethodFlag(f.method, "--method (--task reg)");
-  target.scope = ParseScope(f.scope, "--scope");
-  target.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
-  target.gamma = f.gamma.value_or(target.gamma);
-  target.fitter = ParseFitter(f.settings.fitter, "--fitter");
-  const RegressionFitOptions o = MakeRegressionFitOptions(f.settings, target, &app);
+template <typename Method>
+FitTarget<Method> TargetOf(const FitFlags& f, Method method, double default_gamma) {
   RefuseOutputOverInput(f.out, "--out", f.data, "--data");
+  return {method, ParseScope(f.scope, "--scope"), f.gamma.value_or(default_gamma),
+          ParseThresholdGrid(f.thresholds, "--thresholds"), ParseFitter(f.settings.fitter, "--fitter")};
+}
+
+int RunFitRegression(const FitFlags& f, const CLI::App& app) {
+  const RegressionFitOptions o = MakeRegressionFitOptions(
+      f.settings, TargetOf(f, ParseRegMethodFlag(f.method, "--method (--task reg)"), kDefaultRegGamma), &app);
   const std::string objective(VarianceLossName(o.loss));
   const FitInput in = LoadFitInput(f);
   const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
@@ -110,14 +111,8 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
 int RunFit(const FitFlags& f, const CLI::App& app) {
   if (f.task == "reg") return RunFitRegression(f, app);
   if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
-  ClassificationTarget target;
-  target.method = ParseClsMethodFlag(f.method, "--method (--task cls)");
-  target.scope = ParseScope(f.scope, "--scope");
-  target.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
-  target.gamma = f.gamma.value_or(target.gamma);
-  target.fitter = ParseFitter(f.settings.fitter, "--fitter");
-  const ClassificationFitOptions o = MakeClassificationFitOptions(f.settings, target, &app);
-  RefuseOutputOverInput(f.out, "--out", f.data, "--data");
+  const ClassificationFitOptions o = MakeClassificationFitOptions(
+      f.settings, TargetOf(f, ParseClsMethodFlag(f.method, "--method (--task cls)"), kDefaultClsGamma), &app);
   const std::string objective(ConfidenceLossName(o.loss));
   const FitInput in = LoadFitInput(f);
   const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);

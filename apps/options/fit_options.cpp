@@ -76,6 +76,26 @@ void RefuseInapplicableFlags(const CLI::App& app, const RegressionFitOptions& o)
   RefuseOtherFittersFlags(app, o.fitter, false, method);
 }
 
+// The members both tasks' options share, then their check.
+template <typename Options, typename Method>
+void SetCommon(const MethodSettingFlags& f, const FitTarget<Method>& target, Options* o) {
+  o->method = target.method;
+  o->scope = target.scope;
+  o->thresholds = target.thresholds;
+  o->gamma = target.gamma;
+  o->fitter = target.fitter;
+  o->seed = f.seed;
+  o->min_class_samples = f.min_class_samples;
+  ApplySearchFlags(f, &o->de, &o->nlopt);
+}
+
+template <typename Options>
+void Check(const Options& o, const CLI::App* given) {
+  if (given) RefuseInapplicableFlags(*given, o);
+  std::string why;
+  if (!o.IsValid(&why)) ThrowUsage(why);
+}
+
 }  // namespace
 
 void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
@@ -125,46 +145,28 @@ void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
 ClassificationFitOptions MakeClassificationFitOptions(const MethodSettingFlags& f,
                                                       const ClassificationTarget& target, const CLI::App* given) {
   ClassificationFitOptions o;
-  o.method = target.method;
-  o.scope = target.scope;
-  o.thresholds = target.thresholds;
-  o.gamma = target.gamma;
-  o.fitter = target.fitter;
+  SetCommon(f, target, &o);
   o.loss = f.objective.empty() ? ConfidenceLoss::kNll : ParseConfidenceLoss(f.objective, "--objective (--task cls)");
-  o.seed = f.seed;
-  o.min_class_samples = f.min_class_samples;
   o.hb_bins = f.hb_bins;
   o.bounds = f.bounds.empty() ? decltype(o.bounds){} : ParseBounds(f.bounds, "--bounds");
-  ApplySearchFlags(f, &o.de, &o.nlopt);
   // Each DA-IR evaluation refits an isotonic map (a sort of the slice), and
   // its piecewise-constant objective never meets NLopt's ftol: a smaller
   // default budget keeps the fit in minutes.
   o.nlopt.max_evaluations = f.nlopt_maxeval.value_or(o.method == ClsMethod::kDAIR ? 2000 : 20000);
-  if (given) RefuseInapplicableFlags(*given, o);
-  std::string why;
-  if (!o.IsValid(&why)) ThrowUsage(why);
+  Check(o, given);
   return o;
 }
 
 RegressionFitOptions MakeRegressionFitOptions(const MethodSettingFlags& f, const RegressionTarget& target,
                                               const CLI::App* given) {
   RegressionFitOptions o;
-  o.method = target.method;
-  o.scope = target.scope;
-  o.thresholds = target.thresholds;
-  o.gamma = target.gamma;
-  o.fitter = target.fitter;
+  SetCommon(f, target, &o);
   o.loss = f.objective.empty() ? VarianceLoss::kMca : ParseVarianceLoss(f.objective, "--objective (--task reg)");
   o.mca_variant = ParseMcaVariant(f.mca_variant, "--mca-variant");
-  o.seed = f.seed;
-  o.min_class_samples = f.min_class_samples;
   if (!f.bounds.empty())
     ThrowUsage("--bounds does not apply here: it sets --task cls; regression bounds scale with the data");
-  ApplySearchFlags(f, &o.de, &o.nlopt);
   o.nlopt.max_evaluations = f.nlopt_maxeval.value_or(20000);
-  if (given) RefuseInapplicableFlags(*given, o);
-  std::string why;
-  if (!o.IsValid(&why)) ThrowUsage(why);
+  Check(o, given);
   return o;
 }
 

@@ -41,21 +41,22 @@ struct MethodSettingFlags {
 // it parses them).
 void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f);
 
-// What is fitted: the method, its scope and gain, the grid and the route.
-struct ClassificationTarget {
-  ClsMethod method = ClsMethod::kTS;
+// What is fitted: the method (ClsMethod or RegMethod), its scope and gain,
+// the grid and the route.
+template <typename Method>
+struct FitTarget {
+  Method method{};
   Scope scope = Scope::kGlobal;
   double gamma = 0.2;
   std::vector<double> thresholds;
   Fitter fitter = Fitter::kDe;
 };
-struct RegressionTarget {
-  RegMethod method = RegMethod::kTS;
-  Scope scope = Scope::kGlobal;
-  double gamma = 0.3;
-  std::vector<double> thresholds;
-  Fitter fitter = Fitter::kDe;
-};
+using ClassificationTarget = FitTarget<ClsMethod>;
+using RegressionTarget = FitTarget<RegMethod>;
+
+// The default phi_gamma gain: 0.2 for confidences, 0.3 for variances.
+constexpr double kDefaultClsGamma = 0.2;
+constexpr double kDefaultRegGamma = 0.3;
 
 // The fitters' options, validated (IsValid); a usage Error naming the flag
 // otherwise. With `given` (the command line the flags came from), a flag
