@@ -138,6 +138,7 @@ TEST_CASE("shards are K/N with 1 <= K <= N and nothing trailing", "[cli][flags]"
 
 TEST_CASE("unknown names are refused with the accepted ones", "[cli][flags]") {
   Usage(kFitReg + "--mca-variant bogus", {"--mca-variant", "design, uncertainty-toolbox"});
+  Usage(kFit + "--mca-variant bogus", {"--mca-variant", "does not apply"});
   Usage(kEvaluate + "--mca-variant bogus", {"--mca-variant", "design, uncertainty-toolbox"});
   Usage(kFit + "--de-strategy best9bin", {"--de-strategy", "best1bin"});
   Usage(kFit + "--de-init grid", {"--de-init", "latinhypercube, sobol, random"});
@@ -157,6 +158,7 @@ TEST_CASE("unknown names are refused with the accepted ones", "[cli][flags]") {
 
 TEST_CASE("duplicate keys and items are refused", "[cli][flags]") {
   Usage(kFit + "--bounds T=1:2,T=3:4", {"--bounds", "bounded twice"});
+  Usage(kFit + "--bounds a=1:2,a=3:4", {"--bounds", "'a' is bounded twice"});
   Usage(kSweep + "--methods cls:TS,cls:TS", {"--methods", "listed twice"});
   Usage(kSweep + "--methods cls:TS,cls:ts", {"--methods", "listed twice"});
   Usage(kSweep + "--scopes global,global", {"--scopes", "listed twice"});
