@@ -220,12 +220,6 @@ std::string_view FitterName(Fitter f) {
   return "?";
 }
 
-std::optional<Fitter> ParseFitter(std::string_view text) {
-  for (Fitter f : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres})
-    if (FitterName(f) == text) return f;
-  return std::nullopt;
-}
-
 Bounds DefaultClassificationBounds(ClsMethod method) {
   const maps::MethodTraits& t = maps::TraitsOf(method);
   Bounds b;
