@@ -46,6 +46,7 @@ struct SweepFlags {
   int jobs = 1;
   std::uint64_t seed = 0;
   double calib_fraction = 0.4;
+  bool full_curves = false;
 };
 
 struct FitJob {
@@ -264,6 +265,7 @@ int RunSweep(const SweepFlags& f) {
     ctx.confidence_source = a && a->task == Task::kClassification ? "artefact" : base.confidence_source;
     ctx.variance_source = a && a->task == Task::kRegression ? "artefact" : base.variance_source;
     ctx.regression_absent_reason = base.regression_absent_reason;
+    ctx.curves = f.full_curves ? io::CurveDetail::kPerClass : io::CurveDetail::kPooled;
     json j = io::EvaluationToJson(Summarise(std::move(per_threshold), s.data->num_classes()),
                                   s.data->class_names, ctx);
     j["split"] = s.name;
@@ -272,7 +274,7 @@ int RunSweep(const SweepFlags& f) {
                        {"method", std::string(a->MethodName())}, {"scope", std::string(ScopeName(a->scope))},
                        {"gamma", a->gamma}};
     }
-    io::WriteTextAtomically(out, j.dump(1) + "\n");
+    io::WriteTextAtomically(out, j.dump() + "\n");  // compact: no indentation
     return true;
   };
 
@@ -350,6 +352,8 @@ Command RegisterSweep(CLI::App& app) {
   app.add_option("--shard", f->shard, "K/N: run the K-th of N fixed slices of the jobs")->capture_default_str();
   app.add_option("--seed", f->seed, "seed of every fit")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part")->capture_default_str();
+  app.add_flag("--full-curves", f->full_curves,
+               "also write every class's reliability bins and coverage curves at every threshold");
   return [f]() { return RunSweep(*f); };
 }
 

@@ -1,6 +1,8 @@
 #include "calib/io/evaluation_json.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 #include "calib/version.hpp"
 
@@ -37,6 +39,84 @@ json Curves(const ClassResult& c) {
     for (size_t k = 0; k < c.coverage.size(); ++k)
       coverage[std::string(kOutputNames[k])] = c.coverage[k].coverage;
     out["coverage"] = std::move(coverage);
+  }
+  return out;
+}
+
+// A curve point to 4 significant digits: enough to draw, a fifth of the text.
+json Compact(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g", v);
+  return std::strtod(text, nullptr);
+}
+
+// Reliability bins of all classes at one threshold, pooled by count: bin b's
+// means are the count-weighted means of the classes' bin-b means, which are
+// the means over every detection falling in bin b.
+json PooledReliability(const ThresholdResult& t) {
+  std::vector<std::int64_t> count;
+  std::vector<double> confidence, precision;
+  for (const ClassResult& c : t.classes) {
+    if (!c.reliability) continue;
+    const ReliabilityBins& r = *c.reliability;
+    if (count.empty()) {
+      count.assign(r.count.size(), 0);
+      confidence.assign(r.count.size(), 0.0);
+      precision.assign(r.count.size(), 0.0);
+    }
+    for (size_t b = 0; b < r.count.size() && b < count.size(); ++b) {
+      if (r.count[b] <= 0) continue;
+      count[b] += r.count[b];
+      confidence[b] += static_cast<double>(r.count[b]) * r.mean_confidence[b];
+      precision[b] += static_cast<double>(r.count[b]) * r.precision[b];
+    }
+  }
+  json out = {{"count", count}, {"mean_confidence", json::array()}, {"precision", json::array()}};
+  for (size_t b = 0; b < count.size(); ++b) {
+    const double n = static_cast<double>(count[b]);
+    out["mean_confidence"].push_back(count[b] > 0 ? Compact(confidence[b] / n) : json(nullptr));
+    out["precision"].push_back(count[b] > 0 ? Compact(precision[b] / n) : json(nullptr));
+  }
+  return out;
+}
+
+// The centre's coverage (mean of x, y, z) over the true positives of all
+// classes at one threshold; null without true positives or box data.
+json PooledCentreCoverage(const ThresholdResult& t) {
+  std::vector<double> sum;
+  double weight = 0;
+  for (const ClassResult& c : t.classes) {
+    if (c.coverage.size() < 3 || c.n_true_positives <= 0) continue;
+    const double n = static_cast<double>(c.n_true_positives);
+    if (sum.empty()) sum.assign(c.coverage.front().coverage.size(), 0.0);
+    for (size_t axis = 0; axis < 3; ++axis)
+      for (size_t k = 0; k < sum.size() && k < c.coverage[axis].coverage.size(); ++k)
+        sum[k] += n * c.coverage[axis].coverage[k] / 3.0;
+    weight += n;
+  }
+  if (weight <= 0) return nullptr;
+  json out = json::array();
+  for (double v : sum) out.push_back(Compact(v / weight));
+  return out;
+}
+
+// Null when the evaluation kept no curves.
+json PooledCurves(const Evaluation& e) {
+  const std::vector<double>* levels = nullptr;
+  bool any = false;
+  for (const auto& t : e.per_threshold)
+    for (const ClassResult& c : t.classes) {
+      any |= c.reliability.has_value() || !c.coverage.empty();
+      if (!levels && !c.coverage.empty()) levels = &c.coverage.front().levels;
+    }
+  if (!any) return nullptr;
+  json out = {{"reliability", json::array()}, {"coverage_levels", json::array()}, {"coverage_xyz", json::array()}};
+  if (levels)
+    for (double p : *levels) out["coverage_levels"].push_back(Compact(p));
+  for (const auto& t : e.per_threshold) {
+    out["reliability"].push_back(PooledReliability(t));
+    out["coverage_xyz"].push_back(PooledCentreCoverage(t));
   }
   return out;
 }
@@ -93,8 +173,10 @@ json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class
                   {"n_detections", cr.n_detections},
                   {"n_true_positives", cr.n_true_positives},
                   {"metrics", Values(cr.metrics)}};
-      json curves = Curves(cr);
-      if (!curves.empty()) row["curves"] = std::move(curves);
+      if (ctx.curves == CurveDetail::kPerClass) {
+        json curves = Curves(cr);
+        if (!curves.empty()) row["curves"] = std::move(curves);
+      }
       rows.push_back(std::move(row));
     }
     entry["per_threshold"] = std::move(rows);
@@ -103,6 +185,7 @@ json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class
     per_class[class_names[c]] = std::move(entry);
   }
   out["per_class"] = std::move(per_class);
+  if (json pooled = PooledCurves(e); !pooled.is_null()) out["pooled_curves"] = std::move(pooled);
   json absent_metrics = json::object();
   if (!ctx.regression_absent_reason.empty()) {
     for (int m = kNumClassificationMetrics; m < kNumMetrics; ++m)

@@ -1,0 +1,277 @@
+#include "report/tables.hpp"
+
+#include <algorithm>
+#include <iomanip>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "report/rank.hpp"
+
+namespace calib::report {
+namespace {
+
+std::string Fixed(const std::optional<double>& v) {
+  if (!v) return "-";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(3) << *v;
+  return s.str();
+}
+
+std::string HtmlEscape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '<') out += "&lt;";
+    else if (c == '>') out += "&gt;";
+    else if (c == '&') out += "&amp;";
+    else if (c == '\'') out += "&#39;";
+    else out += c;
+  }
+  return out;
+}
+
+bool IsBest(const std::vector<std::vector<size_t>>& best, size_t column, size_t row) {
+  return std::find(best[column].begin(), best[column].end(), row) != best[column].end();
+}
+
+std::string FamilyOfResult(const Result& r) { return r.calibrated ? FamilyOf(r.method) : "uncalibrated"; }
+
+}  // namespace
+
+std::vector<std::vector<size_t>> BestRows(const Table& t) {
+  std::vector<std::vector<size_t>> best(t.columns.size());
+  for (size_t c = 0; c < t.columns.size(); ++c) {
+    std::optional<double> low;
+    for (const auto& row : t.rows)
+      if (c < row.values.size() && row.values[c] && (!low || *row.values[c] < *low)) low = row.values[c];
+    for (size_t r = 0; r < t.rows.size() && low; ++r)
+      if (c < t.rows[r].values.size() && t.rows[r].values[c] == low) best[c].push_back(r);
+  }
+  return best;
+}
+
+std::string DisplayName(const std::string& column) {
+  static const std::map<std::string, std::string> names = {
+      {"dece", "D-ECE %"},     {"laece", "LaECE %"},    {"laace", "LaACE %"},  {"nll", "NLL"},
+      {"brier", "Brier"},      {"mca_xyz", "MCA xyz %"}, {"mca_lwh", "MCA lwh %"}, {"mca_yaw", "MCA yaw %"},
+      {"ks_xyz", "KS xyz %"}};
+  const auto it = names.find(column);
+  return it == names.end() ? column : it->second;
+}
+
+Table InDistributionTable(const std::vector<Result>& sorted, const std::string& task,
+                          const std::vector<std::string>& metrics) {
+  Table t{task, std::string(task == "classification" ? "Classification" : "Regression") +
+                    ", in distribution (val test part)",
+          metrics, {}};
+  t.name = task;
+  for (const auto& r : sorted) {
+    if (r.split != kInDistributionSplit || (r.calibrated && r.task != task)) continue;
+    Table::Row row{RowLabel(r), FamilyOfResult(r), {}, {}};
+    const Result* naive = r.calibrated ? Find(sorted, NaiveId(r), kInDistributionSplit) : nullptr;
+    for (const auto& m : metrics) {
+      row.values.push_back(r.Metric(m));
+      Mark mark = Mark::kNone;
+      if (naive && row.values.back() && naive->Metric(m))
+        mark = *row.values.back() < *naive->Metric(m) ? Mark::kBetter : Mark::kWorse;
+      row.marks.push_back(mark);
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, const std::string& metric) {
+  std::map<std::string, std::set<std::string>> corruptions;
+  for (const auto& r : sorted)
+    if (auto s = ParseShiftSplit(r.split)) corruptions[s->corruption].insert(r.split);
+  Table t{"shift-" + task,
+          std::string(task == "classification" ? "Classification" : "Regression") + " under shift, " +
+              DisplayName(metric) + " (mean over severities)",
+          {}, {}};
+  for (const auto& [c, splits] : corruptions) t.columns.push_back(c);
+  t.columns.push_back("mean");
+  std::vector<const Result*> ids;  // one result per id, in ranked order
+  for (const auto& r : sorted)
+    if (ParseShiftSplit(r.split) && (!r.calibrated || r.task == task) &&
+        std::none_of(ids.begin(), ids.end(), [&](const Result* x) { return x->id == r.id; }))
+      ids.push_back(&r);
+  for (const Result* id : ids) {
+    Table::Row row{RowLabel(*id), FamilyOfResult(*id), {}, {}};
+    double all = 0;
+    int count = 0;
+    for (const auto& [c, splits] : corruptions) {
+      double sum = 0;
+      int n = 0;
+      for (const auto& s : splits) {
+        const Result* r = Find(sorted, id->id, s);
+        if (r && r->Metric(metric)) sum += *r->Metric(metric), ++n;
+      }
+      row.values.push_back(n ? std::optional<double>(sum / n) : std::nullopt);
+      row.marks.push_back(Mark::kNone);
+      if (n) all += sum / n, ++count;
+    }
+    row.values.push_back(count ? std::optional<double>(all / count) : std::nullopt);
+    row.marks.push_back(Mark::kNone);
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::string& task,
+                                const std::string& metric) {
+  std::set<double> gammas;
+  std::vector<std::pair<std::string, std::string>> keys;  // method, scope in ranked order
+  for (const auto& r : sorted) {
+    if (!r.calibrated || r.task != task || !r.DensityAware()) continue;
+    gammas.insert(r.gamma);
+    if (std::find(keys.begin(), keys.end(), std::make_pair(r.method, r.scope)) == keys.end())
+      keys.emplace_back(r.method, r.scope);
+  }
+  if (gammas.empty()) return std::nullopt;
+  Table t{"gamma-" + task,
+          std::string(task == "classification" ? "Classification" : "Regression") + " gamma ablation, " +
+              DisplayName(metric) + " (val test part / mean over shifted splits)",
+          {}, {}};
+  for (double g : gammas) {
+    std::ostringstream c;
+    c << "g=" << g;
+    t.columns.push_back(c.str() + " ID");
+    t.columns.push_back(c.str() + " shift");
+  }
+  for (const auto& [method, scope] : keys) {
+    Table::Row row{method + " " + scope, FamilyOf(method), {}, {}};
+    for (double g : gammas) {
+      std::optional<double> in_distribution, shift;
+      double sum = 0;
+      int n = 0;
+      for (const auto& r : sorted) {
+        if (!r.calibrated || r.method != method || r.scope != scope || r.gamma != g || r.task != task) continue;
+        const auto v = r.Metric(metric);
+        if (r.split == kInDistributionSplit) in_distribution = v;
+        else if (v && ParseShiftSplit(r.split)) sum += *v, ++n;
+      }
+      if (n) shift = sum / n;
+      row.values.push_back(in_distribution);
+      row.values.push_back(shift);
+      row.marks.push_back(Mark::kNone);
+      row.marks.push_back(Mark::kNone);
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::vector<Table> AllTables(const std::vector<Result>& sorted) {
+  std::vector<Table> tables = {InDistributionTable(sorted, "classification", {"dece", "laece", "laace"}),
+                               InDistributionTable(sorted, "regression", {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"}),
+                               ShiftTable(sorted, "classification", "dece"),
+                               ShiftTable(sorted, "regression", "mca_xyz")};
+  for (const auto& [task, metric] : {std::pair<std::string, std::string>{"classification", "dece"},
+                                     std::pair<std::string, std::string>{"regression", "mca_xyz"}})
+    if (auto g = GammaTable(sorted, task, metric)) tables.push_back(std::move(*g));
+  return tables;
+}
+
+std::string Markdown(const Table& t) {
+  const auto best = BestRows(t);
+  std::ostringstream s;
+  s << "### " << t.title << "\n\n| |";
+  for (const auto& c : t.columns) s << " " << c << " |";
+  s << "\n|---|";
+  for (size_t c = 0; c < t.columns.size(); ++c) s << "---:|";
+  s << "\n";
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    s << "| " << row.label << " |";
+    for (size_t c = 0; c < row.values.size(); ++c) {
+      const bool b = IsBest(best, c, r);
+      s << " " << (b ? "**" : "") << Fixed(row.values[c]) << (b ? "**" : "");
+      if (row.marks[c] == Mark::kBetter) s << " (better)";
+      if (row.marks[c] == Mark::kWorse) s << " (worse)";
+      s << " |";
+    }
+    s << "\n";
+  }
+  s << "\nBold: the lowest figure of the column. (better)/(worse): a density-aware row against its naive "
+       "method of the same scope.\n";
+  return s.str();
+}
+
+std::string Csv(const Table& t) {
+  const auto best = BestRows(t);
+  std::ostringstream s;
+  s << "row";
+  for (const auto& c : t.columns) s << "," << c;
+  s << ",marks\n" << std::setprecision(17);
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    s << row.label;
+    std::string marks;
+    auto add = [&](const std::string& m) { marks += (marks.empty() ? "" : ";") + m; };
+    for (size_t c = 0; c < row.values.size(); ++c) {
+      s << ",";
+      if (row.values[c]) s << *row.values[c];
+      if (row.marks[c] == Mark::kBetter) add(t.columns[c] + ":better");
+      if (row.marks[c] == Mark::kWorse) add(t.columns[c] + ":worse");
+      if (IsBest(best, c, r)) add(t.columns[c] + ":best");
+    }
+    s << "," << marks << "\n";
+  }
+  return s.str();
+}
+
+std::string Latex(const Table& t) {
+  auto escape = [](const std::string& x) {
+    std::string out;
+    for (char ch : x) {
+      if (ch == '_' || ch == '%' || ch == '&' || ch == '#') out += '\\';
+      out += ch;
+    }
+    return out;
+  };
+  const auto best = BestRows(t);
+  std::ostringstream s;
+  s << "% " << t.title << "\n\\begin{tabular}{l" << std::string(t.columns.size(), 'r') << "}\n\\toprule\n";
+  for (const auto& c : t.columns) s << " & " << escape(c);
+  s << " \\\\\n\\midrule\n";
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    s << escape(row.label);
+    for (size_t c = 0; c < row.values.size(); ++c) {
+      const bool b = IsBest(best, c, r);
+      s << " & " << (b ? "\\textbf{" : "") << Fixed(row.values[c]) << (b ? "}" : "");
+      if (row.marks[c] == Mark::kBetter) s << "$\\downarrow$";
+      if (row.marks[c] == Mark::kWorse) s << "$\\uparrow$";
+    }
+    s << " \\\\\n";
+  }
+  s << "\\bottomrule\n\\end{tabular}\n";
+  return s.str();
+}
+
+std::string Html(const Table& t) {
+  const auto best = BestRows(t);
+  std::ostringstream s;
+  s << "<table class='figures' id='table-" << HtmlEscape(t.name) << "'><caption>" << HtmlEscape(t.title)
+    << "</caption><thead><tr><th></th>";
+  for (const auto& c : t.columns) s << "<th>" << HtmlEscape(DisplayName(c)) << "</th>";
+  s << "</tr></thead><tbody>";
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const auto& row = t.rows[r];
+    s << "<tr><th class='label'><span class='swatch' style='background:" << FamilyColour(row.family)
+      << "'></span>" << HtmlEscape(row.label) << "</th>";
+    for (size_t c = 0; c < row.values.size(); ++c) {
+      const bool b = IsBest(best, c, r);
+      s << "<td" << (b ? " class='best' title='lowest in the column'" : "") << ">" << Fixed(row.values[c]);
+      if (row.marks[c] == Mark::kBetter) s << "<span class='better' title='better than its naive method'>&#9660;</span>";
+      else if (row.marks[c] == Mark::kWorse) s << "<span class='worse' title='worse than its naive method'>&#9650;</span>";
+      s << "</td>";
+    }
+    s << "</tr>";
+  }
+  s << "</tbody></table>";
+  return s.str();
+}
+
+}  // namespace calib::report

@@ -1,0 +1,52 @@
+// calib report, step 3: the paper's tables (in distribution, shift per
+// corruption, gamma ablation) and their Markdown, CSV, LaTeX and HTML forms.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "report/scan.hpp"
+
+namespace calib::report {
+
+enum class Mark { kNone, kBetter, kWorse };  // a density-aware figure against its naive method
+
+struct Table {
+  std::string name, title;
+  std::vector<std::string> columns;  // metric names (or corruption / gamma columns)
+  struct Row {
+    std::string label;
+    std::string family;  // colour key: the method family, or "uncalibrated"
+    std::vector<std::optional<double>> values;
+    std::vector<Mark> marks;
+  };
+  std::vector<Row> rows;
+};
+
+// Per column, the rows holding the smallest figure (every metric here is an
+// error: lower is better); ties all count as best.
+std::vector<std::vector<size_t>> BestRows(const Table& t);
+
+// The val-test rows of one task (and the uncalibrated detector), density-aware
+// rows marked against their naive method of the same scope.
+Table InDistributionTable(const std::vector<Result>& sorted, const std::string& task,
+                          const std::vector<std::string>& metrics);
+// Per corruption the mean of `metric` over its severities, and the mean over corruptions.
+Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, const std::string& metric);
+// Each density-aware method and scope: `metric` in distribution and mean over
+// shifted splits, per gamma; nullopt when no density-aware result exists.
+std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::string& task, const std::string& metric);
+
+// All of the above in the report's order.
+std::vector<Table> AllTables(const std::vector<Result>& sorted);
+
+// "D-ECE %" for dece; other names as given.
+std::string DisplayName(const std::string& column);
+
+std::string Markdown(const Table& t);
+std::string Csv(const Table& t);
+std::string Latex(const Table& t);
+std::string Html(const Table& t);
+
+}  // namespace calib::report
