@@ -1,8 +1,17 @@
 #!/usr/bin/env bash
-# Installs every build and test dependency of calib from Debian 12 packages.
+# Installs calib's dependencies from Debian 12 packages: what the main job
+# needs to build and run `calib`, and with --test also what the test command
+# needs (Catch2, Google Benchmark, and Chromium for the report's browser test).
 # Idempotent: packages already present are left alone, and nothing is fetched
 # when all are installed. Runs as root, or through sudo when not root.
 set -euo pipefail
+
+with_tests=false
+case "${1:-}" in
+  "") ;;
+  --test) with_tests=true ;;
+  *) echo "install-deps: unknown argument '$1'; use no argument (main job) or --test (test command)" >&2; exit 2 ;;
+esac
 
 packages=(
   build-essential cmake pkg-config
@@ -11,12 +20,17 @@ packages=(
   libceres-dev           # Ceres 2.1
   libboost-dev           # Boost.Math 1.74 (header-only)
   libhdf5-dev            # HDF5 1.10 with the C++ API
-  catch2                 # Catch2 2.13
   nlohmann-json3-dev     # nlohmann-json 3.11
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
-  libbenchmark-dev       # Google Benchmark 1.7
 )
+if $with_tests; then
+  packages+=(
+    catch2               # Catch2 2.13
+    libbenchmark-dev     # Google Benchmark 1.7
+    chromium             # headless rendering of the report (tests/browser/)
+  )
+fi
 
 missing=()
 for p in "${packages[@]}"; do

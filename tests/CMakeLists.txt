@@ -18,12 +18,13 @@ add_executable(calib_tests
   test_golden_metrics.cpp
   test_grid_split.cpp
   test_metrics_hand.cpp
+  test_report.cpp
   test_rng.cpp
   test_sha256.cpp
   test_simulate.cpp
   test_sweep.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core Catch2::Catch2WithMain
+target_link_libraries(calib_tests PRIVATE calib::report calib::io calib::fitters calib::core Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"
@@ -32,3 +33,10 @@ target_compile_definitions(calib_tests PRIVATE
   CALIB_DEPLOY_DIR="${CALIB_DEPLOY_DIR}")
 add_dependencies(calib_tests calib calib_deploy_fixtures)
 catch_discover_tests(calib_tests)
+
+# The report rendered in headless Chromium (Debian chromium, installed by
+# scripts/install-deps.sh --test): DOM, marks, screenshot not blank.
+add_test(NAME report_browser
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_report_browser.sh $<TARGET_FILE:calib>
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/report_browser)
+set_tests_properties(report_browser PROPERTIES TIMEOUT 600)

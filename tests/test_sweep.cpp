@@ -90,15 +90,24 @@ TEST_CASE("sweep results equal calib evaluate on the same artefact and split", "
   }
   CHECK(found);
   CHECK(report.output.find("| uncalibrated |") != std::string::npos);
-  // One offline HTML page: reliability and coverage per split, the
-  // Mahalanobis CDF per split, the density histograms.
+  // One offline HTML page: the headline tables, then charts. Counted by hand:
+  // shift 1 corruption x 2 tasks; gamma DA-PS in and out of distribution x 2
+  // scopes; reliability (TS, PS with DA-PS, IR) x 2 scopes x 2 splits;
+  // coverage and Mahalanobis reg TS x 2 scopes x 2 splits; density 1 corruption.
   const std::string html = ReadAll(out / "report" / "index.html");
-  for (const char* part : {"Reliability diagrams", "Coverage curves", "Mahalanobis", "Query density",
-                           "val-test: precision by confidence", "snow-3: CDF of M^2", "chi-square(3)"})
-    CHECK(html.find(part) != std::string::npos);
-  size_t svgs = 0;
-  for (size_t at = html.find("<svg"); at != std::string::npos; at = html.find("<svg", at + 1)) ++svgs;
-  CHECK(svgs == 7);  // 2 splits x 3 kinds + 1 density chart
+  CHECK(html.find("<table class='figures' id='table-classification'>") < html.find("<section id='shift'>"));
+  for (const auto& [section, charts] : std::vector<std::pair<std::string, size_t>>{
+           {"headline", 0}, {"shift", 2}, {"gamma", 4}, {"reliability", 12}, {"coverage", 4},
+           {"mahalanobis", 4}, {"density", 1}}) {
+    const size_t begin = html.find("<section id='" + section + "'>");
+    REQUIRE(begin != std::string::npos);
+    const size_t end = html.find("</section>", begin);
+    size_t svgs = 0;
+    for (size_t at = html.find("<svg class='chart'", begin); at < end; at = html.find("<svg class='chart'", at + 1)) ++svgs;
+    INFO(section);
+    CHECK(svgs == charts);
+  }
+  CHECK(html.find("chi-square(3)") != std::string::npos);
   CHECK(html.find("http") == html.find("http://www.w3.org/2000/svg"));  // nothing fetched from the web
   CHECK(RunCalib("report '" + (d.root / "absent").string() + "'").exit_status == 3);
 }
