@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# The main job: set up, build, synthesise the default simulated detector
-# caches into data/, print the uncalibrated detector's calibration on the test
-# part of the validation split, then sweep every method x scope (fitted on the
-# calibration part, evaluated on the test part and on all 24 shifted splits)
-# and write the report: headline tables on the terminal, tables and plots in
+# The main job: set up, build the calib program (no tests, no benchmarks),
+# synthesise the default simulated detector caches into data/, print the
+# uncalibrated detector's calibration on the test part of the validation
+# split, then sweep every method x scope (fitted on the calibration part,
+# evaluated on the test part and on all 24 shifted splits) and write the
+# report: headline tables on the terminal, tables and charts in
 # results/report/, and export two calibrators for deployment into
-# results/deploy/. About 6 minutes on 2 cores; a re-run resumes.
+# results/deploy/. Times are in the README; a re-run resumes.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CALIB_BUILD_DIR:-$root/build}
@@ -35,5 +36,5 @@ for id in cls-DA-IR-classwise-g0.2 reg-DA-TS-classwise-g0.3; do
     --namespace "$(echo "$id" | tr -- '-.' '__')" --out "$results/deploy/$id.hpp"
 done
 echo
-echo "report: $results/report/index.html (plots), $results/report/tables.md (tables)"
+echo "report: $results/report/index.html (tables and charts, docs/report.md), $results/report/tables.md (tables)"
 echo "deploy: $results/deploy/ (calib export; docs/deployment.md)"
