@@ -133,14 +133,17 @@ TEST_CASE("gamma table and charts take every gamma swept", "[report]") {
 
 TEST_CASE("chart axes take round steps", "[report]") {
   Axes a;
-  FitY(a, 23.5);
-  CHECK(a.ystep == 10);
-  CHECK(a.y1 == 30);
-  FitY(a, 0.9);
+  FitY(a, 23.5);  // 5 steps of 5 (steps of 2 would need 12)
+  CHECK(a.ystep == 5);
+  CHECK(a.y1 == 25);
+  FitY(a, 0.9);  // 5 steps of 0.2 (steps of 0.1 would need 9)
   CHECK(a.ystep == Approx(0.2));
   CHECK(a.y1 == Approx(1.0));
-  FitY(a, 0);
-  CHECK(a.y1 > 0);
+  FitY(a, 6.0);  // exactly 6 steps of 1
+  CHECK(a.ystep == 1);
+  CHECK(a.y1 == 6);
+  FitY(a, 0);  // nothing to show: the unit interval
+  CHECK(a.y1 == 1);
 }
 
 TEST_CASE("metrics files pool curves over classes and drop per-class curves unless asked", "[report][json]") {

@@ -37,14 +37,17 @@ std::string Escape(const std::string& s) {
 
 void FitY(Axes& axes, double max) {
   if (!(max > 0) || !std::isfinite(max)) max = 1;
-  const double raw = max / 4;  // about four steps
-  const double p = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = 10 * p;
-  for (double m : {1.0, 2.0, 5.0})
-    if (m * p >= raw * (1 - 1e-9)) {
-      step = m * p;
-      break;
-    }
+  // The finest round step that needs at most six steps to reach max.
+  const double p = std::pow(10.0, std::floor(std::log10(max)) - 1);
+  double step = 0;
+  for (double scale = p;; scale *= 10) {
+    for (double m : {1.0, 2.0, 5.0})
+      if (std::ceil(max / (m * scale) * (1 - 1e-9)) <= 6) {
+        step = m * scale;
+        break;
+      }
+    if (step > 0) break;
+  }
   axes.y0 = 0;
   axes.ystep = step;
   axes.y1 = std::ceil(max / step * (1 - 1e-9)) * step;

@@ -33,8 +33,8 @@ struct Axes {
   double ystep = 0;                                     // 0: four even steps
 };
 
-// Sets y0 = 0 and y1, ystep to round numbers (step 1, 2 or 5 x 10^k, 3 to 6
-// steps) covering [0, max].
+// Sets y0 = 0 and y1, ystep to round numbers covering [0, max]: the finest
+// step of 1, 2 or 5 x 10^k that reaches max in at most six steps.
 void FitY(Axes& axes, double max);
 
 std::string SvgChart(const Axes& axes, const std::vector<Series>& series);
