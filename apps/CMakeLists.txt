@@ -6,6 +6,18 @@ add_library(calib_cli_options STATIC
 target_include_directories(calib_cli_options PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_cli_options PUBLIC calib::fitters CLI11::CLI11)
 add_library(calib::cli_options ALIAS calib_cli_options)
+# calib report's steps, a library of their own so that tests link them.
+add_library(calib_report STATIC
+  report/scan.cpp
+  report/rank.cpp
+  report/tables.cpp
+  report/svg.cpp
+  report/plots.cpp
+  report/plots_data.cpp
+  report/write.cpp)
+target_include_directories(calib_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(calib_report PUBLIC calib::io calib::cli_options)
+add_library(calib::report ALIAS calib_report)
 
 add_executable(calib
   main.cpp
@@ -15,7 +27,6 @@ add_executable(calib
   commands/fit.cpp
   commands/methods.cpp
   commands/report.cpp
-  commands/report_plots.cpp
   commands/sweep.cpp
   commands/sweep_fingerprint.cpp
   commands/synth.cpp
@@ -23,5 +34,5 @@ add_executable(calib
   commands/validate.cpp
   steps/evaluation_step.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(calib PRIVATE calib::cli_options calib::io calib::fitters CLI11::CLI11 TBB::tbb)
+target_link_libraries(calib PRIVATE calib_report calib::cli_options calib::io calib::fitters CLI11::CLI11 TBB::tbb)
 set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -50,6 +50,7 @@ struct SweepFlags {
   double calib_fraction = 0.4;
   // --fitter and --seed; the other method settings keep calib fit's defaults.
   MethodSettingFlags settings;
+  bool full_curves = false;
 };
 
 struct FitJob {
@@ -334,8 +335,9 @@ int RunSweep(const SweepFlags& f) {
   auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
                       const std::string& id, const Split& s) {
     const fs::path out = dir / "metrics" / (id + "__" + s.name + ".json");
-    const Fingerprint wanted = EvaluationFingerprint(
+    Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
+    wanted["full_curves"] = f.full_curves;  // what the file holds
     const json stored = StoredFingerprint(out, "calib.evaluation");
     Verdict v = Judge(stored, wanted);
     if (v.keep) return v;
@@ -352,6 +354,7 @@ int RunSweep(const SweepFlags& f) {
     ctx.confidence_source = a && a->task() == Task::kClassification ? "artefact" : base.confidence_source;
     ctx.variance_source = a && a->task() == Task::kRegression ? "artefact" : base.variance_source;
     ctx.regression_absent_reason = base.regression_absent_reason;
+    ctx.curves = f.full_curves ? io::CurveDetail::kPerClass : io::CurveDetail::kPooled;
     json j = io::EvaluationToJson(e, s.data->class_names, ctx);
     j["split"] = s.name;
     if (a) {
@@ -360,7 +363,7 @@ int RunSweep(const SweepFlags& f) {
                        {"gamma", a->gamma}};
     }
     j["fingerprint"] = wanted;
-    io::WriteTextAtomically(out, j.dump(1) + "\n");
+    io::WriteTextAtomically(out, j.dump() + "\n");  // compact: no indentation
     return v;
   };
 
@@ -451,6 +454,8 @@ Command RegisterSweep(CLI::App& app) {
   app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part, in (0, 1)")
       ->check(RealIn(0.0, true, 1.0, true))
       ->capture_default_str();
+  app.add_flag("--full-curves", f->full_curves,
+               "also write every class's reliability bins and coverage curves at every threshold");
   return [f]() { return RunSweep(*f); };
 }
 
