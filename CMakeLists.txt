@@ -38,6 +38,19 @@ find_package(CLI11 2.1 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 
+# The Python package (DESIGN section 10): built where Python 3 (interpreter
+# and headers), numpy and pybind11 are found. The extension links the static
+# libraries, so they are then compiled position-independent.
+include(python/FindPythonDeps.cmake)
+option(CALIB_BUILD_PYTHON "Build the Python package calib (pybind11)" ${CALIB_PYTHON_DEPS_FOUND})
+if(CALIB_BUILD_PYTHON)
+  if(NOT CALIB_PYTHON_DEPS_FOUND)
+    message(FATAL_ERROR "CALIB_BUILD_PYTHON=ON but ${CALIB_PYTHON_DEPS_MISSING}; install them "
+                        "(scripts/install-deps.sh) or configure with -DCALIB_BUILD_PYTHON=OFF")
+  endif()
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 # The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
 add_subdirectory(libcalib)
 add_subdirectory(runtime)
@@ -53,6 +66,14 @@ if(CALIB_BUILD_TESTS)
   enable_testing()
   find_package(Catch2 2.13 REQUIRED)
   add_subdirectory(tests)
+endif()
+# After enable_testing(), so that its pytest suite is registered with ctest.
+if(CALIB_BUILD_PYTHON)
+  add_subdirectory(python)
+elseif(CALIB_BUILD_TESTS)
+  # ctest reports the suite as skipped (exit 77), with the reason.
+  add_test(NAME python_tests COMMAND sh -c "echo 'python_tests skipped: the Python package was not built (CALIB_BUILD_PYTHON=OFF)'; exit 77")
+  set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 if(CALIB_BUILD_BENCHMARKS)
   find_package(benchmark 1.7 REQUIRED)

@@ -4,6 +4,8 @@
 #   bin/calib                      the command-line program (calib::calib), so a consumer's
 #                                  build can run `calib export` itself
 #   lib/cmake/calib/               calibConfig.cmake and its version file
+#   lib/python3.X/site-packages/calib/  the Python package (CALIB_BUILD_PYTHON; its rules are in
+#                                  python/CMakeLists.txt, CALIB_PYTHON_INSTALL_DIR moves it)
 include(CMakePackageConfigHelpers)
 
 install(TARGETS calib_core calib_runtime calib

@@ -1,0 +1,87 @@
+"""evaluate and fit: `calib evaluate --json` and `calib fit` on objects."""
+
+import os
+
+from . import _calib
+from ._artefact import Artefact
+from ._detections import as_detections
+
+
+def _grid_text(thresholds, what="thresholds"):
+    """GRID text ("0.3", "0.1,0.3", "0.05:0.60:0.05") from a string, a number
+    or a sequence of numbers (written with repr, which keeps every bit)."""
+    if thresholds is None or isinstance(thresholds, str):
+        return thresholds
+    if isinstance(thresholds, (int, float)):
+        return repr(float(thresholds))
+    try:
+        values = [float(t) for t in thresholds]
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: expected GRID text, a number or a sequence of numbers; "
+                         f"got {thresholds!r}") from None
+    return ",".join(repr(v) for v in values)
+
+
+def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
+             artefacts=(), curves=True):
+    """What `calib evaluate --json -` prints, as a dict (the same members
+    and, for the same file and settings, the same numbers to the last bit).
+
+    detections: calib.Detections or a file path. part: "calib", "test" or
+    "all". thresholds: GRID text, a number or a list; None means the first
+    artefact's grid, else 0.05:0.60:0.05. artefacts: calib.Artefact objects
+    or artefact file paths, each applied at every threshold (the result is
+    then the first artefact's, with `results` holding all when there are
+    several). curves=False leaves out reliability bins and coverage curves
+    (`--no-curves`).
+    """
+    det = as_detections(detections)
+    named = []
+    for k, a in enumerate(artefacts):
+        if isinstance(a, (str, os.PathLike)):
+            a = Artefact.load(a)
+        elif not isinstance(a, Artefact):
+            raise ValueError(f"artefacts[{k}]: expected calib.Artefact or a file path; "
+                             f"got {type(a).__name__}")
+        named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
+    return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
+                           calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
+                           artefacts=named, keep_curves=bool(curves))
+
+
+_TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}
+
+
+def _non_negative_int(value, name):
+    if isinstance(value, bool) or int(value) != value or value < 0:
+        raise ValueError(f"--{name}: {value!r} must be a non-negative integer")
+    return int(value)
+
+
+def fit(detections, *, task, method, scope="global", thresholds="0.05:0.60:0.05", gamma=None,
+        fitter="de", objective=None, seed=0, part="calib", calib_fraction=0.4,
+        min_class_samples=50, hb_bins=15, mca_variant="design", threads=0):
+    """What `calib fit` writes, as a calib.Artefact: the same settings on the
+    same file give the same artefact (all but the recorded wall times).
+
+    task: "cls" or "reg". method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (cls);
+    Depth, TS, DA-TS (reg). gamma: None for 0.2 (cls) or 0.3 (reg).
+    objective: None for nll (cls) or mca (reg); brier, gaussian-nll.
+    The fit runs on `part` of the sequential split by sample. Raises
+    ValueError for bad arguments or data and calib.FitError (a ValueError)
+    when a fit cannot succeed.
+    """
+    det = as_detections(detections)
+    if task not in _TASKS:
+        raise ValueError(f"--task: {task!r} must be cls or reg")
+    handle = _calib.fit(
+        det._h, task=_TASKS[task], method=str(method), scope=str(scope),
+        thresholds=_grid_text(thresholds) or "0.05:0.60:0.05",
+        gamma=None if gamma is None else float(gamma), fitter=str(fitter),
+        objective="" if objective is None else str(objective),
+        seed=_non_negative_int(seed, "seed"), part=str(part),
+        calib_fraction=float(calib_fraction),
+        min_class_samples=_non_negative_int(min_class_samples, "min-class-samples"),
+        hb_bins=int(hb_bins), mca_variant=str(mca_variant),
+        threads=_non_negative_int(threads, "threads"))
+    return Artefact._wrap(handle)

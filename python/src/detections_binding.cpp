@@ -1,0 +1,177 @@
+// calib._calib.Detections: reading a detections file, building detections
+// from numpy arrays with the reader's validation, and numpy views of them.
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <filesystem>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/io/detections_file.hpp"
+#include "calib/io/sha256.hpp"
+#include "detections_handle.hpp"
+#include "errors.hpp"
+#include "numpy_views.hpp"
+
+namespace py = pybind11;
+
+namespace calib::python {
+namespace {
+
+// The argument forms of the Python layer (python/calib/_detections.py):
+// it has already checked dtypes and ranges, and made every array one of these.
+using Int64In = py::array_t<std::int64_t, py::array::forcecast>;
+using Int32In = py::array_t<std::int32_t, py::array::forcecast>;
+using ByteIn = py::array_t<std::uint8_t, py::array::forcecast>;
+using DoubleIn = py::array_t<double, py::array::forcecast>;
+
+template <typename EigenVector, typename NumpyIn>
+EigenVector CopyVector(const NumpyIn& in) {
+  const auto v = in.template unchecked<1>();
+  EigenVector out(v.shape(0));
+  for (py::ssize_t i = 0; i < v.shape(0); ++i) out(i) = v(i);
+  return out;
+}
+
+BoxArray CopyBoxes(const DoubleIn& in) {
+  const auto v = in.unchecked<2>();
+  BoxArray out(v.shape(0), kBoxDims);
+  for (int k = 0; k < kBoxDims; ++k)
+    for (py::ssize_t i = 0; i < v.shape(0); ++i) out(i, k) = v(i, k);
+  return out;
+}
+
+std::optional<Eigen::ArrayXd> OptionalVector(const std::optional<DoubleIn>& in) {
+  if (!in) return std::nullopt;
+  return CopyVector<Eigen::ArrayXd>(*in);
+}
+std::optional<BoxArray> OptionalBoxes(const std::optional<DoubleIn>& in) {
+  if (!in) return std::nullopt;
+  return CopyBoxes(*in);
+}
+
+[[noreturn]] void RejectArgument(const Violation& v) {
+  std::ostringstream msg;
+  msg << "Detections: argument '" << v.dataset << "'";
+  if (v.row >= 0) msg << ", row " << v.row;
+  msg << ": " << v.rule;
+  ThrowInvalidData(msg.str());
+}
+
+// The checks of the reader (DESIGN section 3) on detections from arrays.
+void Validate(const Detections& d) {
+  for (size_t c = 0; c < d.class_names.size(); ++c) {
+    for (size_t e = 0; e < c; ++e) {
+      if (d.class_names[e] == d.class_names[c]) {
+        RejectArgument({"class_names", -1,
+                        "entries " + std::to_string(e) + " and " + std::to_string(c) + " are both '" +
+                            d.class_names[c] + "'; names must be distinct"});
+      }
+    }
+  }
+  if (auto v = FindShapeViolation(d)) RejectArgument(*v);
+  if (auto v = FindRowViolation(d, 0, d.size())) RejectArgument(*v);
+}
+
+std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
+  auto h = std::make_shared<DetectionsHandle>();
+  h->path = path;
+  {
+    py::gil_scoped_release unlocked;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) {
+      // The reader's words, raised as the OSError a missing file is in Python.
+      throw MissingFile(path + ": cannot open as an HDF5 file (does it exist, and is it a "
+                               "detections file written with h5py or HDF5?)");
+    }
+    h->sha256 = io::Sha256OfFile(path);
+    h->d = io::ReadDetections(path);
+  }
+  return h;
+}
+
+std::shared_ptr<DetectionsHandle> FromArrays(
+    std::vector<std::string> class_names, const Int64In& sample, const Int32In& label,
+    const DoubleIn& logit, const ByteIn& matched, const DoubleIn& center_dist,
+    const std::optional<DoubleIn>& ego_dist, const std::optional<DoubleIn>& density,
+    const std::optional<DoubleIn>& z_dens, const std::optional<DoubleIn>& mean,
+    const std::optional<DoubleIn>& var, const std::optional<DoubleIn>& gt,
+    const std::optional<DoubleIn>& score_calibrated, const std::optional<DoubleIn>& var_calibrated,
+    std::string split, std::string corruption, std::optional<std::int64_t> severity) {
+  auto h = std::make_shared<DetectionsHandle>();
+  Detections& d = h->d;
+  d.class_names = std::move(class_names);
+  d.split = std::move(split);
+  d.corruption = std::move(corruption);
+  d.severity = severity;
+  d.sample = CopyVector<Int64Array>(sample);
+  d.label = CopyVector<Eigen::ArrayXi>(label);
+  d.logit = CopyVector<Eigen::ArrayXd>(logit);
+  d.matched = CopyVector<ByteArray>(matched);
+  d.center_dist = CopyVector<Eigen::ArrayXd>(center_dist);
+  d.ego_dist = OptionalVector(ego_dist);
+  d.density = OptionalVector(density);
+  d.z_dens = OptionalVector(z_dens);
+  d.score_calibrated = OptionalVector(score_calibrated);
+  d.mean = OptionalBoxes(mean);
+  d.var = OptionalBoxes(var);
+  d.gt = OptionalBoxes(gt);
+  d.var_calibrated = OptionalBoxes(var_calibrated);
+  py::gil_scoped_release unlocked;
+  Validate(d);
+  return h;
+}
+
+template <typename EigenArray>
+py::object OptionalView(const std::optional<EigenArray>& a, py::handle owner) {
+  if (!a) return py::none();
+  return ReadOnlyView(*a, owner);
+}
+
+}  // namespace
+
+void RegisterDetections(py::module_& m) {
+  using H = DetectionsHandle;
+  py::class_<H, std::shared_ptr<H>>(m, "Detections",
+                                    "Validated detections of one split (see calib.Detections)")
+      .def_static("read", &Read, py::arg("path"))
+      .def_static("from_arrays", &FromArrays, py::arg("class_names"), py::arg("sample"),
+                  py::arg("label"), py::arg("logit"), py::arg("matched"), py::arg("center_dist"),
+                  py::arg("ego_dist"), py::arg("density"), py::arg("z_dens"), py::arg("mean"),
+                  py::arg("var"), py::arg("gt"), py::arg("score_calibrated"),
+                  py::arg("var_calibrated"), py::arg("split"), py::arg("corruption"),
+                  py::arg("severity"))
+      .def("write",
+           [](const H& h, const std::string& path, bool float32) {
+             io::WriteOptions options;
+             options.floats = float32 ? io::FloatStorage::kFloat32 : io::FloatStorage::kFloat64;
+             py::gil_scoped_release unlocked;
+             io::WriteDetections(path, h.d, options);
+           },
+           py::arg("path"), py::arg("float32"))
+      .def_property_readonly("path", [](const H& h) -> py::object {
+        if (h.path.empty()) return py::none();
+        return py::str(h.path);
+      })
+      .def_property_readonly("sha256", [](const H& h) { return h.sha256; })
+      .def_property_readonly("size", [](const H& h) { return h.d.size(); })
+      .def_property_readonly("class_names", [](const H& h) { return h.d.class_names; })
+      .def_property_readonly("split", [](const H& h) { return h.d.split; })
+      .def_property_readonly("corruption", [](const H& h) { return h.d.corruption; })
+      .def_property_readonly("severity", [](const H& h) { return h.d.severity; })
+      .def_property_readonly("sample", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.sample, self); })
+      .def_property_readonly("label", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.label, self); })
+      .def_property_readonly("logit", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.logit, self); })
+      .def_property_readonly("matched", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.matched, self); })
+      .def_property_readonly("center_dist", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.center_dist, self); })
+      .def_property_readonly("ego_dist", [](py::object self) { return OptionalView(self.cast<const H&>().d.ego_dist, self); })
+      .def_property_readonly("density", [](py::object self) { return OptionalView(self.cast<const H&>().d.density, self); })
+      .def_property_readonly("z_dens", [](py::object self) { return OptionalView(self.cast<const H&>().d.z_dens, self); })
+      .def_property_readonly("mean", [](py::object self) { return OptionalView(self.cast<const H&>().d.mean, self); })
+      .def_property_readonly("var", [](py::object self) { return OptionalView(self.cast<const H&>().d.var, self); })
+      .def_property_readonly("gt", [](py::object self) { return OptionalView(self.cast<const H&>().d.gt, self); })
+      .def_property_readonly("score_calibrated", [](py::object self) { return OptionalView(self.cast<const H&>().d.score_calibrated, self); })
+      .def_property_readonly("var_calibrated", [](py::object self) { return OptionalView(self.cast<const H&>().d.var_calibrated, self); });
+}
+
+}  // namespace calib::python

@@ -1,0 +1,152 @@
+// calib._calib.evaluate: `calib evaluate --json` on detections in memory,
+// returning the document the command line writes, as Python objects. It
+// follows apps/commands/evaluate.cpp step for step (same grid rule, same
+// per-threshold application of each artefact, same labels and sources), and
+// the tests hold the two to the same bits.
+#include <pybind11/stl.h>
+#include <tbb/parallel_for.h>
+
+#include <sstream>
+
+#include "artefact_handle.hpp"
+#include "calib/error.hpp"
+#include "calib/grid.hpp"
+#include "calib/io/evaluation_json.hpp"
+#include "calib/split.hpp"
+#include "detections_handle.hpp"
+#include "json_convert.hpp"
+
+namespace py = pybind11;
+
+namespace calib::python {
+namespace {
+
+// An artefact and the name it is recorded under (its path, as the command
+// line records the --artefact text).
+using NamedArtefact = std::pair<std::shared_ptr<ArtefactHandle>, std::string>;
+
+std::string ArtefactLabel(const Artefact& a) {
+  std::ostringstream s;
+  s << (a.task == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
+  if (a.DensityAware()) s << " g=" << a.gamma;
+  return s.str();
+}
+
+std::vector<double> GridOf(const std::optional<std::string>& text,
+                           const std::vector<NamedArtefact>& artefacts) {
+  if (text) return ParseThresholdGrid(*text, "--thresholds");
+  if (artefacts.empty()) return DefaultThresholds();
+  std::vector<double> grid;
+  for (const auto& f : artefacts.front().first->a.fits) grid.push_back(f.threshold);
+  return grid;
+}
+
+nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& part_text,
+                              const std::optional<std::string>& thresholds_text,
+                              double calib_fraction, const std::string& mca_variant,
+                              const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
+  const Part part = ParsePart(part_text, "--part");
+  const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
+  for (const auto& [h, name] : artefacts) {
+    for (double t : thresholds) {
+      if (!h->a.FitAt(t)) {
+        ThrowUsage("--thresholds: " + name + " has no fit at threshold " + std::to_string(t) +
+                   "; evaluate at thresholds of its grid");
+      }
+    }
+  }
+  if (!(calib_fraction >= 0.0 && calib_fraction <= 1.0)) {
+    ThrowUsage("--calib-fraction: " + std::to_string(calib_fraction) + " is outside [0, 1]");
+  }
+  EvaluationOptions options;
+  if (mca_variant == "design") {
+    options.mca_variant = McaVariant::kDesign;
+  } else if (mca_variant == "uncertainty-toolbox") {
+    options.mca_variant = McaVariant::kUncertaintyToolbox;
+  } else {
+    ThrowUsage("--mca-variant: '" + mca_variant +
+               "' is not a variant; use design or uncertainty-toolbox");
+  }
+  options.keep_curves = keep_curves;
+
+  const Detections& d = det.d;
+  const auto rows = SelectPart(d.sample, part, calib_fraction);
+  const EvaluationInput input = MakeEvaluationInput(d, rows);
+  const Evaluation e = Evaluate(input, thresholds, options);
+  std::vector<Evaluation> calibrated;
+  for (const auto& [h, name] : artefacts) {
+    const Artefact& a = h->a;
+    CheckSameClasses(a, d, det.Source());
+    std::vector<ThresholdResult> per_threshold(thresholds.size());
+    tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
+      EvaluationInput at = input;
+      const ThresholdFit& fit = *a.FitAt(thresholds[t]);
+      if (a.task == Task::kClassification) {
+        at.confidence = CalibratedConfidences(a, fit, d, rows, det.Source());
+      } else if (at.var) {
+        at.var = CalibratedVariances(a, fit, d, rows, det.Source());
+      }
+      per_threshold[t] = EvaluateThreshold(at, thresholds[t], options);
+    });
+    calibrated.push_back(Summarise(std::move(per_threshold), d.num_classes()));
+  }
+
+  io::EvaluationContext ctx;
+  ctx.path = det.path;
+  ctx.sha256 = det.sha256;
+  ctx.part = std::string(PartName(part));
+  ctx.calib_fraction = calib_fraction;
+  ctx.n_detections = static_cast<Eigen::Index>(rows.size());
+  ctx.label = "uncalibrated";
+  ctx.confidence_source = input.confidence_source;
+  ctx.variance_source = input.variance_source;
+  ctx.regression_absent_reason = input.regression_absent_reason;
+  ctx.mca_variant = mca_variant;
+  nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+  if (artefacts.empty()) return out;
+  nlohmann::json results = nlohmann::json::array({out});
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    const Artefact& a = artefacts[k].first->a;
+    const std::string& name = artefacts[k].second;
+    io::EvaluationContext c = ctx;
+    c.label = ArtefactLabel(a);
+    if (a.task == Task::kClassification) {
+      c.confidence_source = "artefact " + name;
+    } else {
+      c.variance_source = "artefact " + name;
+    }
+    nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+    r["artefact"] = {{"path", name},
+                     {"task", std::string(TaskName(a.task))},
+                     {"method", std::string(a.MethodName())},
+                     {"scope", std::string(ScopeName(a.scope))},
+                     {"gamma", a.gamma}};
+    results.push_back(std::move(r));
+  }
+  out = results[1];
+  if (artefacts.size() > 1) out["results"] = results;
+  return out;
+}
+
+}  // namespace
+
+void RegisterEvaluate(py::module_& m) {
+  m.def(
+      "evaluate",
+      [](const DetectionsHandle& det, const std::string& part,
+         const std::optional<std::string>& thresholds, double calib_fraction,
+         const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
+         bool keep_curves) {
+        nlohmann::json out;
+        {
+          py::gil_scoped_release unlocked;
+          out = EvaluateToJson(det, part, thresholds, calib_fraction, mca_variant, artefacts,
+                               keep_curves);
+        }
+        return JsonToPython(out);
+      },
+      py::arg("detections"), py::arg("part"), py::arg("thresholds"), py::arg("calib_fraction"),
+      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"));
+}
+
+}  // namespace calib::python

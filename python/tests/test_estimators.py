@@ -1,0 +1,207 @@
+"""ConfidenceCalibrator and VarianceCalibrator: scikit-learn's parameter
+convention, the CLI's fit-and-apply on the same rows, and the independent
+Python reference of tests/golden (scipy optima, scikit-learn isotonic fits)."""
+
+import json
+
+import numpy as np
+import pytest
+
+import calib
+
+
+def test_parameters_follow_scikit_learn():
+    c = calib.ConfidenceCalibrator()
+    assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="de",
+                                  seed=0, objective="nll", min_class_samples=50, hb_bins=15,
+                                  threads=0)
+    assert c.set_params(method="TS", gamma=0.5) is c
+    assert c.get_params()["method"] == "TS" and c.gamma == 0.5
+    with pytest.raises(ValueError, match="invalid parameter 'temperature'"):
+        c.set_params(temperature=2)
+    # The constructor stores what it is given; fit checks it.
+    bad = calib.ConfidenceCalibrator(method="nonsense")
+    assert bad.method == "nonsense"
+    with pytest.raises(ValueError, match=r"--method: 'nonsense' is not one of"):
+        bad.fit(np.zeros(3), np.array([0, 1, 0]))
+    v = calib.VarianceCalibrator(scope="global")
+    assert v.get_params()["method"] == "DA-TS" and v.get_params()["gamma"] == 0.3
+    # A clone as scikit-learn makes one: type(est)(**est.get_params()).
+    assert type(v)(**v.get_params()).get_params() == v.get_params()
+    with pytest.raises(ValueError, match="not fitted yet"):
+        v.transform(np.ones((2, 7)))
+
+
+def rows_of(det, keep):
+    return {name: None if getattr(det, name) is None else np.asarray(getattr(det, name))[keep]
+            for name in ("sample", "label", "logit", "matched", "center_dist", "ego_dist",
+                         "density", "mean", "var", "gt")}
+
+
+def cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, class_names, flags):
+    """`calib fit` at the threshold 0 (every row) on fit_rows, then `calib
+    apply` on apply_rows: what the estimator must reproduce."""
+    calib.Detections(class_names=class_names, **fit_rows).save(tmp_path / "fit.h5")
+    calib.Detections(class_names=class_names, **apply_rows).save(tmp_path / "apply.h5")
+    cli.run("fit", "--data", tmp_path / "fit.h5", "--part", "all", "--thresholds", "0",
+            *flags, "--out", tmp_path / "a.json", "--quiet")
+    cli.run("apply", "--data", tmp_path / "apply.h5", "--artefact", tmp_path / "a.json",
+            "--threshold", 0, "--out", tmp_path / "out.h5")
+    return calib.read_detections(tmp_path / "out.h5")
+
+
+@pytest.mark.parametrize("method,scope", [("DA-PS", "classwise"), ("TS", "global"),
+                                          ("IR", "classwise"), ("DA-IR", "global")])
+def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method, scope):
+    det = calib.read_detections(golden / "val_f32.h5")
+    score = 1 / (1 + np.exp(-det.logit))
+    # The caller's choice of rows: the first 60 samples above 0.1 fit, the rest is predicted.
+    fit_keep = (det.sample < np.sort(np.unique(det.sample))[60]) & (score >= 0.1)
+    fit_rows, apply_rows = rows_of(det, fit_keep), rows_of(det, ~fit_keep)
+    # Labels as the estimator names classes: "0", "1", ...
+    names = [str(k) for k in range(int(fit_rows["label"].max()) + 1)]
+    apply_keep = apply_rows["label"] < len(names)
+    apply_rows = {k: v[apply_keep] for k, v in apply_rows.items()}
+    want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
+                         ["--task", "cls", "--method", method, "--scope", scope])
+    est = calib.ConfidenceCalibrator(method=method, scope=scope).fit(
+        fit_rows["logit"], fit_rows["matched"], label=fit_rows["label"],
+        density=fit_rows["density"])
+    got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],
+                            density=apply_rows["density"])
+    assert got.shape == (len(apply_rows["logit"]),)
+    assert np.max(np.abs(got - want.score_calibrated)) <= 1e-6
+
+
+@pytest.mark.parametrize("method,scope", [("DA-TS", "classwise"), ("Depth", "global"),
+                                          ("TS", "global")])
+def test_variances_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method, scope):
+    det = calib.read_detections(golden / "val_f64.h5")
+    tp = det.matched == 1
+    first = det.sample < np.sort(np.unique(det.sample))[50]
+    fit_rows, apply_rows = rows_of(det, tp & first), rows_of(det, ~first)
+    names = det.class_names
+    want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
+                         ["--task", "reg", "--method", method, "--scope", scope])
+    est = calib.VarianceCalibrator(method=method, scope=scope).fit(
+        fit_rows["mean"], fit_rows["var"], fit_rows["gt"], label=fit_rows["label"],
+        density=fit_rows["density"], ego_dist=fit_rows["ego_dist"])
+    # The estimator names classes "0".."k": the same indices, so the same maps.
+    got = est.transform(apply_rows["var"], label=apply_rows["label"],
+                        density=apply_rows["density"], ego_dist=apply_rows["ego_dist"])
+    assert got.shape == (len(apply_rows["var"]), 7)
+    assert np.max(np.abs(got - want.var_calibrated) / want.var_calibrated) <= 1e-6
+
+
+def test_density_is_standardised_with_the_rows_statistics():
+    """density given = z_dens computed by hand, per class, with the rows'
+    mean and population standard deviation (DESIGN sections 4 and 10)."""
+    rng = np.random.default_rng(3)
+    n = 3000
+    label = rng.integers(0, 2, n)
+    density = rng.uniform(0.2, 0.9, n) - 0.1 * label
+    logit = rng.normal(0.5, 2, n)
+    z = np.empty(n)
+    for c in (0, 1):
+        q = density[label == c]
+        z[label == c] = (q - q.mean()) / q.std()
+    truth = 1 / (1 + np.exp(-(0.7 * logit * (1 + 0.2 * np.tanh(1.2 * z)))))
+    matched = rng.uniform(size=n) < truth
+    by_density = calib.ConfidenceCalibrator(method="DA-TS", scope="classwise").fit(
+        logit, matched, label=label, density=density)
+    by_z = calib.ConfidenceCalibrator(method="DA-TS", scope="classwise").fit(
+        logit, matched, label=label, z_dens=z)
+    new_logit = rng.normal(0, 2, 500)
+    new_label = rng.integers(0, 2, 500)
+    new_density = rng.uniform(0.1, 0.9, 500)
+    new_z = np.empty(500)
+    for c in (0, 1):
+        q = density[label == c]
+        new_z[new_label == c] = (new_density[new_label == c] - q.mean()) / q.std()
+    a = by_density.predict_proba(new_logit, label=new_label, density=new_density)
+    b = by_z.predict_proba(new_logit, label=new_label, z_dens=new_z)
+    assert np.max(np.abs(a - b)) <= 1e-6
+    # The statistics are those of the rows (population std), recorded in the artefact.
+    stats = by_density.artefact_.to_dict()["fits"][0]["density"]
+    for c in (0, 1):
+        q = density[label == c]
+        assert stats[str(c)]["mu"] == pytest.approx(q.mean(), rel=1e-12)
+        assert stats[str(c)]["sigma"] == pytest.approx(q.std(), rel=1e-12)
+
+
+def nll(m, y):
+    return float(np.mean(np.logaddexp(0, m) - y * m))
+
+
+def phi(x, gamma=0.2):
+    return 1 + gamma * np.tanh(x)
+
+
+def maps(method, p, logit, z):
+    if method == "TS":
+        return logit / p[0]
+    if method == "PS":
+        return p[0] * logit + p[1]
+    if method == "DA-TS":
+        return logit / (p[0] * phi(p[1] * z))
+    return p[0] * logit * phi(p[2] * z) + p[1] * phi(p[3] * z)
+
+
+def fitted_params(est, method):
+    names = {"TS": ["T"], "PS": ["a", "b"], "DA-TS": ["T", "s_T"], "DA-PS": ["a", "b", "s_a", "s_b"]}
+    params = est.artefact_.to_dict()["fits"][0]["global"]["params"]
+    return [params[n] for n in names[method]]
+
+
+@pytest.mark.parametrize("method", ["TS", "PS", "DA-TS", "DA-PS"])
+def test_parametric_fits_reach_the_scipy_optima(golden, method):
+    fixture = json.loads((golden / "parametric_optima.json").read_text())
+    for case in fixture["cases"]:
+        logit, z, y = (np.array(case[k], dtype=float) for k in ("logit", "z", "y"))
+        best = case["optima"][method]
+        est = calib.ConfidenceCalibrator(method=method, scope="global", gamma=fixture["gamma"])
+        est.fit(logit, y.astype(int), z_dens=z)
+        params = fitted_params(est, method)
+        got = nll(maps(method, params, logit, z), y)
+        # The same NLL as scipy's L-BFGS-B + Newton optimum, within the
+        # optimiser's tolerance; parameters as pinned by that NLL.
+        assert got == pytest.approx(best["nll"], rel=1e-9), case["name"]
+        lam = min(best["hessian_eigenvalues"])
+        slack = np.sqrt(2 * max(got - best["nll"], 1e-12) / lam) + 1e-5
+        np.testing.assert_allclose(params, best["params"], atol=slack, rtol=0)
+        # The estimator's outputs are the map at those parameters.
+        p = est.predict_proba(logit, z_dens=z)
+        np.testing.assert_allclose(p, 1 / (1 + np.exp(-maps(method, params, logit, z))),
+                                   rtol=1e-12, atol=1e-15)
+
+
+def logit_of(p):
+    """A logit whose sigmoid is p (0 and 1 through logits that round to them)."""
+    p = np.asarray(p, dtype=float)
+    with np.errstate(divide="ignore"):
+        out = np.log(p) - np.log1p(-p)
+    return np.clip(out, -800.0, 40.0)
+
+
+def test_isotonic_equals_scikit_learn(golden):
+    fixture = json.loads((golden / "isotonic_cases.json").read_text())
+    for case in fixture["cases"]:
+        x, y, query = (np.array(case[k], dtype=float) for k in ("x", "y", "query"))
+        est = calib.ConfidenceCalibrator(method="IR", scope="global").fit(logit_of(x),
+                                                                          y.astype(int))
+        got = est.predict_proba(logit_of(query))
+        # scikit-learn's IsotonicRegression(out_of_bounds="clip", y_min=0,
+        # y_max=1) on the same data; the logit round trip moves x by an ulp.
+        np.testing.assert_allclose(got, case["expected"], atol=1e-9, rtol=0, err_msg=case["name"])
+
+
+def test_fits_exactly_the_rows_given():
+    """No threshold: rows with a tiny score take part (a threshold of 0.05
+    would drop them and change the fit)."""
+    rng = np.random.default_rng(5)
+    logit = np.concatenate([rng.normal(1, 1, 400), np.full(400, -6.0)])
+    matched = np.concatenate([rng.uniform(size=400) < 0.7, np.ones(400, bool)])
+    est = calib.ConfidenceCalibrator(method="PS", scope="global").fit(logit, matched)
+    assert est.artefact_.to_dict()["fits"][0]["n"] == 800
+    high = calib.ConfidenceCalibrator(method="PS", scope="global").fit(logit[:400], matched[:400])
+    assert est.predict_proba([-6.0])[0] > 0.5 > high.predict_proba([-6.0])[0]
