@@ -28,12 +28,12 @@ py::object JsonToPython(const nlohmann::json& j) {
     case T::array: {
       py::list out(j.size());
       for (size_t k = 0; k < j.size(); ++k) out[k] = JsonToPython(j[k]);
-      return std::move(out);
+      return out;
     }
     case T::object: {
       py::dict out;
       for (const auto& [key, value] : j.items()) out[py::str(key)] = JsonToPython(value);
-      return std::move(out);
+      return out;
     }
     case T::binary:
       break;

@@ -123,7 +123,7 @@ def test_array_validation_says_what_the_reader_says(tmp_path, cli, dataset, brea
 
 
 def test_shapes_dtypes_and_overflowing_integers():
-    with pytest.raises(ValueError, match=r"argument 'gt' has 4 rows but logit has 5"):
+    with pytest.raises(ValueError, match=r"argument 'gt': has 4 rows but logit has 5"):
         calib.Detections(**small(gt=np.zeros((4, 7))))
     with pytest.raises(ValueError, match=r"argument 'var' must have shape \[N, 7\]"):
         calib.Detections(**small(var=np.ones((5, 6))))

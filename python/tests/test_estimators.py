@@ -176,9 +176,10 @@ def test_parametric_fits_reach_the_scipy_optima(golden, method):
 
 
 def logit_of(p):
-    """A logit whose sigmoid is p (0 and 1 through logits that round to them)."""
-    p = np.asarray(p, dtype=float)
-    with np.errstate(divide="ignore"):
+    """A logit whose sigmoid is p (0 and 1 through logits that round to them).
+    A query outside [0, 1] is clipped: IR clips outside the fitted range anyway."""
+    p = np.clip(np.asarray(p, dtype=float), 0.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
         out = np.log(p) - np.log1p(-p)
     return np.clip(out, -800.0, 40.0)
 
@@ -192,7 +193,7 @@ def test_isotonic_equals_scikit_learn(golden):
         got = est.predict_proba(logit_of(query))
         # scikit-learn's IsotonicRegression(out_of_bounds="clip", y_min=0,
         # y_max=1) on the same data; the logit round trip moves x by an ulp.
-        np.testing.assert_allclose(got, case["expected"], atol=1e-9, rtol=0, err_msg=case["name"])
+        np.testing.assert_allclose(got, case["expected"], atol=1e-12, rtol=0, err_msg=case["name"])
 
 
 def test_fits_exactly_the_rows_given():
