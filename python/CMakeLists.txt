@@ -46,4 +46,8 @@ if(CALIB_BUILD_TESTS)
   set_tests_properties(python_tests PROPERTIES
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;CALIB_BINARY=$<TARGET_FILE:calib>;CALIB_GOLDEN_DIR=${PROJECT_SOURCE_DIR}/tests/golden/data;CALIB_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp"
     TIMEOUT 1200)
+  # cmake --install puts an importable package under a prefix.
+  set(prefix ${CMAKE_CURRENT_BINARY_DIR}/install-test)
+  add_test(NAME python_install
+    COMMAND sh -c "rm -rf '${prefix}' && '${CMAKE_COMMAND}' --install '${PROJECT_BINARY_DIR}' --prefix '${prefix}' >/dev/null && cd / && PYTHONPATH='${prefix}/${CALIB_PYTHON_INSTALL_DIR}' '${Python3_EXECUTABLE}' -c 'import calib, sys; assert calib.__file__.startswith(sys.argv[1]), calib.__file__; print(calib.read_detections(sys.argv[2]))' '${prefix}' '${PROJECT_SOURCE_DIR}/tests/golden/data/noreg.h5'")
 endif()

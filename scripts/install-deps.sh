@@ -16,6 +16,8 @@ packages=(
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
   libbenchmark-dev       # Google Benchmark 1.7
+  python3-dev pybind11-dev python3-numpy  # the Python package (python/)
+  python3-pytest python3-h5py             # its tests
 )
 
 missing=()
