@@ -58,6 +58,16 @@ class _Estimator:
             return np.zeros(n, dtype=np.int32)
         return label
 
+    def _fit_on(self, task, det, **settings):
+        """calib fit on every row of `det` (threshold 0, part all)."""
+        self.artefact_ = _fit(det, task=task, method=self.method, scope=self.scope,
+                              thresholds=[_EVERY_ROW], gamma=self.gamma, fitter=self.fitter,
+                              objective=self.objective, seed=self.seed, part="all",
+                              min_class_samples=self.min_class_samples, threads=self.threads,
+                              **settings)
+        self.n_classes_ = len(det.class_names)
+        return self
+
     def _class_names(self, label):
         """One name per class index, "0", "1", ...: as many as the largest label needs."""
         a = np.asarray(label)
@@ -106,13 +116,7 @@ class ConfidenceCalibrator(_Estimator):
         label = self._labels(label, n, fitting=True)
         names = self._class_names(label)
         det = self._rows(logit, matched, label, density, z_dens, names)
-        self.artefact_ = _fit(det, task="cls", method=self.method, scope=self.scope,
-                              thresholds=[_EVERY_ROW], gamma=self.gamma, fitter=self.fitter,
-                              objective=self.objective, seed=self.seed, part="all",
-                              min_class_samples=self.min_class_samples, hb_bins=self.hb_bins,
-                              threads=self.threads)
-        self.n_classes_ = len(names)
-        return self
+        return self._fit_on("cls", det, hb_bins=self.hb_bins)
 
     def predict_proba(self, logit, label=None, density=None, z_dens=None):
         """Calibrated confidences [N] (float64) of the rows given."""
@@ -162,13 +166,7 @@ class VarianceCalibrator(_Estimator):
         label = self._labels(label, n, fitting=True)
         names = self._class_names(label)
         det = self._rows(var, label, density, ego_dist, z_dens, names, mean=mean, gt=gt)
-        self.artefact_ = _fit(det, task="reg", method=self.method, scope=self.scope,
-                              thresholds=[_EVERY_ROW], gamma=self.gamma, fitter=self.fitter,
-                              objective=self.objective, seed=self.seed, part="all",
-                              min_class_samples=self.min_class_samples,
-                              mca_variant=self.mca_variant, threads=self.threads)
-        self.n_classes_ = len(names)
-        return self
+        return self._fit_on("reg", det, mca_variant=self.mca_variant)
 
     def transform(self, var, label=None, density=None, ego_dist=None, z_dens=None):
         """Calibrated variances [N, 7] (kappa in column 6) of the rows given."""
