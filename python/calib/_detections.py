@@ -103,6 +103,8 @@ class Detections:
         return self._h.size
 
     def __repr__(self):
+        if not hasattr(self, "_h"):
+            return "calib.Detections(<not constructed>)"
         where = f" from {self._h.path!r}" if self._h.path else ""
         present = [f for f in _ROW_FIELDS[5:] + _BOX_FIELDS if getattr(self._h, f) is not None]
         return (f"calib.Detections({len(self)} rows, {len(self.class_names)} classes{where}; "

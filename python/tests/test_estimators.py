@@ -70,6 +70,7 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],
                             density=apply_rows["density"])
     assert got.shape == (len(apply_rows["logit"]),)
+    # Within 1e-6 as DESIGN asks; in fact the same bits (the same fit on the same doubles).
     assert np.max(np.abs(got - want.score_calibrated)) <= 1e-6
 
 
@@ -206,3 +207,25 @@ def test_fits_exactly_the_rows_given():
     assert est.artefact_.to_dict()["fits"][0]["n"] == 800
     high = calib.ConfidenceCalibrator(method="PS", scope="global").fit(logit[:400], matched[:400])
     assert est.predict_proba([-6.0])[0] > 0.5 > high.predict_proba([-6.0])[0]
+
+
+def test_variance_ts_with_gaussian_nll_has_the_closed_form_optimum():
+    """TS under the Gaussian NLL: sum of log(v/T)/2 + r^2 T/(2v) is least at
+    T = 1 / mean(r^2 / v), for each output separately (worked out by hand)."""
+    rng = np.random.default_rng(0)
+    n = 2000
+    mean = rng.normal(0, 5, (n, 7))
+    var = rng.uniform(0.1, 1, (n, 7))
+    var[:, 6] = rng.uniform(50, 200, n)
+    spread = np.array([2.0, 2.0, 1.5, 1.0, 0.5, 0.8])  # true sigma / predicted sigma
+    gt = mean.copy()
+    gt[:, :6] += rng.normal(0, 1, (n, 6)) * np.sqrt(var[:, :6]) * spread
+    gt[:, 6] += rng.normal(0, 1, n) / np.sqrt(var[:, 6])
+    est = calib.VarianceCalibrator(method="TS", scope="global", fitter="ceres",
+                                   objective="gaussian-nll").fit(mean, var, gt)
+    params = est.artefact_.to_dict()["fits"][0]["global"]["params"]
+    r = gt - mean
+    want = 1 / np.mean(r[:, :6] ** 2 / var[:, :6], axis=0)
+    got = [params[name]["T"] for name in ("x", "y", "z", "l", "w", "h")]
+    np.testing.assert_allclose(got, want, rtol=1e-8)
+    np.testing.assert_allclose(est.transform(var)[:, :6], var[:, :6] / got, rtol=1e-15)
