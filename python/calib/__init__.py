@@ -13,6 +13,14 @@ fit cannot succeed), FileNotFoundError / OSError for files, each with the
 command line's message. See docs/python.md.
 """
 
+try:
+    import numpy  # noqa: F401  (every array in and out is a numpy array)
+except ImportError as e:  # e.g. a pyenv interpreter beside Debian's python3-numpy
+    import sys
+    raise ImportError(f"calib needs numpy, and {sys.executable} has none: run calib with the "
+                      "interpreter it was built for (by default Debian's /usr/bin/python3, "
+                      "with python3-numpy) or install numpy for this one") from e
+
 from ._calib import FitError, __version__
 from ._artefact import Artefact
 from ._detections import Detections, read_detections

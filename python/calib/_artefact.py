@@ -60,6 +60,15 @@ class Artefact:
         det = as_detections(detections)
         return self._h.apply(det._h, float(threshold), self.path or "artefact")
 
+    # Pickled as its document (a fitted estimator pickles with it).
+    def __getstate__(self):
+        return {"document": self._doc, "path": self.path}
+
+    def __setstate__(self, state):
+        self._h = _calib.Artefact.from_document(state["document"], state["path"] or "artefact")
+        self._doc = self._h.document()
+        self.path = state["path"]
+
     task = property(lambda self: self._doc["task"], doc='"classification" or "regression".')
     method = property(lambda self: self._doc["method"])
     scope = property(lambda self: self._doc["scope"])

@@ -100,3 +100,15 @@ def test_errors(golden, tmp_path, cli):
     r = calib.fit(det, task="reg", method="TS", thresholds=[0.2])
     with pytest.raises(ValueError, match="needs /detections/var"):
         r.apply(noreg, 0.2)
+
+
+def test_pickle_keeps_the_artefact(golden):
+    import pickle
+    det = calib.read_detections(golden / "val_f64.h5")
+    est = calib.ConfidenceCalibrator(method="IR", scope="classwise")
+    est.fit(det.logit, det.matched, label=det.label)
+    back = pickle.loads(pickle.dumps(est))
+    assert back.get_params() == est.get_params()
+    assert back.artefact_.to_dict() == est.artefact_.to_dict()
+    np.testing.assert_array_equal(back.predict_proba(det.logit, label=det.label),
+                                  est.predict_proba(det.logit, label=det.label))
