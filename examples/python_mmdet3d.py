@@ -67,7 +67,7 @@ results, truths = simulated_results(rng, 600)
 calibration, new = slice(0, 300), slice(300, 600)
 
 # 1. The calibration frames as rows: predictions, their matches, the truth.
-cal = [r for r in results[calibration]]
+cal = results[calibration]
 matches = [match(r, t) for r, t in zip(cal, truths[calibration])]
 rows = {key: np.concatenate([r[key] for r in cal])
         for key in ("boxes_3d", "scores_3d", "labels_3d", "density", "variances")}

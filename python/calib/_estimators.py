@@ -69,7 +69,10 @@ class _Estimator:
         return self
 
     def _class_names(self, label):
-        """One name per class index, "0", "1", ...: as many as the largest label needs."""
+        """The class_names given, else one name per class index, "0", "1",
+        ...: as many as the largest label needs."""
+        if self.class_names is not None:
+            return list(self.class_names)
         a = np.asarray(label)
         if a.dtype.kind in "iu" and a.size and a.max() >= 0:
             n = int(a.max()) + 1
@@ -85,10 +88,12 @@ class ConfidenceCalibrator(_Estimator):
     "global" or "classwise" (a class with fewer than min_class_samples rows
     uses the global map). gamma: phi_gamma gain of the density-aware methods.
     fitter: "de", "nlopt" or "ceres". objective: "nll" or "brier".
+    class_names: the names of the label values (None: "0", "1", ...); give
+    your files' names to apply `artefact_` to them with the command line.
     """
 
     def __init__(self, method="DA-PS", scope="classwise", gamma=0.2, fitter="de", seed=0,
-                 objective="nll", min_class_samples=50, hb_bins=15, threads=0):
+                 objective="nll", min_class_samples=50, hb_bins=15, threads=0, class_names=None):
         self.method = method
         self.scope = scope
         self.gamma = gamma
@@ -98,6 +103,7 @@ class ConfidenceCalibrator(_Estimator):
         self.min_class_samples = min_class_samples
         self.hb_bins = hb_bins
         self.threads = threads
+        self.class_names = class_names
 
     def _rows(self, logit, matched, label, density, z_dens, class_names):
         logit = np.asarray(logit)
@@ -133,11 +139,13 @@ class VarianceCalibrator(_Estimator):
     Every row given to fit is a true positive with its ground truth.
     method: Depth, TS, DA-TS (DESIGN section 6), fitted for each of the
     seven outputs (x y z l w h yaw; var column 6 is the yaw concentration
-    kappa). objective: "mca" or "gaussian-nll".
+    kappa). objective: "mca" or "gaussian-nll". class_names: as for
+    ConfidenceCalibrator.
     """
 
     def __init__(self, method="DA-TS", scope="classwise", gamma=0.3, fitter="de", seed=0,
-                 objective="mca", mca_variant="design", min_class_samples=50, threads=0):
+                 objective="mca", mca_variant="design", min_class_samples=50, threads=0,
+                 class_names=None):
         self.method = method
         self.scope = scope
         self.gamma = gamma
@@ -147,6 +155,7 @@ class VarianceCalibrator(_Estimator):
         self.mca_variant = mca_variant
         self.min_class_samples = min_class_samples
         self.threads = threads
+        self.class_names = class_names
 
     @staticmethod
     def _rows(var, label, density, ego_dist, z_dens, class_names, mean=None, gt=None):

@@ -123,9 +123,19 @@ std::shared_ptr<DetectionsHandle> FromArrays(
 }
 
 template <typename EigenArray>
-py::object OptionalView(const std::optional<EigenArray>& a, py::handle owner) {
+py::object ViewOf(const EigenArray& a, py::handle owner) {
+  return ReadOnlyView(a, owner);
+}
+template <typename EigenArray>
+py::object ViewOf(const std::optional<EigenArray>& a, py::handle owner) {
   if (!a) return py::none();
   return ReadOnlyView(*a, owner);
+}
+
+// A dataset of the detections as a read-only view that keeps `self` alive.
+template <auto Member>
+py::object FieldView(py::object self) {
+  return ViewOf(self.cast<const DetectionsHandle&>().d.*Member, self);
 }
 
 }  // namespace
@@ -159,19 +169,19 @@ void RegisterDetections(py::module_& m) {
       .def_property_readonly("split", [](const H& h) { return h.d.split; })
       .def_property_readonly("corruption", [](const H& h) { return h.d.corruption; })
       .def_property_readonly("severity", [](const H& h) { return h.d.severity; })
-      .def_property_readonly("sample", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.sample, self); })
-      .def_property_readonly("label", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.label, self); })
-      .def_property_readonly("logit", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.logit, self); })
-      .def_property_readonly("matched", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.matched, self); })
-      .def_property_readonly("center_dist", [](py::object self) { return ReadOnlyView(self.cast<const H&>().d.center_dist, self); })
-      .def_property_readonly("ego_dist", [](py::object self) { return OptionalView(self.cast<const H&>().d.ego_dist, self); })
-      .def_property_readonly("density", [](py::object self) { return OptionalView(self.cast<const H&>().d.density, self); })
-      .def_property_readonly("z_dens", [](py::object self) { return OptionalView(self.cast<const H&>().d.z_dens, self); })
-      .def_property_readonly("mean", [](py::object self) { return OptionalView(self.cast<const H&>().d.mean, self); })
-      .def_property_readonly("var", [](py::object self) { return OptionalView(self.cast<const H&>().d.var, self); })
-      .def_property_readonly("gt", [](py::object self) { return OptionalView(self.cast<const H&>().d.gt, self); })
-      .def_property_readonly("score_calibrated", [](py::object self) { return OptionalView(self.cast<const H&>().d.score_calibrated, self); })
-      .def_property_readonly("var_calibrated", [](py::object self) { return OptionalView(self.cast<const H&>().d.var_calibrated, self); });
+      .def_property_readonly("sample", &FieldView<&Detections::sample>)
+      .def_property_readonly("label", &FieldView<&Detections::label>)
+      .def_property_readonly("logit", &FieldView<&Detections::logit>)
+      .def_property_readonly("matched", &FieldView<&Detections::matched>)
+      .def_property_readonly("center_dist", &FieldView<&Detections::center_dist>)
+      .def_property_readonly("ego_dist", &FieldView<&Detections::ego_dist>)
+      .def_property_readonly("density", &FieldView<&Detections::density>)
+      .def_property_readonly("z_dens", &FieldView<&Detections::z_dens>)
+      .def_property_readonly("mean", &FieldView<&Detections::mean>)
+      .def_property_readonly("var", &FieldView<&Detections::var>)
+      .def_property_readonly("gt", &FieldView<&Detections::gt>)
+      .def_property_readonly("score_calibrated", &FieldView<&Detections::score_calibrated>)
+      .def_property_readonly("var_calibrated", &FieldView<&Detections::var_calibrated>);
 }
 
 }  // namespace calib::python

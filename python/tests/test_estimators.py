@@ -14,7 +14,7 @@ def test_parameters_follow_scikit_learn():
     c = calib.ConfidenceCalibrator()
     assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="de",
                                   seed=0, objective="nll", min_class_samples=50, hb_bins=15,
-                                  threads=0)
+                                  threads=0, class_names=None)
     assert c.set_params(method="TS", gamma=0.5) is c
     assert c.get_params()["method"] == "TS" and c.gamma == 0.5
     with pytest.raises(ValueError, match="invalid parameter 'temperature'"):
@@ -84,14 +84,18 @@ def test_variances_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method,
     names = det.class_names
     want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
                          ["--task", "reg", "--method", method, "--scope", scope])
-    est = calib.VarianceCalibrator(method=method, scope=scope).fit(
+    est = calib.VarianceCalibrator(method=method, scope=scope, class_names=names).fit(
         fit_rows["mean"], fit_rows["var"], fit_rows["gt"], label=fit_rows["label"],
         density=fit_rows["density"], ego_dist=fit_rows["ego_dist"])
-    # The estimator names classes "0".."k": the same indices, so the same maps.
     got = est.transform(apply_rows["var"], label=apply_rows["label"],
                         density=apply_rows["density"], ego_dist=apply_rows["ego_dist"])
     assert got.shape == (len(apply_rows["var"]), 7)
     assert np.max(np.abs(got - want.var_calibrated) / want.var_calibrated) <= 1e-6
+    # With the file's class names, the estimator's artefact is one the CLI applies.
+    est.artefact_.save(tmp_path / "est.json")
+    cli.run("apply", "--data", tmp_path / "apply.h5", "--artefact", tmp_path / "est.json",
+            "--threshold", 0, "--out", tmp_path / "est.h5")
+    np.testing.assert_array_equal(calib.read_detections(tmp_path / "est.h5").var_calibrated, got)
 
 
 def test_density_is_standardised_with_the_rows_statistics():
