@@ -1,5 +1,6 @@
 """evaluate and fit: `calib evaluate --json` and `calib fit` on objects."""
 
+import numbers
 import os
 
 from . import _calib
@@ -12,7 +13,7 @@ def _grid_text(thresholds, what="thresholds"):
     or a sequence of numbers (written with repr, which keeps every bit)."""
     if thresholds is None or isinstance(thresholds, str):
         return thresholds
-    if isinstance(thresholds, (int, float)):
+    if isinstance(thresholds, numbers.Real):
         return repr(float(thresholds))
     try:
         values = [float(t) for t in thresholds]

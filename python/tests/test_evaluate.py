@@ -44,9 +44,13 @@ def test_variant_no_curves_and_grid_forms(cli, golden):
     want = cli.json("evaluate", "--data", path, "--thresholds", "0.1,0.3", "--no-curves",
                     "--mca-variant", "uncertainty-toolbox", "--json", "-")
     det = calib.read_detections(path)
-    for grid in ("0.1,0.3", [0.1, 0.3]):
+    import numpy as np
+    for grid in ("0.1,0.3", [0.1, 0.3], np.array([0.1, 0.3])):
         got = calib.evaluate(det, thresholds=grid, curves=False, mca_variant="uncertainty-toolbox")
         assert got == want
+    one = cli.json("evaluate", "--data", path, "--thresholds", "0.3", "--json", "-")
+    assert calib.evaluate(det, thresholds=np.float64(0.3)) == one
+    assert calib.evaluate(det, thresholds=0.3) == one
 
 
 def test_with_artefacts_as_files_and_objects(cli, golden, tmp_path):
