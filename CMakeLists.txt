@@ -38,6 +38,28 @@ find_package(CLI11 2.1 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
 
+# The Python package (DESIGN section 10): AUTO (the default) builds it where
+# Python 3 (interpreter and headers), numpy and pybind11 are found, decided
+# anew at every configure, so that installing them later (the test command
+# does) turns it on; ON insists, OFF skips it. The extension links the static
+# libraries, so they are always compiled position-independent (one build
+# serves the program and the extension; no rebuild when Python appears).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+include(python/FindPythonDeps.cmake)
+set(CALIB_BUILD_PYTHON AUTO CACHE STRING "Build the Python package calib: AUTO, ON or OFF")
+set_property(CACHE CALIB_BUILD_PYTHON PROPERTY STRINGS AUTO ON OFF)
+if(CALIB_BUILD_PYTHON STREQUAL "AUTO")
+  set(calib_python ${CALIB_PYTHON_DEPS_FOUND})
+elseif(CALIB_BUILD_PYTHON)
+  if(NOT CALIB_PYTHON_DEPS_FOUND)
+    message(FATAL_ERROR "CALIB_BUILD_PYTHON=ON but ${CALIB_PYTHON_DEPS_MISSING}; install them "
+                        "(scripts/install-deps.sh --test) or configure with -DCALIB_BUILD_PYTHON=OFF")
+  endif()
+  set(calib_python ON)
+else()
+  set(calib_python OFF)
+endif()
+
 # The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
 # The one definition of every calibrator, the artefact model and parser.
 add_subdirectory(definitions)
@@ -55,6 +77,14 @@ if(CALIB_BUILD_TESTS)
   enable_testing()
   find_package(Catch2 2.13 REQUIRED)
   add_subdirectory(tests)
+endif()
+# After enable_testing(), so that its pytest suite is registered with ctest.
+if(calib_python)
+  add_subdirectory(python)
+elseif(CALIB_BUILD_TESTS)
+  # ctest reports the suite as skipped (exit 77), with the reason.
+  add_test(NAME python_tests COMMAND sh -c "echo 'python_tests skipped: the Python package was not built (CALIB_BUILD_PYTHON=${CALIB_BUILD_PYTHON}; ${CALIB_PYTHON_DEPS_MISSING})'; exit 77")
+  set_tests_properties(python_tests PROPERTIES SKIP_RETURN_CODE 77)
 endif()
 if(CALIB_BUILD_BENCHMARKS)
   find_package(benchmark 1.7 REQUIRED)

@@ -29,6 +29,8 @@ if $with_tests; then
     catch2               # Catch2 2.13
     libbenchmark-dev     # Google Benchmark 1.7
     chromium             # headless rendering of the report (tests/browser/)
+    python3-dev pybind11-dev python3-numpy  # the Python package (python/)
+    python3-pytest python3-h5py             # its tests
   )
 fi
 

@@ -1,0 +1,31 @@
+"""calib: post-hoc uncertainty calibration of 3D object detectors, from Python.
+
+The command line's operations on objects (DESIGN section 10):
+
+- read_detections(path), Detections(...): the detections of one split.
+- evaluate(det, ...): the document `calib evaluate --json` writes.
+- fit(det, task=..., method=..., ...): an Artefact, as `calib fit` writes it;
+  Artefact.load/save/to_dict/apply.
+- ConfidenceCalibrator, VarianceCalibrator: scikit-learn-style estimators.
+
+Errors: ValueError for bad data or arguments (FitError, a ValueError, when a
+fit cannot succeed), FileNotFoundError / OSError for files, each with the
+command line's message. See docs/python.md.
+"""
+
+try:
+    import numpy  # noqa: F401  (every array in and out is a numpy array)
+except ImportError as e:  # e.g. a pyenv interpreter beside Debian's python3-numpy
+    import sys
+    raise ImportError(f"calib needs numpy, and {sys.executable} has none: run calib with the "
+                      "interpreter it was built for (by default Debian's /usr/bin/python3, "
+                      "with python3-numpy) or install numpy for this one") from e
+
+from ._calib import FitError, __version__
+from ._artefact import Artefact
+from ._detections import Detections, read_detections
+from ._estimators import ConfidenceCalibrator, VarianceCalibrator
+from ._evaluate import evaluate, fit
+
+__all__ = ["Artefact", "ConfidenceCalibrator", "Detections", "FitError", "VarianceCalibrator",
+           "__version__", "evaluate", "fit", "read_detections"]
