@@ -12,6 +12,7 @@ add_library(calib_io
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp
+  src/guarded_child.cpp
   src/sha256.cpp)
 add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC

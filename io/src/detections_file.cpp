@@ -1,24 +1,45 @@
 #include "calib/io/detections_file.hpp"
 
 #include <H5Cpp.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
 #include <memory>
+#include <numeric>
 #include <sstream>
 #include <vector>
 
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
+#include "guarded_child.hpp"
 
 namespace calib::io {
 namespace {
 
 constexpr const char* kGroup = "detections";
 
-[[noreturn]] void Reject(const std::filesystem::path& path, const Violation& v) {
+// Deflate cannot compress better than about 1032:1 (a 258-byte match in two
+// bits), so no dataset written by h5py or HDF5 declares more bytes than this
+// many times the size of the file that holds it.
+constexpr double kMaxCompressionRatio = 1032;
+
+// What one read needs besides the file: its name for messages, its size for
+// the declared-size checks, and the heartbeat of the guarded child.
+struct ReadContext {
+  std::string name;
+  std::uintmax_t file_bytes = 0;
+  const ReadOptions& options;
+  const detail::Heartbeat& heartbeat;
+};
+
+[[noreturn]] void Reject(const std::string& name, const Violation& v) {
   std::ostringstream msg;
-  msg << path.string() << ": ";
+  msg << name << ": ";
   static const std::vector<std::string> root_attributes = {
       "schema", "schema_version", "class_names", "split", "corruption", "severity"};
   if (std::find(root_attributes.begin(), root_attributes.end(), v.dataset) !=
@@ -32,9 +53,16 @@ constexpr const char* kGroup = "detections";
   ThrowInvalidData(msg.str());
 }
 
-[[noreturn]] void Reject(const std::filesystem::path& path, std::string dataset,
-                         Eigen::Index row, std::string rule) {
-  Reject(path, Violation{std::move(dataset), row, std::move(rule)});
+[[noreturn]] void Reject(const std::string& name, std::string dataset, Eigen::Index row,
+                         std::string rule) {
+  Reject(name, Violation{std::move(dataset), row, std::move(rule)});
+}
+
+// a * b * c, or nullopt when it does not fit in 64 bits.
+std::optional<std::uint64_t> CheckedProduct(std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+  std::uint64_t ab, abc;
+  if (__builtin_mul_overflow(a, b, &ab) || __builtin_mul_overflow(ab, c, &abc)) return std::nullopt;
+  return abc;
 }
 
 // --- attributes -------------------------------------------------------------
@@ -69,12 +97,21 @@ hsize_t ElementCount(const H5::DataSpace& space) {
   return static_cast<hsize_t>(space.getSimpleExtentNpoints());
 }
 
-std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr) {
+std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr, const ReadContext& ctx,
+                                             const char* name) {
   const H5::DataType type = attr.getDataType();
   const hsize_t count = ElementCount(attr.getSpace());
   std::vector<std::string> out;
   if (type.getClass() != H5T_STRING || count == 0) return out;
   const H5::StrType file_type = attr.getStrType();
+  // Attributes live uncompressed in object headers: each entry takes at
+  // least its type's size (a variable-length one at least 8 bytes) there.
+  const auto bytes = CheckedProduct(count, std::max<size_t>(8, file_type.getSize()), 1);
+  if (!bytes || *bytes > ctx.file_bytes) {
+    Reject(ctx.name, name, -1,
+           "declares " + std::to_string(count) + " entries, more than the file's " +
+               std::to_string(ctx.file_bytes) + " bytes can hold; the file is corrupt");
+  }
   if (file_type.isVariableStr()) {
     std::vector<char*> ptrs(count, nullptr);
     H5::StrType mem(H5::PredType::C_S1, H5T_VARIABLE);
@@ -95,31 +132,52 @@ std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr) {
       out.push_back(s);
     }
   }
+  ctx.heartbeat();
   return out;
 }
 
-std::optional<std::string> OptionalString(const H5::H5File& file,
-                                          const std::filesystem::path& path,
+std::optional<std::string> OptionalString(const H5::H5File& file, const ReadContext& ctx,
                                           const char* name) {
   if (!file.attrExists(name)) return std::nullopt;
-  const auto values = ReadStringAttribute(file.openAttribute(name));
+  const auto values = ReadStringAttribute(file.openAttribute(name), ctx, name);
   if (values.size() != 1) {
-    Reject(path, name, -1, "must be a single string");
+    Reject(ctx.name, name, -1, "must be a single string");
   }
   return values[0];
 }
 
-std::optional<std::int64_t> OptionalInteger(const H5::H5File& file,
-                                            const std::filesystem::path& path,
+std::optional<std::int64_t> OptionalInteger(const H5::H5File& file, const ReadContext& ctx,
                                             const char* name) {
   if (!file.attrExists(name)) return std::nullopt;
   const H5::Attribute attr = file.openAttribute(name);
   if (attr.getTypeClass() != H5T_INTEGER || ElementCount(attr.getSpace()) != 1) {
-    Reject(path, name, -1, "must be a single integer");
+    Reject(ctx.name, name, -1, "must be a single integer");
   }
   std::int64_t v = 0;
   attr.read(H5::PredType::NATIVE_INT64, &v);
+  ctx.heartbeat();
   return v;
+}
+
+// Index pairs (first, second) of the earliest repeated name: the smallest
+// `second` whose name occurs before it, as a pairwise scan would find, in
+// O(n log n).
+std::optional<std::pair<size_t, size_t>> FirstDuplicate(const std::vector<std::string>& names) {
+  std::vector<size_t> order(names.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return names[a] < names[b]; });
+  std::optional<std::pair<size_t, size_t>> best;
+  for (size_t k = 1; k < order.size(); ++k) {
+    // Within a run of equal names `order` ascends, so the run's first two
+    // entries are its first occurrence and its first repeat.
+    const bool repeat = names[order[k]] == names[order[k - 1]];
+    const bool run_start = k < 2 || names[order[k - 1]] != names[order[k - 2]];
+    if (repeat && run_start && (!best || order[k] < best->second)) {
+      best = std::pair{order[k - 1], order[k]};
+    }
+  }
+  return best;
 }
 
 // --- datasets -----------------------------------------------------------------
@@ -140,6 +198,24 @@ DatasetShape ShapeOf(const H5::DataSet& ds) {
   return shape;
 }
 
+// Refuses a dataset whose declared extent the file cannot hold, before
+// anything is allocated for it (a corrupt header can declare 2^40 rows).
+void CheckDeclaredSize(const H5::DataSet& ds, const DatasetShape& shape, const ReadContext& ctx,
+                       const char* name) {
+  const size_t element = std::max<size_t>(1, ds.getDataType().getSize());
+  const auto bytes = CheckedProduct(shape.rows, shape.cols, element);
+  const double limit = static_cast<double>(ctx.file_bytes) * kMaxCompressionRatio;
+  const bool fits_index = shape.rows <= static_cast<hsize_t>(std::numeric_limits<Eigen::Index>::max() / 8);
+  if (!bytes || static_cast<double>(*bytes) > limit || !fits_index) {
+    std::ostringstream msg;
+    msg << "declares " << shape.rows << " rows";
+    if (bytes) msg << " (" << *bytes << " bytes)";
+    msg << ", more than the file's " << ctx.file_bytes
+        << " bytes can hold even compressed; the file is corrupt or truncated";
+    Reject(ctx.name, name, -1, msg.str());
+  }
+}
+
 // Reads rows [begin, begin + count) of a rank-1 or rank-2 dataset into `out`
 // (row-major) converting to `mem_type`.
 void ReadRows(const H5::DataSet& ds, const DatasetShape& shape, hsize_t begin, hsize_t count,
@@ -154,16 +230,16 @@ void ReadRows(const H5::DataSet& ds, const DatasetShape& shape, hsize_t begin, h
 
 class DatasetReader {
  public:
-  DatasetReader(const H5::Group& group, const std::filesystem::path& path, Eigen::Index rows,
-                Eigen::Index chunk)
-      : group_(group), path_(path), rows_(rows), chunk_(chunk) {}
+  DatasetReader(const H5::Group& group, const ReadContext& ctx, Eigen::Index rows)
+      : group_(group), ctx_(ctx), rows_(rows),
+        chunk_(std::max<Eigen::Index>(1, ctx.options.chunk_rows)) {}
 
   bool Has(const char* name) const { return group_.nameExists(name); }
 
   // Opens `name` and checks its shape ([N] or [N, 7]) and type class.
   H5::DataSet Open(const char* name, int cols, bool integer) const {
     if (group_.childObjType(name) != H5O_TYPE_DATASET) {
-      Reject(path_, name, -1, "is not a dataset (a group or another object has that name)");
+      Reject(ctx_.name, name, -1, "is not a dataset (a group or another object has that name)");
     }
     H5::DataSet ds = group_.openDataSet(name);
     const DatasetShape shape = ShapeOf(ds);
@@ -173,13 +249,14 @@ class DatasetReader {
       std::ostringstream msg;
       msg << "has shape " << DescribeShape(shape) << " but must be ["
           << rows_ << (cols == 1 ? "]" : ", 7]") << " (one row per detection, like logit)";
-      Reject(path_, name, -1, msg.str());
+      Reject(ctx_.name, name, -1, msg.str());
     }
+    CheckDeclaredSize(ds, shape, ctx_, name);
     const H5T_class_t cls = ds.getTypeClass();
     const bool type_ok = integer ? (cls == H5T_INTEGER || cls == H5T_ENUM)
                                  : (cls == H5T_FLOAT || cls == H5T_INTEGER);
     if (!type_ok) {
-      Reject(path_, name, -1,
+      Reject(ctx_.name, name, -1,
              integer ? "must hold integers" : "must hold floating-point numbers (float32 or float64)");
     }
     return ds;
@@ -225,7 +302,7 @@ class DatasetReader {
         const size_t size = H5Tget_size(native);
         if (size != 1) {
           H5Tclose(native);
-          Reject(path_, name, -1, "is an enumeration wider than one byte; store integers");
+          Reject(ctx_.name, name, -1, "is an enumeration wider than one byte; store integers");
         }
         small.resize(count);
         H5::DataType mem(native);
@@ -255,91 +332,92 @@ class DatasetReader {
     for (Eigen::Index begin = 0; begin < rows_; begin += chunk_) {
       f(static_cast<hsize_t>(begin),
         static_cast<hsize_t>(std::min<Eigen::Index>(chunk_, rows_ - begin)));
+      ctx_.heartbeat();
     }
   }
 
   const H5::Group& group_;
-  const std::filesystem::path& path_;
+  const ReadContext& ctx_;
   Eigen::Index rows_;
   Eigen::Index chunk_;
 };
 
-Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& options) {
-  H5::H5File file;
-  try {
-    file.openFile(path.string(), H5F_ACC_RDONLY);
-  } catch (const H5::Exception&) {
-    ThrowInvalidData(path.string() + ": cannot open as an HDF5 file (does it exist, and is it "
-                                     "a detections file written with h5py or HDF5?)");
-  }
-  const auto schema = OptionalString(file, path, "schema");
-  if (!schema) Reject(path, "schema", -1, "is missing; set it to \"calib.detections\"");
+Detections ReadUnchecked(const H5::H5File& file, const ReadContext& ctx) {
+  const auto schema = OptionalString(file, ctx, "schema");
+  if (!schema) Reject(ctx.name, "schema", -1, "is missing; set it to \"calib.detections\"");
   if (*schema != kDetectionsSchema) {
-    Reject(path, "schema", -1, "is \"" + *schema + "\", not \"calib.detections\": this is not a "
+    Reject(ctx.name, "schema", -1, "is \"" + *schema + "\", not \"calib.detections\": this is not a "
                                "detections file");
   }
-  const auto version = OptionalInteger(file, path, "schema_version");
-  if (!version) Reject(path, "schema_version", -1, "is missing; set it to 1");
+  const auto version = OptionalInteger(file, ctx, "schema_version");
+  if (!version) Reject(ctx.name, "schema_version", -1, "is missing; set it to 1");
   if (*version > kDetectionsSchemaVersion) {
-    Reject(path, "schema_version", -1,
+    Reject(ctx.name, "schema_version", -1,
            "is " + std::to_string(*version) + ", newer than this calib reads (1); upgrade calib");
   }
   if (*version < 1) {
-    Reject(path, "schema_version", -1, "is " + std::to_string(*version) + "; versions start at 1");
+    Reject(ctx.name, "schema_version", -1, "is " + std::to_string(*version) + "; versions start at 1");
   }
 
   Detections d;
   if (!file.attrExists("class_names")) {
-    Reject(path, "class_names", -1, "is missing; it must list the class names by index");
+    Reject(ctx.name, "class_names", -1, "is missing; it must list the class names by index");
   }
   {
     const H5::Attribute attr = file.openAttribute("class_names");
     if (attr.getTypeClass() != H5T_STRING) {
-      Reject(path, "class_names", -1, "must be an array of strings");
+      Reject(ctx.name, "class_names", -1, "must be an array of strings");
     }
-    d.class_names = ReadStringAttribute(attr);
+    d.class_names = ReadStringAttribute(attr, ctx, "class_names");
   }
   if (d.class_names.empty()) {
-    Reject(path, "class_names", -1, "is empty; it must name every class index");
+    Reject(ctx.name, "class_names", -1, "is empty; it must name every class index");
   }
   for (size_t c = 0; c < d.class_names.size(); ++c) {
+    // An empty name cannot head a table row or key a JSON object; it is also
+    // what libhdf5 returns for a string whose global-heap entry is damaged.
+    if (d.class_names[c].empty()) {
+      Reject(ctx.name, "class_names", -1,
+             "entry " + std::to_string(c) + " is empty; every class needs a name");
+    }
     if (!IsValidUtf8(d.class_names[c])) {
-      Reject(path, "class_names", -1,
+      Reject(ctx.name, "class_names", -1,
              "entry " + std::to_string(c) + " is not valid UTF-8; write the names as UTF-8 text "
              "(h5py does for Python str)");
     }
-    for (size_t e = 0; e < c; ++e) {
-      if (d.class_names[e] == d.class_names[c]) {
-        Reject(path, "class_names", -1, "entries " + std::to_string(e) + " and " + std::to_string(c) +
+  }
+  if (const auto dup = FirstDuplicate(d.class_names)) {
+    const auto [e, c] = *dup;
+    Reject(ctx.name, "class_names", -1, "entries " + std::to_string(e) + " and " + std::to_string(c) +
                                             " are both '" + d.class_names[c] + "'; names must be distinct");
-      }
-    }
   }
-  d.split = OptionalString(file, path, "split").value_or("");
-  d.corruption = OptionalString(file, path, "corruption").value_or("");
+  d.split = OptionalString(file, ctx, "split").value_or("");
+  d.corruption = OptionalString(file, ctx, "corruption").value_or("");
   for (auto [name, value] : {std::pair{"split", &d.split}, std::pair{"corruption", &d.corruption}}) {
-    if (!IsValidUtf8(*value)) Reject(path, name, -1, "is not valid UTF-8 text");
+    if (!IsValidUtf8(*value)) Reject(ctx.name, name, -1, "is not valid UTF-8 text");
   }
-  d.severity = OptionalInteger(file, path, "severity");
+  d.severity = OptionalInteger(file, ctx, "severity");
 
   if (!file.nameExists(kGroup)) {
-    ThrowInvalidData(path.string() + ": the group /detections is missing; the datasets of "
+    ThrowInvalidData(ctx.name + ": the group /detections is missing; the datasets of "
                                      "DESIGN section 3 live in it");
   }
   const H5::Group group = file.openGroup(kGroup);
   for (const char* required : {"sample", "label", "logit", "matched", "center_dist"}) {
     if (!group.nameExists(required)) {
-      Reject(path, required, -1, "is missing; it is required (DESIGN section 3)");
+      Reject(ctx.name, required, -1, "is missing; it is required (DESIGN section 3)");
     }
   }
   // logit fixes N; every other dataset is checked against it.
   if (group.childObjType("logit") != H5O_TYPE_DATASET) {
-    Reject(path, "logit", -1, "is not a dataset (a group or another object has that name)");
+    Reject(ctx.name, "logit", -1, "is not a dataset (a group or another object has that name)");
   }
-  const DatasetShape logit_shape = ShapeOf(group.openDataSet("logit"));
-  if (logit_shape.rank != 1) Reject(path, "logit", -1, "must be one-dimensional, [N]");
+  const H5::DataSet logit = group.openDataSet("logit");
+  const DatasetShape logit_shape = ShapeOf(logit);
+  if (logit_shape.rank != 1) Reject(ctx.name, "logit", -1, "must be one-dimensional, [N]");
+  CheckDeclaredSize(logit, logit_shape, ctx, "logit");
   const auto n = static_cast<Eigen::Index>(logit_shape.rows);
-  DatasetReader reader(group, path, n, std::max<Eigen::Index>(1, options.chunk_rows));
+  DatasetReader reader(group, ctx, n);
 
   d.logit = reader.Floats("logit");
   d.sample.resize(n);
@@ -347,7 +425,7 @@ Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& o
   d.label.resize(n);
   reader.Integers("label", [&](Eigen::Index i, std::int64_t v) {
     if (v < 0 || v >= static_cast<std::int64_t>(d.class_names.size())) {
-      Reject(path, "label", i,
+      Reject(ctx.name, "label", i,
              "label " + std::to_string(v) + " is outside [0, " +
                  std::to_string(d.class_names.size()) + "), the range of class_names");
     }
@@ -356,7 +434,7 @@ Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& o
   d.matched.resize(n);
   reader.Integers("matched", [&](Eigen::Index i, std::int64_t v) {
     if (v != 0 && v != 1) {
-      Reject(path, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
+      Reject(ctx.name, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
     }
     d.matched(i) = static_cast<std::uint8_t>(v);
   });
@@ -370,6 +448,41 @@ Detections ReadUnchecked(const std::filesystem::path& path, const ReadOptions& o
   if (reader.Has("gt")) d.gt = reader.Boxes("gt");
   if (reader.Has("var_calibrated")) d.var_calibrated = reader.Boxes("var_calibrated");
   return d;
+}
+
+// Opens, reads and validates; every libhdf5 exception becomes invalid data.
+template <typename Open>
+Detections ReadAndValidate(const ReadContext& ctx, const Open& open) {
+  H5::Exception::dontPrint();
+  Detections d;
+  try {
+    const H5::H5File file = open();
+    d = ReadUnchecked(file, ctx);
+  } catch (const H5::Exception& e) {
+    ThrowInvalidData(ctx.name + ": HDF5 could not read the file (" + e.getDetailMsg() +
+                     "); is it complete and a detections file?");
+  }
+  if (auto v = FindShapeViolation(d)) Reject(ctx.name, *v);
+  if (auto v = FindRowViolation(d, 0, d.size())) Reject(ctx.name, *v);
+  return d;
+}
+
+// The whole read first in a forked child (see ReadOptions::preflight), then,
+// when the child survived it, the same read here.
+template <typename Open>
+Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
+                       const ReadOptions& options, const Open& open) {
+  std::string why;
+  if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
+  if (options.preflight == Preflight::kGuardedChild) {
+    detail::GuardedChildOptions guard;
+    guard.stall_seconds = options.preflight_stall_seconds;
+    detail::RunInGuardedChild(name, guard, [&](const detail::Heartbeat& heartbeat) {
+      ReadAndValidate(ReadContext{name, file_bytes, options, heartbeat}, open);
+    });
+  }
+  const detail::Heartbeat nothing = [] {};
+  return ReadAndValidate(ReadContext{name, file_bytes, options, nothing}, open);
 }
 
 // --- writing ------------------------------------------------------------------
@@ -466,18 +579,72 @@ class DatasetWriter {
 
 }  // namespace
 
-Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
-  H5::Exception::dontPrint();
-  Detections d;
-  try {
-    d = ReadUnchecked(path, options);
-  } catch (const H5::Exception& e) {
-    ThrowInvalidData(path.string() + ": HDF5 could not read the file (" + e.getDetailMsg() +
-                     "); is it complete and a detections file?");
+bool ReadOptions::IsValid(std::string* why) const {
+  if (chunk_rows < 1) {
+    if (why) *why = "chunk_rows must be at least 1";
+    return false;
   }
-  if (auto v = FindShapeViolation(d)) Reject(path, *v);
-  if (auto v = FindRowViolation(d, 0, d.size())) Reject(path, *v);
-  return d;
+  if (!(preflight_stall_seconds > 0) || !std::isfinite(preflight_stall_seconds)) {
+    if (why) *why = "preflight_stall_seconds must be a positive number of seconds";
+    return false;
+  }
+  return true;
+}
+
+double DefaultPreflightStallSeconds() {
+  const char* text = std::getenv(kPreflightStallVariable);
+  if (!text || !*text) return 20;
+  char* end = nullptr;
+  const double seconds = std::strtod(text, &end);
+  if (*end != '\0' || !(seconds > 0) || !std::isfinite(seconds)) {
+    ThrowUsage(std::string(kPreflightStallVariable) + "='" + text +
+               "' is not a positive number of seconds");
+  }
+  return seconds;
+}
+
+Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
+  const std::string name = path.string();
+  // A FIFO would block open() and a directory or device is never a
+  // detections file: refuse them before libhdf5 sees them.
+  struct stat info {};
+  if (stat(name.c_str(), &info) != 0) {
+    ThrowInvalidData(name + ": cannot open (" + std::strerror(errno) +
+                     "); give the path of a detections file");
+  }
+  if (!S_ISREG(info.st_mode)) {
+    ThrowInvalidData(name + ": is not a regular file (a directory, FIFO or device); give the path "
+                            "of a detections file");
+  }
+  const auto file_bytes = static_cast<std::uintmax_t>(info.st_size);
+  return ReadGuarded(name, file_bytes, options, [&name] {
+    H5::H5File file;
+    try {
+      file.openFile(name, H5F_ACC_RDONLY);
+    } catch (const H5::Exception&) {
+      ThrowInvalidData(name + ": cannot open as an HDF5 file (is it a detections file written "
+                              "with h5py or HDF5, and complete?)");
+    }
+    return file;
+  });
+}
+
+Detections ReadDetectionsImage(const void* image, size_t size, const std::string& name,
+                               const ReadOptions& options) {
+  if (size == 0) ThrowInvalidData(name + ": is empty; a detections file is an HDF5 file");
+  return ReadGuarded(name, size, options, [&] {
+    H5::FileAccPropList access;
+    // The core driver reads the copy H5Pset_file_image keeps; nothing is
+    // written back (no backing store).
+    H5Pset_fapl_core(access.getId(), 1 << 16, false);
+    H5Pset_file_image(access.getId(), const_cast<void*>(image), size);
+    try {
+      return H5::H5File(name, H5F_ACC_RDONLY, H5::FileCreatPropList::DEFAULT, access);
+    } catch (const H5::Exception&) {
+      ThrowInvalidData(name + ": cannot open as an HDF5 file image (is it a detections file "
+                              "written with h5py or HDF5, and complete?)");
+    }
+  });
 }
 
 void WriteDetections(const std::filesystem::path& path, const Detections& d,

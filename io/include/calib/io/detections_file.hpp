@@ -1,7 +1,9 @@
 // The detections file (HDF5, schema_version 1) of DESIGN section 3.
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
+#include <string>
 
 #include "calib/detections.hpp"
 
@@ -10,16 +12,52 @@ namespace calib::io {
 inline constexpr const char* kDetectionsSchema = "calib.detections";
 inline constexpr int kDetectionsSchemaVersion = 1;
 
+// How a read protects the calib process from libhdf5. HDF5 1.10 trusts every
+// byte of a file: a corrupt one can crash it (segmentation fault, heap
+// overflow) or make it loop for ever. kGuardedChild first reads and validates
+// the whole file in a forked child; only when the child survived does the
+// calib process read it (the library is deterministic, so what the child
+// survived the parent survives). The child costs about one extra read; see
+// docs/robustness.md for figures.
+enum class Preflight {
+  kGuardedChild,
+  // No child: for trusted files, and for the fuzzer, which must see
+  // libhdf5's faults to find them.
+  kNone,
+};
+
+// The environment variable that sets ReadOptions::preflight_stall_seconds'
+// default (a positive number of seconds).
+inline constexpr const char* kPreflightStallVariable = "CALIB_HDF5_STALL_SECONDS";
+
+// The default stall limit: $CALIB_HDF5_STALL_SECONDS when set, else 20 s.
+// Throws a usage Error when the variable is set to something else than a
+// positive number.
+double DefaultPreflightStallSeconds();
+
 struct ReadOptions {
   // Rows read per HDF5 hyperslab: bounds the conversion buffer, so a file
   // needs one copy in memory, not two.
   Eigen::Index chunk_rows = 1 << 16;
+  Preflight preflight = Preflight::kGuardedChild;
+  // The guarded child is stopped, and the file refused as corrupt, when it
+  // has made no progress (read no chunk, no attribute) for this long.
+  double preflight_stall_seconds = DefaultPreflightStallSeconds();
+
+  bool IsValid(std::string* why) const;
 };
 
 // Reads and validates a detections file. Every rejection is an Error with
 // ErrorCode::kInvalidData whose message names the file, the dataset, the row
-// and the rule broken.
+// and the rule broken; so is a path that is not a regular file, a dataset
+// that declares more rows than the file can hold, and a file libhdf5 crashes
+// or hangs on (with the default preflight).
 Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options = {});
+
+// The same for a file held in memory (an HDF5 file image of `size` bytes);
+// `name` stands for the file in messages.
+Detections ReadDetectionsImage(const void* image, size_t size, const std::string& name,
+                               const ReadOptions& options = {});
 
 enum class FloatStorage { kFloat32, kFloat64 };
 

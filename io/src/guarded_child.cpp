@@ -1,0 +1,164 @@
+#include "guarded_child.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <new>
+#include <sstream>
+
+#include "calib/error.hpp"
+
+namespace calib::io::detail {
+namespace {
+
+// The child's report on the pipe: any number of kProgress bytes, then one
+// kDone byte, or one kFailed byte followed by the ErrorCode byte and the
+// message. Anything else (nothing, a truncated report) means the child died.
+constexpr char kProgress = 'p';
+constexpr char kDone = 'o';
+constexpr char kFailed = 'x';
+
+void WriteAll(int fd, const char* data, size_t size) {
+  while (size > 0) {
+    const ssize_t n = write(fd, data, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return;  // the parent is gone; nobody to tell
+    data += n;
+    size -= static_cast<size_t>(n);
+  }
+}
+
+void ReportFailure(int fd, ErrorCode code, const std::string& message) {
+  std::string report;
+  report += kFailed;
+  report += static_cast<char>(static_cast<int>(code));
+  report += message;
+  WriteAll(fd, report.data(), report.size());
+}
+
+// The child's whole life. Never returns: _exit skips atexit handlers and
+// the destructors of the parent's objects, and flushes none of its buffers.
+[[noreturn]] void ChildMain(int fd, const std::function<void(const Heartbeat&)>& work) {
+  signal(SIGPIPE, SIG_IGN);
+  try {
+    work([fd] { WriteAll(fd, &kProgress, 1); });
+    WriteAll(fd, &kDone, 1);
+  } catch (const Error& e) {
+    ReportFailure(fd, e.code(), e.what());
+  } catch (const std::bad_alloc&) {
+    ReportFailure(fd, ErrorCode::kOther, "not enough memory to read the file");
+  } catch (const std::exception& e) {
+    ReportFailure(fd, ErrorCode::kOther, e.what());
+  } catch (...) {
+    ReportFailure(fd, ErrorCode::kOther, "unknown failure while reading");
+  }
+  close(fd);
+  _exit(0);
+}
+
+std::string Describe(int status) {
+  std::ostringstream out;
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    const char* name = sigabbrev_np(sig);
+    out << "crashed (signal " << sig;
+    if (name) out << ", SIG" << name;
+    out << ")";
+  } else if (WIFEXITED(status)) {
+    out << "failed (the reading process ended with status " << WEXITSTATUS(status)
+        << " and no report; a sanitizer report above says where)";
+  } else {
+    out << "failed (the reading process ended abnormally)";
+  }
+  return out.str();
+}
+
+int WaitFor(pid_t pid) {
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return 0;
+  }
+  return status;
+}
+
+}  // namespace
+
+void RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
+                       const std::function<void(const Heartbeat&)>& work) {
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) {
+    throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
+                                       std::strerror(errno) + ")");
+  }
+  const pid_t pid = fork();
+  if (pid < 0) {
+    const int err = errno;
+    close(fds[0]);
+    close(fds[1]);
+    throw Error(ErrorCode::kOther,
+                name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
+  }
+  if (pid == 0) {
+    close(fds[0]);
+    ChildMain(fds[1], work);
+  }
+  close(fds[1]);
+  const int fd = fds[0];
+
+  using Clock = std::chrono::steady_clock;
+  const auto stall = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(std::max(0.001, options.stall_seconds)));
+  auto deadline = Clock::now() + stall;
+  std::string report;  // from the first byte that is not kProgress
+  bool stalled = false;
+  char buffer[4096];
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    if (left.count() <= 0) {
+      stalled = true;
+      break;
+    }
+    pollfd p{fd, POLLIN, 0};
+    const int ready = poll(&p, 1, static_cast<int>(std::min<std::int64_t>(left.count() + 1, 1 << 30)));
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0) continue;  // the deadline check above decides
+    const ssize_t n = read(fd, buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;  // end of file: the child is done or dead
+    deadline = Clock::now() + stall;
+    for (ssize_t i = 0; i < n; ++i) {
+      if (report.empty() && buffer[i] == kProgress) continue;
+      report += buffer[i];
+    }
+  }
+  close(fd);
+  if (stalled) kill(pid, SIGKILL);
+  const int status = WaitFor(pid);
+
+  if (stalled) {
+    std::ostringstream msg;
+    msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
+        << options.stall_seconds << " s; the process was stopped); the file is corrupt";
+    ThrowInvalidData(msg.str());
+  }
+  const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return;
+  if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
+    const int code = static_cast<unsigned char>(report[1]);
+    const bool known = code >= static_cast<int>(ErrorCode::kOther) &&
+                       code <= static_cast<int>(ErrorCode::kFitFailed);
+    throw Error(known ? static_cast<ErrorCode>(code) : ErrorCode::kOther, report.substr(2));
+  }
+  ThrowInvalidData(name + ": libhdf5 " + Describe(status) + " while " + options.activity +
+                   " the file; the file is corrupt");
+}
+
+}  // namespace calib::io::detail

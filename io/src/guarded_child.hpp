@@ -1,0 +1,33 @@
+// Runs work that may crash or hang inside a library calib cannot fix (libhdf5
+// 1.10 trusts every byte of a file) in a forked child first, so that a
+// corrupt file costs the child, never the calib process.
+#pragma once
+
+#include <functional>
+#include <string>
+
+namespace calib::io::detail {
+
+// Called by the work whenever it has made progress (read a chunk, an
+// attribute); the stall clock restarts at each call.
+using Heartbeat = std::function<void()>;
+
+struct GuardedChildOptions {
+  // The child is killed when it reports no progress for this long. Reading
+  // one chunk of 65,536 rows takes milliseconds; 20 s leaves room for a slow
+  // network file system.
+  double stall_seconds = 20;
+  // What the child does, for the messages: "reading".
+  std::string activity = "reading";
+};
+
+// Runs `work` in a forked child and waits for it. Returns when the child
+// finished it without an exception. A calib::Error the child threw is thrown
+// again here with the same code and message; a child that dies by a signal,
+// exits without reporting (a sanitizer report) or stalls gives an Error with
+// ErrorCode::kInvalidData "<name>: libhdf5 crashed/hung while ...; the file
+// is corrupt". Failures of fork or pipe give ErrorCode::kOther.
+void RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
+                       const std::function<void(const Heartbeat&)>& work);
+
+}  // namespace calib::io::detail
