@@ -9,6 +9,7 @@ add_library(calib_io
   src/artefact_json.cpp
   src/atomic_file.cpp
   src/detections_file.cpp
+  src/detections_wire.cpp
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp

@@ -2,6 +2,8 @@
 # Installs every build and test dependency of calib from Debian 12 packages.
 # Idempotent: packages already present are left alone, and nothing is fetched
 # when all are installed. Runs as root, or through sudo when not root.
+# With --fuzz: only what scripts/fuzz.sh adds (clang 14 and its libFuzzer
+# runtime), so that a plain build never needs them.
 set -euo pipefail
 
 packages=(
@@ -17,6 +19,10 @@ packages=(
   libtbb-dev             # oneTBB 2021
   libbenchmark-dev       # Google Benchmark 1.7
 )
+
+if [ "${1:-}" = "--fuzz" ]; then
+  packages=(clang-14 libclang-rt-14-dev)
+fi
 
 missing=()
 for p in "${packages[@]}"; do

@@ -1,5 +1,9 @@
 include(Catch)
 add_subdirectory(deploy)
+option(CALIB_BUILD_FUZZERS "Build the libFuzzer harnesses of tests/fuzz (clang; scripts/fuzz.sh)" OFF)
+if(CALIB_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
 
 add_executable(calib_tests
   support.cpp
@@ -17,6 +21,7 @@ add_executable(calib_tests
   test_golden_evaluate.cpp
   test_golden_metrics.cpp
   test_grid_split.cpp
+  test_hostile_files.cpp
   test_metrics_hand.cpp
   test_rng.cpp
   test_sha256.cpp
@@ -27,6 +32,7 @@ target_link_libraries(calib_tests PRIVATE calib::io calib::fitters calib::core C
                       hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"
+  CALIB_HOSTILE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/hostile"
   CALIB_BINARY="$<TARGET_FILE:calib>"
   CALIB_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp"
   CALIB_DEPLOY_DIR="${CALIB_DEPLOY_DIR}")

@@ -16,6 +16,7 @@
 
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
+#include "detections_wire.hpp"
 #include "guarded_child.hpp"
 
 namespace calib::io {
@@ -450,39 +451,51 @@ Detections ReadUnchecked(const H5::H5File& file, const ReadContext& ctx) {
   return d;
 }
 
-// Opens, reads and validates; every libhdf5 exception becomes invalid data.
+// Opens and reads; every libhdf5 exception becomes invalid data. The
+// schema and attribute rules are checked, the row rules are not.
 template <typename Open>
-Detections ReadAndValidate(const ReadContext& ctx, const Open& open) {
+Detections ReadWithoutRowChecks(const ReadContext& ctx, const Open& open) {
   H5::Exception::dontPrint();
-  Detections d;
   try {
     const H5::H5File file = open();
-    d = ReadUnchecked(file, ctx);
+    return ReadUnchecked(file, ctx);
   } catch (const H5::Exception& e) {
     ThrowInvalidData(ctx.name + ": HDF5 could not read the file (" + e.getDetailMsg() +
                      "); is it complete and a detections file?");
   }
-  if (auto v = FindShapeViolation(d)) Reject(ctx.name, *v);
-  if (auto v = FindRowViolation(d, 0, d.size())) Reject(ctx.name, *v);
-  return d;
 }
 
-// The whole read first in a forked child (see ReadOptions::preflight), then,
-// when the child survived it, the same read here.
+void CheckRows(const std::string& name, const Detections& d) {
+  if (auto v = FindShapeViolation(d)) Reject(name, *v);
+  if (auto v = FindRowViolation(d, 0, d.size())) Reject(name, *v);
+}
+
+// With Preflight::kGuardedChild the whole read and validation runs in a
+// forked child, which hands the result back as bytes: libhdf5 never reads
+// the file in the calib process, whatever it does to the child.
 template <typename Open>
 Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
                        const ReadOptions& options, const Open& open) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
-  if (options.preflight == Preflight::kGuardedChild) {
-    detail::GuardedChildOptions guard;
-    guard.stall_seconds = options.preflight_stall_seconds;
-    detail::RunInGuardedChild(name, guard, [&](const detail::Heartbeat& heartbeat) {
-      ReadAndValidate(ReadContext{name, file_bytes, options, heartbeat}, open);
-    });
+  if (options.preflight == Preflight::kNone) {
+    const detail::Heartbeat nothing = [] {};
+    Detections d = ReadWithoutRowChecks(ReadContext{name, file_bytes, options, nothing}, open);
+    CheckRows(name, d);
+    return d;
   }
-  const detail::Heartbeat nothing = [] {};
-  return ReadAndValidate(ReadContext{name, file_bytes, options, nothing}, open);
+  detail::GuardedChildOptions guard;
+  guard.stall_seconds = options.preflight_stall_seconds;
+  // The child only reads; the checks run once, here, on what it handed back,
+  // so that nothing the child's memory held is trusted.
+  const detail::ChildResult result = detail::RunInGuardedChild(
+      name, guard, [&](const detail::Heartbeat& heartbeat, int result_fd) {
+        const ReadContext ctx{name, file_bytes, options, heartbeat};
+        detail::WriteEncodedDetections(ReadWithoutRowChecks(ctx, open), result_fd);
+      });
+  Detections d = detail::DecodeDetections(result.bytes(), name);
+  CheckRows(name, d);
+  return d;
 }
 
 // --- writing ------------------------------------------------------------------
@@ -705,25 +718,33 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
       throw Error(ErrorCode::kOther, out.string() + ": cannot copy " + source.string() + " (" +
                                          ec.message() + ")");
     }
-    try {
-      H5::H5File file(tmp.string(), H5F_ACC_RDWR);
-      H5::Group group = file.openGroup(kGroup);
-      WriteOptions options;
-      options.floats = FloatStorage::kFloat64;
-      DatasetWriter w(group, options);
-      if (score) {
-        if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
-        w.Floats("score_calibrated", *score);
+    // libhdf5 edits a copy of a file it may not survive (the source was
+    // only read so far): in a guarded child too, so that a crash costs the
+    // child and leaves nothing at `out`.
+    detail::GuardedChildOptions guard;
+    guard.stall_seconds = ReadOptions{}.preflight_stall_seconds;
+    guard.activity = "adding the calibrated outputs to a copy of";
+    detail::RunInGuardedChild(source.string(), guard, [&](const detail::Heartbeat&, int) {
+      try {
+        H5::H5File file(tmp.string(), H5F_ACC_RDWR);
+        H5::Group group = file.openGroup(kGroup);
+        WriteOptions options;
+        options.floats = FloatStorage::kFloat64;
+        DatasetWriter w(group, options);
+        if (score) {
+          if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
+          w.Floats("score_calibrated", *score);
+        }
+        if (var) {
+          if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
+          w.Boxes("var_calibrated", *var);
+        }
+        file.close();
+      } catch (const H5::Exception& e) {
+        throw Error(ErrorCode::kOther, out.string() + ": HDF5 could not add the calibrated outputs (" +
+                                           e.getDetailMsg() + ")");
       }
-      if (var) {
-        if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
-        w.Boxes("var_calibrated", *var);
-      }
-      file.close();
-    } catch (const H5::Exception& e) {
-      throw Error(ErrorCode::kOther, out.string() + ": HDF5 could not add the calibrated outputs (" +
-                                         e.getDetailMsg() + ")");
-    }
+    });
   });
 }
 

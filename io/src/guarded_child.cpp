@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,8 +13,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <new>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "calib/error.hpp"
 
@@ -22,6 +27,9 @@ namespace {
 // The child's report on the pipe: any number of kProgress bytes, then one
 // kDone byte, or one kFailed byte followed by the ErrorCode byte and the
 // message. Anything else (nothing, a truncated report) means the child died.
+// The result itself goes to a memory file (memfd) rather than the pipe: a
+// pipe moves 64 KiB per context switch, which on a busy machine made 24 MB
+// take seconds.
 constexpr char kProgress = 'p';
 constexpr char kDone = 'o';
 constexpr char kFailed = 'x';
@@ -46,10 +54,11 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 
 // The child's whole life. Never returns: _exit skips atexit handlers and
 // the destructors of the parent's objects, and flushes none of its buffers.
-[[noreturn]] void ChildMain(int fd, const std::function<void(const Heartbeat&)>& work) {
+[[noreturn]] void ChildMain(int fd, int result_fd,
+                            const std::function<void(const Heartbeat&, int)>& work) {
   signal(SIGPIPE, SIG_IGN);
   try {
-    work([fd] { WriteAll(fd, &kProgress, 1); });
+    work([fd] { WriteAll(fd, &kProgress, 1); }, result_fd);
     WriteAll(fd, &kDone, 1);
   } catch (const Error& e) {
     ReportFailure(fd, e.code(), e.what());
@@ -61,7 +70,25 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
     ReportFailure(fd, ErrorCode::kOther, "unknown failure while reading");
   }
   close(fd);
+  close(result_fd);
   _exit(0);
+}
+
+// Maps the memory file `fd` (read only; it stays valid after fd is closed).
+ChildResult MapResult(int fd, const std::string& name) {
+  struct stat info {};
+  if (fstat(fd, &info) != 0) {
+    throw Error(ErrorCode::kOther, name + ": cannot read the guarded reader's result (" +
+                                       std::strerror(errno) + ")");
+  }
+  const auto size = static_cast<size_t>(info.st_size);
+  if (size == 0) return ChildResult(nullptr, 0);
+  void* data = mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
+  if (data == MAP_FAILED) {
+    throw Error(ErrorCode::kOther, name + ": cannot map the guarded reader's result (" +
+                                       std::strerror(errno) + ")");
+  }
+  return ChildResult(data, size);
 }
 
 std::string Describe(int status) {
@@ -91,25 +118,45 @@ int WaitFor(pid_t pid) {
 
 }  // namespace
 
-void RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
-                       const std::function<void(const Heartbeat&)>& work) {
+ChildResult::ChildResult(ChildResult&& other) noexcept
+    : data_(std::exchange(other.data_, nullptr)), size_(std::exchange(other.size_, 0)) {}
+
+ChildResult::~ChildResult() {
+  if (data_) munmap(data_, size_);
+}
+
+ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
+                              const std::function<void(const Heartbeat&, int)>& work) {
+  const int result_fd = memfd_create("calib-guarded-result", MFD_CLOEXEC);
+  if (result_fd < 0) {
+    throw Error(ErrorCode::kOther, name + ": cannot create a memory file for the guarded reader (" +
+                                       std::strerror(errno) + ")");
+  }
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) {
+    const int err = errno;
+    close(result_fd);
     throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
-                                       std::strerror(errno) + ")");
+                                       std::strerror(err) + ")");
   }
   const pid_t pid = fork();
   if (pid < 0) {
     const int err = errno;
     close(fds[0]);
     close(fds[1]);
+    close(result_fd);
     throw Error(ErrorCode::kOther,
                 name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
   }
   if (pid == 0) {
     close(fds[0]);
-    ChildMain(fds[1], work);
+    ChildMain(fds[1], result_fd, work);
   }
+  // Closes the memory file however this function ends.
+  const std::unique_ptr<int, void (*)(int*)> result_guard(new int(result_fd), [](int* f) {
+    close(*f);
+    delete f;
+  });
   close(fds[1]);
   const int fd = fds[0];
 
@@ -119,7 +166,7 @@ void RunInGuardedChild(const std::string& name, const GuardedChildOptions& optio
   auto deadline = Clock::now() + stall;
   std::string report;  // from the first byte that is not kProgress
   bool stalled = false;
-  char buffer[4096];
+  std::vector<char> buffer(1 << 16);
   while (true) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     if (left.count() <= 0) {
@@ -130,14 +177,15 @@ void RunInGuardedChild(const std::string& name, const GuardedChildOptions& optio
     const int ready = poll(&p, 1, static_cast<int>(std::min<std::int64_t>(left.count() + 1, 1 << 30)));
     if (ready < 0 && errno == EINTR) continue;
     if (ready == 0) continue;  // the deadline check above decides
-    const ssize_t n = read(fd, buffer, sizeof buffer);
+    const ssize_t n = read(fd, buffer.data(), buffer.size());
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // end of file: the child is done or dead
     deadline = Clock::now() + stall;
-    for (ssize_t i = 0; i < n; ++i) {
-      if (report.empty() && buffer[i] == kProgress) continue;
-      report += buffer[i];
+    ssize_t first = 0;
+    if (report.empty()) {
+      while (first < n && buffer[static_cast<size_t>(first)] == kProgress) ++first;
     }
+    report.append(buffer.data() + first, static_cast<size_t>(n - first));
   }
   close(fd);
   if (stalled) kill(pid, SIGKILL);
@@ -150,7 +198,7 @@ void RunInGuardedChild(const std::string& name, const GuardedChildOptions& optio
     ThrowInvalidData(msg.str());
   }
   const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return;
+  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return MapResult(result_fd, name);
   if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
     const int code = static_cast<unsigned char>(report[1]);
     const bool known = code >= static_cast<int>(ErrorCode::kOther) &&

@@ -4,7 +4,9 @@
 #pragma once
 
 #include <functional>
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace calib::io::detail {
 
@@ -17,17 +19,35 @@ struct GuardedChildOptions {
   // one chunk of 65,536 rows takes milliseconds; 20 s leaves room for a slow
   // network file system.
   double stall_seconds = 20;
-  // What the child does, for the messages: "reading".
+  // What the child does to the file, for the messages: "reading".
   std::string activity = "reading";
 };
 
-// Runs `work` in a forked child and waits for it. Returns when the child
-// finished it without an exception. A calib::Error the child threw is thrown
+// What the child's work returned, mapped read-only from the memory file it
+// was written to (no copy).
+class ChildResult {
+ public:
+  ChildResult(void* data, size_t size) : data_(data), size_(size) {}
+  ChildResult(ChildResult&& other) noexcept;
+  ChildResult(const ChildResult&) = delete;
+  ChildResult& operator=(const ChildResult&) = delete;
+  ChildResult& operator=(ChildResult&&) = delete;
+  ~ChildResult();
+  std::string_view bytes() const { return {static_cast<const char*>(data_), size_}; }
+
+ private:
+  void* data_;
+  size_t size_;
+};
+
+// Runs `work` in a forked child and waits for it. Returns what `work`
+// returned there (through a pipe) when the child finished without an
+// exception. A calib::Error the child threw is thrown
 // again here with the same code and message; a child that dies by a signal,
 // exits without reporting (a sanitizer report) or stalls gives an Error with
 // ErrorCode::kInvalidData "<name>: libhdf5 crashed/hung while ...; the file
 // is corrupt". Failures of fork or pipe give ErrorCode::kOther.
-void RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
-                       const std::function<void(const Heartbeat&)>& work);
+ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
+                              const std::function<void(const Heartbeat&, int result_fd)>& work);
 
 }  // namespace calib::io::detail

@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses of tests/fuzz (clang 14, ASan + UBSan, in
+# build-fuzz/ or $CALIB_FUZZ_BUILD_DIR) and runs each on its seed corpus.
+#
+#   scripts/fuzz.sh                      every harness, 10^6 executions each
+#   scripts/fuzz.sh --runs 50000 fuzz_flags
+#   scripts/fuzz.sh --smoke              every harness for 10 s (the test suite)
+#   scripts/fuzz.sh --keep-going ...     go on after a crash (libFuzzer -fork=1
+#                                        -ignore_crashes=1): for libhdf5, which crashes
+#
+# Seeds: tests/fuzz/corpus/<harness>/ (read only). New inputs go to
+# <build>/corpus/<harness>/, crashes and hangs to <build>/findings/<harness>/,
+# the log to <build>/logs/<harness>.log. Exit status 0 when no harness found
+# anything, 1 otherwise (with --keep-going: always 0; read the findings).
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${CALIB_FUZZ_BUILD_DIR:-$root/build-fuzz}
+runs=1000000
+max_time=0
+keep_going=0
+harnesses=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --runs) runs=$2; shift 2 ;;
+    --smoke) runs=0; max_time=10; shift ;;
+    --max-time) max_time=$2; shift 2 ;;
+    --keep-going) keep_going=1; shift ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    fuzz_*) harnesses+=("$1"); shift ;;
+    *) echo "fuzz.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+[ "${#harnesses[@]}" -eq 0 ] && harnesses=(fuzz_flags fuzz_artefact fuzz_runtime fuzz_detections_image)
+
+bash "$root/scripts/install-deps.sh" --fuzz
+launcher=()
+command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+sanitize="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 "${launcher[@]}" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" \
+  -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link $sanitize" -DCMAKE_C_FLAGS="$sanitize" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+  -DCALIB_BUILD_FUZZERS=ON -DCALIB_BUILD_BENCHMARKS=OFF >/dev/null
+cmake --build "$build" -j "$(nproc)" --target "${harnesses[@]}"
+
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0}
+export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1}
+status=0
+for h in "${harnesses[@]}"; do
+  mkdir -p "$build/corpus/$h" "$build/findings/$h" "$build/logs"
+  args=(-timeout=20 -rss_limit_mb=4096 -max_len=262144 -print_final_stats=1
+        -artifact_prefix="$build/findings/$h/")
+  [ "$runs" -gt 0 ] && args+=(-runs="$runs")
+  [ "$max_time" -gt 0 ] && args+=(-max_total_time="$max_time")
+  [ "$keep_going" -eq 1 ] && args+=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
+  start=$(date +%s)
+  if "$build/tests/fuzz/$h" "${args[@]}" "$build/corpus/$h" "$root/tests/fuzz/corpus/$h" \
+       >"$build/logs/$h.log" 2>&1; then
+    result=ok
+  else
+    result="FOUND SOMETHING (see $build/logs/$h.log)"
+    [ "$keep_going" -eq 1 ] || status=1
+  fi
+  execs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$build/logs/$h.log" | grep -Eo '[0-9]+$' | tail -1 || true)
+  [ -z "$execs" ] && execs=$(grep -Eo '^#[0-9]+' "$build/logs/$h.log" | tail -1 | tr -d '#' || true)
+  findings=$(find "$build/findings/$h" -type f | wc -l)
+  echo "fuzz.sh: $h: ${execs:-?} executions in $(( $(date +%s) - start )) s, $findings finding file(s): $result"
+done
+exit "$status"
