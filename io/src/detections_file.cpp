@@ -652,7 +652,10 @@ Detections ReadDetectionsImage(const void* image, size_t size, const std::string
     H5Pset_fapl_core(access.getId(), 1 << 16, false);
     H5Pset_file_image(access.getId(), const_cast<void*>(image), size);
     try {
-      return H5::H5File(name, H5F_ACC_RDONLY, H5::FileCreatPropList::DEFAULT, access);
+      // The core driver refuses an image when a file of that name exists on
+      // disk; nothing exists below /dev/null.
+      return H5::H5File("/dev/null/calib-file-image", H5F_ACC_RDONLY,
+                        H5::FileCreatPropList::DEFAULT, access);
     } catch (const H5::Exception&) {
       ThrowInvalidData(name + ": cannot open as an HDF5 file image (is it a detections file "
                               "written with h5py or HDF5, and complete?)");

@@ -57,6 +57,9 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 [[noreturn]] void ChildMain(int fd, int result_fd,
                             const std::function<void(const Heartbeat&, int)>& work) {
   signal(SIGPIPE, SIG_IGN);
+  // The default action for faults: a host program's handler (a test
+  // framework's, a crash reporter's) must not run, print or flush in here.
+  for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGTRAP, SIGSYS}) signal(sig, SIG_DFL);
   try {
     work([fd] { WriteAll(fd, &kProgress, 1); }, result_fd);
     WriteAll(fd, &kDone, 1);
