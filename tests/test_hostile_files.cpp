@@ -103,6 +103,17 @@ TEST_CASE("every hostile HDF5 file gives exit 3 naming it in validate, evaluate 
       INFO(r.output);
       CHECK(r.exit_status == 3);
       CHECK(r.output.find(file.string() + ": ") != std::string::npos);
+      // In a fresh process libhdf5 faults on this one (a segfault in the
+      // Release build, a sanitizer exit in the sanitizer build).
+      if (file.filename() == "h5_84745ad773.h5") {
+        const bool crashed = r.output.find("libhdf5 crashed (signal 11, SIGSEGV)") != std::string::npos;
+        const bool sanitizer = r.output.find("libhdf5 failed (the reading process ended") != std::string::npos;
+        CHECK((crashed || sanitizer));
+      }
+      if (file.filename() == "hang_globalheap.h5") {
+        CHECK(r.output.find("libhdf5 hung while reading the file (no progress for 4 s") !=
+              std::string::npos);
+      }
     }
     CHECK_FALSE(std::filesystem::exists(artefact));
   }
@@ -122,9 +133,11 @@ TEST_CASE("a crash or hang inside libhdf5 is reported as a corrupt file", "[host
     } catch (const Error& e) {
       const std::string message = e.what();
       INFO(message);
+      // Whether libhdf5 crashes or reports an error on these files depends on
+      // its state (free lists) left by earlier reads in this process; the
+      // CLI test below reads each in a fresh process.
       CHECK(e.code() == ErrorCode::kInvalidData);
-      CHECK(message.rfind(path + ": libhdf5 ", 0) == 0);
-      CHECK(message.find("the file is corrupt") != std::string::npos);
+      CHECK(message.rfind(path + ": ", 0) == 0);
     }
   }
   // The hang is reported as one, after the stall limit and not much later.
