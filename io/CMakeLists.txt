@@ -11,9 +11,11 @@ add_library(calib_io
   src/artefact_json.cpp
   src/atomic_file.cpp
   src/detections_file.cpp
+  src/detections_wire.cpp
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp
+  src/guarded_child.cpp
   src/sha256.cpp)
 add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC

@@ -4,6 +4,8 @@
 # needs (Catch2, Google Benchmark, and Chromium for the report's browser test).
 # Idempotent: packages already present are left alone, and nothing is fetched
 # when all are installed. Runs as root, or through sudo when not root.
+# With --fuzz: only what scripts/fuzz.sh adds (clang 14 and its libFuzzer
+# runtime), so that a plain build never needs them.
 set -euo pipefail
 
 with_tests=false
@@ -32,6 +34,10 @@ if $with_tests; then
     python3-dev pybind11-dev python3-numpy  # the Python package (python/)
     python3-pytest python3-h5py             # its tests
   )
+fi
+
+if [ "${1:-}" = "--fuzz" ]; then
+  packages=(clang-14 libclang-rt-14-dev)
 fi
 
 missing=()

@@ -1,9 +1,37 @@
 #!/usr/bin/env bash
-# Sets up, builds and runs the whole test suite (Catch2, the report in headless
-# Chromium, through ctest); installs the test-only packages first.
+# The test command. Sets up (installing the test-only packages), builds
+# everything and runs the whole test suite through ctest (Catch2, the deploy
+# tests, pytest, the report in headless Chromium); then the tests again built
+# with AddressSanitizer + UBSan in a second folder ($CALIB_BUILD_DIR-asan,
+# leaks reported); then a libFuzzer smoke run of every harness
+# (scripts/fuzz.sh). docs/robustness.md says what each step covers and costs.
+# CALIB_SANITIZERS=OFF or CALIB_FUZZ_SMOKE=OFF skips a step (for a quick local
+# run; CI runs all three).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CALIB_BUILD_DIR:-$root/build}
 bash "$root/scripts/build.sh" --all
-cd "$build"
-ctest --output-on-failure -j "$(nproc)"
+(cd "$build" && ctest --output-on-failure -j "$(nproc)")
+
+if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
+  asan="$build-asan"
+  sanitize="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
+  # -O1 -g and no NDEBUG: usable stacks, assertions on, tests fast enough.
+  CALIB_BUILD_DIR="$asan" CALIB_BUILD_TARGETS="calib calib_tests calib_deploy_tests" \
+    bash "$root/scripts/build.sh" --all \
+    -DCMAKE_CXX_FLAGS="$sanitize" -DCMAKE_C_FLAGS="$sanitize" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g" -DCMAKE_C_FLAGS_RELEASE="-O1 -g" \
+    -DCALIB_BUILD_BENCHMARKS=OFF -DCALIB_BUILD_PYTHON=OFF
+  # Left out under the sanitizers (docs/robustness.md): the consumer test
+  # (installs and builds the example package: a build check, run above), the
+  # Python suite (not built here) and the browser test (Chromium, not ours).
+  ASAN_OPTIONS=detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1 \
+  LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0" \
+  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir "$asan" --output-on-failure -j "$(nproc)" -E "example consumer|python|browser"
+fi
+
+if [ "${CALIB_FUZZ_SMOKE:-ON}" != OFF ]; then
+  CALIB_FUZZ_BUILD_DIR="$build-fuzz" bash "$root/scripts/fuzz.sh" --smoke
+fi

@@ -14,8 +14,10 @@ using nlohmann::json;
 
 json SettingsToJson(const Settings& s) {
   json out = json::object();
-  for (const auto& [key, value] : s) {
-    std::visit([&](const auto& v) { out[key] = v; }, value);
+  // Not a structured binding: clang 14 (the fuzz build) cannot capture one.
+  for (const auto& entry : s) {
+    const std::string& key = entry.first;
+    std::visit([&](const auto& v) { out[key] = v; }, entry.second);
   }
   return out;
 }
