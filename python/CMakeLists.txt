@@ -14,7 +14,7 @@ pybind11_add_module(calib_python MODULE NO_EXTRAS
   src/fit_binding.cpp
   src/json_convert.cpp
   src/module.cpp)
-target_link_libraries(calib_python PRIVATE calib::io calib::fitters TBB::tbb)
+target_link_libraries(calib_python PRIVATE calib::cli_options calib::io calib::fitters TBB::tbb)
 set_target_properties(calib_python PROPERTIES
   OUTPUT_NAME _calib
   LIBRARY_OUTPUT_DIRECTORY ${CALIB_PYTHON_PACKAGE_DIR})

@@ -27,7 +27,9 @@ TEST_CASE("Beta: every route lands on scipy's fit, D-ECE and LaECE", "[fit][beta
       DYNAMIC_SECTION(scope << " by " << fitter) {
         const std::string artefact = (dir / (std::string(scope) + "-" + fitter + ".json")).string();
         const auto fit = test::RunCalib("fit --data '" + data + "' --task cls --method Beta --scope " +
-                                        scope + " --fitter " + fitter + " --thresholds 0.1,0.3,0.5 --nlopt-maxeval 3000 --seed 3 --quiet --out '" +
+                                        scope + " --fitter " + fitter + " --thresholds 0.1,0.3,0.5" +
+                                        (std::string(fitter) == "nlopt" ? " --nlopt-maxeval 3000" : "") +
+                                        " --seed 3 --quiet --out '" +
                                         artefact + "'");
         REQUIRE(fit.exit_status == 0);
         const Artefact a = io::ReadArtefact(artefact);

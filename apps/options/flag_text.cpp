@@ -141,13 +141,13 @@ std::optional<std::int64_t> StrictInteger(const std::string& text) {
 ClsMethod ParseClsMethodFlag(std::string_view text, std::string_view flag) {
   if (const auto m = ParseClsMethod(text)) return *m;
   ThrowUsage(std::string(flag) + ": '" + std::string(text) +
-             "' is not a classification method; use TS, PS, IR, HB, DA-TS, DA-PS or DA-IR");
+             "' is not a classification method; use " + maps::MethodNameList<ClsMethod>());
 }
 
 RegMethod ParseRegMethodFlag(std::string_view text, std::string_view flag) {
   if (const auto m = ParseRegMethod(text)) return *m;
   ThrowUsage(std::string(flag) + ": '" + std::string(text) +
-             "' is not a regression method; use Depth, TS or DA-TS");
+             "' is not a regression method; use " + maps::MethodNameList<RegMethod>());
 }
 
 DeStrategy ParseDeStrategy(std::string_view text, std::string_view flag) {

@@ -60,7 +60,7 @@ py::array Apply(const ArtefactHandle& h, const DetectionsHandle& det, double thr
   const ThresholdFit& fit = FitAtOrThrow(h.a, threshold, name);
   std::vector<Eigen::Index> rows(static_cast<size_t>(det.d.size()));
   for (Eigen::Index i = 0; i < det.d.size(); ++i) rows[static_cast<size_t>(i)] = i;
-  if (h.a.task == Task::kClassification) {
+  if (h.a.task() == Task::kClassification) {
     Eigen::ArrayXd score;
     {
       py::gil_scoped_release unlocked;
@@ -90,7 +90,7 @@ void RegisterArtefact(py::module_& m) {
            },
            py::arg("path"))
       .def("apply", &Apply, py::arg("detections"), py::arg("threshold"), py::arg("name"))
-      .def_property_readonly("task", [](const ArtefactHandle& h) { return std::string(TaskName(h.a.task)); })
+      .def_property_readonly("task", [](const ArtefactHandle& h) { return std::string(TaskName(h.a.task())); })
       .def_property_readonly("thresholds", [](const ArtefactHandle& h) {
         std::vector<double> grid;
         for (const auto& f : h.a.fits) grid.push_back(f.threshold);

@@ -11,6 +11,7 @@
 #include "artefact_handle.hpp"
 #include "calib/error.hpp"
 #include "calib/grid.hpp"
+#include "options/flag_text.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
 #include "detections_handle.hpp"
@@ -27,7 +28,7 @@ using NamedArtefact = std::pair<std::shared_ptr<ArtefactHandle>, std::string>;
 
 std::string ArtefactLabel(const Artefact& a) {
   std::ostringstream s;
-  s << (a.task == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
+  s << (a.task() == Task::kClassification ? "cls " : "reg ") << a.MethodName() << " " << ScopeName(a.scope);
   if (a.DensityAware()) s << " g=" << a.gamma;
   return s.str();
 }
@@ -59,14 +60,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     ThrowUsage("--calib-fraction: " + std::to_string(calib_fraction) + " is outside [0, 1]");
   }
   EvaluationOptions options;
-  if (mca_variant == "design") {
-    options.mca_variant = McaVariant::kDesign;
-  } else if (mca_variant == "uncertainty-toolbox") {
-    options.mca_variant = McaVariant::kUncertaintyToolbox;
-  } else {
-    ThrowUsage("--mca-variant: '" + mca_variant +
-               "' is not a variant; use design or uncertainty-toolbox");
-  }
+  options.mca_variant = app::ParseMcaVariant(mca_variant, "--mca-variant");
   options.keep_curves = keep_curves;
 
   const Detections& d = det.d;
@@ -81,7 +75,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
       EvaluationInput at = input;
       const ThresholdFit& fit = *a.FitAt(thresholds[t]);
-      if (a.task == Task::kClassification) {
+      if (a.task() == Task::kClassification) {
         at.confidence = CalibratedConfidences(a, fit, d, rows, det.Source());
       } else if (at.var) {
         at.var = CalibratedVariances(a, fit, d, rows, det.Source());
@@ -110,14 +104,14 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     const std::string& name = artefacts[k].second;
     io::EvaluationContext c = ctx;
     c.label = ArtefactLabel(a);
-    if (a.task == Task::kClassification) {
+    if (a.task() == Task::kClassification) {
       c.confidence_source = "artefact " + name;
     } else {
       c.variance_source = "artefact " + name;
     }
     nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
     r["artefact"] = {{"path", name},
-                     {"task", std::string(TaskName(a.task))},
+                     {"task", std::string(TaskName(a.task()))},
                      {"method", std::string(a.MethodName())},
                      {"scope", std::string(ScopeName(a.scope))},
                      {"gamma", a.gamma}};

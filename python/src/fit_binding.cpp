@@ -9,6 +9,8 @@
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/grid.hpp"
+#include "options/fit_options.hpp"
+#include "options/flag_text.hpp"
 #include "calib/split.hpp"
 #include "detections_handle.hpp"
 
@@ -27,33 +29,29 @@ struct FitArguments {
   int threads = 0;
 };
 
-template <typename T>
-T Require(std::optional<T> v, const std::string& flag, const std::string& text,
-          const std::string& choices) {
-  if (!v) ThrowUsage(flag + ": '" + text + "' is not one of " + choices);
-  return *v;
+// The command line's flags, as calib fit takes them: one builder of fit
+// options (apps/options/fit_options.hpp) serves the CLI, sweep and Python.
+app::MethodSettingFlags SettingsOf(const FitArguments& f) {
+  app::MethodSettingFlags settings;
+  settings.fitter = f.fitter;
+  settings.objective = f.objective;
+  settings.mca_variant = f.mca_variant;
+  settings.seed = f.seed;
+  settings.min_class_samples = f.min_class_samples;
+  settings.hb_bins = f.hb_bins;
+  settings.threads = f.threads;
+  return settings;
 }
 
-Scope ParseScopeArgument(const std::string& text) {
-  if (text == "global") return Scope::kGlobal;
-  if (text == "classwise") return Scope::kClasswise;
-  ThrowUsage("--scope: '" + text + "' must be global or classwise");
-}
-
-McaVariant ParseMcaVariant(const std::string& text) {
-  if (text == "design") return McaVariant::kDesign;
-  if (text == "uncertainty-toolbox") return McaVariant::kUncertaintyToolbox;
-  ThrowUsage("--mca-variant: '" + text + "' must be design or uncertainty-toolbox");
-}
-
-template <typename Options>
-void SetCommon(const FitArguments& f, Options* o) {
-  o->scope = ParseScopeArgument(f.scope);
-  o->thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
-  o->fitter = Require(ParseFitter(f.fitter), "--fitter", f.fitter, "de, nlopt, ceres");
-  o->seed = f.seed;
-  o->min_class_samples = f.min_class_samples;
-  o->de.threads = f.threads;
+template <typename Method>
+app::FitTarget<Method> TargetOf(const FitArguments& f, Method method, double default_gamma) {
+  app::FitTarget<Method> t;
+  t.method = method;
+  t.scope = app::ParseScope(f.scope, "--scope");
+  t.gamma = f.gamma.value_or(default_gamma);
+  t.thresholds = ParseThresholdGrid(f.thresholds, "--thresholds");
+  t.fitter = app::ParseFitter(f.fitter, "--fitter");
+  return t;
 }
 
 ArtefactInput InputOf(const DetectionsHandle& det, const FitArguments& f, Part part, size_t rows) {
@@ -72,39 +70,18 @@ std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArgume
   const Part part = ParsePart(f.part, "--part");
   auto out = std::make_shared<ArtefactHandle>();
   if (f.task == "reg") {
-    RegressionFitOptions o;
-    o.method = Require(ParseRegMethod(f.method), "--method", f.method, "Depth, TS, DA-TS (for --task reg)");
-    SetCommon(f, &o);
-    o.gamma = f.gamma.value_or(0.3);
-    const std::string objective = f.objective.empty() ? "mca" : f.objective;
-    if (objective == "mca") o.loss = VarianceLoss::kMca;
-    else if (objective == "gaussian-nll") o.loss = VarianceLoss::kGaussianNll;
-    else ThrowUsage("--objective: '" + objective + "' must be mca or gaussian-nll for --task reg");
-    o.mca_variant = ParseMcaVariant(f.mca_variant);
-    o.nlopt.max_evaluations = 20000;
-    std::string why;
-    if (!o.IsValid(&why)) ThrowUsage(why);
+    const RegressionFitOptions o = app::MakeRegressionFitOptions(
+        SettingsOf(f), TargetOf(f, app::ParseRegMethodFlag(f.method, "--method (--task reg)"),
+                                app::kDefaultRegGamma));
     py::gil_scoped_release unlocked;
     const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
     out->a = FitRegressionArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));
     return out;
   }
   if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
-  ClassificationFitOptions o;
-  o.method = Require(ParseClsMethod(f.method), "--method", f.method,
-                     "TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (for --task cls)");
-  SetCommon(f, &o);
-  o.gamma = f.gamma.value_or(0.2);
-  const std::string objective = f.objective.empty() ? "nll" : f.objective;
-  if (objective == "nll") o.loss = ConfidenceLoss::kNll;
-  else if (objective == "brier") o.loss = ConfidenceLoss::kBrier;
-  else ThrowUsage("--objective: '" + objective + "' must be nll or brier for --task cls");
-  o.hb_bins = f.hb_bins;
-  // The command line's default budget (smaller for DA-IR, whose objective
-  // never meets NLopt's ftol).
-  o.nlopt.max_evaluations = o.method == ClsMethod::kDAIR ? 2000 : 20000;
-  std::string why;
-  if (!o.IsValid(&why)) ThrowUsage(why);
+  const ClassificationFitOptions o = app::MakeClassificationFitOptions(
+      SettingsOf(f), TargetOf(f, app::ParseClsMethodFlag(f.method, "--method (--task cls)"),
+                              app::kDefaultClsGamma));
   py::gil_scoped_release unlocked;
   const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
   out->a = FitClassificationArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));

@@ -78,9 +78,9 @@ def test_errors(golden, tmp_path, cli):
     a = calib.fit(det, task="cls", method="TS", scope="global", thresholds=[0.2])
     with pytest.raises(ValueError, match=r"threshold 0.3: artefact has no fit at that threshold; its grid is 0.2"):
         a.apply(det, 0.3)
-    with pytest.raises(ValueError, match=r"^--method: 'XX' is not one of TS, PS"):
+    with pytest.raises(ValueError, match=r"^--method \(--task cls\): 'XX' is not a classification method; use TS, PS"):
         calib.fit(det, task="cls", method="XX")
-    with pytest.raises(ValueError, match=r"--scope: 'both' must be global or classwise"):
+    with pytest.raises(ValueError, match=r"--scope: 'both' is not one of global, classwise"):
         calib.fit(det, task="cls", method="TS", scope="both")
     # Nothing has sigmoid(logit) >= 0.9999: the fit fails (the CLI exits 4).
     message = cli.error("fit", "--data", path, "--task", "cls", "--method", "TS", "--scope",
