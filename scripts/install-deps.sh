@@ -9,10 +9,12 @@
 set -euo pipefail
 
 with_tests=false
+fuzz=false
 case "${1:-}" in
   "") ;;
   --test) with_tests=true ;;
-  *) echo "install-deps: unknown argument '$1'; use no argument (main job) or --test (test command)" >&2; exit 2 ;;
+  --fuzz) fuzz=true ;;  # only what scripts/fuzz.sh adds: clang 14 and its libFuzzer runtime
+  *) echo "install-deps: unknown argument '$1'; use no argument (main job), --test (test command) or --fuzz (scripts/fuzz.sh)" >&2; exit 2 ;;
 esac
 
 packages=(
@@ -37,6 +39,10 @@ if $with_tests; then
 fi
 
 if [ "${1:-}" = "--fuzz" ]; then
+  packages=(clang-14 libclang-rt-14-dev)
+fi
+
+if $fuzz; then
   packages=(clang-14 libclang-rt-14-dev)
 fi
 
