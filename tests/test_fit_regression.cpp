@@ -2,6 +2,8 @@
 // recovery of known variance laws, class-wise against global, Gaussian-NLL
 // optima in closed form, and the artefact round trip.
 #include <catch2/catch.hpp>
+
+#include <map>
 #include <cmath>
 
 #include "calib/error.hpp"
@@ -66,8 +68,9 @@ TEST_CASE("the MCA objective equals the direct definition", "[reg][mca]") {
   const VarianceSlice s = Simulate(5000, false, 1, [](double v, double, double) { return 1.7 * v; });
   for (RegMethod m : kAllRegMethods) {
     const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, s, 0.3);
-    const std::vector<std::vector<double>> params = {{0.004, 0.02}, {1.3}, {0.8, 0.01, 0.5}};
-    const auto& p = params[static_cast<size_t>(m)];
+    const std::map<RegMethod, std::vector<double>> params = {
+        {RegMethod::kDepth, {0.004, 0.02}}, {RegMethod::kTS, {1.3}}, {RegMethod::kDATS, {0.8, 0.01, 0.5}}};
+    const auto& p = params.at(m);
     std::vector<double> r;
     for (Eigen::Index i = 0; i < s.size(); ++i) {
       RegressionCalibrator c;

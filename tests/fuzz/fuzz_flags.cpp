@@ -9,6 +9,7 @@
 
 #include "calib/error.hpp"
 #include "calib/grid.hpp"
+#include "options/flag_text.hpp"
 #include "calib/split.hpp"
 
 namespace {
