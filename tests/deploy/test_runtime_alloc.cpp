@@ -17,6 +17,10 @@ std::atomic<long> g_allocations{0};
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 #endif
 
+// AddressSanitizer owns operator new and delete: replacing them there mixes
+// its allocations with free(). Under it the count is not taken; the Release
+// suite takes it.
+#ifndef __SANITIZE_ADDRESS__
 void* operator new(std::size_t size) {
   ++g_allocations;
   if (void* p = std::malloc(size ? size : 1)) return p;
@@ -24,8 +28,13 @@ void* operator new(std::size_t size) {
 }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#endif
 
 TEST_CASE("runtime: calibrating a frame allocates nothing") {
+#ifdef __SANITIZE_ADDRESS__
+  WARN("not counted under AddressSanitizer (it owns operator new); the Release suite counts");
+  return;
+#endif
   const std::string dir = CALIB_DEPLOY_DIR;
   calib::runtime::LoadOptions at;
   at.threshold = 0.3;
