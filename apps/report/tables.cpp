@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "report/rank.hpp"
+#include "report/svg.hpp"
 
 namespace calib::report {
 namespace {
@@ -16,18 +17,6 @@ std::string Fixed(const std::optional<double>& v) {
   std::ostringstream s;
   s << std::fixed << std::setprecision(3) << *v;
   return s.str();
-}
-
-std::string HtmlEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '\'') out += "&#39;";
-    else out += c;
-  }
-  return out;
 }
 
 bool IsBest(const std::vector<std::vector<size_t>>& best, size_t column, size_t row) {
@@ -253,14 +242,14 @@ std::string Latex(const Table& t) {
 std::string Html(const Table& t) {
   const auto best = BestRows(t);
   std::ostringstream s;
-  s << "<table class='figures' id='table-" << HtmlEscape(t.name) << "'><caption>" << HtmlEscape(t.title)
+  s << "<table class='figures' id='table-" << Escape(t.name) << "'><caption>" << Escape(t.title)
     << "</caption><thead><tr><th></th>";
-  for (const auto& c : t.columns) s << "<th>" << HtmlEscape(DisplayName(c)) << "</th>";
+  for (const auto& c : t.columns) s << "<th>" << Escape(DisplayName(c)) << "</th>";
   s << "</tr></thead><tbody>";
   for (size_t r = 0; r < t.rows.size(); ++r) {
     const auto& row = t.rows[r];
     s << "<tr><th class='label'><span class='swatch' style='background:" << FamilyColour(row.family)
-      << "'></span>" << HtmlEscape(row.label) << "</th>";
+      << "'></span>" << Escape(row.label) << "</th>";
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
       s << "<td" << (b ? " class='best' title='lowest in the column'" : "") << ">" << Fixed(row.values[c]);
