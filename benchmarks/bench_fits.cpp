@@ -2,11 +2,14 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <array>
+#include <string>
 #include <vector>
 
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/math.hpp"
+#include "calib/objectives/kernels.hpp"
 #include "calib/rng.hpp"
 
 using namespace calib;
@@ -103,5 +106,48 @@ void BM_DeFit_DATS_Mca(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(FitVarianceMap(o, s, 1));
 }
 BENCHMARK(BM_DeFit_DATS_Mca)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Objective throughput per core on 1e5 rows through the objectives the fits
+// call, by the instruction set chosen at run time (the label says which; run
+// with CALIB_SIMD=avx2 or sse2 for a narrower one).
+void BM_Objective_NllValue(benchmark::State& state) {
+  const auto m = static_cast<ClsMethod>(state.range(0));
+  static const ConfidenceSlice s = Confidences(100000);
+  const auto f = MakeConfidenceObjective(m, ConfidenceLoss::kNll, s, 0.2);
+  const std::vector<double> p = IdentityParameters(m);
+  for (auto _ : state) benchmark::DoNotOptimize(f->Value(p.data()));
+  state.SetItemsProcessed(state.iterations() * s.size());
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+}
+BENCHMARK(BM_Objective_NllValue)
+    ->Arg(static_cast<int>(ClsMethod::kTS))->Arg(static_cast<int>(ClsMethod::kPS))
+    ->Arg(static_cast<int>(ClsMethod::kDATS))->Arg(static_cast<int>(ClsMethod::kDAPS))
+    ->Arg(static_cast<int>(ClsMethod::kBeta));
+
+void BM_Objective_NllValueAndGradient(benchmark::State& state) {
+  const auto m = static_cast<ClsMethod>(state.range(0));
+  static const ConfidenceSlice s = Confidences(100000);
+  const auto f = MakeConfidenceObjective(m, ConfidenceLoss::kNll, s, 0.2);
+  const std::vector<double> p = IdentityParameters(m);
+  double g[maps::kMaxParameters];
+  for (auto _ : state) benchmark::DoNotOptimize(f->ValueAndGradient(p.data(), g));
+  state.SetItemsProcessed(state.iterations() * s.size());
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+}
+BENCHMARK(BM_Objective_NllValueAndGradient)
+    ->Arg(static_cast<int>(ClsMethod::kTS))->Arg(static_cast<int>(ClsMethod::kPS))
+    ->Arg(static_cast<int>(ClsMethod::kDATS))->Arg(static_cast<int>(ClsMethod::kDAPS));
+
+void BM_Objective_Mca(benchmark::State& state) {
+  const auto m = static_cast<RegMethod>(state.range(0));
+  static const VarianceSlice s = Variances(100000);
+  const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, s, 0.3);
+  const double p[3] = {1.2, 0.001, 0.4};
+  for (auto _ : state) benchmark::DoNotOptimize(f->Value(p));
+  state.SetItemsProcessed(state.iterations() * s.size());
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+}
+BENCHMARK(BM_Objective_Mca)
+    ->Arg(static_cast<int>(RegMethod::kTS))->Arg(static_cast<int>(RegMethod::kDATS));
 
 }  // namespace

@@ -27,6 +27,7 @@ packages=(
   nlohmann-json3-dev     # nlohmann-json 3.11
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
+  libxsimd-dev           # xsimd 8.1 (SIMD batches for the objective passes)
 )
 if $with_tests; then
   packages+=(

@@ -20,6 +20,7 @@ add_executable(calib_tests
   test_export_apply.cpp
   test_fit_classification.cpp
   test_fit_regression.cpp
+  test_kernels.cpp
   test_golden_evaluate.cpp
   test_golden_metrics.cpp
   test_hostile_artefacts.cpp

@@ -12,66 +12,58 @@
 namespace calib {
 namespace {
 
-// A cost (and, for Jets, its gradient) that Ceres may use; otherwise the
-// evaluation is reported as failed and the line search backs off.
-inline bool Finite(double v) { return std::isfinite(v); }
-template <int N>
-bool Finite(const ceres::Jet<double, N>& v) {
-  return std::isfinite(v.a) && v.v.allFinite();
-}
+// The objective as a function of unbounded u, x = lb + (ub - lb) sigmoid(u),
+// with its analytic gradient by the chain rule (dx/du = (ub - lb) s (1 - s)).
+// A non-finite cost or gradient reports the evaluation as failed, and the
+// line search backs off.
+class BoundedObjective final : public ceres::FirstOrderFunction {
+ public:
+  BoundedObjective(std::unique_ptr<Objective> objective, const Bounds& bounds)
+      : objective_(std::move(objective)), bounds_(bounds) {}
 
-// x = lb + (ub - lb) sigmoid(u): the bounded parameters of unbounded u.
-template <typename T>
-void FromUnbounded(const T* u, const Bounds& bounds, int k, T* x) {
-  for (int j = 0; j < k; ++j)
-    x[j] = bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * maps::Sigmoid(u[j]);
-}
+  int NumParameters() const override { return objective_->dimension(); }
 
-// The loss as a function of the unbounded parameters u.
-template <class Map>
-struct BoundedLoss {
-  const ConfidenceSlice& slice;
-  ConfidenceLoss loss;
-  double gamma;
-  const Bounds& bounds;
-
-  template <typename T>
-  bool operator()(const T* u, T* cost) const {
-    T x[Map::kTraits.num_params];
-    FromUnbounded(u, bounds, Map::kTraits.num_params, x);
-    *cost = MeanConfidenceLoss<Map, T>(slice, loss, gamma, x);
-    return Finite(*cost);
+  bool Evaluate(const double* u, double* cost, double* gradient) const override {
+    const int k = NumParameters();
+    double x[kMaxParams], dx_du[kMaxParams], dcost_dx[kMaxParams];
+    for (int j = 0; j < k; ++j) {
+      const double s = maps::Sigmoid(u[j]);
+      const double width = bounds_.upper[j] - bounds_.lower[j];
+      x[j] = bounds_.lower[j] + width * s;
+      dx_du[j] = width * s * (1.0 - s);
+    }
+    if (gradient == nullptr) {
+      *cost = objective_->Value(x);
+      return std::isfinite(*cost);
+    }
+    *cost = objective_->ValueAndGradient(x, dcost_dx);
+    bool finite = std::isfinite(*cost);
+    for (int j = 0; j < k; ++j) {
+      gradient[j] = dcost_dx[j] * dx_du[j];
+      finite = finite && std::isfinite(gradient[j]);
+    }
+    return finite;
   }
+
+ private:
+  static constexpr int kMaxParams = maps::kMaxParameters;
+  std::unique_ptr<Objective> objective_;
+  const Bounds& bounds_;
 };
 
-template <class Map>
-struct BoundedVarianceNll {
-  const VarianceSlice& slice;
-  double gamma;
-  const Bounds& bounds;
-
-  template <typename T>
-  bool operator()(const T* u, T* cost) const {
-    T x[Map::kTraits.num_params];
-    FromUnbounded(u, bounds, Map::kTraits.num_params, x);
-    *cost = MeanGaussianNll<Map, T>(slice, gamma, x);
-    return Finite(*cost);
-  }
-};
-
-// L-BFGS on `functor` (a bounded loss of k parameters) from `start`.
-template <int k, class Functor>
-FitResult Minimise(Functor* functor, const Bounds& bounds, const std::vector<double>& start,
-                   const CeresOptions& options) {
+// L-BFGS on `objective` (k parameters within `bounds`) from `start`.
+FitResult Minimise(std::unique_ptr<Objective> objective, const Bounds& bounds,
+                   const std::vector<double>& start, const CeresOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  double u[k];
+  const int k = objective->dimension();
+  std::vector<double> u(static_cast<size_t>(k));
   for (int j = 0; j < k; ++j) {
     const double width = bounds.upper[j] - bounds.lower[j];
     // Strictly inside: a start on a bound would need u = +-inf.
     const double frac = std::clamp((start[j] - bounds.lower[j]) / width, 1e-9, 1.0 - 1e-9);
     u[j] = std::log(frac / (1.0 - frac));
   }
-  ceres::GradientProblem problem(new ceres::AutoDiffFirstOrderFunction<Functor, k>(functor));
+  ceres::GradientProblem problem(new BoundedObjective(std::move(objective), bounds));
   ceres::GradientProblemSolver::Options solver;
   solver.line_search_direction_type = ceres::LBFGS;
   solver.max_num_iterations = options.max_iterations;
@@ -81,14 +73,16 @@ FitResult Minimise(Functor* functor, const Bounds& bounds, const std::vector<dou
   solver.logging_type = ceres::SILENT;
   solver.minimizer_progress_to_stdout = false;
   ceres::GradientProblemSolver::Summary summary;
-  ceres::Solve(solver, problem, u, &summary);
+  ceres::Solve(solver, problem, u.data(), &summary);
   if (summary.termination_type == ceres::FAILURE) {
     throw Error(ErrorCode::kFitFailed, "Ceres refinement failed: " + summary.message);
   }
   FitResult r;
   r.fitter = "ceres";
   r.x.resize(k);
-  FromUnbounded(u, bounds, k, r.x.data());
+  for (int j = 0; j < k; ++j)
+    r.x[static_cast<size_t>(j)] =
+        bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * maps::Sigmoid(u[static_cast<size_t>(j)]);
   r.value = summary.final_cost;
   r.evaluations = summary.num_cost_evaluations + summary.num_gradient_evaluations;
   r.generations = static_cast<std::int64_t>(summary.iterations.size());
@@ -99,21 +93,6 @@ FitResult Minimise(Functor* functor, const Bounds& bounds, const std::vector<dou
   return r;
 }
 
-template <class Map>
-FitResult Refine(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
-                 const Bounds& bounds, const std::vector<double>& start,
-                 const CeresOptions& options) {
-  return Minimise<Map::kTraits.num_params>(new BoundedLoss<Map>{slice, loss, gamma, bounds}, bounds, start,
-                                   options);
-}
-
-template <class Map>
-FitResult RefineVariance(const VarianceSlice& slice, double gamma, const Bounds& bounds,
-                         const std::vector<double>& start, const CeresOptions& options) {
-  return Minimise<Map::kTraits.num_params>(new BoundedVarianceNll<Map>{slice, gamma, bounds}, bounds, start,
-                                   options);
-}
-
 }  // namespace
 
 FitResult CeresRefineVariance(RegMethod method, const VarianceSlice& slice, double gamma,
@@ -122,9 +101,8 @@ FitResult CeresRefineVariance(RegMethod method, const VarianceSlice& slice, doub
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
   if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
-  return maps::VisitMap(method, [&](auto tag) {
-    return RefineVariance<typename decltype(tag)::type>(slice, gamma, bounds, start, options);
-  });
+  return Minimise(MakeVarianceObjective(method, VarianceLoss::kGaussianNll, slice, gamma), bounds,
+                  start, options);
 }
 
 bool CeresOptions::IsValid(std::string* error) const {
@@ -141,15 +119,12 @@ FitResult CeresRefineConfidence(ClsMethod method, ConfidenceLoss loss,
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("ceres: " + why);
   if (!bounds.IsValid(&why)) ThrowUsage("ceres: " + why);
-  return maps::VisitMap(method, [&](auto tag) -> FitResult {
-    using Map = typename decltype(tag)::type;
-    if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
-      return Refine<Map>(loss, slice, gamma, bounds, start, options);
-    } else {
-      ThrowUsage(std::string("ceres refines only the smooth methods; ") + Map::kTraits.name +
-                 " is fitted by de or nlopt, or in closed form");
-    }
-  });
+  const maps::MethodTraits& traits = maps::TraitsOf(method);
+  if (traits.kind != maps::FitKind::kSmooth) {
+    ThrowUsage(std::string("ceres refines only the smooth methods; ") + traits.name +
+               " is fitted by de or nlopt, or in closed form");
+  }
+  return Minimise(MakeConfidenceObjective(method, loss, slice, gamma), bounds, start, options);
 }
 
 }  // namespace calib

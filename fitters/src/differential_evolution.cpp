@@ -109,9 +109,14 @@ class Solver {
     return x;
   }
 
+  // Called concurrently (initial population, deferred updating): the scaled
+  // point lives on the stack for the dimensions of the method table.
   double Evaluate(const double* unit) const {
-    const std::vector<double> x = Scaled(unit);
-    return Sanitise(f_.Value(x.data()));
+    constexpr int kStack = 16;
+    if (n_ > kStack) return Sanitise(f_.Value(Scaled(unit).data()));
+    double x[kStack];
+    for (int j = 0; j < n_; ++j) x[j] = center_[j] + (unit[j] - 0.5) * width_[j];
+    return Sanitise(f_.Value(x));
   }
 
   void Initialise() {
@@ -168,8 +173,8 @@ class Solver {
 
   // Up to five distinct members other than `candidate`, uniformly at random.
   std::array<int, 5> SelectSamples(int candidate) {
-    std::vector<int> idx;
-    idx.reserve(static_cast<size_t>(members_ - 1));
+    std::vector<int>& idx = sample_scratch_;
+    idx.clear();
     for (int i = 0; i < members_; ++i)
       if (i != candidate) idx.push_back(i);
     std::array<int, 5> out{};
@@ -189,7 +194,8 @@ class Solver {
     const auto r = SelectSamples(candidate);
     auto p = [&](int i) { return Member(pop_, i); };
     const double* best = p(0);
-    std::vector<double> bprime(static_cast<size_t>(n_));
+    std::vector<double>& bprime = bprime_scratch_;
+    bprime.assign(static_cast<size_t>(n_), 0.0);
     for (int j = 0; j < n_; ++j) {
       const double F = scale_;
       switch (rule_) {
@@ -213,7 +219,8 @@ class Solver {
           break;
       }
     }
-    std::vector<bool> cross(static_cast<size_t>(n_));
+    std::vector<char>& cross = cross_scratch_;
+    cross.assign(static_cast<size_t>(n_), 0);
     for (int j = 0; j < n_; ++j) cross[j] = rng_.Uniform() < o_.recombination;
     if (!IsExponential(o_.strategy)) {
       cross[static_cast<size_t>(fill)] = true;
@@ -294,6 +301,11 @@ class Solver {
   Rule rule_;
   int members_ = 0;
   std::vector<double> center_, width_, pop_, energy_;
+  // Reused by Mutate (one candidate at a time) so that a generation allocates
+  // nothing: small class slices cost little more than the bookkeeping.
+  std::vector<int> sample_scratch_;
+  std::vector<double> bprime_scratch_;
+  std::vector<char> cross_scratch_;
   double scale_ = 0.5;
   std::int64_t nfev_ = 0;
 };

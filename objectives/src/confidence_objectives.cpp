@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "calib/error.hpp"
+#include "calib/objectives/kernels.hpp"
 
 namespace calib {
 
@@ -13,45 +14,42 @@ std::string_view ConfidenceLossName(ConfidenceLoss loss) {
 
 namespace {
 
+// The mean loss of a smooth map by the SIMD pass of the active instruction
+// set (simd/kernel_table.hpp): one fused pass over the slice's columns.
 template <class Map>
 class SmoothConfidenceObjective final : public Objective {
  public:
   static constexpr int kNumParams = Map::kTraits.num_params;
 
-  SmoothConfidenceObjective(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma)
-      : loss_(loss), slice_(slice), gamma_(gamma) {}
+  SmoothConfidenceObjective(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
+                            const kernels::KernelTable& table, std::size_t method)
+      : loss_(loss), slice_(slice), gamma_(gamma),
+        sum_(loss == ConfidenceLoss::kNll ? table.nll[method] : table.brier[method]) {}
 
   int dimension() const override { return kNumParams; }
   std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
 
-  double Value(const double* x) const override {
-    return MeanConfidenceLoss<Map, double>(slice_, loss_, gamma_, x);
-  }
+  double Value(const double* x) const override { return sum_(Rows(), gamma_, x, nullptr) / Count(); }
 
   bool HasGradient() const override { return true; }
 
   double ValueAndGradient(const double* x, double* gradient) const override {
-    double sum = 0.0, g[kNumParams] = {}, dm[kNumParams];
-    const Eigen::Index n = slice_.size();
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double l = slice_.logit(i), z = slice_.z(i), y = slice_.y(i);
-      const double m = Map::Logit(x, l, z, gamma_);
-      Map::Gradient(x, l, z, gamma_, dm);
-      sum += ConfidenceLossOfLogit(loss_, m, y);
-      const double s = maps::Sigmoid(m);
-      // d loss / dm: NLL s - y; Brier 2 (s - y) s (1 - s).
-      const double dl = loss_ == ConfidenceLoss::kNll ? s - y : 2.0 * (s - y) * s * (1.0 - s);
-      for (int j = 0; j < kNumParams; ++j) g[j] += dl * dm[j];
-    }
-    const double nd = static_cast<double>(n);
-    for (int j = 0; j < kNumParams; ++j) gradient[j] = g[j] / nd;
-    return sum / nd;
+    const double value = sum_(Rows(), gamma_, x, gradient);
+    for (int j = 0; j < kNumParams; ++j) gradient[j] /= Count();
+    return value / Count();
   }
 
  private:
+  kernels::ConfidenceColumns Rows() const {
+    return {slice_.logit.data(), slice_.z.data(), slice_.y.data(),
+            static_cast<std::size_t>(slice_.size())};
+  }
+  double Count() const { return static_cast<double>(slice_.size()); }
+
   ConfidenceLoss loss_;
   const ConfidenceSlice& slice_;
   double gamma_;
+  kernels::ConfidenceSum sum_;
 };
 
 template <class Map>
@@ -110,7 +108,8 @@ std::unique_ptr<Objective> MakeConfidenceObjective(ClsMethod method, ConfidenceL
     using Map = typename decltype(tag)::type;
     constexpr maps::MethodTraits t = Map::kTraits;
     if constexpr (t.kind == maps::FitKind::kSmooth) {
-      return std::make_unique<SmoothConfidenceObjective<Map>>(loss, slice, gamma);
+      return std::make_unique<SmoothConfidenceObjective<Map>>(
+          loss, slice, gamma, kernels::ActiveKernels(), static_cast<std::size_t>(method));
     } else if constexpr (t.kind == maps::FitKind::kIsotonic && t.num_params > 0) {
       return std::make_unique<IsotonicFeatureObjective<Map>>(loss, slice);
     } else {

@@ -5,6 +5,8 @@
 #include <vector>
 #include <cmath>
 
+#include "calib/objectives/kernels.hpp"
+
 namespace calib {
 
 std::string_view VarianceLossName(VarianceLoss loss) {
@@ -13,30 +15,39 @@ std::string_view VarianceLossName(VarianceLoss loss) {
 
 namespace {
 
-// Coverage by level bucket: each detection's standardised residual goes to
-// the first level whose interval holds it (CoverageBucket: a table lookup,
-// confirmed against the exact half-widths). Measured on 36,000 rows
-// (benchmarks/bench_fits.cpp): a binary search over squared half-widths took
-// 3.06 ms, a guess from the error function 2.02 ms; see docs/benchmarks.md
-// for the table's figure.
-template <class Map>
+kernels::VarianceColumns ColumnsOf(const VarianceSlice& s) {
+  return {s.v.data(), s.ego_dist.data(), s.z.data(), s.residual.data(),
+          static_cast<std::size_t>(s.size()), s.yaw};
+}
+
+// Coverage by level bucket: the SIMD pass standardises a block of residuals,
+// then each goes to the first level whose interval holds it (CoverageBucket:
+// a table lookup, confirmed against the exact half-widths). Measured on
+// 36,000 rows (benchmarks/bench_fits.cpp): a binary search over squared
+// half-widths took 3.06 ms, a guess from the error function 2.02 ms, the
+// table 0.91 ms with scalar arithmetic; docs/benchmarks.md has the SIMD figure.
 class McaObjective final : public Objective {
  public:
-  McaObjective(const VarianceSlice& s, double gamma, McaVariant variant)
+  McaObjective(const VarianceSlice& s, double gamma, McaVariant variant, int num_params,
+               kernels::StandardisedResiduals standardise)
       : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
-        abs_residual_(s.residual.abs()) {}
-  int dimension() const override { return Map::kTraits.num_params; }
+        num_params_(num_params), standardise_(standardise) {}
+  int dimension() const override { return num_params_; }
   std::string name() const override { return "mca"; }
 
   double Value(const double* p) const override {
     std::array<std::int64_t, 101> buckets{};
-    const Eigen::Index n = s_.size();
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double w = FlooredOutput<Map, double>(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
-      const double abs_r = s_.yaw ? abs_residual_(i) * std::sqrt(w) : abs_residual_(i) / std::sqrt(w);
-      ++buckets[static_cast<size_t>(CoverageBucket(abs_r, levels_))];
+    const kernels::VarianceColumns rows = ColumnsOf(s_);
+    // A block small enough for the stack and the first-level cache.
+    constexpr std::size_t kBlock = 1024;
+    double standardised[kBlock];
+    for (std::size_t begin = 0; begin < rows.n; begin += kBlock) {
+      const std::size_t end = std::min(rows.n, begin + kBlock);
+      standardise_(rows, begin, end, gamma_, p, standardised);
+      for (std::size_t i = 0; i < end - begin; ++i)
+        ++buckets[static_cast<size_t>(CoverageBucket(standardised[i], levels_))];
     }
-    return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), n, variant_);
+    return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), s_.size(), variant_);
   }
 
  private:
@@ -44,56 +55,50 @@ class McaObjective final : public Objective {
   double gamma_;
   McaVariant variant_;
   const CoverageLevels& levels_;
-  Eigen::ArrayXd abs_residual_;
+  int num_params_;
+  kernels::StandardisedResiduals standardise_;
 };
 
-template <class Map>
+// The mean Gaussian NLL by the SIMD pass, with analytic gradients.
 class GaussianNllObjective final : public Objective {
  public:
-  GaussianNllObjective(const VarianceSlice& s, double gamma) : s_(s), gamma_(gamma) {}
-  int dimension() const override { return Map::kTraits.num_params; }
+  GaussianNllObjective(const VarianceSlice& s, double gamma, int num_params,
+                       kernels::VarianceNllSum sum)
+      : s_(s), gamma_(gamma), num_params_(num_params), sum_(sum) {}
+  int dimension() const override { return num_params_; }
   std::string name() const override { return "gaussian-nll"; }
-  double Value(const double* p) const override { return MeanGaussianNll<Map, double>(s_, gamma_, p); }
+  double Value(const double* p) const override {
+    return sum_(ColumnsOf(s_), gamma_, p, nullptr) / Count();
+  }
   bool HasGradient() const override { return true; }
 
   double ValueAndGradient(const double* p, double* gradient) const override {
-    constexpr int k = Map::kTraits.num_params;
-    double sum = 0.0, g[k] = {}, dw[k];
-    for (Eigen::Index i = 0; i < s_.size(); ++i) {
-      const double raw = Map::Output(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_);
-      const double w = maps::FloorVariance(raw);
-      const double r = s_.residual(i);
-      sum += GaussianNllOf(w, r, s_.yaw);
-      if (raw <= maps::kMinCalibratedVariance) continue;  // flat at the floor
-      const double dl = s_.yaw ? -0.5 / w + 0.5 * r * r : 0.5 / w - 0.5 * r * r / (w * w);
-      Map::Gradient(p, s_.v(i), s_.ego_dist(i), s_.z(i), gamma_, dw);
-      for (int j = 0; j < k; ++j) g[j] += dl * dw[j];
-    }
-    const double n = static_cast<double>(s_.size());
-    for (int j = 0; j < k; ++j) gradient[j] = g[j] / n;
-    return sum / n;
+    const double value = sum_(ColumnsOf(s_), gamma_, p, gradient);
+    for (int j = 0; j < num_params_; ++j) gradient[j] /= Count();
+    return value / Count();
   }
 
  private:
+  double Count() const { return static_cast<double>(s_.size()); }
   const VarianceSlice& s_;
   double gamma_;
+  int num_params_;
+  kernels::VarianceNllSum sum_;
 };
-
-template <class Map>
-std::unique_ptr<Objective> Make(VarianceLoss loss, const VarianceSlice& s, double gamma,
-                                McaVariant variant) {
-  if (loss == VarianceLoss::kMca) return std::make_unique<McaObjective<Map>>(s, gamma, variant);
-  return std::make_unique<GaussianNllObjective<Map>>(s, gamma);
-}
 
 }  // namespace
 
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant) {
-  return maps::VisitMap(method, [&](auto tag) {
-    return Make<typename decltype(tag)::type>(loss, slice, gamma, variant);
-  });
+  const kernels::KernelTable& table = kernels::ActiveKernels();
+  const auto index = static_cast<std::size_t>(method);
+  const int num_params = maps::TraitsOf(method).num_params;
+  if (loss == VarianceLoss::kMca) {
+    return std::make_unique<McaObjective>(slice, gamma, variant, num_params,
+                                          table.standardised_residuals[index]);
+  }
+  return std::make_unique<GaussianNllObjective>(slice, gamma, num_params, table.gaussian_nll[index]);
 }
 
 }  // namespace calib

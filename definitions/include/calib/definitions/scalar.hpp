@@ -84,8 +84,9 @@ inline T ClippedBrier(const T& s, double y, double clip = kProbabilityClip) {
 
 // NLL of a calibrated logit m against y in softplus form, exact and smooth
 // everywhere (no clipping): softplus(m) - y m = max(m, 0) + log1p(exp(-|m|)) - y m.
-template <typename T>
-inline T NllOfLogit(const T& m, double y) {
+// y is a double, or of m's type when a SIMD batch carries several rows.
+template <typename T, typename Y>
+inline T NllOfLogit(const T& m, const Y& y) {
   using std::abs;
   using std::exp;
   using std::log1p;
@@ -94,8 +95,8 @@ inline T NllOfLogit(const T& m, double y) {
 }
 
 // Brier score of the confidence sigmoid(m).
-template <typename T>
-inline T BrierOfLogit(const T& m, double y) {
+template <typename T, typename Y>
+inline T BrierOfLogit(const T& m, const Y& y) {
   const T s = Sigmoid(m);
   return (s - y) * (s - y);
 }
@@ -137,5 +138,17 @@ inline double BinValue(const double* edges, std::size_t num_edges, const double*
   return values[b];
 }
 // calib-definitions-end
+
+// Per-detection Gaussian NLL of a residual r under calibrated output w (the
+// regression fits' "gaussian-nll" objective; not part of an exported map):
+// 0.5 log(2 pi w) + 0.5 r^2 / w for a variance, 0.5 log(2 pi / w) + 0.5 w r^2
+// for a concentration (yaw). r is a double or of w's type.
+template <typename T, typename R>
+inline T GaussianNllOf(const T& w, const R& residual, bool yaw) {
+  using std::log;
+  constexpr double kHalfLog2Pi = 0.91893853320467274178;
+  if (yaw) return kHalfLog2Pi - 0.5 * log(w) + 0.5 * w * residual * residual;
+  return kHalfLog2Pi + 0.5 * log(w) + 0.5 * residual * residual / w;
+}
 
 }  // namespace calib::maps

@@ -39,7 +39,8 @@ inline double ClippedConfidenceLoss(ConfidenceLoss loss, double s, double y) {
   return loss == ConfidenceLoss::kNll ? maps::ClippedNll(s, y) : maps::ClippedBrier(s, y);
 }
 
-// Mean loss of a smooth map over the slice, for any parameter type.
+// Mean loss of a smooth map over the slice, for any parameter type: the
+// scalar text the SIMD pass (objectives/src/simd) is tested against.
 template <class Map, typename T>
 T MeanConfidenceLoss(const ConfidenceSlice& slice, ConfidenceLoss loss, double gamma,
                      const T* params) {

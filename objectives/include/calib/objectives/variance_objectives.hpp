@@ -26,28 +26,19 @@ struct VarianceSlice {
   Eigen::Index size() const { return v.size(); }
 };
 
-// Per-detection Gaussian NLL of a residual under calibrated output w:
-// 0.5 log(2 pi w) + 0.5 r^2 / w for a variance, 0.5 log(2 pi / w) + 0.5 w r^2
-// for a concentration.
-template <typename T>
-T GaussianNllOf(const T& w, double residual, bool yaw) {
-  using std::log;
-  constexpr double kHalfLog2Pi = 0.91893853320467274178;
-  if (yaw) return kHalfLog2Pi - 0.5 * log(w) + 0.5 * w * residual * residual;
-  return kHalfLog2Pi + 0.5 * log(w) + 0.5 * residual * residual / w;
-}
-
 // The calibrated output with its positivity floor, for any scalar type.
 template <class Map, typename T>
 T FlooredOutput(const T* p, double v, double d, double z, double gamma) {
   return maps::FloorVariance(T(Map::Output(p, v, d, z, gamma)));
 }
 
+// The scalar text of the "gaussian-nll" objective, for any parameter type:
+// the reference the SIMD pass (objectives/src/simd) is tested against.
 template <class Map, typename T>
 T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
   T sum(0.0);
   for (Eigen::Index i = 0; i < s.size(); ++i)
-    sum += GaussianNllOf(FlooredOutput<Map, T>(p, s.v(i), s.ego_dist(i), s.z(i), gamma), s.residual(i), s.yaw);
+    sum += maps::GaussianNllOf(FlooredOutput<Map, T>(p, s.v(i), s.ego_dist(i), s.z(i), gamma), s.residual(i), s.yaw);
   return sum / static_cast<double>(s.size());
 }
 

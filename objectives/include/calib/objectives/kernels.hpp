@@ -1,0 +1,75 @@
+// The per-row passes of the fit objectives, compiled once per instruction
+// set (kernels_<isa>.cpp) from one template text (kernels_impl.hpp) and
+// chosen at run time by the CPU's features (kernel_dispatch.cpp). Each pass
+// reads contiguous columns, evaluates the map definitions of
+// calib/definitions/maps.hpp on SIMD batches, and accumulates in double in a
+// fixed order: the same inputs give the same bits on one instruction set,
+// whatever the thread count.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <string_view>
+#include <vector>
+
+#include "calib/definitions/maps.hpp"
+
+namespace calib::kernels {
+
+// Rows of one confidence fit: logit, standardised density z (zeros when
+// unused) and the outcome y in {0, 1}.
+struct ConfidenceColumns {
+  const double* logit = nullptr;
+  const double* z = nullptr;
+  const double* y = nullptr;
+  std::size_t n = 0;
+};
+
+// Rows of one regression output: predicted v (sigma^2, or kappa for yaw), ego
+// distance and z (zeros when unused), and the residual gt - mu.
+struct VarianceColumns {
+  const double* v = nullptr;
+  const double* ego_dist = nullptr;
+  const double* z = nullptr;
+  const double* residual = nullptr;
+  std::size_t n = 0;
+  bool yaw = false;
+};
+
+// Sum over rows of the per-row loss of a smooth map; when `gradient_sums` is
+// not null it receives the sums of the loss's derivatives by each parameter.
+using ConfidenceSum = double (*)(const ConfidenceColumns& rows, double gamma, const double* params,
+                                 double* gradient_sums);
+// Sum over rows of the Gaussian NLL of the floored calibrated output, with
+// the sums of its derivatives when `gradient_sums` is not null.
+using VarianceNllSum = double (*)(const VarianceColumns& rows, double gamma, const double* params,
+                                  double* gradient_sums);
+// |residual| standardised by the floored calibrated output, rows [begin, end)
+// into out[0, end - begin): |r| / sqrt(w), or |r| sqrt(w) for a concentration.
+using StandardisedResiduals = void (*)(const VarianceColumns& rows, std::size_t begin,
+                                       std::size_t end, double gamma, const double* params,
+                                       double* out);
+
+inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
+inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
+
+struct KernelTable {
+  std::string_view isa;  // "avx512", "avx2", "sse2" or "generic"
+  std::size_t lanes = 1;  // doubles per batch
+  // Indexed by method; null for the methods that are not smooth.
+  std::array<ConfidenceSum, kNumClsMethods> nll{};
+  std::array<ConfidenceSum, kNumClsMethods> brier{};
+  std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
+  std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
+};
+
+// The table of the widest instruction set this CPU runs, chosen on first use;
+// CALIB_SIMD=avx512|avx2|sse2 in the environment asks for a narrower one (for
+// comparisons; an instruction set the CPU lacks, or an unknown name, is
+// refused with calib::Error).
+const KernelTable& ActiveKernels();
+
+// Every table this build holds that the CPU can run, widest first.
+std::vector<const KernelTable*> AvailableKernels();
+
+}  // namespace calib::kernels

@@ -1,0 +1,214 @@
+// The template text of the objective passes, included by one source file per
+// instruction set with CALIB_KERNEL_ISA defined (a namespace name) and that
+// file's compiler flags selecting xsimd's default architecture.
+//
+// Only batch types are instantiated here (tails are padded to a whole batch
+// and masked), so no scalar inline function is emitted with this file's
+// instruction set: the linker cannot pick such a copy for code that runs on
+// any CPU.
+#ifndef CALIB_KERNEL_ISA
+#error "define CALIB_KERNEL_ISA before including kernels_impl.hpp"
+#endif
+
+#include <xsimd/xsimd.hpp>
+
+#include <cmath>
+
+#include "calib/definitions/maps.hpp"
+#include "simd/batch_select.hpp"
+#include "calib/objectives/kernels.hpp"
+
+namespace calib::kernels::CALIB_KERNEL_ISA {
+namespace {
+
+using Batch = xsimd::batch<double>;
+using Mask = xsimd::batch_bool<double>;
+constexpr std::size_t kLanes = Batch::size;
+
+// Lanes [0, count) of x; the rest `pad`.
+inline Batch LoadPartial(const double* x, std::size_t count, double pad) {
+  alignas(64) double buffer[kLanes];
+  for (std::size_t k = 0; k < kLanes; ++k) buffer[k] = k < count ? x[k] : pad;
+  return Batch::load_aligned(buffer);
+}
+
+// True in lanes [0, count).
+inline Mask FirstLanes(std::size_t count) {
+  alignas(64) double index[kLanes];
+  for (std::size_t k = 0; k < kLanes; ++k) index[k] = static_cast<double>(k);
+  return Batch::load_aligned(index) < Batch(static_cast<double>(count));
+}
+
+// One input column and the value its padded tail lanes take (any value for
+// which the map is finite: those lanes are masked out of every sum).
+struct Column {
+  const double* data;
+  double pad;
+};
+
+// Calls row(mask, x...) with batches of every column: over whole batches
+// (mask null), then once over the padded tail with its mask.
+template <typename Row, typename... Columns>
+inline void ForEachBatch(std::size_t n, Row&& row, const Columns&... columns) {
+  std::size_t i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    row(static_cast<const Mask*>(nullptr), Batch::load_unaligned(columns.data + i)...);
+  if (i < n) {
+    const std::size_t rest = n - i;
+    const Mask mask = FirstLanes(rest);
+    row(&mask, LoadPartial(columns.data + i, rest, columns.pad)...);
+  }
+}
+
+// The lanes summed in lane order (a fixed order, whatever the library's
+// horizontal add does).
+inline double SumLanes(const Batch& x) {
+  alignas(64) double lanes[kLanes];
+  x.store_aligned(lanes);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < kLanes; ++k) sum += lanes[k];
+  return sum;
+}
+
+inline Batch Masked(const Batch& x, const Mask* mask) {
+  return mask ? xsimd::select(*mask, x, Batch(0.0)) : x;
+}
+
+// Partial sums of a loss and of its derivatives by each parameter, one batch
+// each, added in row order.
+template <int kParams>
+struct Sums {
+  Batch value = Batch(0.0);
+  Batch gradient[kParams > 0 ? kParams : 1];
+
+  Sums() {
+    for (Batch& g : gradient) g = Batch(0.0);
+  }
+  // dl: d loss / d output (masked), d: d output / d parameter.
+  void AddGradient(const Batch& dl, const Batch* d) {
+    for (int j = 0; j < kParams; ++j) gradient[j] += dl * d[j];
+  }
+  double Finish(double* gradient_sums) const {
+    if (gradient_sums != nullptr)
+      for (int j = 0; j < kParams; ++j) gradient_sums[j] = SumLanes(gradient[j]);
+    return SumLanes(value);
+  }
+};
+
+// ---- confidence: sum of NLL or Brier of sigmoid(m), m the map's logit.
+enum class Loss { kNll, kBrier };
+
+template <class Map, Loss kLoss>
+double ConfidenceSumOf(const ConfidenceColumns& rows, double gamma, const double* p,
+                       double* gradient_sums) {
+  constexpr int kParams = Map::kTraits.num_params;
+  Sums<kParams> sums;
+  const bool with_gradient = gradient_sums != nullptr;
+  ForEachBatch(
+      rows.n,
+      [&](const Mask* mask, const Batch& l, const Batch& z, const Batch& y) {
+        const Batch m = Map::Logit(p, l, z, gamma);
+        sums.value += Masked(kLoss == Loss::kNll ? maps::NllOfLogit(m, y) : maps::BrierOfLogit(m, y),
+                             mask);
+        if (!with_gradient) return;
+        Batch dm[kParams];
+        Map::Gradient(p, l, z, gamma, dm);
+        const Batch s = maps::Sigmoid(m);
+        // d loss / dm: NLL s - y; Brier 2 (s - y) s (1 - s).
+        sums.AddGradient(Masked(kLoss == Loss::kNll ? s - y : 2.0 * (s - y) * s * (1.0 - s), mask),
+                         dm);
+      },
+      Column{rows.logit, 0.0}, Column{rows.z, 0.0}, Column{rows.y, 0.0});
+  return sums.Finish(gradient_sums);
+}
+
+// ---- regression outputs (padding v = 1, d = z = r = 0).
+
+template <class Map>
+double GaussianNllSumOf(const VarianceColumns& rows, double gamma, const double* p,
+                        double* gradient_sums) {
+  constexpr int kParams = Map::kTraits.num_params;
+  Sums<kParams> sums;
+  const bool with_gradient = gradient_sums != nullptr;
+  ForEachBatch(
+      rows.n,
+      [&](const Mask* mask, const Batch& v, const Batch& d, const Batch& z, const Batch& r) {
+        const Batch raw = Map::Output(p, v, d, z, gamma);
+        const Batch w = maps::FloorVariance(raw);
+        sums.value += Masked(maps::GaussianNllOf(w, r, rows.yaw), mask);
+        if (!with_gradient) return;
+        const Batch r2 = r * r;
+        const Batch dl = rows.yaw ? -0.5 / w + 0.5 * r2 : 0.5 / w - 0.5 * r2 / (w * w);
+        Batch dw[kParams];
+        Map::Gradient(p, v, d, z, gamma, dw);
+        // Flat at the floor: no derivative there.
+        sums.AddGradient(
+            Masked(xsimd::select(raw > maps::kMinCalibratedVariance, dl, Batch(0.0)), mask), dw);
+      },
+      Column{rows.v, 1.0}, Column{rows.ego_dist, 0.0}, Column{rows.z, 0.0},
+      Column{rows.residual, 0.0});
+  return sums.Finish(gradient_sums);
+}
+
+template <class Map>
+void StandardisedResidualsOf(const VarianceColumns& rows, std::size_t begin, std::size_t end,
+                             double gamma, const double* p, double* out) {
+  std::size_t at = 0;
+  const std::size_t n = end - begin;
+  ForEachBatch(
+      n,
+      [&](const Mask* mask, const Batch& v, const Batch& d, const Batch& z, const Batch& r) {
+        const Batch w = maps::FloorVariance(Map::Output(p, v, d, z, gamma));
+        const Batch abs_r = xsimd::abs(r);
+        const Batch standardised = rows.yaw ? abs_r * xsimd::sqrt(w) : abs_r / xsimd::sqrt(w);
+        if (mask == nullptr) {
+          standardised.store_unaligned(out + at);
+        } else {
+          alignas(64) double lanes[kLanes];
+          standardised.store_aligned(lanes);
+          for (std::size_t k = 0; at + k < n; ++k) out[at + k] = lanes[k];
+        }
+        at += kLanes;
+      },
+      Column{rows.v + begin, 1.0}, Column{rows.ego_dist + begin, 0.0}, Column{rows.z + begin, 0.0},
+      Column{rows.residual + begin, 0.0});
+}
+
+template <std::size_t... I>
+KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
+  KernelTable t;
+  t.isa = isa;
+  t.lanes = kLanes;
+  auto fill_confidence = [&](auto index) {
+    using Map = maps::MapAt<maps::ClassificationMaps, decltype(index)::value>;
+    if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
+      t.nll[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kNll>;
+      t.brier[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kBrier>;
+    }
+  };
+  (fill_confidence(std::integral_constant<std::size_t, I>{}), ...);
+  return t;
+}
+
+template <std::size_t... I>
+void FillRegression(KernelTable* t, std::index_sequence<I...>) {
+  auto fill = [&](auto index) {
+    using Map = maps::MapAt<maps::RegressionMaps, decltype(index)::value>;
+    t->gaussian_nll[decltype(index)::value] = &GaussianNllSumOf<Map>;
+    t->standardised_residuals[decltype(index)::value] = &StandardisedResidualsOf<Map>;
+  };
+  (fill(std::integral_constant<std::size_t, I>{}), ...);
+}
+
+}  // namespace
+
+const KernelTable& Table() {
+  static const KernelTable table = [] {
+    KernelTable t = MakeTable(CALIB_KERNEL_ISA_NAME, std::make_index_sequence<kNumClsMethods>{});
+    FillRegression(&t, std::make_index_sequence<kNumRegMethods>{});
+    return t;
+  }();
+  return table;
+}
+
+}  // namespace calib::kernels::CALIB_KERNEL_ISA

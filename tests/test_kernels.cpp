@@ -1,0 +1,206 @@
+// The SIMD passes of the objectives (objectives/src/simd) against the scalar
+// text of the same definitions (MeanConfidenceLoss, MeanGaussianNll, evaluated
+// row by row with the standard library's exp, log1p, tanh), their gradients
+// against central differences of that scalar text, and the batch tails: for
+// every instruction set this CPU runs and every length from 1 to 2 batches
+// plus one, and a long slice.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <vector>
+
+#include "calib/objectives/confidence_objectives.hpp"
+#include "calib/objectives/kernels.hpp"
+#include "calib/objectives/variance_objectives.hpp"
+#include "calib/rng.hpp"
+
+using namespace calib;
+
+namespace {
+
+ConfidenceSlice RandomConfidences(int n, std::uint64_t seed) {
+  Rng rng(seed);
+  ConfidenceSlice s;
+  s.logit.resize(n);
+  s.z.resize(n);
+  s.y.resize(n);
+  for (int i = 0; i < n; ++i) {
+    s.logit(i) = rng.Normal(0.2, 3.0);
+    s.z(i) = rng.Normal(0.0, 1.5);
+    s.y(i) = rng.Uniform() < 0.4 ? 1.0 : 0.0;
+  }
+  return s;
+}
+
+VarianceSlice RandomVariances(int n, std::uint64_t seed, bool yaw) {
+  Rng rng(seed);
+  VarianceSlice s;
+  s.v.resize(n);
+  s.ego_dist.resize(n);
+  s.z.resize(n);
+  s.residual.resize(n);
+  s.yaw = yaw;
+  for (int i = 0; i < n; ++i) {
+    s.v(i) = yaw ? std::exp(rng.Normal(2.0, 0.5)) : 0.05 * std::exp(rng.Normal(0.0, 0.6));
+    s.ego_dist(i) = rng.Uniform(2.0, 60.0);
+    s.z(i) = rng.Normal(0.0, 1.2);
+    s.residual(i) = rng.Normal(0.0, yaw ? 0.3 : 0.25);
+  }
+  return s;
+}
+
+// A parameter vector inside the default bounds, away from the identity.
+template <typename Method>
+std::vector<double> Params(Method m, std::uint64_t seed) {
+  Rng rng(seed);
+  const maps::MethodTraits& t = maps::TraitsOf(m);
+  std::vector<double> p;
+  for (int j = 0; j < t.num_params; ++j) {
+    const auto& q = t.params[static_cast<size_t>(j)];
+    // The middle half of a bounded range, scaled down for the wide ones.
+    const double lo = std::max(q.lower, -2.0), hi = std::min(q.upper, 3.0);
+    p.push_back(lo + (hi - lo) * rng.Uniform(0.25, 0.75));
+  }
+  return p;
+}
+
+// The scalar mean loss of smooth method m (the definitions' text, row by row).
+double ScalarMeanLoss(ClsMethod m, const ConfidenceSlice& s, ConfidenceLoss loss, double gamma,
+                      const double* p) {
+  return maps::VisitMap(m, [&](auto tag) {
+    using Map = typename decltype(tag)::type;
+    if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
+      return MeanConfidenceLoss<Map, double>(s, loss, gamma, p);
+    } else {
+      return std::nan("");
+    }
+  });
+}
+
+double Relative(double a, double b) { return std::abs(a - b) / std::max(1.0, std::abs(b)); }
+
+}  // namespace
+
+TEST_CASE("kernels: every instruction set's confidence passes equal the scalar definitions",
+          "[kernels]") {
+  const auto tables = kernels::AvailableKernels();
+  REQUIRE(!tables.empty());
+  for (const kernels::KernelTable* table : tables) {
+    INFO("isa " << table->isa << " (" << table->lanes << " lanes)");
+    std::vector<int> lengths;
+    for (int n = 1; n <= static_cast<int>(2 * table->lanes + 1); ++n) lengths.push_back(n);
+    lengths.push_back(4099);
+    for (ClsMethod m : kAllClsMethods) {
+      const maps::MethodTraits& t = maps::TraitsOf(m);
+      if (t.kind != maps::FitKind::kSmooth) {
+        CHECK(table->nll[static_cast<size_t>(m)] == nullptr);
+        continue;
+      }
+      for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
+        const kernels::ConfidenceSum sum = loss == ConfidenceLoss::kNll
+                                               ? table->nll[static_cast<size_t>(m)]
+                                               : table->brier[static_cast<size_t>(m)];
+        REQUIRE(sum != nullptr);
+        for (int n : lengths) {
+          INFO(t.name << " " << ConfidenceLossName(loss) << " n=" << n);
+          const ConfidenceSlice s = RandomConfidences(n, 100 + static_cast<std::uint64_t>(n));
+          const std::vector<double> p = Params(m, 7 + static_cast<std::uint64_t>(n));
+          const double gamma = 0.3;
+          const kernels::ConfidenceColumns rows{s.logit.data(), s.z.data(), s.y.data(),
+                                                static_cast<size_t>(n)};
+          double gradient[maps::kMaxParameters] = {};
+          const double value = sum(rows, gamma, p.data(), gradient) / n;
+          const double value_only = sum(rows, gamma, p.data(), nullptr) / n;
+          const double scalar = ScalarMeanLoss(m, s, loss, gamma, p.data());
+          CHECK(value == value_only);
+          CHECK(Relative(value, scalar) < 1e-13);
+          for (int j = 0; j < t.num_params; ++j) {
+            std::vector<double> up = p, down = p;
+            const double h = 1e-6 * std::max(1.0, std::abs(p[j]));
+            up[j] += h;
+            down[j] -= h;
+            const double numeric = (ScalarMeanLoss(m, s, loss, gamma, up.data()) -
+                                    ScalarMeanLoss(m, s, loss, gamma, down.data())) /
+                                   (2 * h);
+            INFO("d/d" << t.params[static_cast<size_t>(j)].name);
+            CHECK(std::abs(gradient[j] / n - numeric) < 1e-6 * std::max(1.0, std::abs(numeric)));
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("kernels: every instruction set's variance passes equal the scalar definitions",
+          "[kernels]") {
+  for (const kernels::KernelTable* table : kernels::AvailableKernels()) {
+    INFO("isa " << table->isa);
+    for (RegMethod m : kAllRegMethods) {
+      const maps::MethodTraits& t = maps::TraitsOf(m);
+      for (bool yaw : {false, true}) {
+        for (int n : {1, 3, static_cast<int>(table->lanes), static_cast<int>(table->lanes) + 1,
+                      2500}) {
+          INFO(t.name << " yaw=" << yaw << " n=" << n);
+          VarianceSlice s = RandomVariances(n, 300 + static_cast<std::uint64_t>(n), yaw);
+          std::vector<double> p = Params(m, 11 + static_cast<std::uint64_t>(n));
+          if (m == RegMethod::kDepth) {
+            // a d + b: positive everywhere without the floor; with yaw, a law
+            // that the floor holds at d > 30 (rows kept away from the kink,
+            // where a difference quotient straddles it): the floor's flat
+            // derivative is covered too.
+            p = yaw ? std::vector<double>{-0.002, 0.06} : std::vector<double>{0.001, 0.02};
+            for (Eigen::Index i = 0; i < s.size(); ++i)
+              if (std::abs(s.ego_dist(i) - 30.0) < 5.0) s.ego_dist(i) = 10.0;
+          }
+          const double gamma = 0.3;
+          const kernels::VarianceColumns rows{s.v.data(), s.ego_dist.data(), s.z.data(),
+                                              s.residual.data(), static_cast<size_t>(n), yaw};
+          double gradient[maps::kMaxParameters] = {};
+          const double value =
+              table->gaussian_nll[static_cast<size_t>(m)](rows, gamma, p.data(), gradient) / n;
+          const double scalar = maps::VisitMap(m, [&](auto tag) {
+            return MeanGaussianNll<typename decltype(tag)::type, double>(s, gamma, p.data());
+          });
+          CHECK(Relative(value, scalar) < 1e-13);
+          for (int j = 0; j < t.num_params; ++j) {
+            std::vector<double> up = p, down = p;
+            const double h = 1e-7 * std::max(1e-3, std::abs(p[j]));
+            up[j] += h;
+            down[j] -= h;
+            const double numeric = maps::VisitMap(m, [&](auto tag) {
+              using Map = typename decltype(tag)::type;
+              return (MeanGaussianNll<Map, double>(s, gamma, up.data()) -
+                      MeanGaussianNll<Map, double>(s, gamma, down.data())) /
+                     (2 * h);
+            });
+            INFO("d/d" << t.params[static_cast<size_t>(j)].name);
+            CHECK(std::abs(gradient[j] / n - numeric) < 1e-5 * std::max(1.0, std::abs(numeric)));
+          }
+          // Standardised residuals of a block in the middle: every row.
+          const size_t begin = static_cast<size_t>(n) / 3, end = static_cast<size_t>(n);
+          std::vector<double> out(end - begin, -1.0);
+          table->standardised_residuals[static_cast<size_t>(m)](rows, begin, end, gamma, p.data(),
+                                                                out.data());
+          for (size_t i = begin; i < end; ++i) {
+            const double w = maps::VisitMap(m, [&](auto tag) {
+              return FlooredOutput<typename decltype(tag)::type, double>(
+                  p.data(), s.v(i), s.ego_dist(i), s.z(i), gamma);
+            });
+            const double expected =
+                yaw ? std::abs(s.residual(i)) * std::sqrt(w) : std::abs(s.residual(i)) / std::sqrt(w);
+            CHECK(Relative(out[i - begin], expected) < 1e-14);
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("kernels: CALIB_SIMD names an instruction set; the default is the widest",
+          "[kernels]") {
+  const auto tables = kernels::AvailableKernels();
+  const char* forced = std::getenv("CALIB_SIMD");
+  if (forced == nullptr) CHECK(kernels::ActiveKernels().isa == tables.front()->isa);
+  for (size_t i = 1; i < tables.size(); ++i) CHECK(tables[i - 1]->lanes >= tables[i]->lanes);
+  CHECK(tables.back()->lanes >= 1);
+}
