@@ -89,3 +89,29 @@ TEST_CASE("toolbox area splits a crossing of the diagonal", "[mca]") {
   CHECK(MiscalibrationArea(c, McaVariant::kUncertaintyToolbox) == Approx(0.025));
   CHECK(MiscalibrationArea(c, McaVariant::kDesign) == Approx(0.05));
 }
+
+TEST_CASE("the level bucket of every residual on and beside each edge is the first level "
+          "holding it", "[mca]") {
+  for (McaVariant variant : {McaVariant::kDesign, McaVariant::kUncertaintyToolbox}) {
+    const CoverageLevels& levels = LevelsOf(variant);
+    // The narrowest level interval (near 0: about 0.0125 for 1 / 100 levels)
+    // is wider than a table cell (1 / 512): one step settles every bucket.
+    CHECK(levels.max_steps == 1);
+    const auto& q = levels.half_widths;
+    std::vector<double> probes = {0.0, 5.0, 1e300, INFINITY};
+    for (size_t k = 0; k + 1 < q.size(); ++k)
+      for (double v : {q[k], std::nextafter(q[k], 0.0), std::nextafter(q[k], INFINITY)})
+        probes.push_back(v);
+    for (int j = 0; j <= CoverageLevels::kBucketTable + 1; ++j) {
+      const double a = j * CoverageLevels::kBucketStep;
+      for (double v : {a, std::nextafter(a, 0.0), std::nextafter(a, INFINITY)}) probes.push_back(v);
+    }
+    for (double v : probes) {
+      if (v < 0) continue;
+      size_t first = 0;  // the per-level definition: the first k with v <= q_k
+      while (!(v <= q[first])) ++first;
+      INFO("|r| = " << v);
+      CHECK(CoverageBucket(v, levels) == static_cast<int>(first));
+    }
+  }
+}

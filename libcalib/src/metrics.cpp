@@ -86,6 +86,14 @@ CoverageLevels MakeLevels(McaVariant variant) {
     while (a > l.half_widths[static_cast<size_t>(k)]) ++k;
     l.bucket_at.push_back(k);
   }
+  // A residual in cell j lies in a bucket from bucket_at[j] to bucket_at[j + 1];
+  // beyond the table every residual is in bucket_at.back() or later, which
+  // the +inf last half-width bounds.
+  const int last = count - 1;
+  l.max_steps = last - l.bucket_at.back();
+  for (int j = 0; j < CoverageLevels::kBucketTable; ++j)
+    l.max_steps = std::max(l.max_steps, l.bucket_at[static_cast<size_t>(j + 1)] -
+                                            l.bucket_at[static_cast<size_t>(j)]);
   return l;
 }
 

@@ -72,20 +72,24 @@ struct CoverageLevels {
   static constexpr double kBucketStep = 1.0 / 512;
   static constexpr int kBucketTable = 4 * 512;  // |r| up to 4
   std::vector<int> bucket_at;
+  // The most level boundaries one table cell spans (1 for both variants'
+  // levels: the narrowest level interval is wider than a cell), so that
+  // settling a bucket takes that many branch-free steps. Filled by LevelsOf.
+  int max_steps = 0;
 };
 const CoverageLevels& LevelsOf(McaVariant variant);
 
 // Index of the first level whose interval holds a residual of absolute value
-// `abs_r` (|r| <= half_widths[k]): a table lookup gives a lower bound, exact
-// comparisons with the half-widths settle it, so it equals the per-level
-// definition.
+// `abs_r` (|r| <= half_widths[k]): a table lookup gives a lower bound, and
+// max_steps comparisons with the half-widths settle it without a branch, so
+// it equals the per-level definition (the last half-width is +inf: k stops
+// there; NaN stays at the lower bound, as before).
 inline int CoverageBucket(double abs_r, const CoverageLevels& levels) {
-  const auto& q = levels.half_widths;
-  const int last = static_cast<int>(q.size()) - 1;
+  const double* q = levels.half_widths.data();
   const double cell = abs_r / CoverageLevels::kBucketStep;
   int k = cell < CoverageLevels::kBucketTable ? levels.bucket_at[static_cast<size_t>(cell)]
                                               : levels.bucket_at.back();
-  while (k < last && abs_r > q[static_cast<size_t>(k)]) ++k;
+  for (int step = 0; step < levels.max_steps; ++step) k += abs_r > q[k] ? 1 : 0;
   return k;
 }
 
