@@ -6,7 +6,13 @@
 #   scripts/fuzz.sh --runs 50000 fuzz_flags
 #   scripts/fuzz.sh --smoke              every harness for 10 s (the test suite)
 #   scripts/fuzz.sh --keep-going ...     go on after a crash (libFuzzer -fork=1
-#                                        -ignore_crashes=1): for libhdf5, which crashes
+#                                        -ignore_crashes=1)
+#
+# fuzz_detections_image reads each input in a forked child (CALIB_FUZZ_FORK=1,
+# the harness's comment says why): a child that dies (libhdf5's own faults)
+# leaves its input in <build>/child-faults/ and the run goes on;
+# scripts/fuzz-triage.sh then names the library each fault is in.
+# CALIB_FUZZ_FORK=0 reads in process (libhdf5's faults end the run).
 #
 # Seeds: tests/fuzz/corpus/<harness>/ (read only). New inputs go to
 # <build>/corpus/<harness>/, crashes and hangs to <build>/findings/<harness>/,
@@ -59,7 +65,13 @@ for h in "${harnesses[@]}"; do
   # HDF5 1.10 has and calib survives by reading in a guarded child
   # (docs/robustness.md); its findings are listed, not fatal, there.
   keep=$keep_going
-  [ "$max_time" -gt 0 ] && [ "$h" = fuzz_detections_image ] && keep=1
+  if [ "$h" = fuzz_detections_image ] && [ "${CALIB_FUZZ_FORK:-1}" != 0 ]; then
+    mkdir -p "$build/child-faults"
+    export CALIB_FUZZ_FORK=1 CALIB_FUZZ_CHILD_FAULTS="$build/child-faults"
+  elif [ "$h" = fuzz_detections_image ]; then
+    unset CALIB_FUZZ_FORK
+    [ "$max_time" -gt 0 ] && keep=1
+  fi
   [ "$keep" -eq 1 ] && args+=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
   start=$(date +%s)
   if "$build/tests/fuzz/$h" "${args[@]}" "$build/corpus/$h" "$root/tests/fuzz/corpus/$h" \
@@ -72,6 +84,10 @@ for h in "${harnesses[@]}"; do
   execs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$build/logs/$h.log" | grep -Eo '[0-9]+$' | tail -1 || true)
   [ -z "$execs" ] && execs=$(grep -Eo '^#[0-9]+' "$build/logs/$h.log" | tail -1 | tr -d '#' || true)
   findings=$(find "$build/findings/$h" -type f | wc -l)
-  echo "fuzz.sh: $h: ${execs:-?} executions in $(( $(date +%s) - start )) s, $findings finding file(s): $result"
+  extra=""
+  if [ "$h" = fuzz_detections_image ] && [ -n "${CALIB_FUZZ_CHILD_FAULTS:-}" ]; then
+    extra=", $(find "$CALIB_FUZZ_CHILD_FAULTS" -type f | wc -l) child fault(s) in $CALIB_FUZZ_CHILD_FAULTS (scripts/fuzz-triage.sh)"
+  fi
+  echo "fuzz.sh: $h: ${execs:-?} executions in $(( $(date +%s) - start )) s, $findings finding file(s): $result$extra"
 done
 exit "$status"

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Replays each input a forked child of fuzz_detections_image died on
+# (<build>/child-faults/, scripts/fuzz.sh) in process, under ASan, and names
+# the library of the first frame outside the sanitizer runtime: a fault in
+# libhdf5 is libhdf5's own (the CLI's guarded read ends it in exit 3, checked
+# by tests/test_hostile_files.cpp for every file of tests/hostile/hdf5/); a
+# fault in calib's code is a finding. Prints one line per input and a count
+# per library; exit status 1 when any fault is in calib's code.
+#
+#   scripts/fuzz-triage.sh [FAULTS_DIR]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${CALIB_FUZZ_BUILD_DIR:-$root/build-fuzz}
+faults=${1:-$build/child-faults}
+harness="$build/tests/fuzz/fuzz_detections_image"
+[ -x "$harness" ] || { echo "fuzz-triage: build the harness first (scripts/fuzz.sh --runs 1 fuzz_detections_image)" >&2; exit 2; }
+export ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1:symbolize=1
+export UBSAN_OPTIONS=print_stacktrace=1
+declare -A count
+status=0
+shopt -s nullglob
+for f in "$faults"/*; do
+  out=$(CALIB_FUZZ_FORK= timeout 60 "$harness" -timeout=5 "$f" 2>&1 || true)
+  # The first stack frame not in the sanitizer runtime or libc's interceptors.
+  frame=$(printf '%s\n' "$out" | grep -E '^ +#[0-9]+ ' | grep -vE '__asan|__interceptor|__sanitizer|libclang_rt|compiler-rt|__ubsan|fuzzer::|libc\.so|__libc_|abort|raise' | head -1 || true)
+  if printf '%s' "$frame" | grep -q 'libhdf5'; then
+    where=libhdf5
+  elif printf '%s' "$out" | grep -q 'Test unit written\|ERROR: \|deadly signal\|runtime error'; then
+    where=calib
+    status=1
+  elif printf '%s' "$out" | grep -q 'Executed .* in'; then
+    where="none (no fault in process: the child's fault did not recur)"
+  else
+    where=unknown
+    status=1
+  fi
+  [ "$where" = libhdf5 ] || [ "${where:0:4}" = none ] || echo "$(basename "$f"): $where: $frame"
+  count[$where]=$(( ${count[$where]:-0} + 1 ))
+done
+for k in "${!count[@]}"; do echo "fuzz-triage: ${count[$k]} input(s): $k"; done
+exit "$status"
