@@ -6,6 +6,7 @@
 
 #include "calib/error.hpp"
 #include "calib/math.hpp"
+#include "calib/objectives/kernels.hpp"
 
 namespace calib::fit_internal {
 
@@ -20,6 +21,9 @@ std::uint64_t DeriveFitSeed(std::uint64_t seed, size_t threshold_index, int labe
 
 void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nlopt,
                       const CeresOptions& ceres, bool smooth, Settings* s) {
+  // The objective passes' instruction set: their sums differ in the last
+  // bits between sets (docs/choices.md), so the record says which ran.
+  (*s)["simd"] = std::string(kernels::ActiveKernels().isa);
   switch (fitter) {
     case Fitter::kDe:
       (*s)["strategy"] = std::string(DeStrategyName(de.strategy));
