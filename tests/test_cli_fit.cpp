@@ -166,3 +166,46 @@ TEST_CASE("class-wise variance calibration lowers the test MCA_xyz", "[cli][fit]
   CHECK(RunCalib("fit --data '" + val + "' --task reg --method PS --scope global --out '" +
                  (dir / "x.json").string() + "'").exit_status == 2);
 }
+
+TEST_CASE("CALIB_SIMD asks for an instruction set; every set reaches the same optimum",
+          "[cli][fit][kernels]") {
+  const auto data = SimulatedVal("cli_fit_simd", 600);
+  const auto val = (data / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_simd");
+  const std::string fit_args = "fit --data '" + val +
+                               "' --task cls --method DA-PS --scope global --thresholds 0.3 --quiet";
+  // The child inherits this process's environment (ctest runs each test
+  // case in a process of its own).
+  setenv("CALIB_SIMD", "avx1024", 1);
+  const auto bad = RunCalib(fit_args + " --out '" + (dir / "bad.json").string() + "'");
+  INFO(bad.output);
+  CHECK(bad.exit_status == 2);
+  CHECK(bad.output.find("CALIB_SIMD=avx1024 names no instruction set") != std::string::npos);
+  CHECK(!std::filesystem::exists(dir / "bad.json"));
+  std::optional<double> first;
+  json first_params;
+  for (const char* isa : {"sse2", "avx2", "avx512"}) {
+    setenv("CALIB_SIMD", isa, 1);
+    const auto out = dir / (std::string(isa) + ".json");
+    const auto r = RunCalib(fit_args + " --out '" + out.string() + "'");
+    if (r.exit_status == 2) continue;  // a set this CPU does not run
+    INFO(isa << ": " << r.output);
+    REQUIRE(r.exit_status == 0);
+    const json a = calib::test::LoadJson(out);
+    CHECK(a["fits"][0]["fit"]["settings"]["simd"] == isa);
+    const double value = a["fits"][0]["fit"]["objective_value"].get<double>();
+    if (!first) {
+      first = value;
+      first_params = a["fits"][0]["global"]["params"];
+      continue;
+    }
+    // The same optimum to the optimiser's tolerance; the sums differ in
+    // their last bits between sets.
+    CHECK(std::abs(value - *first) <= 1e-9 * std::abs(*first));
+    for (const auto& [name, v] : first_params.items())
+      CHECK(std::abs(a["fits"][0]["global"]["params"][name].get<double>() - v.get<double>()) <=
+            1e-4 * std::max(1.0, std::abs(v.get<double>())));
+  }
+  unsetenv("CALIB_SIMD");
+  REQUIRE(first.has_value());
+}
