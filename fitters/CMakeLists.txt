@@ -5,9 +5,11 @@ add_library(calib_fitters
   src/differential_evolution.cpp
   src/fit_classification.cpp
   src/fit_common.cpp
+  src/fit_cost.cpp
   src/fit_regression.cpp
   src/fit_result.cpp
   src/nlopt_search.cpp
+  src/schedule.cpp
   src/sobol.cpp)
 add_library(calib::fitters ALIAS calib_fitters)
 target_include_directories(calib_fitters PUBLIC

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "calib/error.hpp"
+#include "calib/fitters/fit_cost.hpp"
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
 #include "calib/version.hpp"
@@ -140,41 +141,31 @@ ConfidenceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& row
   return s;
 }
 
-ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
-                          const ClassificationFitOptions& o, size_t k, double t,
-                          const Settings& settings) {
-  ThresholdFit fit;
+// What the fits of threshold t (index k) use: its rows and their z, all
+// (the global fit) and, class-wise, per class. The fits themselves run as
+// tasks of FitClassificationArtefact.
+fit_internal::ThresholdPlan FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
+                                         const ClassificationFitOptions& o, double t) {
+  fit_internal::ThresholdPlan plan;
+  ThresholdFit& fit = plan.fit;
   fit.threshold = t;
-  const std::vector<Eigen::Index> selected = fit_internal::RowsAtThreshold(d, rows, t);
-  if (selected.empty()) {
+  fit_internal::FitRows all;
+  all.rows = fit_internal::RowsAtThreshold(d, rows, t);
+  if (all.rows.empty()) {
     std::ostringstream msg;
     msg << "no calibration detection has sigmoid(logit) >= " << t
         << "; lower the threshold grid (--thresholds) or use a larger calibration part";
     throw Error(ErrorCode::kFitFailed, msg.str());
   }
-  fit.n = static_cast<std::int64_t>(selected.size());
-  const std::vector<double> z = IsDensityAware(o.method)
-                                    ? fit_internal::StandardiseDensity(d, selected, &fit)
-                                    : std::vector<double>(selected.size(), 0.0);
-  const ConfidenceSlice all = Gather(d, selected, z);
-  OneFit global = FitOne(o, all, fit_internal::DeriveFitSeed(o.seed, k, -1), settings);
-  fit.global = global.calibrator;
-  fit.fit = global.record;
+  fit.n = static_cast<std::int64_t>(all.rows.size());
+  all.z = IsDensityAware(o.method) ? fit_internal::StandardiseDensity(d, all.rows, &fit)
+                                   : std::vector<double>(all.rows.size(), 0.0);
+  plan.groups.push_back(std::move(all));
   if (o.scope == Scope::kClasswise) {
-    fit_internal::FitClasses(
-        d, selected, z, o.min_class_samples, [&](ClassFit* cf) { cf->set = fit.global; },
-        [&](int c, const std::vector<Eigen::Index>& class_rows, const std::vector<double>& class_z,
-            ClassFit* cf) {
-          OneFit one = FitOne(o, Gather(d, class_rows, class_z),
-                              fit_internal::DeriveFitSeed(o.seed, k, c), settings);
-          cf->set = one.calibrator;
-          return one.record;
-        },
-        &fit);
-    fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
-                      "detection-weighted mean over the classes fitted";
+    const fit_internal::FitRows global = plan.groups.front();
+    fit_internal::SplitByClass(d, global, o.min_class_samples, &plan);
   }
-  return fit;
+  return plan;
 }
 
 }  // namespace
@@ -300,9 +291,37 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   const std::vector<double> grid =
       options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
   const Settings settings = SettingsOf(options, BoundsFor(options));
-  a.fits.resize(grid.size());
-  auto fit_one = [&](size_t k) { a.fits[k] = FitThreshold(d, rows, options, k, grid[k], settings); };
-  fit_internal::FitEachThreshold(grid.size(), options.parallel_thresholds, input.path, fit_one);
+  // Every (threshold, global or class) fit is a task of its own, seeded by
+  // its (threshold, label) alone; results go to their own slots and are
+  // assembled in canonical order, so the artefact is the same at any thread
+  // count (docs/choices.md, "Scheduling").
+  std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
+      grid.size(), options.parallel_thresholds, input.path,
+      [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
+  const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, 0);
+  std::vector<OneFit> results(tasks.size());
+  fit_internal::RunGridTasks(
+      tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
+      options.parallel_thresholds, input.path, [&](size_t i) {
+        const fit_internal::GridTask& task = tasks[i];
+        const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
+        results[i] = FitOne(options, Gather(d, g.rows, g.z),
+                            fit_internal::DeriveFitSeed(options.seed, task.threshold, g.label), settings);
+      });
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    fit_internal::ThresholdPlan& plan = plans[tasks[i].threshold];
+    fit_internal::PlaceFit(plan.groups[tasks[i].group].label, std::move(results[i].calibrator),
+                           std::move(results[i].record), &plan.fit);
+  }
+  a.fits.reserve(grid.size());
+  for (fit_internal::ThresholdPlan& plan : plans) {
+    if (options.scope == Scope::kClasswise) {
+      fit_internal::FinishClasswise(&plan.fit);
+      plan.fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
+                             "detection-weighted mean over the classes fitted";
+    }
+    a.fits.push_back(std::move(plan.fit));
+  }
   return a;
 }
 

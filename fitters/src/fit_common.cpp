@@ -1,10 +1,10 @@
 #include "fit_common.hpp"
 
-#include <tbb/parallel_for.h>
-
+#include <algorithm>
 #include <limits>
 
 #include "calib/error.hpp"
+#include "calib/fitters/schedule.hpp"
 #include "calib/math.hpp"
 
 namespace calib::fit_internal {
@@ -76,52 +76,95 @@ std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Ei
   return z;
 }
 
-void FitEachThreshold(size_t count, bool parallel, const std::string& path,
-                      const std::function<void(size_t)>& fit_one) {
+namespace {
+
+// Runs `body`, prefixing a kFitFailed error with `path`.
+void WithPath(const std::string& path, const std::function<void()>& body) {
   try {
-    if (parallel) {
-      tbb::parallel_for(size_t{0}, count, fit_one);
-    } else {
-      for (size_t k = 0; k < count; ++k) fit_one(k);
-    }
+    body();
   } catch (const Error& e) {
     if (e.code() != ErrorCode::kFitFailed || path.empty()) throw;
     throw Error(e.code(), path + ": " + e.what());
   }
 }
 
-void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,
-                const std::vector<double>& z, int min_samples,
-                const std::function<void(ClassFit*)>& use_global, const ClassFitter& fit_class,
-                ThresholdFit* fit) {
-  fit->classes.resize(static_cast<size_t>(d.num_classes()));
+}  // namespace
+
+void SplitByClass(const Detections& d, const FitRows& all, int min_samples, ThresholdPlan* plan) {
+  const auto classes = static_cast<size_t>(d.num_classes());
+  std::vector<FitRows> by_class(classes);
+  for (size_t j = 0; j < all.rows.size(); ++j) {
+    FitRows& g = by_class[static_cast<size_t>(d.label(all.rows[j]))];
+    g.rows.push_back(all.rows[j]);
+    g.z.push_back(all.z[j]);
+  }
+  plan->fit.classes.resize(classes);
+  for (size_t c = 0; c < classes; ++c) {
+    ClassFit& cf = plan->fit.classes[c];
+    cf.n = static_cast<std::int64_t>(by_class[c].rows.size());
+    cf.fallback = cf.n < min_samples;
+    if (cf.fallback) continue;
+    by_class[c].label = static_cast<int>(c);
+    plan->groups.push_back(std::move(by_class[c]));
+  }
+}
+
+void PlaceFit(int label, ParameterSet set, FitRecord record, ThresholdFit* fit) {
+  if (label < 0) {
+    fit->global = std::move(set);
+    fit->fit = std::move(record);
+    return;
+  }
+  ClassFit& cf = fit->classes[static_cast<size_t>(label)];
+  cf.set = std::move(set);
+  cf.fit = std::move(record);
+}
+
+void FinishClasswise(ThresholdFit* fit) {
   double weighted = 0.0, fitted = 0.0;
-  for (int c = 0; c < d.num_classes(); ++c) {
-    std::vector<Eigen::Index> class_rows;
-    std::vector<double> class_z;
-    for (size_t j = 0; j < rows.size(); ++j) {
-      if (d.label(rows[j]) == c) {
-        class_rows.push_back(rows[j]);
-        class_z.push_back(z[j]);
-      }
-    }
-    ClassFit& cf = fit->classes[static_cast<size_t>(c)];
-    cf.n = static_cast<std::int64_t>(class_rows.size());
-    if (cf.n < min_samples) {
-      cf.fallback = true;
-      use_global(&cf);
+  for (ClassFit& cf : fit->classes) {
+    if (cf.fallback) {
+      cf.set = fit->global;
       continue;
     }
-    FitRecord record = fit_class(c, class_rows, class_z, &cf);
+    const FitRecord& record = *cf.fit;
     fit->fit.evaluations += record.evaluations;
     fit->fit.generations += record.generations;
     fit->fit.seconds += record.seconds;
     fit->fit.converged = fit->fit.converged && record.converged;
     weighted += record.objective_value * static_cast<double>(cf.n);
     fitted += static_cast<double>(cf.n);
-    cf.fit = std::move(record);
   }
   if (fitted > 0) fit->fit.objective_value = weighted / fitted;
+}
+
+std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::string& path,
+                                    const std::function<ThresholdPlan(size_t)>& plan) {
+  std::vector<ThresholdPlan> plans(count);
+  // Equal costs: started in threshold order. Planning is a pass over the
+  // rows, small beside the fits.
+  WithPath(path, [&] {
+    RunLargestFirst(std::vector<double>(count, 1.0), parallel, [&](size_t k) { plans[k] = plan(k); });
+  });
+  return plans;
+}
+
+std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs) {
+  std::vector<GridTask> tasks;
+  for (size_t k = 0; k < plans.size(); ++k)
+    for (size_t g = 0; g < plans[k].groups.size(); ++g)
+      for (int j = outputs > 0 ? 0 : -1; j < std::max(outputs, 0); ++j) tasks.push_back({k, g, j});
+  return tasks;
+}
+
+void RunGridTasks(const std::vector<GridTask>& tasks, const std::vector<ThresholdPlan>& plans,
+                  const std::function<double(std::int64_t)>& cost, bool parallel,
+                  const std::string& path, const std::function<void(size_t)>& fit) {
+  std::vector<double> costs;
+  costs.reserve(tasks.size());
+  for (const GridTask& t : tasks)
+    costs.push_back(cost(static_cast<std::int64_t>(plans[t.threshold].groups[t.group].rows.size())));
+  WithPath(path, [&] { RunLargestFirst(costs, parallel, fit); });
 }
 
 PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,

@@ -32,24 +32,66 @@ std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector
 std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
                                        ThresholdFit* fit);
 
-// Runs fit_one(k) for every threshold index k of a grid of `count`, in
-// parallel or in order, and prefixes a kFitFailed error with `path` (the file
-// the fit ran on).
-void FitEachThreshold(size_t count, bool parallel, const std::string& path,
-                      const std::function<void(size_t)>& fit_one);
+// The rows one fit uses: all of a threshold's (label -1) or one class's,
+// with their standardised density.
+struct FitRows {
+  int label = -1;
+  std::vector<Eigen::Index> rows;
+  std::vector<double> z;
+};
 
-// The class-wise part of a threshold fit. For each class, its rows of `rows`
-// (with their z) are fitted by `fit_class`, which fills the ClassFit's
-// calibrator and returns the fit record; a class with fewer than
-// `min_samples` rows is marked fallback and handed to `use_global`. The
-// records' totals go into fit->fit, whose objective_value becomes the
+// A threshold's fits before they run: its ThresholdFit with threshold, n,
+// density and, class-wise, every class's n and fallback filled in; and the
+// rows of each fit to run, the global one first, then the classes fitted
+// (at least min_samples rows) in class order.
+struct ThresholdPlan {
+  ThresholdFit fit;
+  std::vector<FitRows> groups;
+};
+
+// Class-wise: the classes of `all` (rows with their z) into plan->groups
+// after the global group, and each class's n and fallback (fewer than
+// `min_samples` rows) into plan->fit.classes.
+void SplitByClass(const Detections& d, const FitRows& all, int min_samples, ThresholdPlan* plan);
+
+// Puts one fit's calibrator and record where its label belongs: the
+// threshold's global ones (label -1) or class `label`'s.
+void PlaceFit(int label, ParameterSet set, FitRecord record, ThresholdFit* fit);
+
+// Class-wise, once every fit of the threshold has run: fallback classes get
+// the global set; the records of the classes fitted are added, in class
+// order, to fit->fit (the global record), whose objective_value becomes the
 // row-weighted mean over the classes fitted.
-using ClassFitter = std::function<FitRecord(int label, const std::vector<Eigen::Index>& rows,
-                                            const std::vector<double>& z, ClassFit* out)>;
-void FitClasses(const Detections& d, const std::vector<Eigen::Index>& rows,
-                const std::vector<double>& z, int min_samples,
-                const std::function<void(ClassFit*)>& use_global, const ClassFitter& fit_class,
-                ThresholdFit* fit);
+void FinishClasswise(ThresholdFit* fit);
+
+// One task of a grid: the fit of group `group` of threshold `threshold`'s
+// plan, for one output (-1: a classification fit, which has one).
+struct GridTask {
+  size_t threshold = 0;
+  size_t group = 0;
+  int output = -1;
+};
+
+// plan(k) for every threshold index k < count (in parallel when `parallel`;
+// a kFitFailed error is prefixed with `path`, the file the fit runs on).
+std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::string& path,
+                                    const std::function<ThresholdPlan(size_t)>& plan);
+
+// Every fit of the plans in the artefact's canonical order: threshold, then
+// group (global, classes), then output (0..outputs-1, or -1 alone when
+// outputs is 0).
+std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs);
+
+// Runs fit(i) for every task i of `tasks` as independent tasks, the largest
+// expected cost first (`cost` of the task's rows), or in order when not
+// `parallel` (RunLargestFirst, docs/choices.md "Scheduling"); the error of
+// the first failing task in canonical order is rethrown, a kFitFailed one
+// prefixed with `path`. The callers write each result into a slot of its
+// own and assemble the artefact in canonical order afterwards, so the
+// artefact does not depend on the thread count.
+void RunGridTasks(const std::vector<GridTask>& tasks, const std::vector<ThresholdPlan>& plans,
+                  const std::function<double(std::int64_t)>& cost, bool parallel,
+                  const std::string& path, const std::function<void(size_t)>& fit);
 
 // A DE polish that refines from DE's best member and from `start`, keeping
 // the better (see docs/fitting.md for why two starts).

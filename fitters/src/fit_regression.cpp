@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "calib/error.hpp"
+#include "calib/fitters/fit_cost.hpp"
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
 #include "calib/version.hpp"
@@ -34,33 +35,36 @@ Settings SettingsOf(const RegressionFitOptions& o) {
   return s;
 }
 
-struct SliceSet {
-  std::array<VarianceSlice, kBoxDims> outputs;
-  std::int64_t n = 0;
-};
-
-SliceSet Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
-                const std::vector<double>& z) {
-  SliceSet set;
+// Output k (x y z l w h yaw) of the true positives `tps` with their z.
+VarianceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
+                     const std::vector<double>& z, int k) {
+  VarianceSlice s;
   const auto n = static_cast<Eigen::Index>(tps.size());
-  set.n = n;
-  for (int k = 0; k < kBoxDims; ++k) {
-    VarianceSlice& s = set.outputs[static_cast<size_t>(k)];
-    s.yaw = k == kYawColumn;
-    s.v.resize(n);
-    s.ego_dist.resize(n);
-    s.z.resize(n);
-    s.residual.resize(n);
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const Eigen::Index i = tps[static_cast<size_t>(j)];
-      s.v(j) = (*d.var)(i, k);
-      s.ego_dist(j) = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
-      s.z(j) = z[static_cast<size_t>(j)];
-      const double r = (*d.gt)(i, k) - (*d.mean)(i, k);
-      s.residual(j) = s.yaw ? math::WrapAngle(r) : r;
-    }
+  s.yaw = k == kYawColumn;
+  s.v.resize(n);
+  s.ego_dist.resize(n);
+  s.z.resize(n);
+  s.residual.resize(n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const Eigen::Index i = tps[static_cast<size_t>(j)];
+    s.v(j) = (*d.var)(i, k);
+    s.ego_dist(j) = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
+    s.z(j) = z[static_cast<size_t>(j)];
+    const double r = (*d.gt)(i, k) - (*d.mean)(i, k);
+    s.residual(j) = s.yaw ? math::WrapAngle(r) : r;
   }
-  return set;
+  return s;
+}
+
+// One output's fit, seeded by (threshold k, label, output j) alone.
+FitResult FitOutput(const RegressionFitOptions& o, const VarianceSlice& slice, size_t k, int label, int j) {
+  FitResult r = FitVarianceMap(o, slice, fit_internal::DeriveFitSeed(o.seed, k, label, j));
+  if (!std::isfinite(r.value)) {
+    throw Error(ErrorCode::kFitFailed, std::string(RegMethodName(o.method)) + " output " +
+                                           std::string(kOutputNames[j]) +
+                                           ": the fit reached no finite objective value");
+  }
+  return r;
 }
 
 struct OneFit {
@@ -68,8 +72,10 @@ struct OneFit {
   FitRecord record;
 };
 
-OneFit FitAllOutputs(const RegressionFitOptions& o, const SliceSet& set, size_t k, int label,
-                     const Settings& settings) {
+// The calibrator and record of one (threshold, class) from its seven
+// outputs' fits, in output order.
+OneFit CombineOutputs(const RegressionFitOptions& o, const FitResult* outputs, size_t k, int label,
+                      const Settings& settings) {
   OneFit out;
   out.calibrator.method = o.method;
   out.calibrator.gamma = o.gamma;
@@ -81,12 +87,7 @@ OneFit FitAllOutputs(const RegressionFitOptions& o, const SliceSet& set, size_t 
   double total = 0.0;
   std::string fitter;
   for (int j = 0; j < kBoxDims; ++j) {
-    const FitResult r = FitVarianceMap(o, set.outputs[static_cast<size_t>(j)], fit_internal::DeriveFitSeed(o.seed, k, label, j));
-    if (!std::isfinite(r.value)) {
-      throw Error(ErrorCode::kFitFailed, std::string(RegMethodName(o.method)) + " output " +
-                                             std::string(kOutputNames[j]) +
-                                             ": the fit reached no finite objective value");
-    }
+    const FitResult& r = outputs[j];
     out.calibrator.params[static_cast<size_t>(j)] = r.x;
     rec.evaluations += r.evaluations;
     rec.generations += r.generations;
@@ -102,9 +103,13 @@ OneFit FitAllOutputs(const RegressionFitOptions& o, const SliceSet& set, size_t 
   return out;
 }
 
-ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
-                          const RegressionFitOptions& o, size_t k, double t, const Settings& settings) {
-  ThresholdFit fit;
+// What the fits of threshold t use: its true positives and their z, all
+// (the global fits) and, class-wise, per class. The fits themselves run as
+// tasks of FitRegressionArtefact.
+fit_internal::ThresholdPlan FitThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
+                                         const RegressionFitOptions& o, double t) {
+  fit_internal::ThresholdPlan plan;
+  ThresholdFit& fit = plan.fit;
   fit.threshold = t;
   const std::vector<Eigen::Index> selected = fit_internal::RowsAtThreshold(d, rows, t);
   // Density statistics come from all calibration detections at the
@@ -112,39 +117,25 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
   const std::vector<double> z_selected = IsDensityAware(o.method)
                                              ? fit_internal::StandardiseDensity(d, selected, &fit)
                                              : std::vector<double>(selected.size(), 0.0);
-  std::vector<Eigen::Index> tps;
-  std::vector<double> z;
+  fit_internal::FitRows all;
   for (size_t j = 0; j < selected.size(); ++j) {
     if (!d.matched(selected[j])) continue;
-    tps.push_back(selected[j]);
-    z.push_back(z_selected[j]);
+    all.rows.push_back(selected[j]);
+    all.z.push_back(z_selected[j]);
   }
-  if (tps.empty()) {
+  if (all.rows.empty()) {
     std::ostringstream msg;
     msg << "no calibration true positive has sigmoid(logit) >= " << t
         << "; lower the threshold grid (--thresholds) or use a larger calibration part";
     throw Error(ErrorCode::kFitFailed, msg.str());
   }
-  fit.n = static_cast<std::int64_t>(tps.size());
-  const SliceSet all = Gather(d, tps, z);
-  OneFit global = FitAllOutputs(o, all, k, -1, settings);
-  fit.global = global.calibrator;
-  fit.fit = global.record;
+  fit.n = static_cast<std::int64_t>(all.rows.size());
+  plan.groups.push_back(std::move(all));
   if (o.scope == Scope::kClasswise) {
-    fit_internal::FitClasses(
-        d, tps, z, o.min_class_samples, [&](ClassFit* cf) { cf->set = fit.global; },
-        [&](int c, const std::vector<Eigen::Index>& class_tps, const std::vector<double>& class_z,
-            ClassFit* cf) {
-          OneFit one = FitAllOutputs(o, Gather(d, class_tps, class_z), k, c, settings);
-          cf->set = one.calibrator;
-          return one.record;
-        },
-        &fit);
-    fit.fit.output_values.clear();
-    fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
-                      "true-positive-weighted mean over the classes fitted";
+    const fit_internal::FitRows global = plan.groups.front();
+    fit_internal::SplitByClass(d, global, o.min_class_samples, &plan);
   }
-  return fit;
+  return plan;
 }
 
 }  // namespace
@@ -256,9 +247,40 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   a.input = input;
   const std::vector<double> grid = options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
   const Settings settings = SettingsOf(options);
-  a.fits.resize(grid.size());
-  auto fit_one = [&](size_t k) { a.fits[k] = FitThreshold(d, rows, options, k, grid[k], settings); };
-  fit_internal::FitEachThreshold(grid.size(), options.parallel_thresholds, input.path, fit_one);
+  // Every (threshold, global or class, output) fit is a task of its own,
+  // seeded by its (threshold, label, output) alone; results go to their own
+  // slots and are assembled in canonical order, so the artefact is the same
+  // at any thread count (docs/choices.md, "Scheduling").
+  std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
+      grid.size(), options.parallel_thresholds, input.path,
+      [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
+  const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, kBoxDims);
+  std::vector<FitResult> results(tasks.size());
+  fit_internal::RunGridTasks(
+      tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
+      options.parallel_thresholds, input.path, [&](size_t i) {
+        const fit_internal::GridTask& task = tasks[i];
+        const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
+        results[i] = FitOutput(options, Gather(d, g.rows, g.z, task.output), task.threshold, g.label,
+                               task.output);
+      });
+  // GridTasks lists the seven outputs of a (threshold, group) together.
+  for (size_t i = 0; i < tasks.size(); i += kBoxDims) {
+    fit_internal::ThresholdPlan& plan = plans[tasks[i].threshold];
+    const int label = plan.groups[tasks[i].group].label;
+    OneFit one = CombineOutputs(options, &results[i], tasks[i].threshold, label, settings);
+    fit_internal::PlaceFit(label, std::move(one.calibrator), std::move(one.record), &plan.fit);
+  }
+  a.fits.reserve(grid.size());
+  for (fit_internal::ThresholdPlan& plan : plans) {
+    if (options.scope == Scope::kClasswise) {
+      fit_internal::FinishClasswise(&plan.fit);
+      plan.fit.fit.output_values.clear();
+      plan.fit.fit.message = "class-wise: totals over the global and per-class fits; objective is the "
+                             "true-positive-weighted mean over the classes fitted";
+    }
+    a.fits.push_back(std::move(plan.fit));
+  }
   return a;
 }
 
