@@ -28,6 +28,7 @@ add_executable(calib_tests
   test_metrics_hand.cpp
   test_report.cpp
   test_rng.cpp
+  test_schedule.cpp
   test_sha256.cpp
   test_simulate.cpp
   test_sweep.cpp)
