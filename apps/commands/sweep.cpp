@@ -3,7 +3,6 @@
 // Results are files under DIR, each written atomically with the fingerprint
 // of what made it; a re-run keeps those whose fingerprint matches and redoes
 // the rest, saying why. --shard K/N runs a fixed slice of the jobs.
-#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
@@ -14,12 +13,15 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
 #include "calib/error.hpp"
 #include "calib/fitters/fit_classification.hpp"
+#include "calib/fitters/fit_cost.hpp"
 #include "calib/fitters/fit_regression.hpp"
+#include "calib/fitters/schedule.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
@@ -163,6 +165,16 @@ Verdict Judge(const json& stored, const Fingerprint& wanted) {
   return v;
 }
 
+// Expected seconds of evaluating one artefact on a split of `rows`
+// detections at `thresholds` thresholds (metrics and curves at each), in the
+// units of fit_cost.hpp. Calibrated on the same measured sweep: a fitted
+// job's seconds beyond its fits' were 8 to 25 s, about 15 s (25 splits of
+// 1.05 M detections in all, 12 thresholds); the uncalibrated job's 5 s.
+double ExpectedEvaluationSeconds(std::int64_t rows, size_t thresholds) {
+  constexpr double kPerRowAndThreshold = 1.2e-6;
+  return kPerRowAndThreshold * static_cast<double>(rows) * static_cast<double>(thresholds);
+}
+
 std::string Duration(double seconds) {
   std::ostringstream s;
   const auto total = static_cast<long>(seconds);
@@ -172,23 +184,51 @@ std::string Duration(double seconds) {
   return s.str();
 }
 
+// Progress on stderr and the log. The estimate of the time left comes from
+// the jobs' expected costs (fit_cost.hpp plus the evaluations), not from
+// job counts: s, the seconds a job took per unit of expected cost, is
+// measured on the jobs finished; the time left is s x (the expected cost of
+// the jobs not started, plus what remains of the running ones) divided by
+// the jobs running at once.
 class Progress {
  public:
-  Progress(size_t total, fs::path log) : total_(total), log_(std::move(log)), tty_(isatty(STDERR_FILENO)) {
+  Progress(const std::vector<double>& costs, int parallel, fs::path log)
+      : total_(costs.size()), parallel_(std::max(parallel, 1)), log_(std::move(log)),
+        tty_(isatty(STDERR_FILENO)) {
+    for (double c : costs) not_started_ += c;
     start_ = std::chrono::steady_clock::now();
   }
 
-  void Done(const std::string& job, const std::string& status, double seconds,
+  void Start(size_t job, double cost) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    not_started_ -= cost;
+    running_[job] = {cost, std::chrono::steady_clock::now()};
+  }
+
+  // `spent`: the expected cost of what the job ran (0 when it kept every
+  // output), so that s stays seconds per unit of work done.
+  void Done(size_t job, const std::string& id, const std::string& status, double seconds, double spent,
             const std::vector<std::string>& why) {
     std::lock_guard<std::mutex> lock(mutex_);
     ++done_;
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    running_.erase(job);
+    seconds_ += seconds;
+    spent_ += spent;
+    const auto now = std::chrono::steady_clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start_).count();
     std::string reasons;
     for (const auto& w : why) reasons += (reasons.empty() ? ": " : "; ") + w;
-    std::ofstream(log_, std::ios::app) << Timestamp() << " " << status << " " << job << " "
+    std::ofstream(log_, std::ios::app) << Timestamp() << " " << status << " " << id << " "
                                        << std::fixed << std::setprecision(2) << seconds << " s" << reasons
                                        << "\n";
-    const double eta = done_ ? elapsed / done_ * (total_ - done_) : 0.0;
+    double eta = 0.0;
+    if (spent_ > 0) {
+      const double per_cost = seconds_ / spent_;
+      double left = per_cost * not_started_;
+      for (const auto& [j, r] : running_)
+        left += std::max(0.0, per_cost * r.cost - std::chrono::duration<double>(now - r.start).count());
+      eta = left / parallel_;
+    }
     std::cerr << (tty_ ? "\r" : "") << "sweep: " << done_ << "/" << total_ << " jobs done, "
               << Duration(elapsed) << " elapsed, ETA " << Duration(eta) << "  " << (tty_ ? "" : "\n")
               << std::flush;
@@ -206,7 +246,14 @@ class Progress {
     return buffer;
   }
 
+  struct Running {
+    double cost;
+    std::chrono::steady_clock::time_point start;
+  };
   size_t total_, done_ = 0;
+  int parallel_;
+  double not_started_ = 0.0, seconds_ = 0.0, spent_ = 0.0;
+  std::map<size_t, Running> running_;
   fs::path log_;
   bool tty_;
   std::chrono::steady_clock::time_point start_;
@@ -322,11 +369,27 @@ int RunSweep(const SweepFlags& f) {
   const std::vector<Eigen::Index> calib_rows = SelectPart(val->sample, Part::kCalib, f.calib_fraction);
 
   // A job: the uncalibrated evaluations, or one fit with its evaluations.
+  // Shards slice the canonical order; each shard runs its jobs longest
+  // expected first (docs/sweep.md, "Order and time estimate").
   const size_t total_jobs = fits.size() + 1;
   std::vector<size_t> mine;
   for (size_t j = 0; j < total_jobs; ++j)
     if (static_cast<int>(j % static_cast<size_t>(shards)) == shard - 1) mine.push_back(j);
-  Progress progress(mine.size(), dir / "sweep.log");
+  std::vector<double> evaluate_cost;  // per split
+  for (const Split& s : splits)
+    evaluate_cost.push_back(ExpectedEvaluationSeconds(static_cast<std::int64_t>(s.rows.size()), grid.size()));
+  double evaluate_all = 0.0;
+  for (double c : evaluate_cost) evaluate_all += c;
+  std::vector<double> fit_cost(mine.size(), 0.0), cost(mine.size());
+  for (size_t k = 0; k < mine.size(); ++k) {
+    if (mine[k] > 0) {
+      const FitJob& job = fits[mine[k] - 1];
+      fit_cost[k] = job.task == Task::kClassification ? ExpectedArtefactSeconds(*val, calib_rows, cls_options(job))
+                                                      : ExpectedArtefactSeconds(*val, calib_rows, reg_options(job));
+    }
+    cost[k] = fit_cost[k] + evaluate_all;
+  }
+  Progress progress(cost, f.jobs, dir / "sweep.log");
 
   EvaluationOptions options;
   options.keep_curves = true;
@@ -403,7 +466,9 @@ int RunSweep(const SweepFlags& f) {
     return fresh;
   };
 
-  auto run_job = [&](size_t j) {
+  auto run_job = [&](size_t k) {
+    const size_t j = mine[k];
+    progress.Start(k, cost[k]);
     const auto t0 = std::chrono::steady_clock::now();
     std::string id = "uncalibrated";
     std::vector<Verdict> verdicts;
@@ -419,14 +484,19 @@ int RunSweep(const SweepFlags& f) {
       const std::string path = (dir / "artefacts" / (job.id + ".json")).string();
       for (const Split& s : splits) verdicts.push_back(evaluate(&a, path, wanted, job.id, s));
     }
+    // The expected cost of what ran: the fit unless its artefact was kept,
+    // and each evaluation not kept.
+    double spent = j > 0 && !verdicts.front().keep ? fit_cost[k] : 0.0;
+    const size_t first_split = j > 0 ? 1 : 0;
+    for (size_t s = 0; s < splits.size(); ++s)
+      if (!verdicts[first_split + s].keep) spent += evaluate_cost[s];
     const JobOutcome outcome = Outcome(verdicts);
-    progress.Done(id, outcome.status, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+    progress.Done(k, id, outcome.status,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), spent,
                   outcome.why);
   };
   tbb::task_arena arena(f.jobs);
-  arena.execute([&] {
-    tbb::parallel_for(size_t{0}, mine.size(), [&](size_t k) { run_job(mine[k]); }, tbb::simple_partitioner());
-  });
+  arena.execute([&] { RunLargestFirst(cost, true, run_job); });
   progress.Finish();
   std::cout << "calib sweep: shard " << shard << "/" << shards << " ran " << mine.size() << " of " << total_jobs
             << " jobs; results in " << dir.string() << " (log " << (dir / "sweep.log").string() << ")\n";

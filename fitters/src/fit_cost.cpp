@@ -9,41 +9,54 @@
 namespace calib {
 namespace {
 
-// Calibration (docs/choices.md, "Scheduling"): the constants below are
-// means over the fit records (rows n, evaluations, generations, seconds) of
-// the artefacts of one main-job sweep (scripts/demo.sh's sweep, --fitter
-// ceres, --jobs 2) on the default data at commit 8b7bc6b, plus one
-// `calib fit --fitter de` and one `--fitter nlopt` of DA-PS for the routes
-// the main job does not run; benchmarks/fit_cost.py prints them again from
-// any sweep folder. They are seconds on that machine, one thread; only
-// their ratios matter (the order of work and the share of the ETA).
+// Calibration (docs/choices.md, "Scheduling"): the constants below come
+// from the fit records (rows n, evaluations, generations, seconds) of the
+// artefacts of one main-job sweep (scripts/demo.sh's: --fitter ceres,
+// --jobs 2, default data) at commit 8b7bc6b, on the shared 2-core machine
+// (so seconds about 3x those of the machine alone), plus one
+// `calib fit --fitter de` and one `--fitter nlopt` of DA-PS global at
+// threshold 0.3 for the routes that sweep does not run.
+// `benchmarks/fit_cost.py DIR` prints these figures from any sweep folder.
+// Only their ratios matter (the order of work, the sweep's time estimate):
+// as kernels get faster (objectives/, DA-IR's search) they are to be
+// measured again; a stale constant only orders work less well.
 
-// Seconds per row and objective evaluation, by objective family.
-constexpr double kClsValue = 9.0e-9;       // NLL or Brier, value only
-constexpr double kClsGradient = 2.4e-8;    // value and gradient (Ceres, L-BFGS polish)
-constexpr double kIsotonicValue = 5.0e-9;  // DA-IR: per row and log2(rows) (a sort and PAVA)
-constexpr double kRegMcaValue = 2.0e-8;    // MCA of one output
-constexpr double kRegNllValue = 6.0e-9;    // Gaussian NLL of one output, value only
-constexpr double kRegNllGradient = 1.6e-8;
-// The density-aware maps evaluate phi (a tanh) per row and parameter group.
-constexpr double kDensityAwareFactor = 1.8;
+// Seconds per row and objective evaluation of a density-free map.
+constexpr double kClsValue = 3.5e-8;       // NLL or Brier, value (DE, NLopt; DA-PS: 8e-8)
+constexpr double kClsGradient = 1.5e-7;    // value and gradient by Ceres (TS 0.8e-7, PS 1.2e-7, Beta 4.9e-7)
+constexpr double kIsotonicValue = 6.9e-8;  // DA-IR: per row and log2(rows) (a sort and PAVA)
+constexpr double kRegMcaValue = 8.0e-8;    // MCA of one output (TS 8.3e-8, Depth 4.0e-8)
+// Not run by the measured sweep (the Gaussian NLL of one output): assumed
+// as the classification NLL.
+constexpr double kRegNllValue = kClsValue;
+constexpr double kRegNllGradient = kClsGradient;
+// The density-aware maps evaluate phi (a tanh) per row: MCA DA-TS 1.9e-7
+// against TS 8.3e-8; Ceres DA-TS 4.6e-7, DA-PS 2.5e-7.
+constexpr double kDensityAwareFactor = 2.3;
 
-// Mean evaluations of a fit by route.
-constexpr double kCeresEvaluations = 60;      // L-BFGS line-search evaluations
-constexpr double kDeGenerationsSmooth = 25;   // generations to DE's tol
-constexpr double kDeGenerationsIsotonic = 40;  // DA-IR's piecewise-constant objective
-constexpr double kDeGenerationsMca = 30;
-constexpr double kNloptEvaluationsSmooth = 3000;
+// Mean evaluations of a fit by route, per parameter where they grow with
+// the dimension: Ceres 10 (TS 10, PS 13, DA-TS 20, DA-PS 42, Beta 29
+// evaluations); DE generations to scipy's tol 3.5 (DA-PS 14), DA-IR 2.4
+// (7.3: its piecewise-constant objective), MCA 12 (TS 12.3, Depth 29,
+// DA-TS 34); NLopt's CRS2 on DA-PS 2800 evaluations.
+constexpr double kCeresEvaluationsPerParameter = 10;
+constexpr double kDeGenerationsSmooth = 3.5;
+constexpr double kDeGenerationsIsotonic = 2.4;
+constexpr double kDeGenerationsMca = 12;
+constexpr double kNloptEvaluationsSmooth = 2800;
 
 double PerRow(const maps::MethodTraits& t, double base) {
   return t.density_aware ? base * kDensityAwareFactor : base;
 }
 
 // DE's population (scipy's rule) times its generations plus the first one.
-double DeEvaluations(const DeOptions& de, int dimension, double generations) {
+double DeEvaluations(const DeOptions& de, int dimension, double generations_per_parameter) {
   const double members = std::max(5, de.popsize * dimension);
-  return members * (std::min(generations, static_cast<double>(de.maxiter)) + 1);
+  const double generations = std::min(generations_per_parameter * dimension, static_cast<double>(de.maxiter));
+  return members * (generations + 1);
 }
+
+double CeresEvaluations(int dimension) { return kCeresEvaluationsPerParameter * dimension; }
 
 // The grid's (threshold, class) fits and their rows, as the fits select
 // them: rows with sigmoid(logit) >= t (regression: true positives only);
@@ -86,13 +99,13 @@ double ExpectedFitSeconds(const ClassificationFitOptions& o, std::int64_t rows) 
   }
   const double gradient = PerRow(t, kClsGradient), value = PerRow(t, kClsValue);
   switch (o.fitter) {
-    case Fitter::kCeres: return n * kCeresEvaluations * gradient;
+    case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, kDeGenerationsSmooth) * value +
-                  (o.de.polish ? 2 * kCeresEvaluations * gradient : 0.0));
+                  (o.de.polish ? 2 * CeresEvaluations(t.num_params) * gradient : 0.0));
     case Fitter::kNlopt:
       return n * (std::min<double>(o.nlopt.max_evaluations, kNloptEvaluationsSmooth) * value +
-                  (o.nlopt.polish ? 2 * kCeresEvaluations * gradient : 0.0));
+                  (o.nlopt.polish ? 2 * CeresEvaluations(t.num_params) * gradient : 0.0));
   }
   return 0.0;
 }
@@ -103,9 +116,9 @@ double ExpectedFitSeconds(const RegressionFitOptions& o, std::int64_t rows) {
   const bool mca = o.loss == VarianceLoss::kMca;
   const double value = PerRow(t, mca ? kRegMcaValue : kRegNllValue);
   const double gradient = PerRow(t, kRegNllGradient);
-  const double polish = mca ? 0.0 : 2 * kCeresEvaluations * gradient;
+  const double polish = mca ? 0.0 : 2 * CeresEvaluations(t.num_params) * gradient;
   switch (o.fitter) {
-    case Fitter::kCeres: return n * kCeresEvaluations * gradient;
+    case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, mca ? kDeGenerationsMca : kDeGenerationsSmooth) * value +
                   (o.de.polish ? polish : 0.0));
