@@ -20,9 +20,11 @@ echo
   --json "$data/val-test-uncalibrated.json"
 echo
 # Ceres for the smooth objectives keeps the sweep in minutes; IR, HB, DA-IR
-# and the MCA fits use their own routes (docs/sweep.md).
+# and the MCA fits use their own routes (docs/sweep.md). The gamma ablation:
+# every density-aware method at gamma 0.1 ... 0.5 (0.2, the classification
+# default, and 0.3, the regression default, among them).
 "$calib" sweep --data "$data/val.h5" --shift "$data"/shift/*.h5 --out "$results" \
-  --fitter ceres --jobs 2
+  --fitter ceres --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5
 echo
 "$calib" report "$results"
 echo

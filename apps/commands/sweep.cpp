@@ -518,7 +518,7 @@ Command RegisterSweep(CLI::App& app) {
   app.add_option("--fitter", f->settings.fitter,
                  "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
       ->capture_default_str();
-  app.add_option("--jobs", f->jobs, "fits running at once")->check(IntegerIn(1, 1024))->capture_default_str();
+  app.add_option("--jobs", f->jobs, "threads of the sweep: jobs at once, and the fits inside them")->check(IntegerIn(1, 1024))->capture_default_str();
   app.add_option("--shard", f->shard, "K/N: run the K-th of N fixed slices of the jobs")->capture_default_str();
   app.add_option("--seed", f->settings.seed, "seed of every fit")->check(Seed())->capture_default_str();
   app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part, in (0, 1)")
