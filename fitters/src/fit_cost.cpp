@@ -1,0 +1,148 @@
+#include "calib/fitters/fit_cost.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "calib/grid.hpp"
+#include "calib/math.hpp"
+
+namespace calib {
+namespace {
+
+// Calibration (docs/choices.md, "Scheduling"): the constants below come
+// from the fit records (rows n, evaluations, generations, seconds) of the
+// artefacts of one main-job sweep (scripts/demo.sh's: --fitter ceres,
+// --jobs 2, default data) at commit 8b7bc6b, on the shared 2-core machine
+// (so seconds about 3x those of the machine alone), plus one
+// `calib fit --fitter de` and one `--fitter nlopt` of DA-PS global at
+// threshold 0.3 for the routes that sweep does not run.
+// `benchmarks/fit_cost.py DIR` prints these figures from any sweep folder.
+// Only their ratios matter (the order of work, the sweep's time estimate):
+// as kernels get faster (objectives/, DA-IR's search) they are to be
+// measured again; a stale constant only orders work less well.
+
+// Seconds per row and objective evaluation of a density-free map.
+constexpr double kClsValue = 3.5e-8;       // NLL or Brier, value (DE, NLopt; DA-PS: 8e-8)
+constexpr double kClsGradient = 1.5e-7;    // value and gradient by Ceres (TS 0.8e-7, PS 1.2e-7, Beta 4.9e-7)
+constexpr double kIsotonicValue = 6.9e-8;  // DA-IR: per row and log2(rows) (a sort and PAVA)
+constexpr double kRegMcaValue = 8.0e-8;    // MCA of one output (TS 8.3e-8, Depth 4.0e-8)
+// Not run by the measured sweep (the Gaussian NLL of one output): assumed
+// as the classification NLL.
+constexpr double kRegNllValue = kClsValue;
+constexpr double kRegNllGradient = kClsGradient;
+// The density-aware maps evaluate phi (a tanh) per row: MCA DA-TS 1.9e-7
+// against TS 8.3e-8; Ceres DA-TS 4.6e-7, DA-PS 2.5e-7.
+constexpr double kDensityAwareFactor = 2.3;
+
+// Mean evaluations of a fit by route, per parameter where they grow with
+// the dimension: Ceres 10 (TS 10, PS 13, DA-TS 20, DA-PS 42, Beta 29
+// evaluations); DE generations to scipy's tol 3.5 (DA-PS 14), DA-IR 2.4
+// (7.3: its piecewise-constant objective), MCA 12 (TS 12.3, Depth 29,
+// DA-TS 34); NLopt's CRS2 on DA-PS 2800 evaluations.
+constexpr double kCeresEvaluationsPerParameter = 10;
+constexpr double kDeGenerationsSmooth = 3.5;
+constexpr double kDeGenerationsIsotonic = 2.4;
+constexpr double kDeGenerationsMca = 12;
+constexpr double kNloptEvaluationsSmooth = 2800;
+
+double PerRow(const maps::MethodTraits& t, double base) {
+  return t.density_aware ? base * kDensityAwareFactor : base;
+}
+
+// DE's population (scipy's rule) times its generations plus the first one.
+double DeEvaluations(const DeOptions& de, int dimension, double generations_per_parameter) {
+  const double members = std::max(5, de.popsize * dimension);
+  const double generations = std::min(generations_per_parameter * dimension, static_cast<double>(de.maxiter));
+  return members * (generations + 1);
+}
+
+double CeresEvaluations(int dimension) { return kCeresEvaluationsPerParameter * dimension; }
+
+// The grid's (threshold, class) fits and their rows, as the fits select
+// them: rows with sigmoid(logit) >= t (regression: true positives only);
+// class-wise, each class with at least min_samples rows besides the global.
+template <typename F>
+void ForEachFit(const Detections& d, const std::vector<Eigen::Index>& rows, std::vector<double> grid,
+                Scope scope, int min_samples, bool true_positives, F&& fit) {
+  if (grid.empty()) grid = DefaultThresholds();
+  const auto classes = static_cast<size_t>(std::max(d.num_classes(), 1));
+  std::vector<std::vector<std::int64_t>> count(grid.size(), std::vector<std::int64_t>(classes, 0));
+  for (Eigen::Index i : rows) {
+    if (true_positives && !d.matched(i)) continue;
+    const double s = math::Sigmoid(d.logit(i));
+    for (size_t k = 0; k < grid.size(); ++k)
+      if (s >= grid[k]) ++count[k][static_cast<size_t>(d.label(i))];
+  }
+  for (const auto& per_class : count) {
+    std::int64_t all = 0;
+    for (std::int64_t n : per_class) all += n;
+    if (all == 0) continue;
+    fit(all);
+    if (scope != Scope::kClasswise) continue;
+    for (std::int64_t n : per_class)
+      if (n >= min_samples) fit(n);
+  }
+}
+
+}  // namespace
+
+double ExpectedFitSeconds(const ClassificationFitOptions& o, std::int64_t rows) {
+  const maps::MethodTraits& t = maps::TraitsOf(o.method);
+  const auto n = static_cast<double>(std::max<std::int64_t>(rows, 1));
+  const double log_n = std::log2(n + 1);
+  if (t.num_params == 0) return n * log_n * kIsotonicValue;  // one sort (IR) or binning (HB)
+  if (t.kind == maps::FitKind::kIsotonic) {
+    const double evaluations = o.fitter == Fitter::kNlopt
+                                   ? o.nlopt.max_evaluations
+                                   : DeEvaluations(o.de, t.num_params, kDeGenerationsIsotonic);
+    return n * log_n * kIsotonicValue * evaluations;
+  }
+  const double gradient = PerRow(t, kClsGradient), value = PerRow(t, kClsValue);
+  switch (o.fitter) {
+    case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
+    case Fitter::kDe:
+      return n * (DeEvaluations(o.de, t.num_params, kDeGenerationsSmooth) * value +
+                  (o.de.polish ? 2 * CeresEvaluations(t.num_params) * gradient : 0.0));
+    case Fitter::kNlopt:
+      return n * (std::min<double>(o.nlopt.max_evaluations, kNloptEvaluationsSmooth) * value +
+                  (o.nlopt.polish ? 2 * CeresEvaluations(t.num_params) * gradient : 0.0));
+  }
+  return 0.0;
+}
+
+double ExpectedFitSeconds(const RegressionFitOptions& o, std::int64_t rows) {
+  const maps::MethodTraits& t = maps::TraitsOf(o.method);
+  const auto n = static_cast<double>(std::max<std::int64_t>(rows, 1));
+  const bool mca = o.loss == VarianceLoss::kMca;
+  const double value = PerRow(t, mca ? kRegMcaValue : kRegNllValue);
+  const double gradient = PerRow(t, kRegNllGradient);
+  const double polish = mca ? 0.0 : 2 * CeresEvaluations(t.num_params) * gradient;
+  switch (o.fitter) {
+    case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
+    case Fitter::kDe:
+      return n * (DeEvaluations(o.de, t.num_params, mca ? kDeGenerationsMca : kDeGenerationsSmooth) * value +
+                  (o.de.polish ? polish : 0.0));
+    case Fitter::kNlopt:
+      return n * (std::min<double>(o.nlopt.max_evaluations, kNloptEvaluationsSmooth) * value +
+                  (o.nlopt.polish ? polish : 0.0));
+  }
+  return 0.0;
+}
+
+double ExpectedArtefactSeconds(const Detections& d, const std::vector<Eigen::Index>& rows,
+                               const ClassificationFitOptions& o) {
+  double total = 0.0;
+  ForEachFit(d, rows, o.thresholds, o.scope, o.min_class_samples, false,
+             [&](std::int64_t n) { total += ExpectedFitSeconds(o, n); });
+  return total;
+}
+
+double ExpectedArtefactSeconds(const Detections& d, const std::vector<Eigen::Index>& rows,
+                               const RegressionFitOptions& o) {
+  double total = 0.0;
+  ForEachFit(d, rows, o.thresholds, o.scope, o.min_class_samples, true,
+             [&](std::int64_t n) { total += kBoxDims * ExpectedFitSeconds(o, n); });
+  return total;
+}
+
+}  // namespace calib
