@@ -68,6 +68,9 @@ for h in "${harnesses[@]}"; do
   if [ "$h" = fuzz_detections_image ] && [ "${CALIB_FUZZ_FORK:-1}" != 0 ]; then
     mkdir -p "$build/child-faults"
     export CALIB_FUZZ_FORK=1 CALIB_FUZZ_CHILD_FAULTS="$build/child-faults"
+    # No RSS-watching thread in the parent (children are forked from it), and
+    # room for the child's own 1 s CPU and 10 s wall limits.
+    args+=(-rss_limit_mb=0 -timeout=60)
   elif [ "$h" = fuzz_detections_image ]; then
     unset CALIB_FUZZ_FORK
     [ "$max_time" -gt 0 ] && keep=1

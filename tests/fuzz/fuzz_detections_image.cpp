@@ -20,6 +20,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <csignal>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -132,8 +134,19 @@ int ReadInChild(const std::uint8_t* data, std::size_t size) {
     if (counters > 0) std::memcpy(shared, live, counters);
     _exit(code);
   }
+  // A child that neither ends nor uses CPU (blocked on a lock another thread
+  // of this process held at fork) is ended after 10 s of wall time.
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
+  const auto start = std::chrono::steady_clock::now();
+  for (;;) {
+    const pid_t done = waitpid(pid, &status, WNOHANG);
+    if (done == pid) break;
+    if (std::chrono::steady_clock::now() - start > std::chrono::seconds(10)) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      break;
+    }
+    usleep(100);
   }
   if (WIFEXITED(status) && (WEXITSTATUS(status) == kRead || WEXITSTATUS(status) == kInvalidData ||
                             WEXITSTATUS(status) == kOtherError)) {
