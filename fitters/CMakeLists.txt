@@ -3,6 +3,7 @@
 add_library(calib_fitters
   src/ceres_refine.cpp
   src/differential_evolution.cpp
+  src/direction_search.cpp
   src/fit_classification.cpp
   src/fit_common.cpp
   src/fit_regression.cpp

@@ -1,6 +1,7 @@
 # Loss functions over a data slice for the calibrators' fits.
 add_library(calib_objectives
   src/confidence_objectives.cpp
+  src/isotonic_feature_objective.cpp
   src/objective.cpp
   src/variance_objectives.cpp)
 add_library(calib::objectives ALIAS calib_objectives)

@@ -10,6 +10,7 @@ add_executable(calib_tests
   test_artefact.cpp
   test_beta.cpp
   test_calibrators.cpp
+  test_dair_angle.cpp
   test_cli.cpp
   test_cli_fit.cpp
   test_cli_flags.cpp

@@ -48,7 +48,8 @@ struct SweepFlags {
   std::string shard = "1/1";
   int jobs = 1;
   double calib_fraction = 0.4;
-  // --fitter and --seed; the other method settings keep calib fit's defaults.
+  // --fitter, --seed and --da-ir-search; the other method settings keep
+  // calib fit's defaults.
   MethodSettingFlags settings;
   bool full_curves = false;
 };
@@ -447,6 +448,8 @@ Command RegisterSweep(CLI::App& app) {
                  "gammas in [0, 1) for the density-aware methods, e.g. 0.1,0.2,0.3 (default 0.2 cls, 0.3 reg)");
   app.add_option("--fitter", f->settings.fitter,
                  "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
+      ->capture_default_str();
+  app.add_option("--da-ir-search", f->settings.da_ir_search, "DA-IR's search: angle or full (as calib fit)")
       ->capture_default_str();
   app.add_option("--jobs", f->jobs, "fits running at once")->check(IntegerIn(1, 1024))->capture_default_str();
   app.add_option("--shard", f->shard, "K/N: run the K-th of N fixed slices of the jobs")->capture_default_str();

@@ -80,6 +80,8 @@ Fingerprint FitFingerprint(const ClassificationFitOptions& o, const FitData& dat
   json bounds = json::object();
   for (const auto& [name, range] : o.bounds) bounds[name] = {range.first, range.second};
   fp["bounds"] = bounds;
+  // Only where it applies, so that the other methods' stored results stay valid.
+  if (HasAngleSearch(o.method)) fp["feature_search"] = std::string(FeatureSearchName(o.feature_search));
   AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
   return fp;
 }

@@ -60,6 +60,8 @@ void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions
   const std::string method(ClsMethodName(o.method));
   RefuseIfGiven(app, "--mca-variant", "it sets the MCA objective of --task reg");
   if (o.method != ClsMethod::kHB) RefuseIfGiven(app, "--hb-bins", "it sets HB, not " + method);
+  if (!HasAngleSearch(o.method))
+    RefuseIfGiven(app, "--da-ir-search", "it sets the search of DA-IR's feature, not " + method);
   if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB)
     RefuseIfGiven(app, "--bounds", method + " has no parameters to bound");
   if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
@@ -70,6 +72,7 @@ void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions
 void RefuseInapplicableFlags(const CLI::App& app, const RegressionFitOptions& o) {
   const std::string method(RegMethodName(o.method));
   RefuseIfGiven(app, "--hb-bins", "it sets HB of --task cls");
+  RefuseIfGiven(app, "--da-ir-search", "it sets DA-IR of --task cls");
   if (o.loss != VarianceLoss::kMca) RefuseIfGiven(app, "--mca-variant", "it sets --objective mca");
   if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
   if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
@@ -137,6 +140,10 @@ void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
       ->capture_default_str();
   app.add_option("--nlopt-maxeval", f->nlopt_maxeval, "NLopt evaluation budget (default 20000; 2000 for DA-IR)")
       ->check(IntegerIn(1, 100'000'000));
+  app.add_option("--da-ir-search", f->da_ir_search,
+                 "DA-IR: angle (search the direction of (w_s, w_d): the same minimum in one dimension) "
+                 "or full (all three parameters)")
+      ->capture_default_str();
   app.add_option("--threads", f->threads, "threads for DE population evaluation (0 = all)")
       ->check(IntegerIn(0, 1024))
       ->capture_default_str();
@@ -148,6 +155,9 @@ ClassificationFitOptions MakeClassificationFitOptions(const MethodSettingFlags& 
   SetCommon(f, target, &o);
   o.loss = f.objective.empty() ? ConfidenceLoss::kNll : ParseConfidenceLoss(f.objective, "--objective (--task cls)");
   o.hb_bins = f.hb_bins;
+  if (f.da_ir_search == "angle") o.feature_search = FeatureSearch::kAngle;
+  else if (f.da_ir_search == "full") o.feature_search = FeatureSearch::kFull;
+  else ThrowUsage("--da-ir-search: '" + f.da_ir_search + "' must be angle or full");
   o.bounds = f.bounds.empty() ? decltype(o.bounds){} : ParseBounds(f.bounds, "--bounds");
   // Each evaluation of a non-smooth search (DA-IR) refits an isotonic map (a
   // sort of the slice), and its piecewise-constant objective never meets

@@ -34,6 +34,7 @@ struct MethodSettingFlags {
   std::string de_polish = "ceres";
   std::string nlopt_algorithm = "GN_CRS2_LM";
   std::optional<int> nlopt_maxeval;  // default: 20000 for smooth objectives, 2000 for DA-IR
+  std::string da_ir_search = "angle";  // angle or full (FeatureSearch)
   int threads = 0;
 };
 

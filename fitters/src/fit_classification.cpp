@@ -9,6 +9,7 @@
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
 #include "calib/version.hpp"
+#include "direction_search.hpp"
 #include "fit_common.hpp"
 
 namespace calib {
@@ -45,6 +46,7 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   if (t.num_params == 0) return s;
   s["bounds"] = DescribeBounds(o.method, bounds);
   fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, IsParametric(o.method), &s);
+  if (HasAngleSearch(o.method)) s["feature_search"] = std::string(FeatureSearchName(o.feature_search));
   if (o.fitter == Fitter::kCeres) s["start"] = std::string("identity");
   return s;
 }
@@ -179,11 +181,58 @@ ThresholdFit FitThreshold(const Detections& d, const std::vector<Eigen::Index>& 
 
 }  // namespace
 
+namespace {
+
+// The angle search (direction_search.hpp): the chosen route over the angle
+// of the weights, its best angle written as the canonical point, and the
+// constant map (both weights 0) scored once where the box holds it, so that
+// the minimum is the box's.
+FitResult FitOverAngle(const ClassificationFitOptions& o, const Objective& objective,
+                       const fit_internal::DirectionSpace& space, const std::vector<double>& start,
+                       std::uint64_t seed) {
+  const fit_internal::DirectionObjective over_angle(objective, space);
+  const Bounds range{{space.theta_lo}, {space.theta_hi}};
+  FitResult r;
+  if (o.fitter == Fitter::kDe) {
+    DeOptions de = o.de;
+    de.seed = seed;
+    r = DifferentialEvolution(over_angle, range, de);
+  } else {
+    NloptOptions nl = o.nlopt;
+    nl.seed = seed;
+    r = NloptSearch(over_angle, range, {fit_internal::AngleOf(space, start)}, nl);
+  }
+  const double theta = r.x.at(0);
+  const fit_internal::Parameters best = fit_internal::Representative(space, theta);
+  r.x.assign(best.begin(), best.begin() + space.dimension);
+  std::ostringstream note;
+  note.precision(17);
+  note << "; angle search, theta = " << theta;
+  if (space.holds_origin) {
+    const fit_internal::Parameters origin = fit_internal::Origin(space);
+    const double v = objective.Value(origin.data());
+    ++r.evaluations;
+    if (v < r.value) {
+      r.x.assign(origin.begin(), origin.begin() + space.dimension);
+      r.value = v;
+      note << "; the constant map (both weights 0) scored lower and is kept";
+    }
+  }
+  r.message += note.str();
+  return r;
+}
+
+}  // namespace
+
 FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSlice& slice,
                            std::uint64_t seed) {
   const Bounds bounds = BoundsFor(o);
   const std::vector<double> start = IdentityParameters(o.method);
   std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  if (o.feature_search == FeatureSearch::kAngle && o.fitter != Fitter::kCeres) {
+    if (const auto space = fit_internal::DirectionSpaceOf(maps::TraitsOf(o.method), bounds))
+      return FitOverAngle(o, *objective, *space, start, seed);
+  }
   switch (o.fitter) {
     case Fitter::kDe: {
       DeOptions de = o.de;
@@ -209,6 +258,15 @@ FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSl
       return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
   }
   return {};
+}
+
+std::string_view FeatureSearchName(FeatureSearch s) {
+  return s == FeatureSearch::kAngle ? "angle" : "full";
+}
+
+bool HasAngleSearch(ClsMethod method) {
+  return fit_internal::DirectionSpaceOf(maps::TraitsOf(method), DefaultClassificationBounds(method))
+      .has_value();
 }
 
 std::string_view FitterName(Fitter f) {

@@ -1,6 +1,8 @@
 #include "calib/calibrators.hpp"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <cassert>
 #include <cmath>
 #include <numeric>
@@ -8,62 +10,201 @@
 
 namespace calib {
 
-IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
-  assert(x.size() == y.size() && !x.empty());
+namespace {
+
+// As scikit-learn's _make_unique, a value within 1e-15 (double's resolution)
+// above the first of its group of ties joins the group.
+constexpr double kTieResolution = 1e-15;
+
+// Below this size a comparison sort beats the radix passes' fixed cost.
+constexpr size_t kRadixMinSize = 256;
+constexpr int kDigitBits = 11;
+constexpr int kDigits = 6;  // 6 x 11 bits cover the 64 bits of a double
+constexpr size_t kBuckets = size_t{1} << kDigitBits;
+
+// An unsigned key in the order of the doubles: negative values flipped whole,
+// positive ones with the sign bit set; -0 as +0 (they compare equal).
+std::uint64_t SortKey(double v) {
+  const std::uint64_t bits = v == 0.0 ? 0 : std::bit_cast<std::uint64_t>(v);
+  return (bits >> 63) != 0 ? ~bits : bits | (std::uint64_t{1} << 63);
+}
+
+// x and y in the order of w->order.
+void Gather(std::span<const double> x, std::span<const double> y, IsotonicWorkspace* w) {
   const size_t n = x.size();
-  std::vector<size_t> order(n);
-  std::iota(order.begin(), order.end(), size_t{0});
-  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-    return x[a] < x[b] || (x[a] == x[b] && y[a] < y[b]);
-  });
-  // Pool ties in x: one point per distinct x with the mean y and a weight.
-  // As scikit-learn's _make_unique, a value within 1e-15 (double's
-  // resolution) above the first of its group joins the group.
-  constexpr double kTieResolution = 1e-15;
-  std::vector<double> ux, uy, w;
+  w->sorted_x.resize(n);
+  w->sorted_y.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    w->sorted_x[i] = x[w->order[i]];
+    w->sorted_y[i] = y[w->order[i]];
+  }
+}
+
+// Pools ties of w->sorted_x (groups: first x, mean and sum of y, count), then
+// adjacent violators (blocks of groups), as FitIsotonic always has. With
+// `track_inexact`, groups that hold a value other than their first are listed.
+void PoolSorted(IsotonicWorkspace* w, bool track_inexact) {
+  const size_t n = w->sorted_x.size();
+  const double* x = w->sorted_x.data();
+  const double* y = w->sorted_y.data();
+  w->group_x.clear();
+  w->group_mean.clear();
+  w->group_weight.clear();
+  w->group_sum.clear();
+  w->group_start.clear();
+  w->inexact_groups.clear();
   for (size_t k = 0; k < n;) {
     size_t j = k;
     double sum = 0.0;
-    while (j < n && x[order[j]] - x[order[k]] < kTieResolution) sum += y[order[j++]];
-    ux.push_back(x[order[k]]);
-    uy.push_back(sum / static_cast<double>(j - k));
-    w.push_back(static_cast<double>(j - k));
+    while (j < n && x[j] - x[k] < kTieResolution) sum += y[j++];
+    if (track_inexact && x[j - 1] != x[k])
+      w->inexact_groups.push_back(static_cast<std::uint32_t>(w->group_x.size()));
+    w->group_start.push_back(static_cast<std::uint32_t>(k));
+    w->group_x.push_back(x[k]);
+    w->group_mean.push_back(sum / static_cast<double>(j - k));
+    w->group_weight.push_back(static_cast<double>(j - k));
+    w->group_sum.push_back(sum);
     k = j;
   }
   // Pool adjacent violators on a stack of blocks (value, weight, length).
-  struct Block {
-    double value, weight;
-    size_t length;
-  };
-  std::vector<Block> blocks;
-  for (size_t i = 0; i < ux.size(); ++i) {
-    blocks.push_back({uy[i], w[i], 1});
+  auto& blocks = w->blocks;
+  blocks.clear();
+  for (size_t i = 0; i < w->group_x.size(); ++i) {
+    blocks.push_back({w->group_mean[i], w->group_weight[i], w->group_sum[i], 1});
     // Equal neighbours pool too (scikit-learn pools non-increasing runs).
     while (blocks.size() > 1 && blocks[blocks.size() - 2].value >= blocks.back().value) {
-      const Block top = blocks.back();
+      const IsotonicWorkspace::Block top = blocks.back();
       blocks.pop_back();
-      Block& below = blocks.back();
+      IsotonicWorkspace::Block& below = blocks.back();
       const double weight = below.weight + top.weight;
       below.value = (below.value * below.weight + top.value * top.weight) / weight;
       below.weight = weight;
+      below.sum += top.sum;
       below.length += top.length;
     }
   }
+}
+
+}  // namespace
+
+void SortOrder(std::span<const double> x, IsotonicWorkspace* w) {
+  const size_t n = x.size();
+  auto& keys = w->keys;
+  auto& order = w->order;
+  keys.resize(n);
+  order.resize(n);
+  std::iota(order.begin(), order.end(), std::uint32_t{0});
+  if (n < kRadixMinSize) {
+    for (size_t i = 0; i < n; ++i) keys[i] = SortKey(x[i]);
+    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+      return keys[a] < keys[b] || (keys[a] == keys[b] && a < b);
+    });
+    return;
+  }
+  auto& counts = w->digit_counts;
+  counts.assign(kBuckets * kDigits, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const std::uint64_t k = SortKey(x[i]);
+    keys[i] = k;
+    for (int d = 0; d < kDigits; ++d) ++counts[d * kBuckets + ((k >> (d * kDigitBits)) & (kBuckets - 1))];
+  }
+  w->keys_tmp.resize(n);
+  w->order_tmp.resize(n);
+  // Stable counting passes from the lowest digit; a digit all keys share
+  // (the high exponent bits, usually) moves nothing and is skipped.
+  for (int d = 0; d < kDigits; ++d) {
+    std::uint32_t* c = counts.data() + d * kBuckets;
+    const int shift = d * kDigitBits;
+    if (c[(keys[0] >> shift) & (kBuckets - 1)] == n) continue;
+    std::uint32_t total = 0;
+    for (size_t b = 0; b < kBuckets; ++b) {
+      const std::uint32_t here = c[b];
+      c[b] = total;
+      total += here;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const std::uint64_t k = keys[i];
+      const std::uint32_t to = c[(k >> shift) & (kBuckets - 1)]++;
+      w->keys_tmp[to] = k;
+      w->order_tmp[to] = order[i];
+    }
+    keys.swap(w->keys_tmp);
+    order.swap(w->order_tmp);
+  }
+}
+
+IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
+  IsotonicWorkspace w;
+  return FitIsotonic(x, y, &w);
+}
+
+IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y, IsotonicWorkspace* w) {
+  assert(x.size() == y.size() && !x.empty());
+  const size_t n = x.size();
+  SortOrder(x, w);
+  // Exact ties in x by y, as a sort by (x, y) leaves them: the order the
+  // group sums add in, so that the map does not depend on the input order.
+  auto& order = w->order;
+  for (size_t k = 0; k < n;) {
+    size_t j = k + 1;
+    while (j < n && x[order[j]] == x[order[k]]) ++j;
+    if (j - k > 1)
+      std::sort(order.begin() + static_cast<std::ptrdiff_t>(k), order.begin() + static_cast<std::ptrdiff_t>(j),
+                [&](std::uint32_t a, std::uint32_t b) { return y[a] < y[b] || (y[a] == y[b] && a < b); });
+    k = j;
+  }
+  Gather(x, y, w);
+  PoolSorted(w, false);
   IsotonicMap map;
   size_t i = 0;
-  for (const Block& b : blocks) {
+  for (const IsotonicWorkspace::Block& b : w->blocks) {
     const double v = std::clamp(b.value, 0.0, 1.0);
     // Keep the ends of each constant block: the interior points add nothing
     // to a linear interpolation.
-    map.x.push_back(ux[i]);
+    map.x.push_back(w->group_x[i]);
     map.y.push_back(v);
     if (b.length > 1) {
-      map.x.push_back(ux[i + b.length - 1]);
+      map.x.push_back(w->group_x[i + b.length - 1]);
       map.y.push_back(v);
     }
     i += b.length;
   }
   return map;
+}
+
+double IsotonicInSampleLoss(std::span<const double> x, std::span<const double> y,
+                            ConfidenceLossFunction loss, IsotonicWorkspace* w) {
+  assert(x.size() == y.size() && !x.empty());
+  SortOrder(x, w);
+  Gather(x, y, w);  // ties stay in input order: with y in {0, 1} the sums are exact in any order
+  PoolSorted(w, true);
+  const auto& blocks = w->blocks;
+  const size_t n = x.size(), groups = w->group_x.size();
+  double total = 0.0;
+  size_t g = 0, next_inexact = 0;
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    const double v = std::clamp(blocks[b].value, 0.0, 1.0);
+    const double ones = blocks[b].sum, zeros = blocks[b].weight - blocks[b].sum;
+    if (ones > 0.0) total += ones * loss(v, 1.0);
+    if (zeros > 0.0) total += zeros * loss(v, 0.0);
+    const size_t last = g + blocks[b].length - 1;
+    g += blocks[b].length;
+    while (next_inexact < w->inexact_groups.size() && w->inexact_groups[next_inexact] < last) ++next_inexact;
+    if (b + 1 == blocks.size() || next_inexact == w->inexact_groups.size() ||
+        w->inexact_groups[next_inexact] != last)
+      continue;
+    // Rows above the first value of the block's top group lie beyond the
+    // block's last knot: the map interpolates them towards the next block.
+    const double knot_x[2] = {w->group_x[last], w->group_x[g]};
+    const double knot_y[2] = {v, std::clamp(blocks[b + 1].value, 0.0, 1.0)};
+    const size_t end = last + 1 < groups ? w->group_start[last + 1] : n;
+    for (size_t r = w->group_start[last]; r < end; ++r) {
+      if (w->sorted_x[r] == knot_x[0]) continue;
+      const double yr = w->sorted_y[r];
+      total += loss(maps::Interpolate(knot_x, knot_y, 2, w->sorted_x[r]), yr) - loss(v, yr);
+    }
+  }
+  return total;
 }
 
 HistogramMap FitHistogram(std::span<const double> p, std::span<const double> y, int bins) {

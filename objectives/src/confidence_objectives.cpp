@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "calib/error.hpp"
+#include "calib/objectives/isotonic_feature_objective.hpp"
 
 namespace calib {
 
@@ -54,55 +55,7 @@ class SmoothConfidenceObjective final : public Objective {
   double gamma_;
 };
 
-template <class Map>
-IsotonicMap FitOnFeature(const ConfidenceSlice& slice, const double* params) {
-  std::vector<double> u(static_cast<size_t>(slice.size())), y(u.size());
-  for (Eigen::Index i = 0; i < slice.size(); ++i) {
-    u[static_cast<size_t>(i)] = Map::Feature(params, slice.logit(i), slice.z(i));
-    y[static_cast<size_t>(i)] = slice.y(i);
-  }
-  return FitIsotonic(u, y);
-}
-
-// The outer objective of an isotonic map of a parametrised feature: no gradient.
-template <class Map>
-class IsotonicFeatureObjective final : public Objective {
- public:
-  IsotonicFeatureObjective(ConfidenceLoss loss, const ConfidenceSlice& slice)
-      : loss_(loss), slice_(slice) {}
-  int dimension() const override { return Map::kTraits.num_params; }
-  std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
-
-  double Value(const double* x) const override {
-    const IsotonicMap map = FitOnFeature<Map>(slice_, x);
-    double sum = 0.0;
-    const Eigen::Index n = slice_.size();
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double u = Map::Feature(x, slice_.logit(i), slice_.z(i));
-      sum += ClippedConfidenceLoss(loss_, map.Predict(u), slice_.y(i));
-    }
-    return sum / static_cast<double>(n);
-  }
-
- private:
-  ConfidenceLoss loss_;
-  const ConfidenceSlice& slice_;
-};
-
 }  // namespace
-
-IsotonicMap FitIsotonicOfFeature(ClsMethod method, const ConfidenceSlice& slice,
-                                 const double* params) {
-  return maps::VisitMap(method, [&](auto tag) -> IsotonicMap {
-    using Map = typename decltype(tag)::type;
-    if constexpr (Map::kTraits.kind == maps::FitKind::kIsotonic) {
-      return FitOnFeature<Map>(slice, params);
-    } else {
-      throw Error(ErrorCode::kOther,
-                  std::string(Map::kTraits.name) + " is not an isotonic method");
-    }
-  });
-}
 
 std::unique_ptr<Objective> MakeConfidenceObjective(ClsMethod method, ConfidenceLoss loss,
                                                    const ConfidenceSlice& slice, double gamma) {
@@ -112,7 +65,7 @@ std::unique_ptr<Objective> MakeConfidenceObjective(ClsMethod method, ConfidenceL
     if constexpr (t.kind == maps::FitKind::kSmooth) {
       return std::make_unique<SmoothConfidenceObjective<Map>>(loss, slice, gamma);
     } else if constexpr (t.kind == maps::FitKind::kIsotonic && t.num_params > 0) {
-      return std::make_unique<IsotonicFeatureObjective<Map>>(loss, slice);
+      return MakeIsotonicFeatureObjective(method, loss, slice);
     } else {
       ThrowUsage(std::string(t.name) + " is fitted in closed form; it has no objective to search");
     }

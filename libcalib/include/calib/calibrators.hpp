@@ -4,6 +4,7 @@
 // traits that fitters, io and apps ask for.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -56,6 +57,43 @@ std::vector<std::string> ParameterNames(Method m) {
 // violators, linear interpolation between the fitted points, inputs clipped
 // to [min x, max x]. Requires x.size() == y.size() >= 1.
 IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y);
+
+// Buffers of the isotonic fits, reused from one fit to the next so that a
+// search that refits thousands of times allocates nothing after the first
+// (one workspace per thread). Its contents are private to calibrators.cpp.
+struct IsotonicWorkspace {
+  std::vector<std::uint64_t> keys, keys_tmp;
+  std::vector<std::uint32_t> digit_counts;
+  std::vector<std::uint32_t> order, order_tmp;
+  std::vector<double> sorted_x, sorted_y;
+  std::vector<double> group_x, group_mean, group_weight, group_sum;
+  std::vector<std::uint32_t> group_start, inexact_groups;
+  struct Block {
+    double value, weight, sum;
+    size_t length;  // in groups
+  };
+  std::vector<Block> blocks;
+};
+
+// The permutation that sorts x ascending, ties in their input order, by a
+// least-significant-digit radix sort of the values' bit patterns (-0 as +0;
+// no NaN). x.size() < 2^32.
+void SortOrder(std::span<const double> x, IsotonicWorkspace* w);  // into w->order
+
+// FitIsotonic into a reused workspace (the same map, bit for bit).
+IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y, IsotonicWorkspace* w);
+
+// Per-detection loss of a confidence s against an outcome y in {0, 1}.
+using ConfidenceLossFunction = double (*)(double s, double y);
+
+// sum_i loss(m.Predict(x_i), y_i) of the map m = FitIsotonic(x, y), for y in
+// {0, 1}, without building m: the prediction at each x_i is its pooled
+// block's value (one loss per block and outcome instead of one per row), and
+// the rare rows that joined a tie group from above (within 1e-15) and sit at
+// the top of a block are interpolated towards the next block as m.Predict
+// does. Equal to the per-row sum up to the order of the additions.
+double IsotonicInSampleLoss(std::span<const double> x, std::span<const double> y,
+                            ConfidenceLossFunction loss, IsotonicWorkspace* w);
 
 // Histogram binning with equal-mass bins: inner edge k (k = 1..B-1) is the
 // confidence at sorted position ceil(k n / B), the first member of bin k; the

@@ -72,6 +72,13 @@ struct MethodTraits {
   // The density-free method a density-aware one is compared with (reports mark
   // DA-TS against TS); empty for the density-free methods.
   const char* baseline = "";
+  // An isotonic method whose feature is linear in its parameters with an
+  // intercept, u = sum_{j != k} p_j f_j(l, z) + p_k with f_j what Feature
+  // gives at the j-th unit vector: the index k of the intercept; -1 for every
+  // other method. The isotonic fit and its predictions do not change under
+  // u -> a u + c with a > 0, so the fit searches only the direction of the
+  // weights (docs/fitting.md).
+  int linear_feature_intercept = -1;
 };
 
 // ---- classification: the calibrated confidence of logit l, density deviation z
@@ -176,7 +183,7 @@ struct DaIrMap {
   static constexpr MethodTraits kTraits = {
       "DA-IR", Task::kClassification, 3,
       {{{"w_s", 0.0, 1.0, 1.0}, {"w_d", -1.0, 1.0, 0.0}, {"b", -1.0, 1.0, 0.0}}},
-      true, false, FitKind::kIsotonic, "isotonic map of u = w_s p + w_d z + b", false, "IR"};
+      true, false, FitKind::kIsotonic, "isotonic map of u = w_s p + w_d z + b", false, "IR", 2};
   template <typename P, typename X>
   static X Feature(const P* p, const X& l, const X& z) {
     return p[0] * Sigmoid(l) + p[1] * z + p[2];

@@ -20,6 +20,17 @@ namespace calib {
 enum class Fitter { kDe, kNlopt, kCeres };
 std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres"
 
+// How an isotonic map of a feature linear in its parameters (DA-IR) searches
+// them: over the angle of its two weights alone (the loss does not change
+// under any increasing affine map of the feature, so this is the same
+// minimum in one dimension instead of three; docs/fitting.md), or over all
+// parameters in their box (calib before 2026-12-16).
+enum class FeatureSearch { kAngle, kFull };
+std::string_view FeatureSearchName(FeatureSearch s);  // "angle", "full"
+// Whether the angle search applies to the method at all (its traits give a
+// linear feature with an intercept and two weights).
+bool HasAngleSearch(ClsMethod method);
+
 // Search bounds of each parameter (documented in docs/fitting.md).
 Bounds DefaultClassificationBounds(ClsMethod method);
 // The identity map: T = 1, a = 1, b = 0, s_* = 0 (DA-IR: w_s = 1, w_d = 0, b = 0).
@@ -47,6 +58,8 @@ struct ClassificationFitOptions {
   // Every (threshold, class) fit derives its own seed from this one, so the
   // artefact does not depend on the order the fits run in.
   std::uint64_t seed = 0;
+  // DA-IR: search the angle of (w_s, w_d) (default) or all three parameters.
+  FeatureSearch feature_search = FeatureSearch::kAngle;
   // Fit thresholds in parallel (each fit is seeded independently).
   bool parallel_thresholds = true;
 
