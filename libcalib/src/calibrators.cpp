@@ -6,6 +6,8 @@
 #include <cassert>
 #include <cmath>
 #include <numeric>
+#include <tuple>
+#include <utility>
 
 
 namespace calib {
@@ -29,89 +31,34 @@ std::uint64_t SortKey(double v) {
   return (bits >> 63) != 0 ? ~bits : bits | (std::uint64_t{1} << 63);
 }
 
-// x and y in the order of w->order.
-void Gather(std::span<const double> x, std::span<const double> y, IsotonicWorkspace* w) {
-  const size_t n = x.size();
-  w->sorted_x.resize(n);
-  w->sorted_y.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    w->sorted_x[i] = x[w->order[i]];
-    w->sorted_y[i] = y[w->order[i]];
-  }
+double FromKey(std::uint64_t k) {
+  return std::bit_cast<double>((k >> 63) != 0 ? k & ~(std::uint64_t{1} << 63) : ~k);
 }
 
-// Pools ties of w->sorted_x (groups: first x, mean and sum of y, count), then
-// adjacent violators (blocks of groups), as FitIsotonic always has. With
-// `track_inexact`, groups that hold a value other than their first are listed.
-void PoolSorted(IsotonicWorkspace* w, bool track_inexact) {
-  const size_t n = w->sorted_x.size();
-  const double* x = w->sorted_x.data();
-  const double* y = w->sorted_y.data();
-  w->group_x.clear();
-  w->group_mean.clear();
-  w->group_weight.clear();
-  w->group_sum.clear();
-  w->group_start.clear();
-  w->inexact_groups.clear();
-  for (size_t k = 0; k < n;) {
-    size_t j = k;
-    double sum = 0.0;
-    while (j < n && x[j] - x[k] < kTieResolution) sum += y[j++];
-    if (track_inexact && x[j - 1] != x[k])
-      w->inexact_groups.push_back(static_cast<std::uint32_t>(w->group_x.size()));
-    w->group_start.push_back(static_cast<std::uint32_t>(k));
-    w->group_x.push_back(x[k]);
-    w->group_mean.push_back(sum / static_cast<double>(j - k));
-    w->group_weight.push_back(static_cast<double>(j - k));
-    w->group_sum.push_back(sum);
-    k = j;
-  }
-  // Pool adjacent violators on a stack of blocks (value, weight, length).
-  auto& blocks = w->blocks;
-  blocks.clear();
-  for (size_t i = 0; i < w->group_x.size(); ++i) {
-    blocks.push_back({w->group_mean[i], w->group_weight[i], w->group_sum[i], 1});
-    // Equal neighbours pool too (scikit-learn pools non-increasing runs).
-    while (blocks.size() > 1 && blocks[blocks.size() - 2].value >= blocks.back().value) {
-      const IsotonicWorkspace::Block top = blocks.back();
-      blocks.pop_back();
-      IsotonicWorkspace::Block& below = blocks.back();
-      const double weight = below.weight + top.weight;
-      below.value = (below.value * below.weight + top.value * top.weight) / weight;
-      below.weight = weight;
-      below.sum += top.sum;
-      below.length += top.length;
-    }
-  }
-}
-
-}  // namespace
-
-void SortOrder(std::span<const double> x, IsotonicWorkspace* w) {
-  const size_t n = x.size();
+// Sorts w->keys ascending, carrying w->order along; equal keys keep their
+// order (LSD radix passes are stable; the small-size sort compares the
+// payload next, which is the input position where SortOrder uses it).
+void SortKeys(IsotonicWorkspace* w) {
   auto& keys = w->keys;
   auto& order = w->order;
-  keys.resize(n);
-  order.resize(n);
-  std::iota(order.begin(), order.end(), std::uint32_t{0});
+  const size_t n = keys.size();
   if (n < kRadixMinSize) {
-    for (size_t i = 0; i < n; ++i) keys[i] = SortKey(x[i]);
-    std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
-      return keys[a] < keys[b] || (keys[a] == keys[b] && a < b);
-    });
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> pairs(n);
+    for (size_t i = 0; i < n; ++i) pairs[i] = {keys[i], order[i]};
+    std::sort(pairs.begin(), pairs.end());
+    for (size_t i = 0; i < n; ++i) std::tie(keys[i], order[i]) = pairs[i];
     return;
   }
   auto& counts = w->digit_counts;
   counts.assign(kBuckets * kDigits, 0);
   for (size_t i = 0; i < n; ++i) {
-    const std::uint64_t k = SortKey(x[i]);
-    keys[i] = k;
+    const std::uint64_t k = keys[i];
     for (int d = 0; d < kDigits; ++d) ++counts[d * kBuckets + ((k >> (d * kDigitBits)) & (kBuckets - 1))];
   }
   w->keys_tmp.resize(n);
   w->order_tmp.resize(n);
   // Stable counting passes from the lowest digit; a digit all keys share
-  // (the high exponent bits, usually) moves nothing and is skipped.
+  // (the high exponent bits, often) moves nothing and is skipped.
   for (int d = 0; d < kDigits; ++d) {
     std::uint32_t* c = counts.data() + d * kBuckets;
     const int shift = d * kDigitBits;
@@ -131,6 +78,59 @@ void SortOrder(std::span<const double> x, IsotonicWorkspace* w) {
     keys.swap(w->keys_tmp);
     order.swap(w->order_tmp);
   }
+}
+
+// Pools ties of w->sorted_x (groups: first x, mean and sum of y, count), then
+// adjacent violators (blocks of groups), in one pass, with the arithmetic
+// FitIsotonic always had. With `track_inexact`, the groups that hold a value
+// other than their first are listed.
+void PoolSorted(IsotonicWorkspace* w, bool track_inexact) {
+  const size_t n = w->sorted_x.size();
+  const double* x = w->sorted_x.data();
+  const double* y = w->sorted_y.data();
+  w->group_x.resize(n);
+  w->group_start.resize(n);
+  w->blocks.resize(n);
+  w->inexact_groups.clear();
+  IsotonicWorkspace::Block* blocks = w->blocks.data();
+  size_t groups = 0, top = 0;  // blocks[0, top) is the stack
+  for (size_t k = 0; k < n;) {
+    size_t j = k;
+    double sum = 0.0;
+    while (j < n && x[j] - x[k] < kTieResolution) sum += y[j++];
+    if (track_inexact && x[j - 1] != x[k]) w->inexact_groups.push_back(static_cast<std::uint32_t>(groups));
+    w->group_start[groups] = static_cast<std::uint32_t>(k);
+    w->group_x[groups] = x[k];
+    ++groups;
+    const double weight = static_cast<double>(j - k);
+    blocks[top++] = {sum / weight, weight, sum, 1};
+    // Pool adjacent violators; equal neighbours pool too (scikit-learn
+    // pools non-increasing runs).
+    while (top > 1 && blocks[top - 2].value >= blocks[top - 1].value) {
+      const IsotonicWorkspace::Block t = blocks[--top];
+      IsotonicWorkspace::Block& below = blocks[top - 1];
+      const double pooled = below.weight + t.weight;
+      below.value = (below.value * below.weight + t.value * t.weight) / pooled;
+      below.weight = pooled;
+      below.sum += t.sum;
+      below.length += t.length;
+    }
+    k = j;
+  }
+  w->group_x.resize(groups);
+  w->group_start.resize(groups);
+  w->blocks.resize(top);
+}
+
+}  // namespace
+
+void SortOrder(std::span<const double> x, IsotonicWorkspace* w) {
+  const size_t n = x.size();
+  w->keys.resize(n);
+  w->order.resize(n);
+  for (size_t i = 0; i < n; ++i) w->keys[i] = SortKey(x[i]);
+  std::iota(w->order.begin(), w->order.end(), std::uint32_t{0});
+  SortKeys(w);
 }
 
 IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y) {
@@ -153,7 +153,12 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y, Is
                 [&](std::uint32_t a, std::uint32_t b) { return y[a] < y[b] || (y[a] == y[b] && a < b); });
     k = j;
   }
-  Gather(x, y, w);
+  w->sorted_x.resize(n);
+  w->sorted_y.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    w->sorted_x[i] = x[order[i]];
+    w->sorted_y[i] = y[order[i]];
+  }
   PoolSorted(w, false);
   IsotonicMap map;
   size_t i = 0;
@@ -175,11 +180,26 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y, Is
 double IsotonicInSampleLoss(std::span<const double> x, std::span<const double> y,
                             ConfidenceLossFunction loss, IsotonicWorkspace* w) {
   assert(x.size() == y.size() && !x.empty());
-  SortOrder(x, w);
-  Gather(x, y, w);  // ties stay in input order: with y in {0, 1} the sums are exact in any order
+  // The outcome rides along as the payload and x comes back from its key:
+  // no gather. Ties may leave in any order: with y in {0, 1} their sums are
+  // exact in any order.
+  const size_t n = x.size();
+  w->keys.resize(n);
+  w->order.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    w->keys[i] = SortKey(x[i]);
+    w->order[i] = y[i] != 0.0 ? 1 : 0;
+  }
+  SortKeys(w);
+  w->sorted_x.resize(n);
+  w->sorted_y.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    w->sorted_x[i] = FromKey(w->keys[i]);
+    w->sorted_y[i] = static_cast<double>(w->order[i]);
+  }
   PoolSorted(w, true);
   const auto& blocks = w->blocks;
-  const size_t n = x.size(), groups = w->group_x.size();
+  const size_t groups = w->group_x.size();
   double total = 0.0;
   size_t g = 0, next_inexact = 0;
   for (size_t b = 0; b < blocks.size(); ++b) {

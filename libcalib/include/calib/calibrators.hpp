@@ -66,7 +66,7 @@ struct IsotonicWorkspace {
   std::vector<std::uint32_t> digit_counts;
   std::vector<std::uint32_t> order, order_tmp;
   std::vector<double> sorted_x, sorted_y;
-  std::vector<double> group_x, group_mean, group_weight, group_sum;
+  std::vector<double> group_x;
   std::vector<std::uint32_t> group_start, inexact_groups;
   struct Block {
     double value, weight, sum;
@@ -87,7 +87,7 @@ IsotonicMap FitIsotonic(std::span<const double> x, std::span<const double> y, Is
 using ConfidenceLossFunction = double (*)(double s, double y);
 
 // sum_i loss(m.Predict(x_i), y_i) of the map m = FitIsotonic(x, y), for y in
-// {0, 1}, without building m: the prediction at each x_i is its pooled
+// {0, 1} (any nonzero y counts as 1), without building m: the prediction at each x_i is its pooled
 // block's value (one loss per block and outcome instead of one per row), and
 // the rare rows that joined a tie group from above (within 1e-15) and sit at
 // the top of a block are interpolated towards the next block as m.Predict
