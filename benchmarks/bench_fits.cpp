@@ -1,9 +1,12 @@
 // Micro-benchmarks of the fit objectives and of whole DE fits.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <vector>
 
+#include "calib/calibrators.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/math.hpp"
@@ -87,6 +90,72 @@ void BM_McaViaCoverageCurve_DATS(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 BENCHMARK(BM_McaViaCoverageCurve_DATS)->Arg(36000);
+
+// DA-IR's objective: one isotonic fit of the feature and its in-sample
+// clipped NLL per evaluation.
+void BM_NllValue_DAIR(benchmark::State& state) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  const auto f = MakeConfidenceObjective(ClsMethod::kDAIR, ConfidenceLoss::kNll, s, 0.2);
+  const double x[3] = {0.8, 0.3, 0.1};
+  for (auto _ : state) benchmark::DoNotOptimize(f->Value(x));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_NllValue_DAIR)->Arg(84000);
+
+// The sorts of one DA-IR evaluation, u = 0.8 p + 0.3 z at 84,000 rows: the
+// radix sort calib uses; the comparison sort of an index it replaced; the
+// same comparison sort started from the rows' order by p (the order at
+// theta = 0, the reuse a search over the angle might hope for).
+std::vector<double> Feature(const ConfidenceSlice& s) {
+  std::vector<double> u(static_cast<size_t>(s.size()));
+  for (Eigen::Index i = 0; i < s.size(); ++i) u[static_cast<size_t>(i)] = 0.8 * math::Sigmoid(s.logit(i)) + 0.3 * s.z(i);
+  return u;
+}
+
+void BM_IsotonicSort_Radix(benchmark::State& state) {
+  const std::vector<double> u = Feature(Confidences(static_cast<int>(state.range(0))));
+  IsotonicWorkspace w;
+  for (auto _ : state) {
+    SortOrder(u, &w);
+    benchmark::DoNotOptimize(w.order.data());
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_IsotonicSort_Radix)->Arg(84000)->Arg(2000);
+
+void SortIndex(benchmark::State& state, bool from_p_order) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  const std::vector<double> u = Feature(s);
+  std::vector<size_t> start(u.size());
+  std::iota(start.begin(), start.end(), size_t{0});
+  if (from_p_order)
+    std::sort(start.begin(), start.end(), [&](size_t a, size_t b) { return s.logit(a) < s.logit(b); });
+  std::vector<size_t> order;
+  for (auto _ : state) {
+    order = start;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return u[a] < u[b]; });
+    benchmark::DoNotOptimize(order.data());
+  }
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+void BM_IsotonicSort_Comparison(benchmark::State& state) { SortIndex(state, false); }
+BENCHMARK(BM_IsotonicSort_Comparison)->Arg(84000)->Arg(2000);
+void BM_IsotonicSort_ComparisonFromPOrder(benchmark::State& state) { SortIndex(state, true); }
+BENCHMARK(BM_IsotonicSort_ComparisonFromPOrder)->Arg(84000);
+
+// A whole DA-IR fit by DE: the angle search (default) and the full
+// three-parameter search.
+void DeFitDair(benchmark::State& state, FeatureSearch search) {
+  const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));
+  ClassificationFitOptions o;
+  o.method = ClsMethod::kDAIR;
+  o.feature_search = search;
+  for (auto _ : state) benchmark::DoNotOptimize(FitConfidenceMap(o, s, 1));
+}
+void BM_DeFit_DAIR_Angle(benchmark::State& state) { DeFitDair(state, FeatureSearch::kAngle); }
+BENCHMARK(BM_DeFit_DAIR_Angle)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
+void BM_DeFit_DAIR_Full(benchmark::State& state) { DeFitDair(state, FeatureSearch::kFull); }
+BENCHMARK(BM_DeFit_DAIR_Full)->Arg(20000)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_DeFit_DATS_Nll(benchmark::State& state) {
   const ConfidenceSlice s = Confidences(static_cast<int>(state.range(0)));

@@ -149,6 +149,10 @@ TEST_CASE("unknown names are refused with the accepted ones", "[cli][flags]") {
   Usage(kFit + "--objective hinge", {"--objective", "nll, brier"});
   Usage(kFitReg + "--objective hinge", {"--objective", "mca, gaussian-nll"});
   Usage(kFit + "--de-polish lbfgs", {"--de-polish", "ceres or none"});
+  Usage(kFit + "--da-ir-search full", {"--da-ir-search", "does not apply", "not TS"});
+  Usage(kFitReg + "--da-ir-search full", {"--da-ir-search", "does not apply"});
+  Usage("fit --data absent.h5 --out never.json --task cls --method DA-IR --scope global --da-ir-search sideways",
+        {"--da-ir-search", "angle or full"});
   Usage("fit --data absent.h5 --out never.json --task cls --method XS --scope global", {"--method", "DA-IR"});
   Usage("fit --data absent.h5 --out never.json --task cls --method TS --scope sideways", {"--scope", "global"});
   Usage(kSweep + "--scopes global,sideways", {"--scopes", "global, classwise"});
