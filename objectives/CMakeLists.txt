@@ -23,6 +23,7 @@ endif()
 
 add_library(calib_objectives
   src/confidence_objectives.cpp
+  src/isotonic_feature_objective.cpp
   src/objective.cpp
   src/variance_objectives.cpp
   ${calib_kernel_sources})
