@@ -36,6 +36,8 @@ find_package(HDF5 1.10 REQUIRED COMPONENTS C CXX)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(TBB REQUIRED)
+# libcrypto's SHA-256 (run-time dispatch to SHA-NI/AVX2) hashes inputs at disk speed.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 find_package(Threads REQUIRED)
 
 # The Python package (DESIGN section 10): AUTO (the default) builds it where

@@ -22,4 +22,4 @@ target_include_directories(calib_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
+                      PRIVATE hdf5::hdf5_cpp hdf5::hdf5 OpenSSL::Crypto)

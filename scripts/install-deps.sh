@@ -27,6 +27,7 @@ packages=(
   nlohmann-json3-dev     # nlohmann-json 3.11
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
+  libssl-dev             # OpenSSL 3 libcrypto: SHA-256 of inputs (SHA-NI at run time)
 )
 if $with_tests; then
   packages+=(

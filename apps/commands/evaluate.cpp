@@ -1,3 +1,4 @@
+#include <future>
 #include <iostream>
 #include <sstream>
 
@@ -64,9 +65,19 @@ int RunEvaluate(const EvaluateFlags& flags) {
                             }();
   for (size_t k = 0; k < artefacts.size(); ++k) RequireFitsAt(artefacts[k], flags.artefacts[k], thresholds);
 
-  const Detections d = io::ReadDetections(flags.data);
+  // The file's hash runs beside the read (which waits on the guarded child).
+  std::future<std::string> sha256;
+  if (!flags.json.empty()) sha256 = std::async(std::launch::async, io::Sha256OfFile, flags.data);
+  // Only what is measured is read: artefacts also need the inputs of their
+  // maps (ego distance, density).
+  io::ReadOptions read;
+  if (artefacts.empty()) read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
+  Detections d = io::ReadDetections(flags.data, read);
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
-  const EvaluationInput input = MakeEvaluationInput(d, rows);
+  // Without artefacts nothing reads the detections again: the input takes
+  // their arrays rather than copying them.
+  const EvaluationInput input =
+      artefacts.empty() ? MakeEvaluationInput(std::move(d), rows) : MakeEvaluationInput(d, rows);
   const EvaluationRows evaluated{d, flags.data, rows};
   const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
   std::vector<Evaluation> calibrated;
@@ -112,7 +123,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
     }
   }
   if (!flags.json.empty()) {
-    ctx.sha256 = io::Sha256OfFile(flags.data);
+    ctx.sha256 = sha256.get();
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});

@@ -1,3 +1,4 @@
+#include <future>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
@@ -44,13 +45,18 @@ struct FitInput {
   ArtefactInput input;
 };
 
-FitInput LoadFitInput(const FitFlags& f) {
+// Reads the datasets the fit uses (`datasets`) and hashes the file beside
+// the read, which waits on the guarded child.
+FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
-  in.d = io::ReadDetections(f.data);
+  auto sha256 = std::async(std::launch::async, io::Sha256OfFile, f.data);
+  io::ReadOptions read;
+  read.datasets = datasets;
+  in.d = io::ReadDetections(f.data, read);
   in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
   in.input.path = f.data;
-  in.input.sha256 = io::Sha256OfFile(f.data);
+  in.input.sha256 = sha256.get();
   in.input.part = std::string(PartName(part));
   in.input.calib_fraction = f.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
@@ -87,7 +93,10 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
   const RegressionFitOptions o = MakeRegressionFitOptions(
       f.settings, TargetOf(f, ParseRegMethodFlag(f.method, "--method (--task reg)"), kDefaultRegGamma), &app);
   const std::string objective(VarianceLossName(o.loss));
-  const FitInput in = LoadFitInput(f);
+  io::OptionalDatasets datasets = io::OptionalDatasets::None();
+  datasets.mean = datasets.var = datasets.gt = datasets.ego_dist = true;
+  datasets.density = datasets.z_dens = true;
+  const FitInput in = LoadFitInput(f, datasets);
   const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
@@ -115,7 +124,11 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
   const ClassificationFitOptions o = MakeClassificationFitOptions(
       f.settings, TargetOf(f, ParseClsMethodFlag(f.method, "--method (--task cls)"), kDefaultClsGamma), &app);
   const std::string objective(ConfidenceLossName(o.loss));
-  const FitInput in = LoadFitInput(f);
+  // A confidence fit reads logits, labels and matches, and the density
+  // only for the density-aware methods.
+  io::OptionalDatasets datasets = io::OptionalDatasets::None();
+  datasets.density = datasets.z_dens = IsDensityAware(o.method);
+  const FitInput in = LoadFitInput(f, datasets);
   const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {

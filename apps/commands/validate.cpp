@@ -1,5 +1,6 @@
+#include <algorithm>
 #include <iostream>
-#include <set>
+#include <vector>
 
 #include "calib/io/detections_file.hpp"
 #include "commands/commands.hpp"
@@ -11,7 +12,10 @@ Command RegisterValidate(CLI::App& app) {
   app.add_option("file", *path, "detections file (HDF5)")->required();
   return [path]() {
     const Detections d = io::ReadDetections(*path);
-    std::set<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
+    // Distinct samples by sorting a copy: a std::set costs a node per row.
+    std::vector<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
+    std::sort(samples.begin(), samples.end());
+    samples.erase(std::unique(samples.begin(), samples.end()), samples.end());
     std::cout << *path << ": valid detections file (schema_version 1)\n"
               << "  " << d.size() << " detections, " << samples.size() << " samples, "
               << d.num_classes() << " classes";

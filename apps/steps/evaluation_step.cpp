@@ -27,16 +27,22 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
   if (artefact != nullptr) RequireFitsAt(*artefact, artefact_path, grid);
   std::vector<ThresholdResult> per_threshold(grid.size());
   tbb::parallel_for(size_t{0}, grid.size(), [&](size_t t) {
-    EvaluationInput at = base;
+    // Only what the artefact changes is computed per threshold; the rest of
+    // the input is shared, not copied.
+    Eigen::ArrayXd confidence;
+    BoxArray var;
+    EvaluationOverrides overrides;
     if (artefact != nullptr) {
       const ThresholdFit& fit = *artefact->FitAt(grid[t]);  // checked above
       if (artefact->task() == Task::kClassification) {
-        at.confidence = CalibratedConfidences(*artefact, fit, in.data, in.rows, in.path);
-      } else if (at.var) {
-        at.var = CalibratedVariances(*artefact, fit, in.data, in.rows, in.path);
+        confidence = CalibratedConfidences(*artefact, fit, in.data, in.rows, in.path);
+        overrides.confidence = &confidence;
+      } else if (base.var) {
+        var = CalibratedVariances(*artefact, fit, in.data, in.rows, in.path);
+        overrides.var = &var;
       }
     }
-    per_threshold[t] = EvaluateThreshold(at, grid[t], options);
+    per_threshold[t] = EvaluateThreshold(base, grid[t], options, overrides);
   });
   return Summarise(std::move(per_threshold), in.data.num_classes());
 }

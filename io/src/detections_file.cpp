@@ -231,9 +231,10 @@ void ReadRows(const H5::DataSet& ds, const DatasetShape& shape, hsize_t begin, h
 
 class DatasetReader {
  public:
-  DatasetReader(const H5::Group& group, const ReadContext& ctx, Eigen::Index rows)
+  DatasetReader(const H5::Group& group, const ReadContext& ctx, Eigen::Index rows,
+                detail::WireWriter& out)
       : group_(group), ctx_(ctx), rows_(rows),
-        chunk_(std::max<Eigen::Index>(1, ctx.options.chunk_rows)) {}
+        chunk_(std::max<Eigen::Index>(1, ctx.options.chunk_rows)), out_(out) {}
 
   bool Has(const char* name) const { return group_.nameExists(name); }
 
@@ -263,35 +264,30 @@ class DatasetReader {
     return ds;
   }
 
-  Eigen::ArrayXd Floats(const char* name) const {
-    const H5::DataSet ds = Open(name, 1, false);
-    Eigen::ArrayXd out(rows_);
-    ForEachChunk([&](hsize_t begin, hsize_t count) {
-      ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_DOUBLE, out.data() + begin);
-    });
-    return out;
+  // A float column: float32 (or narrower) datasets travel as float32 and
+  // are widened exactly by the receiver; float64 and integer datasets are
+  // converted to double by libhdf5, as before.
+  void Floats(const char* name, detail::WireColumn column, int cols = 1) const {
+    const H5::DataSet ds = Open(name, cols, false);
+    const bool single = ds.getTypeClass() == H5T_FLOAT && ds.getDataType().getSize() <= 4;
+    if (single) {
+      Copy<float>(ds, column, cols, detail::WireType::kF32, H5::PredType::NATIVE_FLOAT);
+    } else {
+      Copy<double>(ds, column, cols, detail::WireType::kF64, H5::PredType::NATIVE_DOUBLE);
+    }
   }
 
-  BoxArray Boxes(const char* name) const {
-    const H5::DataSet ds = Open(name, kBoxDims, false);
-    BoxArray out(rows_, kBoxDims);
-    std::vector<double> buffer;
-    ForEachChunk([&](hsize_t begin, hsize_t count) {
-      buffer.resize(count * kBoxDims);
-      ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_DOUBLE, buffer.data());
-      for (hsize_t i = 0; i < count; ++i)
-        for (int k = 0; k < kBoxDims; ++k)
-          out(static_cast<Eigen::Index>(begin + i), k) = buffer[i * kBoxDims + k];
-    });
-    return out;
-  }
+  void Boxes(const char* name, detail::WireColumn column) const { Floats(name, column, kBoxDims); }
 
-  // Integers of any width (and h5py's boolean enum), chunk by chunk, each
-  // handed to `sink(row, value)` so that narrowing can be checked first.
-  template <typename Sink>
-  void Integers(const char* name, Sink sink) const {
+  // Integers of any width (and h5py's boolean enum), chunk by chunk; each
+  // value is checked by `check(row, value)` before it is narrowed to Out.
+  template <typename Out, typename Check>
+  void Integers(const char* name, detail::WireColumn column, detail::WireType type,
+                Check check) const {
     const H5::DataSet ds = Open(name, 1, true);
+    out_.BeginColumn(column, type, static_cast<std::uint64_t>(rows_), 1);
     std::vector<std::int64_t> buffer;
+    std::vector<Out> narrow;
     const bool is_enum = ds.getTypeClass() == H5T_ENUM;
     std::vector<std::int8_t> small;
     ForEachChunk([&](hsize_t begin, hsize_t count) {
@@ -313,7 +309,12 @@ class DatasetReader {
       } else {
         ReadRows(ds, ShapeOf(ds), begin, count, H5::PredType::NATIVE_INT64, buffer.data());
       }
-      for (hsize_t i = 0; i < count; ++i) sink(static_cast<Eigen::Index>(begin + i), buffer[i]);
+      narrow.resize(count);
+      for (hsize_t i = 0; i < count; ++i) {
+        check(static_cast<Eigen::Index>(begin + i), buffer[i]);
+        narrow[i] = static_cast<Out>(buffer[i]);
+      }
+      out_.Values(begin, narrow.data(), count);
     });
   }
 
@@ -326,6 +327,30 @@ class DatasetReader {
     if (s.rank == 2) out << ", " << s.cols;
     out << "]";
     return out.str();
+  }
+
+  // Reads chunk by chunk as T and writes to the wire, transposing [N, 7]
+  // datasets to column-major.
+  template <typename T>
+  void Copy(const H5::DataSet& ds, detail::WireColumn column, int cols, detail::WireType type,
+            const H5::PredType& mem_type) const {
+    const auto rows = static_cast<std::uint64_t>(rows_);
+    out_.BeginColumn(column, type, rows, static_cast<std::uint64_t>(cols));
+    const DatasetShape shape = ShapeOf(ds);
+    std::vector<T> buffer, column_values;
+    ForEachChunk([&](hsize_t begin, hsize_t count) {
+      buffer.resize(count * static_cast<hsize_t>(cols));
+      ReadRows(ds, shape, begin, count, mem_type, buffer.data());
+      if (cols == 1) {
+        out_.Values(begin, buffer.data(), count);
+        return;
+      }
+      column_values.resize(count);
+      for (int k = 0; k < cols; ++k) {
+        for (hsize_t i = 0; i < count; ++i) column_values[i] = buffer[i * static_cast<hsize_t>(cols) + static_cast<hsize_t>(k)];
+        out_.Values(static_cast<std::uint64_t>(k) * rows + begin, column_values.data(), count);
+      }
+    });
   }
 
   template <typename F>
@@ -341,9 +366,13 @@ class DatasetReader {
   const ReadContext& ctx_;
   Eigen::Index rows_;
   Eigen::Index chunk_;
+  detail::WireWriter& out_;
 };
 
-Detections ReadUnchecked(const H5::H5File& file, const ReadContext& ctx) {
+// Reads the file's attributes and the selected datasets into the wire
+// encoding on `out`. The schema and attribute rules and the label and
+// matched ranges are checked; the other row rules are not.
+void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireWriter& out) {
   const auto schema = OptionalString(file, ctx, "schema");
   if (!schema) Reject(ctx.name, "schema", -1, "is missing; set it to \"calib.detections\"");
   if (*schema != kDetectionsSchema) {
@@ -418,47 +447,54 @@ Detections ReadUnchecked(const H5::H5File& file, const ReadContext& ctx) {
   if (logit_shape.rank != 1) Reject(ctx.name, "logit", -1, "must be one-dimensional, [N]");
   CheckDeclaredSize(logit, logit_shape, ctx, "logit");
   const auto n = static_cast<Eigen::Index>(logit_shape.rows);
-  DatasetReader reader(group, ctx, n);
+  DatasetReader reader(group, ctx, n, out);
+  out.Attributes(d);
 
-  d.logit = reader.Floats("logit");
-  d.sample.resize(n);
-  reader.Integers("sample", [&](Eigen::Index i, std::int64_t v) { d.sample(i) = v; });
-  d.label.resize(n);
-  reader.Integers("label", [&](Eigen::Index i, std::int64_t v) {
-    if (v < 0 || v >= static_cast<std::int64_t>(d.class_names.size())) {
+  using detail::WireColumn;
+  using detail::WireType;
+  const std::int64_t num_classes = static_cast<std::int64_t>(d.class_names.size());
+  reader.Integers<std::int64_t>("sample", WireColumn::kSample, WireType::kI64,
+                                [](Eigen::Index, std::int64_t) {});
+  reader.Integers<int>("label", WireColumn::kLabel, WireType::kI32,
+                       [&](Eigen::Index i, std::int64_t v) {
+    if (v < 0 || v >= num_classes) {
       Reject(ctx.name, "label", i,
-             "label " + std::to_string(v) + " is outside [0, " +
-                 std::to_string(d.class_names.size()) + "), the range of class_names");
+             "label " + std::to_string(v) + " is outside [0, " + std::to_string(num_classes) +
+                 "), the range of class_names");
     }
-    d.label(i) = static_cast<int>(v);
   });
-  d.matched.resize(n);
-  reader.Integers("matched", [&](Eigen::Index i, std::int64_t v) {
+  reader.Floats("logit", WireColumn::kLogit);
+  reader.Integers<std::uint8_t>("matched", WireColumn::kMatched, WireType::kU8,
+                                [&](Eigen::Index i, std::int64_t v) {
     if (v != 0 && v != 1) {
       Reject(ctx.name, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
     }
-    d.matched(i) = static_cast<std::uint8_t>(v);
   });
-  d.center_dist = reader.Floats("center_dist");
-  if (reader.Has("ego_dist")) d.ego_dist = reader.Floats("ego_dist");
-  if (reader.Has("density")) d.density = reader.Floats("density");
-  if (reader.Has("z_dens")) d.z_dens = reader.Floats("z_dens");
-  if (reader.Has("score_calibrated")) d.score_calibrated = reader.Floats("score_calibrated");
-  if (reader.Has("mean")) d.mean = reader.Boxes("mean");
-  if (reader.Has("var")) d.var = reader.Boxes("var");
-  if (reader.Has("gt")) d.gt = reader.Boxes("gt");
-  if (reader.Has("var_calibrated")) d.var_calibrated = reader.Boxes("var_calibrated");
-  return d;
+  reader.Floats("center_dist", WireColumn::kCenterDist);
+  const OptionalDatasets& want = ctx.options.datasets;
+  auto optional = [&](bool wanted, const char* name, WireColumn column, int cols) {
+    if (wanted && reader.Has(name)) reader.Floats(name, column, cols);
+  };
+  optional(want.ego_dist, "ego_dist", WireColumn::kEgoDist, 1);
+  optional(want.density, "density", WireColumn::kDensity, 1);
+  optional(want.z_dens, "z_dens", WireColumn::kZDens, 1);
+  optional(want.score_calibrated, "score_calibrated", WireColumn::kScoreCalibrated, 1);
+  optional(want.mean, "mean", WireColumn::kMean, kBoxDims);
+  optional(want.var, "var", WireColumn::kVar, kBoxDims);
+  optional(want.gt, "gt", WireColumn::kGt, kBoxDims);
+  optional(want.var_calibrated, "var_calibrated", WireColumn::kVarCalibrated, kBoxDims);
+  out.End();
 }
 
-// Opens and reads; every libhdf5 exception becomes invalid data. The
-// schema and attribute rules are checked, the row rules are not.
+// Opens and reads into the memory file `result_fd`; every libhdf5 exception
+// becomes invalid data.
 template <typename Open>
-Detections ReadWithoutRowChecks(const ReadContext& ctx, const Open& open) {
+void ReadToWire(const ReadContext& ctx, const Open& open, int result_fd) {
   H5::Exception::dontPrint();
   try {
     const H5::H5File file = open();
-    return ReadUnchecked(file, ctx);
+    detail::WireWriter out(result_fd);
+    ReadUnchecked(file, ctx, out);
   } catch (const H5::Exception& e) {
     ThrowInvalidData(ctx.name + ": HDF5 could not read the file (" + e.getDetailMsg() +
                      "); is it complete and a detections file?");
@@ -470,30 +506,31 @@ void CheckRows(const std::string& name, const Detections& d) {
   if (auto v = FindRowViolation(d, 0, d.size())) Reject(name, *v);
 }
 
-// With Preflight::kGuardedChild the whole read and validation runs in a
-// forked child, which hands the result back as bytes: libhdf5 never reads
-// the file in the calib process, whatever it does to the child.
+// With Preflight::kGuardedChild the whole read runs in a forked child, which
+// hands the arrays back through a memory file: libhdf5 never reads the file
+// in the calib process, whatever it does to the child.
 template <typename Open>
 Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
                        const ReadOptions& options, const Open& open) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
+  std::optional<detail::ChildResult> result;
   if (options.preflight == Preflight::kNone) {
     const detail::Heartbeat nothing = [] {};
-    Detections d = ReadWithoutRowChecks(ReadContext{name, file_bytes, options, nothing}, open);
-    CheckRows(name, d);
-    return d;
+    result.emplace(detail::MakeResultFile(name));
+    ReadToWire(ReadContext{name, file_bytes, options, nothing}, open, result->fd());
+  } else {
+    detail::GuardedChildOptions guard;
+    guard.stall_seconds = options.preflight_stall_seconds;
+    result.emplace(detail::RunInGuardedChild(
+        name, guard, [&](const detail::Heartbeat& heartbeat, int result_fd) {
+          ReadToWire(ReadContext{name, file_bytes, options, heartbeat}, open, result_fd);
+        }));
   }
-  detail::GuardedChildOptions guard;
-  guard.stall_seconds = options.preflight_stall_seconds;
-  // The child only reads; the checks run once, here, on what it handed back,
-  // so that nothing the child's memory held is trusted.
-  const detail::ChildResult result = detail::RunInGuardedChild(
-      name, guard, [&](const detail::Heartbeat& heartbeat, int result_fd) {
-        const ReadContext ctx{name, file_bytes, options, heartbeat};
-        detail::WriteEncodedDetections(ReadWithoutRowChecks(ctx, open), result_fd);
-      });
-  Detections d = detail::DecodeDetections(result.bytes(), name);
+  // The row checks run once, here, on what was handed back, so that nothing
+  // the child's memory held is trusted.
+  Detections d = detail::ReadWire(result->fd(), name);
+  result.reset();
   CheckRows(name, d);
   return d;
 }

@@ -1,12 +1,12 @@
 #include "detections_wire.hpp"
 
-#include <sys/uio.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdint>
 #include <cstring>
-#include <deque>
 #include <vector>
 
 #include "calib/error.hpp"
@@ -14,158 +14,239 @@
 namespace calib::io::detail {
 namespace {
 
-// Collects the pieces (small headers and whole arrays) and writes them
-// with writev, so that the arrays are never copied in user space.
-class Writer {
+constexpr std::uint64_t kPage = 4096;
+
+std::uint64_t RoundUp(std::uint64_t v) { return (v + kPage - 1) / kPage * kPage; }
+
+std::uint64_t SizeOf(WireType t) {
+  switch (t) {
+    case WireType::kU8: return 1;
+    case WireType::kI32: return 4;
+    case WireType::kI64: return 8;
+    case WireType::kF32: return 4;
+    case WireType::kF64: return 8;
+  }
+  return 0;
+}
+
+class WireReader {
  public:
-  void Count(std::uint64_t n) {
-    headers_.push_back(n);
-    Piece(&headers_.back(), sizeof n);
-  }
-  void Text(const std::string& s) {
-    Count(s.size());
-    Piece(s.data(), s.size());
-  }
-  template <typename Array>
-  void Values(const Array& a) {
-    Count(static_cast<std::uint64_t>(a.size()));
-    Piece(a.data(), static_cast<size_t>(a.size()) * sizeof(typename Array::Scalar));
-  }
-  template <typename Array>
-  void Optional(const std::optional<Array>& a) {
-    Count(a ? 1 : 0);
-    if (a) Values(*a);
-  }
-  void Flush(int fd) {
-    size_t next = 0;
-    while (next < pieces_.size()) {
-      const int batch = static_cast<int>(std::min<size_t>(pieces_.size() - next, 512));
-      const ssize_t n = writev(fd, pieces_.data() + next, batch);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) throw Error(ErrorCode::kOther, std::string("cannot hand the result back (") +
-                                                   std::strerror(errno) + ")");
-      // Skip what was written; a partial piece stays, shortened.
-      auto left = static_cast<size_t>(n);
-      while (left > 0 && left >= pieces_[next].iov_len) left -= pieces_[next++].iov_len;
-      if (left > 0) {
-        pieces_[next].iov_base = static_cast<char*>(pieces_[next].iov_base) + left;
-        pieces_[next].iov_len -= left;
-      }
-      while (next < pieces_.size() && pieces_[next].iov_len == 0) ++next;
-    }
+  WireReader(int fd, const std::string& name) : fd_(fd), name_(name) {
+    struct stat info {};
+    if (fstat(fd, &info) != 0) Fail();
+    size_ = static_cast<std::uint64_t>(info.st_size);
   }
 
- private:
-  void Piece(const void* p, size_t n) {
-    if (n > 0) pieces_.push_back(iovec{const_cast<void*>(p), n});
-  }
-  std::deque<std::uint64_t> headers_;  // stable addresses for the pieces
-  std::vector<iovec> pieces_;
-};
-
-class Reader {
- public:
-  Reader(std::string_view in, const std::string& name) : in_(in), name_(name) {}
   std::uint64_t Count() {
     std::uint64_t n = 0;
-    Raw(&n, sizeof n);
+    Raw(&n, sizeof n, at_);
+    at_ += sizeof n;
     return n;
   }
   std::string Text() {
     const std::uint64_t n = Count();
-    Need(n);
-    std::string s(in_.substr(at_, n));
+    if (n > size_ - at_) Fail();
+    std::string s(n, '\0');
+    Raw(s.data(), n, at_);
     at_ += n;
     return s;
   }
-  template <typename Array>
-  void Values(Array& a) {
-    constexpr std::uint64_t cols = Array::ColsAtCompileTime;
-    static_assert(cols > 0, "arrays with a fixed number of columns only");
-    const std::uint64_t n = Count();
-    if (n % cols != 0) Fail();
-    Need(n, sizeof(typename Array::Scalar));
-    a.resize(static_cast<Eigen::Index>(n / cols), Eigen::NoChange);
-    Raw(a.data(), n * sizeof(typename Array::Scalar));
-  }
-  template <typename Array>
-  void Optional(std::optional<Array>& a) {
-    if (Count() == 0) return;
-    a.emplace();
-    Values(*a);
-  }
-  void End() const {
-    if (at_ != in_.size()) Fail();
-  }
-  // Fails unless `count` items of `each` bytes remain.
-  void Need(std::uint64_t count, std::uint64_t each = 1) const {
-    if (count > (in_.size() - at_) / each) Fail();
+
+  // The values of a column record whose header was read: `count` elements
+  // of `type`, converted to Out. Reads in blocks and frees each block's
+  // pages of the memory file once read, so that the memory file shrinks as
+  // the arrays grow.
+  template <typename Out>
+  void Column(WireType type, std::uint64_t count, Out* out) {
+    const std::uint64_t element = SizeOf(type);
+    if (element == 0) Fail();
+    const std::uint64_t begin = RoundUp(at_);
+    if (begin > size_ || count > (size_ - begin) / element) Fail();
+    if (type == Native<Out>()) {
+      ReadFreeing(reinterpret_cast<char*>(out), count * element, begin);
+    } else if constexpr (std::is_same_v<Out, double>) {
+      // float32 to double is exact: the same values libhdf5's conversion gave.
+      if (type != WireType::kF32) Fail();
+      constexpr std::uint64_t kBlock = 1 << 18;
+      std::vector<float> buffer(static_cast<size_t>(std::min(count, kBlock)));
+      for (std::uint64_t first = 0; first < count; first += kBlock) {
+        const std::uint64_t n = std::min(kBlock, count - first);
+        ReadFreeing(reinterpret_cast<char*>(buffer.data()), n * 4, begin + first * 4);
+        for (std::uint64_t i = 0; i < n; ++i) out[first + i] = static_cast<double>(buffer[i]);
+      }
+    } else {
+      Fail();
+    }
+    at_ = begin + count * element;
   }
 
- private:
-  void Raw(void* p, size_t n) {
-    Need(n);
-    if (n > 0) std::memcpy(p, in_.data() + at_, n);
-    at_ += n;
+  void End() const {
+    if (at_ != size_) Fail();
   }
+
   [[noreturn]] void Fail() const {
     throw Error(ErrorCode::kOther, name_ + ": the guarded reader handed back a truncated result");
   }
-  std::string_view in_;
+
+ private:
+  template <typename T>
+  static constexpr WireType Native() {
+    if constexpr (std::is_same_v<T, std::uint8_t>) return WireType::kU8;
+    else if constexpr (std::is_same_v<T, int>) return WireType::kI32;
+    else if constexpr (std::is_same_v<T, std::int64_t>) return WireType::kI64;
+    else if constexpr (std::is_same_v<T, float>) return WireType::kF32;
+    else return WireType::kF64;
+  }
+
+  void Raw(void* p, std::uint64_t n, std::uint64_t offset) const {
+    if (offset > size_ || n > size_ - offset) Fail();
+    auto* dst = static_cast<char*>(p);
+    while (n > 0) {
+      const ssize_t got = pread(fd_, dst, n, static_cast<off_t>(offset));
+      if (got < 0 && errno == EINTR) continue;
+      if (got <= 0) Fail();
+      dst += got;
+      offset += static_cast<std::uint64_t>(got);
+      n -= static_cast<std::uint64_t>(got);
+    }
+  }
+
+  // Reads [offset, offset + n) in blocks of 1 MiB and punches each block
+  // out of the memory file (tmpfs frees its pages) once copied.
+  void ReadFreeing(char* dst, std::uint64_t n, std::uint64_t offset) const {
+    constexpr std::uint64_t kBlock = 1 << 20;
+    for (std::uint64_t done = 0; done < n; done += kBlock) {
+      const std::uint64_t take = std::min(kBlock, n - done);
+      Raw(dst + done, take, offset + done);
+      // Whole pages only; a failure only costs memory, never the answer.
+      const std::uint64_t from = RoundUp(offset + done);
+      const std::uint64_t to = (offset + done + take) / kPage * kPage;
+      if (to > from) {
+        fallocate(fd_, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(from),
+                  static_cast<off_t>(to - from));
+      }
+    }
+  }
+
+  int fd_;
   const std::string& name_;
-  size_t at_ = 0;
+  std::uint64_t size_ = 0;
+  std::uint64_t at_ = 0;
 };
 
 }  // namespace
 
-void WriteEncodedDetections(const Detections& d, int fd) {
-  Writer w;
-  w.Count(d.class_names.size());
-  for (const auto& c : d.class_names) w.Text(c);
-  w.Text(d.split);
-  w.Text(d.corruption);
-  w.Count(d.severity ? 1 : 0);
-  w.Count(static_cast<std::uint64_t>(d.severity.value_or(0)));
-  w.Values(d.sample);
-  w.Values(d.label);
-  w.Values(d.logit);
-  w.Values(d.matched);
-  w.Values(d.center_dist);
-  w.Optional(d.ego_dist);
-  w.Optional(d.density);
-  w.Optional(d.z_dens);
-  w.Optional(d.mean);
-  w.Optional(d.var);
-  w.Optional(d.gt);
-  w.Optional(d.score_calibrated);
-  w.Optional(d.var_calibrated);
-  w.Flush(fd);
+void WireWriter::Put(const void* data, size_t size, std::uint64_t offset) {
+  const auto* p = static_cast<const char*>(data);
+  while (size > 0) {
+    const ssize_t n = pwrite(fd_, p, size, static_cast<off_t>(offset));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      throw Error(ErrorCode::kOther, std::string("cannot hand the result back (") +
+                                         std::strerror(n < 0 ? errno : ENOSPC) + ")");
+    }
+    p += n;
+    offset += static_cast<std::uint64_t>(n);
+    size -= static_cast<size_t>(n);
+  }
 }
 
-Detections DecodeDetections(std::string_view bytes, const std::string& name) {
-  Reader r(bytes, name);
+void WireWriter::Count(std::uint64_t n) {
+  Put(&n, sizeof n, at_);
+  at_ += sizeof n;
+}
+
+void WireWriter::Text(const std::string& s) {
+  Count(s.size());
+  Put(s.data(), s.size(), at_);
+  at_ += s.size();
+}
+
+void WireWriter::Attributes(const Detections& d) {
+  Count(d.class_names.size());
+  for (const auto& c : d.class_names) Text(c);
+  Text(d.split);
+  Text(d.corruption);
+  Count(d.severity ? 1 : 0);
+  Count(static_cast<std::uint64_t>(d.severity.value_or(0)));
+}
+
+void WireWriter::BeginColumn(WireColumn column, WireType type, std::uint64_t rows,
+                             std::uint64_t cols) {
+  Count(static_cast<std::uint64_t>(column));
+  Count(static_cast<std::uint64_t>(type));
+  Count(rows * cols);
+  element_ = SizeOf(type);
+  column_at_ = RoundUp(at_);
+  at_ = column_at_ + rows * cols * element_;
+  // Sizes the file now: a column nobody fills (no rows) still reads back.
+  if (ftruncate(fd_, static_cast<off_t>(at_)) != 0) {
+    throw Error(ErrorCode::kOther, std::string("cannot hand the result back (") +
+                                       std::strerror(errno) + ")");
+  }
+}
+
+void WireWriter::Values(std::uint64_t first, const void* data, std::uint64_t count) {
+  Put(data, count * element_, column_at_ + first * element_);
+}
+
+void WireWriter::End() {
+  Count(static_cast<std::uint64_t>(WireColumn::kEnd));
+}
+
+Detections ReadWire(int fd, const std::string& name) {
+  WireReader r(fd, name);
   Detections d;
   const std::uint64_t classes = r.Count();
-  r.Need(classes, sizeof(std::uint64_t));  // each name starts with its length
   for (std::uint64_t c = 0; c < classes; ++c) d.class_names.push_back(r.Text());
   d.split = r.Text();
   d.corruption = r.Text();
   const bool has_severity = r.Count() != 0;
   const auto severity = static_cast<std::int64_t>(r.Count());
   if (has_severity) d.severity = severity;
-  r.Values(d.sample);
-  r.Values(d.label);
-  r.Values(d.logit);
-  r.Values(d.matched);
-  r.Values(d.center_dist);
-  r.Optional(d.ego_dist);
-  r.Optional(d.density);
-  r.Optional(d.z_dens);
-  r.Optional(d.mean);
-  r.Optional(d.var);
-  r.Optional(d.gt);
-  r.Optional(d.score_calibrated);
-  r.Optional(d.var_calibrated);
+
+  std::vector<bool> seen(static_cast<size_t>(WireColumn::kEnd), false);
+  auto floats = [&](std::optional<Eigen::ArrayXd>& a, WireType type, std::uint64_t count) {
+    a.emplace(static_cast<Eigen::Index>(count));
+    r.Column(type, count, a->data());
+  };
+  auto boxes = [&](std::optional<BoxArray>& a, WireType type, std::uint64_t count) {
+    if (count % kBoxDims != 0) r.Fail();
+    a.emplace(static_cast<Eigen::Index>(count / kBoxDims), kBoxDims);
+    r.Column(type, count, a->data());
+  };
+  while (true) {
+    const std::uint64_t column = r.Count();
+    if (column == static_cast<std::uint64_t>(WireColumn::kEnd)) break;
+    if (column > static_cast<std::uint64_t>(WireColumn::kEnd) || seen[column]) r.Fail();
+    seen[column] = true;
+    const auto type = static_cast<WireType>(r.Count());
+    const std::uint64_t count = r.Count();
+    const auto n = static_cast<Eigen::Index>(count);
+    switch (static_cast<WireColumn>(column)) {
+      case WireColumn::kSample: d.sample.resize(n); r.Column(type, count, d.sample.data()); break;
+      case WireColumn::kLabel: d.label.resize(n); r.Column(type, count, d.label.data()); break;
+      case WireColumn::kLogit: d.logit.resize(n); r.Column(type, count, d.logit.data()); break;
+      case WireColumn::kMatched: d.matched.resize(n); r.Column(type, count, d.matched.data()); break;
+      case WireColumn::kCenterDist:
+        d.center_dist.resize(n);
+        r.Column(type, count, d.center_dist.data());
+        break;
+      case WireColumn::kEgoDist: floats(d.ego_dist, type, count); break;
+      case WireColumn::kDensity: floats(d.density, type, count); break;
+      case WireColumn::kZDens: floats(d.z_dens, type, count); break;
+      case WireColumn::kScoreCalibrated: floats(d.score_calibrated, type, count); break;
+      case WireColumn::kMean: boxes(d.mean, type, count); break;
+      case WireColumn::kVar: boxes(d.var, type, count); break;
+      case WireColumn::kGt: boxes(d.gt, type, count); break;
+      case WireColumn::kVarCalibrated: boxes(d.var_calibrated, type, count); break;
+      case WireColumn::kEnd: break;
+    }
+  }
+  for (auto required : {WireColumn::kSample, WireColumn::kLabel, WireColumn::kLogit,
+                        WireColumn::kMatched, WireColumn::kCenterDist}) {
+    if (!seen[static_cast<size_t>(required)]) r.Fail();
+  }
   r.End();
   return d;
 }

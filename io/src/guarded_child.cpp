@@ -3,7 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/mman.h>
+#include <sys/mman.h>  // memfd_create
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -77,23 +77,6 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
   _exit(0);
 }
 
-// Maps the memory file `fd` (read only; it stays valid after fd is closed).
-ChildResult MapResult(int fd, const std::string& name) {
-  struct stat info {};
-  if (fstat(fd, &info) != 0) {
-    throw Error(ErrorCode::kOther, name + ": cannot read the guarded reader's result (" +
-                                       std::strerror(errno) + ")");
-  }
-  const auto size = static_cast<size_t>(info.st_size);
-  if (size == 0) return ChildResult(nullptr, 0);
-  void* data = mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
-  if (data == MAP_FAILED) {
-    throw Error(ErrorCode::kOther, name + ": cannot map the guarded reader's result (" +
-                                       std::strerror(errno) + ")");
-  }
-  return ChildResult(data, size);
-}
-
 std::string Describe(int status) {
   std::ostringstream out;
   if (WIFSIGNALED(status)) {
@@ -121,33 +104,36 @@ int WaitFor(pid_t pid) {
 
 }  // namespace
 
-ChildResult::ChildResult(ChildResult&& other) noexcept
-    : data_(std::exchange(other.data_, nullptr)), size_(std::exchange(other.size_, 0)) {}
+ChildResult::ChildResult(ChildResult&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
 
 ChildResult::~ChildResult() {
-  if (data_) munmap(data_, size_);
+  if (fd_ >= 0) close(fd_);
+}
+
+ChildResult MakeResultFile(const std::string& name) {
+  const int fd = memfd_create("calib-guarded-result", MFD_CLOEXEC);
+  if (fd < 0) {
+    throw Error(ErrorCode::kOther, name + ": cannot create a memory file for the guarded reader (" +
+                                       std::strerror(errno) + ")");
+  }
+  return ChildResult(fd);
 }
 
 ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
                               const std::function<void(const Heartbeat&, int)>& work) {
-  const int result_fd = memfd_create("calib-guarded-result", MFD_CLOEXEC);
-  if (result_fd < 0) {
-    throw Error(ErrorCode::kOther, name + ": cannot create a memory file for the guarded reader (" +
-                                       std::strerror(errno) + ")");
-  }
+  // Closes the memory file however this function ends, unless returned.
+  ChildResult result = MakeResultFile(name);
+  const int result_fd = result.fd();
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) {
-    const int err = errno;
-    close(result_fd);
     throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
-                                       std::strerror(err) + ")");
+                                       std::strerror(errno) + ")");
   }
   const pid_t pid = fork();
   if (pid < 0) {
     const int err = errno;
     close(fds[0]);
     close(fds[1]);
-    close(result_fd);
     throw Error(ErrorCode::kOther,
                 name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
   }
@@ -155,11 +141,6 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     close(fds[0]);
     ChildMain(fds[1], result_fd, work);
   }
-  // Closes the memory file however this function ends.
-  const std::unique_ptr<int, void (*)(int*)> result_guard(new int(result_fd), [](int* f) {
-    close(*f);
-    delete f;
-  });
   close(fds[1]);
   const int fd = fds[0];
 
@@ -201,7 +182,7 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     ThrowInvalidData(msg.str());
   }
   const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return MapResult(result_fd, name);
+  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return result;
   if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
     const int code = static_cast<unsigned char>(report[1]);
     const bool known = code >= static_cast<int>(ErrorCode::kOther) &&

@@ -23,25 +23,28 @@ struct GuardedChildOptions {
   std::string activity = "reading";
 };
 
-// What the child's work returned, mapped read-only from the memory file it
-// was written to (no copy).
+// The memory file (memfd) the child's work wrote its result to; closed with
+// this object. The reader may free its pages as it goes.
 class ChildResult {
  public:
-  ChildResult(void* data, size_t size) : data_(data), size_(size) {}
+  explicit ChildResult(int fd) : fd_(fd) {}
   ChildResult(ChildResult&& other) noexcept;
   ChildResult(const ChildResult&) = delete;
   ChildResult& operator=(const ChildResult&) = delete;
   ChildResult& operator=(ChildResult&&) = delete;
   ~ChildResult();
-  std::string_view bytes() const { return {static_cast<const char*>(data_), size_}; }
+  int fd() const { return fd_; }
 
  private:
-  void* data_;
-  size_t size_;
+  int fd_;
 };
 
-// Runs `work` in a forked child and waits for it. Returns what `work`
-// returned there (through a pipe) when the child finished without an
+// A memory file for RunInGuardedChild's work to write to, or for the same
+// work run without a child. Throws Error(kOther) naming `name` on failure.
+ChildResult MakeResultFile(const std::string& name);
+
+// Runs `work` in a forked child and waits for it. Returns the memory file
+// `work` wrote to there (`result_fd`) when the child finished without an
 // exception. A calib::Error the child threw is thrown
 // again here with the same code and message; a child that dies by a signal,
 // exits without reporting (a sanitizer report) or stalls gives an Error with

@@ -1,6 +1,7 @@
 #include "calib/detections.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace calib {
@@ -32,6 +33,59 @@ std::optional<Violation> CheckBoxRow(const BoxArray& box, std::string_view name,
     }
   }
   return std::nullopt;
+}
+
+// Branch-free tests of one value each, so that the column scans below
+// vectorise: NaN fails every comparison, infinities fail the bound.
+constexpr double kMax = std::numeric_limits<double>::max();
+inline bool IsFinite(double v) { return std::fabs(v) <= kMax; }
+inline bool IsPositiveFinite(double v) { return v > 0.0 && v <= kMax; }
+
+// Whether ok(i) holds for every row of [begin, end); no early exit, so the
+// loop has no branch.
+template <typename Ok>
+bool AllRows(Eigen::Index begin, Eigen::Index end, Ok ok) {
+  unsigned bad = 0;
+  for (Eigen::Index i = begin; i < end; ++i) bad |= static_cast<unsigned>(!ok(i));
+  return bad == 0;
+}
+
+// Whether rows [begin, end) break no row rule: one pass per column (a few
+// ms for millions of rows). Only when some row breaks a rule does the row
+// loop below run, to name the first violation in the documented order.
+bool AllRowsValid(const Detections& d, Eigen::Index begin, Eigen::Index end) {
+  const auto num_classes = static_cast<unsigned>(d.num_classes());
+  const int* label = d.label.data();
+  const double* logit = d.logit.data();
+  const std::uint8_t* matched = d.matched.data();
+  const double* cd = d.center_dist.data();
+  bool ok = AllRows(begin, end, [&](Eigen::Index i) {
+    return (static_cast<unsigned>(label[i]) < num_classes) & IsFinite(logit[i]) &
+           (matched[i] <= 1) & ((matched[i] != 1) | ((cd[i] >= 0.0) & (cd[i] <= kMax)));
+  });
+  auto column = [&](const std::optional<Eigen::ArrayXd>& a, auto test) {
+    if (!a || !ok) return;
+    const double* p = a->data();
+    ok = AllRows(begin, end, [&](Eigen::Index i) { return test(p[i]); });
+  };
+  column(d.ego_dist, [](double e) { return (e >= 0.0) & (e <= kMax); });
+  column(d.density, [](double q) { return (q >= 0.0) & (q <= 1.0); });
+  column(d.z_dens, [](double z) { return IsFinite(z); });
+  column(d.score_calibrated, [](double s) { return (s >= 0.0) & (s <= 1.0); });
+  auto boxes = [&](const std::optional<BoxArray>& a, auto test, bool matched_only) {
+    if (!a) return;
+    for (int k = 0; k < kBoxDims && ok; ++k) {
+      const double* p = a->col(k).data();
+      ok = matched_only
+               ? AllRows(begin, end, [&](Eigen::Index i) { return (matched[i] != 1) | test(p[i]); })
+               : AllRows(begin, end, [&](Eigen::Index i) { return test(p[i]); });
+    }
+  };
+  boxes(d.mean, IsFinite, false);
+  boxes(d.var, IsPositiveFinite, false);
+  boxes(d.var_calibrated, IsPositiveFinite, false);
+  boxes(d.gt, IsFinite, true);
+  return ok;
 }
 
 }  // namespace
@@ -69,6 +123,7 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
 
 std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begin,
                                           Eigen::Index end) {
+  if (AllRowsValid(d, begin, end)) return std::nullopt;
   const int num_classes = d.num_classes();
   auto positive = [](double v, int) { return std::isfinite(v) && v > 0.0; };
   auto finite = [](double v, int) { return std::isfinite(v); };

@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cassert>
+#include <type_traits>
 
 #include "calib/math.hpp"
 
@@ -24,40 +25,89 @@ bool EvaluationOptions::IsValid(std::string* error) const {
   return true;
 }
 
-EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen::Index>& rows) {
+namespace {
+
+bool IsEveryRow(const std::vector<Eigen::Index>& rows, Eigen::Index n) {
+  if (static_cast<Eigen::Index>(rows.size()) != n) return false;
+  for (size_t j = 0; j < rows.size(); ++j)
+    if (rows[j] != static_cast<Eigen::Index>(j)) return false;
+  return true;
+}
+
+// `source` at `rows`, moved out when `rows` is every row and `source` may be
+// taken.
+template <typename Array>
+Array Gather(Array&& source, const std::vector<Eigen::Index>& rows, bool every_row) {
+  if constexpr (!std::is_const_v<std::remove_reference_t<Array>> &&
+                std::is_rvalue_reference_v<Array&&>) {
+    if (every_row) return std::move(source);
+  }
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  std::remove_cv_t<std::remove_reference_t<Array>> out(n, source.cols());
+  for (Eigen::Index c = 0; c < source.cols(); ++c)
+    for (Eigen::Index j = 0; j < n; ++j) out(j, c) = source(rows[static_cast<size_t>(j)], c);
+  return out;
+}
+
+// Shared by both overloads: D is `const Detections&` (copies) or
+// `Detections&` whose columns may be taken and are released once gathered.
+template <typename D>
+EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows) {
+  constexpr bool take = !std::is_const_v<D>;
+  auto from = [](auto& column) -> decltype(auto) {
+    if constexpr (take) return std::move(column);
+    else return static_cast<const std::remove_reference_t<decltype(column)>&>(column);
+  };
   EvaluationInput in;
   const auto n = static_cast<Eigen::Index>(rows.size());
+  const bool every_row = IsEveryRow(rows, d.size());
   in.num_classes = d.num_classes();
-  in.label.resize(n);
   in.selection_score.resize(n);
-  in.confidence.resize(n);
-  in.matched.resize(n);
-  in.center_dist.resize(n);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    const Eigen::Index i = rows[static_cast<size_t>(j)];
-    in.label(j) = d.label(i);
-    in.selection_score(j) = math::Sigmoid(d.logit(i));
-    in.confidence(j) = d.score_calibrated ? (*d.score_calibrated)(i) : in.selection_score(j);
-    in.matched(j) = d.matched(i);
-    in.center_dist(j) = d.center_dist(i);
+  for (Eigen::Index j = 0; j < n; ++j)
+    in.selection_score(j) = math::Sigmoid(d.logit(rows[static_cast<size_t>(j)]));
+  if (d.score_calibrated) {
+    in.confidence = Gather(from(*d.score_calibrated), rows, every_row);
+    in.confidence_source = "score_calibrated";
   }
-  if (d.score_calibrated) in.confidence_source = "score_calibrated";
+  in.label = Gather(from(d.label), rows, every_row);
+  in.matched = Gather(from(d.matched), rows, every_row);
+  in.center_dist = Gather(from(d.center_dist), rows, every_row);
+  if constexpr (take) {
+    d.logit.resize(0);
+    d.sample.resize(0);
+    d.score_calibrated.reset();
+  }
   if (d.has_boxes()) {
-    const BoxArray& var = d.var_calibrated ? *d.var_calibrated : *d.var;
-    in.mean.emplace(n, kBoxDims);
-    in.var.emplace(n, kBoxDims);
-    in.gt.emplace(n, kBoxDims);
-    for (Eigen::Index j = 0; j < n; ++j) {
-      const Eigen::Index i = rows[static_cast<size_t>(j)];
-      in.mean->row(j) = d.mean->row(i);
-      in.var->row(j) = var.row(i);
-      in.gt->row(j) = d.gt->row(i);
-    }
+    in.mean = Gather(from(*d.mean), rows, every_row);
+    if constexpr (take) d.mean.reset();
+    in.var = Gather(from(d.var_calibrated ? *d.var_calibrated : *d.var), rows, every_row);
+    if constexpr (take) d.var.reset();
+    in.gt = Gather(from(*d.gt), rows, every_row);
+    if constexpr (take) d.gt.reset();
     if (d.var_calibrated) in.variance_source = "var_calibrated";
   } else {
     in.regression_absent_reason = DescribeMissingBoxes(d);
   }
+  if constexpr (take) {
+    d.var_calibrated.reset();
+    d.label.resize(0);
+    d.matched.resize(0);
+    d.center_dist.resize(0);
+    d.ego_dist.reset();
+    d.density.reset();
+    d.z_dens.reset();
+  }
   return in;
+}
+
+}  // namespace
+
+EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen::Index>& rows) {
+  return MakeInput(d, rows);
+}
+
+EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Index>& rows) {
+  return MakeInput(d, rows);
 }
 
 namespace {
@@ -71,7 +121,8 @@ std::vector<std::vector<Eigen::Index>> RowsByClass(const EvaluationInput& in, do
   return rows;
 }
 
-void EvaluateClassification(const EvaluationInput& in, const std::vector<Eigen::Index>& rows,
+void EvaluateClassification(const EvaluationInput& in, const Eigen::ArrayXd& confidence,
+                            const std::vector<Eigen::Index>& rows,
                             const EvaluationOptions& options, ClassResult* out) {
   std::vector<double> s, d;
   std::vector<std::uint8_t> y;
@@ -79,7 +130,7 @@ void EvaluateClassification(const EvaluationInput& in, const std::vector<Eigen::
   d.reserve(rows.size());
   y.reserve(rows.size());
   for (Eigen::Index i : rows) {
-    s.push_back(in.confidence(i));
+    s.push_back(confidence(i));
     y.push_back(in.matched(i));
     d.push_back(in.center_dist(i));
   }
@@ -92,7 +143,8 @@ void EvaluateClassification(const EvaluationInput& in, const std::vector<Eigen::
   if (options.keep_curves) out->reliability = std::move(m.reliability);
 }
 
-void EvaluateRegression(const EvaluationInput& in, const std::vector<Eigen::Index>& tps,
+void EvaluateRegression(const EvaluationInput& in, const BoxArray& var,
+                        const std::vector<Eigen::Index>& tps,
                         const EvaluationOptions& options, ClassResult* out) {
   const size_t n = tps.size();
   std::vector<double> r(n), m2(n, 0.0);
@@ -100,7 +152,7 @@ void EvaluateRegression(const EvaluationInput& in, const std::vector<Eigen::Inde
   for (int k = 0; k < kBoxDims; ++k) {
     for (size_t j = 0; j < n; ++j) {
       const Eigen::Index i = tps[j];
-      r[j] = StandardisedResidual((*in.gt)(i, k), (*in.mean)(i, k), (*in.var)(i, k),
+      r[j] = StandardisedResidual((*in.gt)(i, k), (*in.mean)(i, k), var(i, k),
                                   k == kYawColumn);
       if (k < 3) m2[j] += r[j] * r[j];
     }
@@ -132,11 +184,21 @@ std::optional<double> ClassAverage(const std::vector<ClassResult>& classes, int 
 
 ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
                                   const EvaluationOptions& options) {
+  return EvaluateThreshold(in, threshold, options, EvaluationOverrides{});
+}
+
+ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
+                                  const EvaluationOptions& options,
+                                  const EvaluationOverrides& overrides) {
+  const Eigen::ArrayXd& confidence = overrides.confidence ? *overrides.confidence
+                                     : in.confidence.size() == 0 ? in.selection_score
+                                                                 : in.confidence;
+  const BoxArray* var = overrides.var ? overrides.var : in.var ? &*in.var : nullptr;
   ThresholdResult result;
   result.threshold = threshold;
   result.classes.resize(static_cast<size_t>(in.num_classes));
   const auto rows = RowsByClass(in, threshold);
-  const bool has_boxes = in.mean && in.var && in.gt;
+  const bool has_boxes = in.mean && var && in.gt;
   for (int c = 0; c < in.num_classes; ++c) {
     ClassResult& cr = result.classes[static_cast<size_t>(c)];
     const auto& class_rows = rows[static_cast<size_t>(c)];
@@ -147,8 +209,8 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
     cr.n_true_positives = static_cast<Eigen::Index>(tps.size());
     result.n_detections += cr.n_detections;
     result.n_true_positives += cr.n_true_positives;
-    if (!class_rows.empty()) EvaluateClassification(in, class_rows, options, &cr);
-    if (has_boxes && !tps.empty()) EvaluateRegression(in, tps, options, &cr);
+    if (!class_rows.empty()) EvaluateClassification(in, confidence, class_rows, options, &cr);
+    if (has_boxes && !tps.empty()) EvaluateRegression(in, *var, tps, options, &cr);
   }
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;

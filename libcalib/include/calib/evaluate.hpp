@@ -42,7 +42,9 @@ struct EvaluationInput {
   int num_classes = 0;
   Eigen::ArrayXi label;
   Eigen::ArrayXd selection_score;  // sigmoid(logit): thresholds select on it
-  Eigen::ArrayXd confidence;       // the confidence measured
+  // The confidence measured; empty means selection_score (the detector's
+  // own score), which then is not held twice.
+  Eigen::ArrayXd confidence;
   ByteArray matched;
   Eigen::ArrayXd center_dist;
   std::optional<BoxArray> mean, var, gt;  // var: the variances measured
@@ -54,6 +56,18 @@ struct EvaluationInput {
 // Gathers `rows` of `d`. Confidences are score_calibrated where the file has
 // it, else sigmoid(logit); variances are var_calibrated where present.
 EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen::Index>& rows);
+// The same, taking the arrays of `d` instead of copying them where `rows` is
+// every row in order (and freeing each column of `d` once gathered
+// otherwise): the detections are then held once. Leaves `d` with its
+// attributes (class_names, split...) and without its arrays.
+EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Index>& rows);
+
+// What an artefact replaces in an EvaluationInput at one threshold; null
+// members keep the input's own.
+struct EvaluationOverrides {
+  const Eigen::ArrayXd* confidence = nullptr;
+  const BoxArray* var = nullptr;
+};
 
 struct ClassResult {
   Eigen::Index n_detections = 0;
@@ -80,6 +94,11 @@ struct Evaluation {
 // Metrics at one threshold.
 ThresholdResult EvaluateThreshold(const EvaluationInput& input, double threshold,
                                   const EvaluationOptions& options);
+// The same with calibrated confidences or variances in place of the input's
+// (no copy of the input per threshold).
+ThresholdResult EvaluateThreshold(const EvaluationInput& input, double threshold,
+                                  const EvaluationOptions& options,
+                                  const EvaluationOverrides& overrides);
 
 // Threshold means of already computed per-threshold results.
 Evaluation Summarise(std::vector<ThresholdResult> per_threshold, int num_classes);

@@ -14,11 +14,10 @@ inline constexpr int kDetectionsSchemaVersion = 1;
 
 // How a read protects the calib process from libhdf5. HDF5 1.10 trusts every
 // byte of a file: a corrupt one can crash it (segmentation fault, heap
-// overflow) or make it loop for ever. kGuardedChild first reads and validates
-// the whole file in a forked child; only when the child survived does the
-// calib process read it (the library is deterministic, so what the child
-// survived the parent survives). The child costs about one extra read; see
-// docs/robustness.md for figures.
+// overflow) or make it loop for ever. kGuardedChild reads the file in a
+// forked child, which hands the arrays back through a memory file; the calib
+// process then checks every row rule on what it received. The child costs a
+// fork and one copy of the arrays; see docs/robustness.md for figures.
 enum class Preflight {
   kGuardedChild,
   // No child: for trusted files, and for the fuzzer, which must see
@@ -35,6 +34,19 @@ inline constexpr const char* kPreflightStallVariable = "CALIB_HDF5_STALL_SECONDS
 // positive number.
 double DefaultPreflightStallSeconds();
 
+// Which optional datasets of /detections a read fills (a dataset the file
+// lacks stays std::nullopt either way). A command reads only what it uses:
+// what is not read is neither held in memory nor checked. The five required
+// datasets are always read and checked.
+struct OptionalDatasets {
+  bool ego_dist = true, density = true, z_dens = true, score_calibrated = true;
+  bool mean = true, var = true, gt = true, var_calibrated = true;
+
+  static OptionalDatasets None() {
+    return {false, false, false, false, false, false, false, false};
+  }
+};
+
 struct ReadOptions {
   // Rows read per HDF5 hyperslab: bounds the conversion buffer, so a file
   // needs one copy in memory, not two.
@@ -43,6 +55,7 @@ struct ReadOptions {
   // The guarded child is stopped, and the file refused as corrupt, when it
   // has made no progress (read no chunk, no attribute) for this long.
   double preflight_stall_seconds = DefaultPreflightStallSeconds();
+  OptionalDatasets datasets;
 
   bool IsValid(std::string* why) const;
 };
