@@ -71,7 +71,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
   // Only what is measured is read: artefacts also need the inputs of their
   // maps (ego distance, density).
   io::ReadOptions read;
-  if (artefacts.empty()) read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
+  // Without artefacts the boxes are only read, never recomputed: float32 ones
+  // stay float32 (the metrics widen each value exactly as it is used).
+  if (artefacts.empty()) {
+    read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
+    read.float32_boxes = true;
+  }
   Detections d = io::ReadDetections(flags.data, read);
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
   // Without artefacts nothing reads the detections again: the input takes

@@ -37,7 +37,7 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
       if (artefact->task() == Task::kClassification) {
         confidence = CalibratedConfidences(*artefact, fit, in.data, in.rows, in.path);
         overrides.confidence = &confidence;
-      } else if (base.var) {
+      } else if (base.var || base.f32.var) {
         var = CalibratedVariances(*artefact, fit, in.data, in.rows, in.path);
         overrides.var = &var;
       }

@@ -529,7 +529,7 @@ Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
   }
   // The row checks run once, here, on what was handed back, so that nothing
   // the child's memory held is trusted.
-  Detections d = detail::ReadWire(result->fd(), name);
+  Detections d = detail::ReadWire(result->fd(), name, options.float32_boxes);
   result.reset();
   CheckRows(name, d);
   return d;

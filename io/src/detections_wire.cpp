@@ -1,6 +1,7 @@
 #include "detections_wire.hpp"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -27,6 +28,25 @@ std::uint64_t SizeOf(WireType t) {
     case WireType::kF64: return 8;
   }
   return 0;
+}
+
+// Prepares a new array for being written once: transparent huge pages over
+// its 2 MiB-aligned interior, and all its pages faulted in by one call
+// (MADV_POPULATE_WRITE). Touching fresh pages one by one costs a fault each
+// (about 10 us on a virtual machine), which was most of the time of a read.
+// Advice only: where the kernel declines (older than Linux 5.14), the first
+// writes fault the pages in as before.
+void PrepareForWrite(void* data, std::uint64_t bytes) {
+  constexpr std::uint64_t kHuge = 2 << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(data);
+  const std::uintptr_t from = (begin + kHuge - 1) / kHuge * kHuge;
+  const std::uintptr_t to = (begin + bytes) / kHuge * kHuge;
+  if (to > from) madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);
+#ifdef MADV_POPULATE_WRITE
+  const std::uintptr_t first = (begin + kPage - 1) / kPage * kPage;
+  const std::uintptr_t last = (begin + bytes) / kPage * kPage;
+  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
+#endif
 }
 
 class WireReader {
@@ -62,6 +82,7 @@ class WireReader {
     if (element == 0) Fail();
     const std::uint64_t begin = RoundUp(at_);
     if (begin > size_ || count > (size_ - begin) / element) Fail();
+    PrepareForWrite(out, count * sizeof(Out));
     if (type == Native<Out>()) {
       ReadFreeing(reinterpret_cast<char*>(out), count * element, begin);
     } else if constexpr (std::is_same_v<Out, double>) {
@@ -194,7 +215,7 @@ void WireWriter::End() {
   Count(static_cast<std::uint64_t>(WireColumn::kEnd));
 }
 
-Detections ReadWire(int fd, const std::string& name) {
+Detections ReadWire(int fd, const std::string& name, bool float32_boxes) {
   WireReader r(fd, name);
   Detections d;
   const std::uint64_t classes = r.Count();
@@ -210,11 +231,19 @@ Detections ReadWire(int fd, const std::string& name) {
     a.emplace(static_cast<Eigen::Index>(count));
     r.Column(type, count, a->data());
   };
-  auto boxes = [&](std::optional<BoxArray>& a, WireType type, std::uint64_t count) {
+  auto boxes = [&](std::optional<BoxArray>& a, std::optional<BoxArrayF>& single, WireType type,
+                   std::uint64_t count) {
     if (count % kBoxDims != 0) r.Fail();
-    a.emplace(static_cast<Eigen::Index>(count / kBoxDims), kBoxDims);
-    r.Column(type, count, a->data());
+    const auto rows = static_cast<Eigen::Index>(count / kBoxDims);
+    if (float32_boxes && type == WireType::kF32) {
+      single.emplace(rows, kBoxDims);
+      r.Column(type, count, single->data());
+    } else {
+      a.emplace(rows, kBoxDims);
+      r.Column(type, count, a->data());
+    }
   };
+  std::optional<BoxArrayF> never;  // var_calibrated is always widened
   while (true) {
     const std::uint64_t column = r.Count();
     if (column == static_cast<std::uint64_t>(WireColumn::kEnd)) break;
@@ -236,10 +265,10 @@ Detections ReadWire(int fd, const std::string& name) {
       case WireColumn::kDensity: floats(d.density, type, count); break;
       case WireColumn::kZDens: floats(d.z_dens, type, count); break;
       case WireColumn::kScoreCalibrated: floats(d.score_calibrated, type, count); break;
-      case WireColumn::kMean: boxes(d.mean, type, count); break;
-      case WireColumn::kVar: boxes(d.var, type, count); break;
-      case WireColumn::kGt: boxes(d.gt, type, count); break;
-      case WireColumn::kVarCalibrated: boxes(d.var_calibrated, type, count); break;
+      case WireColumn::kMean: boxes(d.mean, d.f32.mean, type, count); break;
+      case WireColumn::kVar: boxes(d.var, d.f32.var, type, count); break;
+      case WireColumn::kGt: boxes(d.gt, d.f32.gt, type, count); break;
+      case WireColumn::kVarCalibrated: boxes(d.var_calibrated, never, type, count); break;
       case WireColumn::kEnd: break;
     }
   }

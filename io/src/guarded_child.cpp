@@ -1,6 +1,7 @@
 #include "guarded_child.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/mman.h>  // memfd_create
@@ -57,6 +58,25 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 [[noreturn]] void ChildMain(int fd, int result_fd,
                             const std::function<void(const Heartbeat&, int)>& work) {
   signal(SIGPIPE, SIG_IGN);
+  // libhdf5 allocates and frees a buffer of about a chunk per chunk read;
+  // glibc would map each afresh and hand it back, and every first touch of a
+  // page is a fault (about 10 us on a virtual machine, the fixed cost of a
+  // read). Keeping freed memory in the heap lets the next chunk reuse it.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // The heap a read of 65,536-row chunks needs (the compressed chunk, the
+  // inflated one, the conversion buffer), faulted in by one call rather than
+  // page by page, and kept: freed, it stays in the heap for libhdf5.
+  constexpr size_t kHeap = 16 << 20;
+  if (void* heap = malloc(kHeap)) {
+#ifdef MADV_POPULATE_WRITE
+    constexpr std::uintptr_t kPage = 4096;
+    const auto begin = (reinterpret_cast<std::uintptr_t>(heap) + kPage - 1) / kPage * kPage;
+    const auto end = (reinterpret_cast<std::uintptr_t>(heap) + kHeap) / kPage * kPage;
+    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
+#endif
+    free(heap);
+  }
   // The default action for faults: a host program's handler (a test
   // framework's, a crash reporter's) must not run, print or flush in here.
   for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGTRAP, SIGSYS}) signal(sig, SIG_DFL);

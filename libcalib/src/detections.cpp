@@ -19,12 +19,12 @@ Violation Row(std::string dataset, Eigen::Index row, std::string rule) {
 }
 
 // First row of a box array whose values in `row` break `ok`, for any column.
-template <typename Predicate>
-std::optional<Violation> CheckBoxRow(const BoxArray& box, std::string_view name,
+template <typename Box, typename Predicate>
+std::optional<Violation> CheckBoxRow(const Box& box, std::string_view name,
                                      Eigen::Index row, Predicate ok,
                                      std::string_view rule) {
   for (int k = 0; k < kBoxDims; ++k) {
-    const double v = box(row, k);
+    const double v = static_cast<double>(box(row, k));
     if (!ok(v, k)) {
       std::ostringstream msg;
       msg << "column " << k << " (" << kOutputNames[k] << ") is " << Num(v)
@@ -72,19 +72,22 @@ bool AllRowsValid(const Detections& d, Eigen::Index begin, Eigen::Index end) {
   column(d.density, [](double q) { return (q >= 0.0) & (q <= 1.0); });
   column(d.z_dens, [](double z) { return IsFinite(z); });
   column(d.score_calibrated, [](double s) { return (s >= 0.0) & (s <= 1.0); });
-  auto boxes = [&](const std::optional<BoxArray>& a, auto test, bool matched_only) {
+  auto boxes = [&](const auto& a, auto test, bool matched_only) {
     if (!a) return;
     for (int k = 0; k < kBoxDims && ok; ++k) {
-      const double* p = a->col(k).data();
+      const auto* p = a->col(k).data();
       ok = matched_only
                ? AllRows(begin, end, [&](Eigen::Index i) { return (matched[i] != 1) | test(p[i]); })
                : AllRows(begin, end, [&](Eigen::Index i) { return test(p[i]); });
     }
   };
   boxes(d.mean, IsFinite, false);
+  boxes(d.f32.mean, IsFinite, false);
   boxes(d.var, IsPositiveFinite, false);
+  boxes(d.f32.var, IsPositiveFinite, false);
   boxes(d.var_calibrated, IsPositiveFinite, false);
   boxes(d.gt, IsFinite, true);
+  boxes(d.f32.gt, IsFinite, true);
   return ok;
 }
 
@@ -116,6 +119,9 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
   if (d.mean) if (auto v = check(d.mean->rows(), "mean")) return v;
   if (d.var) if (auto v = check(d.var->rows(), "var")) return v;
   if (d.gt) if (auto v = check(d.gt->rows(), "gt")) return v;
+  if (d.f32.mean) if (auto v = check(d.f32.mean->rows(), "mean")) return v;
+  if (d.f32.var) if (auto v = check(d.f32.var->rows(), "var")) return v;
+  if (d.f32.gt) if (auto v = check(d.f32.gt->rows(), "gt")) return v;
   if (d.var_calibrated)
     if (auto v = check(d.var_calibrated->rows(), "var_calibrated")) return v;
   return std::nullopt;
@@ -178,8 +184,17 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
       if (auto v = CheckBoxRow(*d.mean, "mean", i, finite, "box values must be finite"))
         return v;
     }
+    if (d.f32.mean) {
+      if (auto v = CheckBoxRow(*d.f32.mean, "mean", i, finite, "box values must be finite"))
+        return v;
+    }
     if (d.var) {
       if (auto v = CheckBoxRow(*d.var, "var", i, positive,
+                               "variances and kappa must be finite and > 0"))
+        return v;
+    }
+    if (d.f32.var) {
+      if (auto v = CheckBoxRow(*d.f32.var, "var", i, positive,
                                "variances and kappa must be finite and > 0"))
         return v;
     }
@@ -193,18 +208,20 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
                                "a matched row needs a finite ground-truth box"))
         return v;
     }
+    if (d.f32.gt && m == 1) {
+      if (auto v = CheckBoxRow(*d.f32.gt, "gt", i, finite,
+                               "a matched row needs a finite ground-truth box"))
+        return v;
+    }
   }
   return std::nullopt;
 }
 
 std::string DescribeMissingBoxes(const Detections& d) {
-  const int present = int(d.mean.has_value()) + int(d.var.has_value()) +
-                      int(d.gt.has_value());
-  if (present == 3) return {};
+  const bool mean = d.mean || d.f32.mean, var = d.var || d.f32.var, gt = d.gt || d.f32.gt;
+  if (mean && var && gt) return {};
   std::string missing;
-  for (auto [name, has] : {std::pair{"mean", d.mean.has_value()},
-                           std::pair{"var", d.var.has_value()},
-                           std::pair{"gt", d.gt.has_value()}}) {
+  for (auto [name, has] : {std::pair{"mean", mean}, std::pair{"var", var}, std::pair{"gt", gt}}) {
     if (!has) missing += std::string(missing.empty() ? "" : ", ") + name;
   }
   return "needs /detections/mean, var and gt; the file lacks " + missing;

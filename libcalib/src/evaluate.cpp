@@ -77,18 +77,31 @@ EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows) {
     d.sample.resize(0);
     d.score_calibrated.reset();
   }
-  if (d.has_boxes()) {
-    in.mean = Gather(from(*d.mean), rows, every_row);
-    if constexpr (take) d.mean.reset();
-    in.var = Gather(from(d.var_calibrated ? *d.var_calibrated : *d.var), rows, every_row);
-    if constexpr (take) d.var.reset();
-    in.gt = Gather(from(*d.gt), rows, every_row);
-    if constexpr (take) d.gt.reset();
-    if (d.var_calibrated) in.variance_source = "var_calibrated";
+  if (d.has_any_boxes()) {
+    // Each array in the storage it came in (float32 boxes stay float32),
+    // released from `d` once gathered.
+    auto box = [&](auto& target, auto& source) {
+      if (!source) return;
+      target = Gather(from(*source), rows, every_row);
+      if constexpr (take) source.reset();
+    };
+    box(in.mean, d.mean);
+    box(in.f32.mean, d.f32.mean);
+    if (d.var_calibrated) {
+      box(in.var, d.var_calibrated);
+      in.variance_source = "var_calibrated";
+    } else {
+      box(in.var, d.var);
+      box(in.f32.var, d.f32.var);
+    }
+    box(in.gt, d.gt);
+    box(in.f32.gt, d.f32.gt);
   } else {
     in.regression_absent_reason = DescribeMissingBoxes(d);
   }
   if constexpr (take) {
+    d.var.reset();
+    d.f32 = Float32Boxes{};
     d.var_calibrated.reset();
     d.label.resize(0);
     d.matched.resize(0);
@@ -143,7 +156,14 @@ void EvaluateClassification(const EvaluationInput& in, const Eigen::ArrayXd& con
   if (options.keep_curves) out->reliability = std::move(m.reliability);
 }
 
-void EvaluateRegression(const EvaluationInput& in, const BoxArray& var,
+// Element (i, k) of whichever storage holds a box array, as a double
+// (float32 widens exactly).
+double BoxAt(const std::optional<BoxArray>& wide, const std::optional<BoxArrayF>& single,
+             Eigen::Index i, int k) {
+  return wide ? (*wide)(i, k) : static_cast<double>((*single)(i, k));
+}
+
+void EvaluateRegression(const EvaluationInput& in, const BoxArray* var_override,
                         const std::vector<Eigen::Index>& tps,
                         const EvaluationOptions& options, ClassResult* out) {
   const size_t n = tps.size();
@@ -152,8 +172,9 @@ void EvaluateRegression(const EvaluationInput& in, const BoxArray& var,
   for (int k = 0; k < kBoxDims; ++k) {
     for (size_t j = 0; j < n; ++j) {
       const Eigen::Index i = tps[j];
-      r[j] = StandardisedResidual((*in.gt)(i, k), (*in.mean)(i, k), var(i, k),
-                                  k == kYawColumn);
+      const double v = var_override ? (*var_override)(i, k) : BoxAt(in.var, in.f32.var, i, k);
+      r[j] = StandardisedResidual(BoxAt(in.gt, in.f32.gt, i, k), BoxAt(in.mean, in.f32.mean, i, k),
+                                  v, k == kYawColumn);
       if (k < 3) m2[j] += r[j] * r[j];
     }
     CoverageCurve curve = ComputeCoverage(r, options.mca_variant);
@@ -193,12 +214,12 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
   const Eigen::ArrayXd& confidence = overrides.confidence ? *overrides.confidence
                                      : in.confidence.size() == 0 ? in.selection_score
                                                                  : in.confidence;
-  const BoxArray* var = overrides.var ? overrides.var : in.var ? &*in.var : nullptr;
   ThresholdResult result;
   result.threshold = threshold;
   result.classes.resize(static_cast<size_t>(in.num_classes));
   const auto rows = RowsByClass(in, threshold);
-  const bool has_boxes = in.mean && var && in.gt;
+  const bool has_boxes = (in.mean || in.f32.mean) && (overrides.var || in.var || in.f32.var) &&
+                         (in.gt || in.f32.gt);
   for (int c = 0; c < in.num_classes; ++c) {
     ClassResult& cr = result.classes[static_cast<size_t>(c)];
     const auto& class_rows = rows[static_cast<size_t>(c)];
@@ -210,7 +231,7 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
     result.n_detections += cr.n_detections;
     result.n_true_positives += cr.n_true_positives;
     if (!class_rows.empty()) EvaluateClassification(in, confidence, class_rows, options, &cr);
-    if (has_boxes && !tps.empty()) EvaluateRegression(in, *var, tps, options, &cr);
+    if (has_boxes && !tps.empty()) EvaluateRegression(in, overrides.var, tps, options, &cr);
   }
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;

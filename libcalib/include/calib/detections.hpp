@@ -21,8 +21,17 @@ inline constexpr int kYawColumn = 6;
 // Column-major N x 7: each output is contiguous, which is how every
 // per-output metric and calibrator reads it.
 using BoxArray = Eigen::Array<double, Eigen::Dynamic, kBoxDims>;
+using BoxArrayF = Eigen::Array<float, Eigen::Dynamic, kBoxDims>;
 using ByteArray = Eigen::Array<std::uint8_t, Eigen::Dynamic, 1>;
 using Int64Array = Eigen::Array<std::int64_t, Eigen::Dynamic, 1>;
+
+// mean, var and gt in the file's float32, for a reader that asked for them
+// (io::ReadOptions::float32_boxes, which `calib evaluate` sets): half the
+// memory of BoxArray, and every value widens exactly to the double the
+// BoxArray members would hold. Empty unless asked for.
+struct Float32Boxes {
+  std::optional<BoxArrayF> mean, var, gt;
+};
 
 struct Detections {
   // Root attributes.
@@ -47,10 +56,17 @@ struct Detections {
   std::optional<BoxArray> gt;   // NaN rows where unmatched
   std::optional<Eigen::ArrayXd> score_calibrated;
   std::optional<BoxArray> var_calibrated;
+  // Where a reader asked for float32 boxes and the file stores them so, the
+  // boxes are here and mean, var and gt above stay std::nullopt.
+  Float32Boxes f32;
 
   Eigen::Index size() const { return logit.size(); }
   int num_classes() const { return static_cast<int>(class_names.size()); }
   bool has_boxes() const { return mean && var && gt; }
+  // mean, var and gt are all present, in either storage.
+  bool has_any_boxes() const {
+    return (mean || f32.mean) && (var || f32.var) && (gt || f32.gt);
+  }
 };
 
 // One broken rule: the dataset, the row (-1 when the rule is not about a row)

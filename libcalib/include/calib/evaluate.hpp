@@ -48,6 +48,8 @@ struct EvaluationInput {
   ByteArray matched;
   Eigen::ArrayXd center_dist;
   std::optional<BoxArray> mean, var, gt;  // var: the variances measured
+  // Or, each, as float32 (taken from Detections::f32; never both).
+  Float32Boxes f32;
   std::string confidence_source = "logit";   // or "score_calibrated"
   std::string variance_source = "var";       // or "var_calibrated"
   std::string regression_absent_reason;      // non-empty when no box data

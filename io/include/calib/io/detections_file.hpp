@@ -56,6 +56,11 @@ struct ReadOptions {
   // has made no progress (read no chunk, no attribute) for this long.
   double preflight_stall_seconds = DefaultPreflightStallSeconds();
   OptionalDatasets datasets;
+  // Keep float32 mean, var and gt as float32, in Detections::f32 (half the
+  // memory), rather than widened in mean, var and gt. Only for callers that
+  // read Detections::f32 (MakeEvaluationInput does); float64 datasets are
+  // read into mean, var and gt either way.
+  bool float32_boxes = false;
 
   bool IsValid(std::string* why) const;
 };
