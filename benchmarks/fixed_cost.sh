@@ -7,6 +7,8 @@
 # (247 k detections, part calib and all) and on a 2.5 M-detection file
 # (`calib synth --samples 60000`), next to the size of the arrays each
 # command reads (as stored). Needs a built tree and python3-h5py.
+# Wall times on a shared machine vary with its load; the CPU time (user +
+# system of calib and its child) varies less.
 # Usage: benchmarks/fixed_cost.sh [RUNS] [WORKDIR]   (CALIB_BIN picks the binary)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -19,11 +21,11 @@ if [ -z "$work" ]; then
 fi
 mkdir -p "$work"
 
-# shellcheck source=benchmarks/lib.sh
-source "$root/benchmarks/lib.sh"
-
-peak_mb() {
-  /usr/bin/time -v "$@" 2>&1 >/dev/null | awk '/Maximum resident set size/ {printf "%.0f", $6 / 1024}'
+# One line per run: wall s, CPU s (user + system, calib and its child), peak RSS KiB.
+measure() {
+  for _ in $(seq "$runs"); do
+    /usr/bin/time -f '%e %U %S %M' "$@" 2>&1 >/dev/null | tail -1
+  done
 }
 
 # Bytes of the named /detections datasets as stored (their element size x count).
@@ -41,13 +43,18 @@ PY
 [ -f "$work/large/val.h5" ] || "$calib" synth --samples 60000 --no-shift --out "$work/large" >/dev/null
 
 echo "machine: $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg); runs per job: $runs; binary: $calib"
-printf '%-34s %10s %9s %10s %8s\n' job "median s" "peak MB" "arrays MB" "ratio"
+printf '%-38s %8s %8s %8s %9s %7s\n' job "wall s" "CPU s" "peak MB" "arrays MB" ratio
+# Medians of wall and CPU time, the largest peak RSS, the arrays read and
+# peak / arrays.
 row() {
   local label=$1 arrays=$2; shift 2
-  local t m
-  t=$(median "$@")
-  m=$(peak_mb "$@")
-  printf '%-34s %10.3f %9s %10s %8.2f\n' "$label" "$t" "$m" "$arrays" "$(echo "$m / $arrays" | bc -l)"
+  measure "$@" | awk -v label="$label" -v arrays="$arrays" '
+    { wall[NR] = $1; cpu[NR] = $2 + $3; if ($4 > rss) rss = $4 }
+    function median(a, n,   i, j, t) {
+      for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+      return (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
+    }
+    END { printf "%-38s %8.3f %8.3f %8.0f %9s %7.2f\n", label, median(wall, NR), median(cpu, NR), rss / 1024, arrays, rss / 1024 / arrays }'
 }
 eval_sets="sample label logit matched center_dist mean var gt score_calibrated var_calibrated"
 for size in small large; do

@@ -97,6 +97,78 @@ TEST_CASE("float32 storage reads back as the float32 values", "[io]") {
     CHECK(r.logit(i) == static_cast<double>(static_cast<float>(d.logit(i))));
 }
 
+TEST_CASE("float32 boxes kept as float32 hold the values the widened read holds", "[io]") {
+  const Detections d = test::SmallDetections(40);
+  const auto path = test::TempDir("detections_f32_boxes") / "f32.h5";
+  io::WriteOptions options;
+  options.floats = io::FloatStorage::kFloat32;
+  options.chunk_rows = 16;  // several chunks, so the transposition crosses chunks
+  io::WriteDetections(path, d, options);
+  io::ReadOptions single;
+  single.float32_boxes = true;
+  single.chunk_rows = 7;
+  const Detections wide = io::ReadDetections(path);
+  const Detections r = io::ReadDetections(path, single);
+  REQUIRE(r.f32.mean);
+  REQUIRE(r.f32.var);
+  REQUIRE(r.f32.gt);
+  CHECK_FALSE(r.mean);
+  CHECK_FALSE(r.has_boxes());
+  CHECK(r.has_any_boxes());
+  for (Eigen::Index i = 0; i < d.size(); ++i) {
+    for (int k = 0; k < kBoxDims; ++k) {
+      // The float32 of what was written, widened exactly.
+      const double mean = static_cast<float>((*d.mean)(i, k));
+      CHECK(static_cast<double>((*r.f32.mean)(i, k)) == mean);
+      CHECK((*wide.mean)(i, k) == mean);
+      CHECK(static_cast<double>((*r.f32.var)(i, k)) == static_cast<float>((*d.var)(i, k)));
+    }
+  }
+  // float64 files keep their boxes in double whatever the option says.
+  const Detections from_double = io::ReadDetections(Write("f64_boxes", d), single);
+  CHECK(from_double.has_boxes());
+  CHECK_FALSE(from_double.f32.mean);
+}
+
+TEST_CASE("float32 boxes are checked like widened ones", "[io][reject]") {
+  Detections d = test::SmallDetections();
+  (*d.var)(6, 2) = 0.0;
+  const auto path = test::TempDir("detections_f32_reject") / "bad.h5";
+  io::WriteOptions options;
+  options.floats = io::FloatStorage::kFloat32;
+  io::WriteDetections(path, d, options);
+  io::ReadOptions single;
+  single.float32_boxes = true;
+  try {
+    io::ReadDetections(path, single);
+    FAIL("accepted a zero variance");
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    CHECK(message.find("'/detections/var', row 6") != std::string::npos);
+    CHECK(message.find("> 0") != std::string::npos);
+  }
+}
+
+TEST_CASE("a read fills only the optional datasets asked for", "[io]") {
+  Detections d = test::SmallDetections(12);
+  (*d.var)(3, 1) = -1.0;  // broken, but not read below
+  const auto path = Write("selected", d);
+  io::ReadOptions options;
+  options.datasets = io::OptionalDatasets::None();
+  options.datasets.density = true;
+  const Detections r = io::ReadDetections(path, options);
+  CHECK(r.density);
+  CHECK_FALSE(r.ego_dist);
+  CHECK_FALSE(r.mean);
+  CHECK_FALSE(r.var);
+  CHECK_FALSE(r.gt);
+  CHECK((r.logit == d.logit).all());
+  CHECK((*r.density == *d.density).all());
+  // Asked for, the broken dataset is refused as always.
+  options.datasets.var = true;
+  CHECK_THROWS_AS(io::ReadDetections(path, options), Error);
+}
+
 TEST_CASE("fixed-length strings and narrow integers are accepted", "[io]") {
   const auto path = Write("fixed_strings", test::SmallDetections());
   EditFile(path, [](H5::H5File& f) {

@@ -5,6 +5,8 @@
 
 #include "calib/evaluate.hpp"
 #include "calib/math.hpp"
+#include "calib/split.hpp"
+#include "support.hpp"
 
 using namespace calib;
 
@@ -106,4 +108,63 @@ TEST_CASE("evaluation results do not depend on the thread count", "[evaluate]") 
                             EvaluateThreshold(in, 0.5, {}), EvaluateThreshold(in, 0.7, {})},
                            3);
   for (int m = 0; m < kNumMetrics; ++m) CHECK(a.metrics[m] == b.metrics[m]);
+}
+
+namespace {
+
+void CheckSameMetrics(const ThresholdResult& a, const ThresholdResult& b) {
+  CHECK(a.n_detections == b.n_detections);
+  for (int m = 0; m < kNumMetrics; ++m) {
+    INFO("metric " << kMetricNames[static_cast<size_t>(m)]);
+    CHECK(a.metrics[m] == b.metrics[m]);  // the same bits, not approximately
+  }
+}
+
+}  // namespace
+
+TEST_CASE("float32 boxes give the bits of the same values in double", "[evaluate]") {
+  // Every value below is a float32, so both storages hold the same numbers.
+  Detections d = test::SmallDetections(30);
+  for (auto* box : {&*d.mean, &*d.var, &*d.gt}) *box = box->cast<float>().cast<double>();
+  d.center_dist = d.center_dist.cast<float>().cast<double>();
+  const std::vector<Eigen::Index> every = SelectPart(d.sample, Part::kAll, 0.4);
+  const EvaluationInput wide = MakeEvaluationInput(d, every);
+  Detections single = d;
+  single.f32.mean = d.mean->cast<float>();
+  single.f32.var = d.var->cast<float>();
+  single.f32.gt = d.gt->cast<float>();
+  single.mean.reset();
+  single.var.reset();
+  single.gt.reset();
+  // Taking the arrays of every row, and gathering a part, as evaluate does.
+  const EvaluationInput taken = MakeEvaluationInput(Detections(single), every);
+  CHECK_FALSE(taken.mean);
+  REQUIRE(taken.f32.mean);
+  const auto test_rows = SelectPart(d.sample, Part::kTest, 0.4);
+  const EvaluationInput part_wide = MakeEvaluationInput(d, test_rows);
+  const EvaluationInput part_taken = MakeEvaluationInput(std::move(single), test_rows);
+  CHECK(single.class_names == d.class_names);  // the attributes stay
+  for (double t : {0.05, 0.3, 0.6}) {
+    CheckSameMetrics(EvaluateThreshold(wide, t, {}), EvaluateThreshold(taken, t, {}));
+    CheckSameMetrics(EvaluateThreshold(part_wide, t, {}), EvaluateThreshold(part_taken, t, {}));
+  }
+  CHECK(EvaluateThreshold(wide, 0.05, {}).metrics[int(Metric::kMcaXyz)]);
+}
+
+TEST_CASE("overrides measure what a copy with them replaced measures", "[evaluate]") {
+  const EvaluationInput in = MakeEvaluationInput(test::SmallDetections(24), SelectPart(
+      test::SmallDetections(24).sample, Part::kAll, 0.4));
+  Eigen::ArrayXd confidence = Eigen::ArrayXd::LinSpaced(in.selection_score.size(), 0.1, 0.9);
+  BoxArray var = BoxArray::Constant(in.selection_score.size(), kBoxDims, 0.25);
+  EvaluationInput copy = in;
+  copy.confidence = confidence;
+  copy.var = var;
+  EvaluationOverrides overrides;
+  overrides.confidence = &confidence;
+  overrides.var = &var;
+  CheckSameMetrics(EvaluateThreshold(copy, 0.1, {}), EvaluateThreshold(in, 0.1, {}, overrides));
+  // An empty confidence means the detector's own score.
+  EvaluationInput own = in;
+  own.confidence = in.selection_score;
+  CheckSameMetrics(EvaluateThreshold(own, 0.1, {}), EvaluateThreshold(in, 0.1, {}));
 }

@@ -11,7 +11,10 @@ Command RegisterValidate(CLI::App& app) {
   auto path = std::make_shared<std::string>();
   app.add_option("file", *path, "detections file (HDF5)")->required();
   return [path]() {
-    const Detections d = io::ReadDetections(*path);
+    // Every dataset is read and checked; float32 boxes stay float32.
+    io::ReadOptions read;
+    read.float32_boxes = true;
+    const Detections d = io::ReadDetections(*path, read);
     // Distinct samples by sorting a copy: a std::set costs a node per row.
     std::vector<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
     std::sort(samples.begin(), samples.end());
@@ -27,8 +30,10 @@ Command RegisterValidate(CLI::App& app) {
     std::cout << "\n  optional datasets:";
     const std::pair<const char*, bool> optional[] = {
         {"ego_dist", d.ego_dist.has_value()}, {"density", d.density.has_value()},
-        {"z_dens", d.z_dens.has_value()},     {"mean", d.mean.has_value()},
-        {"var", d.var.has_value()},           {"gt", d.gt.has_value()},
+        {"z_dens", d.z_dens.has_value()},
+        {"mean", d.mean || d.f32.mean},
+        {"var", d.var || d.f32.var},
+        {"gt", d.gt || d.f32.gt},
         {"score_calibrated", d.score_calibrated.has_value()},
         {"var_calibrated", d.var_calibrated.has_value()}};
     bool any = false;
@@ -41,7 +46,7 @@ Command RegisterValidate(CLI::App& app) {
     if (!any) std::cout << " none";
     std::cout << "\n";
     const std::string missing = DescribeMissingBoxes(d);
-    if (!missing.empty() && (d.mean || d.var || d.gt)) {
+    if (!missing.empty() && (d.mean || d.var || d.gt || d.f32.mean || d.f32.var || d.f32.gt)) {
       std::cout << "  note: regression metrics and fits " << missing << "\n";
     }
     return 0;

@@ -37,13 +37,14 @@ bool IsEveryRow(const std::vector<Eigen::Index>& rows, Eigen::Index n) {
 // `source` at `rows`, moved out when `rows` is every row and `source` may be
 // taken.
 template <typename Array>
-Array Gather(Array&& source, const std::vector<Eigen::Index>& rows, bool every_row) {
+std::remove_cvref_t<Array> Gather(Array&& source, const std::vector<Eigen::Index>& rows,
+                                  bool every_row) {
   if constexpr (!std::is_const_v<std::remove_reference_t<Array>> &&
                 std::is_rvalue_reference_v<Array&&>) {
     if (every_row) return std::move(source);
   }
   const auto n = static_cast<Eigen::Index>(rows.size());
-  std::remove_cv_t<std::remove_reference_t<Array>> out(n, source.cols());
+  std::remove_cvref_t<Array> out(n, source.cols());
   for (Eigen::Index c = 0; c < source.cols(); ++c)
     for (Eigen::Index j = 0; j < n; ++j) out(j, c) = source(rows[static_cast<size_t>(j)], c);
   return out;
