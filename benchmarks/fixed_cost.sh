@@ -2,11 +2,11 @@
 # Fixed cost and memory of one calib process (issue 11, item 5): median wall
 # time of N runs and peak RSS (GNU time's "Maximum resident set size": the
 # largest of calib and its guarded reader child) of `calib validate`, a
-# closed-form HB fit at one threshold (part calib: 98,991 detections of the
-# default split), and `calib evaluate` on the default validation split
-# (247 k detections, part calib and all) and on a 2.5 M-detection file
-# (`calib synth --samples 60000`), next to the size of the arrays each
-# command reads (as stored). Needs a built tree and python3-h5py.
+# closed-form HB fit at one threshold (of the part calib), and `calib
+# evaluate` on a 98,991-detection file, the default validation split (247 k
+# detections) and a 2.5 M-detection file (`calib synth --samples 2400, 6000,
+# 60000`), next to the size of the arrays each command reads (as stored).
+# Needs a built tree and python3-h5py. SIZES="s98 small large" picks files.
 # Wall times on a shared machine vary with its load; the CPU time (user +
 # system of calib and its child) varies less.
 # Usage: benchmarks/fixed_cost.sh [RUNS] [WORKDIR]   (CALIB_BIN picks the binary)
@@ -39,13 +39,18 @@ print(f"{sum(f[n].size * f[n].dtype.itemsize for n in names if n in f) / 2**20:.
 PY
 }
 
-[ -f "$work/small/val.h5" ] || "$calib" synth --out "$work/small" >/dev/null
-[ -f "$work/large/val.h5" ] || "$calib" synth --samples 60000 --no-shift --out "$work/large" >/dev/null
+# s98: 2,400 frames, 98,991 detections (the size of the default split's
+# calibration part); small: the default split; large: 2.5 M detections.
+sizes=${SIZES:-s98 small large}
+declare -A frames=([s98]=2400 [small]=6000 [large]=60000)
+for size in $sizes; do
+  [ -f "$work/$size/val.h5" ] || "$calib" synth --samples "${frames[$size]}" --no-shift --out "$work/$size" >/dev/null
+done
 
 echo "machine: $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg); runs per job: $runs; binary: $calib"
-printf '%-38s %8s %8s %8s %9s %7s\n' job "wall s" "CPU s" "peak MB" "arrays MB" ratio
-# Medians of wall and CPU time, the largest peak RSS, the arrays read and
-# peak / arrays.
+printf '%-38s %8s %8s %8s %9s %7s %9s\n' job "wall s" "CPU s" "peak MB" "arrays MB" ratio "limit MB"
+# Medians of wall and CPU time, the largest peak RSS, the arrays read,
+# peak / arrays, and issue 11's limit 1.5 x arrays + 50 MB.
 row() {
   local label=$1 arrays=$2; shift 2
   measure "$@" | awk -v label="$label" -v arrays="$arrays" '
@@ -54,10 +59,10 @@ row() {
       for (i = 1; i <= n; ++i) for (j = i + 1; j <= n; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
       return (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2
     }
-    END { printf "%-38s %8.3f %8.3f %8.0f %9s %7.2f\n", label, median(wall, NR), median(cpu, NR), rss / 1024, arrays, rss / 1024 / arrays }'
+    END { printf "%-38s %8.3f %8.3f %8.0f %9s %7.2f %9.0f\n", label, median(wall, NR), median(cpu, NR), rss / 1024, arrays, rss / 1024 / arrays, 1.5 * arrays + 50 }'
 }
 eval_sets="sample label logit matched center_dist mean var gt score_calibrated var_calibrated"
-for size in small large; do
+for size in $sizes; do
   file=$work/$size/val.h5
   n=$(/usr/bin/python3 -c "import h5py,sys; print(h5py.File(sys.argv[1])['detections/logit'].size)" "$file")
   all=$(arrays_mb "$file")
@@ -66,7 +71,7 @@ for size in small large; do
     "$calib" fit --data "$file" --task cls --method HB --scope global --thresholds 0.3 --out "$work/hb.json" --quiet
   # shellcheck disable=SC2086
   for part in calib all; do
-    [ "$size" = large ] && [ "$part" = calib ] && continue
+    [ "$size" != small ] && [ "$part" = calib ] && continue
     row "evaluate --part $part ($size)" "$(arrays_mb "$file" $eval_sets)" \
       "$calib" evaluate --data "$file" --part "$part" --json "$work/eval-$size-$part.json"
   done
