@@ -169,6 +169,17 @@ TEST_CASE("a read fills only the optional datasets asked for", "[io]") {
   CHECK_THROWS_AS(io::ReadDetections(path, options), Error);
 }
 
+TEST_CASE("a read may leave center_dist out, which stays required in the file", "[io]") {
+  Detections d = test::SmallDetections(12);
+  d.center_dist(4) = NAN;  // a matched row: broken, but not read below
+  io::ReadOptions options;
+  options.center_dist = false;
+  const Detections r = io::ReadDetections(Write("no_center_dist", d), options);
+  CHECK(r.center_dist.size() == 0);
+  CHECK((r.logit == d.logit).all());
+  CHECK_THROWS_AS(io::ReadDetections(Write("no_center_dist_read", d)), Error);
+}
+
 TEST_CASE("fixed-length strings and narrow integers are accepted", "[io]") {
   const auto path = Write("fixed_strings", test::SmallDetections());
   EditFile(path, [](H5::H5File& f) {

@@ -47,12 +47,13 @@ struct FitInput {
 
 // Reads the datasets the fit uses (`datasets`) and hashes the file beside
 // the read, which waits on the guarded child.
-FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
+FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets, bool center_dist) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
   auto sha256 = std::async(std::launch::async, io::Sha256OfFile, f.data);
   io::ReadOptions read;
   read.datasets = datasets;
+  read.center_dist = center_dist;
   in.d = io::ReadDetections(f.data, read);
   in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
   in.input.path = f.data;
@@ -96,7 +97,7 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.mean = datasets.var = datasets.gt = datasets.ego_dist = true;
   datasets.density = datasets.z_dens = true;
-  const FitInput in = LoadFitInput(f, datasets);
+  const FitInput in = LoadFitInput(f, datasets, true);
   const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
@@ -128,7 +129,7 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
   // only for the density-aware methods.
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.density = datasets.z_dens = IsDensityAware(o.method);
-  const FitInput in = LoadFitInput(f, datasets);
+  const FitInput in = LoadFitInput(f, datasets, false);
   const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {

@@ -470,7 +470,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
       Reject(ctx.name, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
     }
   });
-  reader.Floats("center_dist", WireColumn::kCenterDist);
+  if (ctx.options.center_dist) reader.Floats("center_dist", WireColumn::kCenterDist);
   const OptionalDatasets& want = ctx.options.datasets;
   auto optional = [&](bool wanted, const char* name, WireColumn column, int cols) {
     if (wanted && reader.Has(name)) reader.Floats(name, column, cols);
@@ -529,7 +529,7 @@ Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
   }
   // The row checks run once, here, on what was handed back, so that nothing
   // the child's memory held is trusted.
-  Detections d = detail::ReadWire(result->fd(), name, options.float32_boxes);
+  Detections d = detail::ReadWire(result->fd(), name, options.float32_boxes, options.center_dist);
   result.reset();
   CheckRows(name, d);
   return d;

@@ -215,7 +215,7 @@ void WireWriter::End() {
   Count(static_cast<std::uint64_t>(WireColumn::kEnd));
 }
 
-Detections ReadWire(int fd, const std::string& name, bool float32_boxes) {
+Detections ReadWire(int fd, const std::string& name, bool float32_boxes, bool center_dist) {
   WireReader r(fd, name);
   Detections d;
   const std::uint64_t classes = r.Count();
@@ -273,9 +273,10 @@ Detections ReadWire(int fd, const std::string& name, bool float32_boxes) {
     }
   }
   for (auto required : {WireColumn::kSample, WireColumn::kLabel, WireColumn::kLogit,
-                        WireColumn::kMatched, WireColumn::kCenterDist}) {
+                        WireColumn::kMatched}) {
     if (!seen[static_cast<size_t>(required)]) r.Fail();
   }
+  if (seen[static_cast<size_t>(WireColumn::kCenterDist)] != center_dist) r.Fail();
   r.End();
   return d;
 }

@@ -52,7 +52,8 @@ class WireWriter {
 // Reads the encoding from `fd`, freeing the memory file's pages as it goes.
 // Bytes that are not such an encoding (a truncated report) give an Error with
 // ErrorCode::kOther naming `name`.
-// With `float32_boxes`, float32 mean, var and gt go to Detections::f32.
-Detections ReadWire(int fd, const std::string& name, bool float32_boxes);
+// With `float32_boxes`, float32 mean, var and gt go to Detections::f32;
+// without `center_dist`, that column is not expected.
+Detections ReadWire(int fd, const std::string& name, bool float32_boxes, bool center_dist);
 
 }  // namespace calib::io::detail

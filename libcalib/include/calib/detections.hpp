@@ -45,7 +45,9 @@ struct Detections {
   Eigen::ArrayXi label;
   Eigen::ArrayXd logit;
   ByteArray matched;
-  Eigen::ArrayXd center_dist;  // NaN where unmatched
+  // NaN where unmatched; empty (and unchecked) when a reader was asked not
+  // to read it (io::ReadOptions::center_dist: confidence fits do not use it).
+  Eigen::ArrayXd center_dist;
 
   // Optional; std::nullopt when the file lacks the dataset.
   std::optional<Eigen::ArrayXd> ego_dist;
