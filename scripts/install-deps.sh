@@ -28,6 +28,7 @@ packages=(
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
   libxsimd-dev           # xsimd 8.1 (SIMD batches for the objective passes)
+  libssl-dev             # OpenSSL 3 libcrypto: SHA-256 of inputs (SHA-NI at run time)
 )
 if $with_tests; then
   packages+=(

@@ -1,9 +1,10 @@
 #include "guarded_child.hpp"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/mman.h>
+#include <sys/mman.h>  // memfd_create
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -57,6 +58,25 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 [[noreturn]] void ChildMain(int fd, int result_fd,
                             const std::function<void(const Heartbeat&, int)>& work) {
   signal(SIGPIPE, SIG_IGN);
+  // libhdf5 allocates and frees a buffer of about a chunk per chunk read;
+  // glibc would map each afresh and hand it back, and every first touch of a
+  // page is a fault (about 10 us on a virtual machine, the fixed cost of a
+  // read). Keeping freed memory in the heap lets the next chunk reuse it.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // The heap a read of 65,536-row chunks needs (the compressed chunk, the
+  // inflated one, the conversion buffer), faulted in by one call rather than
+  // page by page, and kept: freed, it stays in the heap for libhdf5.
+  constexpr size_t kHeap = 16 << 20;
+  if (void* heap = malloc(kHeap)) {
+#ifdef MADV_POPULATE_WRITE
+    constexpr std::uintptr_t kPage = 4096;
+    const auto begin = (reinterpret_cast<std::uintptr_t>(heap) + kPage - 1) / kPage * kPage;
+    const auto end = (reinterpret_cast<std::uintptr_t>(heap) + kHeap) / kPage * kPage;
+    madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
+#endif
+    free(heap);
+  }
   // The default action for faults: a host program's handler (a test
   // framework's, a crash reporter's) must not run, print or flush in here.
   for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGTRAP, SIGSYS}) signal(sig, SIG_DFL);
@@ -75,23 +95,6 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
   close(fd);
   close(result_fd);
   _exit(0);
-}
-
-// Maps the memory file `fd` (read only; it stays valid after fd is closed).
-ChildResult MapResult(int fd, const std::string& name) {
-  struct stat info {};
-  if (fstat(fd, &info) != 0) {
-    throw Error(ErrorCode::kOther, name + ": cannot read the guarded reader's result (" +
-                                       std::strerror(errno) + ")");
-  }
-  const auto size = static_cast<size_t>(info.st_size);
-  if (size == 0) return ChildResult(nullptr, 0);
-  void* data = mmap(nullptr, size, PROT_READ, MAP_SHARED | MAP_POPULATE, fd, 0);
-  if (data == MAP_FAILED) {
-    throw Error(ErrorCode::kOther, name + ": cannot map the guarded reader's result (" +
-                                       std::strerror(errno) + ")");
-  }
-  return ChildResult(data, size);
 }
 
 std::string Describe(int status) {
@@ -121,33 +124,36 @@ int WaitFor(pid_t pid) {
 
 }  // namespace
 
-ChildResult::ChildResult(ChildResult&& other) noexcept
-    : data_(std::exchange(other.data_, nullptr)), size_(std::exchange(other.size_, 0)) {}
+ChildResult::ChildResult(ChildResult&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
 
 ChildResult::~ChildResult() {
-  if (data_) munmap(data_, size_);
+  if (fd_ >= 0) close(fd_);
+}
+
+ChildResult MakeResultFile(const std::string& name) {
+  const int fd = memfd_create("calib-guarded-result", MFD_CLOEXEC);
+  if (fd < 0) {
+    throw Error(ErrorCode::kOther, name + ": cannot create a memory file for the guarded reader (" +
+                                       std::strerror(errno) + ")");
+  }
+  return ChildResult(fd);
 }
 
 ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
                               const std::function<void(const Heartbeat&, int)>& work) {
-  const int result_fd = memfd_create("calib-guarded-result", MFD_CLOEXEC);
-  if (result_fd < 0) {
-    throw Error(ErrorCode::kOther, name + ": cannot create a memory file for the guarded reader (" +
-                                       std::strerror(errno) + ")");
-  }
+  // Closes the memory file however this function ends, unless returned.
+  ChildResult result = MakeResultFile(name);
+  const int result_fd = result.fd();
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) {
-    const int err = errno;
-    close(result_fd);
     throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
-                                       std::strerror(err) + ")");
+                                       std::strerror(errno) + ")");
   }
   const pid_t pid = fork();
   if (pid < 0) {
     const int err = errno;
     close(fds[0]);
     close(fds[1]);
-    close(result_fd);
     throw Error(ErrorCode::kOther,
                 name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
   }
@@ -155,11 +161,6 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     close(fds[0]);
     ChildMain(fds[1], result_fd, work);
   }
-  // Closes the memory file however this function ends.
-  const std::unique_ptr<int, void (*)(int*)> result_guard(new int(result_fd), [](int* f) {
-    close(*f);
-    delete f;
-  });
   close(fds[1]);
   const int fd = fds[0];
 
@@ -201,7 +202,7 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     ThrowInvalidData(msg.str());
   }
   const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return MapResult(result_fd, name);
+  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return result;
   if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
     const int code = static_cast<unsigned char>(report[1]);
     const bool known = code >= static_cast<int>(ErrorCode::kOther) &&

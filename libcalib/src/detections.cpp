@@ -1,6 +1,7 @@
 #include "calib/detections.hpp"
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 namespace calib {
@@ -18,12 +19,12 @@ Violation Row(std::string dataset, Eigen::Index row, std::string rule) {
 }
 
 // First row of a box array whose values in `row` break `ok`, for any column.
-template <typename Predicate>
-std::optional<Violation> CheckBoxRow(const BoxArray& box, std::string_view name,
+template <typename Box, typename Predicate>
+std::optional<Violation> CheckBoxRow(const Box& box, std::string_view name,
                                      Eigen::Index row, Predicate ok,
                                      std::string_view rule) {
   for (int k = 0; k < kBoxDims; ++k) {
-    const double v = box(row, k);
+    const double v = static_cast<double>(box(row, k));
     if (!ok(v, k)) {
       std::ostringstream msg;
       msg << "column " << k << " (" << kOutputNames[k] << ") is " << Num(v)
@@ -32,6 +33,67 @@ std::optional<Violation> CheckBoxRow(const BoxArray& box, std::string_view name,
     }
   }
   return std::nullopt;
+}
+
+// Branch-free tests of one value each, so that the column scans below
+// vectorise: NaN fails every comparison, infinities fail the bound.
+constexpr double kMax = std::numeric_limits<double>::max();
+inline bool IsFinite(double v) { return std::fabs(v) <= kMax; }
+inline bool IsPositiveFinite(double v) { return v > 0.0 && v <= kMax; }
+
+// Whether ok(i) holds for every row of [begin, end); no early exit, so the
+// loop has no branch.
+template <typename Ok>
+bool AllRows(Eigen::Index begin, Eigen::Index end, Ok ok) {
+  unsigned bad = 0;
+  for (Eigen::Index i = begin; i < end; ++i) bad |= static_cast<unsigned>(!ok(i));
+  return bad == 0;
+}
+
+// Whether rows [begin, end) break no row rule: one pass per column (a few
+// ms for millions of rows). Only when some row breaks a rule does the row
+// loop below run, to name the first violation in the documented order.
+bool AllRowsValid(const Detections& d, Eigen::Index begin, Eigen::Index end) {
+  const auto num_classes = static_cast<unsigned>(d.num_classes());
+  const int* label = d.label.data();
+  const double* logit = d.logit.data();
+  const std::uint8_t* matched = d.matched.data();
+  const double* cd = d.center_dist.data();
+  bool ok = AllRows(begin, end, [&](Eigen::Index i) {
+    return (static_cast<unsigned>(label[i]) < num_classes) & IsFinite(logit[i]) &
+           (matched[i] <= 1);
+  });
+  if (ok && d.center_dist.size() != 0) {
+    ok = AllRows(begin, end, [&](Eigen::Index i) {
+      return (matched[i] != 1) | ((cd[i] >= 0.0) & (cd[i] <= kMax));
+    });
+  }
+  auto column = [&](const std::optional<Eigen::ArrayXd>& a, auto test) {
+    if (!a || !ok) return;
+    const double* p = a->data();
+    ok = AllRows(begin, end, [&](Eigen::Index i) { return test(p[i]); });
+  };
+  column(d.ego_dist, [](double e) { return (e >= 0.0) & (e <= kMax); });
+  column(d.density, [](double q) { return (q >= 0.0) & (q <= 1.0); });
+  column(d.z_dens, [](double z) { return IsFinite(z); });
+  column(d.score_calibrated, [](double s) { return (s >= 0.0) & (s <= 1.0); });
+  auto boxes = [&](const auto& a, auto test, bool matched_only) {
+    if (!a) return;
+    for (int k = 0; k < kBoxDims && ok; ++k) {
+      const auto* p = a->col(k).data();
+      ok = matched_only
+               ? AllRows(begin, end, [&](Eigen::Index i) { return (matched[i] != 1) | test(p[i]); })
+               : AllRows(begin, end, [&](Eigen::Index i) { return test(p[i]); });
+    }
+  };
+  boxes(d.mean, IsFinite, false);
+  boxes(d.f32.mean, IsFinite, false);
+  boxes(d.var, IsPositiveFinite, false);
+  boxes(d.f32.var, IsPositiveFinite, false);
+  boxes(d.var_calibrated, IsPositiveFinite, false);
+  boxes(d.gt, IsFinite, true);
+  boxes(d.f32.gt, IsFinite, true);
+  return ok;
 }
 
 }  // namespace
@@ -53,7 +115,8 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
   if (auto v = check(d.sample.size(), "sample")) return v;
   if (auto v = check(d.label.size(), "label")) return v;
   if (auto v = check(d.matched.size(), "matched")) return v;
-  if (auto v = check(d.center_dist.size(), "center_dist")) return v;
+  if (d.center_dist.size() != 0)  // empty: not read
+    if (auto v = check(d.center_dist.size(), "center_dist")) return v;
   if (d.ego_dist) if (auto v = check(d.ego_dist->size(), "ego_dist")) return v;
   if (d.density) if (auto v = check(d.density->size(), "density")) return v;
   if (d.z_dens) if (auto v = check(d.z_dens->size(), "z_dens")) return v;
@@ -62,6 +125,9 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
   if (d.mean) if (auto v = check(d.mean->rows(), "mean")) return v;
   if (d.var) if (auto v = check(d.var->rows(), "var")) return v;
   if (d.gt) if (auto v = check(d.gt->rows(), "gt")) return v;
+  if (d.f32.mean) if (auto v = check(d.f32.mean->rows(), "mean")) return v;
+  if (d.f32.var) if (auto v = check(d.f32.var->rows(), "var")) return v;
+  if (d.f32.gt) if (auto v = check(d.f32.gt->rows(), "gt")) return v;
   if (d.var_calibrated)
     if (auto v = check(d.var_calibrated->rows(), "var_calibrated")) return v;
   return std::nullopt;
@@ -69,6 +135,7 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
 
 std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begin,
                                           Eigen::Index end) {
+  if (AllRowsValid(d, begin, end)) return std::nullopt;
   const int num_classes = d.num_classes();
   auto positive = [](double v, int) { return std::isfinite(v) && v > 0.0; };
   auto finite = [](double v, int) { return std::isfinite(v); };
@@ -87,7 +154,7 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
       return Row("matched", i,
                  "matched is " + std::to_string(m) + "; it must be 0 or 1");
     }
-    if (m == 1) {
+    if (m == 1 && d.center_dist.size() != 0) {
       const double cd = d.center_dist(i);
       if (!std::isfinite(cd) || cd < 0.0) {
         return Row("center_dist", i,
@@ -123,8 +190,17 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
       if (auto v = CheckBoxRow(*d.mean, "mean", i, finite, "box values must be finite"))
         return v;
     }
+    if (d.f32.mean) {
+      if (auto v = CheckBoxRow(*d.f32.mean, "mean", i, finite, "box values must be finite"))
+        return v;
+    }
     if (d.var) {
       if (auto v = CheckBoxRow(*d.var, "var", i, positive,
+                               "variances and kappa must be finite and > 0"))
+        return v;
+    }
+    if (d.f32.var) {
+      if (auto v = CheckBoxRow(*d.f32.var, "var", i, positive,
                                "variances and kappa must be finite and > 0"))
         return v;
     }
@@ -138,18 +214,20 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
                                "a matched row needs a finite ground-truth box"))
         return v;
     }
+    if (d.f32.gt && m == 1) {
+      if (auto v = CheckBoxRow(*d.f32.gt, "gt", i, finite,
+                               "a matched row needs a finite ground-truth box"))
+        return v;
+    }
   }
   return std::nullopt;
 }
 
 std::string DescribeMissingBoxes(const Detections& d) {
-  const int present = int(d.mean.has_value()) + int(d.var.has_value()) +
-                      int(d.gt.has_value());
-  if (present == 3) return {};
+  const bool mean = d.mean || d.f32.mean, var = d.var || d.f32.var, gt = d.gt || d.f32.gt;
+  if (mean && var && gt) return {};
   std::string missing;
-  for (auto [name, has] : {std::pair{"mean", d.mean.has_value()},
-                           std::pair{"var", d.var.has_value()},
-                           std::pair{"gt", d.gt.has_value()}}) {
+  for (auto [name, has] : {std::pair{"mean", mean}, std::pair{"var", var}, std::pair{"gt", gt}}) {
     if (!has) missing += std::string(missing.empty() ? "" : ", ") + name;
   }
   return "needs /detections/mean, var and gt; the file lacks " + missing;
