@@ -189,3 +189,26 @@ TEST_CASE("metrics files pool curves over classes and drop per-class curves unle
   CHECK(full["per_class"]["car"]["per_threshold"][0]["curves"]["reliability"]["count"] == json::array({2, 0}));
   CHECK(full.contains("pooled_curves"));
 }
+
+TEST_CASE("report: only the methods gamma changes enter the gamma ablation", "[report]") {
+  calib::report::Result r;
+  r.calibrated = true;
+  r.task = "classification";
+  for (const auto& [method, density, gamma] :
+       std::vector<std::tuple<std::string, bool, bool>>{
+           {"DA-TS", true, true}, {"DA-PS", true, true}, {"DA-IR", true, false},
+           {"TS", false, false}, {"Beta", false, false}}) {
+    r.method = method;
+    INFO(method);
+    CHECK(r.DensityAware() == density);
+    CHECK(r.UsesGamma() == gamma);
+  }
+  r.task = "regression";
+  r.method = "DA-TS";
+  CHECK(r.UsesGamma());
+  r.method = "Depth";
+  CHECK(!r.UsesGamma());
+  r.calibrated = false;
+  r.method = "";
+  CHECK(!r.DensityAware());
+}

@@ -276,3 +276,20 @@ TEST_CASE("a sweep re-run redoes exactly the outputs a changed setting or input 
   for (const char* file : {"cls-TS-global__fog-1.json", "cls-DA-TS-global-g0.2__val-test.json", "uncalibrated__fog-1.json"})
     CHECK(ReadAll(out / "metrics" / file) == ReadAll(fresh / "metrics" / file));
 }
+
+TEST_CASE("a gamma ablation fits a map gamma does not change once, at the default gamma",
+          "[sweep][cli]") {
+  const SweepData d = Data("sweep_gamma_free");
+  const fs::path out = d.root / "out";
+  const auto r = RunCalib("sweep --data '" + (d.root / "data" / "val.h5").string() +
+                          "' --methods cls:DA-IR,cls:DA-TS --scopes global --thresholds 0.3 "
+                          "--gamma 0.1,0.3 --out '" + out.string() + "'");
+  INFO(r.output);
+  REQUIRE(r.exit_status == 0);
+  // 1 uncalibrated + DA-IR once (its isotonic feature has no phi) + DA-TS at 0.1 and 0.3.
+  CHECK(r.output.find("ran 4 of 4 jobs") != std::string::npos);
+  CHECK(fs::exists(out / "artefacts" / "cls-DA-IR-global-g0.2.json"));
+  CHECK(!fs::exists(out / "artefacts" / "cls-DA-IR-global-g0.1.json"));
+  CHECK(fs::exists(out / "artefacts" / "cls-DA-TS-global-g0.1.json"));
+  CHECK(fs::exists(out / "artefacts" / "cls-DA-TS-global-g0.3.json"));
+}

@@ -107,9 +107,16 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
   bool any_density_aware = false;
   for (const auto& [task, method] : methods) {
     const bool cls = task == Task::kClassification;
-    const bool density_aware = cls ? IsDensityAware(*ParseClsMethod(method)) : IsDensityAware(*ParseRegMethod(method));
+    const maps::MethodTraits& traits = cls ? maps::TraitsOf(*ParseClsMethod(method))
+                                           : maps::TraitsOf(*ParseRegMethod(method));
+    const bool density_aware = traits.density_aware;
     any_density_aware = any_density_aware || density_aware;
-    std::vector<double> use = density_aware && !gammas.empty() ? gammas : std::vector<double>{cls ? 0.2 : 0.3};
+    // A map gamma does not change (DA-IR) is fitted once, at the task's
+    // default gamma, whatever --gamma lists: its fits at other gammas would
+    // be the same fits again.
+    std::vector<double> use = maps::UsesGamma(traits) && !gammas.empty()
+                                  ? gammas
+                                  : std::vector<double>{cls ? 0.2 : 0.3};
     for (Scope scope : scopes) {
       for (double g : use) {
         std::string id = std::string(cls ? "cls" : "reg") + "-" + method + "-" + std::string(ScopeName(scope));

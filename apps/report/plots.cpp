@@ -155,7 +155,7 @@ std::string ShiftCharts(const std::vector<Result>& sorted, const std::string& ta
 std::string GammaCharts(const std::vector<Result>& sorted, const std::string& task, const std::string& metric) {
   std::set<double> gammas;
   for (const auto& r : sorted)
-    if (r.calibrated && r.task == task && r.DensityAware()) gammas.insert(r.gamma);
+    if (r.calibrated && r.task == task && r.UsesGamma()) gammas.insert(r.gamma);
   if (gammas.empty()) return Caption("No density-aware " + task + " results in this sweep.");
   double g0 = *gammas.begin(), g1 = *gammas.rbegin();
   if (g1 - g0 < 1e-12) g0 -= 0.1, g1 += 0.1;  // one gamma: a point in the middle
@@ -184,7 +184,7 @@ std::string GammaCharts(const std::vector<Result>& sorted, const std::string& ta
       };
       std::vector<std::string> methods;  // density-aware, ranked order
       for (const auto& r : sorted)
-        if (r.calibrated && r.task == task && r.scope == scope && r.DensityAware() &&
+        if (r.calibrated && r.task == task && r.scope == scope && r.UsesGamma() &&
             std::find(methods.begin(), methods.end(), r.method) == methods.end())
           methods.push_back(r.method);
       for (const auto& method : methods) {

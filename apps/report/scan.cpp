@@ -3,11 +3,38 @@
 #include <algorithm>
 #include <fstream>
 
+#include "calib/definitions/maps.hpp"
 #include "calib/error.hpp"
 
 namespace calib::report {
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+namespace {
+
+// The traits of a calibrated result's method; null for the detector as is
+// or a name the method table does not hold.
+const maps::MethodTraits* TraitsOfResult(const Result& r) {
+  if (!r.calibrated) return nullptr;
+  if (r.task == "classification") {
+    if (const auto m = maps::FindMethod<maps::ClsMethod>(r.method)) return &maps::TraitsOf(*m);
+  } else if (r.task == "regression") {
+    if (const auto m = maps::FindMethod<maps::RegMethod>(r.method)) return &maps::TraitsOf(*m);
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+bool Result::DensityAware() const {
+  const maps::MethodTraits* t = TraitsOfResult(*this);
+  return t != nullptr && t->density_aware;
+}
+
+bool Result::UsesGamma() const {
+  const maps::MethodTraits* t = TraitsOfResult(*this);
+  return t != nullptr && maps::UsesGamma(*t);
+}
 
 std::optional<double> Result::Metric(const std::string& name) const {
   const auto it = metrics.find(name);

@@ -26,7 +26,11 @@ struct Result {
   std::filesystem::path file;
 
   std::optional<double> Metric(const std::string& name) const;
-  bool DensityAware() const { return method.rfind("DA-", 0) == 0; }
+  // From the method table (the uncalibrated detector is neither).
+  bool DensityAware() const;
+  // Whether gamma changes this method's map (DA-IR's does not): the gamma
+  // ablation's tables and plots show only these.
+  bool UsesGamma() const;
 };
 
 struct Scan {

@@ -112,7 +112,7 @@ std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::st
   std::set<double> gammas;
   std::vector<std::pair<std::string, std::string>> keys;  // method, scope in ranked order
   for (const auto& r : sorted) {
-    if (!r.calibrated || r.task != task || !r.DensityAware()) continue;
+    if (!r.calibrated || r.task != task || !r.UsesGamma()) continue;
     gammas.insert(r.gamma);
     if (std::find(keys.begin(), keys.end(), std::make_pair(r.method, r.scope)) == keys.end())
       keys.emplace_back(r.method, r.scope);

@@ -320,6 +320,14 @@ constexpr const MethodTraits& TraitsOf(Method m) {
   return MapsOf<Method>::type::kTraits[static_cast<std::size_t>(m)];
 }
 
+// Whether gamma changes the map: only the smooth maps receive it (their
+// Logit and Output take gamma; an isotonic or histogram Feature does not),
+// and of those only the density-aware ones use it. DA-IR is density-aware
+// without gamma: an ablation over gamma fits it once.
+constexpr bool UsesGamma(const MethodTraits& t) {
+  return t.density_aware && t.kind == FitKind::kSmooth;
+}
+
 // The map type at position I of a list: MapAt<ClassificationMaps, 4> is DaTsMap.
 template <typename List, std::size_t I>
 struct MapAtIndex;
