@@ -1,6 +1,8 @@
 // calib: measures and fits post-hoc uncertainty calibration of 3D detectors.
 // Exit status: 0 success, 2 usage error, 3 invalid input data, 4 fit failed,
 // 1 anything else.
+#include <glog/logging.h>
+
 #include <iostream>
 #include <map>
 #include <string>
@@ -10,6 +12,12 @@
 #include "commands/commands.hpp"
 
 int main(int argc, char** argv) {
+  // Ceres reports through glog; its warnings (e.g. a line search meeting a
+  // flat stretch) are not the user's business, and each fit's record says
+  // how its solver ended. Errors still print.
+  FLAGS_minloglevel = google::GLOG_ERROR;
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging("calib");
   CLI::App app{"calib: measure and fit post-hoc uncertainty calibration of 3D object detectors"};
   app.set_version_flag("--version", std::string(calib::Version()));
   app.require_subcommand(1);

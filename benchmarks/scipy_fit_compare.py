@@ -126,8 +126,8 @@ for method, scope in configs:
             t0 = time.perf_counter()
             subprocess.run([args.calib, "fit", "--data", args.data, "--task", "cls", "--method",
                             method, "--scope", scope, "--thresholds", args.thresholds,
-                            "--calib-fraction", str(args.calib_fraction), "--gamma", str(gamma),
-                            "--out", out, "--quiet"], check=True)
+                            "--calib-fraction", str(args.calib_fraction), "--out", out, "--quiet"]
+                           + (["--gamma", str(gamma)] if method.startswith("DA-") else []), check=True)
             calib_times.append(time.perf_counter() - t0)
         artefact = json.load(open(out))
     # Objective values side by side (calib records each fit's mean NLL).
@@ -136,8 +136,10 @@ for method, scope in configs:
         pairs = [((k, -1), fit["fit"]["objective_value"] if scope == "global" else None)]
         if scope == "classwise":
             pairs = []
-            for cls, cf in enumerate(fit["classes"]):
-                if (k, cls) in scipy_values and not cf.get("fallback", False):
+            # Classes are keyed by name; the label is the name's index.
+            for cls, name in enumerate(artefact["class_names"]):
+                cf = fit["classes"].get(name)
+                if cf and (k, cls) in scipy_values and not cf.get("fallback") and cf.get("fit"):
                     pairs.append(((k, cls), cf["fit"]["objective_value"]))
         for key, value in pairs:
             if value is None or key not in scipy_values:
