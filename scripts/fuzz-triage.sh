@@ -20,12 +20,17 @@ declare -A count
 status=0
 shopt -s nullglob
 for f in "$faults"/*; do
-  out=$(CALIB_FUZZ_FORK= timeout 60 "$harness" -timeout=5 "$f" 2>&1 || true)
-  # The first stack frame not in the sanitizer runtime or libc's interceptors.
-  frame=$(printf '%s\n' "$out" | grep -E '^ +#[0-9]+ ' | grep -vE '__asan|__interceptor|__sanitizer|libclang_rt|compiler-rt|__ubsan|fuzzer::|libc\.so|__libc_|abort|raise' | head -1 || true)
-  if printf '%s' "$frame" | grep -q 'libhdf5'; then
+  out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 "$f" 2>&1 || true)
+  # The first stack of the report: a fault is libhdf5's when a libhdf5 frame
+  # comes before any frame of calib's own code (a hang reports the stack the
+  # timeout interrupted, which runs through libhdf5 the same way).
+  stack=$(printf '%s\n' "$out" | awk '/^ +#[0-9]+ /{print; seen=1; next} seen{exit}')
+  first_hdf5=$(printf '%s\n' "$stack" | grep -n 'libhdf5' | head -1 | cut -d: -f1 || true)
+  first_calib=$(printf '%s\n' "$stack" | grep -n ' calib::' | head -1 | cut -d: -f1 || true)
+  frame=$(printf '%s\n' "$stack" | grep -E 'libhdf5| calib::' | head -1 | sed 's/^ *//' | cut -c1-160 || true)
+  if [ -n "$first_hdf5" ] && { [ -z "$first_calib" ] || [ "$first_hdf5" -lt "$first_calib" ]; }; then
     where=libhdf5
-  elif printf '%s' "$out" | grep -q 'Test unit written\|ERROR: \|deadly signal\|runtime error'; then
+  elif printf '%s' "$out" | grep -q 'ERROR: \|deadly signal\|runtime error'; then
     where=calib
     status=1
   elif printf '%s' "$out" | grep -q 'Executed .* in'; then

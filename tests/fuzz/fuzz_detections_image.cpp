@@ -17,6 +17,7 @@
 #include <link.h>
 #include <sys/mman.h>
 #include <sys/time.h>
+#include <sanitizer/common_interface_defs.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -124,6 +125,9 @@ int ReadInChild(const std::uint8_t* data, std::size_t size) {
   const pid_t pid = fork();
   if (pid < 0) __builtin_trap();
   if (pid == 0) {
+    // A sanitizer report in the child ends the child only: without this,
+    // libFuzzer's death callback would write the input as a crash of the run.
+    __sanitizer_set_death_callback(nullptr);
     // A hang in libhdf5 (one loops on a corrupt global heap) ends the child
     // after 1 s of its CPU time (SIGVTALRM, whose default action ends it;
     // libFuzzer's SIGALRM handler would report a timeout from the child).
