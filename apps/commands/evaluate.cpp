@@ -65,9 +65,6 @@ int RunEvaluate(const EvaluateFlags& flags) {
                             }();
   for (size_t k = 0; k < artefacts.size(); ++k) RequireFitsAt(artefacts[k], flags.artefacts[k], thresholds);
 
-  // The file's hash runs beside the read (which waits on the guarded child).
-  std::future<std::string> sha256;
-  if (!flags.json.empty()) sha256 = std::async(std::launch::async, io::Sha256OfFile, flags.data);
   // Only what is measured is read: artefacts also need the inputs of their
   // maps (ego distance, density).
   io::ReadOptions read;
@@ -128,7 +125,10 @@ int RunEvaluate(const EvaluateFlags& flags) {
     }
   }
   if (!flags.json.empty()) {
-    ctx.sha256 = sha256.get();
+    // Hashed after the read, not beside it: the read forks its guarded
+    // child, and a thread running at the fork can hold a lock the child
+    // then waits on forever (commands/fit.cpp).
+    ctx.sha256 = io::Sha256OfFile(flags.data);
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});

@@ -45,19 +45,20 @@ struct FitInput {
   ArtefactInput input;
 };
 
-// Reads the datasets the fit uses (`datasets`) and hashes the file beside
-// the read, which waits on the guarded child.
+// Reads the datasets the fit uses (`datasets`), then hashes the file. Not
+// beside the read: the read forks its guarded child, and a thread running
+// at the fork (the hash's) can hold a lock the child then waits on forever
+// (it did under AddressSanitizer, whose allocator has no fork handler).
 FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets, bool center_dist) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
-  auto sha256 = std::async(std::launch::async, io::Sha256OfFile, f.data);
   io::ReadOptions read;
   read.datasets = datasets;
   read.center_dist = center_dist;
   in.d = io::ReadDetections(f.data, read);
   in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
   in.input.path = f.data;
-  in.input.sha256 = sha256.get();
+  in.input.sha256 = io::Sha256OfFile(f.data);
   in.input.part = std::string(PartName(part));
   in.input.calib_fraction = f.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
