@@ -18,9 +18,12 @@ export ASAN_OPTIONS=detect_leaks=0:allocator_may_return_null=1:symbolize=1
 export UBSAN_OPTIONS=print_stacktrace=1
 declare -A count
 status=0
+# libFuzzer writes a replayed crash as crash-<sha1> into the prefix: not here.
+scratch=$(mktemp -d)
+trap 'rm -rf "$scratch"' EXIT
 shopt -s nullglob
 for f in "$faults"/*; do
-  out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 "$f" 2>&1 || true)
+  out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 -artifact_prefix="$scratch/" "$f" 2>&1 || true)
   # The first stack of the report: a fault is libhdf5's when a libhdf5 frame
   # comes before any frame of calib's own code (a hang reports the stack the
   # timeout interrupted, which runs through libhdf5 the same way).
