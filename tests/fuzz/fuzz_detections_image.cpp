@@ -5,16 +5,18 @@
 // libhdf5 1.10 (Debian's, not instrumented) faults on some corrupt images by
 // itself; the CLI survives those by reading in a guarded child. In-process
 // such a fault ends the run, and libFuzzer's -fork mode restarts so often that
-// it manages a few executions a second. With CALIB_FUZZ_FORK=1 each input is
-// read in a forked child instead: the child's coverage counters are copied
-// back through shared memory (so the search stays guided), and a child that
-// dies is not a finding of this run: its input is written to
-// $CALIB_FUZZ_CHILD_FAULTS/ for triage (scripts/fuzz-triage.sh replays each in
-// process and names the library its faulting frame is in). An Error other
-// than invalid data is a finding in both modes.
+// it manages a few executions a second. With CALIB_FUZZ_FORK=1 the inputs are
+// read in a forked worker process instead: the worker's coverage counters are
+// copied back through shared memory after each input (so the search stays
+// guided), and a worker that dies is not a finding of this run: its input is
+// written to $CALIB_FUZZ_CHILD_FAULTS/ for triage (scripts/fuzz-triage.sh
+// replays each in process and names the library its faulting frame is in), and
+// the next input starts a new worker. An Error other than invalid data is a
+// finding in both modes.
 #include <elf.h>
 #include <fcntl.h>
 #include <link.h>
+#include <poll.h>
 #include <sys/mman.h>
 #include <sys/time.h>
 #include <sanitizer/common_interface_defs.h>
@@ -112,52 +114,114 @@ void SaveChildFault(const std::uint8_t* data, std::size_t size, int status) {
   }
 }
 
-int ReadInChild(const std::uint8_t* data, std::size_t size) {
-  static const Counters found = FindCounters();
-  const std::size_t counters = found.size;
-  std::uint8_t* const live = found.begin;
-  static std::uint8_t* shared = nullptr;
-  if (shared == nullptr && counters > 0) {
-    void* p = mmap(nullptr, counters, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-    if (p == MAP_FAILED) __builtin_trap();
-    shared = static_cast<std::uint8_t*>(p);
-  }
-  const pid_t pid = fork();
-  if (pid < 0) __builtin_trap();
-  if (pid == 0) {
-    // A sanitizer report in the child ends the child only: without this,
-    // libFuzzer's death callback would write the input as a crash of the run.
-    __sanitizer_set_death_callback(nullptr);
-    // A hang in libhdf5 (one loops on a corrupt global heap) ends the child
+// The worker: a child forked once that reads input after input until it dies
+// or retires. A fork of this ASan process costs tens of milliseconds in this
+// virtual machine, so one fork per input ran about 10 inputs a second; the
+// worker pays it only when a child dies (a few inputs in a hundred) or every
+// kWorkerInputs inputs (so that libhdf5 state a corrupt file left behind in a
+// worker cannot accumulate for long).
+constexpr std::size_t kMaxInput = 1 << 20;  // above fuzz.sh's -max_len
+constexpr unsigned kWorkerInputs = 2000;
+
+struct Shared {
+  std::size_t size = 0;
+  std::uint8_t data[kMaxInput];
+};
+
+struct Worker {
+  pid_t pid = -1;
+  int to_worker = -1;    // the parent writes one byte per input
+  int from_worker = -1;  // the worker answers with its exit code
+  unsigned inputs = 0;
+};
+
+[[noreturn]] void WorkerLoop(int commands, int answers, Shared* input, std::uint8_t* shared_counters,
+                             const Counters& counters) {
+  // A sanitizer report in the worker ends the worker only: without this,
+  // libFuzzer's death callback would write the input as a crash of the run.
+  __sanitizer_set_death_callback(nullptr);
+  for (;;) {
+    char command = 0;
+    if (read(commands, &command, 1) != 1) _exit(0);  // the parent is gone
+    if (counters.size > 0) std::memset(counters.begin, 0, counters.size);
+    // A hang in libhdf5 (one loops on a corrupt global heap) ends the worker
     // after 1 s of its CPU time (SIGVTALRM, whose default action ends it;
     // libFuzzer's SIGALRM handler would report a timeout from the child).
     itimerval limit{};
     limit.it_value.tv_sec = 1;
     setitimer(ITIMER_VIRTUAL, &limit, nullptr);
-    const int code = ReadInProcess(data, size);
-    if (counters > 0) std::memcpy(shared, live, counters);
-    _exit(code);
+    const char code = static_cast<char>(ReadInProcess(input->data, input->size));
+    itimerval off{};
+    setitimer(ITIMER_VIRTUAL, &off, nullptr);
+    if (counters.size > 0) std::memcpy(shared_counters, counters.begin, counters.size);
+    if (write(answers, &code, 1) != 1) _exit(0);
   }
-  // A child that neither ends nor uses CPU (blocked on a lock another thread
-  // of this process held at fork) is ended after 10 s of wall time.
+}
+
+void StopWorker(Worker& w, int* status) {
+  if (w.pid < 0) return;
+  close(w.to_worker);
+  close(w.from_worker);
+  kill(w.pid, SIGKILL);
+  int s = 0;
+  waitpid(w.pid, &s, 0);
+  if (status != nullptr) *status = s;
+  w = Worker{};
+}
+
+void StartWorker(Worker& w, Shared* input, std::uint8_t* shared_counters, const Counters& counters) {
+  int commands[2], answers[2];
+  if (pipe(commands) != 0 || pipe(answers) != 0) __builtin_trap();
+  const pid_t pid = fork();
+  if (pid < 0) __builtin_trap();
+  if (pid == 0) {
+    close(commands[1]);
+    close(answers[0]);
+    WorkerLoop(commands[0], answers[1], input, shared_counters, counters);
+  }
+  close(commands[0]);
+  close(answers[1]);
+  w.pid = pid;
+  w.to_worker = commands[1];
+  w.from_worker = answers[0];
+  w.inputs = 0;
+}
+
+int ReadInChild(const std::uint8_t* data, std::size_t size) {
+  static const Counters counters = FindCounters();
+  static std::uint8_t* shared_counters = nullptr;
+  static Shared* input = nullptr;
+  static Worker worker;
+  if (input == nullptr) {
+    void* p = mmap(nullptr, sizeof(Shared) + counters.size, PROT_READ | PROT_WRITE,
+                   MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) __builtin_trap();
+    input = static_cast<Shared*>(p);
+    shared_counters = static_cast<std::uint8_t*>(p) + sizeof(Shared);
+    std::signal(SIGPIPE, SIG_IGN);  // a dead worker's pipe is an answer, not a signal
+  }
+  if (size > kMaxInput) return kInvalidData;
+  if (worker.pid >= 0 && worker.inputs >= kWorkerInputs) StopWorker(worker, nullptr);
+  if (worker.pid < 0) StartWorker(worker, input, shared_counters, counters);
+  ++worker.inputs;
+  input->size = size;
+  std::memcpy(input->data, data, size);
+  const char command = 1;
+  char code = -1;
+  bool answered = false;
+  if (write(worker.to_worker, &command, 1) == 1) {
+    // A worker that neither answers nor uses CPU (blocked on a lock) is ended
+    // after 10 s of wall time; one that dies closes its pipe (poll returns).
+    pollfd wait_for{worker.from_worker, POLLIN, 0};
+    if (poll(&wait_for, 1, 10000) == 1 && read(worker.from_worker, &code, 1) == 1) answered = true;
+  }
+  if (answered && (code == kRead || code == kInvalidData || code == kOtherError)) {
+    for (std::size_t i = 0; i < counters.size; ++i)
+      if (shared_counters[i] > counters.begin[i]) counters.begin[i] = shared_counters[i];
+    return code;
+  }
   int status = 0;
-  const auto start = std::chrono::steady_clock::now();
-  for (;;) {
-    const pid_t done = waitpid(pid, &status, WNOHANG);
-    if (done == pid) break;
-    if (std::chrono::steady_clock::now() - start > std::chrono::seconds(10)) {
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-      break;
-    }
-    usleep(100);
-  }
-  if (WIFEXITED(status) && (WEXITSTATUS(status) == kRead || WEXITSTATUS(status) == kInvalidData ||
-                            WEXITSTATUS(status) == kOtherError)) {
-    for (std::size_t i = 0; i < counters; ++i)
-      if (shared[i] > live[i]) live[i] = shared[i];
-    return WEXITSTATUS(status);
-  }
+  StopWorker(worker, &status);
   SaveChildFault(data, size, status);
   return kInvalidData;
 }
