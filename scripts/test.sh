@@ -16,20 +16,29 @@ bash "$root/scripts/build.sh" --all
 if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
   asan="$build-asan"
   sanitize="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined"
-  # -O1 -g and no NDEBUG: usable stacks, assertions on, tests fast enough.
+  # -O1 and no NDEBUG: assertions on, the libraries fast enough; -g1: stacks
+  # with file and line, and a third less compile time than -g. The test
+  # programs' own sources at -O0 (CALIB_TEST_COMPILE_OPTIONS): they compile
+  # 2.4x faster and their run time is in the libraries they call.
   CALIB_BUILD_DIR="$asan" CALIB_BUILD_TARGETS="calib calib_tests calib_deploy_tests" \
     bash "$root/scripts/build.sh" --all \
     -DCMAKE_CXX_FLAGS="$sanitize" -DCMAKE_C_FLAGS="$sanitize" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
-    -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g" -DCMAKE_C_FLAGS_RELEASE="-O1 -g" \
+    -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" -DCMAKE_C_FLAGS_RELEASE="-O1 -g1" \
+    -DCALIB_TEST_COMPILE_OPTIONS=-O0 \
     -DCALIB_BUILD_BENCHMARKS=OFF -DCALIB_BUILD_PYTHON=OFF
   # Left out under the sanitizers (docs/robustness.md): the consumer test
   # (installs and builds the example package: a build check, run above), the
-  # Python suite (not built here) and the browser test (Chromium, not ours).
+  # Python suite (not built here), the browser test (Chromium, not ours), and
+  # four long fitting tests (10 min of the 2 cores under ASan, run above in
+  # the Release build) whose code every other fitting test under the
+  # sanitizers runs too.
+  slow="class-wise calibration lowers the test D-ECE|every NLopt global algorithm reaches the optimum"
+  slow="$slow|Beta: every route lands on scipy's fit|class-wise variance calibration lowers the test MCA_xyz"
   ASAN_OPTIONS=detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1 \
   LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0" \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir "$asan" --output-on-failure -j "$(nproc)" -E "example consumer|python|browser"
+    ctest --test-dir "$asan" --output-on-failure -j "$(nproc)" -E "example consumer|python|browser|$slow"
 fi
 
 if [ "${CALIB_FUZZ_SMOKE:-ON}" != OFF ]; then

@@ -13,6 +13,7 @@ add_custom_target(calib_deploy_fixtures DEPENDS ${CALIB_DEPLOY_DIR}/cases.inc)
 
 add_executable(calib_deploy_tests test_runtime.cpp test_exports.cpp test_runtime_alloc.cpp)
 set_target_properties(calib_deploy_tests PROPERTIES CXX_STANDARD 17 CXX_EXTENSIONS OFF)
+target_compile_options(calib_deploy_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
 target_include_directories(calib_deploy_tests PRIVATE ${CALIB_DEPLOY_DIR} ${CALIB_DEPLOY_DIR}/include)
 target_link_libraries(calib_deploy_tests PRIVATE calib::runtime Catch2::Catch2WithMain)
 target_compile_definitions(calib_deploy_tests PRIVATE
