@@ -41,12 +41,21 @@ done
 bash "$root/scripts/install-deps.sh" --fuzz
 launcher=()
 command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
-sanitize="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+# CALIB_FUZZ_SANITIZERS=undefined builds without ASan (another folder, e.g.
+# CALIB_FUZZ_BUILD_DIR=build-fuzz-ubsan): several times the executions a
+# second on the HDF5 harness, whose time under ASan goes to page faults of
+# libhdf5's allocations; memory errors that do not crash are then not seen.
+sanitizers=${CALIB_FUZZ_SANITIZERS:-address,undefined}
+case "$sanitizers" in
+  address,undefined|undefined) ;;
+  *) echo "fuzz.sh: CALIB_FUZZ_SANITIZERS must be address,undefined or undefined" >&2; exit 2 ;;
+esac
+sanitize="-fsanitize=$sanitizers -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 "${launcher[@]}" \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g" \
   -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link $sanitize" -DCMAKE_C_FLAGS="$sanitize" \
-  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=$sanitizers" \
   -DCALIB_BUILD_FUZZERS=ON -DCALIB_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$build" -j "$(nproc)" --target "${harnesses[@]}"
 
@@ -65,7 +74,12 @@ for h in "${harnesses[@]}"; do
   # HDF5 1.10 has and calib survives by reading in a guarded child
   # (docs/robustness.md); its findings are listed, not fatal, there.
   keep=$keep_going
+  run_env=()
   if [ "$h" = fuzz_detections_image ] && [ "${CALIB_FUZZ_FORK:-1}" != 0 ]; then
+    # Reports unsymbolized: the worker dies on libhdf5's faults thousands of
+    # times a run, and symbolizing each took about a second (fuzz-triage.sh
+    # replays every saved input symbolized; so does a replay of a finding).
+    run_env=(ASAN_OPTIONS="$ASAN_OPTIONS:symbolize=0" UBSAN_OPTIONS="$UBSAN_OPTIONS:symbolize=0")
     mkdir -p "$build/child-faults"
     export CALIB_FUZZ_FORK=1 CALIB_FUZZ_CHILD_FAULTS="$build/child-faults"
     # No RSS-watching thread in the parent (children are forked from it), and
@@ -77,7 +91,7 @@ for h in "${harnesses[@]}"; do
   fi
   [ "$keep" -eq 1 ] && args+=(-fork=1 -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1)
   start=$(date +%s)
-  if "$build/tests/fuzz/$h" "${args[@]}" "$build/corpus/$h" "$root/tests/fuzz/corpus/$h" \
+  if env "${run_env[@]}" "$build/tests/fuzz/$h" "${args[@]}" "$build/corpus/$h" "$root/tests/fuzz/corpus/$h" \
        >"$build/logs/$h.log" 2>&1; then
     result=ok
   else

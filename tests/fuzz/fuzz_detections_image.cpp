@@ -30,6 +30,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -135,20 +136,35 @@ struct Worker {
   unsigned inputs = 0;
 };
 
+// The worker's CPU limit per input: $CALIB_FUZZ_CPU_MS, 250 ms unless set.
+// A read of the seeds takes about 1 ms (5 ms under ASan); inputs that make
+// libhdf5 loop are 1-3 % of the mutations, and each costs the whole limit.
+long WorkerCpuMilliseconds() {
+  const char* text = std::getenv("CALIB_FUZZ_CPU_MS");
+  const long ms = text != nullptr ? std::strtol(text, nullptr, 10) : 250;
+  return ms > 0 ? ms : 250;
+}
+
 [[noreturn]] void WorkerLoop(int commands, int answers, Shared* input, std::uint8_t* shared_counters,
                              const Counters& counters) {
   // A sanitizer report in the worker ends the worker only: without this,
   // libFuzzer's death callback would write the input as a crash of the run.
   __sanitizer_set_death_callback(nullptr);
+  // A fault signal ends the worker at once. libFuzzer's handlers would print
+  // and symbolize a stack first, about a second each, for faults that
+  // scripts/fuzz-triage.sh replays (and symbolizes) anyway.
+  for (const int fault : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) std::signal(fault, SIG_DFL);
+  const long cpu_ms = WorkerCpuMilliseconds();
   for (;;) {
     char command = 0;
     if (read(commands, &command, 1) != 1) _exit(0);  // the parent is gone
     if (counters.size > 0) std::memset(counters.begin, 0, counters.size);
     // A hang in libhdf5 (one loops on a corrupt global heap) ends the worker
-    // after 1 s of its CPU time (SIGVTALRM, whose default action ends it;
+    // after cpu_ms of its CPU time (SIGVTALRM, whose default action ends it;
     // libFuzzer's SIGALRM handler would report a timeout from the child).
     itimerval limit{};
-    limit.it_value.tv_sec = 1;
+    limit.it_value.tv_sec = cpu_ms / 1000;
+    limit.it_value.tv_usec = (cpu_ms % 1000) * 1000;
     setitimer(ITIMER_VIRTUAL, &limit, nullptr);
     const char code = static_cast<char>(ReadInProcess(input->data, input->size));
     itimerval off{};
