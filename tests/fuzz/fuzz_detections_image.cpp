@@ -13,12 +13,15 @@
 // replays each in process and names the library its faulting frame is in), and
 // the next input starts a new worker. An Error other than invalid data is a
 // finding in both modes.
+#include <dlfcn.h>
 #include <elf.h>
+#include <execinfo.h>
 #include <fcntl.h>
 #include <link.h>
 #include <poll.h>
 #include <sys/mman.h>
 #include <sys/time.h>
+#include <ucontext.h>
 #include <sanitizer/common_interface_defs.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -100,14 +103,16 @@ int ReadInProcess(const std::uint8_t* data, std::size_t size) {
   return kRead;
 }
 
-void SaveChildFault(const std::uint8_t* data, std::size_t size, int status) {
+// The fault's input goes to $CALIB_FUZZ_CHILD_FAULTS/child-<pid>-<n>-<how>-<where>,
+// <where> being the worker's own verdict (FaultSite below) or "unknown".
+void SaveChildFault(const std::uint8_t* data, std::size_t size, int status, const char* where) {
   const char* folder = std::getenv("CALIB_FUZZ_CHILD_FAULTS");
   if (folder == nullptr) return;
-  char name[64];
+  char name[96];
   static unsigned long count = 0;
-  std::snprintf(name, sizeof name, "/child-%d-%lu-%s%d", static_cast<int>(getpid()), count++,
+  std::snprintf(name, sizeof name, "/child-%d-%lu-%s%d-%s", static_cast<int>(getpid()), count++,
                 WIFSIGNALED(status) ? "sig" : "exit",
-                WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status));
+                WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status), where);
   const std::string path = std::string(folder) + name;
   if (FILE* f = std::fopen(path.c_str(), "wb")) {
     std::fwrite(data, 1, size, f);
@@ -126,8 +131,47 @@ constexpr unsigned kWorkerInputs = 2000;
 
 struct Shared {
   std::size_t size = 0;
+  char where[16] = {};  // the dying worker's verdict: "libhdf5" or "calib"
   std::uint8_t data[kMaxInput];
 };
+
+Shared* worker_shared = nullptr;  // the worker's view, for its signal handler
+
+// Whose code a fault signal (or the CPU limit's SIGVTALRM) interrupted: the
+// first frame of the interrupted stack outside the C and C++ runtimes is in
+// libhdf5 (its C or C++ library) or in this executable (calib's code, or the
+// harness). Triage then replays only the faults not already libhdf5's, since a
+// replay under ASan with symbols takes about a second each and the worker dies
+// on a few percent of the mutations. "calib" here is a suspicion, not a
+// finding: scripts/fuzz-triage.sh replays it.
+const char* FaultSite(void* interrupted) {
+  void* frames[48];
+  const int n = backtrace(frames, 48);
+  int first = 0;  // the handler's own frames and the signal trampoline come first
+  for (int i = 0; i < n; ++i)
+    if (frames[i] == interrupted) first = i;
+  for (int i = first; i < n; ++i) {
+    Dl_info info{};
+    if (dladdr(frames[i], &info) == 0 || info.dli_fname == nullptr) continue;
+    const char* file = info.dli_fname;
+    if (std::strstr(file, "libhdf5") != nullptr) return "libhdf5";
+    if (std::strstr(file, "libc.so") != nullptr || std::strstr(file, "libstdc++") != nullptr ||
+        std::strstr(file, "libgcc_s") != nullptr || std::strstr(file, "libm.so") != nullptr ||
+        std::strstr(file, "ld-linux") != nullptr)
+      continue;
+    return "calib";
+  }
+  return "calib";
+}
+
+void RecordFaultAndDie(int signal_number, siginfo_t*, void* context) {
+  void* interrupted = reinterpret_cast<void*>(
+      static_cast<ucontext_t*>(context)->uc_mcontext.gregs[REG_RIP]);
+  if (worker_shared != nullptr)
+    std::snprintf(worker_shared->where, sizeof worker_shared->where, "%s", FaultSite(interrupted));
+  std::signal(signal_number, SIG_DFL);
+  raise(signal_number);
+}
 
 struct Worker {
   pid_t pid = -1;
@@ -150,15 +194,25 @@ long WorkerCpuMilliseconds() {
   // A sanitizer report in the worker ends the worker only: without this,
   // libFuzzer's death callback would write the input as a crash of the run.
   __sanitizer_set_death_callback(nullptr);
-  // A fault signal ends the worker at once. libFuzzer's handlers would print
-  // and symbolize a stack first, about a second each, for faults that
-  // scripts/fuzz-triage.sh replays (and symbolizes) anyway.
-  for (const int fault : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) std::signal(fault, SIG_DFL);
+  // A fault signal ends the worker at once, after it has noted whose code
+  // faulted. libFuzzer's handlers would print and symbolize a stack first,
+  // about a second each, for faults that scripts/fuzz-triage.sh replays (and
+  // symbolizes) when they are not libhdf5's.
+  worker_shared = input;
+  void* warm[1];
+  backtrace(warm, 1);  // loads libgcc_s's unwinder now, not inside a handler
+  struct sigaction record{};
+  record.sa_sigaction = RecordFaultAndDie;
+  record.sa_flags = SA_SIGINFO | SA_ONSTACK;
+  sigemptyset(&record.sa_mask);
+  for (const int fault : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGVTALRM})
+    sigaction(fault, &record, nullptr);
   const long cpu_ms = WorkerCpuMilliseconds();
   for (;;) {
     char command = 0;
     if (read(commands, &command, 1) != 1) _exit(0);  // the parent is gone
     if (counters.size > 0) std::memset(counters.begin, 0, counters.size);
+    input->where[0] = '\0';
     // A hang in libhdf5 (one loops on a corrupt global heap) ends the worker
     // after cpu_ms of its CPU time (SIGVTALRM, whose default action ends it;
     // libFuzzer's SIGALRM handler would report a timeout from the child).
@@ -238,7 +292,7 @@ int ReadInChild(const std::uint8_t* data, std::size_t size) {
   }
   int status = 0;
   StopWorker(worker, &status);
-  SaveChildFault(data, size, status);
+  SaveChildFault(data, size, status, input->where[0] != '\0' ? input->where : "unknown");
   return kInvalidData;
 }
 
