@@ -7,10 +7,18 @@
 # fault in calib's code is a finding. Prints one line per input and a count
 # per library; exit status 1 when any fault is in calib's code.
 #
-#   scripts/fuzz-triage.sh [FAULTS_DIR]
+# A worker that died on a fault signal or its CPU limit names, in the file
+# name, whose code it was in (child-...-sig11-libhdf5, ...-calib, ...-unknown:
+# see FaultSite in tests/fuzz/fuzz_detections_image.cpp). Inputs it called
+# libhdf5's are counted without a replay (about a second each) unless
+# --replay-all; every other input is replayed.
+#
+#   scripts/fuzz-triage.sh [--replay-all] [FAULTS_DIR]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${CALIB_FUZZ_BUILD_DIR:-$root/build-fuzz}
+replay_all=0
+if [ "${1:-}" = --replay-all ]; then replay_all=1; shift; fi
 faults=${1:-$build/child-faults}
 harness="$build/tests/fuzz/fuzz_detections_image"
 [ -x "$harness" ] || { echo "fuzz-triage: build the harness first (scripts/fuzz.sh --runs 1 fuzz_detections_image)" >&2; exit 2; }
@@ -23,6 +31,10 @@ scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT
 shopt -s nullglob
 for f in "$faults"/*; do
+  if [ "$replay_all" -eq 0 ] && [[ "$f" == *-libhdf5 ]]; then
+    count["libhdf5 (the worker's own verdict, not replayed)"]=$(( ${count["libhdf5 (the worker's own verdict, not replayed)"]:-0} + 1 ))
+    continue
+  fi
   out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 -artifact_prefix="$scratch/" "$f" 2>&1 || true)
   # The first stack of the report: a fault is libhdf5's when a libhdf5 frame
   # comes before any frame of calib's own code (a hang reports the stack the

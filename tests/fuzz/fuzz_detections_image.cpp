@@ -165,6 +165,10 @@ const char* FaultSite(void* interrupted) {
 }
 
 void RecordFaultAndDie(int signal_number, siginfo_t*, void* context) {
+  // The unwinder may wait on a lock the interrupted code held (an exception
+  // being thrown): then SIGALRM's default action ends the worker in 1 s.
+  std::signal(SIGALRM, SIG_DFL);
+  alarm(1);
   void* interrupted = reinterpret_cast<void*>(
       static_cast<ucontext_t*>(context)->uc_mcontext.gregs[REG_RIP]);
   if (worker_shared != nullptr)
@@ -281,9 +285,10 @@ int ReadInChild(const std::uint8_t* data, std::size_t size) {
   bool answered = false;
   if (write(worker.to_worker, &command, 1) == 1) {
     // A worker that neither answers nor uses CPU (blocked on a lock) is ended
-    // after 10 s of wall time; one that dies closes its pipe (poll returns).
+    // after 3 s of wall time (a read takes milliseconds); one that dies closes
+    // its pipe (poll returns).
     pollfd wait_for{worker.from_worker, POLLIN, 0};
-    if (poll(&wait_for, 1, 10000) == 1 && read(worker.from_worker, &code, 1) == 1) answered = true;
+    if (poll(&wait_for, 1, 3000) == 1 && read(worker.from_worker, &code, 1) == 1) answered = true;
   }
   if (answered && (code == kRead || code == kInvalidData || code == kOtherError)) {
     for (std::size_t i = 0; i < counters.size; ++i)
