@@ -26,6 +26,7 @@ add_executable(calib_tests
   test_golden_metrics.cpp
   test_hostile_artefacts.cpp
   test_grid_split.cpp
+  test_guarded_child.cpp
   test_hostile_files.cpp
   test_metrics_hand.cpp
   test_report.cpp

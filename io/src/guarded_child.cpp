@@ -13,10 +13,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <new>
 #include <sstream>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -139,6 +141,29 @@ ChildResult MakeResultFile(const std::string& name) {
   return ChildResult(fd);
 }
 
+// The CPU time (user + system) the process `pid` has used, in seconds, or a
+// negative number when /proc cannot tell.
+double CpuSecondsOf(pid_t pid) {
+  const std::string path = "/proc/" + std::to_string(pid) + "/stat";
+  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return -1.0;
+  char text[1024];
+  const ssize_t n = read(fd, text, sizeof text - 1);
+  close(fd);
+  if (n <= 0) return -1.0;
+  text[n] = '\0';
+  // Fields after the command name, which is in parentheses and may hold
+  // spaces: state is field 3, utime 14 and stime 15.
+  const char* rest = std::strrchr(text, ')');
+  if (rest == nullptr) return -1.0;
+  unsigned long long utime = 0, stime = 0;
+  if (std::sscanf(rest + 1, " %*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &utime,
+                  &stime) != 2)
+    return -1.0;
+  const long ticks = sysconf(_SC_CLK_TCK);
+  return ticks > 0 ? static_cast<double>(utime + stime) / static_cast<double>(ticks) : -1.0;
+}
+
 ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
                               const std::function<void(const Heartbeat&, int)>& work) {
   // Closes the memory file however this function ends, unless returned.
@@ -168,6 +193,7 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
   const auto stall = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(std::max(0.001, options.stall_seconds)));
   auto deadline = Clock::now() + stall;
+  double cpu_at_progress = CpuSecondsOf(pid);
   std::string report;  // from the first byte that is not kProgress
   bool stalled = false;
   std::vector<char> buffer(1 << 16);
@@ -185,6 +211,7 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // end of file: the child is done or dead
     deadline = Clock::now() + stall;
+    cpu_at_progress = CpuSecondsOf(pid);
     ssize_t first = 0;
     if (report.empty()) {
       while (first < n && buffer[static_cast<size_t>(first)] == kProgress) ++first;
@@ -192,13 +219,33 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     report.append(buffer.data() + first, static_cast<size_t>(n - first));
   }
   close(fd);
+  // What the child did while it made no progress: a loop uses the CPU, a
+  // wait (a stalled file system, a lock held when it was forked) does not.
+  const double cpu_in_stall =
+      stalled && cpu_at_progress >= 0.0 ? CpuSecondsOf(pid) - cpu_at_progress : -1.0;
   if (stalled) kill(pid, SIGKILL);
   const int status = WaitFor(pid);
 
   if (stalled) {
+    std::ostringstream cpu;
+    cpu.setf(std::ios::fixed);
+    cpu.precision(1);
+    cpu << cpu_in_stall;
     std::ostringstream msg;
+    const bool waited = cpu_in_stall >= 0.0 && cpu_in_stall < 0.25 * options.stall_seconds;
+    if (waited) {
+      // Not evidence against the file: exit 1, not 3.
+      msg << name << ": the guarded reader made no progress while " << options.activity
+          << " the file for " << options.stall_seconds << " s and used " << cpu.str()
+          << " s of CPU in that time: it was waiting, not computing (a stalled file system, or "
+             "a lock held when it was forked); the process was stopped. On a slow file system "
+             "raise CALIB_HDF5_STALL_SECONDS";
+      throw Error(ErrorCode::kOther, msg.str());
+    }
     msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
-        << options.stall_seconds << " s; the process was stopped); the file is corrupt";
+        << options.stall_seconds << " s";
+    if (cpu_in_stall >= 0.0) msg << ", " << cpu.str() << " s of CPU in that time";
+    msg << "; the process was stopped); the file is corrupt";
     ThrowInvalidData(msg.str());
   }
   const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;

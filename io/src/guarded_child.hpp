@@ -47,9 +47,12 @@ ChildResult MakeResultFile(const std::string& name);
 // `work` wrote to there (`result_fd`) when the child finished without an
 // exception. A calib::Error the child threw is thrown
 // again here with the same code and message; a child that dies by a signal,
-// exits without reporting (a sanitizer report) or stalls gives an Error with
-// ErrorCode::kInvalidData "<name>: libhdf5 crashed/hung while ...; the file
-// is corrupt". Failures of fork or pipe give ErrorCode::kOther.
+// exits without reporting (a sanitizer report) or stalls while using the CPU
+// gives an Error with ErrorCode::kInvalidData "<name>: libhdf5 crashed/hung
+// while ...; the file is corrupt". A child that stalls without using the CPU
+// (under a quarter of the stall time) was waiting, which says nothing about
+// the file: ErrorCode::kOther, "... was waiting, not computing ...". Failures
+// of fork or pipe give ErrorCode::kOther.
 ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
                               const std::function<void(const Heartbeat&, int result_fd)>& work);
 
