@@ -35,7 +35,9 @@ for f in "$faults"/*; do
     count["libhdf5 (the worker's own verdict, not replayed)"]=$(( ${count["libhdf5 (the worker's own verdict, not replayed)"]:-0} + 1 ))
     continue
   fi
-  out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 -artifact_prefix="$scratch/" "$f" 2>&1 || true)
+  # A huge allocation is reported by the malloc limit, with the stack that
+  # asked for it (libFuzzer's RSS limit, checked by a thread, prints none).
+  out=$(env -u CALIB_FUZZ_FORK -u CALIB_FUZZ_CHILD_FAULTS timeout 60 "$harness" -timeout=5 -rss_limit_mb=0 -malloc_limit_mb=2048 -artifact_prefix="$scratch/" "$f" 2>&1 || true)
   # The first stack of the report: a fault is libhdf5's when a libhdf5 frame
   # comes before any frame of calib's own code (a hang reports the stack the
   # timeout interrupted, which runs through libhdf5 the same way).

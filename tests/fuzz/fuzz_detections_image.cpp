@@ -137,7 +137,7 @@ struct Shared {
 
 Shared* worker_shared = nullptr;  // the worker's view, for its signal handler
 
-// Whose code a fault signal (or the CPU limit's SIGVTALRM) interrupted: the
+// Whose code a fault signal (or the CPU limit's SIGPROF) interrupted: the
 // first frame of the interrupted stack outside the C and C++ runtimes is in
 // libhdf5 (its C or C++ library) or in this executable (calib's code, or the
 // harness). Triage then replays only the faults not already libhdf5's, since a
@@ -209,7 +209,7 @@ long WorkerCpuMilliseconds() {
   record.sa_sigaction = RecordFaultAndDie;
   record.sa_flags = SA_SIGINFO | SA_ONSTACK;
   sigemptyset(&record.sa_mask);
-  for (const int fault : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGVTALRM})
+  for (const int fault : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGPROF})
     sigaction(fault, &record, nullptr);
   const long cpu_ms = WorkerCpuMilliseconds();
   for (;;) {
@@ -218,15 +218,16 @@ long WorkerCpuMilliseconds() {
     if (counters.size > 0) std::memset(counters.begin, 0, counters.size);
     input->where[0] = '\0';
     // A hang in libhdf5 (one loops on a corrupt global heap) ends the worker
-    // after cpu_ms of its CPU time (SIGVTALRM, whose default action ends it;
-    // libFuzzer's SIGALRM handler would report a timeout from the child).
+    // after cpu_ms of its CPU time, user and system (SIGPROF: a loop of huge
+    // allocations spends its time in the kernel; libFuzzer's SIGALRM handler
+    // would report a timeout from the child).
     itimerval limit{};
     limit.it_value.tv_sec = cpu_ms / 1000;
     limit.it_value.tv_usec = (cpu_ms % 1000) * 1000;
-    setitimer(ITIMER_VIRTUAL, &limit, nullptr);
+    setitimer(ITIMER_PROF, &limit, nullptr);
     const char code = static_cast<char>(ReadInProcess(input->data, input->size));
     itimerval off{};
-    setitimer(ITIMER_VIRTUAL, &off, nullptr);
+    setitimer(ITIMER_PROF, &off, nullptr);
     if (counters.size > 0) std::memcpy(shared_counters, counters.begin, counters.size);
     if (write(answers, &code, 1) != 1) _exit(0);
   }
