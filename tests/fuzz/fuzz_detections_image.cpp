@@ -138,12 +138,13 @@ struct Shared {
 Shared* worker_shared = nullptr;  // the worker's view, for its signal handler
 
 // Whose code a fault signal (or the CPU limit's SIGPROF) interrupted: the
-// first frame of the interrupted stack outside the C and C++ runtimes is in
-// libhdf5 (its C or C++ library) or in this executable (calib's code, or the
-// harness). Triage then replays only the faults not already libhdf5's, since a
-// replay under ASan with symbols takes about a second each and the worker dies
-// on a few percent of the mutations. "calib" here is a suspicion, not a
-// finding: scripts/fuzz-triage.sh replays it.
+// first frame of the interrupted stack outside the C and C++ runtimes and the
+// sanitizer and libFuzzer runtimes is in libhdf5 (its C or C++ library) or in
+// this executable (calib's code, or the harness). Triage then replays only
+// the faults not already libhdf5's, since a replay under ASan with symbols
+// takes about a second each and the worker dies on a few percent of the
+// mutations. "calib" here is a suspicion, not a finding:
+// scripts/fuzz-triage.sh replays it.
 const char* FaultSite(void* interrupted) {
   void* frames[48];
   const int n = backtrace(frames, 48);
@@ -159,6 +160,13 @@ const char* FaultSite(void* interrupted) {
         std::strstr(file, "libgcc_s") != nullptr || std::strstr(file, "libm.so") != nullptr ||
         std::strstr(file, "ld-linux") != nullptr)
       continue;
+    // In the executable, only the sanitizer and libFuzzer runtimes export
+    // symbols (the interceptors: memset, malloc, __asan_memset, ...); calib's
+    // code and the harness export none, so dladdr names no symbol for them.
+    // The runtimes' internal functions are not exported either: a CPU limit
+    // that stops ASan's allocator (called by libhdf5) is called "calib", and
+    // the replay decides.
+    if (info.dli_sname != nullptr) continue;
     return "calib";
   }
   return "calib";
