@@ -193,7 +193,11 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
   const auto stall = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(std::max(0.001, options.stall_seconds)));
   auto deadline = Clock::now() + stall;
+  // The child's CPU time at (about) its last progress, sampled at most every
+  // 100 ms: /proc costs microseconds a read and the child reports every chunk;
+  // the stall's CPU figure is then high by at most 0.1 s of CPU.
   double cpu_at_progress = CpuSecondsOf(pid);
+  auto cpu_sampled = Clock::now();
   std::string report;  // from the first byte that is not kProgress
   bool stalled = false;
   std::vector<char> buffer(1 << 16);
@@ -210,8 +214,12 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     const ssize_t n = read(fd, buffer.data(), buffer.size());
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) break;  // end of file: the child is done or dead
-    deadline = Clock::now() + stall;
-    cpu_at_progress = CpuSecondsOf(pid);
+    const auto now = Clock::now();
+    deadline = now + stall;
+    if (now - cpu_sampled >= std::chrono::milliseconds(100)) {
+      cpu_at_progress = CpuSecondsOf(pid);
+      cpu_sampled = now;
+    }
     ssize_t first = 0;
     if (report.empty()) {
       while (first < n && buffer[static_cast<size_t>(first)] == kProgress) ++first;
