@@ -1,4 +1,3 @@
-#include <future>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
