@@ -32,7 +32,8 @@ trap 'rm -rf "$scratch"' EXIT
 shopt -s nullglob
 for f in "$faults"/*; do
   if [ "$replay_all" -eq 0 ] && [[ "$f" == *-libhdf5 ]]; then
-    count["libhdf5 (the worker's own verdict, not replayed)"]=$(( ${count["libhdf5 (the worker's own verdict, not replayed)"]:-0} + 1 ))
+    where="libhdf5 (the worker's own verdict, not replayed)"
+    count[$where]=$(( ${count[$where]:-0} + 1 ))
     continue
   fi
   # A huge allocation is reported by the malloc limit, with the stack that
