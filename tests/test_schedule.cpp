@@ -7,6 +7,7 @@
 #include <atomic>
 #include <mutex>
 
+#include "calib/calibrators.hpp"
 #include "calib/error.hpp"
 #include "calib/fitters/fit_cost.hpp"
 #include "calib/fitters/fit_regression.hpp"
@@ -214,4 +215,74 @@ TEST_CASE("the expected cost counts the fits an artefact runs", "[schedule]") {
   CHECK(ExpectedArtefactSeconds(d, rows, o) == Approx(expected).epsilon(1e-12));
   // More rows, more cost.
   CHECK(ExpectedFitSeconds(o, 2000) > ExpectedFitSeconds(o, 1000));
+}
+
+namespace {
+
+// A class-wise fit given the global artefact of the same options
+// (global_fits, as calib sweep passes it) against the same fit alone: the
+// same artefact; with a global artefact whose parameters were altered, those
+// parameters (so they were taken, not refitted); with a global artefact of
+// other settings, ignored.
+template <typename Options, typename Fit, typename Alter>
+void CheckGlobalReuse(Options o, const Fit& fit, const Alter& alter) {
+  o.scope = Scope::kGlobal;
+  const Artefact global = fit(o);
+  o.scope = Scope::kClasswise;
+  const json alone = WithoutSeconds(io::ArtefactToJson(fit(o)));
+  o.global_fits = &global;
+  CHECK(WithoutSeconds(io::ArtefactToJson(fit(o))) == alone);
+
+  Artefact altered = global;
+  for (ThresholdFit& f : altered.fits) alter(&f.global);
+  o.global_fits = &altered;
+  const Artefact reused = fit(o);
+  for (size_t k = 0; k < reused.fits.size(); ++k) {
+    CHECK(io::ArtefactToJson(reused)["fits"][k]["global"] == io::ArtefactToJson(altered)["fits"][k]["global"]);
+    CHECK(io::ArtefactToJson(reused)["fits"][k]["global"] != alone["fits"][k]["global"]);
+  }
+
+  Options other = o;
+  other.scope = Scope::kGlobal;
+  other.seed = o.seed + 1;
+  other.global_fits = nullptr;
+  const Artefact other_seed = fit(other);
+  o.global_fits = &other_seed;
+  CHECK(WithoutSeconds(io::ArtefactToJson(fit(o))) == alone);
+}
+
+}  // namespace
+
+TEST_CASE("a class-wise fit takes its global fits from the global artefact of the same options",
+          "[fit][schedule]") {
+  const Detections& d = SmallSplit();
+  const auto rows = AllRows(d);
+  for (ClsMethod m : kAllClsMethods) {
+    DYNAMIC_SECTION("cls " << ClsMethodName(m)) {
+      ClassificationFitOptions o;
+      o.method = m;
+      SmallBudgets(&o);
+      CheckGlobalReuse(
+          o, [&](const ClassificationFitOptions& x) { return FitClassificationArtefact(d, rows, x, ArtefactInput{}); },
+          [](ParameterSet* set) {
+            auto& c = std::get<ClassificationCalibrator>(*set);
+            for (double& p : c.params) p += 0.125;
+            for (double& y : c.isotonic.y) y *= 0.5;
+            for (double& v : c.histogram.values) v *= 0.5;
+          });
+    }
+  }
+  for (RegMethod m : kAllRegMethods) {
+    DYNAMIC_SECTION("reg " << RegMethodName(m)) {
+      RegressionFitOptions o;
+      o.method = m;
+      SmallBudgets(&o);
+      CheckGlobalReuse(
+          o, [&](const RegressionFitOptions& x) { return FitRegressionArtefact(d, rows, x, ArtefactInput{}); },
+          [](ParameterSet* set) {
+            for (auto& output : std::get<RegressionCalibrator>(*set).params)
+              for (double& p : output) p += 0.125;
+          });
+    }
+  }
 }

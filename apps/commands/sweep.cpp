@@ -9,12 +9,14 @@
 #include <atomic>
 #include <chrono>
 #include <ctime>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include "calib/error.hpp"
@@ -314,6 +316,14 @@ void RefuseCollidingPaths(const SweepFlags& f, const fs::path& dir) {
   }
 }
 
+// The global artefact of one method and gamma that the sweep also fits
+// class-wise (RunSweep, "shared_global").
+struct SharedGlobal {
+  std::once_flag once;
+  std::optional<Artefact> artefact;
+  Verdict verdict;
+};
+
 // Whether a job's outputs were all kept, written anew, or redone, and why.
 struct JobOutcome {
   std::string status;
@@ -388,12 +398,38 @@ int RunSweep(const SweepFlags& f) {
     evaluate_cost.push_back(ExpectedEvaluationSeconds(static_cast<std::int64_t>(s.rows.size()), grid.size()));
   double evaluate_all = 0.0;
   for (double c : evaluate_cost) evaluate_all += c;
+  // The global artefact of each method and gamma the sweep also fits
+  // class-wise, obtained once by whichever of its two jobs asks first (the
+  // class-wise one, as the larger, usually): the class-wise fit takes its
+  // global fits from it, the global job writes it (when in this shard) and
+  // evaluates it. Obtained in an isolated region, so that a thread waiting
+  // inside it for its own fits never starts the other job, which would wait
+  // on the same flag.
+  std::map<std::string, SharedGlobal> shared_globals;  // by the global job's id
+  std::map<std::string, const FitJob*> global_sibling;  // class-wise id -> global job
+  for (const FitJob& job : fits) {
+    if (job.scope != Scope::kGlobal) continue;
+    for (const FitJob& other : fits) {
+      if (other.scope == Scope::kClasswise && other.task == job.task && other.method == job.method &&
+          other.gamma == job.gamma) {
+        global_sibling[other.id] = &job;
+        shared_globals[job.id];
+      }
+    }
+  }
   std::vector<double> fit_cost(mine.size(), 0.0), cost(mine.size());
   for (size_t k = 0; k < mine.size(); ++k) {
     if (mine[k] > 0) {
       const FitJob& job = fits[mine[k] - 1];
       fit_cost[k] = job.task == Task::kClassification ? ExpectedArtefactSeconds(*val, calib_rows, cls_options(job))
                                                       : ExpectedArtefactSeconds(*val, calib_rows, reg_options(job));
+      // Its fits are expected to come from its class-wise job (the larger,
+      // so started first) when that is in this shard.
+      for (size_t m : mine) {
+        if (m == 0 || !shared_globals.count(job.id)) continue;
+        const auto sibling = global_sibling.find(fits[m - 1].id);
+        if (sibling != global_sibling.end() && sibling->second == &job) fit_cost[k] = 0.0;
+      }
     }
     cost[k] = fit_cost[k] + evaluate_all;
   }
@@ -439,10 +475,15 @@ int RunSweep(const SweepFlags& f) {
   };
 
   // The artefact of a job: the stored one when its fingerprint matches and
-  // it reads back with a fit at every threshold, else a new fit.
+  // it reads back with a fit at every threshold, else a new fit (v->keep
+  // says which; store() writes a new one). `global_fits`, when there is one,
+  // gives a class-wise job's global artefact of the same method and gamma,
+  // whose fits it takes instead of fitting them again
+  // (RegressionFitOptions::global_fits); it is asked only for a new fit.
   const ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction,
                             static_cast<std::int64_t>(calib_rows.size())};
-  auto fit_or_keep = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v) {
+  auto obtain = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v,
+                    const std::function<const Artefact*()>& global_fits) {
     const fs::path path = dir / "artefacts" / (job.id + ".json");
     const fs::path fingerprint_path = dir / "fingerprints" / (job.id + ".json");
     std::optional<Artefact> a;
@@ -460,18 +501,37 @@ int RunSweep(const SweepFlags& f) {
       if (!v->why.empty()) a.reset();
     }
     v->keep = a.has_value();
-    if (a) return *a;
+    if (a) return std::move(*a);
+    if (job.task == Task::kClassification) {
+      ClassificationFitOptions o = cls_options(job);
+      o.global_fits = global_fits ? global_fits() : nullptr;
+      return FitClassificationArtefact(*val, calib_rows, o, input);
+    }
+    RegressionFitOptions o = reg_options(job);
+    o.global_fits = global_fits ? global_fits() : nullptr;
+    return FitRegressionArtefact(*val, calib_rows, o, input);
+  };
+  auto store = [&](const FitJob& job, const Fingerprint& wanted, const Artefact& fresh) {
+    const fs::path path = dir / "artefacts" / (job.id + ".json");
+    const fs::path fingerprint_path = dir / "fingerprints" / (job.id + ".json");
     // The old fingerprint goes first: a run killed before the new one is
     // written leaves an artefact that no fingerprint vouches for.
+    std::error_code no_throw;
     fs::remove(fingerprint_path, no_throw);
-    const Artefact fresh = job.task == Task::kClassification
-                               ? FitClassificationArtefact(*val, calib_rows, cls_options(job), input)
-                               : FitRegressionArtefact(*val, calib_rows, reg_options(job), input);
     io::WriteArtefact(path, fresh);
     io::WriteTextAtomically(
         fingerprint_path,
         json{{"schema", "calib.fingerprint"}, {"id", job.id}, {"fingerprint", wanted}}.dump(1) + "\n");
-    return fresh;
+  };
+
+  auto shared_global = [&](const FitJob& job) -> SharedGlobal& {
+    SharedGlobal& g = shared_globals.at(job.id);
+    std::call_once(g.once, [&] {
+      tbb::this_task_arena::isolate([&] {
+        g.artefact = obtain(job, fingerprint(job, {val_sha, f.calib_fraction}), &g.verdict, nullptr);
+      });
+    });
+    return g;
   };
 
   auto run_job = [&](size_t k) {
@@ -487,10 +547,24 @@ int RunSweep(const SweepFlags& f) {
       id = job.id;
       const Fingerprint wanted = fingerprint(job, {val_sha, f.calib_fraction});
       Verdict v;
-      const Artefact a = fit_or_keep(job, wanted, &v);
+      std::optional<Artefact> own;
+      const Artefact* a = nullptr;
+      if (shared_globals.count(job.id)) {
+        SharedGlobal& g = shared_global(job);
+        v = g.verdict;
+        a = &*g.artefact;
+      } else {
+        const auto sibling = global_sibling.find(job.id);
+        std::function<const Artefact*()> global_fits;
+        if (sibling != global_sibling.end())
+          global_fits = [&] { return &*shared_global(*sibling->second).artefact; };
+        own = obtain(job, wanted, &v, global_fits);
+        a = &*own;
+      }
+      if (!v.keep) store(job, wanted, *a);
       verdicts.push_back(v);
       const std::string path = (dir / "artefacts" / (job.id + ".json")).string();
-      for (const Split& s : splits) verdicts.push_back(evaluate(&a, path, wanted, job.id, s));
+      for (const Split& s : splits) verdicts.push_back(evaluate(a, path, wanted, job.id, s));
     }
     // The expected cost of what ran: the fit unless its artefact was kept,
     // and each evaluation not kept.

@@ -1,6 +1,7 @@
 #include "calib/fitters/fit_classification.hpp"
 
 
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -356,7 +357,11 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
       grid.size(), options.parallel_thresholds, input.path,
       [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
-  const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, 0);
+  const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
+                            fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
+                                                         options.seed);
+  assert(options.global_fits == nullptr || reuse_global);
+  const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, 0, reuse_global);
   std::vector<OneFit> results(tasks.size());
   fit_internal::RunGridTasks(
       tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
@@ -371,6 +376,7 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
     fit_internal::PlaceFit(plan.groups[tasks[i].group].label, std::move(results[i].calibrator),
                            std::move(results[i].record), &plan.fit);
   }
+  if (reuse_global) fit_internal::PlaceReusedGlobal(*options.global_fits, &plans);
   a.fits.reserve(grid.size());
   for (fit_internal::ThresholdPlan& plan : plans) {
     if (options.scope == Scope::kClasswise) {

@@ -153,10 +153,53 @@ std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::stri
   return plans;
 }
 
-std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs) {
+namespace {
+
+bool SameDensity(const ThresholdFit& a, const ThresholdFit& b) {
+  if (a.density_from_file != b.density_from_file || a.density.has_value() != b.density.has_value())
+    return false;
+  if (!a.density) return true;
+  const DensityStandardiser &x = *a.density, &y = *b.density;
+  auto same = [](const DensityStats& u, const DensityStats& v) { return u.mu == v.mu && u.sigma == v.sigma; };
+  if (!same(x.pooled, y.pooled) || x.per_class.size() != y.per_class.size()) return false;
+  for (size_t c = 0; c < x.per_class.size(); ++c) {
+    if (x.per_class[c].has_value() != y.per_class[c].has_value()) return false;
+    if (x.per_class[c] && !same(*x.per_class[c], *y.per_class[c])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool CanReuseGlobal(const Artefact& global, const Artefact& header,
+                    const std::vector<ThresholdPlan>& plans, const Settings& settings,
+                    std::uint64_t seed) {
+  const ArtefactInput &a = global.input, &b = header.input;
+  if (global.scope != Scope::kGlobal || global.method != header.method || global.gamma != header.gamma ||
+      global.class_names != header.class_names || a.path != b.path || a.sha256 != b.sha256 ||
+      a.part != b.part || a.calib_fraction != b.calib_fraction || a.n_detections != b.n_detections ||
+      global.fits.size() != plans.size()) {
+    return false;
+  }
+  for (size_t k = 0; k < plans.size(); ++k) {
+    const ThresholdFit &g = global.fits[k], &p = plans[k].fit;
+    if (g.threshold != p.threshold || g.n != p.n || !SameDensity(g, p) || g.fit.settings != settings ||
+        g.fit.seed != DeriveFitSeed(seed, k, -1)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void PlaceReusedGlobal(const Artefact& global, std::vector<ThresholdPlan>* plans) {
+  for (size_t k = 0; k < plans->size(); ++k)
+    PlaceFit(-1, global.fits[k].global, global.fits[k].fit, &(*plans)[k].fit);
+}
+
+std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs, bool skip_global) {
   std::vector<GridTask> tasks;
   for (size_t k = 0; k < plans.size(); ++k)
-    for (size_t g = 0; g < plans[k].groups.size(); ++g)
+    for (size_t g = skip_global ? 1 : 0; g < plans[k].groups.size(); ++g)
       for (int j = outputs > 0 ? 0 : -1; j < std::max(outputs, 0); ++j) tasks.push_back({k, g, j});
   return tasks;
 }

@@ -72,6 +72,21 @@ struct GridTask {
   int output = -1;
 };
 
+// Whether `global` can stand for the global fits of class-wise `plans`
+// (ClassificationFitOptions::global_fits): a global-scope artefact of the
+// same method, gamma, input and classes (`header` holds those of the
+// artefact being fitted), over the same thresholds, and at each threshold
+// with the same rows (n), density statistics, seed (from `seed`) and
+// settings in its record. A class-wise fit's global fit is then the same
+// fit, bit for bit: both are seeded by (threshold, label -1) alone.
+bool CanReuseGlobal(const Artefact& global, const Artefact& header,
+                    const std::vector<ThresholdPlan>& plans, const Settings& settings,
+                    std::uint64_t seed);
+
+// Class-wise with a reusable global artefact: its fit and record at each
+// threshold placed as the plans' global ones (label -1).
+void PlaceReusedGlobal(const Artefact& global, std::vector<ThresholdPlan>* plans);
+
 // plan(k) for every threshold index k < count (in parallel when `parallel`;
 // a kFitFailed error is prefixed with `path`, the file the fit runs on).
 std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::string& path,
@@ -79,8 +94,10 @@ std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::stri
 
 // Every fit of the plans in the artefact's canonical order: threshold, then
 // group (global, classes), then output (0..outputs-1, or -1 alone when
-// outputs is 0).
-std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs);
+// outputs is 0); without the global groups when `skip_global` (they are
+// reused, PlaceReusedGlobal).
+std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int outputs,
+                                bool skip_global = false);
 
 // Runs fit(i) for every task i of `tasks` as independent tasks, the largest
 // expected cost first (`cost` of the task's rows), or in order when not

@@ -2,6 +2,7 @@
 
 
 #include <algorithm>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -254,7 +255,12 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
       grid.size(), options.parallel_thresholds, input.path,
       [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
-  const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, kBoxDims);
+  const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
+                            fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
+                                                         options.seed);
+  assert(options.global_fits == nullptr || reuse_global);
+  const std::vector<fit_internal::GridTask> tasks =
+      fit_internal::GridTasks(plans, kBoxDims, reuse_global);
   std::vector<FitResult> results(tasks.size());
   fit_internal::RunGridTasks(
       tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
@@ -271,6 +277,7 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
     OneFit one = CombineOutputs(options, &results[i], tasks[i].threshold, label, settings);
     fit_internal::PlaceFit(label, std::move(one.calibrator), std::move(one.record), &plan.fit);
   }
+  if (reuse_global) fit_internal::PlaceReusedGlobal(*options.global_fits, &plans);
   a.fits.reserve(grid.size());
   for (fit_internal::ThresholdPlan& plan : plans) {
     if (options.scope == Scope::kClasswise) {

@@ -62,6 +62,15 @@ struct ClassificationFitOptions {
   FeatureSearch feature_search = FeatureSearch::kAngle;
   // Fit thresholds in parallel (each fit is seeded independently).
   bool parallel_thresholds = true;
+  // Class-wise: the global fits taken from this global artefact instead of
+  // being fitted again (calib sweep passes its global job's artefact of the
+  // same method and gamma). A class-wise fit's global fit is the global
+  // artefact's fit, bit for bit (both seeded by threshold and label alone),
+  // so the artefact is the same; it is used only when it matches (method,
+  // gamma, input, thresholds, rows, density, seed and settings:
+  // fit_internal::CanReuseGlobal), and a mismatch is a programmer error
+  // (asserted; Release fits the global ones as if it were null).
+  const Artefact* global_fits = nullptr;
 
   bool IsValid(std::string* error) const;
 };
