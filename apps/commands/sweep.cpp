@@ -175,14 +175,17 @@ Verdict Judge(const json& stored, const Fingerprint& wanted) {
   return v;
 }
 
-// Expected seconds of evaluating one artefact on a split of `rows`
-// detections at `thresholds` thresholds (metrics and curves at each), in the
-// units of fit_cost.hpp. Calibrated on the same measured sweep: a fitted
-// job's seconds beyond its fits' were 8 to 25 s, about 15 s (25 splits of
-// 1.05 M detections in all, 12 thresholds); the uncalibrated job's 5 s.
-double ExpectedEvaluationSeconds(std::int64_t rows, size_t thresholds) {
-  constexpr double kPerRowAndThreshold = 1.2e-6;
-  return kPerRowAndThreshold * static_cast<double>(rows) * static_cast<double>(thresholds);
+// Expected seconds of evaluating one artefact of `task` (none: the
+// uncalibrated detector) on a split of `rows` detections at `thresholds`
+// thresholds (metrics and curves at each), in the units of fit_cost.hpp.
+// Calibrated on the same measured sweep as fit_cost.cpp (25 splits of 1.05 M
+// detections in all, 12 thresholds): the uncalibrated job took 1.6 s, a
+// classification job 1.7 to 2.2 s beyond its fits, a regression one 3.9 s.
+double ExpectedEvaluationSeconds(std::int64_t rows, size_t thresholds, std::optional<Task> task) {
+  const double per_row_and_threshold = !task                            ? 1.3e-7
+                                       : *task == Task::kClassification ? 1.5e-7
+                                                                        : 3.1e-7;
+  return per_row_and_threshold * static_cast<double>(rows) * static_cast<double>(thresholds);
 }
 
 std::string Duration(double seconds) {
@@ -393,11 +396,12 @@ int RunSweep(const SweepFlags& f) {
   std::vector<size_t> mine;
   for (size_t j = 0; j < total_jobs; ++j)
     if (static_cast<int>(j % static_cast<size_t>(shards)) == shard - 1) mine.push_back(j);
-  std::vector<double> evaluate_cost;  // per split
-  for (const Split& s : splits)
-    evaluate_cost.push_back(ExpectedEvaluationSeconds(static_cast<std::int64_t>(s.rows.size()), grid.size()));
-  double evaluate_all = 0.0;
-  for (double c : evaluate_cost) evaluate_all += c;
+  // The expected cost of job j's evaluation of split s (job 0: the
+  // uncalibrated detector).
+  auto evaluate_cost = [&](size_t j, size_t s) {
+    return ExpectedEvaluationSeconds(static_cast<std::int64_t>(splits[s].rows.size()), grid.size(),
+                                     j == 0 ? std::nullopt : std::optional<Task>(fits[j - 1].task));
+  };
   // The global artefact of each method and gamma the sweep also fits
   // class-wise, obtained once by whichever of its two jobs asks first (the
   // class-wise one, as the larger, usually): the class-wise fit takes its
@@ -431,7 +435,8 @@ int RunSweep(const SweepFlags& f) {
         if (sibling != global_sibling.end() && sibling->second == &job) fit_cost[k] = 0.0;
       }
     }
-    cost[k] = fit_cost[k] + evaluate_all;
+    cost[k] = fit_cost[k];
+    for (size_t s = 0; s < splits.size(); ++s) cost[k] += evaluate_cost(mine[k], s);
   }
   Progress progress(cost, f.jobs, dir / "sweep.log");
 
@@ -571,7 +576,7 @@ int RunSweep(const SweepFlags& f) {
     double spent = j > 0 && !verdicts.front().keep ? fit_cost[k] : 0.0;
     const size_t first_split = j > 0 ? 1 : 0;
     for (size_t s = 0; s < splits.size(); ++s)
-      if (!verdicts[first_split + s].keep) spent += evaluate_cost[s];
+      if (!verdicts[first_split + s].keep) spent += evaluate_cost(j, s);
     const JobOutcome outcome = Outcome(verdicts);
     progress.Done(k, id, outcome.status,
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), spent,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
 
 #include "calib/grid.hpp"
 #include "calib/math.hpp"
@@ -11,42 +12,50 @@ namespace {
 
 // Calibration (docs/choices.md, "Scheduling"): the constants below come
 // from the fit records (rows n, evaluations, generations, seconds) of the
-// artefacts of one main-job sweep (scripts/demo.sh's: --fitter ceres,
-// --jobs 2, default data) at commit 8b7bc6b, on the shared 2-core machine
-// (so seconds about 3x those of the machine alone), plus one
-// `calib fit --fitter de` and one `--fitter nlopt` of DA-PS global at
-// threshold 0.3 for the routes that sweep does not run.
-// `benchmarks/fit_cost.py DIR` prints these figures from any sweep folder.
-// Only their ratios matter (the order of work, the sweep's time estimate):
-// as kernels get faster (objectives/, DA-IR's search) they are to be
-// measured again; a stale constant only orders work less well.
+// artefacts of one main-job sweep (scripts/demo.sh's five-gamma sweep:
+// --fitter ceres, --jobs 2, default data) at commit 7433b18 (the SIMD
+// objective passes, DA-IR's angle search, the class-wise jobs reusing the
+// global fits), on the 2-core machine alone: `benchmarks/fit_cost.py DIR`
+// prints these figures from any sweep folder. The seconds are those of a
+// fit sharing the cores with another job, and only the ratios matter (the
+// order of work, the sweep's time estimate), never a result. The routes
+// that sweep does not run (DE and NLopt on the smooth objectives, the
+// Gaussian NLL of the variances) are scaled from the benchmarks' value
+// against value-and-gradient throughput (docs/benchmarks.md).
 
 // Seconds per row and objective evaluation of a density-free map.
-constexpr double kClsValue = 3.5e-8;       // NLL or Brier, value (DE, NLopt; DA-PS: 8e-8)
-constexpr double kClsGradient = 1.5e-7;    // value and gradient by Ceres (TS 0.8e-7, PS 1.2e-7, Beta 4.9e-7)
-constexpr double kIsotonicValue = 6.9e-8;  // DA-IR: per row and log2(rows) (a sort and PAVA)
-constexpr double kRegMcaValue = 8.0e-8;    // MCA of one output (TS 8.3e-8, Depth 4.0e-8)
+constexpr double kClsGradient = 4.5e-9;    // value and gradient by Ceres (TS 4.6e-9, PS 4.1e-9)
+constexpr double kClsValue = 4.0e-9;       // value alone (DE, NLopt): about 0.9 x the above
+constexpr double kBetaFactor = 4.0;        // Beta's map (two logs a row): 1.9e-8
+constexpr double kIsotonicValue = 2.4e-9;  // DA-IR: per row and log2(rows) (a sort and PAVA)
+constexpr double kClosedFormValue = 9e-9;  // IR, HB: per row and log2(rows), once (IR 8.0e-9, HB 1.1e-8)
+constexpr double kRegMcaValue = 4.2e-9;    // MCA of one output (TS 4.6e-9, Depth 3.8e-9)
 // Not run by the measured sweep (the Gaussian NLL of one output): assumed
 // as the classification NLL.
 constexpr double kRegNllValue = kClsValue;
 constexpr double kRegNllGradient = kClsGradient;
-// The density-aware maps evaluate phi (a tanh) per row: MCA DA-TS 1.9e-7
-// against TS 8.3e-8; Ceres DA-TS 4.6e-7, DA-PS 2.5e-7.
-constexpr double kDensityAwareFactor = 2.3;
+// The density-aware maps evaluate phi (a tanh) per row: Ceres DA-TS 1.2e-8,
+// DA-PS 1.6e-8 against TS 4.6e-9; MCA DA-TS 4.6e-9 against Depth 3.8e-9.
+constexpr double kClsDensityAwareFactor = 3.0;
+constexpr double kRegDensityAwareFactor = 1.1;
 
 // Mean evaluations of a fit by route, per parameter where they grow with
-// the dimension: Ceres 10 (TS 10, PS 13, DA-TS 20, DA-PS 42, Beta 29
-// evaluations); DE generations to scipy's tol 3.5 (DA-PS 14), DA-IR 2.4
-// (7.3: its piecewise-constant objective), MCA 12 (TS 12.3, Depth 29,
-// DA-TS 34); NLopt's CRS2 on DA-PS 2800 evaluations.
+// the dimension: Ceres 10 (TS 10, PS 12.5, DA-TS 19, DA-PS 37, Beta 29
+// evaluations); DE generations to scipy's tol 3.5 (DA-PS 14); DA-IR 5.1 in
+// its one-dimensional angle search (2.4 per parameter in the full one:
+// its piecewise-constant objective); MCA 12 (TS 12.3, Depth 29, DA-TS 34);
+// NLopt's CRS2 on DA-PS 2800 evaluations.
 constexpr double kCeresEvaluationsPerParameter = 10;
 constexpr double kDeGenerationsSmooth = 3.5;
+constexpr double kDeGenerationsAngle = 5.1;
 constexpr double kDeGenerationsIsotonic = 2.4;
 constexpr double kDeGenerationsMca = 12;
 constexpr double kNloptEvaluationsSmooth = 2800;
 
 double PerRow(const maps::MethodTraits& t, double base) {
-  return t.density_aware ? base * kDensityAwareFactor : base;
+  if (t.task == Task::kRegression) return t.density_aware ? base * kRegDensityAwareFactor : base;
+  if (t.name == std::string_view("Beta")) return base * kBetaFactor;
+  return t.density_aware ? base * kClsDensityAwareFactor : base;
 }
 
 // DE's population (scipy's rule) times its generations plus the first one.
@@ -90,10 +99,12 @@ double ExpectedFitSeconds(const ClassificationFitOptions& o, std::int64_t rows) 
   const maps::MethodTraits& t = maps::TraitsOf(o.method);
   const auto n = static_cast<double>(std::max<std::int64_t>(rows, 1));
   const double log_n = std::log2(n + 1);
-  if (t.num_params == 0) return n * log_n * kIsotonicValue;  // one sort (IR) or binning (HB)
+  if (t.num_params == 0) return n * log_n * kClosedFormValue;  // one sort (IR) or binning (HB)
   if (t.kind == maps::FitKind::kIsotonic) {
-    const double evaluations = o.fitter == Fitter::kNlopt
-                                   ? o.nlopt.max_evaluations
+    const bool angle = HasAngleSearch(o.method) && o.feature_search == FeatureSearch::kAngle;
+    const double evaluations =
+        o.fitter == Fitter::kNlopt ? o.nlopt.max_evaluations
+        : angle                    ? DeEvaluations(o.de, 1, kDeGenerationsAngle)
                                    : DeEvaluations(o.de, t.num_params, kDeGenerationsIsotonic);
     return n * log_n * kIsotonicValue * evaluations;
   }
