@@ -35,4 +35,5 @@ add_executable(calib
   steps/evaluation_step.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib PRIVATE calib_report calib::cli_options calib::io calib::fitters CLI11::CLI11 TBB::tbb)
-set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin
+                      CALIB_STATIC_HDF5 ${CALIB_STATIC_HDF5})

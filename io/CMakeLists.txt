@@ -21,5 +21,42 @@ add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+# libhdf5, shared or static by the target that links calib_io: a target
+# with the property CALIB_STATIC_HDF5 set (the calib program, when
+# CALIB_STATIC_HDF5 is ON) gets Debian's static archives. The shared
+# libhdf5 brings about 30 more shared libraries (libcurl with its TLS and
+# Kerberos stack, for a virtual file driver calib never uses), whose loading
+# and relocation were 13 ms of the 36 ms a `calib --help` takes
+# (docs/benchmarks.md, "Fixed cost and memory"). Tests, fuzz harnesses and
+# the Python module (a shared object: the archives are not built for one)
+# link the shared library.
+option(CALIB_STATIC_HDF5 "link the calib program with libhdf5's static archives" ON)
+set(CALIB_HDF5_STATIC_LIBS "")
+if(CALIB_STATIC_HDF5)
+  list(GET HDF5_C_LIBRARIES 0 CALIB_HDF5_SHARED_C)
+  get_filename_component(CALIB_HDF5_LIBDIR "${CALIB_HDF5_SHARED_C}" DIRECTORY)
+  find_library(CALIB_HDF5_STATIC_C NAMES libhdf5.a libhdf5_serial.a PATHS ${CALIB_HDF5_LIBDIR} NO_DEFAULT_PATH)
+  find_library(CALIB_HDF5_STATIC_CXX NAMES libhdf5_cpp.a libhdf5_serial_cpp.a PATHS ${CALIB_HDF5_LIBDIR}
+               NO_DEFAULT_PATH)
+  find_library(CALIB_SZ_LIBRARY NAMES sz)
+  find_package(ZLIB)
+  if(CALIB_HDF5_STATIC_C AND CALIB_HDF5_STATIC_CXX AND CALIB_SZ_LIBRARY AND ZLIB_FOUND)
+    # The archives' own dependencies (libhdf5.settings, "Extra libraries");
+    # libcurl only if an object that needs it is pulled in.
+    set(CALIB_HDF5_STATIC_LIBS ${CALIB_HDF5_STATIC_CXX} ${CALIB_HDF5_STATIC_C} ${CALIB_SZ_LIBRARY}
+        ZLIB::ZLIB ${CMAKE_DL_LIBS} m "-Wl$<COMMA>--push-state$<COMMA>--as-needed" curl
+        "-Wl$<COMMA>--pop-state")
+    message(STATUS "calib program: static libhdf5 (${CALIB_HDF5_STATIC_C})")
+  else()
+    message(STATUS "calib program: shared libhdf5 (no static archive found; CALIB_STATIC_HDF5 has no effect)")
+  endif()
+endif()
+set(CALIB_HDF5_LINK "$<$<BOOL:$<TARGET_PROPERTY:CALIB_STATIC_HDF5>>:${CALIB_HDF5_STATIC_LIBS}>"
+    "$<$<NOT:$<BOOL:$<TARGET_PROPERTY:CALIB_STATIC_HDF5>>>:hdf5::hdf5_cpp;hdf5::hdf5>")
+if(NOT CALIB_HDF5_STATIC_LIBS)
+  set(CALIB_HDF5_LINK hdf5::hdf5_cpp hdf5::hdf5)
+endif()
+target_include_directories(calib_io SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(calib_io PRIVATE ${HDF5_DEFINITIONS})
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE hdf5::hdf5_cpp hdf5::hdf5 OpenSSL::Crypto)
+                      PRIVATE ${CALIB_HDF5_LINK} OpenSSL::Crypto)
