@@ -179,44 +179,74 @@ BENCHMARK(BM_DeFit_DATS_Mca)->Arg(20000)->Unit(benchmark::kMillisecond)->UseReal
 // Objective throughput per core on 1e5 rows through the objectives the fits
 // call, by the instruction set chosen at run time (the label says which; run
 // with CALIB_SIMD=avx2 or sse2 for a narrower one).
+// Parameters as a fit ends with them: the default data's global fit at
+// threshold 0.3 (calib sweep, 2026-12-16), not the identity. The identity's
+// s_T = s_a = s_b = 0 puts every tanh argument at 0, where xsimd's tanh
+// takes its polynomial branch for whole batches and skips the exponential
+// one; fitted (and DE's candidate) parameters mix both branches in a batch,
+// which costs about 1.8 times as much (docs/benchmarks.md).
+std::vector<double> FittedParameters(ClsMethod m) {
+  switch (m) {
+    case ClsMethod::kTS: return {2.378};
+    case ClsMethod::kPS: return {0.565, -0.411};
+    case ClsMethod::kDATS: return {2.415, -1.747};
+    case ClsMethod::kDAPS: return {0.586, -0.460, 0.796, -5.837};
+    case ClsMethod::kBeta: return {0.588, 0.558, -0.391};
+    default: return IdentityParameters(m);
+  }
+}
+
+// Identity (arg 1 = 0) or fitted parameters (arg 1 = 1).
+std::vector<double> BenchParameters(ClsMethod m, benchmark::State& state) {
+  return state.range(1) == 0 ? IdentityParameters(m) : FittedParameters(m);
+}
+
 void BM_Objective_NllValue(benchmark::State& state) {
   const auto m = static_cast<ClsMethod>(state.range(0));
   static const ConfidenceSlice s = Confidences(100000);
   const auto f = MakeConfidenceObjective(m, ConfidenceLoss::kNll, s, 0.2);
-  const std::vector<double> p = IdentityParameters(m);
+  const std::vector<double> p = BenchParameters(m, state);
   for (auto _ : state) benchmark::DoNotOptimize(f->Value(p.data()));
   state.SetItemsProcessed(state.iterations() * s.size());
-  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +
+                 (state.range(1) == 0 ? " identity" : " fitted"));
 }
 BENCHMARK(BM_Objective_NllValue)
-    ->Arg(static_cast<int>(ClsMethod::kTS))->Arg(static_cast<int>(ClsMethod::kPS))
-    ->Arg(static_cast<int>(ClsMethod::kDATS))->Arg(static_cast<int>(ClsMethod::kDAPS))
-    ->Arg(static_cast<int>(ClsMethod::kBeta));
+    ->ArgsProduct({{static_cast<int>(ClsMethod::kTS), static_cast<int>(ClsMethod::kPS),
+                    static_cast<int>(ClsMethod::kDATS), static_cast<int>(ClsMethod::kDAPS),
+                    static_cast<int>(ClsMethod::kBeta)},
+                   {0, 1}});
 
 void BM_Objective_NllValueAndGradient(benchmark::State& state) {
   const auto m = static_cast<ClsMethod>(state.range(0));
   static const ConfidenceSlice s = Confidences(100000);
   const auto f = MakeConfidenceObjective(m, ConfidenceLoss::kNll, s, 0.2);
-  const std::vector<double> p = IdentityParameters(m);
+  const std::vector<double> p = BenchParameters(m, state);
   double g[maps::kMaxParameters];
   for (auto _ : state) benchmark::DoNotOptimize(f->ValueAndGradient(p.data(), g));
   state.SetItemsProcessed(state.iterations() * s.size());
-  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +
+                 (state.range(1) == 0 ? " identity" : " fitted"));
 }
 BENCHMARK(BM_Objective_NllValueAndGradient)
-    ->Arg(static_cast<int>(ClsMethod::kTS))->Arg(static_cast<int>(ClsMethod::kPS))
-    ->Arg(static_cast<int>(ClsMethod::kDATS))->Arg(static_cast<int>(ClsMethod::kDAPS));
+    ->ArgsProduct({{static_cast<int>(ClsMethod::kTS), static_cast<int>(ClsMethod::kPS),
+                    static_cast<int>(ClsMethod::kDATS), static_cast<int>(ClsMethod::kDAPS)},
+                   {0, 1}});
 
 void BM_Objective_Mca(benchmark::State& state) {
   const auto m = static_cast<RegMethod>(state.range(0));
   static const VarianceSlice s = Variances(100000);
   const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, s, 0.3);
-  const double p[3] = {1.2, 0.001, 0.4};
+  // Arg 1: s_sigma 0.4 (most tanh arguments in the polynomial branch) or
+  // -1.02, the default data's global fit of x at threshold 0.3 (both mixed).
+  const double p[3] = {1.2, 0.001, state.range(1) == 0 ? 0.4 : -1.02};
   for (auto _ : state) benchmark::DoNotOptimize(f->Value(p));
   state.SetItemsProcessed(state.iterations() * s.size());
-  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa));
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +
+                 " s_sigma " + (state.range(1) == 0 ? "0.4" : "-1.02"));
 }
 BENCHMARK(BM_Objective_Mca)
-    ->Arg(static_cast<int>(RegMethod::kTS))->Arg(static_cast<int>(RegMethod::kDATS));
+    ->Args({static_cast<int>(RegMethod::kTS), 0})
+    ->ArgsProduct({{static_cast<int>(RegMethod::kDATS)}, {0, 1}});
 
 }  // namespace
