@@ -1,5 +1,6 @@
 // Micro-benchmarks of the fit objectives and of whole DE fits.
 #include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -240,6 +241,8 @@ void BM_Objective_Mca(benchmark::State& state) {
   // Arg 1: s_sigma 0.4 (most tanh arguments in the polynomial branch) or
   // -1.02, the default data's global fit of x at threshold 0.3 (both mixed).
   const double p[3] = {1.2, 0.001, state.range(1) == 0 ? 0.4 : -1.02};
+  // Per core: the objective counts its chunks of rows in parallel otherwise.
+  tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
   for (auto _ : state) benchmark::DoNotOptimize(f->Value(p));
   state.SetItemsProcessed(state.iterations() * s.size());
   state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +

@@ -31,7 +31,7 @@ add_library(calib::objectives ALIAS calib_objectives)
 target_include_directories(calib_objectives PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(calib_objectives PUBLIC calib::core)
+target_link_libraries(calib_objectives PUBLIC calib::core PRIVATE TBB::tbb)
 # Headers only: Debian's xsimd target names xtl as a link library, which
 # xsimd does not need here (and xtl ships no library to link).
 target_include_directories(calib_objectives SYSTEM PRIVATE ${xsimd_INCLUDE_DIRS})

@@ -222,8 +222,8 @@ namespace {
 // A class-wise fit given the global artefact of the same options
 // (global_fits, as calib sweep passes it) against the same fit alone: the
 // same artefact; with a global artefact whose parameters were altered, those
-// parameters (so they were taken, not refitted); with a global artefact of
-// other settings, ignored.
+// parameters (so they were taken, not refitted), also once read back from
+// its JSON; with a global artefact of other settings, ignored.
 template <typename Options, typename Fit, typename Alter>
 void CheckGlobalReuse(Options o, const Fit& fit, const Alter& alter) {
   o.scope = Scope::kGlobal;
@@ -241,6 +241,11 @@ void CheckGlobalReuse(Options o, const Fit& fit, const Alter& alter) {
     CHECK(io::ArtefactToJson(reused)["fits"][k]["global"] == io::ArtefactToJson(altered)["fits"][k]["global"]);
     CHECK(io::ArtefactToJson(reused)["fits"][k]["global"] != alone["fits"][k]["global"]);
   }
+
+  // Read back from its JSON, as a sweep keeps a global artefact from disk.
+  const Artefact read_back = io::ArtefactFromJson(io::ArtefactToJson(altered), "altered.json");
+  o.global_fits = &read_back;
+  CHECK(io::ArtefactToJson(fit(o))["fits"][0]["global"] == io::ArtefactToJson(altered)["fits"][0]["global"]);
 
   Options other = o;
   other.scope = Scope::kGlobal;

@@ -1,7 +1,6 @@
 #include "calib/fitters/fit_classification.hpp"
 
 
-#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -360,7 +359,6 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
                             fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
                                                          options.seed);
-  assert(options.global_fits == nullptr || reuse_global);
   const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, 0, reuse_global);
   std::vector<OneFit> results(tasks.size());
   fit_internal::RunGridTasks(

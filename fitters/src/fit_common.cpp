@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <variant>
 
 #include "calib/error.hpp"
 #include "calib/fitters/schedule.hpp"
@@ -169,6 +170,27 @@ bool SameDensity(const ThresholdFit& a, const ThresholdFit& b) {
   return true;
 }
 
+// Settings equal as values: an integer read back from an artefact's JSON
+// may come back unsigned where it was stored signed.
+bool SameSettings(const Settings& a, const Settings& b) {
+  if (a.size() != b.size()) return false;
+  auto integer = [](const SettingValue& v, long double* out) {
+    if (const auto* i = std::get_if<std::int64_t>(&v)) return *out = static_cast<long double>(*i), true;
+    if (const auto* u = std::get_if<std::uint64_t>(&v)) return *out = static_cast<long double>(*u), true;
+    return false;
+  };
+  for (auto x = a.begin(), y = b.begin(); x != a.end(); ++x, ++y) {
+    if (x->first != y->first) return false;
+    long double i = 0, j = 0;
+    if (integer(x->second, &i) && integer(y->second, &j)) {
+      if (i != j) return false;
+    } else if (x->second != y->second) {
+      return false;
+    }
+  }
+  return true;
+}
+
 }  // namespace
 
 bool CanReuseGlobal(const Artefact& global, const Artefact& header,
@@ -183,7 +205,7 @@ bool CanReuseGlobal(const Artefact& global, const Artefact& header,
   }
   for (size_t k = 0; k < plans.size(); ++k) {
     const ThresholdFit &g = global.fits[k], &p = plans[k].fit;
-    if (g.threshold != p.threshold || g.n != p.n || !SameDensity(g, p) || g.fit.settings != settings ||
+    if (g.threshold != p.threshold || g.n != p.n || !SameDensity(g, p) || !SameSettings(g.fit.settings, settings) ||
         g.fit.seed != DeriveFitSeed(seed, k, -1)) {
       return false;
     }

@@ -2,7 +2,6 @@
 
 
 #include <algorithm>
-#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -258,7 +257,6 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
                             fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
                                                          options.seed);
-  assert(options.global_fits == nullptr || reuse_global);
   const std::vector<fit_internal::GridTask> tasks =
       fit_internal::GridTasks(plans, kBoxDims, reuse_global);
   std::vector<FitResult> results(tasks.size());

@@ -5,6 +5,8 @@
 #include <vector>
 #include <cmath>
 
+#include <tbb/parallel_for.h>
+
 #include "calib/objectives/kernels.hpp"
 
 namespace calib {
@@ -35,22 +37,46 @@ class McaObjective final : public Objective {
   int dimension() const override { return num_params_; }
   std::string name() const override { return "mca"; }
 
+  // Rows in chunks of kChunk, counted in parallel when there are several:
+  // the counts are integers, so their sum is the same whatever the split
+  // and the threads (the bits of the objective do not depend on them). A
+  // fit running alone, as the last of a job's fits often does, then uses
+  // every thread of its arena; when all are busy, the chunks run one after
+  // the other on the fit's own thread.
   double Value(const double* p) const override {
     std::array<std::int64_t, 101> buckets{};
     const kernels::VarianceColumns rows = ColumnsOf(s_);
-    // A block small enough for the stack and the first-level cache.
-    constexpr std::size_t kBlock = 1024;
-    double standardised[kBlock];
-    for (std::size_t begin = 0; begin < rows.n; begin += kBlock) {
-      const std::size_t end = std::min(rows.n, begin + kBlock);
-      standardise_(rows, begin, end, gamma_, p, standardised);
-      for (std::size_t i = 0; i < end - begin; ++i)
-        ++buckets[static_cast<size_t>(CoverageBucket(standardised[i], levels_))];
+    constexpr std::size_t kChunk = 4096;
+    const std::size_t chunks = (rows.n + kChunk - 1) / kChunk;
+    if (chunks <= 1) {
+      CountRows(rows, 0, rows.n, p, buckets.data());
+    } else {
+      std::vector<std::array<std::int64_t, 101>> counts(chunks);
+      tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
+        counts[c].fill(0);
+        CountRows(rows, c * kChunk, std::min(rows.n, (c + 1) * kChunk), p, counts[c].data());
+      });
+      for (const auto& chunk : counts)
+        for (std::size_t k = 0; k < buckets.size(); ++k) buckets[k] += chunk[k];
     }
     return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), s_.size(), variant_);
   }
 
  private:
+  // Adds the level buckets of rows [begin, end) to `buckets`.
+  void CountRows(const kernels::VarianceColumns& rows, std::size_t begin, std::size_t end,
+                 const double* p, std::int64_t* buckets) const {
+    // A block small enough for the stack and the first-level cache.
+    constexpr std::size_t kBlock = 1024;
+    double standardised[kBlock];
+    for (std::size_t from = begin; from < end; from += kBlock) {
+      const std::size_t to = std::min(end, from + kBlock);
+      standardise_(rows, from, to, gamma_, p, standardised);
+      for (std::size_t i = 0; i < to - from; ++i)
+        ++buckets[static_cast<size_t>(CoverageBucket(standardised[i], levels_))];
+    }
+  }
+
   const VarianceSlice& s_;
   double gamma_;
   McaVariant variant_;

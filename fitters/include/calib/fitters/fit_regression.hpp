@@ -32,10 +32,10 @@ struct RegressionFitOptions {
   // being fitted again (calib sweep passes its global job's artefact of the
   // same method and gamma). A class-wise fit's global fit is the global
   // artefact's fit, bit for bit (both seeded by threshold and label alone),
-  // so the artefact is the same; it is used only when it matches (method,
+  // so the artefact is the same. It is used only when it matches (method,
   // gamma, input, thresholds, rows, density, seed and settings:
-  // fit_internal::CanReuseGlobal), and a mismatch is a programmer error
-  // (asserted; Release fits the global ones as if it were null).
+  // fit_internal::CanReuseGlobal); otherwise the global fits are fitted as
+  // if it were null.
   const Artefact* global_fits = nullptr;
 
   bool IsValid(std::string* error) const;
