@@ -6,6 +6,7 @@
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <ctime>
@@ -411,12 +412,15 @@ int RunSweep(const SweepFlags& f) {
   // on the same flag.
   std::map<std::string, SharedGlobal> shared_globals;  // by the global job's id
   std::map<std::string, const FitJob*> global_sibling;  // class-wise id -> global job
+  std::map<std::string, size_t> classwise_job;           // global id -> its class-wise job
   for (const FitJob& job : fits) {
     if (job.scope != Scope::kGlobal) continue;
-    for (const FitJob& other : fits) {
+    for (size_t c = 0; c < fits.size(); ++c) {
+      const FitJob& other = fits[c];
       if (other.scope == Scope::kClasswise && other.task == job.task && other.method == job.method &&
           other.gamma == job.gamma) {
         global_sibling[other.id] = &job;
+        classwise_job[job.id] = c + 1;  // job numbers count the uncalibrated one as 0
         shared_globals[job.id];
       }
     }
@@ -429,11 +433,9 @@ int RunSweep(const SweepFlags& f) {
                                                       : ExpectedArtefactSeconds(*val, calib_rows, reg_options(job));
       // Its fits are expected to come from its class-wise job (the larger,
       // so started first) when that is in this shard.
-      for (size_t m : mine) {
-        if (m == 0 || !shared_globals.count(job.id)) continue;
-        const auto sibling = global_sibling.find(fits[m - 1].id);
-        if (sibling != global_sibling.end() && sibling->second == &job) fit_cost[k] = 0.0;
-      }
+      const auto sibling = classwise_job.find(job.id);
+      if (sibling != classwise_job.end() && std::count(mine.begin(), mine.end(), sibling->second) > 0)
+        fit_cost[k] = 0.0;
     }
     cost[k] = fit_cost[k];
     for (size_t s = 0; s < splits.size(); ++s) cost[k] += evaluate_cost(mine[k], s);
@@ -487,10 +489,12 @@ int RunSweep(const SweepFlags& f) {
   // (RegressionFitOptions::global_fits); it is asked only for a new fit.
   const ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction,
                             static_cast<std::int64_t>(calib_rows.size())};
+  auto artefact_path = [&](const FitJob& job) { return dir / "artefacts" / (job.id + ".json"); };
+  auto fingerprint_path_of = [&](const FitJob& job) { return dir / "fingerprints" / (job.id + ".json"); };
   auto obtain = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v,
                     const std::function<const Artefact*()>& global_fits) {
-    const fs::path path = dir / "artefacts" / (job.id + ".json");
-    const fs::path fingerprint_path = dir / "fingerprints" / (job.id + ".json");
+    const fs::path path = artefact_path(job);
+    const fs::path fingerprint_path = fingerprint_path_of(job);
     std::optional<Artefact> a;
     std::error_code no_throw;
     if (fs::exists(path, no_throw)) {
@@ -517,8 +521,8 @@ int RunSweep(const SweepFlags& f) {
     return FitRegressionArtefact(*val, calib_rows, o, input);
   };
   auto store = [&](const FitJob& job, const Fingerprint& wanted, const Artefact& fresh) {
-    const fs::path path = dir / "artefacts" / (job.id + ".json");
-    const fs::path fingerprint_path = dir / "fingerprints" / (job.id + ".json");
+    const fs::path path = artefact_path(job);
+    const fs::path fingerprint_path = fingerprint_path_of(job);
     // The old fingerprint goes first: a run killed before the new one is
     // written leaves an artefact that no fingerprint vouches for.
     std::error_code no_throw;
@@ -568,7 +572,7 @@ int RunSweep(const SweepFlags& f) {
       }
       if (!v.keep) store(job, wanted, *a);
       verdicts.push_back(v);
-      const std::string path = (dir / "artefacts" / (job.id + ".json")).string();
+      const std::string path = artefact_path(job).string();
       for (const Split& s : splits) verdicts.push_back(evaluate(a, path, wanted, job.id, s));
     }
     // The expected cost of what ran: the fit unless its artefact was kept,
