@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <atomic>
 #include <chrono>
 #include <string>
 
@@ -54,6 +55,72 @@ TEST_CASE("a guarded child that stalls in a loop is a corrupt file, one that wai
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   CHECK(seconds < 20.0);
+}
+
+}  // namespace
+}  // namespace calib
+
+namespace calib {
+namespace {
+
+// The parent's work beside the child (GuardedChildOptions::beside_child)
+// runs while the child works, in a thread that starts after the fork: the
+// child sees no trace of it, and its failure comes after the child's own.
+TEST_CASE("the parent's work beside a guarded child runs during the child's and is joined",
+          "[io][guard]") {
+  io::detail::GuardedChildOptions options;
+  options.stall_seconds = 10;
+  std::atomic<bool> beside_done{false};
+  std::atomic<bool> beside_saw_child_running{false};
+  // The child waits (with heartbeats) until the parent's work has started:
+  // a pipe carries the go-ahead, since memory is not shared after the fork.
+  int go[2];
+  REQUIRE(pipe(go) == 0);
+  options.beside_child = [&] {
+    // The child cannot finish before this write: it ran while this did.
+    const char byte = 'g';
+    beside_saw_child_running = write(go[1], &byte, 1) == 1;
+    beside_done = true;
+  };
+  io::detail::ChildResult result = io::detail::RunInGuardedChild(
+      "beside.h5", options, [&](const io::detail::Heartbeat& heartbeat, int result_fd) {
+        char byte = 0;
+        // Blocks until the parent's thread writes: the child runs while it does.
+        while (read(go[0], &byte, 1) != 1) heartbeat();
+        const char out = byte;
+        if (write(result_fd, &out, 1) != 1) throw Error(ErrorCode::kOther, "write");
+      });
+  close(go[0]);
+  close(go[1]);
+  CHECK(beside_done);  // joined before RunInGuardedChild returned
+  CHECK(beside_saw_child_running);
+  char got = 0;
+  REQUIRE(pread(result.fd(), &got, 1, 0) == 1);
+  CHECK(got == 'g');
+
+  SECTION("a failure of the work beside is thrown after a child that succeeded") {
+    io::detail::GuardedChildOptions failing;
+    failing.beside_child = [] { throw Error(ErrorCode::kOther, "beside failed"); };
+    try {
+      io::detail::RunInGuardedChild("beside.h5", failing, [](const io::detail::Heartbeat&, int) {});
+      FAIL("the failure beside was not thrown");
+    } catch (const Error& e) {
+      CHECK(std::string(e.what()) == "beside failed");
+    }
+  }
+  SECTION("a child's failure comes first") {
+    io::detail::GuardedChildOptions failing;
+    failing.beside_child = [] { throw Error(ErrorCode::kOther, "beside failed"); };
+    try {
+      io::detail::RunInGuardedChild("beside.h5", failing, [](const io::detail::Heartbeat&, int) {
+        throw Error(ErrorCode::kInvalidData, "child failed");
+      });
+      FAIL("nothing was thrown");
+    } catch (const Error& e) {
+      CHECK(e.code() == ErrorCode::kInvalidData);
+      CHECK(std::string(e.what()) == "child failed");
+    }
+  }
 }
 
 }  // namespace

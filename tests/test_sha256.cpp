@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include "calib/error.hpp"
+#include "calib/io/detections_file.hpp"
 #include "calib/io/sha256.hpp"
 
 TEST_CASE("SHA-256 of the FIPS 180-2 test messages", "[sha256]") {
@@ -10,4 +12,29 @@ TEST_CASE("SHA-256 of the FIPS 180-2 test messages", "[sha256]") {
         "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
   CHECK(Sha256Hex(std::string(1000000, 'a')) ==
         "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST_CASE("a read with its hash gives the detections and the file's digest", "[sha256][io]") {
+  const std::string path = std::string(CALIB_GOLDEN_DIR) + "/noreg.h5";
+  // Sha256OfFile is checked above; the literal is coreutils' sha256sum of the
+  // committed file.
+  const std::string expected = calib::io::Sha256OfFile(path);
+  CHECK(expected == "cfe59bb3ae77e0cd4527f474e5f8960b1c0fb9a28c0736f6222c337119a70adb");
+  for (const auto preflight : {calib::io::Preflight::kGuardedChild, calib::io::Preflight::kNone}) {
+    calib::io::ReadOptions options;
+    options.preflight = preflight;
+    const calib::io::HashedDetections read = calib::io::ReadAndHashDetections(path, options);
+    const calib::Detections alone = calib::io::ReadDetections(path, options);
+    CHECK(read.sha256 == expected);
+    REQUIRE(read.detections.size() == alone.size());
+    CHECK((read.detections.logit == alone.logit).all());
+    CHECK((read.detections.label == alone.label).all());
+  }
+  // A file that is no detections file fails as the read does, not as a hash.
+  try {
+    calib::io::ReadAndHashDetections(std::string(CALIB_GOLDEN_DIR) + "/metric_cases.json");
+    FAIL("a JSON file was read as detections");
+  } catch (const calib::Error& e) {
+    CHECK(e.code() == calib::ErrorCode::kInvalidData);
+  }
 }

@@ -8,7 +8,6 @@
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
-#include "calib/io/sha256.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
 #include "commands/table.hpp"
@@ -73,7 +72,17 @@ int RunEvaluate(const EvaluateFlags& flags) {
     read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
     read.float32_boxes = true;
   }
-  Detections d = io::ReadDetections(flags.data, read);
+  // The JSON names its input by hash: computed while the guarded child
+  // reads (commands/fit.cpp).
+  std::string sha256;
+  Detections d;
+  if (flags.json.empty()) {
+    d = io::ReadDetections(flags.data, read);
+  } else {
+    io::HashedDetections read_in = io::ReadAndHashDetections(flags.data, read);
+    d = std::move(read_in.detections);
+    sha256 = std::move(read_in.sha256);
+  }
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
   // Without artefacts nothing reads the detections again: the input takes
   // their arrays rather than copying them.
@@ -124,10 +133,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
     }
   }
   if (!flags.json.empty()) {
-    // Hashed after the read, not beside it: the read forks its guarded
-    // child, and a thread running at the fork can hold a lock the child
-    // then waits on forever (commands/fit.cpp).
-    ctx.sha256 = io::Sha256OfFile(flags.data);
+    ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});

@@ -7,7 +7,6 @@
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/detections_file.hpp"
-#include "calib/io/sha256.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
 #include "options/fit_options.hpp"
@@ -44,20 +43,21 @@ struct FitInput {
   ArtefactInput input;
 };
 
-// Reads the datasets the fit uses (`datasets`), then hashes the file. Not
-// beside the read: the read forks its guarded child, and a thread running
-// at the fork (the hash's) can hold a lock the child then waits on forever
-// (it did under AddressSanitizer, whose allocator has no fork handler).
+// Reads the datasets the fit uses (`datasets`) and hashes the file while
+// the guarded child reads (the hash's thread starts after the fork: a thread
+// running at a fork can hold a lock the child then waits on forever, as one
+// did under AddressSanitizer, whose allocator has no fork handler).
 FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets, bool center_dist) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
   io::ReadOptions read;
   read.datasets = datasets;
   read.center_dist = center_dist;
-  in.d = io::ReadDetections(f.data, read);
+  io::HashedDetections read_in = io::ReadAndHashDetections(f.data, read);
+  in.d = std::move(read_in.detections);
   in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
   in.input.path = f.data;
-  in.input.sha256 = io::Sha256OfFile(f.data);
+  in.input.sha256 = std::move(read_in.sha256);
   in.input.part = std::string(PartName(part));
   in.input.calib_fraction = f.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());

@@ -29,7 +29,6 @@
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
-#include "calib/io/sha256.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
 #include "commands/sweep_fingerprint.hpp"
@@ -378,15 +377,17 @@ int RunSweep(const SweepFlags& f) {
 
   // The validation file serves the fits (calibration part) and the test-part
   // evaluation; every shifted file is evaluated whole. Each is hashed once.
-  auto val = std::make_shared<const Detections>(io::ReadDetections(f.data));
-  const std::string val_sha = io::Sha256OfFile(f.data);
+  io::HashedDetections val_read = io::ReadAndHashDetections(f.data);
+  auto val = std::make_shared<const Detections>(std::move(val_read.detections));
+  const std::string val_sha = std::move(val_read.sha256);
   std::vector<Split> splits = {{"val-test", f.data, Part::kTest, val,
                                 SelectPart(val->sample, Part::kTest, f.calib_fraction), val_sha}};
   for (const auto& s : f.shifts) {
-    auto d = std::make_shared<const Detections>(io::ReadDetections(s));
+    io::HashedDetections read = io::ReadAndHashDetections(s);
+    auto d = std::make_shared<const Detections>(std::move(read.detections));
     std::vector<Eigen::Index> all(static_cast<size_t>(d->size()));
     for (Eigen::Index i = 0; i < d->size(); ++i) all[static_cast<size_t>(i)] = i;
-    splits.push_back({fs::path(s).stem().string(), s, Part::kAll, d, std::move(all), io::Sha256OfFile(s)});
+    splits.push_back({fs::path(s).stem().string(), s, Part::kAll, d, std::move(all), std::move(read.sha256)});
   }
   const std::vector<Eigen::Index> calib_rows = SelectPart(val->sample, Part::kCalib, f.calib_fraction);
 

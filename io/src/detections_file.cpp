@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -16,6 +17,7 @@
 
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
+#include "calib/io/sha256.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
 
@@ -509,9 +511,11 @@ void CheckRows(const std::string& name, const Detections& d) {
 // With Preflight::kGuardedChild the whole read runs in a forked child, which
 // hands the arrays back through a memory file: libhdf5 never reads the file
 // in the calib process, whatever it does to the child.
+// `beside` (or empty) is work for this process while the child reads.
 template <typename Open>
 Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
-                       const ReadOptions& options, const Open& open) {
+                       const ReadOptions& options, const Open& open,
+                       const std::function<void()>& beside = {}) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
   std::optional<detail::ChildResult> result;
@@ -519,9 +523,11 @@ Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
     const detail::Heartbeat nothing = [] {};
     result.emplace(detail::MakeResultFile(name));
     ReadToWire(ReadContext{name, file_bytes, options, nothing}, open, result->fd());
+    if (beside) beside();
   } else {
     detail::GuardedChildOptions guard;
     guard.stall_seconds = options.preflight_stall_seconds;
+    guard.beside_child = beside;
     result.emplace(detail::RunInGuardedChild(
         name, guard, [&](const detail::Heartbeat& heartbeat, int result_fd) {
           ReadToWire(ReadContext{name, file_bytes, options, heartbeat}, open, result_fd);
@@ -653,7 +659,10 @@ double DefaultPreflightStallSeconds() {
   return seconds;
 }
 
-Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
+namespace {
+
+Detections ReadDetectionsBeside(const std::filesystem::path& path, const ReadOptions& options,
+                                const std::function<void()>& beside) {
   const std::string name = path.string();
   // A FIFO would block open() and a directory or device is never a
   // detections file: refuse them before libhdf5 sees them.
@@ -676,7 +685,20 @@ Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& 
                               "with h5py or HDF5, and complete?)");
     }
     return file;
-  });
+  }, beside);
+}
+
+}  // namespace
+
+Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
+  return ReadDetectionsBeside(path, options, {});
+}
+
+HashedDetections ReadAndHashDetections(const std::filesystem::path& path,
+                                       const ReadOptions& options) {
+  HashedDetections out;
+  out.detections = ReadDetectionsBeside(path, options, [&] { out.sha256 = Sha256OfFile(path); });
+  return out;
 }
 
 Detections ReadDetectionsImage(const void* image, size_t size, const std::string& name,

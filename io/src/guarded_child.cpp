@@ -15,10 +15,13 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <exception>
 #include <memory>
 #include <new>
 #include <sstream>
 #include <string>
+#include <system_error>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -188,6 +191,31 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
   }
   close(fds[1]);
   const int fd = fds[0];
+  // The parent's own work beside the child, joined however this ends.
+  std::exception_ptr beside_failure;
+  std::thread beside;
+  const auto run_beside = [&] {
+    try {
+      options.beside_child();
+    } catch (...) {
+      beside_failure = std::current_exception();
+    }
+  };
+  bool beside_pending = static_cast<bool>(options.beside_child);
+  if (beside_pending) {
+    try {
+      beside = std::thread(run_beside);
+      beside_pending = false;
+    } catch (const std::system_error&) {
+      // No thread to be had: the work runs after the child, below.
+    }
+  }
+  struct Joiner {
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
+    }
+  } joiner{beside};
 
   using Clock = std::chrono::steady_clock;
   const auto stall = std::chrono::duration_cast<Clock::duration>(
@@ -257,7 +285,12 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     ThrowInvalidData(msg.str());
   }
   const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (exited_cleanly && report.size() == 1 && report[0] == kDone) return result;
+  if (exited_cleanly && report.size() == 1 && report[0] == kDone) {
+    if (beside.joinable()) beside.join();
+    if (beside_pending) run_beside();
+    if (beside_failure) std::rethrow_exception(beside_failure);
+    return result;
+  }
   if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
     const int code = static_cast<unsigned char>(report[1]);
     const bool known = code >= static_cast<int>(ErrorCode::kOther) &&

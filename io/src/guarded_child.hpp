@@ -21,6 +21,13 @@ struct GuardedChildOptions {
   double stall_seconds = 20;
   // What the child does to the file, for the messages: "reading".
   std::string activity = "reading";
+  // Work for the parent while the child runs (hashing the file the child
+  // reads), or empty. It runs in a thread started after the fork, so no
+  // thread of it exists at the fork (a thread running then can hold a lock
+  // the child waits on forever), and is joined before RunInGuardedChild
+  // returns or throws. The child's failure is reported first; then an
+  // exception of this work is rethrown.
+  std::function<void()> beside_child;
 };
 
 // The memory file (memfd) the child's work wrote its result to; closed with

@@ -8,7 +8,6 @@
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
-#include "calib/io/sha256.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 #include "numpy_views.hpp"
@@ -84,8 +83,9 @@ std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
       throw MissingFile(path + ": cannot open as an HDF5 file (does it exist, and is it a "
                                "detections file written with h5py or HDF5?)");
     }
-    h->sha256 = io::Sha256OfFile(path);
-    h->d = io::ReadDetections(path);
+    io::HashedDetections read = io::ReadAndHashDetections(path);
+    h->d = std::move(read.detections);
+    h->sha256 = std::move(read.sha256);
   }
   return h;
 }

@@ -76,6 +76,17 @@ struct ReadOptions {
 // or hangs on (with the default preflight).
 Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options = {});
 
+// ReadDetections and the file's SHA-256 (Sha256OfFile's digest). With the
+// default preflight the hash is computed in a second thread while the
+// guarded child reads, which hides its time behind the read's; otherwise
+// after the read. A read failure is reported before a hash failure.
+struct HashedDetections {
+  Detections detections;
+  std::string sha256;
+};
+HashedDetections ReadAndHashDetections(const std::filesystem::path& path,
+                                       const ReadOptions& options = {});
+
 // The same for a file held in memory (an HDF5 file image of `size` bytes);
 // `name` stands for the file in messages.
 Detections ReadDetectionsImage(const void* image, size_t size, const std::string& name,
