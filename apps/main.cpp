@@ -1,8 +1,8 @@
 // calib: measures and fits post-hoc uncertainty calibration of 3D detectors.
 // Exit status: 0 success, 2 usage error, 3 invalid input data, 4 fit failed,
 // 1 anything else.
-#include <glog/logging.h>
-
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <map>
 #include <string>
@@ -11,13 +11,40 @@
 #include "calib/version.hpp"
 #include "commands/commands.hpp"
 
-int main(int argc, char** argv) {
-  // Ceres reports through glog; its warnings (e.g. a line search meeting a
-  // flat stretch) are not the user's business, and each fit's record says
-  // how its solver ended. Errors still print.
-  FLAGS_minloglevel = google::GLOG_ERROR;
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging("calib");
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define CALIB_HAS_ASAN 1
+#endif
+#endif
+
+namespace {
+
+// Ends the process once a command is done: everything it wrote is
+// committed (atomic files are renamed into place before a command returns),
+// so only the streams are flushed. _exit skips the static destructors and
+// atexit handlers (libhdf5's, TBB's) and the freeing of the
+// command's memory, which together took about 5 ms of a 70 ms fit. Under
+// AddressSanitizer the normal exit stays, for LeakSanitizer's check.
+[[noreturn]] void Finish(int status) {
+  std::cout.flush();
+  std::cerr.flush();
+  std::fflush(nullptr);
+#if defined(__SANITIZE_ADDRESS__) || defined(CALIB_HAS_ASAN)
+  std::exit(status);
+#else
+  std::_Exit(status);
+#endif
+}
+
+int Run(int argc, char** argv);
+
+}  // namespace
+
+int main(int argc, char** argv) { Finish(Run(argc, argv)); }
+
+namespace {
+
+int Run(int argc, char** argv) {
   CLI::App app{"calib: measure and fit post-hoc uncertainty calibration of 3D object detectors"};
   app.set_version_flag("--version", std::string(calib::Version()));
   app.require_subcommand(1);
@@ -72,3 +99,5 @@ int main(int argc, char** argv) {
     return static_cast<int>(calib::ErrorCode::kOther);
   }
 }
+
+}  // namespace

@@ -36,6 +36,8 @@ set(CALIB_PYTHON_INSTALL_DIR
   "${CMAKE_INSTALL_LIBDIR}/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/site-packages"
   CACHE STRING "Where cmake --install puts the calib Python package (relative to the prefix)")
 install(TARGETS calib_python LIBRARY DESTINATION ${CALIB_PYTHON_INSTALL_DIR}/calib)
+# The Ceres module beside the extension, where the extension looks first.
+install(TARGETS calib_ceres_module LIBRARY DESTINATION ${CALIB_PYTHON_INSTALL_DIR}/calib)
 list(TRANSFORM CALIB_PYTHON_SOURCES PREPEND ${CALIB_PYTHON_PACKAGE_DIR}/ OUTPUT_VARIABLE installed)
 install(FILES ${installed} DESTINATION ${CALIB_PYTHON_INSTALL_DIR}/calib)
 

@@ -209,3 +209,39 @@ TEST_CASE("CALIB_SIMD asks for an instruction set; every set reaches the same op
   unsetenv("CALIB_SIMD");
   REQUIRE(first.has_value());
 }
+
+// Ceres is a module loaded at the first refinement (fitters/src/ceres_module.hpp):
+// without it the fits that refine with Ceres fail before any work with a
+// message naming where it was looked for; every other fit runs.
+TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", "[cli][fit]") {
+  const auto data = SimulatedVal("cli_fit_no_ceres", 400);
+  const auto val = (data / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_no_ceres");
+  const std::string missing = (dir / "absent" / "libcalib_ceres.so").string();
+  REQUIRE(setenv("CALIB_CERES_MODULE", missing.c_str(), 1) == 0);
+  const auto fit = [&](const std::string& method, const std::string& extra) {
+    return RunCalib("fit --data '" + val + "' --task cls --method " + method +
+                    " --scope global --thresholds 0.3 --quiet --out '" + (dir / "a.json").string() +
+                    "' " + extra);
+  };
+  const auto ceres = fit("TS", "--fitter ceres");
+  const auto polish = fit("PS", "");  // de polishes with Ceres by default
+  const auto closed_form = fit("HB", "");
+  const auto unpolished = fit("TS", "--de-polish none");
+  const auto nlopt = fit("DA-TS", "--fitter nlopt");
+  unsetenv("CALIB_CERES_MODULE");
+  for (const auto* r : {&ceres, &polish}) {
+    INFO(r->output);
+    CHECK(r->exit_status == 1);
+    CHECK(r->output.find(missing + " (absent)") != std::string::npos);
+    CHECK(r->output.find("--de-polish none") != std::string::npos);
+  }
+  for (const auto* r : {&closed_form, &unpolished, &nlopt}) {
+    INFO(r->output);
+    CHECK(r->exit_status == 0);
+  }
+  // And with the module (found beside the build tree's program) the Ceres fit runs.
+  const auto found = fit("TS", "--fitter ceres");
+  INFO(found.output);
+  CHECK(found.exit_status == 0);
+}

@@ -1,13 +1,12 @@
 #include "calib/fitters/ceres_refine.hpp"
 
-#include <ceres/ceres.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ostream>
 
 #include "calib/error.hpp"
+#include "ceres_module.hpp"
 
 namespace calib {
 namespace {
@@ -16,14 +15,14 @@ namespace {
 // with its analytic gradient by the chain rule (dx/du = (ub - lb) s (1 - s)).
 // A non-finite cost or gradient reports the evaluation as failed, and the
 // line search backs off.
-class BoundedObjective final : public ceres::FirstOrderFunction {
+class BoundedObjective {
  public:
   BoundedObjective(std::unique_ptr<Objective> objective, const Bounds& bounds)
       : objective_(std::move(objective)), bounds_(bounds) {}
 
-  int NumParameters() const override { return objective_->dimension(); }
+  int NumParameters() const { return objective_->dimension(); }
 
-  bool Evaluate(const double* u, double* cost, double* gradient) const override {
+  bool Evaluate(const double* u, double* cost, double* gradient) const {
     const int k = NumParameters();
     double x[kMaxParams], dx_du[kMaxParams], dcost_dx[kMaxParams];
     for (int j = 0; j < k; ++j) {
@@ -51,9 +50,11 @@ class BoundedObjective final : public ceres::FirstOrderFunction {
   const Bounds& bounds_;
 };
 
-// L-BFGS on `objective` (k parameters within `bounds`) from `start`.
+// L-BFGS on `objective` (k parameters within `bounds`) from `start`, by the
+// Ceres module (ceres::GradientProblemSolver).
 FitResult Minimise(std::unique_ptr<Objective> objective, const Bounds& bounds,
                    const std::vector<double>& start, const CeresOptions& options) {
+  const ceres_module::SolveFunction solve = ceres_module::LoadSolve();
   const auto t0 = std::chrono::steady_clock::now();
   const int k = objective->dimension();
   std::vector<double> u(static_cast<size_t>(k));
@@ -63,18 +64,20 @@ FitResult Minimise(std::unique_ptr<Objective> objective, const Bounds& bounds,
     const double frac = std::clamp((start[j] - bounds.lower[j]) / width, 1e-9, 1.0 - 1e-9);
     u[j] = std::log(frac / (1.0 - frac));
   }
-  ceres::GradientProblem problem(new BoundedObjective(std::move(objective), bounds));
-  ceres::GradientProblemSolver::Options solver;
-  solver.line_search_direction_type = ceres::LBFGS;
-  solver.max_num_iterations = options.max_iterations;
-  solver.function_tolerance = options.function_tolerance;
-  solver.gradient_tolerance = options.gradient_tolerance;
-  solver.parameter_tolerance = options.parameter_tolerance;
-  solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = false;
-  ceres::GradientProblemSolver::Summary summary;
-  ceres::Solve(solver, problem, u.data(), &summary);
-  if (summary.termination_type == ceres::FAILURE) {
+  const BoundedObjective bounded(std::move(objective), bounds);
+  ceres_module::Request request;
+  request.dimension = k;
+  request.evaluate = [&bounded](const double* at, double* cost, double* gradient) {
+    return bounded.Evaluate(at, cost, gradient);
+  };
+  request.max_iterations = options.max_iterations;
+  request.function_tolerance = options.function_tolerance;
+  request.gradient_tolerance = options.gradient_tolerance;
+  request.parameter_tolerance = options.parameter_tolerance;
+  request.brief_report = options.verbosity > 0 && options.log;
+  ceres_module::Report summary;
+  solve(request, &u, &summary);
+  if (summary.termination == ceres_module::Termination::kFailure) {
     throw Error(ErrorCode::kFitFailed, "Ceres refinement failed: " + summary.message);
   }
   FitResult r;
@@ -84,12 +87,12 @@ FitResult Minimise(std::unique_ptr<Objective> objective, const Bounds& bounds,
     r.x[static_cast<size_t>(j)] =
         bounds.lower[j] + (bounds.upper[j] - bounds.lower[j]) * maps::Sigmoid(u[static_cast<size_t>(j)]);
   r.value = summary.final_cost;
-  r.evaluations = summary.num_cost_evaluations + summary.num_gradient_evaluations;
-  r.generations = static_cast<std::int64_t>(summary.iterations.size());
-  r.converged = summary.termination_type == ceres::CONVERGENCE;
+  r.evaluations = summary.cost_evaluations + summary.gradient_evaluations;
+  r.generations = summary.iterations;
+  r.converged = summary.termination == ceres_module::Termination::kConvergence;
   r.message = summary.message;
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (options.verbosity > 0 && options.log) *options.log << summary.BriefReport() << "\n";
+  if (request.brief_report) *options.log << summary.brief_report << "\n";
   return r;
 }
 

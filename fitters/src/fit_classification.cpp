@@ -335,6 +335,7 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
                                    const ArtefactInput& input) {
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage(why);
+  fit_internal::LoadCeresIfUsed(options.fitter, options.de, IsSmooth(options.method));
   if (IsDensityAware(options.method) && !d.density && !d.z_dens) {
     ThrowInvalidData(input.path + ": " + std::string(ClsMethodName(options.method)) +
                      " needs the dataset /detections/density (or z_dens); the file has neither");

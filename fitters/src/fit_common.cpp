@@ -8,6 +8,7 @@
 #include "calib/fitters/schedule.hpp"
 #include "calib/math.hpp"
 #include "calib/objectives/kernels.hpp"
+#include "ceres_module.hpp"
 
 namespace calib::fit_internal {
 
@@ -51,6 +52,12 @@ void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nl
       (*s)["function_tolerance"] = ceres.function_tolerance;
       (*s)["gradient_tolerance"] = ceres.gradient_tolerance;
       break;
+  }
+}
+
+void LoadCeresIfUsed(Fitter fitter, const DeOptions& de, bool smooth) {
+  if (fitter == Fitter::kCeres || (fitter == Fitter::kDe && de.polish && smooth)) {
+    ceres_module::LoadSolve();
   }
 }
 

@@ -22,6 +22,11 @@ std::uint64_t DeriveFitSeed(std::uint64_t seed, size_t threshold_index, int labe
 void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nlopt,
                       const CeresOptions& ceres, bool smooth, Settings* settings);
 
+// Loads the Ceres module now when the route refines with Ceres (the ceres
+// fitter, or de with its polish on a smooth objective), so that a missing
+// module fails the fit before any work rather than at its first polish.
+void LoadCeresIfUsed(Fitter fitter, const DeOptions& de, bool smooth);
+
 // Rows of `rows` whose detector score sigmoid(logit) is at least t.
 std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector<Eigen::Index>& rows,
                                           double t);

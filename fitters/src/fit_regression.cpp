@@ -228,6 +228,8 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
                                const RegressionFitOptions& options, const ArtefactInput& input) {
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage(why);
+  fit_internal::LoadCeresIfUsed(options.fitter, options.de,
+                                options.loss == VarianceLoss::kGaussianNll);
   if (!d.has_boxes()) ThrowInvalidData(input.path + ": regression fits " + DescribeMissingBoxes(d));
   const maps::MethodTraits& t = maps::TraitsOf(options.method);
   if (t.uses_ego_distance && !d.ego_dist) {
