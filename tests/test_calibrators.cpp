@@ -1,7 +1,9 @@
 // Calibrator maps on hand cases, analytic gradients against finite
 // differences, and IR / DA-IR against scikit-learn golden predictions.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "calib/calibrators.hpp"
 #include "calib/density.hpp"
@@ -50,6 +52,32 @@ TEST_CASE("histogram binning uses equal-mass bins", "[calibrators][hb]") {
                                          std::vector<double>{1, 0, 0, 1}, 3);
   CHECK(tied.values.size() == 3);
   CHECK(tied.values[0] == tied.values[1]);
+}
+
+TEST_CASE("histogram edges are the order statistics a full sort gives", "[calibrators][hb]") {
+  // The edges are selected in place (nth_element); the reference here sorts
+  // all of p and reads positions ceil(k n / bins), as DESIGN section 4 says.
+  std::mt19937_64 rng(7);
+  for (const size_t n : {1, 2, 3, 7, 15, 16, 100, 1001, 20000}) {
+    for (const int bins : {1, 2, 3, 10, 15, 40}) {
+      std::vector<double> p(n), y(n);
+      // Ties on a coarse grid as well as distinct values.
+      for (size_t i = 0; i < n; ++i) {
+        p[i] = (i % 3 == 0) ? std::floor(std::uniform_real_distribution<double>(0, 8)(rng)) / 8
+                            : std::uniform_real_distribution<double>(0, 1)(rng);
+        y[i] = static_cast<double>(i % 2);
+      }
+      std::vector<double> sorted = p;
+      std::sort(sorted.begin(), sorted.end());
+      std::vector<double> expected;
+      for (int k = 1; k < bins; ++k) {
+        const auto pos = static_cast<size_t>(std::ceil(static_cast<double>(k) * static_cast<double>(n) / bins));
+        expected.push_back(sorted[std::min(pos, n - 1)]);
+      }
+      INFO("n " << n << ", bins " << bins);
+      CHECK(FitHistogram(p, y, bins).edges == expected);
+    }
+  }
 }
 
 TEST_CASE("parametric maps give their formulas", "[calibrators]") {

@@ -230,13 +230,23 @@ double IsotonicInSampleLoss(std::span<const double> x, std::span<const double> y
 HistogramMap FitHistogram(std::span<const double> p, std::span<const double> y, int bins) {
   assert(!p.empty() && bins >= 1 && p.size() == y.size());
   const size_t n = p.size();
-  std::vector<double> sorted(p.begin(), p.end());
-  std::sort(sorted.begin(), sorted.end());
+  // The edges are order statistics of p: each is selected in place
+  // (nth_element, from the previous edge's position on, since positions
+  // increase), which gives the values a full sort would, in a few passes
+  // instead of log2(n).
+  std::vector<double> values(p.begin(), p.end());
   HistogramMap map;
+  size_t from = 0;
   for (int k = 1; k < bins; ++k) {
-    const size_t pos = static_cast<size_t>(
-        std::ceil(static_cast<double>(k) * static_cast<double>(n) / bins));
-    map.edges.push_back(sorted[std::min(pos, n - 1)]);
+    const size_t pos = std::min(
+        static_cast<size_t>(std::ceil(static_cast<double>(k) * static_cast<double>(n) / bins)),
+        n - 1);
+    if (pos >= from) {
+      std::nth_element(values.begin() + static_cast<std::ptrdiff_t>(from),
+                       values.begin() + static_cast<std::ptrdiff_t>(pos), values.end());
+      from = pos + 1;
+    }
+    map.edges.push_back(values[pos]);
   }
   std::vector<double> sum(bins, 0.0), count(bins, 0.0);
   for (size_t i = 0; i < n; ++i) {

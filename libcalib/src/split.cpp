@@ -26,7 +26,8 @@ std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double
     return rows;
   }
   std::vector<std::int64_t> distinct(sample.data(), sample.data() + n);
-  std::sort(distinct.begin(), distinct.end());
+  // Files hold their detections in sample order as a rule: then no sort.
+  if (!std::is_sorted(distinct.begin(), distinct.end())) std::sort(distinct.begin(), distinct.end());
   distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
   const auto num_calib = static_cast<size_t>(
       std::floor(fraction * static_cast<double>(distinct.size())));
