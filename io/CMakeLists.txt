@@ -59,4 +59,15 @@ endif()
 target_include_directories(calib_io SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(calib_io PRIVATE ${HDF5_DEFINITIONS})
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE ${CALIB_HDF5_LINK} OpenSSL::Crypto)
+                      PRIVATE ${CALIB_HDF5_LINK} ${CMAKE_DL_LIBS})
+# libcrypto is loaded at the first hash (src/sha256.cpp), by the file name
+# its development symlink points to (libcrypto.so.3 for OpenSSL 3): only its
+# headers are used at build time.
+file(REAL_PATH "${OPENSSL_CRYPTO_LIBRARY}" calib_crypto_real)
+get_filename_component(calib_crypto_file "${calib_crypto_real}" NAME)
+string(REGEX REPLACE "^(libcrypto\\.so\\.[0-9]+).*$" "\\1" calib_crypto_soname "${calib_crypto_file}")
+set(CALIB_LIBCRYPTO_SONAME "${calib_crypto_soname}" CACHE STRING
+    "The file name calib loads OpenSSL's libcrypto by (for SHA-256)")
+target_include_directories(calib_io SYSTEM PRIVATE ${OPENSSL_INCLUDE_DIR})
+set_source_files_properties(src/sha256.cpp PROPERTIES
+  COMPILE_DEFINITIONS "CALIB_LIBCRYPTO_SONAME=\"${CALIB_LIBCRYPTO_SONAME}\"")

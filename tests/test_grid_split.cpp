@@ -47,6 +47,21 @@ TEST_CASE("the split takes the first floor(f * S) distinct samples", "[split]") 
   CHECK(SelectPart(sample, Part::kCalib, 0.0).empty());
 }
 
+TEST_CASE("the split of ids in sample order is the same rule without a sort", "[split]") {
+  // The ids above in order: 2, 2, 5, 5, 7, 9, 9, 30 (S = 5).
+  Int64Array sample(8);
+  sample << 2, 2, 5, 5, 7, 9, 9, 30;
+  CHECK(SelectPart(sample, Part::kCalib, 0.4) == std::vector<Eigen::Index>{0, 1, 2, 3});
+  CHECK(SelectPart(sample, Part::kTest, 0.4) == std::vector<Eigen::Index>{4, 5, 6, 7});
+  CHECK(SelectPart(sample, Part::kCalib, 0.6) == std::vector<Eigen::Index>{0, 1, 2, 3, 4});
+  CHECK(SelectPart(sample, Part::kCalib, 0.99) == std::vector<Eigen::Index>{0, 1, 2, 3, 4, 5, 6});
+  CHECK(SelectPart(sample, Part::kCalib, 1.0).size() == 8);
+  CHECK(SelectPart(sample, Part::kTest, 1.0).empty());
+  CHECK(SelectPart(sample, Part::kCalib, 0.0).empty());
+  CHECK(SelectPart(sample, Part::kTest, 0.0).size() == 8);
+  CHECK(SelectPart(Int64Array(0), Part::kCalib, 0.5).empty());
+}
+
 TEST_CASE("floor is taken of the double product, as numpy does", "[split]") {
   // 0.29 * 100 is 28.999999999999996 in double: 28 samples, not 29.
   Int64Array sample(100);
