@@ -86,6 +86,43 @@ TEST_CASE("chunked reading gives the same arrays as one read", "[io]") {
   CHECK((a.label == b.label).all());
 }
 
+TEST_CASE("a read large enough to be copied back in many blocks gives every value", "[io]") {
+  // The parent copies the child's result in blocks of 1 MiB of the arrays,
+  // over the threads (io/src/detections_wire.cpp): 150,000 rows make the
+  // boxes 8.4 MB each in double, so many blocks, and blocks of float32 widened
+  // to double. Each value is compared with what was written (float32 files:
+  // the float32 of it), with the guarded child and without.
+  Detections d = test::SmallDetections(150000);
+  const auto path = test::TempDir("detections_blocks") / "f32.h5";
+  io::WriteOptions f32;
+  f32.floats = io::FloatStorage::kFloat32;
+  io::WriteDetections(path, d, f32);
+  const auto narrow = [](double v) { return static_cast<double>(static_cast<float>(v)); };
+  for (const auto preflight : {io::Preflight::kGuardedChild, io::Preflight::kNone}) {
+    io::ReadOptions options;
+    options.preflight = preflight;
+    const Detections r = io::ReadDetections(path, options);
+    REQUIRE(r.size() == d.size());
+    CHECK((r.sample == d.sample).all());
+    CHECK((r.label == d.label).all());
+    CHECK((r.matched == d.matched).all());
+    bool logit = true, mean = true, var = true, gt = true;
+    for (Eigen::Index i = 0; i < d.size(); ++i) {
+      logit = logit && r.logit(i) == narrow(d.logit(i));
+      for (int k = 0; k < kBoxDims; ++k) {
+        mean = mean && (*r.mean)(i, k) == narrow((*d.mean)(i, k));
+        var = var && (*r.var)(i, k) == narrow((*d.var)(i, k));
+        const double g = (*d.gt)(i, k);
+        gt = gt && (std::isnan(g) ? std::isnan((*r.gt)(i, k)) : (*r.gt)(i, k) == narrow(g));
+      }
+    }
+    CHECK(logit);
+    CHECK(mean);
+    CHECK(var);
+    CHECK(gt);
+  }
+}
+
 TEST_CASE("float32 storage reads back as the float32 values", "[io]") {
   const Detections d = test::SmallDetections(10);
   const auto path = test::TempDir("detections_f32") / "f32.h5";

@@ -8,7 +8,10 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <type_traits>
 #include <vector>
+
+#include <tbb/parallel_for.h>
 
 #include "calib/error.hpp"
 
@@ -30,24 +33,43 @@ std::uint64_t SizeOf(WireType t) {
   return 0;
 }
 
-// Prepares a new array for being written once: transparent huge pages over
-// its 2 MiB-aligned interior, and all its pages faulted in by one call
+// A new array is prepared for being written once: transparent huge pages
+// over its 2 MiB-aligned interior (advised for the whole array before any
+// block is touched), and each block's pages faulted in by one call
 // (MADV_POPULATE_WRITE). Touching fresh pages one by one costs a fault each
 // (about 10 us on a virtual machine), which was most of the time of a read.
 // Advice only: where the kernel declines (older than Linux 5.14), the first
 // writes fault the pages in as before.
-void PrepareForWrite(void* data, std::uint64_t bytes) {
+void AdviseHugePages(void* data, std::uint64_t bytes) {
   constexpr std::uint64_t kHuge = 2 << 20;
   const auto begin = reinterpret_cast<std::uintptr_t>(data);
   const std::uintptr_t from = (begin + kHuge - 1) / kHuge * kHuge;
   const std::uintptr_t to = (begin + bytes) / kHuge * kHuge;
   if (to > from) madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);
+}
+
+void Populate(void* data, std::uint64_t bytes) {
 #ifdef MADV_POPULATE_WRITE
+  const auto begin = reinterpret_cast<std::uintptr_t>(data);
   const std::uintptr_t first = (begin + kPage - 1) / kPage * kPage;
   const std::uintptr_t last = (begin + bytes) / kPage * kPage;
   if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
+#else
+  (void)data;
+  (void)bytes;
 #endif
 }
+
+// One column's copy from the memory file into its array: `count` values of
+// `type` at `offset`, to `out` (elements of out_size bytes; a float32 column
+// read into doubles is widened).
+struct ColumnCopy {
+  char* out = nullptr;
+  std::uint64_t out_size = 0;
+  WireType type = WireType::kF64;
+  std::uint64_t count = 0;
+  std::uint64_t offset = 0;
+};
 
 class WireReader {
  public:
@@ -72,33 +94,64 @@ class WireReader {
     return s;
   }
 
-  // The values of a column record whose header was read: `count` elements
-  // of `type`, converted to Out. Reads in blocks and frees each block's
-  // pages of the memory file once read, so that the memory file shrinks as
-  // the arrays grow.
+  // Plans the values of a column record whose header was read: `count`
+  // elements of `type`, converted to Out. Checks that they lie in the file
+  // and that the conversion is one the wire allows; CopyAll copies them.
   template <typename Out>
   void Column(WireType type, std::uint64_t count, Out* out) {
     const std::uint64_t element = SizeOf(type);
     if (element == 0) Fail();
     const std::uint64_t begin = RoundUp(at_);
     if (begin > size_ || count > (size_ - begin) / element) Fail();
-    PrepareForWrite(out, count * sizeof(Out));
-    if (type == Native<Out>()) {
-      ReadFreeing(reinterpret_cast<char*>(out), count * element, begin);
-    } else if constexpr (std::is_same_v<Out, double>) {
+    if (type != Native<Out>()) {
       // float32 to double is exact: the same values libhdf5's conversion gave.
-      if (type != WireType::kF32) Fail();
-      constexpr std::uint64_t kBlock = 1 << 18;
-      std::vector<float> buffer(static_cast<size_t>(std::min(count, kBlock)));
-      for (std::uint64_t first = 0; first < count; first += kBlock) {
-        const std::uint64_t n = std::min(kBlock, count - first);
-        ReadFreeing(reinterpret_cast<char*>(buffer.data()), n * 4, begin + first * 4);
-        for (std::uint64_t i = 0; i < n; ++i) out[first + i] = static_cast<double>(buffer[i]);
-      }
-    } else {
-      Fail();
+      if (!std::is_same_v<Out, double> || type != WireType::kF32) Fail();
     }
+    AdviseHugePages(out, count * sizeof(Out));
+    copies_.push_back({reinterpret_cast<char*>(out), sizeof(Out), type, count, begin});
     at_ = begin + count * element;
+  }
+
+  // Copies every planned column, in blocks of 1 MiB of the arrays spread
+  // over the threads: the first touch of fresh pages, not the copy, is most
+  // of a read's time, and on two cores it takes half as long. Each block
+  // frees its pages of the memory file once copied, so that the memory file
+  // shrinks as the arrays grow. The values do not depend on the split.
+  void CopyAll() const {
+    constexpr std::uint64_t kBlockBytes = 1 << 20;
+    struct Block {
+      const ColumnCopy* copy;
+      std::uint64_t first, count;
+    };
+    std::vector<Block> blocks;
+    for (const ColumnCopy& c : copies_) {
+      const std::uint64_t per_block = std::max<std::uint64_t>(1, kBlockBytes / c.out_size);
+      for (std::uint64_t first = 0; first < c.count; first += per_block)
+        blocks.push_back({&c, first, std::min(per_block, c.count - first)});
+    }
+    tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t b) {
+      const Block& block = blocks[b];
+      const ColumnCopy& c = *block.copy;
+      char* out = c.out + block.first * c.out_size;
+      Populate(out, block.count * c.out_size);
+      const std::uint64_t element = SizeOf(c.type);
+      const std::uint64_t offset = c.offset + block.first * element;
+      if (element == c.out_size) {
+        Raw(out, block.count * element, offset);
+      } else {
+        std::vector<float> buffer(static_cast<size_t>(block.count));
+        Raw(buffer.data(), block.count * element, offset);
+        auto* wide = reinterpret_cast<double*>(out);
+        for (std::uint64_t i = 0; i < block.count; ++i) wide[i] = static_cast<double>(buffer[i]);
+      }
+      // Whole pages only; a failure only costs memory, never the answer.
+      const std::uint64_t from = RoundUp(offset);
+      const std::uint64_t to = (offset + block.count * element) / kPage * kPage;
+      if (to > from) {
+        fallocate(fd_, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(from),
+                  static_cast<off_t>(to - from));
+      }
+    });
   }
 
   void End() const {
@@ -132,27 +185,11 @@ class WireReader {
     }
   }
 
-  // Reads [offset, offset + n) in blocks of 1 MiB and punches each block
-  // out of the memory file (tmpfs frees its pages) once copied.
-  void ReadFreeing(char* dst, std::uint64_t n, std::uint64_t offset) const {
-    constexpr std::uint64_t kBlock = 1 << 20;
-    for (std::uint64_t done = 0; done < n; done += kBlock) {
-      const std::uint64_t take = std::min(kBlock, n - done);
-      Raw(dst + done, take, offset + done);
-      // Whole pages only; a failure only costs memory, never the answer.
-      const std::uint64_t from = RoundUp(offset + done);
-      const std::uint64_t to = (offset + done + take) / kPage * kPage;
-      if (to > from) {
-        fallocate(fd_, FALLOC_FL_PUNCH_HOLE | FALLOC_FL_KEEP_SIZE, static_cast<off_t>(from),
-                  static_cast<off_t>(to - from));
-      }
-    }
-  }
-
   int fd_;
   const std::string& name_;
   std::uint64_t size_ = 0;
   std::uint64_t at_ = 0;
+  std::vector<ColumnCopy> copies_;
 };
 
 }  // namespace
@@ -278,6 +315,7 @@ Detections ReadWire(int fd, const std::string& name, bool float32_boxes, bool ce
   }
   if (seen[static_cast<size_t>(WireColumn::kCenterDist)] != center_dist) r.Fail();
   r.End();
+  r.CopyAll();
   return d;
 }
 
