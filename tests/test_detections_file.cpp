@@ -255,6 +255,36 @@ TEST_CASE("shape mismatches are rejected", "[io][reject]") {
                  "var", "", "[8, 7]");
 }
 
+TEST_CASE("a read in two parts rejects the dataset a read in one would", "[io][reject]") {
+  // With boxes asked for, a second guarded child reads var, gt and
+  // var_calibrated while the first reads the rest (io/src/detections_file.cpp,
+  // PartsOf). Of two faults, the one a single reader meets first is reported:
+  // label's (first part) before var's (second), and mean's (first part, its
+  // last dataset) before gt's; a fault in the second part alone is reported.
+  ExpectRejected("label_and_var", [](Detections& d) {
+    d.label.conservativeResize(5);
+    d.var->conservativeResize(3, kBoxDims);
+  }, "label", "", "must be [8]");
+  ExpectRejected("mean_and_gt", [](Detections& d) {
+    d.mean->conservativeResize(4, kBoxDims);
+    d.gt->conservativeResize(3, kBoxDims);
+  }, "mean", "", "[8, 7]");
+  ExpectRejected("gt_only", [](Detections& d) { d.gt->conservativeResize(3, kBoxDims); }, "gt", "",
+                 "[8, 7]");
+  // The same file read in one part (no preflight) names the same datasets.
+  Detections both = test::SmallDetections();
+  both.label.conservativeResize(5);
+  both.var->conservativeResize(3, kBoxDims);
+  io::ReadOptions single;
+  single.preflight = io::Preflight::kNone;
+  try {
+    io::ReadDetections(Write("label_and_var_single", both), single);
+    FAIL("accepted");
+  } catch (const Error& e) {
+    CHECK(std::string(e.what()).find("'/detections/label'") != std::string::npos);
+  }
+}
+
 TEST_CASE("every row rule is enforced with its row", "[io][reject]") {
   ExpectRejected("label_high", [](Detections& d) { d.label(3) = 3; }, "label", "3", "outside [0, 3)");
   ExpectRejected("label_negative", [](Detections& d) { d.label(2) = -1; }, "label", "2", "outside");

@@ -6,7 +6,9 @@
 #include <catch2/catch.hpp>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "../io/src/guarded_child.hpp"
 #include "calib/error.hpp"
@@ -121,6 +123,45 @@ TEST_CASE("the parent's work beside a guarded child runs during the child's and 
       CHECK(std::string(e.what()) == "child failed");
     }
   }
+}
+
+}  // namespace
+}  // namespace calib
+
+namespace calib {
+namespace {
+
+// Several children at once: the verdict is the first failing work's in the
+// works' order; a failure stops the works after it without waiting for them.
+TEST_CASE("guarded children report the first failure in their order", "[io][guard]") {
+  io::detail::GuardedChildOptions options;
+  options.stall_seconds = 30;
+  const io::detail::GuardedWork ok = [](const io::detail::Heartbeat&, int fd) {
+    if (write(fd, "a", 1) != 1) throw Error(ErrorCode::kOther, "write");
+  };
+  const io::detail::GuardedWork fails = [](const io::detail::Heartbeat&, int) {
+    throw Error(ErrorCode::kInvalidData, "first part failed");
+  };
+  const io::detail::GuardedWork crashes = [](const io::detail::Heartbeat&, int) { abort(); };
+  const io::detail::GuardedWork waits = [](const io::detail::Heartbeat&, int) { sleep(60); };
+  const auto verdict = [&](const std::vector<io::detail::GuardedWork>& works) -> std::string {
+    try {
+      const auto results = io::detail::RunInGuardedChildren("parts.h5", options, works);
+      CHECK(results.size() == works.size());
+      return "ok";
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+  };
+  CHECK(verdict({ok, ok}) == "ok");
+  const auto start = std::chrono::steady_clock::now();
+  // The waiting second child is stopped at once, not at its stall limit.
+  CHECK(verdict({fails, waits}) == "first part failed");
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < 10.0);
+  CHECK(verdict({ok, crashes}).find("parts.h5: libhdf5 crashed (signal 6") == 0);
+  // An earlier failure wins over a later crash, whichever ends first.
+  CHECK(verdict({fails, crashes}) == "first part failed");
+  CHECK(verdict({crashes, fails}).find("crashed") != std::string::npos);
 }
 
 }  // namespace

@@ -33,11 +33,21 @@ constexpr double kMaxCompressionRatio = 1032;
 
 // What one read needs besides the file: its name for messages, its size for
 // the declared-size checks, and the heartbeat of the guarded child.
+// Which of the datasets one reader (one guarded child) reads: the primary
+// part reads the required and the one-column datasets, and each part the
+// box datasets it is given (as far as they are asked for). Every part
+// checks the attributes and the shape of logit.
+struct ReadPart {
+  bool primary = true;
+  bool mean = true, var = true, gt = true, var_calibrated = true;
+};
+
 struct ReadContext {
   std::string name;
   std::uintmax_t file_bytes = 0;
   const ReadOptions& options;
   const detail::Heartbeat& heartbeat;
+  ReadPart part = {};
 };
 
 [[noreturn]] void Reject(const std::string& name, const Violation& v) {
@@ -454,6 +464,20 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
 
   using detail::WireColumn;
   using detail::WireType;
+  const ReadPart& part = ctx.part;
+  const OptionalDatasets& want = ctx.options.datasets;
+  auto optional = [&](bool wanted, const char* name, WireColumn column, int cols) {
+    if (wanted && reader.Has(name)) reader.Floats(name, column, cols);
+  };
+  if (!part.primary) {
+    optional(part.mean && want.mean, "mean", WireColumn::kMean, kBoxDims);
+    optional(part.var && want.var, "var", WireColumn::kVar, kBoxDims);
+    optional(part.gt && want.gt, "gt", WireColumn::kGt, kBoxDims);
+    optional(part.var_calibrated && want.var_calibrated, "var_calibrated",
+             WireColumn::kVarCalibrated, kBoxDims);
+    out.End();
+    return;
+  }
   const std::int64_t num_classes = static_cast<std::int64_t>(d.class_names.size());
   reader.Integers<std::int64_t>("sample", WireColumn::kSample, WireType::kI64,
                                 [](Eigen::Index, std::int64_t) {});
@@ -473,18 +497,15 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
     }
   });
   if (ctx.options.center_dist) reader.Floats("center_dist", WireColumn::kCenterDist);
-  const OptionalDatasets& want = ctx.options.datasets;
-  auto optional = [&](bool wanted, const char* name, WireColumn column, int cols) {
-    if (wanted && reader.Has(name)) reader.Floats(name, column, cols);
-  };
   optional(want.ego_dist, "ego_dist", WireColumn::kEgoDist, 1);
   optional(want.density, "density", WireColumn::kDensity, 1);
   optional(want.z_dens, "z_dens", WireColumn::kZDens, 1);
   optional(want.score_calibrated, "score_calibrated", WireColumn::kScoreCalibrated, 1);
-  optional(want.mean, "mean", WireColumn::kMean, kBoxDims);
-  optional(want.var, "var", WireColumn::kVar, kBoxDims);
-  optional(want.gt, "gt", WireColumn::kGt, kBoxDims);
-  optional(want.var_calibrated, "var_calibrated", WireColumn::kVarCalibrated, kBoxDims);
+  optional(part.mean && want.mean, "mean", WireColumn::kMean, kBoxDims);
+  optional(part.var && want.var, "var", WireColumn::kVar, kBoxDims);
+  optional(part.gt && want.gt, "gt", WireColumn::kGt, kBoxDims);
+  optional(part.var_calibrated && want.var_calibrated, "var_calibrated",
+           WireColumn::kVarCalibrated, kBoxDims);
   out.End();
 }
 
@@ -508,35 +529,69 @@ void CheckRows(const std::string& name, const Detections& d) {
   if (auto v = FindRowViolation(d, 0, d.size())) Reject(name, *v);
 }
 
-// With Preflight::kGuardedChild the whole read runs in a forked child, which
-// hands the arrays back through a memory file: libhdf5 never reads the file
-// in the calib process, whatever it does to the child.
-// `beside` (or empty) is work for this process while the child reads.
+// The parts a guarded read is split into (ReadPart): with two or more box
+// datasets asked for, a second child reads all but the first of them while
+// the first child reads the rest, so that a read of boxes decompresses on
+// two cores; otherwise one child reads everything. The order of the parts
+// is the order a single reader checks the datasets in, so the first part
+// that fails names the same dataset a single reader would have.
+std::vector<ReadPart> PartsOf(const ReadOptions& options) {
+  const OptionalDatasets& want = options.datasets;
+  ReadPart first, second;
+  second.primary = false;
+  second.mean = second.var = second.gt = second.var_calibrated = false;
+  const std::pair<bool, std::pair<bool*, bool*>> box_sets[] = {
+      {want.mean, {&first.mean, &second.mean}},
+      {want.var, {&first.var, &second.var}},
+      {want.gt, {&first.gt, &second.gt}},
+      {want.var_calibrated, {&first.var_calibrated, &second.var_calibrated}}};
+  int wanted = 0;
+  for (const auto& [asked, flags] : box_sets) {
+    if (!asked) continue;
+    // The first box dataset asked for stays with the primary part.
+    if (wanted++ > 0) {
+      *flags.first = false;
+      *flags.second = true;
+    }
+  }
+  if (wanted < 2) return {ReadPart{}};
+  return {first, second};
+}
+
+// With Preflight::kGuardedChild the whole read runs in forked children,
+// which hand the arrays back through memory files: libhdf5 never reads the
+// file in the calib process, whatever it does to the children.
+// `beside` (or empty) is work for this process while the children read.
 template <typename Open>
 Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
                        const ReadOptions& options, const Open& open,
                        const std::function<void()>& beside = {}) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
-  std::optional<detail::ChildResult> result;
+  std::vector<detail::ChildResult> results;
   if (options.preflight == Preflight::kNone) {
     const detail::Heartbeat nothing = [] {};
-    result.emplace(detail::MakeResultFile(name));
-    ReadToWire(ReadContext{name, file_bytes, options, nothing}, open, result->fd());
+    results.push_back(detail::MakeResultFile(name));
+    ReadToWire(ReadContext{name, file_bytes, options, nothing}, open, results.back().fd());
     if (beside) beside();
   } else {
     detail::GuardedChildOptions guard;
     guard.stall_seconds = options.preflight_stall_seconds;
     guard.beside_child = beside;
-    result.emplace(detail::RunInGuardedChild(
-        name, guard, [&](const detail::Heartbeat& heartbeat, int result_fd) {
-          ReadToWire(ReadContext{name, file_bytes, options, heartbeat}, open, result_fd);
-        }));
+    std::vector<detail::GuardedWork> works;
+    for (const ReadPart& part : PartsOf(options)) {
+      works.push_back([&, part](const detail::Heartbeat& heartbeat, int result_fd) {
+        ReadToWire(ReadContext{name, file_bytes, options, heartbeat, part}, open, result_fd);
+      });
+    }
+    results = detail::RunInGuardedChildren(name, guard, works);
   }
   // The row checks run once, here, on what was handed back, so that nothing
-  // the child's memory held is trusted.
-  Detections d = detail::ReadWire(result->fd(), name, options.float32_boxes, options.center_dist);
-  result.reset();
+  // the children's memory held is trusted.
+  std::vector<int> fds;
+  for (const auto& r : results) fds.push_back(r.fd());
+  Detections d = detail::ReadWire(fds, name, options.float32_boxes, options.center_dist);
+  results.clear();
   CheckRows(name, d);
   return d;
 }

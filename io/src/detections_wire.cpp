@@ -252,70 +252,88 @@ void WireWriter::End() {
   Count(static_cast<std::uint64_t>(WireColumn::kEnd));
 }
 
-Detections ReadWire(int fd, const std::string& name, bool float32_boxes, bool center_dist) {
-  WireReader r(fd, name);
+Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes,
+                    bool center_dist) {
+  if (fds.empty()) throw Error(ErrorCode::kOther, name + ": no result to read");
+  std::vector<WireReader> readers;
+  readers.reserve(fds.size());
+  for (int fd : fds) readers.emplace_back(fd, name);
   Detections d;
-  const std::uint64_t classes = r.Count();
-  for (std::uint64_t c = 0; c < classes; ++c) d.class_names.push_back(r.Text());
-  d.split = r.Text();
-  d.corruption = r.Text();
-  const bool has_severity = r.Count() != 0;
-  const auto severity = static_cast<std::int64_t>(r.Count());
-  if (has_severity) d.severity = severity;
-
   std::vector<bool> seen(static_cast<size_t>(WireColumn::kEnd), false);
-  auto floats = [&](std::optional<Eigen::ArrayXd>& a, WireType type, std::uint64_t count) {
-    a.emplace(static_cast<Eigen::Index>(count));
-    r.Column(type, count, a->data());
-  };
-  auto boxes = [&](std::optional<BoxArray>& a, std::optional<BoxArrayF>& single, WireType type,
-                   std::uint64_t count) {
-    if (count % kBoxDims != 0) r.Fail();
-    const auto rows = static_cast<Eigen::Index>(count / kBoxDims);
-    if (float32_boxes && type == WireType::kF32) {
-      single.emplace(rows, kBoxDims);
-      r.Column(type, count, single->data());
-    } else {
-      a.emplace(rows, kBoxDims);
+  for (size_t part = 0; part < readers.size(); ++part) {
+    WireReader& r = readers[part];
+    // Every part carries the attributes; the first part's are kept, and the
+    // others must say the same.
+    std::vector<std::string> class_names;
+    const std::uint64_t classes = r.Count();
+    for (std::uint64_t c = 0; c < classes; ++c) class_names.push_back(r.Text());
+    std::string split = r.Text();
+    std::string corruption = r.Text();
+    const bool has_severity = r.Count() != 0;
+    const auto severity = static_cast<std::int64_t>(r.Count());
+    if (part == 0) {
+      d.class_names = std::move(class_names);
+      d.split = std::move(split);
+      d.corruption = std::move(corruption);
+      if (has_severity) d.severity = severity;
+    } else if (class_names != d.class_names || split != d.split || corruption != d.corruption ||
+               has_severity != d.severity.has_value() || (has_severity && severity != *d.severity)) {
+      r.Fail();
+    }
+
+    auto floats = [&](std::optional<Eigen::ArrayXd>& a, WireType type, std::uint64_t count) {
+      a.emplace(static_cast<Eigen::Index>(count));
       r.Column(type, count, a->data());
+    };
+    auto boxes = [&](std::optional<BoxArray>& a, std::optional<BoxArrayF>& single, WireType type,
+                     std::uint64_t count) {
+      if (count % kBoxDims != 0) r.Fail();
+      const auto rows = static_cast<Eigen::Index>(count / kBoxDims);
+      if (float32_boxes && type == WireType::kF32) {
+        single.emplace(rows, kBoxDims);
+        r.Column(type, count, single->data());
+      } else {
+        a.emplace(rows, kBoxDims);
+        r.Column(type, count, a->data());
+      }
+    };
+    std::optional<BoxArrayF> never;  // var_calibrated is always widened
+    while (true) {
+      const std::uint64_t column = r.Count();
+      if (column == static_cast<std::uint64_t>(WireColumn::kEnd)) break;
+      if (column > static_cast<std::uint64_t>(WireColumn::kEnd) || seen[column]) r.Fail();
+      seen[column] = true;
+      const auto type = static_cast<WireType>(r.Count());
+      const std::uint64_t count = r.Count();
+      const auto n = static_cast<Eigen::Index>(count);
+      switch (static_cast<WireColumn>(column)) {
+        case WireColumn::kSample: d.sample.resize(n); r.Column(type, count, d.sample.data()); break;
+        case WireColumn::kLabel: d.label.resize(n); r.Column(type, count, d.label.data()); break;
+        case WireColumn::kLogit: d.logit.resize(n); r.Column(type, count, d.logit.data()); break;
+        case WireColumn::kMatched: d.matched.resize(n); r.Column(type, count, d.matched.data()); break;
+        case WireColumn::kCenterDist:
+          d.center_dist.resize(n);
+          r.Column(type, count, d.center_dist.data());
+          break;
+        case WireColumn::kEgoDist: floats(d.ego_dist, type, count); break;
+        case WireColumn::kDensity: floats(d.density, type, count); break;
+        case WireColumn::kZDens: floats(d.z_dens, type, count); break;
+        case WireColumn::kScoreCalibrated: floats(d.score_calibrated, type, count); break;
+        case WireColumn::kMean: boxes(d.mean, d.f32.mean, type, count); break;
+        case WireColumn::kVar: boxes(d.var, d.f32.var, type, count); break;
+        case WireColumn::kGt: boxes(d.gt, d.f32.gt, type, count); break;
+        case WireColumn::kVarCalibrated: boxes(d.var_calibrated, never, type, count); break;
+        case WireColumn::kEnd: break;
+      }
     }
-  };
-  std::optional<BoxArrayF> never;  // var_calibrated is always widened
-  while (true) {
-    const std::uint64_t column = r.Count();
-    if (column == static_cast<std::uint64_t>(WireColumn::kEnd)) break;
-    if (column > static_cast<std::uint64_t>(WireColumn::kEnd) || seen[column]) r.Fail();
-    seen[column] = true;
-    const auto type = static_cast<WireType>(r.Count());
-    const std::uint64_t count = r.Count();
-    const auto n = static_cast<Eigen::Index>(count);
-    switch (static_cast<WireColumn>(column)) {
-      case WireColumn::kSample: d.sample.resize(n); r.Column(type, count, d.sample.data()); break;
-      case WireColumn::kLabel: d.label.resize(n); r.Column(type, count, d.label.data()); break;
-      case WireColumn::kLogit: d.logit.resize(n); r.Column(type, count, d.logit.data()); break;
-      case WireColumn::kMatched: d.matched.resize(n); r.Column(type, count, d.matched.data()); break;
-      case WireColumn::kCenterDist:
-        d.center_dist.resize(n);
-        r.Column(type, count, d.center_dist.data());
-        break;
-      case WireColumn::kEgoDist: floats(d.ego_dist, type, count); break;
-      case WireColumn::kDensity: floats(d.density, type, count); break;
-      case WireColumn::kZDens: floats(d.z_dens, type, count); break;
-      case WireColumn::kScoreCalibrated: floats(d.score_calibrated, type, count); break;
-      case WireColumn::kMean: boxes(d.mean, d.f32.mean, type, count); break;
-      case WireColumn::kVar: boxes(d.var, d.f32.var, type, count); break;
-      case WireColumn::kGt: boxes(d.gt, d.f32.gt, type, count); break;
-      case WireColumn::kVarCalibrated: boxes(d.var_calibrated, never, type, count); break;
-      case WireColumn::kEnd: break;
-    }
+    r.End();
   }
   for (auto required : {WireColumn::kSample, WireColumn::kLabel, WireColumn::kLogit,
                         WireColumn::kMatched}) {
-    if (!seen[static_cast<size_t>(required)]) r.Fail();
+    if (!seen[static_cast<size_t>(required)]) readers.front().Fail();
   }
-  if (seen[static_cast<size_t>(WireColumn::kCenterDist)] != center_dist) r.Fail();
-  r.End();
-  r.CopyAll();
+  if (seen[static_cast<size_t>(WireColumn::kCenterDist)] != center_dist) readers.front().Fail();
+  for (const WireReader& r : readers) r.CopyAll();
   return d;
 }
 

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "calib/detections.hpp"
 
@@ -54,6 +55,9 @@ class WireWriter {
 // ErrorCode::kOther naming `name`.
 // With `float32_boxes`, float32 mean, var and gt go to Detections::f32;
 // without `center_dist`, that column is not expected.
-Detections ReadWire(int fd, const std::string& name, bool float32_boxes, bool center_dist);
+// Reads the wires of one read's parts (the first holds the required
+// columns; the others hold box columns and the same attributes).
+Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes,
+                    bool center_dist);
 
 }  // namespace calib::io::detail

@@ -60,8 +60,7 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 
 // The child's whole life. Never returns: _exit skips atexit handlers and
 // the destructors of the parent's objects, and flushes none of its buffers.
-[[noreturn]] void ChildMain(int fd, int result_fd,
-                            const std::function<void(const Heartbeat&, int)>& work) {
+[[noreturn]] void ChildMain(int fd, int result_fd, const GuardedWork& work) {
   signal(SIGPIPE, SIG_IGN);
   // libhdf5 allocates and frees a buffer of about a chunk per chunk read;
   // glibc would map each afresh and hand it back, and every first touch of a
@@ -167,31 +166,120 @@ double CpuSecondsOf(pid_t pid) {
   return ticks > 0 ? static_cast<double>(utime + stime) / static_cast<double>(ticks) : -1.0;
 }
 
-ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
-                              const std::function<void(const Heartbeat&, int)>& work) {
-  // Closes the memory file however this function ends, unless returned.
-  ChildResult result = MakeResultFile(name);
-  const int result_fd = result.fd();
-  int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) {
-    throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
-                                       std::strerror(errno) + ")");
+namespace {
+
+// One forked child as the parent follows it.
+struct Child {
+  pid_t pid = -1;
+  int pipe = -1;                 // read end of its report pipe; -1 once at its end
+  std::chrono::steady_clock::time_point deadline;
+  double cpu_at_progress = -1.0;
+  std::chrono::steady_clock::time_point cpu_sampled;
+  std::string report;            // from the first byte that is not kProgress
+  bool stalled = false;
+  bool stopped = false;          // killed because an earlier child failed
+  double cpu_in_stall = -1.0;
+  int status = 0;
+
+  // What the report and exit status say: done, or a failure.
+  bool Done() const {
+    return WIFEXITED(status) && WEXITSTATUS(status) == 0 && report.size() == 1 && report[0] == kDone;
   }
-  const pid_t pid = fork();
-  if (pid < 0) {
-    const int err = errno;
-    close(fds[0]);
+  bool Failed() const { return !report.empty() && report[0] != kDone; }
+};
+
+[[noreturn]] void ThrowStall(const std::string& name, const GuardedChildOptions& options,
+                             double cpu_in_stall) {
+  std::ostringstream cpu;
+  cpu.setf(std::ios::fixed);
+  cpu.precision(1);
+  cpu << cpu_in_stall;
+  std::ostringstream msg;
+  const bool waited = cpu_in_stall >= 0.0 && cpu_in_stall < 0.25 * options.stall_seconds;
+  if (waited) {
+    // Not evidence against the file: exit 1, not 3.
+    msg << name << ": the guarded reader made no progress while " << options.activity
+        << " the file for " << options.stall_seconds << " s and used " << cpu.str()
+        << " s of CPU in that time: it was waiting, not computing (a stalled file system, or "
+           "a lock held when it was forked); the process was stopped. On a slow file system "
+           "raise CALIB_HDF5_STALL_SECONDS";
+    throw Error(ErrorCode::kOther, msg.str());
+  }
+  msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
+      << options.stall_seconds << " s";
+  if (cpu_in_stall >= 0.0) msg << ", " << cpu.str() << " s of CPU in that time";
+  msg << "; the process was stopped); the file is corrupt";
+  ThrowInvalidData(msg.str());
+}
+
+// The verdict on a child that neither stalled nor was stopped, when it did
+// not finish: its own error, or how it died.
+[[noreturn]] void ThrowFailure(const std::string& name, const GuardedChildOptions& options,
+                               const Child& c) {
+  const bool exited_cleanly = WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
+  if (exited_cleanly && c.report.size() >= 2 && c.report[0] == kFailed) {
+    const int code = static_cast<unsigned char>(c.report[1]);
+    const bool known = code >= static_cast<int>(ErrorCode::kOther) &&
+                       code <= static_cast<int>(ErrorCode::kFitFailed);
+    throw Error(known ? static_cast<ErrorCode>(code) : ErrorCode::kOther, c.report.substr(2));
+  }
+  ThrowInvalidData(name + ": libhdf5 " + Describe(c.status) + " while " + options.activity +
+                   " the file; the file is corrupt");
+}
+
+}  // namespace
+
+std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
+                                              const GuardedChildOptions& options,
+                                              const std::vector<GuardedWork>& works) {
+  using Clock = std::chrono::steady_clock;
+  // Closes the memory files however this function ends, unless returned.
+  std::vector<ChildResult> results;
+  for (size_t i = 0; i < works.size(); ++i) results.push_back(MakeResultFile(name));
+  std::vector<Child> children(works.size());
+  // Kills and reaps every child still running however this function ends.
+  struct Reaper {
+    std::vector<Child>& children;
+    ~Reaper() {
+      for (Child& c : children) {
+        if (c.pipe >= 0) close(c.pipe);
+        if (c.pid > 0) {
+          kill(c.pid, SIGKILL);
+          WaitFor(c.pid);
+        }
+      }
+    }
+  } reaper{children};
+  // Every child is forked before the parent's own thread starts (no thread
+  // of it exists at a fork).
+  for (size_t i = 0; i < works.size(); ++i) {
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) {
+      throw Error(ErrorCode::kOther, name + ": cannot create a pipe for the guarded reader (" +
+                                         std::strerror(errno) + ")");
+    }
+    const pid_t pid = fork();
+    if (pid < 0) {
+      const int err = errno;
+      close(fds[0]);
+      close(fds[1]);
+      throw Error(ErrorCode::kOther,
+                  name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
+    }
+    if (pid == 0) {
+      close(fds[0]);
+      // The other children's pipes are closed at exec only (CLOEXEC); this
+      // child never writes them, and closes them so that their readers see
+      // their ends when their own children end.
+      for (size_t j = 0; j < i; ++j) close(children[j].pipe);
+      ChildMain(fds[1], results[i].fd(), works[i]);
+    }
     close(fds[1]);
-    throw Error(ErrorCode::kOther,
-                name + ": cannot fork the guarded reader (" + std::strerror(err) + ")");
+    children[i].pid = pid;
+    children[i].pipe = fds[0];
   }
-  if (pid == 0) {
-    close(fds[0]);
-    ChildMain(fds[1], result_fd, work);
-  }
-  close(fds[1]);
-  const int fd = fds[0];
-  // The parent's own work beside the child, joined however this ends.
+
+  // The parent's own work beside the children, joined however this ends.
   std::exception_ptr beside_failure;
   std::thread beside;
   const auto run_beside = [&] {
@@ -207,7 +295,7 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
       beside = std::thread(run_beside);
       beside_pending = false;
     } catch (const std::system_error&) {
-      // No thread to be had: the work runs after the child, below.
+      // No thread to be had: the work runs after the children, below.
     }
   }
   struct Joiner {
@@ -217,88 +305,116 @@ ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions
     }
   } joiner{beside};
 
-  using Clock = std::chrono::steady_clock;
   const auto stall = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(std::max(0.001, options.stall_seconds)));
-  auto deadline = Clock::now() + stall;
-  // The child's CPU time at (about) its last progress, sampled at most every
-  // 100 ms: /proc costs microseconds a read and the child reports every chunk;
-  // the stall's CPU figure is then high by at most 0.1 s of CPU.
-  double cpu_at_progress = CpuSecondsOf(pid);
-  auto cpu_sampled = Clock::now();
-  std::string report;  // from the first byte that is not kProgress
-  bool stalled = false;
+  for (Child& c : children) {
+    c.deadline = Clock::now() + stall;
+    // The child's CPU time at (about) its last progress, sampled at most
+    // every 100 ms: /proc costs microseconds a read and the child reports
+    // every chunk; the stall's CPU figure is then high by at most 0.1 s.
+    c.cpu_at_progress = CpuSecondsOf(c.pid);
+    c.cpu_sampled = Clock::now();
+  }
   std::vector<char> buffer(1 << 16);
-  while (true) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+  // Stops the children after `failed`: an earlier failure is reported
+  // before theirs, whatever they would have found.
+  const auto stop_after = [&](size_t failed) {
+    for (size_t j = failed + 1; j < children.size(); ++j) {
+      Child& later = children[j];
+      if (later.pipe >= 0) {
+        close(later.pipe);
+        later.pipe = -1;
+        later.stopped = true;
+        kill(later.pid, SIGKILL);
+      }
+    }
+  };
+  bool stalled = false;
+  while (!stalled) {
+    std::vector<pollfd> polls;
+    std::vector<size_t> which;
+    auto next_deadline = Clock::time_point::max();
+    for (size_t i = 0; i < children.size(); ++i) {
+      if (children[i].pipe < 0) continue;
+      polls.push_back({children[i].pipe, POLLIN, 0});
+      which.push_back(i);
+      next_deadline = std::min(next_deadline, children[i].deadline);
+    }
+    if (polls.empty()) break;  // every child is at its end
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(next_deadline - Clock::now());
     if (left.count() <= 0) {
+      for (size_t i : which) {
+        Child& c = children[i];
+        if (c.deadline > Clock::now()) continue;
+        // What the child did while it made no progress: a loop uses the
+        // CPU, a wait (a stalled file system, a lock held when it was
+        // forked) does not.
+        c.stalled = true;
+        c.cpu_in_stall = c.cpu_at_progress >= 0.0 ? CpuSecondsOf(c.pid) - c.cpu_at_progress : -1.0;
+      }
       stalled = true;
       break;
     }
-    pollfd p{fd, POLLIN, 0};
-    const int ready = poll(&p, 1, static_cast<int>(std::min<std::int64_t>(left.count() + 1, 1 << 30)));
+    const int ready = poll(polls.data(), polls.size(),
+                           static_cast<int>(std::min<std::int64_t>(left.count() + 1, 1 << 30)));
     if (ready < 0 && errno == EINTR) continue;
-    if (ready == 0) continue;  // the deadline check above decides
-    const ssize_t n = read(fd, buffer.data(), buffer.size());
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;  // end of file: the child is done or dead
-    const auto now = Clock::now();
-    deadline = now + stall;
-    if (now - cpu_sampled >= std::chrono::milliseconds(100)) {
-      cpu_at_progress = CpuSecondsOf(pid);
-      cpu_sampled = now;
+    if (ready <= 0) continue;  // the deadline check above decides
+    for (size_t k = 0; k < polls.size(); ++k) {
+      if (polls[k].revents == 0) continue;
+      Child& c = children[which[k]];
+      if (c.pipe < 0) continue;  // stopped meanwhile
+      const ssize_t n = read(c.pipe, buffer.data(), buffer.size());
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        // End of file: the child is done or dead.
+        close(c.pipe);
+        c.pipe = -1;
+        if (c.Failed() || c.report.empty()) stop_after(which[k]);
+        continue;
+      }
+      const auto now = Clock::now();
+      c.deadline = now + stall;
+      if (now - c.cpu_sampled >= std::chrono::milliseconds(100)) {
+        c.cpu_at_progress = CpuSecondsOf(c.pid);
+        c.cpu_sampled = now;
+      }
+      ssize_t first = 0;
+      if (c.report.empty()) {
+        while (first < n && buffer[static_cast<size_t>(first)] == kProgress) ++first;
+      }
+      c.report.append(buffer.data() + first, static_cast<size_t>(n - first));
     }
-    ssize_t first = 0;
-    if (report.empty()) {
-      while (first < n && buffer[static_cast<size_t>(first)] == kProgress) ++first;
-    }
-    report.append(buffer.data() + first, static_cast<size_t>(n - first));
   }
-  close(fd);
-  // What the child did while it made no progress: a loop uses the CPU, a
-  // wait (a stalled file system, a lock held when it was forked) does not.
-  const double cpu_in_stall =
-      stalled && cpu_at_progress >= 0.0 ? CpuSecondsOf(pid) - cpu_at_progress : -1.0;
-  if (stalled) kill(pid, SIGKILL);
-  const int status = WaitFor(pid);
+  // Reaps every child (those still running when one stalled are killed).
+  for (Child& c : children) {
+    if (c.pipe >= 0) {
+      close(c.pipe);
+      c.pipe = -1;
+      if (!c.stalled) c.stopped = true;
+      kill(c.pid, SIGKILL);
+    } else if (c.stalled) {
+      kill(c.pid, SIGKILL);
+    }
+    c.status = WaitFor(c.pid);
+    c.pid = -1;
+  }
+  // The verdict of the first child, in the order of the works, that did
+  // not finish; a child stopped because another failed or stalled has none.
+  for (const Child& c : children) {
+    if (c.stopped) continue;
+    if (c.stalled) ThrowStall(name, options, c.cpu_in_stall);
+    if (!c.Done()) ThrowFailure(name, options, c);
+  }
+  if (beside.joinable()) beside.join();
+  if (beside_pending) run_beside();
+  if (beside_failure) std::rethrow_exception(beside_failure);
+  return results;
+}
 
-  if (stalled) {
-    std::ostringstream cpu;
-    cpu.setf(std::ios::fixed);
-    cpu.precision(1);
-    cpu << cpu_in_stall;
-    std::ostringstream msg;
-    const bool waited = cpu_in_stall >= 0.0 && cpu_in_stall < 0.25 * options.stall_seconds;
-    if (waited) {
-      // Not evidence against the file: exit 1, not 3.
-      msg << name << ": the guarded reader made no progress while " << options.activity
-          << " the file for " << options.stall_seconds << " s and used " << cpu.str()
-          << " s of CPU in that time: it was waiting, not computing (a stalled file system, or "
-             "a lock held when it was forked); the process was stopped. On a slow file system "
-             "raise CALIB_HDF5_STALL_SECONDS";
-      throw Error(ErrorCode::kOther, msg.str());
-    }
-    msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
-        << options.stall_seconds << " s";
-    if (cpu_in_stall >= 0.0) msg << ", " << cpu.str() << " s of CPU in that time";
-    msg << "; the process was stopped); the file is corrupt";
-    ThrowInvalidData(msg.str());
-  }
-  const bool exited_cleanly = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-  if (exited_cleanly && report.size() == 1 && report[0] == kDone) {
-    if (beside.joinable()) beside.join();
-    if (beside_pending) run_beside();
-    if (beside_failure) std::rethrow_exception(beside_failure);
-    return result;
-  }
-  if (exited_cleanly && report.size() >= 2 && report[0] == kFailed) {
-    const int code = static_cast<unsigned char>(report[1]);
-    const bool known = code >= static_cast<int>(ErrorCode::kOther) &&
-                       code <= static_cast<int>(ErrorCode::kFitFailed);
-    throw Error(known ? static_cast<ErrorCode>(code) : ErrorCode::kOther, report.substr(2));
-  }
-  ThrowInvalidData(name + ": libhdf5 " + Describe(status) + " while " + options.activity +
-                   " the file; the file is corrupt");
+ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
+                              const GuardedWork& work) {
+  std::vector<ChildResult> results = RunInGuardedChildren(name, options, {work});
+  return std::move(results.front());
 }
 
 }  // namespace calib::io::detail

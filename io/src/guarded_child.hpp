@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace calib::io::detail {
 
@@ -60,7 +61,18 @@ ChildResult MakeResultFile(const std::string& name);
 // (under a quarter of the stall time) was waiting, which says nothing about
 // the file: ErrorCode::kOther, "... was waiting, not computing ...". Failures
 // of fork or pipe give ErrorCode::kOther.
+using GuardedWork = std::function<void(const Heartbeat&, int result_fd)>;
 ChildResult RunInGuardedChild(const std::string& name, const GuardedChildOptions& options,
-                              const std::function<void(const Heartbeat&, int result_fd)>& work);
+                              const GuardedWork& work);
+
+// The same for several works at once, each in a child of its own (forked
+// one after the other, all before the parent's thread beside them starts),
+// each with its own memory file and stall clock. The verdict is that of the
+// first work, in their order, that failed or stalled: when a work fails,
+// the works after it are stopped (an earlier failure is what a sequential
+// read would have reported), and a stall stops them all.
+std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
+                                              const GuardedChildOptions& options,
+                                              const std::vector<GuardedWork>& works);
 
 }  // namespace calib::io::detail
