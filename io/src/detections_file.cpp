@@ -469,13 +469,17 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
   auto optional = [&](bool wanted, const char* name, WireColumn column, int cols) {
     if (wanted && reader.Has(name)) reader.Floats(name, column, cols);
   };
-  if (!part.primary) {
+  // The box datasets of this part, last in the order datasets are checked in.
+  auto boxes = [&] {
     optional(part.mean && want.mean, "mean", WireColumn::kMean, kBoxDims);
     optional(part.var && want.var, "var", WireColumn::kVar, kBoxDims);
     optional(part.gt && want.gt, "gt", WireColumn::kGt, kBoxDims);
     optional(part.var_calibrated && want.var_calibrated, "var_calibrated",
              WireColumn::kVarCalibrated, kBoxDims);
     out.End();
+  };
+  if (!part.primary) {
+    boxes();
     return;
   }
   const std::int64_t num_classes = static_cast<std::int64_t>(d.class_names.size());
@@ -501,12 +505,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
   optional(want.density, "density", WireColumn::kDensity, 1);
   optional(want.z_dens, "z_dens", WireColumn::kZDens, 1);
   optional(want.score_calibrated, "score_calibrated", WireColumn::kScoreCalibrated, 1);
-  optional(part.mean && want.mean, "mean", WireColumn::kMean, kBoxDims);
-  optional(part.var && want.var, "var", WireColumn::kVar, kBoxDims);
-  optional(part.gt && want.gt, "gt", WireColumn::kGt, kBoxDims);
-  optional(part.var_calibrated && want.var_calibrated, "var_calibrated",
-           WireColumn::kVarCalibrated, kBoxDims);
-  out.End();
+  boxes();
 }
 
 // Opens and reads into the memory file `result_fd`; every libhdf5 exception
