@@ -285,6 +285,24 @@ TEST_CASE("a read in two parts rejects the dataset a read in one would", "[io][r
   }
 }
 
+TEST_CASE("the first violating row is reported whichever block of rows holds it", "[io][reject]") {
+  // Rows are checked in blocks of 65,536 in parallel (io/src/detections_file.cpp,
+  // CheckRows): of violations in the second and third blocks, the lower row.
+  // (Both rules are checked after the read; labels are checked as read.)
+  Detections d = test::SmallDetections(150000);
+  d.logit(100000) = std::nan("");
+  (*d.ego_dist)(70000) = -1.0;
+  const std::string both = Rejection(Write("rows_two_blocks", d));
+  INFO(both);
+  CHECK(both.find("'/detections/ego_dist'") != std::string::npos);
+  CHECK(both.find("row 70000") != std::string::npos);
+  (*d.ego_dist)(70000) = 1.0;
+  const std::string later = Rejection(Write("rows_third_block", d));
+  INFO(later);
+  CHECK(later.find("'/detections/logit'") != std::string::npos);
+  CHECK(later.find("row 100000") != std::string::npos);
+}
+
 TEST_CASE("every row rule is enforced with its row", "[io][reject]") {
   ExpectRejected("label_high", [](Detections& d) { d.label(3) = 3; }, "label", "3", "outside [0, 3)");
   ExpectRejected("label_negative", [](Detections& d) { d.label(2) = -1; }, "label", "2", "outside");

@@ -15,6 +15,8 @@
 #include <sstream>
 #include <vector>
 
+#include <tbb/parallel_for.h>
+
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/sha256.hpp"
@@ -523,9 +525,22 @@ void ReadToWire(const ReadContext& ctx, const Open& open, int result_fd) {
   }
 }
 
+// The shapes, then the row rules over blocks of rows checked in parallel;
+// the first violating row is the first of the first block that has one,
+// as a check from the top would find.
 void CheckRows(const std::string& name, const Detections& d) {
   if (auto v = FindShapeViolation(d)) Reject(name, *v);
-  if (auto v = FindRowViolation(d, 0, d.size())) Reject(name, *v);
+  constexpr Eigen::Index kBlock = 1 << 16;
+  const Eigen::Index n = d.size();
+  const auto blocks = static_cast<std::size_t>((n + kBlock - 1) / kBlock);
+  std::vector<std::optional<Violation>> found(blocks);
+  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+    const auto begin = static_cast<Eigen::Index>(b) * kBlock;
+    found[b] = FindRowViolation(d, begin, std::min(n, begin + kBlock));
+  });
+  for (const auto& v : found) {
+    if (v) Reject(name, *v);
+  }
 }
 
 // The parts a guarded read is split into (ReadPart): with two or more box
