@@ -1,5 +1,7 @@
 # What `cmake --install` puts under the prefix:
 #   lib/libcalib_core.a            libcalib (calib::core)
+#   lib/calib/libcalib_ceres.so    the Ceres module the fitters load at their first Ceres
+#                                  refinement (fitters/CMakeLists.txt)
 #   include/calib/*.hpp            its headers, the definitions (calib::definitions) and the
 #                                  header-only runtime (calib::runtime)
 #   bin/calib                      the command-line program (calib::calib), so a consumer's
