@@ -268,9 +268,8 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
     }
     if (pid == 0) {
       close(fds[0]);
-      // The other children's pipes are closed at exec only (CLOEXEC); this
-      // child never writes them, and closes them so that their readers see
-      // their ends when their own children end.
+      // The read ends of the earlier children's pipes are the parent's
+      // business (their write ends were closed before this fork).
       for (size_t j = 0; j < i; ++j) close(children[j].pipe);
       ChildMain(fds[1], results[i].fd(), works[i]);
     }
