@@ -59,7 +59,7 @@ endif()
 target_include_directories(calib_io SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(calib_io PRIVATE ${HDF5_DEFINITIONS})
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE ${CALIB_HDF5_LINK} ${CMAKE_DL_LIBS} TBB::tbb)
+                      PRIVATE ${CALIB_HDF5_LINK} ${CMAKE_DL_LIBS} Threads::Threads)
 # libcrypto is loaded at the first hash (src/sha256.cpp), by the file name
 # its development symlink points to (libcrypto.so.3 for OpenSSL 3): only its
 # headers are used at build time.

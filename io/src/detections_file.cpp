@@ -15,13 +15,13 @@
 #include <sstream>
 #include <vector>
 
-#include <tbb/parallel_for.h>
 
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/sha256.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
+#include "joined_parallel_for.hpp"
 
 namespace calib::io {
 namespace {
@@ -534,7 +534,7 @@ void CheckRows(const std::string& name, const Detections& d) {
   const Eigen::Index n = d.size();
   const auto blocks = static_cast<std::size_t>((n + kBlock - 1) / kBlock);
   std::vector<std::optional<Violation>> found(blocks);
-  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+  detail::JoinedParallelFor(blocks, [&](std::size_t b) {
     const auto begin = static_cast<Eigen::Index>(b) * kBlock;
     found[b] = FindRowViolation(d, begin, std::min(n, begin + kBlock));
   });

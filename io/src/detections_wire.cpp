@@ -11,9 +11,9 @@
 #include <type_traits>
 #include <vector>
 
-#include <tbb/parallel_for.h>
 
 #include "calib/error.hpp"
+#include "joined_parallel_for.hpp"
 
 namespace calib::io::detail {
 namespace {
@@ -129,7 +129,7 @@ class WireReader {
       for (std::uint64_t first = 0; first < c.count; first += per_block)
         blocks.push_back({&c, first, std::min(per_block, c.count - first)});
     }
-    tbb::parallel_for(std::size_t{0}, blocks.size(), [&](std::size_t b) {
+    JoinedParallelFor(blocks.size(), [&](std::size_t b) {
       const Block& block = blocks[b];
       const ColumnCopy& c = *block.copy;
       char* out = c.out + block.first * c.out_size;
