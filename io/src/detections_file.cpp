@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cerrno>
 #include <cstdlib>
@@ -12,9 +13,9 @@
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <vector>
-
 
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -33,17 +34,23 @@ constexpr const char* kGroup = "detections";
 // many times the size of the file that holds it.
 constexpr double kMaxCompressionRatio = 1032;
 
-// What one read needs besides the file: its name for messages, its size for
-// the declared-size checks, and the heartbeat of the guarded child.
+// The box datasets in the order a reader checks them, and which are asked for.
+constexpr int kBoxDatasets = 4;
+std::array<bool, kBoxDatasets> AskedBoxes(const OptionalDatasets& want) {
+  return {want.mean, want.var, want.gt, want.var_calibrated};
+}
+
 // Which of the datasets one reader (one guarded child) reads: the primary
 // part reads the required and the one-column datasets, and each part the
-// box datasets it is given (as far as they are asked for). Every part
-// checks the attributes and the shape of logit.
+// box datasets [boxes_from, boxes_to) of that order, as far as they are
+// asked for. Every part checks the attributes and the shape of logit.
 struct ReadPart {
   bool primary = true;
-  bool mean = true, var = true, gt = true, var_calibrated = true;
+  int boxes_from = 0, boxes_to = kBoxDatasets;
 };
 
+// What one read needs besides the file: its name for messages, its size for
+// the declared-size checks, the heartbeat of the guarded child, and its part.
 struct ReadContext {
   std::string name;
   std::uintmax_t file_bytes = 0;
@@ -473,11 +480,11 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
   };
   // The box datasets of this part, last in the order datasets are checked in.
   auto boxes = [&] {
-    optional(part.mean && want.mean, "mean", WireColumn::kMean, kBoxDims);
-    optional(part.var && want.var, "var", WireColumn::kVar, kBoxDims);
-    optional(part.gt && want.gt, "gt", WireColumn::kGt, kBoxDims);
-    optional(part.var_calibrated && want.var_calibrated, "var_calibrated",
-             WireColumn::kVarCalibrated, kBoxDims);
+    const std::array<bool, kBoxDatasets> asked = AskedBoxes(want);
+    const char* names[kBoxDatasets] = {"mean", "var", "gt", "var_calibrated"};
+    const WireColumn columns[kBoxDatasets] = {WireColumn::kMean, WireColumn::kVar, WireColumn::kGt,
+                                              WireColumn::kVarCalibrated};
+    for (int k = part.boxes_from; k < part.boxes_to; ++k) optional(asked[k], names[k], columns[k], kBoxDims);
     out.End();
   };
   if (!part.primary) {
@@ -550,26 +557,12 @@ void CheckRows(const std::string& name, const Detections& d) {
 // is the order a single reader checks the datasets in, so the first part
 // that fails names the same dataset a single reader would have.
 std::vector<ReadPart> PartsOf(const ReadOptions& options) {
-  const OptionalDatasets& want = options.datasets;
-  ReadPart first, second;
-  second.primary = false;
-  second.mean = second.var = second.gt = second.var_calibrated = false;
-  const std::pair<bool, std::pair<bool*, bool*>> box_sets[] = {
-      {want.mean, {&first.mean, &second.mean}},
-      {want.var, {&first.var, &second.var}},
-      {want.gt, {&first.gt, &second.gt}},
-      {want.var_calibrated, {&first.var_calibrated, &second.var_calibrated}}};
-  int wanted = 0;
-  for (const auto& [asked, flags] : box_sets) {
-    if (!asked) continue;
-    // The first box dataset asked for stays with the primary part.
-    if (wanted++ > 0) {
-      *flags.first = false;
-      *flags.second = true;
-    }
-  }
-  if (wanted < 2) return {ReadPart{}};
-  return {first, second};
+  const std::array<bool, kBoxDatasets> asked = AskedBoxes(options.datasets);
+  const int count = static_cast<int>(std::count(asked.begin(), asked.end(), true));
+  if (count < 2) return {ReadPart{}};
+  // The first box dataset asked for stays with the primary part.
+  const int first = static_cast<int>(std::find(asked.begin(), asked.end(), true) - asked.begin());
+  return {ReadPart{true, 0, first + 1}, ReadPart{false, first + 1, kBoxDatasets}};
 }
 
 // With Preflight::kGuardedChild the whole read runs in forked children,
