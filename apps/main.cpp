@@ -21,9 +21,9 @@ namespace {
 
 // Ends the process once a command is done: everything it wrote is
 // committed (atomic files are renamed into place before a command returns),
-// so only the streams are flushed. _exit skips the static destructors and
-// atexit handlers (libhdf5's, TBB's) and the freeing of the
-// command's memory, which together took about 5 ms of a 70 ms fit. Under
+// so only the streams are flushed. _Exit skips the static destructors and
+// atexit handlers (libhdf5's, TBB's), which took about 2.5 ms of a 70 ms
+// fit (docs/choices.md). Under
 // AddressSanitizer the normal exit stays, for LeakSanitizer's check.
 [[noreturn]] void Finish(int status) {
   std::cout.flush();
