@@ -2,6 +2,8 @@
 // and MCA on residuals whose curve is known in closed form.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "calib/math.hpp"
@@ -112,6 +114,51 @@ TEST_CASE("the level bucket of every residual on and beside each edge is the fir
       while (!(v <= q[first])) ++first;
       INFO("|r| = " << v);
       CHECK(CoverageBucket(v, levels) == static_cast<int>(first));
+    }
+  }
+}
+
+TEST_CASE("the fine coverage cell of a residual gives the first level holding it, on and "
+          "beside every edge of a level and of a cell", "[mca]") {
+  for (McaVariant variant : {McaVariant::kDesign, McaVariant::kUncertaintyToolbox}) {
+    const CoverageLevels& levels = LevelsOf(variant);
+    const auto& q = levels.half_widths;
+    REQUIRE(levels.cell_bucket.size() == static_cast<size_t>(CoverageLevels::kCells + 2));
+    std::vector<double> probes = {0.0, -0.0, 3.9999999, 4.0, 5.0, 1e300, INFINITY, NAN, -1.0,
+                                  -INFINITY, 1e-310, std::numeric_limits<double>::denorm_min()};
+    for (size_t k = 0; k + 1 < q.size(); ++k)
+      for (double v : {q[k], std::nextafter(q[k], 0.0), std::nextafter(q[k], INFINITY)})
+        probes.push_back(v);
+    for (std::int64_t c = 0; c <= CoverageLevels::kCells + 1; ++c) {
+      const double a = static_cast<double>(c) / CoverageLevels::kCellsPerUnit;
+      for (double v : {a, std::nextafter(a, 0.0), std::nextafter(a, INFINITY)}) probes.push_back(v);
+    }
+    int mixed = 0;
+    for (std::uint8_t b : levels.cell_bucket) mixed += b == CoverageLevels::kMixedCell;
+    // A boundary in each of at most levels - 1 cells, and the NaN cell.
+    CHECK(mixed >= 1);
+    CHECK(mixed <= static_cast<int>(q.size()));
+    for (double v : probes) {
+      const std::int64_t cell = CoverageCell(v);
+      INFO("|r| = " << v << ", cell " << cell);
+      REQUIRE(cell >= 0);
+      REQUIRE(cell <= CoverageLevels::kCells + 1);
+      if (std::isnan(v) || v < 0) {
+        CHECK(cell == CoverageLevels::kCells + 1);
+        // CoverageBucket's domain is |r| >= 0 or NaN.
+        if (std::isnan(v)) CHECK(CoverageBucketInCell(v, cell, levels) == CoverageBucket(v, levels));
+        continue;
+      }
+      // The cell is [c / 4096, (c + 1) / 4096) exactly, [4, inf] past them.
+      if (cell < CoverageLevels::kCells) {
+        CHECK(static_cast<double>(cell) / CoverageLevels::kCellsPerUnit <= v);
+        CHECK(v < static_cast<double>(cell + 1) / CoverageLevels::kCellsPerUnit);
+      } else {
+        CHECK(v >= 4.0);
+      }
+      size_t first = 0;  // the per-level definition: the first k with v <= q_k
+      while (!(v <= q[first])) ++first;
+      CHECK(CoverageBucketInCell(v, cell, levels) == static_cast<int>(first));
     }
   }
 }

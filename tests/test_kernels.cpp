@@ -7,8 +7,11 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <vector>
 
+#include "calib/metrics.hpp"
 #include "calib/objectives/confidence_objectives.hpp"
 #include "calib/objectives/kernels.hpp"
 #include "calib/objectives/variance_objectives.hpp"
@@ -190,6 +193,31 @@ TEST_CASE("kernels: every instruction set's variance passes equal the scalar def
                 yaw ? std::abs(s.residual(i)) * std::sqrt(w) : std::abs(s.residual(i)) / std::sqrt(w);
             CHECK(Relative(out[i - begin], expected) < 1e-14);
           }
+          // The same residuals with their coverage cells (the MCA objective's
+          // pass), the tail included, and the cells of non-finite residuals.
+          std::vector<double> with_cells(end - begin, -1.0);
+          std::vector<std::int64_t> cells(end - begin, -1);
+          const auto cells_of = table->standardised_residual_cells[static_cast<size_t>(m)];
+          cells_of(rows, begin, end, gamma, p.data(), with_cells.data(),
+                   CoverageLevels::kCellsPerUnit, CoverageLevels::kCells, cells.data());
+          for (size_t i = 0; i < end - begin; ++i) {
+            INFO("row " << begin + i << ": " << with_cells[i]);
+            CHECK(std::memcmp(&with_cells[i], &out[i], sizeof(double)) == 0);
+            CHECK(cells[i] == CoverageCell(with_cells[i]));
+          }
+          VarianceSlice odd = s;
+          odd.residual(0) = NAN;
+          odd.residual(1) = INFINITY;
+          odd.residual(2) = 1e200;
+          const kernels::VarianceColumns odd_rows{odd.v.data(), odd.ego_dist.data(), odd.z.data(),
+                                                  odd.residual.data(), 3, yaw};
+          double odd_out[3];
+          std::int64_t odd_cells[3];
+          cells_of(odd_rows, 0, 3, gamma, p.data(), odd_out, CoverageLevels::kCellsPerUnit,
+                   CoverageLevels::kCells, odd_cells);
+          CHECK(odd_cells[0] == CoverageLevels::kCells + 1);
+          CHECK(odd_cells[1] == CoverageLevels::kCells);
+          CHECK(odd_cells[2] == CoverageLevels::kCells);
         }
       }
     }

@@ -94,6 +94,25 @@ CoverageLevels MakeLevels(McaVariant variant) {
   for (int j = 0; j < CoverageLevels::kBucketTable; ++j)
     l.max_steps = std::max(l.max_steps, l.bucket_at[static_cast<size_t>(j + 1)] -
                                             l.bucket_at[static_cast<size_t>(j)]);
+  // A cell holds no boundary when its lowest |r| and its highest (the
+  // double below the next cell's start) fall in one bucket: buckets grow
+  // with |r|. The cell of [4, +inf] checks its ends and NaN; the last cell
+  // (NaN, negative) always compares.
+  const auto bucket_of = [&l](double a) { return CoverageBucket(a, l); };
+  for (std::int64_t c = 0; c < CoverageLevels::kCells; ++c) {
+    const double lo = static_cast<double>(c) / CoverageLevels::kCellsPerUnit;
+    const double hi = std::nextafter(static_cast<double>(c + 1) / CoverageLevels::kCellsPerUnit, 0.0);
+    const int b = bucket_of(lo);
+    l.cell_bucket.push_back(b == bucket_of(hi) && b < CoverageLevels::kMixedCell
+                                ? static_cast<std::uint8_t>(b)
+                                : CoverageLevels::kMixedCell);
+  }
+  const int beyond = bucket_of(4.0);
+  l.cell_bucket.push_back(beyond == bucket_of(std::numeric_limits<double>::infinity()) &&
+                                  beyond < CoverageLevels::kMixedCell
+                              ? static_cast<std::uint8_t>(beyond)
+                              : CoverageLevels::kMixedCell);
+  l.cell_bucket.push_back(CoverageLevels::kMixedCell);
   return l;
 }
 

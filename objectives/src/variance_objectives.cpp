@@ -22,16 +22,19 @@ kernels::VarianceColumns ColumnsOf(const VarianceSlice& s) {
           static_cast<std::size_t>(s.size()), s.yaw};
 }
 
-// Coverage by level bucket: the SIMD pass standardises a block of residuals,
-// then each goes to the first level whose interval holds it (CoverageBucket:
-// a table lookup, confirmed against the exact half-widths). Measured on
+// Coverage by level bucket: the SIMD pass standardises a block of residuals
+// and finds each one's cell of the fine coverage table, then each goes to
+// the first level whose interval holds it: the cell's bucket, or, in the
+// one cell in about 120 that holds a level boundary, CoverageBucket's
+// comparisons with the exact half-widths (CoverageBucketInCell). Measured on
 // 36,000 rows (benchmarks/bench_fits.cpp): a binary search over squared
 // half-widths took 3.06 ms, a guess from the error function 2.02 ms, the
-// table 0.91 ms with scalar arithmetic; docs/benchmarks.md has the SIMD figure.
+// coarse table with a comparison per row 0.91 ms with scalar arithmetic;
+// docs/benchmarks.md has the figures of the fine table.
 class McaObjective final : public Objective {
  public:
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant, int num_params,
-               kernels::StandardisedResiduals standardise)
+               kernels::StandardisedResidualCells standardise)
       : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
         num_params_(num_params), standardise_(standardise) {}
   int dimension() const override { return num_params_; }
@@ -63,26 +66,55 @@ class McaObjective final : public Objective {
   }
 
  private:
-  // Adds the level buckets of rows [begin, end) to `buckets`.
+  // Adds the level buckets of rows [begin, end) to `buckets`. Four
+  // histograms take turns so that consecutive rows of one bucket do not wait
+  // on each other's increment; they are integers, so their sum does not
+  // depend on the order.
   void CountRows(const kernels::VarianceColumns& rows, std::size_t begin, std::size_t end,
                  const double* p, std::int64_t* buckets) const {
     // A block small enough for the stack and the first-level cache.
     constexpr std::size_t kBlock = 1024;
     double standardised[kBlock];
+    std::int64_t cells[kBlock];
+    constexpr std::size_t kWays = 4;
+    std::uint32_t counts[kWays][kMaxBuckets] = {};
+    const std::uint8_t* cell_bucket = levels_.cell_bucket.data();
+    std::size_t counted = 0;
+    const auto flush = [&] {
+      for (std::size_t k = 0; k < kMaxBuckets; ++k) {
+        for (auto& way : counts) buckets[k] += way[k];
+        for (auto& way : counts) way[k] = 0;
+      }
+      counted = 0;
+    };
     for (std::size_t from = begin; from < end; from += kBlock) {
       const std::size_t to = std::min(end, from + kBlock);
-      standardise_(rows, from, to, gamma_, p, standardised);
-      for (std::size_t i = 0; i < to - from; ++i)
-        ++buckets[static_cast<size_t>(CoverageBucket(standardised[i], levels_))];
+      const std::size_t m = to - from;
+      standardise_(rows, from, to, gamma_, p, standardised, CoverageLevels::kCellsPerUnit,
+                   CoverageLevels::kCells, cells);
+      const auto count = [&](std::size_t i, std::uint32_t* way) {
+        const std::uint8_t b = cell_bucket[cells[i]];
+        ++way[b != CoverageLevels::kMixedCell ? b
+                                              : static_cast<std::size_t>(CoverageBucket(
+                                                    standardised[i], levels_))];
+      };
+      std::size_t i = 0;
+      for (; i + kWays <= m; i += kWays)
+        for (std::size_t w = 0; w < kWays; ++w) count(i + w, counts[w]);
+      for (; i < m; ++i) count(i, counts[0]);
+      // uint32 counts: flushed long before they could wrap.
+      if ((counted += m) >= (std::size_t{1} << 30)) flush();
     }
+    flush();
   }
 
+  static constexpr std::size_t kMaxBuckets = 101;  // the most levels of a variant
   const VarianceSlice& s_;
   double gamma_;
   McaVariant variant_;
   const CoverageLevels& levels_;
   int num_params_;
-  kernels::StandardisedResiduals standardise_;
+  kernels::StandardisedResidualCells standardise_;
 };
 
 // The mean Gaussian NLL by the SIMD pass, with analytic gradients.
@@ -122,7 +154,7 @@ std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss 
   const int num_params = maps::TraitsOf(method).num_params;
   if (loss == VarianceLoss::kMca) {
     return std::make_unique<McaObjective>(slice, gamma, variant, num_params,
-                                          table.standardised_residuals[index]);
+                                          table.standardised_residual_cells[index]);
   }
   return std::make_unique<GaussianNllObjective>(slice, gamma, num_params, table.gaussian_nll[index]);
 }

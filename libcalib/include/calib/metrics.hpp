@@ -76,8 +76,30 @@ struct CoverageLevels {
   // levels: the narrowest level interval is wider than a cell), so that
   // settling a bucket takes that many branch-free steps. Filled by LevelsOf.
   int max_steps = 0;
+  // A finer table for the MCA objective's hot loop, indexed by CoverageCell:
+  // cell_bucket[c] is the bucket of every |r| of cell c, or kMixedCell when
+  // the cell holds a level boundary (about one cell in 120 over the levels'
+  // range), whose rows CoverageBucket settles. Filled by LevelsOf.
+  static constexpr double kCellsPerUnit = 4096;
+  static constexpr std::int64_t kCells = 4 * 4096;  // cells of [0, 4); kCells: [4, +inf]
+  static constexpr std::uint8_t kMixedCell = 255;
+  std::vector<std::uint8_t> cell_bucket;  // kCells + 2 entries
 };
 const CoverageLevels& LevelsOf(McaVariant variant);
+
+// The cell of |r| in CoverageLevels::cell_bucket: floor(|r| kCellsPerUnit) on
+// [0, 4), kCells on [4, +inf], kCells + 1 otherwise: NaN, which
+// CoverageBucket settles (a negative value, outside CoverageBucket's domain,
+// gets that cell too). The SIMD passes compute the same index (the
+// scaling by a power of two is exact, so a cell is exactly
+// [c / kCellsPerUnit, (c + 1) / kCellsPerUnit)).
+inline std::int64_t CoverageCell(double abs_r) {
+  const double scaled = abs_r * CoverageLevels::kCellsPerUnit;
+  if (scaled >= 0.0 && scaled < static_cast<double>(CoverageLevels::kCells))
+    return static_cast<std::int64_t>(scaled);
+  return scaled >= static_cast<double>(CoverageLevels::kCells) ? CoverageLevels::kCells
+                                                                : CoverageLevels::kCells + 1;
+}
 
 // Index of the first level whose interval holds a residual of absolute value
 // `abs_r` (|r| <= half_widths[k]): a table lookup gives a lower bound, and
@@ -91,6 +113,13 @@ inline int CoverageBucket(double abs_r, const CoverageLevels& levels) {
                                               : levels.bucket_at.back();
   for (int step = 0; step < levels.max_steps; ++step) k += abs_r > q[k] ? 1 : 0;
   return k;
+}
+
+// CoverageBucket(abs_r, levels) given abs_r's cell (CoverageCell): the
+// cell's bucket when it holds no boundary, else the comparisons.
+inline int CoverageBucketInCell(double abs_r, std::int64_t cell, const CoverageLevels& levels) {
+  const std::uint8_t bucket = levels.cell_bucket[static_cast<std::size_t>(cell)];
+  return bucket != CoverageLevels::kMixedCell ? bucket : CoverageBucket(abs_r, levels);
 }
 
 // Miscalibration area from per-bucket counts (bucket k: residuals first

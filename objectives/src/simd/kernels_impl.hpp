@@ -13,6 +13,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include <cmath>
+#include <cstdint>
 
 #include "calib/definitions/maps.hpp"
 #include "simd/batch_select.hpp"
@@ -150,28 +151,62 @@ double GaussianNllSumOf(const VarianceColumns& rows, double gamma, const double*
   return sums.Finish(gradient_sums);
 }
 
-template <class Map>
-void StandardisedResidualsOf(const VarianceColumns& rows, std::size_t begin, std::size_t end,
-                             double gamma, const double* p, double* out) {
+// Standardised residuals of rows [begin, end) into out, and, when `cells`
+// is not null, the coverage cell of each (the rule of CoverageCell in
+// calib/metrics.hpp: the index in [0, cell_count) of s cells_per_unit,
+// cell_count when larger, cell_count + 1 when NaN).
+template <class Map, bool kWithCells>
+void StandardiseRows(const VarianceColumns& rows, std::size_t begin, std::size_t end, double gamma,
+                     const double* p, double* out, double cells_per_unit, std::int64_t cell_count,
+                     std::int64_t* cells) {
+  using IntBatch = xsimd::batch<std::int64_t>;
   std::size_t at = 0;
   const std::size_t n = end - begin;
+  const Batch count(static_cast<double>(cell_count));
   ForEachBatch(
       n,
       [&](const Mask* mask, const Batch& v, const Batch& d, const Batch& z, const Batch& r) {
         const Batch w = maps::FloorVariance(Map::Output(p, v, d, z, gamma));
         const Batch abs_r = xsimd::abs(r);
         const Batch standardised = rows.yaw ? abs_r * xsimd::sqrt(w) : abs_r / xsimd::sqrt(w);
+        alignas(64) double lanes[kLanes];
+        alignas(64) std::int64_t cell_lanes[kLanes];
+        if constexpr (kWithCells) {
+          const Batch scaled = standardised * cells_per_unit;
+          const Batch cell =
+              xsimd::select((scaled >= Batch(0.0)) & (scaled < count), scaled,
+                            xsimd::select(scaled >= count, count, count + 1.0));
+          const IntBatch index = xsimd::to_int(cell);
+          if (mask == nullptr) index.store_unaligned(cells + at);
+          else index.store_aligned(cell_lanes);
+        }
         if (mask == nullptr) {
           standardised.store_unaligned(out + at);
         } else {
-          alignas(64) double lanes[kLanes];
           standardised.store_aligned(lanes);
-          for (std::size_t k = 0; at + k < n; ++k) out[at + k] = lanes[k];
+          for (std::size_t k = 0; at + k < n; ++k) {
+            out[at + k] = lanes[k];
+            if constexpr (kWithCells) cells[at + k] = cell_lanes[k];
+          }
         }
         at += kLanes;
       },
       Column{rows.v + begin, 1.0}, Column{rows.ego_dist + begin, 0.0}, Column{rows.z + begin, 0.0},
       Column{rows.residual + begin, 0.0});
+}
+
+template <class Map>
+void StandardisedResidualsOf(const VarianceColumns& rows, std::size_t begin, std::size_t end,
+                             double gamma, const double* p, double* out) {
+  StandardiseRows<Map, false>(rows, begin, end, gamma, p, out, 0.0, 0, nullptr);
+}
+
+template <class Map>
+void StandardisedResidualCellsOf(const VarianceColumns& rows, std::size_t begin, std::size_t end,
+                                 double gamma, const double* p, double* out,
+                                 double cells_per_unit, std::int64_t cell_count,
+                                 std::int64_t* cells) {
+  StandardiseRows<Map, true>(rows, begin, end, gamma, p, out, cells_per_unit, cell_count, cells);
 }
 
 template <std::size_t... I>
@@ -196,6 +231,7 @@ void FillRegression(KernelTable* t, std::index_sequence<I...>) {
     using Map = maps::MapAt<maps::RegressionMaps, decltype(index)::value>;
     t->gaussian_nll[decltype(index)::value] = &GaussianNllSumOf<Map>;
     t->standardised_residuals[decltype(index)::value] = &StandardisedResidualsOf<Map>;
+    t->standardised_residual_cells[decltype(index)::value] = &StandardisedResidualCellsOf<Map>;
   };
   (fill(std::integral_constant<std::size_t, I>{}), ...);
 }

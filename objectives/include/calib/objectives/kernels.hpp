@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <string_view>
 #include <vector>
 
@@ -50,6 +51,15 @@ using StandardisedResiduals = void (*)(const VarianceColumns& rows, std::size_t 
                                        std::size_t end, double gamma, const double* params,
                                        double* out);
 
+// StandardisedResiduals, and into cells[0, end - begin) each one's cell of a
+// table of cell_count cells per `cells_per_unit` (a power of two):
+// floor(s cells_per_unit) when that is in [0, cell_count), cell_count when
+// it is larger (+inf included), cell_count + 1 for NaN.
+using StandardisedResidualCells = void (*)(const VarianceColumns& rows, std::size_t begin,
+                                           std::size_t end, double gamma, const double* params,
+                                           double* out, double cells_per_unit,
+                                           std::int64_t cell_count, std::int64_t* cells);
+
 inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
 inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
 
@@ -61,6 +71,7 @@ struct KernelTable {
   std::array<ConfidenceSum, kNumClsMethods> brier{};
   std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
   std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
+  std::array<StandardisedResidualCells, kNumRegMethods> standardised_residual_cells{};
 };
 
 // The table of the widest instruction set this CPU runs, chosen on first use;
