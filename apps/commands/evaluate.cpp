@@ -93,7 +93,9 @@ int RunEvaluate(const EvaluateFlags& flags) {
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
     CheckSameClasses(artefacts[k], d, flags.data);
-    calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options));
+    // The family an artefact leaves alone is the detector's, from e.
+    calibrated.push_back(
+        EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options, &e));
   }
 
   io::EvaluationContext ctx;

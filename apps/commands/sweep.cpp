@@ -327,6 +327,13 @@ struct SharedGlobal {
   Verdict verdict;
 };
 
+// The detector's own evaluation of a split, computed once by the first job
+// that needs it.
+struct SharedDetectorEvaluation {
+  std::once_flag once;
+  std::optional<Evaluation> evaluation;
+};
+
 // Whether a job's outputs were all kept, written anew, or redone, and why.
 struct JobOutcome {
   std::string status;
@@ -446,6 +453,25 @@ int RunSweep(const SweepFlags& f) {
   EvaluationOptions options;
   options.keep_curves = true;
 
+  // Each split's evaluation without an artefact: the uncalibrated job's
+  // metrics, and the family every artefact leaves alone (a classification
+  // artefact's regression metrics are the detector's, and the reverse), so
+  // that family is computed once per split instead of once per job
+  // (EvaluateOnGrid's `detector`). Computed in an isolated region, as the
+  // shared global fits below, so that a thread waiting inside it never
+  // starts another job that would wait on the same flag.
+  std::vector<SharedDetectorEvaluation> detector_evaluations(splits.size());
+  auto detector_evaluation = [&](const Split& s) -> const Evaluation& {
+    SharedDetectorEvaluation& shared = detector_evaluations[static_cast<size_t>(&s - splits.data())];
+    std::call_once(shared.once, [&] {
+      tbb::this_task_arena::isolate([&] {
+        const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
+        shared.evaluation = EvaluateOnGrid(base, {*s.data, s.path, s.rows}, nullptr, "", grid, options);
+      });
+    });
+    return *shared.evaluation;
+  };
+
   // Writes the metrics file unless one with the same fingerprint is there.
   auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
                       const std::string& id, const Split& s) {
@@ -458,7 +484,10 @@ int RunSweep(const SweepFlags& f) {
     if (v.keep) return v;
     if (stored.is_object()) v.why = MetricsDifferences(stored, wanted, s.name);
     const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
-    Evaluation e = EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path, grid, options);
+    const Evaluation& detector = detector_evaluation(s);
+    const Evaluation e = a == nullptr ? detector
+                                      : EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path,
+                                                       grid, options, &detector);
     io::EvaluationContext ctx;
     ctx.path = s.path;
     ctx.sha256 = s.sha256;

@@ -2,6 +2,8 @@
 
 #include <tbb/parallel_for.h>
 
+#include <limits>
+
 #include "calib/error.hpp"
 
 namespace calib::app {
@@ -21,28 +23,65 @@ void RequireFitsAt(const Artefact& artefact, const std::string& artefact_path, c
   }
 }
 
+namespace {
+
+// Positions in the evaluated rows that threshold t selects (and, for
+// `matched_only`, that are true positives), and their rows of the file.
+void UsedRows(const EvaluationInput& base, const EvaluationRows& in, double t, bool matched_only,
+              std::vector<Eigen::Index>* positions, std::vector<Eigen::Index>* file_rows) {
+  for (Eigen::Index j = 0; j < base.selection_score.size(); ++j) {
+    if (base.selection_score(j) >= t && (!matched_only || base.matched(j) != 0)) {
+      positions->push_back(j);
+      file_rows->push_back(in.rows[static_cast<size_t>(j)]);
+    }
+  }
+}
+
+}  // namespace
+
 Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in, const Artefact* artefact,
                           const std::string& artefact_path, const std::vector<double>& grid,
-                          const EvaluationOptions& options) {
+                          const EvaluationOptions& options, const Evaluation* detector) {
   if (artefact != nullptr) RequireFitsAt(*artefact, artefact_path, grid);
+  const bool classification_artefact = artefact != nullptr && artefact->task() == Task::kClassification;
+  const bool take_other = artefact != nullptr && detector != nullptr;
+  if (take_other && detector->per_threshold.size() != grid.size())
+    throw Error(ErrorCode::kOther, "EvaluateOnGrid: the detector's evaluation is of another grid");
+  EvaluationOptions own = options;
+  if (take_other) {
+    own.classification_metrics = options.classification_metrics && classification_artefact;
+    own.regression_metrics = options.regression_metrics && !classification_artefact;
+  }
   std::vector<ThresholdResult> per_threshold(grid.size());
   tbb::parallel_for(size_t{0}, grid.size(), [&](size_t t) {
-    // Only what the artefact changes is computed per threshold; the rest of
-    // the input is shared, not copied.
+    // Only what the artefact changes is computed per threshold, and only for
+    // the rows the threshold uses (the rest hold NaN, never read); the rest
+    // of the input is shared, not copied.
     Eigen::ArrayXd confidence;
     BoxArray var;
     EvaluationOverrides overrides;
     if (artefact != nullptr) {
       const ThresholdFit& fit = *artefact->FitAt(grid[t]);  // checked above
-      if (artefact->task() == Task::kClassification) {
-        confidence = CalibratedConfidences(*artefact, fit, in.data, in.rows, in.path);
+      std::vector<Eigen::Index> positions, file_rows;
+      const auto n = static_cast<Eigen::Index>(in.rows.size());
+      if (classification_artefact) {
+        UsedRows(base, in, grid[t], false, &positions, &file_rows);
+        const Eigen::ArrayXd used = CalibratedConfidences(*artefact, fit, in.data, file_rows, in.path);
+        confidence = Eigen::ArrayXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+        for (size_t k = 0; k < positions.size(); ++k)
+          confidence(positions[k]) = used(static_cast<Eigen::Index>(k));
         overrides.confidence = &confidence;
       } else if (base.var || base.f32.var) {
-        var = CalibratedVariances(*artefact, fit, in.data, in.rows, in.path);
+        UsedRows(base, in, grid[t], true, &positions, &file_rows);
+        const BoxArray used = CalibratedVariances(*artefact, fit, in.data, file_rows, in.path);
+        var = BoxArray::Constant(n, kBoxDims, std::numeric_limits<double>::quiet_NaN());
+        for (size_t k = 0; k < positions.size(); ++k)
+          var.row(positions[k]) = used.row(static_cast<Eigen::Index>(k));
         overrides.var = &var;
       }
     }
-    per_threshold[t] = EvaluateThreshold(base, grid[t], options, overrides);
+    per_threshold[t] = EvaluateThreshold(base, grid[t], own, overrides);
+    if (take_other) TakeFamily(detector->per_threshold[t], !classification_artefact, &per_threshold[t]);
   });
   return Summarise(std::move(per_threshold), in.data.num_classes());
 }

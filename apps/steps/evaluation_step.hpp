@@ -23,9 +23,17 @@ struct EvaluationRows {
 // count. `artefact` may be null (the uncalibrated detector). Throws a usage
 // Error naming `artefact_path` when the artefact has no fit at a threshold,
 // so no path dereferences a fit that is not there.
+//
+// An artefact's outputs are computed (and checked) for the rows a threshold
+// uses only: the selected detections' confidences, the selected true
+// positives' variances. `detector`, when not null, is this function's result
+// for the same rows, grid and options without an artefact: the metric
+// family the artefact does not change (regression for a classification
+// artefact, and the reverse) is then copied from it instead of computed
+// again; it is the same computation on the same inputs.
 Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in, const Artefact* artefact,
                           const std::string& artefact_path, const std::vector<double>& grid,
-                          const EvaluationOptions& options);
+                          const EvaluationOptions& options, const Evaluation* detector = nullptr);
 
 // Whether `artefact` has a fit at every threshold of `grid`.
 bool HasFitsAt(const Artefact& artefact, const std::vector<double>& grid);

@@ -5,6 +5,7 @@
 #include <cassert>
 #include <type_traits>
 
+#include "calib/error.hpp"
 #include "calib/math.hpp"
 
 namespace calib {
@@ -20,6 +21,10 @@ bool EvaluationOptions::IsValid(std::string* error) const {
   }
   if (!(classification.clip >= 0.0 && classification.clip < 0.5)) {
     *error = "clip must lie in [0, 0.5)";
+    return false;
+  }
+  if (!classification_metrics && !regression_metrics) {
+    *error = "at least one metric family must be computed";
     return false;
   }
   return true;
@@ -231,11 +236,31 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
     cr.n_true_positives = static_cast<Eigen::Index>(tps.size());
     result.n_detections += cr.n_detections;
     result.n_true_positives += cr.n_true_positives;
-    if (!class_rows.empty()) EvaluateClassification(in, confidence, class_rows, options, &cr);
-    if (has_boxes && !tps.empty()) EvaluateRegression(in, overrides.var, tps, options, &cr);
+    if (options.classification_metrics && !class_rows.empty())
+      EvaluateClassification(in, confidence, class_rows, options, &cr);
+    if (options.regression_metrics && has_boxes && !tps.empty())
+      EvaluateRegression(in, overrides.var, tps, options, &cr);
   }
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;
+}
+
+void TakeFamily(const ThresholdResult& from, bool classification, ThresholdResult* into) {
+  if (from.threshold != into->threshold || from.classes.size() != into->classes.size() ||
+      from.n_detections != into->n_detections || from.n_true_positives != into->n_true_positives) {
+    throw Error(ErrorCode::kOther,
+                "TakeFamily: the two results are not of the same rows and threshold");
+  }
+  const int first = classification ? 0 : kNumClassificationMetrics;
+  const int last = classification ? kNumClassificationMetrics : kNumMetrics;
+  for (int m = first; m < last; ++m) into->metrics[m] = from.metrics[m];
+  for (size_t c = 0; c < from.classes.size(); ++c) {
+    const ClassResult& source = from.classes[c];
+    ClassResult& target = into->classes[c];
+    for (int m = first; m < last; ++m) target.metrics[m] = source.metrics[m];
+    if (classification) target.reliability = source.reliability;
+    else target.coverage = source.coverage;
+  }
 }
 
 Evaluation Summarise(std::vector<ThresholdResult> per_threshold, int num_classes) {

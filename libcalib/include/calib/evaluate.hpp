@@ -33,6 +33,13 @@ struct EvaluationOptions {
   // Keep reliability bins and coverage curves (for plots). They cost memory
   // proportional to thresholds x classes, not to detections.
   bool keep_curves = true;
+  // The metric families computed. A family left out stays std::nullopt, and
+  // its curves empty, in every result; TakeFamily fills it from another
+  // evaluation of the same rows. An artefact changes one family only, so
+  // the other one is the detector's own, computed once (calib evaluate,
+  // calib sweep) instead of once per artefact.
+  bool classification_metrics = true;  // D-ECE, LaECE, LaACE, NLL, Brier
+  bool regression_metrics = true;      // MCA, KS
 
   bool IsValid(std::string* error) const;
 };
@@ -101,6 +108,12 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& input, double threshold
 ThresholdResult EvaluateThreshold(const EvaluationInput& input, double threshold,
                                   const EvaluationOptions& options,
                                   const EvaluationOverrides& overrides);
+
+// Copies one family's metrics (class-averaged and per class) and curves
+// from `from` into `into`: both results of the same input and threshold
+// (their threshold, class count and row counts must agree; an internal
+// inconsistency, ErrorCode::kOther, otherwise).
+void TakeFamily(const ThresholdResult& from, bool classification, ThresholdResult* into);
 
 // Threshold means of already computed per-threshold results.
 Evaluation Summarise(std::vector<ThresholdResult> per_threshold, int num_classes);
