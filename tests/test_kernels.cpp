@@ -6,6 +6,7 @@
 // plus one, and a long slice.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -231,4 +232,46 @@ TEST_CASE("kernels: CALIB_SIMD names an instruction set; the default is the wide
   if (forced == nullptr) CHECK(kernels::ActiveKernels().isa == tables.front()->isa);
   for (size_t i = 1; i < tables.size(); ++i) CHECK(tables[i - 1]->lanes >= tables[i]->lanes);
   CHECK(tables.back()->lanes >= 1);
+}
+
+TEST_CASE("kernels: a row's standardised residual has the same bits whatever rows share its "
+          "batch (the MCA objective reorders its rows)", "[kernels]") {
+  // DA-TS with s_sigma 1: z ~ N(0, 1.2) puts tanh's argument on both sides of
+  // 0.625, so the slice's own batches mix xsimd's two branches, while in
+  // order of |z| almost every batch takes one.
+  const int n = 4000;
+  const VarianceSlice s = RandomVariances(n, 77, false);
+  std::vector<Eigen::Index> order(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) order[static_cast<size_t>(i)] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](Eigen::Index a, Eigen::Index b) { return std::abs(s.z(a)) < std::abs(s.z(b)); });
+  VarianceSlice sorted;
+  sorted.v = s.v(order);
+  sorted.ego_dist = s.ego_dist(order);
+  sorted.z = s.z(order);
+  sorted.residual = s.residual(order);
+  const double p[3] = {1.1, 0.02, 1.0};
+  for (const kernels::KernelTable* table : kernels::AvailableKernels()) {
+    INFO("isa " << table->isa);
+    const auto pass = table->standardised_residual_cells[static_cast<size_t>(RegMethod::kDATS)];
+    auto run = [&](const VarianceSlice& slice, std::vector<double>* out, std::vector<std::int64_t>* cells) {
+      const kernels::VarianceColumns rows{slice.v.data(), slice.ego_dist.data(), slice.z.data(),
+                                          slice.residual.data(), static_cast<size_t>(n), false};
+      out->assign(static_cast<size_t>(n), 0.0);
+      cells->assign(static_cast<size_t>(n), 0);
+      pass(rows, 0, static_cast<size_t>(n), 0.3, p, out->data(), CoverageLevels::kCellsPerUnit,
+           CoverageLevels::kCells, cells->data());
+    };
+    std::vector<double> own, reordered;
+    std::vector<std::int64_t> own_cells, reordered_cells;
+    run(s, &own, &own_cells);
+    run(sorted, &reordered, &reordered_cells);
+    int differ = 0;
+    for (int k = 0; k < n; ++k) {
+      const size_t i = static_cast<size_t>(order[static_cast<size_t>(k)]);
+      differ += std::memcmp(&own[i], &reordered[static_cast<size_t>(k)], sizeof(double)) != 0 ||
+                own_cells[i] != reordered_cells[static_cast<size_t>(k)];
+    }
+    CHECK(differ == 0);
+  }
 }

@@ -1,6 +1,7 @@
 #include "calib/objectives/variance_objectives.hpp"
 
 #include <algorithm>
+#include <numeric>
 #include <array>
 #include <vector>
 #include <cmath>
@@ -31,12 +32,21 @@ kernels::VarianceColumns ColumnsOf(const VarianceSlice& s) {
 // half-widths took 3.06 ms, a guess from the error function 2.02 ms, the
 // coarse table with a comparison per row 0.91 ms with scalar arithmetic;
 // docs/benchmarks.md has the figures of the fine table.
+//
+// A density-aware map's tanh (xsimd's) takes a polynomial below |x| = 0.625
+// and an exp above, and computes both for a batch that holds both. The
+// objective therefore keeps its rows in order of |z|: for any s_sigma the
+// argument s_sigma z then grows along the rows, so at most one batch holds
+// both kinds and the others compute one (DA-TS 1.39 -> 0.94 ns a row in
+// the map's pass on the default data's rows). Each row's value is the same
+// in any batch, and the counts do not depend on the rows' order, so the
+// objective's bits are those of the slice's own order.
 class McaObjective final : public Objective {
  public:
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant, int num_params,
-               kernels::StandardisedResidualCells standardise)
-      : s_(s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
-        num_params_(num_params), standardise_(standardise) {}
+               kernels::StandardisedResidualCells standardise, bool order_by_density)
+      : s_(order_by_density ? OrderedByDensity(s) : s), gamma_(gamma), variant_(variant),
+        levels_(LevelsOf(variant)), num_params_(num_params), standardise_(standardise) {}
   int dimension() const override { return num_params_; }
   std::string name() const override { return "mca"; }
 
@@ -108,8 +118,24 @@ class McaObjective final : public Objective {
     flush();
   }
 
+  // The slice's rows in order of |z| (ties in their own order).
+  static VarianceSlice OrderedByDensity(const VarianceSlice& s) {
+    std::vector<Eigen::Index> order(static_cast<std::size_t>(s.size()));
+    std::iota(order.begin(), order.end(), Eigen::Index{0});
+    std::stable_sort(order.begin(), order.end(), [&s](Eigen::Index a, Eigen::Index b) {
+      return std::abs(s.z(a)) < std::abs(s.z(b));
+    });
+    VarianceSlice out;
+    out.yaw = s.yaw;
+    out.v = s.v(order);
+    out.ego_dist = s.ego_dist(order);
+    out.z = s.z(order);
+    out.residual = s.residual(order);
+    return out;
+  }
+
   static constexpr std::size_t kMaxBuckets = 101;  // the most levels of a variant
-  const VarianceSlice& s_;
+  const VarianceSlice s_;
   double gamma_;
   McaVariant variant_;
   const CoverageLevels& levels_;
@@ -154,7 +180,8 @@ std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss 
   const int num_params = maps::TraitsOf(method).num_params;
   if (loss == VarianceLoss::kMca) {
     return std::make_unique<McaObjective>(slice, gamma, variant, num_params,
-                                          table.standardised_residual_cells[index]);
+                                          table.standardised_residual_cells[index],
+                                          maps::TraitsOf(method).density_aware);
   }
   return std::make_unique<GaussianNllObjective>(slice, gamma, num_params, table.gaussian_nll[index]);
 }
