@@ -103,14 +103,19 @@ class McaObjective final : public Objective {
       standardise_(rows, from, to, gamma_, p, standardised, CoverageLevels::kCellsPerUnit,
                    CoverageLevels::kCells, cells);
       const auto count = [&](std::size_t i, std::uint32_t* way) {
-        const std::uint8_t b = cell_bucket[cells[i]];
-        ++way[b != CoverageLevels::kMixedCell ? b
-                                              : static_cast<std::size_t>(CoverageBucket(
-                                                    standardised[i], levels_))];
+        std::size_t b = cell_bucket[cells[i]];
+        if (__builtin_expect(b == CoverageLevels::kMixedCell, 0))
+          b = static_cast<std::size_t>(CoverageBucket(standardised[i], levels_));
+        ++way[b];
       };
+      static_assert(kWays == 4);
       std::size_t i = 0;
-      for (; i + kWays <= m; i += kWays)
-        for (std::size_t w = 0; w < kWays; ++w) count(i + w, counts[w]);
+      for (; i + kWays <= m; i += kWays) {
+        count(i, counts[0]);
+        count(i + 1, counts[1]);
+        count(i + 2, counts[2]);
+        count(i + 3, counts[3]);
+      }
       for (; i < m; ++i) count(i, counts[0]);
       // uint32 counts: flushed long before they could wrap.
       if ((counted += m) >= (std::size_t{1} << 30)) flush();
