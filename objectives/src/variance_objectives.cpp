@@ -1,10 +1,12 @@
 #include "calib/objectives/variance_objectives.hpp"
 
 #include <algorithm>
-#include <numeric>
 #include <array>
-#include <vector>
+#include <cassert>
 #include <cmath>
+#include <numeric>
+#include <optional>
+#include <vector>
 
 #include <tbb/parallel_for.h>
 
@@ -45,8 +47,11 @@ class McaObjective final : public Objective {
  public:
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant, int num_params,
                kernels::StandardisedResidualCells standardise, bool order_by_density)
-      : s_(order_by_density ? OrderedByDensity(s) : s), gamma_(gamma), variant_(variant),
-        levels_(LevelsOf(variant)), num_params_(num_params), standardise_(standardise) {}
+      : ordered_(order_by_density ? std::optional<VarianceSlice>(OrderedByDensity(s)) : std::nullopt),
+        s_(ordered_ ? *ordered_ : s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
+        num_params_(num_params), standardise_(standardise) {
+    assert(levels_.levels.size() <= kMaxBuckets);
+  }
   int dimension() const override { return num_params_; }
   std::string name() const override { return "mca"; }
 
@@ -57,14 +62,14 @@ class McaObjective final : public Objective {
   // every thread of its arena; when all are busy, the chunks run one after
   // the other on the fit's own thread.
   double Value(const double* p) const override {
-    std::array<std::int64_t, 101> buckets{};
+    std::array<std::int64_t, kMaxBuckets> buckets{};
     const kernels::VarianceColumns rows = ColumnsOf(s_);
     constexpr std::size_t kChunk = 4096;
     const std::size_t chunks = (rows.n + kChunk - 1) / kChunk;
     if (chunks <= 1) {
       CountRows(rows, 0, rows.n, p, buckets.data());
     } else {
-      std::vector<std::array<std::int64_t, 101>> counts(chunks);
+      std::vector<std::array<std::int64_t, kMaxBuckets>> counts(chunks);
       tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) {
         counts[c].fill(0);
         CountRows(rows, c * kChunk, std::min(rows.n, (c + 1) * kChunk), p, counts[c].data());
@@ -140,7 +145,10 @@ class McaObjective final : public Objective {
   }
 
   static constexpr std::size_t kMaxBuckets = 101;  // the most levels of a variant
-  const VarianceSlice s_;
+  // The slice in order of |z| for a density-aware map (s_ refers to it),
+  // else none (s_ is the caller's slice, which outlives the objective).
+  const std::optional<VarianceSlice> ordered_;
+  const VarianceSlice& s_;
   double gamma_;
   McaVariant variant_;
   const CoverageLevels& levels_;
