@@ -206,6 +206,7 @@ TEST_CASE("kernels: every instruction set's variance passes equal the scalar def
             CHECK(std::memcmp(&with_cells[i], &out[i], sizeof(double)) == 0);
             CHECK(cells[i] == CoverageCell(with_cells[i]));
           }
+          if (n < 3) continue;
           VarianceSlice odd = s;
           odd.residual(0) = NAN;
           odd.residual(1) = INFINITY;
