@@ -31,8 +31,7 @@ add_executable(calib
   commands/sweep_fingerprint.cpp
   commands/synth.cpp
   commands/table.cpp
-  commands/validate.cpp
-  steps/evaluation_step.cpp)
+  commands/validate.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib PRIVATE calib_report calib::cli_options calib::io calib::fitters CLI11::CLI11 TBB::tbb)
 set_target_properties(calib PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin

@@ -9,6 +9,7 @@ add_library(calib_core
   src/math.cpp
   src/metrics.cpp
   src/evaluate.cpp
+  src/evaluate_artefact.cpp
   src/rng.cpp
   src/simulate.cpp
   src/split.cpp

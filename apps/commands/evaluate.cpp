@@ -3,6 +3,7 @@
 
 #include "calib/artefact.hpp"
 #include "calib/error.hpp"
+#include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -12,7 +13,6 @@
 #include "commands/commands.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
-#include "steps/evaluation_step.hpp"
 
 namespace calib::app {
 namespace {

@@ -21,6 +21,7 @@
 #include <sstream>
 
 #include "calib/error.hpp"
+#include "calib/evaluate_artefact.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_cost.hpp"
 #include "calib/fitters/fit_regression.hpp"
@@ -34,7 +35,6 @@
 #include "commands/sweep_fingerprint.hpp"
 #include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
-#include "steps/evaluation_step.hpp"
 
 namespace calib::app {
 namespace {

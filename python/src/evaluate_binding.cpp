@@ -4,12 +4,12 @@
 // per-threshold application of each artefact, same labels and sources), and
 // the tests hold the two to the same bits.
 #include <pybind11/stl.h>
-#include <tbb/parallel_for.h>
 
 #include <sstream>
 
 #include "artefact_handle.hpp"
 #include "calib/error.hpp"
+#include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
 #include "options/flag_text.hpp"
 #include "calib/io/evaluation_json.hpp"
@@ -48,14 +48,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
                               const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
   const Part part = ParsePart(part_text, "--part");
   const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
-  for (const auto& [h, name] : artefacts) {
-    for (double t : thresholds) {
-      if (!h->a.FitAt(t)) {
-        ThrowUsage("--thresholds: " + name + " has no fit at threshold " + std::to_string(t) +
-                   "; evaluate at thresholds of its grid");
-      }
-    }
-  }
+  for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
   if (!(calib_fraction >= 0.0 && calib_fraction <= 1.0)) {
     ThrowUsage("--calib-fraction: " + std::to_string(calib_fraction) + " is outside [0, 1]");
   }
@@ -66,23 +59,15 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   const Detections& d = det.d;
   const auto rows = SelectPart(d.sample, part, calib_fraction);
   const EvaluationInput input = MakeEvaluationInput(d, rows);
-  const Evaluation e = Evaluate(input, thresholds, options);
+  const std::string source = det.Source();
+  const EvaluationRows evaluated{d, source, rows};
+  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
   std::vector<Evaluation> calibrated;
   for (const auto& [h, name] : artefacts) {
-    const Artefact& a = h->a;
-    CheckSameClasses(a, d, det.Source());
-    std::vector<ThresholdResult> per_threshold(thresholds.size());
-    tbb::parallel_for(size_t{0}, thresholds.size(), [&](size_t t) {
-      EvaluationInput at = input;
-      const ThresholdFit& fit = *a.FitAt(thresholds[t]);
-      if (a.task() == Task::kClassification) {
-        at.confidence = CalibratedConfidences(a, fit, d, rows, det.Source());
-      } else if (at.var) {
-        at.var = CalibratedVariances(a, fit, d, rows, det.Source());
-      }
-      per_threshold[t] = EvaluateThreshold(at, thresholds[t], options);
-    });
-    calibrated.push_back(Summarise(std::move(per_threshold), d.num_classes()));
+    CheckSameClasses(h->a, d, source);
+    // The family an artefact leaves alone is the detector's, from e (as in
+    // calib evaluate).
+    calibrated.push_back(EvaluateOnGrid(input, evaluated, &h->a, name, thresholds, options, &e));
   }
 
   io::EvaluationContext ctx;

@@ -1,7 +1,7 @@
-// The evaluation step shared by `calib evaluate` and `calib sweep`: the
-// metrics of some rows of a detections file at every threshold of a grid,
-// as the detector gives them or calibrated by an artefact's fit at each
-// threshold.
+// The evaluation of an artefact, shared by `calib evaluate`, `calib sweep`
+// and the Python package: the metrics of some rows of a detections file at
+// every threshold of a grid, as the detector gives them or calibrated by an
+// artefact's fit at each threshold.
 #pragma once
 
 #include <string>
@@ -11,7 +11,7 @@
 #include "calib/detections.hpp"
 #include "calib/evaluate.hpp"
 
-namespace calib::app {
+namespace calib {
 
 struct EvaluationRows {
   const Detections& data;
@@ -40,4 +40,4 @@ bool HasFitsAt(const Artefact& artefact, const std::vector<double>& grid);
 // A usage Error naming `artefact_path` and the first threshold without a fit.
 void RequireFitsAt(const Artefact& artefact, const std::string& artefact_path, const std::vector<double>& grid);
 
-}  // namespace calib::app
+}  // namespace calib

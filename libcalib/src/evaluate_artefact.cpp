@@ -1,4 +1,4 @@
-#include "steps/evaluation_step.hpp"
+#include "calib/evaluate_artefact.hpp"
 
 #include <tbb/parallel_for.h>
 
@@ -6,7 +6,7 @@
 
 #include "calib/error.hpp"
 
-namespace calib::app {
+namespace calib {
 
 bool HasFitsAt(const Artefact& artefact, const std::vector<double>& grid) {
   for (double t : grid)
@@ -86,4 +86,4 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
   return Summarise(std::move(per_threshold), in.data.num_classes());
 }
 
-}  // namespace calib::app
+}  // namespace calib
