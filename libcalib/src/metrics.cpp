@@ -96,8 +96,8 @@ CoverageLevels MakeLevels(McaVariant variant) {
                                             l.bucket_at[static_cast<size_t>(j)]);
   // A cell holds no boundary when its lowest |r| and its highest (the
   // double below the next cell's start) fall in one bucket: buckets grow
-  // with |r|. The cell of [4, +inf] checks its ends and NaN; the last cell
-  // (NaN, negative) always compares.
+  // with |r|. The cell of [4, +inf] checks its ends; the last cell (NaN)
+  // always compares.
   const auto bucket_of = [&l](double a) { return CoverageBucket(a, l); };
   for (std::int64_t c = 0; c < CoverageLevels::kCells; ++c) {
     const double lo = static_cast<double>(c) / CoverageLevels::kCellsPerUnit;
