@@ -3,13 +3,17 @@
 // optima in closed form, and the artefact round trip.
 #include <catch2/catch.hpp>
 
-#include <map>
 #include <cmath>
+#include <cstring>
+#include <map>
+#include <vector>
 
 #include "calib/error.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/math.hpp"
+#include "calib/objectives/kernels.hpp"
+#include "calib/objectives/variance_objectives.hpp"
 #include "calib/rng.hpp"
 #include "support.hpp"
 
@@ -88,6 +92,89 @@ TEST_CASE("the MCA objective equals the direct definition", "[reg][mca]") {
   std::vector<double> r;
   for (Eigen::Index i = 0; i < y.size(); ++i) r.push_back(y.residual(i) * std::sqrt(y.v(i) / T));
   CHECK(std::abs(f->Value(&T) - DirectMca(r)) <= 1e-12);
+}
+
+// The MCA objective's value by the double pass alone: every row's residual
+// and cell by the active instruction set's double kernel, its bucket by
+// CoverageBucketInCell, the area from the bucket counts.
+double DoublePassMca(RegMethod m, const VarianceSlice& s, double gamma, const double* p) {
+  const kernels::KernelTable& table = kernels::ActiveKernels();
+  const size_t n = static_cast<size_t>(s.size());
+  const kernels::VarianceColumns rows{s.v.data(), s.ego_dist.data(), s.z.data(),
+                                      s.residual.data(), n, s.yaw};
+  std::vector<double> standardised(n);
+  std::vector<std::int64_t> cells(n);
+  table.standardised_residual_cells[static_cast<size_t>(m)](
+      rows, 0, n, gamma, p, standardised.data(), CoverageLevels::kCellsPerUnit,
+      CoverageLevels::kCells, cells.data());
+  const CoverageLevels& levels = LevelsOf(McaVariant::kDesign);
+  std::vector<std::int64_t> buckets(levels.levels.size(), 0);
+  for (size_t i = 0; i < n; ++i) ++buckets[static_cast<size_t>(CoverageBucketInCell(standardised[i], cells[i], levels))];
+  return 100.0 * MiscalibrationAreaFromBuckets(buckets.data(), s.size(), McaVariant::kDesign);
+}
+
+bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit for bit, with "
+          "rows on every level boundary", "[reg][mca]") {
+  const CoverageLevels& levels = LevelsOf(McaVariant::kDesign);
+  const double gamma = 0.3;
+  for (bool yaw : {false, true}) {
+    // 9,000 rows: chunks of 4,096 in parallel, and more than 128 undecided
+    // rows in a block of 1,024 (a third of the rows sit on a half-width).
+    VarianceSlice s = Simulate(9000, yaw, 41, [](double v, double, double z) {
+      return 1.3 * v * (1 + 0.3 * std::tanh(0.8 * z));
+    });
+    for (RegMethod m : {RegMethod::kTS, RegMethod::kDATS}) {
+      const std::vector<std::vector<double>> params =
+          m == RegMethod::kTS ? std::vector<std::vector<double>>{{1.3}, {0.7}, {0.01}}
+                              : std::vector<std::vector<double>>{{1.2, 0.01, 0.8}, {0.9, 0.0, -3.0}, {100.0, 0.5, 10.0}};
+      for (const auto& p : params) {
+        INFO(maps::TraitsOf(m).name << " yaw=" << yaw << " p0=" << p[0]);
+        // A third of the rows moved onto a half-width, a third onto a cell
+        // edge of the fine table (to within the libm's rounding).
+        VarianceSlice near = s;
+        RegressionCalibrator c;
+        c.method = m;
+        c.gamma = gamma;
+        c.params[0] = p;
+        Rng rng(7);
+        for (Eigen::Index i = 0; i < near.size(); ++i) {
+          const double w = c.Apply(0, near.v(i), near.ego_dist(i), near.z(i));
+          const double target =
+              i % 3 == 0 ? levels.half_widths[static_cast<size_t>(1 + rng.Uniform() * 98)]
+              : i % 3 == 1 ? std::floor(rng.Uniform(0.0, 4.0 * CoverageLevels::kCellsPerUnit)) /
+                                 CoverageLevels::kCellsPerUnit
+                           : -1.0;
+          if (target >= 0.0) near.residual(i) = yaw ? target / std::sqrt(w) : target * std::sqrt(w);
+        }
+        for (const VarianceSlice* slice : {&s, &near}) {
+          const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, *slice, gamma);
+          const double value = f->Value(p.data());
+          CHECK(SameBits(value, DoublePassMca(m, *slice, gamma, p.data())));
+          CHECK(std::abs(value - [&] {
+                  std::vector<double> r;
+                  for (Eigen::Index i = 0; i < slice->size(); ++i) {
+                    const double w = c.Apply(0, slice->v(i), slice->ego_dist(i), slice->z(i));
+                    r.push_back(yaw ? slice->residual(i) * std::sqrt(w) : slice->residual(i) / std::sqrt(w));
+                  }
+                  return DirectMca(r);
+                }()) < (slice == &s ? 1e-12 : 0.05));
+        }
+      }
+    }
+  }
+  // Outside the float pass's range (a row's v above 1e15, a parameter above
+  // 1e6) the double pass runs alone: the same definition.
+  VarianceSlice wide = Simulate(3000, false, 43, [](double v, double, double) { return v; });
+  wide.v(17) = 1e16;
+  const double T = 1.1;
+  CHECK(SameBits(MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, wide, gamma)->Value(&T),
+                 DoublePassMca(RegMethod::kTS, wide, gamma, &T)));
+  const VarianceSlice plain = Simulate(3000, false, 44, [](double v, double, double) { return v; });
+  const double huge = 2e6;
+  CHECK(SameBits(MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, plain, gamma)->Value(&huge),
+                 DoublePassMca(RegMethod::kTS, plain, gamma, &huge)));
 }
 
 TEST_CASE("MCA is near zero when calibrated and grows away from the truth", "[reg][mca]") {

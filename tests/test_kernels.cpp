@@ -276,3 +276,125 @@ TEST_CASE("kernels: a row's standardised residual has the same bits whatever row
     CHECK(differ == 0);
   }
 }
+
+namespace {
+
+// Rows whose double-pass residual sits on a level's half-width or a cell's
+// edge (or one or two doubles beside it): the rows a float pass is most
+// likely to misplace. Every third row is left as drawn.
+VarianceSlice NearBoundaries(const kernels::KernelTable& table, RegMethod m, VarianceSlice s,
+                             double gamma, const double* p, std::uint64_t seed) {
+  const kernels::VarianceColumns rows{s.v.data(), s.ego_dist.data(), s.z.data(),
+                                      s.residual.data(), static_cast<size_t>(s.size()), s.yaw};
+  std::vector<double> standardised(static_cast<size_t>(s.size()));
+  table.standardised_residuals[static_cast<size_t>(m)](rows, 0, standardised.size(), gamma, p,
+                                                       standardised.data());
+  const CoverageLevels& levels = LevelsOf(McaVariant::kDesign);
+  Rng rng(seed);
+  for (Eigen::Index i = 0; i < s.size(); ++i) {
+    const double now = standardised[static_cast<size_t>(i)];
+    if (i % 3 == 0 || !(now > 0.0)) continue;
+    double target;
+    if (i % 3 == 1) {
+      const auto k = static_cast<size_t>(1 + rng.Uniform() * 98);  // finite half-widths
+      target = levels.half_widths[k];
+    } else {
+      target = std::floor(rng.Uniform(1.0, 4.0 * CoverageLevels::kCellsPerUnit)) /
+               CoverageLevels::kCellsPerUnit;
+    }
+    // The residual scales the standardised one (|r| sqrt(w) for yaw too).
+    s.residual(i) *= target / now;
+    const int nudge = static_cast<int>(i % 5) - 2;
+    for (int k = 0; k < std::abs(nudge); ++k)
+      s.residual(i) = std::nextafter(s.residual(i), nudge > 0 ? INFINITY : -INFINITY);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("kernels: the float32 MCA pass's intervals hold the double pass's residual, for every "
+          "instruction set (its error is within a quarter of its margin)", "[kernels][mca]") {
+  const double u = 0x1p-24;
+  for (const kernels::KernelTable* table : kernels::AvailableKernels()) {
+    INFO("isa " << table->isa);
+    CHECK(table->standardised_cell_pairs_f32[static_cast<size_t>(RegMethod::kDepth)] == nullptr);
+    for (RegMethod m : {RegMethod::kTS, RegMethod::kDATS}) {
+      const auto float_pass = table->standardised_cell_pairs_f32[static_cast<size_t>(m)];
+      REQUIRE(float_pass != nullptr);
+      for (bool yaw : {false, true}) {
+        for (double gamma : {0.0, 0.3, 0.5, 0.9}) {
+          for (int n : {1, 3, 2 * static_cast<int>(table->lanes) + 1, 6000}) {
+            // Parameters in the middle of the bounds, and at their ends.
+            std::vector<std::vector<double>> params = {Params(m, 5 + static_cast<size_t>(n))};
+            if (m == RegMethod::kTS) {
+              params.push_back({0.01});
+              params.push_back({100.0});
+            } else {
+              params.push_back({0.01, 0.0, 10.0});
+              params.push_back({100.0, 0.5, -10.0});
+            }
+            for (const auto& p : params) {
+              INFO(maps::TraitsOf(m).name << " yaw=" << yaw << " gamma=" << gamma << " n=" << n
+                                          << " p0=" << p[0]);
+              const VarianceSlice s = NearBoundaries(
+                  *table, m, RandomVariances(n, 900 + static_cast<size_t>(n), yaw), gamma, p.data(),
+                  17);
+              const size_t rows_n = static_cast<size_t>(n);
+              const kernels::VarianceColumns rows{s.v.data(), s.ego_dist.data(), s.z.data(),
+                                                  s.residual.data(), rows_n, yaw};
+              std::vector<double> exact(rows_n);
+              table->standardised_residuals[static_cast<size_t>(m)](rows, 0, rows_n, gamma,
+                                                                    p.data(), exact.data());
+              const Eigen::VectorXf v = s.v.cast<float>().matrix(), z = s.z.cast<float>().matrix(),
+                                    r = s.residual.cast<float>().matrix();
+              const kernels::VarianceColumnsF32 rows32{v.data(), z.data(), r.data(), rows_n, yaw};
+              const float margin = McaFloatPassMargin(m, gamma);
+              // A margin far below a cell's width (so that intervals span at
+              // most two cells) and above the float error it must cover.
+              CHECK(margin * 4.0 < 1.0 / CoverageLevels::kCellsPerUnit);
+              CHECK(margin > 8 * u);
+              std::vector<std::int32_t> pairs(rows_n, -1);
+              std::vector<float> approximate(rows_n);
+              float_pass(rows32, 0, rows_n, gamma, p.data(), margin,
+                         static_cast<float>(CoverageLevels::kCellsPerUnit),
+                         static_cast<std::int32_t>(CoverageLevels::kCells), pairs.data(),
+                         approximate.data());
+              const std::int32_t undecided = 2 * (static_cast<std::int32_t>(CoverageLevels::kCells) + 1);
+              double worst = 0.0;
+              int wrong = 0, unsettled = 0;
+              for (size_t i = 0; i < rows_n; ++i) {
+                worst = std::max(worst, std::abs(approximate[i] - exact[i]) /
+                                            std::max(exact[i], 1e-30));
+                if (pairs[i] == undecided) {
+                  ++unsettled;
+                  continue;
+                }
+                const std::int64_t lo = pairs[i] / 2, hi = lo + pairs[i] % 2;
+                const std::int64_t cell = CoverageCell(exact[i]);
+                wrong += cell < lo || cell > hi;
+              }
+              INFO("largest relative error " << worst / u << " u; margin " << margin / u
+                                             << " u; undecided " << unsettled);
+              CHECK(wrong == 0);
+              CHECK(worst <= margin / 4.0);
+            }
+          }
+        }
+      }
+    }
+    // A NaN residual is undecided; +inf is the last cell with its neighbour.
+    const float v[3] = {1.0f, 1.0f, 1.0f}, z[3] = {0.0f, 0.0f, 0.0f};
+    const float r[3] = {NAN, INFINITY, 0.0f};
+    const kernels::VarianceColumnsF32 odd{v, z, r, 3, false};
+    const double p = 1.0;
+    std::int32_t pairs[3];
+    table->standardised_cell_pairs_f32[static_cast<size_t>(RegMethod::kTS)](
+        odd, 0, 3, 0.3, &p, McaFloatPassMargin(RegMethod::kTS, 0.3),
+        static_cast<float>(CoverageLevels::kCellsPerUnit),
+        static_cast<std::int32_t>(CoverageLevels::kCells), pairs, nullptr);
+    CHECK(pairs[0] == 2 * (CoverageLevels::kCells + 1));
+    CHECK(pairs[1] == 2 * CoverageLevels::kCells);
+    CHECK(pairs[2] == 0);
+  }
+}

@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #include "calib/definitions/maps.hpp"
 #include "simd/batch_select.hpp"
@@ -209,6 +210,111 @@ void StandardisedResidualCellsOf(const VarianceColumns& rows, std::size_t begin,
   StandardiseRows<Map, true>(rows, begin, end, gamma, p, out, cells_per_unit, cell_count, cells);
 }
 
+// ---- the MCA objective's float32 pass (calib/objectives/kernels.hpp:
+// StandardisedCellPairsF32): the same map text on float batches, twice the
+// lanes of a double batch.
+using FloatBatch = xsimd::batch<float>;
+using Int32Batch = xsimd::batch<std::int32_t>;
+constexpr std::size_t kFloatLanes = FloatBatch::size;
+
+// 1 / sqrt(w) for w in [1e-13, 1e22]: the instruction set's estimate (AVX-512
+// vrsqrt14ps, relative error < 2^-14; AVX and SSE rsqrtps, <= 1.5 2^-12) and
+// one Newton step, y (3 - w y^2) / 2, which leaves 1.5 e^2 of an estimate's
+// error e (3.4 2^-24 at most) and about 3.5 roundings: the margin takes 8 u.
+// It replaces a square root and a division, the two slowest instructions of
+// the pass. (xsimd 8.1's own rsqrt names AVX-512ER's vrsqrt23ps, which
+// common CPUs lack.)
+inline FloatBatch InverseSqrt(const FloatBatch& w) {
+#if defined(__AVX512F__)
+  const FloatBatch y(_mm512_rsqrt14_ps(w));
+#elif defined(__AVX__)
+  const FloatBatch y(_mm256_rsqrt_ps(w));
+#elif defined(__SSE__)
+  const FloatBatch y(_mm_rsqrt_ps(w));
+#else
+  const FloatBatch y = FloatBatch(1.0f) / xsimd::sqrt(w);
+#endif
+  return y * (FloatBatch(1.5f) - (FloatBatch(0.5f) * w) * y * y);
+}
+
+template <class Map, bool kYaw>
+void CellPairsOfRows(const VarianceColumnsF32& rows, std::size_t begin, std::size_t end,
+                     double gamma, const float* pf, float margin, float cells_per_unit,
+                     std::int32_t cell_count, std::int32_t* pairs, float* standardised) {
+  const FloatBatch per_unit(cells_per_unit), count(static_cast<float>(cell_count));
+  const FloatBatch lower(1.0f - margin), upper(1.0f + margin), slack(kFloatPassSlack);
+  const Int32Batch undecided(2 * (cell_count + 1)), one(1), zero(0);
+  alignas(64) float v_lanes[kFloatLanes], z_lanes[kFloatLanes], r_lanes[kFloatLanes];
+  alignas(64) float s_lanes[kFloatLanes];
+  alignas(64) std::int32_t pair_lanes[kFloatLanes];
+  for (std::size_t i = begin; i < end; i += kFloatLanes) {
+    // (No std::min: a scalar template instantiated here could be the copy
+    // the linker keeps for code that runs on any CPU.)
+    const std::size_t m = end - i < kFloatLanes ? end - i : kFloatLanes;
+    FloatBatch v, z, r;
+    if (m == kFloatLanes) {
+      v = FloatBatch::load_unaligned(rows.v + i);
+      z = FloatBatch::load_unaligned(rows.z + i);
+      r = FloatBatch::load_unaligned(rows.residual + i);
+    } else {
+      for (std::size_t k = 0; k < kFloatLanes; ++k) {
+        v_lanes[k] = k < m ? rows.v[i + k] : 1.0f;
+        z_lanes[k] = k < m ? rows.z[i + k] : 0.0f;
+        r_lanes[k] = k < m ? rows.residual[i + k] : 0.0f;
+      }
+      v = FloatBatch::load_aligned(v_lanes);
+      z = FloatBatch::load_aligned(z_lanes);
+      r = FloatBatch::load_aligned(r_lanes);
+    }
+    // d is unused by the maps this pass serves (Depth has none).
+    const FloatBatch w = maps::FloorVariance(Map::Output(pf, v, v, z, gamma));
+    const FloatBatch inverse_sqrt = InverseSqrt(w);
+    const FloatBatch s = kYaw ? xsimd::abs(r) * (w * inverse_sqrt) : xsimd::abs(r) * inverse_sqrt;
+    // Cells by truncation, which is the floor for the ends' values, all
+    // above -1 / cells_per_unit (a lower end below 0 is cell 0); an end at
+    // or above count (+inf included) is the cell count. A gap of two cells
+    // or more leaves the row undecided: a margin wider than a cell, or a
+    // NaN s, whose lower end is put at cell -2^30.
+    const FloatBatch lo_end =
+        xsimd::select(s == s, (s * lower - slack) * per_unit, FloatBatch(-1073741824.0f));
+    const Int32Batch lo_cell = xsimd::to_int(xsimd::min(lo_end, count));
+    const Int32Batch hi_cell = xsimd::to_int(xsimd::min((s * upper + slack) * per_unit, count));
+    const Int32Batch gap = hi_cell - lo_cell;
+    // (A negative gap cannot happen but for a NaN whose upper end some
+    // library's min and conversion turned into a small integer.)
+    const Int32Batch pair =
+        xsimd::select((gap > one) | (gap < zero), undecided, lo_cell + lo_cell + gap);
+    const std::size_t at = i - begin;
+    if (m == kFloatLanes) {
+      pair.store_unaligned(pairs + at);
+      if (standardised != nullptr) s.store_unaligned(standardised + at);
+    } else {
+      pair.store_aligned(pair_lanes);
+      s.store_aligned(s_lanes);
+      for (std::size_t k = 0; k < m; ++k) {
+        pairs[at + k] = pair_lanes[k];
+        if (standardised != nullptr) standardised[at + k] = s_lanes[k];
+      }
+    }
+  }
+}
+
+template <class Map>
+void StandardisedCellPairsF32Of(const VarianceColumnsF32& rows, std::size_t begin,
+                                std::size_t end, double gamma, const double* p, float margin,
+                                float cells_per_unit, std::int32_t cell_count,
+                                std::int32_t* pairs, float* standardised) {
+  constexpr int kParams = Map::kTraits.num_params;
+  float pf[kParams];
+  for (int j = 0; j < kParams; ++j) pf[j] = static_cast<float>(p[j]);
+  if (rows.yaw)
+    CellPairsOfRows<Map, true>(rows, begin, end, gamma, pf, margin, cells_per_unit, cell_count,
+                               pairs, standardised);
+  else
+    CellPairsOfRows<Map, false>(rows, begin, end, gamma, pf, margin, cells_per_unit, cell_count,
+                                pairs, standardised);
+}
+
 template <std::size_t... I>
 KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
   KernelTable t;
@@ -232,6 +338,8 @@ void FillRegression(KernelTable* t, std::index_sequence<I...>) {
     t->gaussian_nll[decltype(index)::value] = &GaussianNllSumOf<Map>;
     t->standardised_residuals[decltype(index)::value] = &StandardisedResidualsOf<Map>;
     t->standardised_residual_cells[decltype(index)::value] = &StandardisedResidualCellsOf<Map>;
+    if constexpr (!std::is_same_v<Map, maps::DepthVarMap>)
+      t->standardised_cell_pairs_f32[decltype(index)::value] = &StandardisedCellPairsF32Of<Map>;
   };
   (fill(std::integral_constant<std::size_t, I>{}), ...);
 }

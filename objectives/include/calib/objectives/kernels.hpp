@@ -60,6 +60,37 @@ using StandardisedResidualCells = void (*)(const VarianceColumns& rows, std::siz
                                            double* out, double cells_per_unit,
                                            std::int64_t cell_count, std::int64_t* cells);
 
+// Rows of one regression output rounded to float32, for the first pass of the
+// MCA objective (TS and DA-TS): v, z and the residual.
+struct VarianceColumnsF32 {
+  const float* v = nullptr;
+  const float* z = nullptr;
+  const float* residual = nullptr;
+  std::size_t n = 0;
+  bool yaw = false;
+};
+
+// The absolute slack of the float32 pass's intervals: it covers results that
+// underflow (every other error is relative).
+inline constexpr float kFloatPassSlack = 1e-37f;
+
+// The MCA objective's float32 pass over rows [begin, end): each row's
+// standardised residual s computed as StandardisedResiduals does, in float
+// arithmetic (the map's parameters and gamma rounded to float), widened to
+// [lo, hi] = [max(0, s (1 - margin) - kFloatPassSlack), s (1 + margin) +
+// kFloatPassSlack]; into pairs[0, end - begin) the cells of lo and hi (cells
+// as StandardisedResidualCells: cell_count + 1 for NaN) as 2 lo_cell +
+// (hi_cell - lo_cell) when hi_cell - lo_cell <= 1, else 2 (cell_count + 1),
+// the NaN cell's. When `margin` bounds the float pass's relative error
+// against the double pass, the double pass's residual lies in [lo, hi], so a
+// pair of cells of one bucket settles the row's bucket without it.
+// `standardised` (may be null) receives s.
+using StandardisedCellPairsF32 = void (*)(const VarianceColumnsF32& rows, std::size_t begin,
+                                          std::size_t end, double gamma, const double* params,
+                                          float margin, float cells_per_unit,
+                                          std::int32_t cell_count, std::int32_t* pairs,
+                                          float* standardised);
+
 inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
 inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
 
@@ -72,6 +103,9 @@ struct KernelTable {
   std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
   std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
   std::array<StandardisedResidualCells, kNumRegMethods> standardised_residual_cells{};
+  // TS and DA-TS only (null for Depth, whose a d + b can cancel: no relative
+  // error bound holds for it).
+  std::array<StandardisedCellPairsF32, kNumRegMethods> standardised_cell_pairs_f32{};
 };
 
 // The table of the widest instruction set this CPU runs, chosen on first use;

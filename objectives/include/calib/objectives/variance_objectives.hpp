@@ -43,11 +43,18 @@ T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
 }
 
 // MCA (in percent) of the calibrated output: one pass, no allocation, the
-// coverage counted per level bucket. No gradient.
+// coverage counted per level bucket. No gradient. For TS and DA-TS a float32
+// pass settles most rows' buckets and the double pass the rest, so the value
+// has the bits of the double pass alone (docs/choices.md).
 // Gaussian NLL: with analytic gradients.
 // The slice must outlive the objective.
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant = McaVariant::kDesign);
+
+// The float32 pass's relative margin for TS or DA-TS at gamma: four times a
+// bound of its standardised residual's relative error against the double
+// pass's (exposed for the tests, which check the bound itself).
+float McaFloatPassMargin(RegMethod method, double gamma);
 
 }  // namespace calib
