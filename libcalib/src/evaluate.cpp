@@ -131,29 +131,102 @@ EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Ind
 
 namespace {
 
-// Rows of each class that pass the threshold, in input order.
-std::vector<std::vector<Eigen::Index>> RowsByClass(const EvaluationInput& in, double t) {
-  std::vector<std::vector<Eigen::Index>> rows(static_cast<size_t>(in.num_classes));
-  for (Eigen::Index i = 0; i < in.label.size(); ++i) {
-    if (in.selection_score(i) >= t) rows[static_cast<size_t>(in.label(i))].push_back(i);
+// What one threshold's metrics read, class by class, each class's rows in
+// input order: its selected detections' confidence, outcome and centre
+// distance, and its true positives' box columns. A class's rows are spread
+// over the whole input, so the columns are gathered for all classes in one
+// pass each (a gather per class read every column once per class: 27 % of
+// an evaluation on the default data's test part).
+struct ClassColumns {
+  std::vector<double> confidence, center_dist;
+  std::vector<std::uint8_t> matched;
+  Eigen::Index n_detections = 0;
+  // True positives: gt - mean and var of each output, as doubles (the
+  // standardised residual reads only the difference).
+  std::array<Eigen::ArrayXd, kBoxDims> residual, var;
+  Eigen::Index n_true_positives = 0;
+};
+
+// Column k of `value(row)` at `rows` into each class's `member` column, in
+// the order of `rows`.
+template <typename Value>
+void GatherColumn(const Value& value, int k, const std::vector<Eigen::Index>& rows,
+                  const std::vector<int>& row_class,
+                  std::array<Eigen::ArrayXd, kBoxDims> ClassColumns::*member,
+                  std::vector<ClassColumns>* classes, std::vector<Eigen::Index>* next) {
+  std::fill(next->begin(), next->end(), Eigen::Index{0});
+  for (size_t j = 0; j < rows.size(); ++j) {
+    const auto c = static_cast<size_t>(row_class[j]);
+    ((*classes)[c].*member)[static_cast<size_t>(k)]((*next)[c]++) = value(rows[j]);
   }
-  return rows;
 }
 
-void EvaluateClassification(const EvaluationInput& in, const Eigen::ArrayXd& confidence,
-                            const std::vector<Eigen::Index>& rows,
-                            const EvaluationOptions& options, ClassResult* out) {
-  std::vector<double> s, d;
-  std::vector<std::uint8_t> y;
-  s.reserve(rows.size());
-  d.reserve(rows.size());
-  y.reserve(rows.size());
-  for (Eigen::Index i : rows) {
-    s.push_back(confidence(i));
-    y.push_back(in.matched(i));
-    d.push_back(in.center_dist(i));
+// Calls f(array) with whichever storage holds a box array (float32 widens
+// exactly when read as a double), so that it is settled once a column.
+template <typename F>
+void WithBoxes(const std::optional<BoxArray>& wide, const std::optional<BoxArrayF>& single,
+               const F& f) {
+  if (wide) f(*wide);
+  else f(*single);
+}
+
+void GatherTruePositives(const EvaluationInput& in, const BoxArray* var_override,
+                         const std::vector<Eigen::Index>& rows, const std::vector<int>& row_class,
+                         std::vector<ClassColumns>* classes) {
+  for (ClassColumns& c : *classes) {
+    for (auto& column : c.residual) column.resize(c.n_true_positives);
+    for (auto& column : c.var) column.resize(c.n_true_positives);
   }
-  ClassificationMetrics m = ComputeClassificationMetrics(s, y, d, options.classification);
+  std::vector<Eigen::Index> next(classes->size());
+  for (int k = 0; k < kBoxDims; ++k) {
+    WithBoxes(in.gt, in.f32.gt, [&](const auto& gt) {
+      WithBoxes(in.mean, in.f32.mean, [&](const auto& mean) {
+        // gt - mu in double, as StandardisedResidual computes it.
+        GatherColumn(
+            [&](Eigen::Index i) { return static_cast<double>(gt(i, k)) - static_cast<double>(mean(i, k)); },
+            k, rows, row_class, &ClassColumns::residual, classes, &next);
+      });
+    });
+    const auto gather_var = [&](const auto& var) {
+      GatherColumn([&](Eigen::Index i) { return static_cast<double>(var(i, k)); }, k, rows,
+                   row_class, &ClassColumns::var, classes, &next);
+    };
+    if (var_override != nullptr) gather_var(*var_override);
+    else WithBoxes(in.var, in.f32.var, gather_var);
+  }
+}
+
+std::vector<ClassColumns> SelectedColumns(const EvaluationInput& in, double t,
+                                          const Eigen::ArrayXd& confidence, bool classification,
+                                          bool boxes, const BoxArray* var_override) {
+  std::vector<ClassColumns> classes(static_cast<size_t>(in.num_classes));
+  std::vector<Eigen::Index> tp_rows;
+  std::vector<int> tp_class;
+  for (Eigen::Index i = 0; i < in.label.size(); ++i) {
+    if (!(in.selection_score(i) >= t)) continue;
+    ClassColumns& c = classes[static_cast<size_t>(in.label(i))];
+    ++c.n_detections;
+    if (classification) {
+      c.confidence.push_back(confidence(i));
+      c.matched.push_back(in.matched(i));
+      c.center_dist.push_back(in.center_dist(i));
+    }
+    if (in.matched(i)) {
+      ++c.n_true_positives;
+      if (boxes) {
+        tp_rows.push_back(i);
+        tp_class.push_back(in.label(i));
+      }
+    }
+  }
+  if (boxes) GatherTruePositives(in, var_override, tp_rows, tp_class, &classes);
+  return classes;
+}
+
+void EvaluateClassification(const ClassColumns& columns, const EvaluationOptions& options,
+                            ClassResult* out) {
+  ClassificationMetrics m = ComputeClassificationMetrics(columns.confidence, columns.matched,
+                                                         columns.center_dist, options.classification);
   out->metrics[int(Metric::kDece)] = 100.0 * m.dece;
   out->metrics[int(Metric::kLaece)] = 100.0 * m.laece;
   out->metrics[int(Metric::kLaace)] = 100.0 * m.laace;
@@ -162,27 +235,29 @@ void EvaluateClassification(const EvaluationInput& in, const Eigen::ArrayXd& con
   if (options.keep_curves) out->reliability = std::move(m.reliability);
 }
 
-// Element (i, k) of whichever storage holds a box array, as a double
-// (float32 widens exactly).
-double BoxAt(const std::optional<BoxArray>& wide, const std::optional<BoxArrayF>& single,
-             Eigen::Index i, int k) {
-  return wide ? (*wide)(i, k) : static_cast<double>((*single)(i, k));
-}
-
-void EvaluateRegression(const EvaluationInput& in, const BoxArray* var_override,
-                        const std::vector<Eigen::Index>& tps,
-                        const EvaluationOptions& options, ClassResult* out) {
-  const size_t n = tps.size();
+void EvaluateRegression(const ClassColumns& columns, const EvaluationOptions& options,
+                        ClassResult* out) {
+  const auto n = static_cast<size_t>(columns.n_true_positives);
   std::vector<double> r(n), m2(n, 0.0);
   std::array<double, kBoxDims> mca{};
   for (int k = 0; k < kBoxDims; ++k) {
-    for (size_t j = 0; j < n; ++j) {
-      const Eigen::Index i = tps[j];
-      const double v = var_override ? (*var_override)(i, k) : BoxAt(in.var, in.f32.var, i, k);
-      r[j] = StandardisedResidual(BoxAt(in.gt, in.f32.gt, i, k), BoxAt(in.mean, in.f32.mean, i, k),
-                                  v, k == kYawColumn);
-      if (k < 3) m2[j] += r[j] * r[j];
+    const auto column = static_cast<size_t>(k);
+    const Eigen::ArrayXd& residual = columns.residual[column];
+    const Eigen::ArrayXd& var = columns.var[column];
+    // StandardisedResidual(gt, mu, v) of calib/metrics.hpp from d = gt - mu
+    // (d - 0 is d, bit for bit); off yaw its (gt - mu) / sqrt(v) on whole
+    // columns, the same correctly rounded operations in SIMD, so the same
+    // bits.
+    if (k == kYawColumn) {
+      for (size_t j = 0; j < n; ++j) {
+        const auto e = static_cast<Eigen::Index>(j);
+        r[j] = StandardisedResidual(residual(e), 0.0, var(e), true);
+      }
+    } else {
+      Eigen::Map<Eigen::ArrayXd>(r.data(), static_cast<Eigen::Index>(n)) = residual / var.sqrt();
     }
+    if (k < 3)
+      for (size_t j = 0; j < n; ++j) m2[j] += r[j] * r[j];
     CoverageCurve curve = ComputeCoverage(r, options.mca_variant);
     mca[k] = 100.0 * MiscalibrationArea(curve, options.mca_variant);
     if (options.keep_curves) out->coverage.push_back(std::move(curve));
@@ -223,23 +298,21 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
   ThresholdResult result;
   result.threshold = threshold;
   result.classes.resize(static_cast<size_t>(in.num_classes));
-  const auto rows = RowsByClass(in, threshold);
   const bool has_boxes = (in.mean || in.f32.mean) && (overrides.var || in.var || in.f32.var) &&
                          (in.gt || in.f32.gt);
+  const bool boxes = options.regression_metrics && has_boxes;
+  const std::vector<ClassColumns> columns = SelectedColumns(
+      in, threshold, confidence, options.classification_metrics, boxes, overrides.var);
   for (int c = 0; c < in.num_classes; ++c) {
     ClassResult& cr = result.classes[static_cast<size_t>(c)];
-    const auto& class_rows = rows[static_cast<size_t>(c)];
-    std::vector<Eigen::Index> tps;
-    for (Eigen::Index i : class_rows)
-      if (in.matched(i)) tps.push_back(i);
-    cr.n_detections = static_cast<Eigen::Index>(class_rows.size());
-    cr.n_true_positives = static_cast<Eigen::Index>(tps.size());
+    const ClassColumns& class_columns = columns[static_cast<size_t>(c)];
+    cr.n_detections = class_columns.n_detections;
+    cr.n_true_positives = class_columns.n_true_positives;
     result.n_detections += cr.n_detections;
     result.n_true_positives += cr.n_true_positives;
-    if (options.classification_metrics && !class_rows.empty())
-      EvaluateClassification(in, confidence, class_rows, options, &cr);
-    if (options.regression_metrics && has_boxes && !tps.empty())
-      EvaluateRegression(in, overrides.var, tps, options, &cr);
+    if (options.classification_metrics && cr.n_detections > 0)
+      EvaluateClassification(class_columns, options, &cr);
+    if (boxes && cr.n_true_positives > 0) EvaluateRegression(class_columns, options, &cr);
   }
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;
