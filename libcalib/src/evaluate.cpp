@@ -131,6 +131,18 @@ EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Ind
 
 namespace {
 
+// The rows i with score(i) >= t, in order, compacted without a branch.
+std::vector<Eigen::Index> RowsAtOrAbove(const Eigen::ArrayXd& score, double t) {
+  std::vector<Eigen::Index> rows(static_cast<size_t>(score.size()));
+  size_t n = 0;
+  for (Eigen::Index i = 0; i < score.size(); ++i) {
+    rows[n] = i;
+    n += score(i) >= t;
+  }
+  rows.resize(n);
+  return rows;
+}
+
 // What one threshold's metrics read, class by class, each class's rows in
 // input order: its selected detections' confidence, outcome and centre
 // distance, and its true positives' box columns. A class's rows are spread
@@ -200,25 +212,30 @@ std::vector<ClassColumns> SelectedColumns(const EvaluationInput& in, double t,
                                           const Eigen::ArrayXd& confidence, bool classification,
                                           bool boxes, const BoxArray* var_override) {
   std::vector<ClassColumns> classes(static_cast<size_t>(in.num_classes));
-  std::vector<Eigen::Index> tp_rows;
-  std::vector<int> tp_class;
-  for (Eigen::Index i = 0; i < in.label.size(); ++i) {
-    if (!(in.selection_score(i) >= t)) continue;
-    ClassColumns& c = classes[static_cast<size_t>(in.label(i))];
+  // The selected rows and then their true positives, each compacted without
+  // a branch (a row's selection and match follow no pattern a branch
+  // predictor could learn: they were most of this function's time).
+  const std::vector<Eigen::Index> selected = RowsAtOrAbove(in.selection_score, t);
+  std::vector<Eigen::Index> tp_rows(selected.size());
+  std::vector<int> tp_class(selected.size());
+  size_t num_tps = 0;
+  for (Eigen::Index i : selected) {
+    const int label = in.label(i);
+    ClassColumns& c = classes[static_cast<size_t>(label)];
     ++c.n_detections;
     if (classification) {
       c.confidence.push_back(confidence(i));
       c.matched.push_back(in.matched(i));
       c.center_dist.push_back(in.center_dist(i));
     }
-    if (in.matched(i)) {
-      ++c.n_true_positives;
-      if (boxes) {
-        tp_rows.push_back(i);
-        tp_class.push_back(in.label(i));
-      }
-    }
+    const bool matched = in.matched(i) != 0;
+    c.n_true_positives += matched;
+    tp_rows[num_tps] = i;
+    tp_class[num_tps] = label;
+    num_tps += matched;
   }
+  tp_rows.resize(num_tps);
+  tp_class.resize(num_tps);
   if (boxes) GatherTruePositives(in, var_override, tp_rows, tp_class, &classes);
   return classes;
 }

@@ -26,15 +26,22 @@ void RequireFitsAt(const Artefact& artefact, const std::string& artefact_path, c
 namespace {
 
 // Positions in the evaluated rows that threshold t selects (and, for
-// `matched_only`, that are true positives), and their rows of the file.
+// `matched_only`, that are true positives), and their rows of the file,
+// compacted without a branch (the selection follows no pattern a branch
+// predictor could learn).
 void UsedRows(const EvaluationInput& base, const EvaluationRows& in, double t, bool matched_only,
               std::vector<Eigen::Index>* positions, std::vector<Eigen::Index>* file_rows) {
-  for (Eigen::Index j = 0; j < base.selection_score.size(); ++j) {
-    if (base.selection_score(j) >= t && (!matched_only || base.matched(j) != 0)) {
-      positions->push_back(j);
-      file_rows->push_back(in.rows[static_cast<size_t>(j)]);
-    }
+  const Eigen::Index n = base.selection_score.size();
+  positions->resize(static_cast<size_t>(n));
+  file_rows->resize(static_cast<size_t>(n));
+  size_t used = 0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    (*positions)[used] = j;
+    (*file_rows)[used] = in.rows[static_cast<size_t>(j)];
+    used += base.selection_score(j) >= t && (!matched_only || base.matched(j) != 0);
   }
+  positions->resize(used);
+  file_rows->resize(used);
 }
 
 }  // namespace
