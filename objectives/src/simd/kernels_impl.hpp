@@ -222,8 +222,9 @@ constexpr std::size_t kFloatLanes = FloatBatch::size;
 // one Newton step, y (3 - w y^2) / 2, which leaves 1.5 e^2 of an estimate's
 // error e (3.4 2^-24 at most) and about 3.5 roundings: the margin takes 8 u.
 // It replaces a square root and a division, the two slowest instructions of
-// the pass. (xsimd 8.1's own rsqrt names AVX-512ER's vrsqrt23ps, which
-// common CPUs lack.)
+// the pass. (xsimd 8.1's own rsqrt on AVX-512 calls _mm512_rsqrt23_ps for
+// float, an Intel-compiler intrinsic that GCC does not define, and AVX-512ER's
+// vrsqrt28pd for double, which common CPUs lack.)
 inline FloatBatch InverseSqrt(const FloatBatch& w) {
 #if defined(__AVX512F__)
   const FloatBatch y(_mm512_rsqrt14_ps(w));
