@@ -149,6 +149,9 @@ TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit fo
           if (target >= 0.0) near.residual(i) = yaw ? target / std::sqrt(w) : target * std::sqrt(w);
         }
         for (const VarianceSlice* slice : {&s, &near}) {
+          // The float32 pass is what is under test here.
+          REQUIRE(McaFloatPassTakesRows(m, *slice));
+          REQUIRE(McaFloatPassTakesParams(m, p.data(), gamma));
           const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, *slice, gamma);
           const double value = f->Value(p.data());
           CHECK(SameBits(value, DoublePassMca(m, *slice, gamma, p.data())));
@@ -169,10 +172,14 @@ TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit fo
   VarianceSlice wide = Simulate(3000, false, 43, [](double v, double, double) { return v; });
   wide.v(17) = 1e16;
   const double T = 1.1;
+  CHECK_FALSE(McaFloatPassTakesRows(RegMethod::kTS, wide));
   CHECK(SameBits(MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, wide, gamma)->Value(&T),
                  DoublePassMca(RegMethod::kTS, wide, gamma, &T)));
   const VarianceSlice plain = Simulate(3000, false, 44, [](double v, double, double) { return v; });
   const double huge = 2e6;
+  REQUIRE(McaFloatPassTakesRows(RegMethod::kTS, plain));
+  CHECK_FALSE(McaFloatPassTakesParams(RegMethod::kTS, &huge, gamma));
+  CHECK_FALSE(McaFloatPassTakesRows(RegMethod::kDepth, plain));
   CHECK(SameBits(MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, plain, gamma)->Value(&huge),
                  DoublePassMca(RegMethod::kTS, plain, gamma, &huge)));
 }

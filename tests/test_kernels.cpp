@@ -323,23 +323,28 @@ TEST_CASE("kernels: the float32 MCA pass's intervals hold the double pass's resi
       const auto float_pass = table->standardised_cell_pairs_f32[static_cast<size_t>(m)];
       REQUIRE(float_pass != nullptr);
       for (bool yaw : {false, true}) {
-        for (double gamma : {0.0, 0.3, 0.5, 0.9}) {
+        for (double gamma : {0.0, 0.3, 0.5, 0.9, 0.95}) {
           for (int n : {1, 3, 2 * static_cast<int>(table->lanes) + 1, 6000}) {
-            // Parameters in the middle of the bounds, and at their ends.
+            // Parameters in the middle of the fit bounds, at their ends, and
+            // at the ends of the range the float pass takes.
             std::vector<std::vector<double>> params = {Params(m, 5 + static_cast<size_t>(n))};
             if (m == RegMethod::kTS) {
-              params.push_back({0.01});
-              params.push_back({100.0});
+              params.insert(params.end(), {{0.01}, {100.0}, {1e-6}, {1e6}});
             } else {
-              params.push_back({0.01, 0.0, 10.0});
-              params.push_back({100.0, 0.5, -10.0});
+              params.insert(params.end(), {{0.01, 0.0, 10.0},
+                                           {100.0, 0.5, -10.0},
+                                           {1e-6, 0.0, 1e6},
+                                           {1e6, 1e15, -1e6},
+                                           {1e-6, 1e-40, 1e-40}});
             }
             for (const auto& p : params) {
               INFO(maps::TraitsOf(m).name << " yaw=" << yaw << " gamma=" << gamma << " n=" << n
                                           << " p0=" << p[0]);
+              REQUIRE(McaFloatPassTakesParams(m, p.data(), gamma));
               const VarianceSlice s = NearBoundaries(
                   *table, m, RandomVariances(n, 900 + static_cast<size_t>(n), yaw), gamma, p.data(),
                   17);
+              CHECK(McaFloatPassTakesRows(m, s));
               const size_t rows_n = static_cast<size_t>(n);
               const kernels::VarianceColumns rows{s.v.data(), s.ego_dist.data(), s.z.data(),
                                                   s.residual.data(), rows_n, yaw};

@@ -353,6 +353,16 @@ class GaussianNllObjective final : public Objective {
 
 float McaFloatPassMargin(RegMethod method, double gamma) { return FloatPassMargin(method, gamma); }
 
+bool McaFloatPassTakesRows(RegMethod method, const VarianceSlice& slice) {
+  return kernels::ActiveKernels().standardised_cell_pairs_f32[static_cast<std::size_t>(method)] !=
+             nullptr &&
+         FloatRowsInRange(slice);
+}
+
+bool McaFloatPassTakesParams(RegMethod method, const double* params, double gamma) {
+  return FloatParamsInRange(method, params, gamma);
+}
+
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant) {

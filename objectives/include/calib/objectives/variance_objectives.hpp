@@ -47,7 +47,8 @@ T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
 // pass settles most rows' buckets and the double pass the rest, so the value
 // has the bits of the double pass alone (docs/choices.md).
 // Gaussian NLL: with analytic gradients.
-// The slice must outlive the objective.
+// The slice must outlive the objective and stay unchanged while it lives
+// (the MCA objective keeps copies of it: in order of |z|, and in float32).
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant = McaVariant::kDesign);
@@ -56,5 +57,11 @@ std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss 
 // bound of its standardised residual's relative error against the double
 // pass's (exposed for the tests, which check the bound itself).
 float McaFloatPassMargin(RegMethod method, double gamma);
+// Whether the MCA objective of `method` takes the float32 pass for these
+// rows (checked once, when the objective is made) and for these parameters
+// and gamma (checked at each evaluation): where the bound holds. Exposed
+// for the tests, which check that they exercise the pass.
+bool McaFloatPassTakesRows(RegMethod method, const VarianceSlice& slice);
+bool McaFloatPassTakesParams(RegMethod method, const double* params, double gamma);
 
 }  // namespace calib
