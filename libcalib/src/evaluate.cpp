@@ -215,9 +215,10 @@ std::vector<ClassColumns> SelectedColumns(const EvaluationInput& in, double t,
   // The selected rows and then their true positives, each compacted without
   // a branch (a row's selection and match follow no pattern a branch
   // predictor could learn: they were most of this function's time).
+  // The true positives' rows are listed only when their boxes are read.
   const std::vector<Eigen::Index> selected = RowsAtOrAbove(in.selection_score, t);
-  std::vector<Eigen::Index> tp_rows(selected.size());
-  std::vector<int> tp_class(selected.size());
+  std::vector<Eigen::Index> tp_rows(boxes ? selected.size() : 0);
+  std::vector<int> tp_class(boxes ? selected.size() : 0);
   size_t num_tps = 0;
   for (Eigen::Index i : selected) {
     const int label = in.label(i);
@@ -230,9 +231,11 @@ std::vector<ClassColumns> SelectedColumns(const EvaluationInput& in, double t,
     }
     const bool matched = in.matched(i) != 0;
     c.n_true_positives += matched;
-    tp_rows[num_tps] = i;
-    tp_class[num_tps] = label;
-    num_tps += matched;
+    if (boxes) {
+      tp_rows[num_tps] = i;
+      tp_class[num_tps] = label;
+      num_tps += matched;
+    }
   }
   tp_rows.resize(num_tps);
   tp_class.resize(num_tps);
