@@ -356,8 +356,10 @@ TEST_CASE("kernels: the float32 MCA pass's intervals hold the double pass's resi
               const kernels::VarianceColumnsF32 rows32{v.data(), z.data(), r.data(), rows_n, yaw};
               const float margin = McaFloatPassMargin(m, gamma);
               // A margin far below a cell's width (so that intervals span at
-              // most two cells) and above the float error it must cover.
-              CHECK(margin * 4.0 < 1.0 / CoverageLevels::kCellsPerUnit);
+              // most two cells) up to gamma 0.9, and above the float error it
+              // must cover. Beyond 0.9 it is wider (1 / (1 - gamma)): more rows
+              // span three cells and are settled in double, still correctly.
+              if (gamma <= 0.9) CHECK(margin * 4.0 < 1.0 / CoverageLevels::kCellsPerUnit);
               CHECK(margin > 8 * u);
               std::vector<std::int32_t> pairs(rows_n, -1);
               std::vector<float> approximate(rows_n);

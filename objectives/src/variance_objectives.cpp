@@ -104,7 +104,7 @@ const std::vector<std::uint8_t>& PairBucketsOf(McaVariant variant) {
 // Coverage by level bucket: the SIMD pass standardises a block of residuals
 // and finds each one's cell of the fine coverage table, then each goes to
 // the first level whose interval holds it: the cell's bucket, or, in the
-// one cell in about 120 that holds a level boundary, CoverageBucket's
+// one cell in about 480 that holds a level boundary, CoverageBucket's
 // comparisons with the exact half-widths (CoverageBucketInCell). Measured on
 // 36,000 rows (benchmarks/bench_fits.cpp): a binary search over squared
 // half-widths took 3.06 ms, a guess from the error function 2.02 ms, the
@@ -231,7 +231,7 @@ class McaObjective final : public Objective {
 
   // CountRows with the float32 pass first: a row whose interval's cells
   // share one bucket is counted there (the double pass's residual lies in
-  // the interval, so it has that bucket); the others, about one in 70 on
+  // the interval, so it has that bucket); the others, about one in 260 on
   // the default data (those of the cells that hold a boundary, chiefly),
   // are gathered and settled by the double pass as CountRows settles them.
   // So every row gets the double pass's bucket, and the counts are the same.

@@ -78,10 +78,10 @@ struct CoverageLevels {
   int max_steps = 0;
   // A finer table for the MCA objective's hot loop, indexed by CoverageCell:
   // cell_bucket[c] is the bucket of every |r| of cell c, or kMixedCell when
-  // the cell holds a level boundary (about one cell in 120 over the levels'
+  // the cell holds a level boundary (about one cell in 480 over the levels'
   // range), whose rows CoverageBucket settles. Filled by LevelsOf.
-  static constexpr double kCellsPerUnit = 4096;
-  static constexpr std::int64_t kCells = 4 * 4096;  // cells of [0, 4); kCells: [4, +inf]
+  static constexpr double kCellsPerUnit = 16384;
+  static constexpr std::int64_t kCells = 4 * 16384;  // cells of [0, 4); kCells: [4, +inf]
   static constexpr std::uint8_t kMixedCell = 255;
   std::vector<std::uint8_t> cell_bucket;  // kCells + 2 entries
 };
