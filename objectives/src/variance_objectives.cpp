@@ -36,7 +36,7 @@ kernels::VarianceColumns ColumnsOf(const VarianceSlice& s) {
 // tanh), taken as 4u; phi = 1 + gamma tanh adds three roundings and is at
 // least 1 - gamma; s v + b (all >= 0) has 5u; their product adds u.
 // s = |r| / sqrt(w) by an inverse square root with one Newton step (8u, see
-// the kernel's InverseSqrt): u for r, half of w's error, 8u, and two
+// the kernel's StandardisedF32): u for r, half of w's error, 8u, and two
 // roundings (|r| sqrt(w) = |r| (w / sqrt(w)) of yaw's included): 11u + w/2.
 float FloatPassMargin(RegMethod method, double gamma) {
   constexpr double u = 0x1p-24;

@@ -217,15 +217,22 @@ using FloatBatch = xsimd::batch<float>;
 using Int32Batch = xsimd::batch<std::int32_t>;
 constexpr std::size_t kFloatLanes = FloatBatch::size;
 
-// 1 / sqrt(w) for w in [1e-13, 1e22]: the instruction set's estimate (AVX-512
-// vrsqrt14ps, relative error < 2^-14; AVX and SSE rsqrtps, <= 1.5 2^-12) and
-// one Newton step, y (3 - w y^2) / 2, which leaves 1.5 e^2 of an estimate's
-// error e (3.4 2^-24 at most) and about 3.5 roundings: the margin takes 8 u.
-// It replaces a square root and a division, the two slowest instructions of
-// the pass. (xsimd 8.1's own rsqrt on AVX-512 calls _mm512_rsqrt23_ps for
-// float, an Intel-compiler intrinsic that GCC does not define, and AVX-512ER's
-// vrsqrt28pd for double, which common CPUs lack.)
-inline FloatBatch InverseSqrt(const FloatBatch& w) {
+// The standardised residual |r| / sqrt(w) (kYaw: |r| sqrt(w), the residual
+// over 1 / sqrt(kappa)) for w in [1e-13, 1e22], from the instruction set's
+// estimate y of 1 / sqrt(w) (AVX-512 vrsqrt14ps, relative error < 2^-14;
+// AVX and SSE rsqrtps, <= 1.5 2^-12) and one Newton step, 1 / sqrt(w) ~
+// y (3 - w y^2) / 2, which leaves 1.5 e^2 of an estimate's error e (3.4
+// 2^-24 at most). The step's factor (1.5 - (w / 2) y^2) and |r| y (|r| (w
+// y)) are formed side by side and multiplied last: the same five roundings
+// (six for yaw) as y (1.5 - (w / 2) y y) times |r|, one multiplication less
+// on the pass's longest chain. The margin takes 8 u for the inverse square
+// root and its roundings, and u for each of the two multiplications by |r|
+// and w. It replaces a square root and a division, the two slowest
+// instructions of the pass. (xsimd 8.1's own rsqrt on AVX-512 calls
+// _mm512_rsqrt23_ps for float, an Intel-compiler intrinsic that GCC does not
+// define, and AVX-512ER's vrsqrt28pd for double, which common CPUs lack.)
+template <bool kYaw>
+inline FloatBatch StandardisedF32(const FloatBatch& abs_r, const FloatBatch& w) {
 #if defined(__AVX512F__)
   const FloatBatch y(_mm512_rsqrt14_ps(w));
 #elif defined(__AVX__)
@@ -235,16 +242,22 @@ inline FloatBatch InverseSqrt(const FloatBatch& w) {
 #else
   const FloatBatch y = FloatBatch(1.0f) / xsimd::sqrt(w);
 #endif
-  return y * (FloatBatch(1.5f) - (FloatBatch(0.5f) * w) * y * y);
+  const FloatBatch step = FloatBatch(1.5f) - (FloatBatch(0.5f) * w) * (y * y);
+  return (kYaw ? abs_r * (w * y) : abs_r * y) * step;
 }
 
 template <class Map, bool kYaw>
 void CellPairsOfRows(const VarianceColumnsF32& rows, std::size_t begin, std::size_t end,
                      double gamma, const float* pf, float margin, float cells_per_unit,
                      std::int32_t cell_count, std::int32_t* pairs, float* standardised) {
-  const FloatBatch per_unit(cells_per_unit), count(static_cast<float>(cell_count));
-  const FloatBatch lower(1.0f - margin), upper(1.0f + margin), slack(kFloatPassSlack);
-  const Int32Batch undecided(2 * (cell_count + 1)), one(1), zero(0);
+  // The ends' factors and the slack scaled to cells: cells_per_unit is a
+  // power of two, so (1 -+ m) cells_per_unit and the slack's product are
+  // exact, and s (1 - m) cells_per_unit rounds as s (1 - m) scaled (no
+  // subnormal arises but below the slack, where either is cell 0).
+  const FloatBatch count(static_cast<float>(cell_count));
+  const FloatBatch lower((1.0f - margin) * cells_per_unit), upper((1.0f + margin) * cells_per_unit);
+  const FloatBatch slack(kFloatPassSlack * cells_per_unit);
+  const Int32Batch undecided(2 * (cell_count + 1)), not_one(~1), zero(0);
   alignas(64) float v_lanes[kFloatLanes], z_lanes[kFloatLanes], r_lanes[kFloatLanes];
   alignas(64) float s_lanes[kFloatLanes];
   alignas(64) std::int32_t pair_lanes[kFloatLanes];
@@ -269,22 +282,21 @@ void CellPairsOfRows(const VarianceColumnsF32& rows, std::size_t begin, std::siz
     }
     // d is unused by the maps this pass serves (Depth has none).
     const FloatBatch w = maps::FloorVariance(Map::Output(pf, v, v, z, gamma));
-    const FloatBatch inverse_sqrt = InverseSqrt(w);
-    const FloatBatch s = kYaw ? xsimd::abs(r) * (w * inverse_sqrt) : xsimd::abs(r) * inverse_sqrt;
+    const FloatBatch s = StandardisedF32<kYaw>(xsimd::abs(r), w);
     // Cells by truncation, which is the floor for the ends' values, all
     // above -1 / cells_per_unit (a lower end below 0 is cell 0); an end at
     // or above count (+inf included) is the cell count. A gap of two cells
     // or more leaves the row undecided: a margin wider than a cell, or a
     // NaN s, whose lower end is put at cell -2^30.
-    const FloatBatch lo_end =
-        xsimd::select(s == s, (s * lower - slack) * per_unit, FloatBatch(-1073741824.0f));
+    const FloatBatch lo_end = xsimd::select(s == s, s * lower - slack, FloatBatch(-1073741824.0f));
     const Int32Batch lo_cell = xsimd::to_int(xsimd::min(lo_end, count));
-    const Int32Batch hi_cell = xsimd::to_int(xsimd::min((s * upper + slack) * per_unit, count));
+    const Int32Batch hi_cell = xsimd::to_int(xsimd::min(s * upper + slack, count));
+    // The pair 2 lo + gap is lo + hi; a gap outside {0, 1} has a bit other
+    // than the lowest. (A negative gap cannot happen but for a NaN whose
+    // upper end some library's min and conversion turned into a small
+    // integer.)
     const Int32Batch gap = hi_cell - lo_cell;
-    // (A negative gap cannot happen but for a NaN whose upper end some
-    // library's min and conversion turned into a small integer.)
-    const Int32Batch pair =
-        xsimd::select((gap > one) | (gap < zero), undecided, lo_cell + lo_cell + gap);
+    const Int32Batch pair = xsimd::select((gap & not_one) != zero, undecided, lo_cell + hi_cell);
     const std::size_t at = i - begin;
     if (m == kFloatLanes) {
       pair.store_unaligned(pairs + at);
