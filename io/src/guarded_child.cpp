@@ -70,13 +70,24 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   // The heap a read of 65,536-row chunks needs (the compressed chunk, the
   // inflated one, the conversion buffer), faulted in by one call rather than
-  // page by page, and kept: freed, it stays in the heap for libhdf5.
+  // page by page, and kept: freed, it stays in the heap for libhdf5. Its
+  // 2 MiB-aligned interior is advised for transparent huge pages first: on
+  // the development VM populating a 4 KiB page costs about 5.6 us and a
+  // 2 MiB page about 1.7 us a 4 KiB page's worth, and this populate was on
+  // the critical path of every read (docs/choices.md, "Fixed cost of a
+  // process"). Advice only: where the kernel has no huge page to give, it
+  // populates small pages as before.
   constexpr size_t kHeap = 16 << 20;
   if (void* heap = malloc(kHeap)) {
 #ifdef MADV_POPULATE_WRITE
-    constexpr std::uintptr_t kPage = 4096;
-    const auto begin = (reinterpret_cast<std::uintptr_t>(heap) + kPage - 1) / kPage * kPage;
-    const auto end = (reinterpret_cast<std::uintptr_t>(heap) + kHeap) / kPage * kPage;
+    constexpr std::uintptr_t kPage = 4096, kHuge = 2 << 20;
+    const auto at = reinterpret_cast<std::uintptr_t>(heap);
+    const std::uintptr_t huge_begin = (at + kHuge - 1) / kHuge * kHuge;
+    const std::uintptr_t huge_end = (at + kHeap) / kHuge * kHuge;
+    if (huge_end > huge_begin)
+      madvise(reinterpret_cast<void*>(huge_begin), huge_end - huge_begin, MADV_HUGEPAGE);
+    const auto begin = (at + kPage - 1) / kPage * kPage;
+    const auto end = (at + kHeap) / kPage * kPage;
     madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
 #endif
     free(heap);
