@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 
 #include <cassert>
+#include <span>
 #include <type_traits>
 
 #include "calib/error.hpp"
@@ -131,47 +132,26 @@ EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Ind
 
 namespace {
 
-// The rows i with score(i) >= t, in order, compacted without a branch.
-std::vector<Eigen::Index> RowsAtOrAbove(const Eigen::ArrayXd& score, double t) {
-  std::vector<Eigen::Index> rows(static_cast<size_t>(score.size()));
-  size_t n = 0;
-  for (Eigen::Index i = 0; i < score.size(); ++i) {
-    rows[n] = i;
-    n += score(i) >= t;
-  }
-  rows.resize(n);
-  return rows;
-}
-
 // What one threshold's metrics read, class by class, each class's rows in
 // input order: its selected detections' confidence, outcome and centre
-// distance, and its true positives' box columns. A class's rows are spread
-// over the whole input, so the columns are gathered for all classes in one
-// pass each (a gather per class read every column once per class: 27 % of
-// an evaluation on the default data's test part).
+// distance, and the rows of its true positives. A class's rows are spread
+// over the whole input, so each column is gathered for all classes in one
+// pass (a gather per class read every column once per class: 27 % of an
+// evaluation on the default data's test part).
 struct ClassColumns {
   std::vector<double> confidence, center_dist;
   std::vector<std::uint8_t> matched;
   Eigen::Index n_detections = 0;
-  // True positives: gt - mean and var of each output, as doubles (the
-  // standardised residual reads only the difference).
-  std::array<Eigen::ArrayXd, kBoxDims> residual, var;
   Eigen::Index n_true_positives = 0;
 };
 
-// Column k of `value(row)` at `rows` into each class's `member` column, in
-// the order of `rows`.
-template <typename Value>
-void GatherColumn(const Value& value, int k, const std::vector<Eigen::Index>& rows,
-                  const std::vector<int>& row_class,
-                  std::array<Eigen::ArrayXd, kBoxDims> ClassColumns::*member,
-                  std::vector<ClassColumns>* classes, std::vector<Eigen::Index>* next) {
-  std::fill(next->begin(), next->end(), Eigen::Index{0});
-  for (size_t j = 0; j < rows.size(); ++j) {
-    const auto c = static_cast<size_t>(row_class[j]);
-    ((*classes)[c].*member)[static_cast<size_t>(k)]((*next)[c]++) = value(rows[j]);
-  }
-}
+struct SelectedRows {
+  std::vector<ClassColumns> classes;
+  // The true positives' rows in input order and their classes; listed only
+  // when their boxes are read.
+  std::vector<Eigen::Index> tp_rows;
+  std::vector<int> tp_class;
+};
 
 // Calls f(array) with whichever storage holds a box array (float32 widens
 // exactly when read as a double), so that it is settled once a column.
@@ -182,65 +162,83 @@ void WithBoxes(const std::optional<BoxArray>& wide, const std::optional<BoxArray
   else f(*single);
 }
 
-void GatherTruePositives(const EvaluationInput& in, const BoxArray* var_override,
-                         const std::vector<Eigen::Index>& rows, const std::vector<int>& row_class,
-                         std::vector<ClassColumns>* classes) {
-  for (ClassColumns& c : *classes) {
-    for (auto& column : c.residual) column.resize(c.n_true_positives);
-    for (auto& column : c.var) column.resize(c.n_true_positives);
-  }
-  std::vector<Eigen::Index> next(classes->size());
-  for (int k = 0; k < kBoxDims; ++k) {
-    WithBoxes(in.gt, in.f32.gt, [&](const auto& gt) {
-      WithBoxes(in.mean, in.f32.mean, [&](const auto& mean) {
-        // gt - mu in double, as StandardisedResidual computes it.
-        GatherColumn(
-            [&](Eigen::Index i) { return static_cast<double>(gt(i, k)) - static_cast<double>(mean(i, k)); },
-            k, rows, row_class, &ClassColumns::residual, classes, &next);
-      });
-    });
-    const auto gather_var = [&](const auto& var) {
-      GatherColumn([&](Eigen::Index i) { return static_cast<double>(var(i, k)); }, k, rows,
-                   row_class, &ClassColumns::var, classes, &next);
-    };
-    if (var_override != nullptr) gather_var(*var_override);
-    else WithBoxes(in.var, in.f32.var, gather_var);
+// value(row) at `rows` into each class's column of `out`, in the order of
+// `rows`.
+template <typename Value>
+void GatherByClass(const Value& value, const std::vector<Eigen::Index>& rows,
+                   const std::vector<int>& row_class, std::vector<Eigen::ArrayXd>* out,
+                   std::vector<Eigen::Index>* next) {
+  std::fill(next->begin(), next->end(), Eigen::Index{0});
+  for (size_t j = 0; j < rows.size(); ++j) {
+    const auto c = static_cast<size_t>(row_class[j]);
+    (*out)[c]((*next)[c]++) = value(rows[j]);
   }
 }
 
-std::vector<ClassColumns> SelectedColumns(const EvaluationInput& in, double t,
-                                          const Eigen::ArrayXd& confidence, bool classification,
-                                          bool boxes, const BoxArray* var_override) {
-  std::vector<ClassColumns> classes(static_cast<size_t>(in.num_classes));
-  // The selected rows and then their true positives, each compacted without
-  // a branch (a row's selection and match follow no pattern a branch
-  // predictor could learn: they were most of this function's time).
-  // The true positives' rows are listed only when their boxes are read.
-  const std::vector<Eigen::Index> selected = RowsAtOrAbove(in.selection_score, t);
-  std::vector<Eigen::Index> tp_rows(boxes ? selected.size() : 0);
-  std::vector<int> tp_class(boxes ? selected.size() : 0);
-  size_t num_tps = 0;
-  for (Eigen::Index i : selected) {
-    const int label = in.label(i);
-    ClassColumns& c = classes[static_cast<size_t>(label)];
-    ++c.n_detections;
-    if (classification) {
-      c.confidence.push_back(confidence(i));
-      c.matched.push_back(in.matched(i));
-      c.center_dist.push_back(in.center_dist(i));
-    }
-    const bool matched = in.matched(i) != 0;
-    c.n_true_positives += matched;
-    if (boxes) {
-      tp_rows[num_tps] = i;
-      tp_class[num_tps] = label;
-      num_tps += matched;
+// Each class's selected columns and the true positives' rows, allocated at
+// their sizes: a first pass counts each class's selected rows and true
+// positives, a second writes every row into its class's next slot and
+// advances the slot only when the row is selected (and the true positives'
+// list only when it is also matched), without a branch (a row's selection
+// and match follow no pattern a branch predictor could learn: they were
+// most of this function's time). Nothing is sized by the whole input: with
+// the thresholds evaluated in parallel, lists of every row took more than
+// the input's arrays on 2.5 M detections.
+SelectedRows SelectedColumns(const EvaluationInput& in, double t, const Eigen::ArrayXd& confidence,
+                             bool classification, bool boxes) {
+  const auto num_classes = static_cast<size_t>(in.num_classes);
+  const Eigen::Index n = in.selection_score.size();
+  SelectedRows out;
+  out.classes.resize(num_classes);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const bool selected = in.selection_score(i) >= t;
+    ClassColumns& c = out.classes[static_cast<size_t>(in.label(i))];
+    c.n_detections += selected;
+    c.n_true_positives += selected & (in.matched(i) != 0);
+  }
+  Eigen::Index num_tps = 0;
+  for (ClassColumns& c : out.classes) {
+    num_tps += c.n_true_positives;
+    if (classification) {  // one slot more: the last unselected rows' writes
+      c.confidence.resize(static_cast<size_t>(c.n_detections) + 1);
+      c.center_dist.resize(static_cast<size_t>(c.n_detections) + 1);
+      c.matched.resize(static_cast<size_t>(c.n_detections) + 1);
     }
   }
-  tp_rows.resize(num_tps);
-  tp_class.resize(num_tps);
-  if (boxes) GatherTruePositives(in, var_override, tp_rows, tp_class, &classes);
-  return classes;
+  if (boxes) {
+    out.tp_rows.resize(static_cast<size_t>(num_tps) + 1);
+    out.tp_class.resize(static_cast<size_t>(num_tps) + 1);
+  }
+  std::vector<size_t> next(num_classes, 0);
+  size_t next_tp = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const bool selected = in.selection_score(i) >= t;
+    const int label = in.label(i);
+    const auto c = static_cast<size_t>(label);
+    if (classification) {
+      ClassColumns& columns = out.classes[c];
+      columns.confidence[next[c]] = confidence(i);
+      columns.matched[next[c]] = in.matched(i);
+      columns.center_dist[next[c]] = in.center_dist(i);
+      next[c] += selected;
+    }
+    if (boxes) {
+      out.tp_rows[next_tp] = i;
+      out.tp_class[next_tp] = label;
+      next_tp += selected & (in.matched(i) != 0);
+    }
+  }
+  for (ClassColumns& c : out.classes) {
+    if (!classification) continue;
+    c.confidence.pop_back();
+    c.center_dist.pop_back();
+    c.matched.pop_back();
+  }
+  if (boxes) {
+    out.tp_rows.pop_back();
+    out.tp_class.pop_back();
+  }
+  return out;
 }
 
 void EvaluateClassification(const ClassColumns& columns, const EvaluationOptions& options,
@@ -255,37 +253,76 @@ void EvaluateClassification(const ClassColumns& columns, const EvaluationOptions
   if (options.keep_curves) out->reliability = std::move(m.reliability);
 }
 
-void EvaluateRegression(const ClassColumns& columns, const EvaluationOptions& options,
-                        ClassResult* out) {
-  const auto n = static_cast<size_t>(columns.n_true_positives);
-  std::vector<double> r(n), m2(n, 0.0);
-  std::array<double, kBoxDims> mca{};
-  for (int k = 0; k < kBoxDims; ++k) {
-    const auto column = static_cast<size_t>(k);
-    const Eigen::ArrayXd& residual = columns.residual[column];
-    const Eigen::ArrayXd& var = columns.var[column];
-    // StandardisedResidual(gt, mu, v) of calib/metrics.hpp from d = gt - mu
-    // (d - 0 is d, bit for bit); off yaw its (gt - mu) / sqrt(v) on whole
-    // columns, the same correctly rounded operations in SIMD, so the same
-    // bits.
-    if (k == kYawColumn) {
-      for (size_t j = 0; j < n; ++j) {
-        const auto e = static_cast<Eigen::Index>(j);
-        r[j] = StandardisedResidual(residual(e), 0.0, var(e), true);
-      }
-    } else {
-      Eigen::Map<Eigen::ArrayXd>(r.data(), static_cast<Eigen::Index>(n)) = residual / var.sqrt();
-    }
-    if (k < 3)
-      for (size_t j = 0; j < n; ++j) m2[j] += r[j] * r[j];
-    CoverageCurve curve = ComputeCoverage(r, options.mca_variant);
-    mca[k] = 100.0 * MiscalibrationArea(curve, options.mca_variant);
-    if (options.keep_curves) out->coverage.push_back(std::move(curve));
+// The regression metrics of every class with true positives, one output at
+// a time: its gt - mean and var are gathered for all classes in one pass
+// each and dropped before the next output's, so that a threshold holds two
+// columns of its true positives rather than fourteen (with the thresholds
+// evaluated in parallel, fourteen took 1.4 x the arrays' size on 2.5 M
+// detections).
+void EvaluateRegression(const EvaluationInput& in, const BoxArray* var_override,
+                        const SelectedRows& selected, const EvaluationOptions& options,
+                        std::vector<ClassResult>* results) {
+  const size_t num_classes = selected.classes.size();
+  std::vector<Eigen::ArrayXd> residual(num_classes), var(num_classes), m2(num_classes);
+  for (size_t c = 0; c < num_classes; ++c) {
+    const Eigen::Index n = selected.classes[c].n_true_positives;
+    residual[c].resize(n);
+    var[c].resize(n);
+    m2[c] = Eigen::ArrayXd::Zero(n);
   }
-  out->metrics[int(Metric::kMcaXyz)] = (mca[0] + mca[1] + mca[2]) / 3.0;
-  out->metrics[int(Metric::kMcaLwh)] = (mca[3] + mca[4] + mca[5]) / 3.0;
-  out->metrics[int(Metric::kMcaYaw)] = mca[6];
-  out->metrics[int(Metric::kKsXyz)] = 100.0 * KsChiSquare(m2, 3.0);
+  std::vector<std::array<double, kBoxDims>> mca(num_classes);
+  std::vector<double> r;
+  std::vector<Eigen::Index> next(num_classes);
+  const auto& rows = selected.tp_rows;
+  const auto& row_class = selected.tp_class;
+  for (int k = 0; k < kBoxDims; ++k) {
+    WithBoxes(in.gt, in.f32.gt, [&](const auto& gt) {
+      WithBoxes(in.mean, in.f32.mean, [&](const auto& mean) {
+        // gt - mu in double, as StandardisedResidual computes it.
+        GatherByClass(
+            [&](Eigen::Index i) { return static_cast<double>(gt(i, k)) - static_cast<double>(mean(i, k)); },
+            rows, row_class, &residual, &next);
+      });
+    });
+    const auto gather_var = [&](const auto& v) {
+      GatherByClass([&](Eigen::Index i) { return static_cast<double>(v(i, k)); }, rows, row_class,
+                    &var, &next);
+    };
+    if (var_override != nullptr) gather_var(*var_override);
+    else WithBoxes(in.var, in.f32.var, gather_var);
+    for (size_t c = 0; c < num_classes; ++c) {
+      const auto n = static_cast<size_t>(selected.classes[c].n_true_positives);
+      if (n == 0) continue;
+      r.resize(n);
+      // StandardisedResidual(gt, mu, v) of calib/metrics.hpp from d = gt -
+      // mu (d - 0 is d, bit for bit); off yaw its (gt - mu) / sqrt(v) on
+      // whole columns, the same correctly rounded operations in SIMD, so the
+      // same bits.
+      if (k == kYawColumn) {
+        for (size_t j = 0; j < n; ++j) {
+          const auto e = static_cast<Eigen::Index>(j);
+          r[j] = StandardisedResidual(residual[c](e), 0.0, var[c](e), true);
+        }
+      } else {
+        Eigen::Map<Eigen::ArrayXd>(r.data(), static_cast<Eigen::Index>(n)) = residual[c] / var[c].sqrt();
+      }
+      if (k < 3)
+        for (size_t j = 0; j < n; ++j) m2[c](static_cast<Eigen::Index>(j)) += r[j] * r[j];
+      CoverageCurve curve = ComputeCoverage(r, options.mca_variant);
+      mca[c][static_cast<size_t>(k)] = 100.0 * MiscalibrationArea(curve, options.mca_variant);
+      if (options.keep_curves) (*results)[c].coverage.push_back(std::move(curve));
+    }
+  }
+  for (size_t c = 0; c < num_classes; ++c) {
+    if (selected.classes[c].n_true_positives == 0) continue;
+    ClassResult* out = &(*results)[c];
+    const auto& m = mca[c];
+    out->metrics[int(Metric::kMcaXyz)] = (m[0] + m[1] + m[2]) / 3.0;
+    out->metrics[int(Metric::kMcaLwh)] = (m[3] + m[4] + m[5]) / 3.0;
+    out->metrics[int(Metric::kMcaYaw)] = m[6];
+    out->metrics[int(Metric::kKsXyz)] =
+        100.0 * KsChiSquare(std::span<const double>(m2[c].data(), static_cast<size_t>(m2[c].size())), 3.0);
+  }
 }
 
 // Equal-weight mean of the classes' values that are present.
@@ -321,19 +358,23 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
   const bool has_boxes = (in.mean || in.f32.mean) && (overrides.var || in.var || in.f32.var) &&
                          (in.gt || in.f32.gt);
   const bool boxes = options.regression_metrics && has_boxes;
-  const std::vector<ClassColumns> columns = SelectedColumns(
-      in, threshold, confidence, options.classification_metrics, boxes, overrides.var);
+  SelectedRows selected =
+      SelectedColumns(in, threshold, confidence, options.classification_metrics, boxes);
   for (int c = 0; c < in.num_classes; ++c) {
     ClassResult& cr = result.classes[static_cast<size_t>(c)];
-    const ClassColumns& class_columns = columns[static_cast<size_t>(c)];
+    ClassColumns& class_columns = selected.classes[static_cast<size_t>(c)];
     cr.n_detections = class_columns.n_detections;
     cr.n_true_positives = class_columns.n_true_positives;
     result.n_detections += cr.n_detections;
     result.n_true_positives += cr.n_true_positives;
     if (options.classification_metrics && cr.n_detections > 0)
       EvaluateClassification(class_columns, options, &cr);
-    if (boxes && cr.n_true_positives > 0) EvaluateRegression(class_columns, options, &cr);
+    // Freed before the regression metrics gather their columns.
+    std::vector<double>().swap(class_columns.confidence);
+    std::vector<double>().swap(class_columns.center_dist);
+    std::vector<std::uint8_t>().swap(class_columns.matched);
   }
+  if (boxes) EvaluateRegression(in, overrides.var, selected, options, &result.classes);
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;
 }
