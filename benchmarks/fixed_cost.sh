@@ -3,7 +3,7 @@
 # time of N runs and peak RSS (GNU time's "Maximum resident set size": the
 # largest of calib and its guarded reader child) of `calib validate`, a
 # closed-form HB fit at one threshold (of the part calib), and `calib
-# evaluate` on a 98,991-detection file, the default validation split (247 k
+# evaluate` without and with an artefact on a 98,991-detection file, the default validation split (247 k
 # detections) and a 2.5 M-detection file (`calib synth --samples 2400, 6000,
 # 60000`), next to the size of the arrays each command reads (as stored).
 # Needs a built tree and python3-h5py. SIZES="s98 small large" picks files.
@@ -74,5 +74,18 @@ for size in $sizes; do
     [ "$size" != small ] && [ "$part" = calib ] && continue
     row "evaluate --part $part ($size)" "$(arrays_mb "$file" $eval_sets)" \
       "$calib" evaluate --data "$file" --part "$part" --json "$work/eval-$size-$part.json"
+  done
+  # With an artefact: a classification TS (Ceres, 12 thresholds) and a
+  # regression TS (one threshold) fitted on the file's calibration part, and
+  # evaluated on the whole file. Neither map reads the ego distance or the
+  # density, so the arrays read are those of an evaluation without one.
+  [ -f "$work/$size/cls-ts.json" ] || "$calib" fit --data "$file" --task cls --method TS --scope global \
+    --fitter ceres --out "$work/$size/cls-ts.json" --quiet
+  [ -f "$work/$size/reg-ts.json" ] || "$calib" fit --data "$file" --task reg --method TS --scope global \
+    --thresholds 0.3 --out "$work/$size/reg-ts.json" --quiet
+  for kind in cls reg; do
+    row "evaluate --artefact $kind-TS --part all" "$(arrays_mb "$file" $eval_sets)" \
+      "$calib" evaluate --data "$file" --artefact "$work/$size/$kind-ts.json" --part all \
+      --json "$work/eval-$size-$kind-ts.json"
   done
 done

@@ -168,3 +168,72 @@ TEST_CASE("overrides measure what a copy with them replaced measures", "[evaluat
   own.confidence = in.selection_score;
   CheckSameMetrics(EvaluateThreshold(own, 0.1, {}), EvaluateThreshold(in, 0.1, {}));
 }
+
+TEST_CASE("an input built beside artefacts keeps in the detections what their maps read",
+          "[evaluate]") {
+  const Detections d = test::SmallDetections(30);
+  const auto rows = SelectPart(d.sample, Part::kTest, 0.4);
+  const EvaluationInput copied = MakeEvaluationInput(d, rows);
+  // Confidence maps read the logit, the label, the ego distance and the density.
+  Detections for_confidence = d;
+  const EvaluationInput beside_confidence = MakeEvaluationInput(for_confidence, rows, {true, false});
+  CHECK(for_confidence.logit.size() == d.logit.size());
+  CHECK((for_confidence.label == d.label).all());
+  CHECK(for_confidence.ego_dist);
+  CHECK(for_confidence.density);
+  CHECK_FALSE(for_confidence.var);
+  CHECK_FALSE(for_confidence.mean);
+  CHECK(for_confidence.matched.size() == 0);
+  // Variance maps read the variances from the input, which takes them.
+  Detections for_variance = d;
+  const EvaluationInput beside_variance = MakeEvaluationInput(for_variance, rows, {false, true});
+  CHECK(for_variance.logit.size() == 0);
+  CHECK((for_variance.label == d.label).all());
+  CHECK_FALSE(for_variance.var);
+  REQUIRE(beside_variance.var);
+  REQUIRE(copied.var);
+  CHECK((*beside_variance.var == *copied.var).all());
+  // Unless the input's are var_calibrated: then the detections keep theirs.
+  Detections with_calibrated = d;
+  with_calibrated.var_calibrated = *d.var * 2.0;
+  const EvaluationInput calibrated = MakeEvaluationInput(with_calibrated, rows, {false, true});
+  REQUIRE(with_calibrated.var);
+  CHECK((*with_calibrated.var == *d.var).all());
+  REQUIRE(calibrated.var);
+  CHECK((*calibrated.var == 2.0 * *copied.var).all());
+  for (double t : {0.05, 0.3, 0.6}) {
+    CheckSameMetrics(EvaluateThreshold(copied, t, {}), EvaluateThreshold(beside_confidence, t, {}));
+    CheckSameMetrics(EvaluateThreshold(copied, t, {}), EvaluateThreshold(beside_variance, t, {}));
+  }
+}
+
+TEST_CASE("the true positives' variances measure what the whole override does", "[evaluate]") {
+  const Detections d = test::SmallDetections(24);
+  const EvaluationInput in = MakeEvaluationInput(d, SelectPart(d.sample, Part::kAll, 0.4));
+  const Eigen::Index n = in.selection_score.size();
+  BoxArray var(n, kBoxDims);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int k = 0; k < kBoxDims; ++k) var(i, k) = 0.2 + 0.01 * static_cast<double>(i + k);
+  for (double t : {0.1, 0.4}) {
+    INFO("t " << t);
+    std::vector<Eigen::Index> tps;
+    for (Eigen::Index i = 0; i < n; ++i)
+      if (in.selection_score(i) >= t && in.matched(i) != 0) tps.push_back(i);
+    REQUIRE(tps.size() > 2);
+    BoxArray tp_var(static_cast<Eigen::Index>(tps.size()), kBoxDims);
+    for (size_t j = 0; j < tps.size(); ++j) tp_var.row(static_cast<Eigen::Index>(j)) = var.row(tps[j]);
+    EvaluationOverrides whole, compact;
+    whole.var = &var;
+    compact.true_positive_var = &tp_var;
+    const ThresholdResult from_compact = EvaluateThreshold(in, t, {}, compact);
+    CheckSameMetrics(EvaluateThreshold(in, t, {}, whole), from_compact);
+    // The override is read: the detector's own variances measure otherwise.
+    CHECK(from_compact.metrics[int(Metric::kMcaXyz)] !=
+          EvaluateThreshold(in, t, {}).metrics[int(Metric::kMcaXyz)]);
+    const BoxArray short_var = tp_var.topRows(tp_var.rows() - 1);
+    EvaluationOverrides wrong;
+    wrong.true_positive_var = &short_var;
+    CHECK_THROWS_WITH(EvaluateThreshold(in, t, {}, wrong),
+                      Catch::Contains("true_positive_var has " + std::to_string(short_var.rows())));
+  }
+}

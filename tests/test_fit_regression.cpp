@@ -358,6 +358,19 @@ TEST_CASE("class-wise fits beat global ones when classes differ", "[reg]") {
   const double c = MeanMcaOn(d, test_rows, CalibratedVariances(classwise, classwise.fits[0], d, test_rows, "d"));
   INFO("global " << g << " classwise " << c);
   CHECK(c < 0.5 * g);
+  // The variances given (an evaluation's own) in place of the detections',
+  // and float32 ones, give the same bits.
+  BoxArray given(static_cast<Eigen::Index>(test_rows.size()), kBoxDims);
+  for (size_t j = 0; j < test_rows.size(); ++j) given.row(static_cast<Eigen::Index>(j)) = d.var->row(test_rows[j]);
+  const BoxArray from_d = CalibratedVariances(classwise, classwise.fits[0], d, test_rows, "d");
+  CHECK((CalibratedVariances(classwise, classwise.fits[0], d, test_rows, given, "d") == from_d).all());
+  Detections single = d;
+  single.f32.var = d.var->cast<float>();
+  single.var.reset();
+  Detections rounded = d;
+  *rounded.var = d.var->cast<float>().cast<double>();
+  CHECK((CalibratedVariances(classwise, classwise.fits[0], single, test_rows, "d") ==
+         CalibratedVariances(classwise, classwise.fits[0], rounded, test_rows, "d")).all());
   // The class temperatures are the inverse scales (v' = v / T, truth 0.4 v and 2.5 v).
   CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[0].set).params[0][0] == Approx(1 / 0.4).epsilon(0.05));
   CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[1].set).params[0][0] == Approx(1 / 2.5).epsilon(0.05));

@@ -66,11 +66,15 @@ int RunEvaluate(const EvaluateFlags& flags) {
   // Only what is measured is read: artefacts also need the inputs of their
   // maps (ego distance, density).
   io::ReadOptions read;
-  // Without artefacts the boxes are only read, never recomputed: float32 ones
-  // stay float32 (the metrics widen each value exactly as it is used).
-  if (artefacts.empty()) {
-    read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
-    read.float32_boxes = true;
+  // Float32 boxes stay float32: the metrics and the variance maps widen each
+  // value exactly as they read it.
+  read.float32_boxes = true;
+  // The ego distance and the density only where an artefact's map reads
+  // them.
+  read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
+  for (const Artefact& a : artefacts) {
+    read.datasets.ego_dist = read.datasets.ego_dist || a.traits().uses_ego_distance;
+    read.datasets.density = read.datasets.z_dens = read.datasets.density || a.traits().density_aware;
   }
   // The JSON names its input by hash: computed while the guarded child
   // reads (commands/fit.cpp).
@@ -84,10 +88,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
-  // Without artefacts nothing reads the detections again: the input takes
-  // their arrays rather than copying them.
-  const EvaluationInput input =
-      artefacts.empty() ? MakeEvaluationInput(std::move(d), rows) : MakeEvaluationInput(d, rows);
+  // The input takes the detections' arrays rather than copying them, but for
+  // those the artefacts read again (their maps' inputs).
+  ArtefactInputs keep;
+  for (const Artefact& a : artefacts)
+    (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
+  const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
   const EvaluationRows evaluated{d, flags.data, rows};
   const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
   std::vector<Evaluation> calibrated;

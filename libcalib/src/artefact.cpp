@@ -53,10 +53,14 @@ double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detectio
 
 }  // namespace
 
-BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                             const std::vector<Eigen::Index>& rows, const std::string& source) {
+namespace {
+
+// CalibratedVariances with var_at(j, k) the uncalibrated variance of rows[j].
+template <typename VarAt>
+BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                               const std::vector<Eigen::Index>& rows, const VarAt& var_at,
+                               const std::string& source) {
   CheckInputsAvailable(a, f, d, source);
-  if (!d.var) ThrowInvalidData(source + ": a regression artefact needs /detections/var; the file has none");
   BoxArray out(static_cast<Eigen::Index>(rows.size()), kBoxDims);
   for (size_t j = 0; j < rows.size(); ++j) {
     const Eigen::Index i = rows[j];
@@ -64,12 +68,37 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
     const double z = DensityDeviation(a, f, d, i);
     const double e = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
     for (int k = 0; k < kBoxDims; ++k) {
-      const double w = c.Apply(k, (*d.var)(i, k), e, z);
+      const double w = c.Apply(k, var_at(j, k), e, z);
       if (!(std::isfinite(w) && w > 0.0)) ThrowNonFinite(source, i, "the calibrated variance", w);
       out(static_cast<Eigen::Index>(j), k) = w;
     }
   }
   return out;
+}
+
+}  // namespace
+
+BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                             const std::vector<Eigen::Index>& rows, const std::string& source) {
+  CheckInputsAvailable(a, f, d, source);
+  if (!d.var && !d.f32.var)
+    ThrowInvalidData(source + ": a regression artefact needs /detections/var; the file has none");
+  // A float32 var widens exactly to the double a BoxArray would hold.
+  return CalibratedVariancesOf(
+      a, f, d, rows,
+      [&](size_t j, int k) {
+        return d.var ? (*d.var)(rows[j], k) : static_cast<double>((*d.f32.var)(rows[j], k));
+      },
+      source);
+}
+
+BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                             const std::vector<Eigen::Index>& rows, const BoxArray& var,
+                             const std::string& source) {
+  if (var.rows() != static_cast<Eigen::Index>(rows.size()) || var.cols() != kBoxDims)
+    throw Error(ErrorCode::kOther, "CalibratedVariances: the variances given are not one row a row");
+  return CalibratedVariancesOf(
+      a, f, d, rows, [&](size_t j, int k) { return var(static_cast<Eigen::Index>(j), k); }, source);
 }
 
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,

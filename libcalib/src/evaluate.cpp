@@ -4,7 +4,9 @@
 
 #include <cassert>
 #include <span>
+#include <string>
 #include <type_traits>
+#include <utility>
 
 #include "calib/error.hpp"
 #include "calib/math.hpp"
@@ -56,10 +58,12 @@ std::remove_cvref_t<Array> Gather(Array&& source, const std::vector<Eigen::Index
   return out;
 }
 
-// Shared by both overloads: D is `const Detections&` (copies) or
-// `Detections&` whose columns may be taken and are released once gathered.
+// Shared by the overloads: D is `const Detections&` (copies) or
+// `Detections&` whose columns may be taken and are released once gathered,
+// but for those `keep` names (copied, and left in `d`).
 template <typename D>
-EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows) {
+EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows,
+                          const ArtefactInputs& keep = {}) {
   constexpr bool take = !std::is_const_v<D>;
   auto from = [](auto& column) -> decltype(auto) {
     if constexpr (take) return std::move(column);
@@ -68,6 +72,9 @@ EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows) {
   EvaluationInput in;
   const auto n = static_cast<Eigen::Index>(rows.size());
   const bool every_row = IsEveryRow(rows, d.size());
+  // Every map reads the label (a class-wise artefact's per-class fits); the
+  // confidence maps the logit, and both the ego distance and the density.
+  const bool keep_any = keep.confidence_maps || keep.variance_maps;
   in.num_classes = d.num_classes();
   in.selection_score.resize(n);
   for (Eigen::Index j = 0; j < n; ++j)
@@ -76,46 +83,62 @@ EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows) {
     in.confidence = Gather(from(*d.score_calibrated), rows, every_row);
     in.confidence_source = "score_calibrated";
   }
-  in.label = Gather(from(d.label), rows, every_row);
+  if (keep_any) in.label = Gather(std::as_const(d.label), rows, every_row);
+  else in.label = Gather(from(d.label), rows, every_row);
   in.matched = Gather(from(d.matched), rows, every_row);
   in.center_dist = Gather(from(d.center_dist), rows, every_row);
   if constexpr (take) {
-    d.logit.resize(0);
+    if (!keep.confidence_maps) d.logit.resize(0);
     d.sample.resize(0);
     d.score_calibrated.reset();
   }
+  const bool var_calibrated = d.var_calibrated.has_value();
   if (d.has_any_boxes()) {
     // Each array in the storage it came in (float32 boxes stay float32),
-    // released from `d` once gathered.
-    auto box = [&](auto& target, auto& source) {
+    // released from `d` once gathered unless kept.
+    auto box = [&](auto& target, auto& source, bool kept) {
       if (!source) return;
+      if (kept) {
+        target = Gather(std::as_const(*source), rows, every_row);
+        return;
+      }
       target = Gather(from(*source), rows, every_row);
       if constexpr (take) source.reset();
     };
-    box(in.mean, d.mean);
-    box(in.f32.mean, d.f32.mean);
+    box(in.mean, d.mean, false);
+    box(in.f32.mean, d.f32.mean, false);
     if (d.var_calibrated) {
-      box(in.var, d.var_calibrated);
+      box(in.var, d.var_calibrated, false);
       in.variance_source = "var_calibrated";
     } else {
-      box(in.var, d.var);
-      box(in.f32.var, d.f32.var);
+      // Taken even for variance maps: they then read the input's var, which
+      // is the detections' (EvaluateOnGrid).
+      box(in.var, d.var, false);
+      box(in.f32.var, d.f32.var, false);
     }
-    box(in.gt, d.gt);
-    box(in.f32.gt, d.f32.gt);
+    box(in.gt, d.gt, false);
+    box(in.f32.gt, d.f32.gt, false);
   } else {
     in.regression_absent_reason = DescribeMissingBoxes(d);
   }
   if constexpr (take) {
-    d.var.reset();
-    d.f32 = Float32Boxes{};
+    // With var_calibrated the input's var is that one: variance maps keep
+    // the detections' own.
+    if (!keep.variance_maps || !var_calibrated) {
+      d.var.reset();
+      d.f32.var.reset();
+    }
+    d.f32.mean.reset();
+    d.f32.gt.reset();
     d.var_calibrated.reset();
-    d.label.resize(0);
+    if (!keep_any) {
+      d.label.resize(0);
+      d.ego_dist.reset();
+      d.density.reset();
+      d.z_dens.reset();
+    }
     d.matched.resize(0);
     d.center_dist.resize(0);
-    d.ego_dist.reset();
-    d.density.reset();
-    d.z_dens.reset();
   }
   return in;
 }
@@ -128,6 +151,11 @@ EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen
 
 EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Index>& rows) {
   return MakeInput(d, rows);
+}
+
+EvaluationInput MakeEvaluationInput(Detections& d, const std::vector<Eigen::Index>& rows,
+                                    const ArtefactInputs& keep) {
+  return MakeInput(d, rows, keep);
 }
 
 namespace {
@@ -259,9 +287,15 @@ void EvaluateClassification(const ClassColumns& columns, const EvaluationOptions
 // columns of its true positives rather than fourteen (with the thresholds
 // evaluated in parallel, fourteen took 1.4 x the arrays' size on 2.5 M
 // detections).
-void EvaluateRegression(const EvaluationInput& in, const BoxArray* var_override,
+void EvaluateRegression(const EvaluationInput& in, const EvaluationOverrides& overrides,
                         const SelectedRows& selected, const EvaluationOptions& options,
                         std::vector<ClassResult>* results) {
+  const BoxArray* tp_var = overrides.true_positive_var;
+  if (tp_var != nullptr && tp_var->rows() != static_cast<Eigen::Index>(selected.tp_rows.size())) {
+    throw Error(ErrorCode::kOther, "EvaluateThreshold: true_positive_var has " +
+                                       std::to_string(tp_var->rows()) + " rows for " +
+                                       std::to_string(selected.tp_rows.size()) + " true positives");
+  }
   const size_t num_classes = selected.classes.size();
   std::vector<Eigen::ArrayXd> residual(num_classes), var(num_classes), m2(num_classes);
   for (size_t c = 0; c < num_classes; ++c) {
@@ -288,8 +322,17 @@ void EvaluateRegression(const EvaluationInput& in, const BoxArray* var_override,
       GatherByClass([&](Eigen::Index i) { return static_cast<double>(v(i, k)); }, rows, row_class,
                     &var, &next);
     };
-    if (var_override != nullptr) gather_var(*var_override);
-    else WithBoxes(in.var, in.f32.var, gather_var);
+    if (tp_var != nullptr) {
+      std::fill(next.begin(), next.end(), Eigen::Index{0});
+      for (size_t j = 0; j < rows.size(); ++j) {
+        const auto c = static_cast<size_t>(row_class[j]);
+        var[c](next[c]++) = (*tp_var)(static_cast<Eigen::Index>(j), k);
+      }
+    } else if (overrides.var != nullptr) {
+      gather_var(*overrides.var);
+    } else {
+      WithBoxes(in.var, in.f32.var, gather_var);
+    }
     for (size_t c = 0; c < num_classes; ++c) {
       const auto n = static_cast<size_t>(selected.classes[c].n_true_positives);
       if (n == 0) continue;
@@ -355,7 +398,8 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
   ThresholdResult result;
   result.threshold = threshold;
   result.classes.resize(static_cast<size_t>(in.num_classes));
-  const bool has_boxes = (in.mean || in.f32.mean) && (overrides.var || in.var || in.f32.var) &&
+  const bool has_boxes = (in.mean || in.f32.mean) &&
+                         (overrides.true_positive_var || overrides.var || in.var || in.f32.var) &&
                          (in.gt || in.f32.gt);
   const bool boxes = options.regression_metrics && has_boxes;
   SelectedRows selected =
@@ -374,7 +418,7 @@ ThresholdResult EvaluateThreshold(const EvaluationInput& in, double threshold,
     std::vector<double>().swap(class_columns.center_dist);
     std::vector<std::uint8_t>().swap(class_columns.matched);
   }
-  if (boxes) EvaluateRegression(in, overrides.var, selected, options, &result.classes);
+  if (boxes) EvaluateRegression(in, overrides, selected, options, &result.classes);
   for (int m = 0; m < kNumMetrics; ++m) result.metrics[m] = ClassAverage(result.classes, m);
   return result;
 }

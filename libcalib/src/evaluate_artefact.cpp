@@ -25,23 +25,38 @@ void RequireFitsAt(const Artefact& artefact, const std::string& artefact_path, c
 
 namespace {
 
-// Positions in the evaluated rows that threshold t selects (and, for
-// `matched_only`, that are true positives), and their rows of the file,
-// compacted without a branch (the selection follows no pattern a branch
-// predictor could learn).
-void UsedRows(const EvaluationInput& base, const EvaluationRows& in, double t, bool matched_only,
-              std::vector<Eigen::Index>* positions, std::vector<Eigen::Index>* file_rows) {
+// Calls block(positions, file_rows) for the positions in the evaluated rows
+// that threshold t selects (and, for `matched_only`, that are true
+// positives) and their rows of the file, in order, a block of at most
+// kUsedBlock at a time: an artefact's values are then computed a block at a
+// time, and nothing but its result is of the input's size (with thresholds
+// in parallel, whole lists took more than the input's arrays on 2.5 M
+// detections). The positions are compacted without a branch (the selection
+// follows no pattern a branch predictor could learn).
+template <typename Block>
+void ForUsedRows(const EvaluationInput& base, const EvaluationRows& in, double t, bool matched_only,
+                 const Block& block) {
+  constexpr size_t kUsedBlock = 4096;
   const Eigen::Index n = base.selection_score.size();
-  positions->resize(static_cast<size_t>(n));
-  file_rows->resize(static_cast<size_t>(n));
+  // One slot more: the last unused rows' writes.
+  std::vector<Eigen::Index> positions(kUsedBlock + 1), file_rows(kUsedBlock + 1);
   size_t used = 0;
+  const auto flush = [&] {
+    positions.resize(used);
+    file_rows.resize(used);
+    block(positions, file_rows);
+    positions.resize(kUsedBlock + 1);
+    file_rows.resize(kUsedBlock + 1);
+    used = 0;
+  };
   for (Eigen::Index j = 0; j < n; ++j) {
-    (*positions)[used] = j;
-    (*file_rows)[used] = in.rows[static_cast<size_t>(j)];
-    used += base.selection_score(j) >= t && (!matched_only || base.matched(j) != 0);
+    positions[used] = j;
+    file_rows[used] = in.rows[static_cast<size_t>(j)];
+    used += static_cast<size_t>((base.selection_score(j) >= t) &
+                                (!matched_only | (base.matched(j) != 0)));
+    if (used == kUsedBlock) flush();
   }
-  positions->resize(used);
-  file_rows->resize(used);
+  if (used > 0) flush();
 }
 
 }  // namespace
@@ -69,22 +84,44 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
     EvaluationOverrides overrides;
     if (artefact != nullptr) {
       const ThresholdFit& fit = *artefact->FitAt(grid[t]);  // checked above
-      std::vector<Eigen::Index> positions, file_rows;
       const auto n = static_cast<Eigen::Index>(in.rows.size());
       if (classification_artefact) {
-        UsedRows(base, in, grid[t], false, &positions, &file_rows);
-        const Eigen::ArrayXd used = CalibratedConfidences(*artefact, fit, in.data, file_rows, in.path);
         confidence = Eigen::ArrayXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
-        for (size_t k = 0; k < positions.size(); ++k)
-          confidence(positions[k]) = used(static_cast<Eigen::Index>(k));
+        ForUsedRows(base, in, grid[t], false, [&](const auto& positions, const auto& file_rows) {
+          const Eigen::ArrayXd used = CalibratedConfidences(*artefact, fit, in.data, file_rows, in.path);
+          for (size_t k = 0; k < positions.size(); ++k)
+            confidence(positions[k]) = used(static_cast<Eigen::Index>(k));
+        });
         overrides.confidence = &confidence;
       } else if (base.var || base.f32.var) {
-        UsedRows(base, in, grid[t], true, &positions, &file_rows);
-        const BoxArray used = CalibratedVariances(*artefact, fit, in.data, file_rows, in.path);
-        var = BoxArray::Constant(n, kBoxDims, std::numeric_limits<double>::quiet_NaN());
-        for (size_t k = 0; k < positions.size(); ++k)
-          var.row(positions[k]) = used.row(static_cast<Eigen::Index>(k));
-        overrides.var = &var;
+        // The true positives' variances alone, in input order.
+        Eigen::Index count = 0;
+        for (Eigen::Index j = 0; j < n; ++j)
+          count += (base.selection_score(j) >= grid[t]) & (base.matched(j) != 0);
+        var.resize(count, kBoxDims);
+        Eigen::Index at = 0;
+        // The uncalibrated variances from the detections where they kept
+        // them, else from the input, whose var is then theirs (taken by
+        // MakeEvaluationInput: the same values at the input's positions).
+        const bool from_detections = in.data.var || in.data.f32.var;
+        BoxArray block_var;
+        ForUsedRows(base, in, grid[t], true, [&](const auto& positions, const auto& file_rows) {
+          BoxArray used;
+          if (from_detections) {
+            used = CalibratedVariances(*artefact, fit, in.data, file_rows, in.path);
+          } else {
+            block_var.resize(static_cast<Eigen::Index>(positions.size()), kBoxDims);
+            for (int k = 0; k < kBoxDims; ++k)
+              for (size_t j = 0; j < positions.size(); ++j)
+                block_var(static_cast<Eigen::Index>(j), k) =
+                    base.var ? (*base.var)(positions[j], k)
+                             : static_cast<double>((*base.f32.var)(positions[j], k));
+            used = CalibratedVariances(*artefact, fit, in.data, file_rows, block_var, in.path);
+          }
+          var.middleRows(at, used.rows()) = used;
+          at += used.rows();
+        });
+        overrides.true_positive_var = &var;
       }
     }
     per_threshold[t] = EvaluateThreshold(base, grid[t], own, overrides);

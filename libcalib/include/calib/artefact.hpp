@@ -30,6 +30,11 @@ Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, c
 // methods), or an output comes out non-finite (row named).
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const std::string& source);
+// The same with the uncalibrated variances of `rows` given, row j for
+// rows[j] (an evaluation's own, gathered already), instead of read from `d`.
+BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                             const std::vector<Eigen::Index>& rows, const BoxArray& var,
+                             const std::string& source);
 
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);

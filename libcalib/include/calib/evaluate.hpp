@@ -71,11 +71,29 @@ EvaluationInput MakeEvaluationInput(const Detections& d, const std::vector<Eigen
 // attributes (class_names, split...) and without its arrays.
 EvaluationInput MakeEvaluationInput(Detections&& d, const std::vector<Eigen::Index>& rows);
 
+// What artefacts applied beside an evaluation (EvaluateOnGrid's `in`) read of
+// the detections: the label and, for confidence maps, the logit; the
+// variances for variance maps; the ego distance and density for either.
+struct ArtefactInputs {
+  bool confidence_maps = false;
+  bool variance_maps = false;
+};
+// The same as the overload above, but the columns `keep` names are copied
+// and stay in `d` for the artefacts; the others are taken (or released once
+// gathered), so that the detections are held once but for those.
+EvaluationInput MakeEvaluationInput(Detections& d, const std::vector<Eigen::Index>& rows,
+                                    const ArtefactInputs& keep);
+
 // What an artefact replaces in an EvaluationInput at one threshold; null
 // members keep the input's own.
 struct EvaluationOverrides {
   const Eigen::ArrayXd* confidence = nullptr;
   const BoxArray* var = nullptr;
+  // In place of `var`: the variances of the threshold's true positives alone
+  // (its selected and matched rows, in input order), one row each, so that
+  // an artefact's variances take the size of its true positives rather than
+  // of the input. Its rows must be as many as those true positives.
+  const BoxArray* true_positive_var = nullptr;
 };
 
 struct ClassResult {
