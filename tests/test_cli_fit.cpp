@@ -160,6 +160,14 @@ TEST_CASE("class-wise variance calibration lowers the test MCA_xyz", "[cli][fit]
   CHECK(a["sources"]["variance"] == "var_calibrated");
   for (const char* m : {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"})
     CHECK(a["metrics"][m].get<double>() == Approx(b["metrics"][m].get<double>()).epsilon(1e-12));
+  // An artefact evaluated on that file calibrates its var, not its
+  // var_calibrated: the same bits as on the file without it.
+  const auto c = json::parse(RunCalib("evaluate --data '" + applied + "' --part test --thresholds 0.4 --json - --no-curves --artefact '" + (dir / "DA-TS.json").string() + "'").output);
+  REQUIRE(c["sources"]["variance"].get<std::string>().find("artefact") == 0);
+  for (const char* m : {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"}) {
+    INFO(m);
+    CHECK(c["metrics"][m].get<double>() == b["metrics"][m].get<double>());
+  }
   // MCA is not smooth: ceres does not apply to it.
   CHECK(RunCalib("fit --data '" + val + "' --task reg --method TS --scope global --fitter ceres --out '" +
                  (dir / "x.json").string() + "'").exit_status == 2);

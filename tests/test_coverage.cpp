@@ -149,7 +149,7 @@ TEST_CASE("the fine coverage cell of a residual gives the first level holding it
         if (std::isnan(v)) CHECK(CoverageBucketInCell(v, cell, levels) == CoverageBucket(v, levels));
         continue;
       }
-      // The cell is [c / 4096, (c + 1) / 4096) exactly, [4, inf] past them.
+      // The cell is [c / kCellsPerUnit, (c + 1) / kCellsPerUnit) exactly, [4, inf] past them.
       if (cell < CoverageLevels::kCells) {
         CHECK(static_cast<double>(cell) / CoverageLevels::kCellsPerUnit <= v);
         CHECK(v < static_cast<double>(cell + 1) / CoverageLevels::kCellsPerUnit);

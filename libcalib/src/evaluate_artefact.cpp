@@ -38,15 +38,16 @@ void ForUsedRows(const EvaluationInput& base, const EvaluationRows& in, double t
                  const Block& block) {
   constexpr size_t kUsedBlock = 4096;
   const Eigen::Index n = base.selection_score.size();
-  // One slot more: the last unused rows' writes.
-  std::vector<Eigen::Index> positions(kUsedBlock + 1), file_rows(kUsedBlock + 1);
+  // A block is handed on as soon as it is full, so a write (at `used`)
+  // never reaches past its end.
+  std::vector<Eigen::Index> positions(kUsedBlock), file_rows(kUsedBlock);
   size_t used = 0;
   const auto flush = [&] {
     positions.resize(used);
     file_rows.resize(used);
     block(positions, file_rows);
-    positions.resize(kUsedBlock + 1);
-    file_rows.resize(kUsedBlock + 1);
+    positions.resize(kUsedBlock);
+    file_rows.resize(kUsedBlock);
     used = 0;
   };
   for (Eigen::Index j = 0; j < n; ++j) {
@@ -85,7 +86,17 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
     if (artefact != nullptr) {
       const ThresholdFit& fit = *artefact->FitAt(grid[t]);  // checked above
       const auto n = static_cast<Eigen::Index>(in.rows.size());
+      // Each branch first applies the artefact to no rows: its checks of the
+      // inputs (the density, the ego distance, the variances its map reads)
+      // then run at every threshold, as when every row was applied at once,
+      // whether or not the threshold uses a row.
       if (classification_artefact) {
+        if (in.data.logit.size() == 0 && n > 0) {
+          throw Error(ErrorCode::kOther,
+                      "EvaluateOnGrid: the detections' logits were taken into the input; build it "
+                      "with MakeEvaluationInput(d, rows, ArtefactInputs{true, false})");
+        }
+        CalibratedConfidences(*artefact, fit, in.data, {}, in.path);
         confidence = Eigen::ArrayXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
         ForUsedRows(base, in, grid[t], false, [&](const auto& positions, const auto& file_rows) {
           const Eigen::ArrayXd used = CalibratedConfidences(*artefact, fit, in.data, file_rows, in.path);
@@ -104,7 +115,15 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
         // them, else from the input, whose var is then theirs (taken by
         // MakeEvaluationInput: the same values at the input's positions).
         const bool from_detections = in.data.var || in.data.f32.var;
+        if (!from_detections && base.variance_source != "var") {
+          throw Error(ErrorCode::kOther,
+                      "EvaluateOnGrid: the input's variances are " + base.variance_source +
+                          " and the detections kept none; build the input with "
+                          "MakeEvaluationInput(d, rows, ArtefactInputs{false, true})");
+        }
         BoxArray block_var;
+        if (from_detections) CalibratedVariances(*artefact, fit, in.data, {}, in.path);
+        else CalibratedVariances(*artefact, fit, in.data, {}, BoxArray(0, kBoxDims), in.path);
         ForUsedRows(base, in, grid[t], true, [&](const auto& positions, const auto& file_rows) {
           BoxArray used;
           if (from_detections) {
