@@ -190,8 +190,8 @@ void WithBoxes(const std::optional<BoxArray>& wide, const std::optional<BoxArray
   else f(*single);
 }
 
-// value(row) at `rows` into each class's column of `out`, in the order of
-// `rows`.
+// value(j, rows[j]) for the j-th of `rows` into its class's column of
+// `out`, in the order of `rows`.
 template <typename Value>
 void GatherByClass(const Value& value, const std::vector<Eigen::Index>& rows,
                    const std::vector<int>& row_class, std::vector<Eigen::ArrayXd>* out,
@@ -199,7 +199,7 @@ void GatherByClass(const Value& value, const std::vector<Eigen::Index>& rows,
   std::fill(next->begin(), next->end(), Eigen::Index{0});
   for (size_t j = 0; j < rows.size(); ++j) {
     const auto c = static_cast<size_t>(row_class[j]);
-    (*out)[c]((*next)[c]++) = value(rows[j]);
+    (*out)[c]((*next)[c]++) = value(j, rows[j]);
   }
 }
 
@@ -314,20 +314,20 @@ void EvaluateRegression(const EvaluationInput& in, const EvaluationOverrides& ov
       WithBoxes(in.mean, in.f32.mean, [&](const auto& mean) {
         // gt - mu in double, as StandardisedResidual computes it.
         GatherByClass(
-            [&](Eigen::Index i) { return static_cast<double>(gt(i, k)) - static_cast<double>(mean(i, k)); },
+            [&](size_t, Eigen::Index i) {
+              return static_cast<double>(gt(i, k)) - static_cast<double>(mean(i, k));
+            },
             rows, row_class, &residual, &next);
       });
     });
     const auto gather_var = [&](const auto& v) {
-      GatherByClass([&](Eigen::Index i) { return static_cast<double>(v(i, k)); }, rows, row_class,
-                    &var, &next);
+      GatherByClass([&](size_t, Eigen::Index i) { return static_cast<double>(v(i, k)); }, rows,
+                    row_class, &var, &next);
     };
     if (tp_var != nullptr) {
-      std::fill(next.begin(), next.end(), Eigen::Index{0});
-      for (size_t j = 0; j < rows.size(); ++j) {
-        const auto c = static_cast<size_t>(row_class[j]);
-        var[c](next[c]++) = (*tp_var)(static_cast<Eigen::Index>(j), k);
-      }
+      // Row j of the true positives' variances is the j-th true positive's.
+      GatherByClass([&](size_t j, Eigen::Index) { return (*tp_var)(static_cast<Eigen::Index>(j), k); },
+                    rows, row_class, &var, &next);
     } else if (overrides.var != nullptr) {
       gather_var(*overrides.var);
     } else {
