@@ -95,29 +95,25 @@ EvaluationInput MakeInput(D& d, const std::vector<Eigen::Index>& rows,
   const bool var_calibrated = d.var_calibrated.has_value();
   if (d.has_any_boxes()) {
     // Each array in the storage it came in (float32 boxes stay float32),
-    // released from `d` once gathered unless kept.
-    auto box = [&](auto& target, auto& source, bool kept) {
+    // released from `d` once gathered.
+    auto box = [&](auto& target, auto& source) {
       if (!source) return;
-      if (kept) {
-        target = Gather(std::as_const(*source), rows, every_row);
-        return;
-      }
       target = Gather(from(*source), rows, every_row);
       if constexpr (take) source.reset();
     };
-    box(in.mean, d.mean, false);
-    box(in.f32.mean, d.f32.mean, false);
+    box(in.mean, d.mean);
+    box(in.f32.mean, d.f32.mean);
     if (d.var_calibrated) {
-      box(in.var, d.var_calibrated, false);
+      box(in.var, d.var_calibrated);
       in.variance_source = "var_calibrated";
     } else {
       // Taken even for variance maps: they then read the input's var, which
       // is the detections' (EvaluateOnGrid).
-      box(in.var, d.var, false);
-      box(in.f32.var, d.f32.var, false);
+      box(in.var, d.var);
+      box(in.f32.var, d.f32.var);
     }
-    box(in.gt, d.gt, false);
-    box(in.f32.gt, d.f32.gt, false);
+    box(in.gt, d.gt);
+    box(in.f32.gt, d.f32.gt);
   } else {
     in.regression_absent_reason = DescribeMissingBoxes(d);
   }
