@@ -17,12 +17,8 @@ void CheckSameClasses(const Artefact& a, const Detections& d, const std::string&
   }
 }
 
-namespace {
-
-// Checks what applying `a` to `d` needs: the same classes, the density (or
-// z_dens) of density-aware methods, the ego distance of methods using it.
-void CheckInputsAvailable(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                          const std::string& source) {
+void CheckArtefactInputs(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                         const std::string& source) {
   CheckSameClasses(a, d, source);
   const maps::MethodTraits& t = a.traits();
   if (t.density_aware && f.density_from_file && !d.z_dens) {
@@ -36,6 +32,8 @@ void CheckInputsAvailable(const Artefact& a, const ThresholdFit& f, const Detect
     ThrowInvalidData(source + ": " + t.name + " needs /detections/ego_dist; the file has none");
   }
 }
+
+namespace {
 
 double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detections& d,
                         Eigen::Index i) {
@@ -51,16 +49,12 @@ double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detectio
   ThrowInvalidData(msg.str());
 }
 
-}  // namespace
-
-namespace {
-
-// CalibratedVariances with var_at(j, k) the uncalibrated variance of rows[j].
+// CalibratedVariances with var_at(j, k) the uncalibrated variance of rows[j],
+// its inputs checked by the caller.
 template <typename VarAt>
 BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                const std::vector<Eigen::Index>& rows, const VarAt& var_at,
                                const std::string& source) {
-  CheckInputsAvailable(a, f, d, source);
   BoxArray out(static_cast<Eigen::Index>(rows.size()), kBoxDims);
   for (size_t j = 0; j < rows.size(); ++j) {
     const Eigen::Index i = rows[j];
@@ -80,7 +74,7 @@ BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const D
 
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const std::string& source) {
-  CheckInputsAvailable(a, f, d, source);
+  CheckArtefactInputs(a, f, d, source);
   if (!d.var && !d.f32.var)
     ThrowInvalidData(source + ": a regression artefact needs /detections/var; the file has none");
   // A float32 var widens exactly to the double a BoxArray would hold.
@@ -97,6 +91,7 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
                              const std::string& source) {
   if (var.rows() != static_cast<Eigen::Index>(rows.size()) || var.cols() != kBoxDims)
     throw Error(ErrorCode::kOther, "CalibratedVariances: the variances given are not one row a row");
+  CheckArtefactInputs(a, f, d, source);
   return CalibratedVariancesOf(
       a, f, d, rows, [&](size_t j, int k) { return var(static_cast<Eigen::Index>(j), k); }, source);
 }
@@ -104,7 +99,7 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                      const std::vector<Eigen::Index>& rows,
                                      const std::string& source) {
-  CheckInputsAvailable(a, f, d, source);
+  CheckArtefactInputs(a, f, d, source);
   Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
   for (size_t j = 0; j < rows.size(); ++j) {
     const Eigen::Index i = rows[j];

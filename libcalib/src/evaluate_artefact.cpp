@@ -86,17 +86,15 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
     if (artefact != nullptr) {
       const ThresholdFit& fit = *artefact->FitAt(grid[t]);  // checked above
       const auto n = static_cast<Eigen::Index>(in.rows.size());
-      // Each branch first applies the artefact to no rows: its checks of the
-      // inputs (the density, the ego distance, the variances its map reads)
-      // then run at every threshold, as when every row was applied at once,
-      // whether or not the threshold uses a row.
+      // The artefact's inputs are checked at every threshold, whether or not
+      // it uses a row (applying it checks them only when it does).
+      CheckArtefactInputs(*artefact, fit, in.data, in.path);
       if (classification_artefact) {
         if (in.data.logit.size() == 0 && n > 0) {
           throw Error(ErrorCode::kOther,
                       "EvaluateOnGrid: the detections' logits were taken into the input; build it "
                       "with MakeEvaluationInput(d, rows, ArtefactInputs{true, false})");
         }
-        CalibratedConfidences(*artefact, fit, in.data, {}, in.path);
         confidence = Eigen::ArrayXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
         ForUsedRows(base, in, grid[t], false, [&](const auto& positions, const auto& file_rows) {
           const Eigen::ArrayXd used = CalibratedConfidences(*artefact, fit, in.data, file_rows, in.path);
@@ -122,8 +120,6 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
                           "MakeEvaluationInput(d, rows, ArtefactInputs{false, true})");
         }
         BoxArray block_var;
-        if (from_detections) CalibratedVariances(*artefact, fit, in.data, {}, in.path);
-        else CalibratedVariances(*artefact, fit, in.data, {}, BoxArray(0, kBoxDims), in.path);
         ForUsedRows(base, in, grid[t], true, [&](const auto& positions, const auto& file_rows) {
           BoxArray used;
           if (from_detections) {

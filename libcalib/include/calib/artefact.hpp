@@ -39,4 +39,12 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);
 
+// Checks what applying the fit `f` of `a` to `d` needs besides the inputs of
+// the map's first argument (the logit, the variances): the same classes, the
+// density (or z_dens) of a density-aware method, the ego distance of a
+// method that uses it. Throws kInvalidData naming `source`.
+// CalibratedConfidences and CalibratedVariances run it themselves.
+void CheckArtefactInputs(const Artefact& a, const ThresholdFit& f, const Detections& d,
+                         const std::string& source);
+
 }  // namespace calib
