@@ -71,6 +71,7 @@ endif()
 # The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
 # The one definition of every calibrator, the artefact model and parser.
 add_subdirectory(definitions)
+add_subdirectory(kernels)
 add_subdirectory(libcalib)
 add_subdirectory(runtime)
 add_subdirectory(objectives)

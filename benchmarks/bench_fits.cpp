@@ -13,7 +13,7 @@
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/math.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "calib/rng.hpp"
 
 using namespace calib;

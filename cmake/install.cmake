@@ -1,5 +1,6 @@
 # What `cmake --install` puts under the prefix:
-#   lib/libcalib_core.a            libcalib (calib::core)
+#   lib/libcalib_core.a            libcalib (calib::core), and lib/libcalib_kernels.a, its
+#                                  SIMD passes (calib::kernels)
 #   lib/calib/libcalib_ceres.so    the Ceres module the fitters load at their first Ceres
 #                                  refinement (fitters/CMakeLists.txt)
 #   include/calib/*.hpp            its headers, the definitions (calib::definitions) and the
@@ -11,7 +12,7 @@
 #                                  python/CMakeLists.txt, CALIB_PYTHON_INSTALL_DIR moves it)
 include(CMakePackageConfigHelpers)
 
-install(TARGETS calib_definitions calib_core calib_runtime calib
+install(TARGETS calib_definitions calib_kernels calib_core calib_runtime calib
   EXPORT calibTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

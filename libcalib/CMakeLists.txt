@@ -21,4 +21,4 @@ target_include_directories(calib_core PUBLIC
 set_target_properties(calib_core PROPERTIES EXPORT_NAME core)
 # Its public headers use C++20 (std::span); consumers get the standard with the target.
 target_compile_features(calib_core PUBLIC cxx_std_20)
-target_link_libraries(calib_core PUBLIC calib::definitions Eigen3::Eigen PRIVATE Boost::boost TBB::tbb)
+target_link_libraries(calib_core PUBLIC calib::definitions Eigen3::Eigen PRIVATE calib::kernels Boost::boost TBB::tbb)

@@ -1,6 +1,7 @@
 // Artefacts: fit -> write -> read -> apply gives identical probabilities;
 // corrupted, truncated, newer-version and malformed artefacts are rejected.
 #include <catch2/catch.hpp>
+#include <cstdlib>
 #include <fstream>
 
 #include "calib/error.hpp"
@@ -175,4 +176,71 @@ TEST_CASE("applying to data with other classes is refused", "[artefact]") {
   Detections other = d;
   other.class_names = {"car", "truck", "bus"};
   CHECK_THROWS_AS(CalibratedConfidences(a, a.fits[0], other, Rows(other), "other.h5"), Error);
+}
+
+TEST_CASE("applying an artefact: each row takes its own class's map, in any row order, and the "
+          "first degenerate row is named", "[artefact]") {
+  const Detections d = Data(3000);
+  // Every second row, in reverse: classes interleaved and out of order.
+  std::vector<Eigen::Index> rows;
+  for (Eigen::Index i = d.size() - 1; i >= 0; i -= 2) rows.push_back(i);
+  for (ClsMethod m : {ClsMethod::kTS, ClsMethod::kDAPS, ClsMethod::kBeta, ClsMethod::kIR}) {
+    for (Scope scope : {Scope::kGlobal, Scope::kClasswise}) {
+      DYNAMIC_SECTION(ClsMethodName(m) << " " << ScopeName(scope)) {
+        ClassificationFitOptions o;
+        o.method = m;
+        o.scope = scope;
+        o.thresholds = {0.1};
+        o.fitter = IsParametric(m) ? Fitter::kCeres : Fitter::kDe;
+        o.min_class_samples = 50;
+        const Artefact a = FitClassificationArtefact(d, Rows(d), o, ArtefactInput{});
+        const ThresholdFit& f = a.fits[0];
+        const Eigen::ArrayXd p = CalibratedConfidences(a, f, d, rows, "data");
+        REQUIRE(p.size() == static_cast<Eigen::Index>(rows.size()));
+        double worst = 0.0, other_class = 0.0;
+        for (size_t j = 0; j < rows.size(); ++j) {
+          const Eigen::Index i = rows[j];
+          const auto& own = std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i)));
+          const auto& next = std::get<ClassificationCalibrator>(f.SetFor(a.scope, (d.label(i) + 1) % 3));
+          const double z = IsDensityAware(m) ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;
+          const double scalar = own.Apply(d.logit(i), z);
+          worst = std::max(worst, std::abs(p(static_cast<Eigen::Index>(j)) - scalar) / scalar);
+          other_class = std::max(other_class, std::abs(next.Apply(d.logit(i), z) - scalar));
+          if (m == ClsMethod::kIR) CHECK(p(static_cast<Eigen::Index>(j)) == scalar);  // a table, row by row
+        }
+        INFO("largest relative difference from the scalar map " << worst);
+        CHECK(worst <= 1e-14);
+        // Class-wise, another class's map would be told apart.
+        if (scope == Scope::kClasswise) CHECK(other_class > 1e-3);
+        // CALIB_APPLY=scalar: the scalar definitions' bits, row by row.
+        setenv("CALIB_APPLY", "scalar", 1);
+        const Eigen::ArrayXd q = CalibratedConfidences(a, f, d, rows, "data");
+        unsetenv("CALIB_APPLY");
+        for (size_t j = 0; j < rows.size(); ++j) {
+          const Eigen::Index i = rows[j];
+          const double z = IsDensityAware(m) ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;
+          CHECK(q(static_cast<Eigen::Index>(j)) ==
+                std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i))).Apply(d.logit(i), z));
+        }
+      }
+    }
+  }
+  // A class whose map gives NaN: the first of its rows in row order is named.
+  ClassificationFitOptions o;
+  o.scope = Scope::kClasswise;
+  o.thresholds = {0.1};
+  o.fitter = Fitter::kCeres;
+  o.min_class_samples = 50;
+  Artefact a = FitClassificationArtefact(d, Rows(d), o, ArtefactInput{});
+  std::get<ClassificationCalibrator>(a.fits[0].classes[1].set).params[0] = std::nan("");
+  Eigen::Index first = -1;
+  for (Eigen::Index i : rows)
+    if (d.label(i) == 1) {
+      first = i;
+      break;
+    }
+  REQUIRE(first >= 0);
+  CHECK_THROWS_WITH(CalibratedConfidences(a, a.fits[0], d, rows, "data.h5"),
+                    Catch::Contains("data.h5: row " + std::to_string(first) + ": ") &&
+                        Catch::Contains("refit the artefact"));
 }

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <vector>
@@ -12,7 +13,7 @@
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/math.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "calib/objectives/variance_objectives.hpp"
 #include "calib/rng.hpp"
 #include "support.hpp"
@@ -376,6 +377,53 @@ TEST_CASE("class-wise fits beat global ones when classes differ", "[reg]") {
   CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[1].set).params[0][0] == Approx(1 / 2.5).epsilon(0.05));
   // Yaw is a concentration: kappa' = kappa / T with truth kappa / 0.4.
   CHECK(std::get<RegressionCalibrator>(classwise.fits[0].classes[0].set).params[6][0] == Approx(0.4).epsilon(0.05));
+}
+
+TEST_CASE("applying a regression artefact: each row and output takes its class's map, in any "
+          "row order", "[reg][artefact]") {
+  const Detections d = TwoClassBoxes(3000, 12);
+  // Every third row, in reverse: the two classes interleaved and out of order.
+  std::vector<Eigen::Index> rows;
+  for (Eigen::Index i = d.size() - 1; i >= 0; i -= 3) rows.push_back(i);
+  for (RegMethod m : kAllRegMethods) {
+    DYNAMIC_SECTION(RegMethodName(m)) {
+      RegressionFitOptions o = Options(m);
+      o.scope = Scope::kClasswise;
+      o.thresholds = {0.0};
+      const Artefact a = FitRegressionArtefact(d, Rows(d, true), o, ArtefactInput{});
+      const ThresholdFit& f = a.fits[0];
+      const BoxArray w = CalibratedVariances(a, f, d, rows, "d");
+      double worst = 0.0, other_class = 0.0;
+      for (size_t j = 0; j < rows.size(); ++j) {
+        const Eigen::Index i = rows[j];
+        const auto& own = std::get<RegressionCalibrator>(f.SetFor(a.scope, d.label(i)));
+        const auto& other = std::get<RegressionCalibrator>(f.SetFor(a.scope, 1 - d.label(i)));
+        const double z = m == RegMethod::kDATS ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;
+        for (int k = 0; k < kBoxDims; ++k) {
+          const double scalar = own.Apply(k, (*d.var)(i, k), (*d.ego_dist)(i), z);
+          const double x = w(static_cast<Eigen::Index>(j), k);
+          worst = std::max(worst, std::abs(x - scalar) / scalar);
+          other_class = std::max(other_class, std::abs(other.Apply(k, (*d.var)(i, k), (*d.ego_dist)(i), z) - scalar) / scalar);
+          // TS's v / T and Depth's a d + b take no transcendental function: the same bits.
+          if (m != RegMethod::kDATS) CHECK(x == scalar);
+        }
+      }
+      INFO("largest relative difference from the scalar map " << worst);
+      CHECK(worst <= 1e-14);
+      CHECK(other_class > 0.1);  // the classes' maps differ (truth 0.4 v and 2.5 v)
+      // CALIB_APPLY=scalar: the scalar definitions' bits, row by row.
+      setenv("CALIB_APPLY", "scalar", 1);
+      const BoxArray q = CalibratedVariances(a, f, d, rows, "d");
+      unsetenv("CALIB_APPLY");
+      for (size_t j = 0; j < rows.size(); ++j) {
+        const Eigen::Index i = rows[j];
+        const double z = m == RegMethod::kDATS ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;
+        for (int k = 0; k < kBoxDims; ++k)
+          CHECK(q(static_cast<Eigen::Index>(j), k) ==
+                std::get<RegressionCalibrator>(f.SetFor(a.scope, d.label(i))).Apply(k, (*d.var)(i, k), (*d.ego_dist)(i), z));
+      }
+    }
+  }
 }
 
 TEST_CASE("regression artefacts round-trip to identical variances", "[reg][artefact]") {

@@ -1,4 +1,4 @@
-// The SIMD passes of the objectives (objectives/src/simd) against the scalar
+// The SIMD passes of the objectives (kernels/src/simd) against the scalar
 // text of the same definitions (MeanConfidenceLoss, MeanGaussianNll, evaluated
 // row by row with the standard library's exp, log1p, tanh), their gradients
 // against central differences of that scalar text, and the batch tails: for
@@ -14,7 +14,7 @@
 
 #include "calib/metrics.hpp"
 #include "calib/objectives/confidence_objectives.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "calib/objectives/variance_objectives.hpp"
 #include "calib/rng.hpp"
 
@@ -220,6 +220,94 @@ TEST_CASE("kernels: every instruction set's variance passes equal the scalar def
           CHECK(odd_cells[0] == CoverageLevels::kCells + 1);
           CHECK(odd_cells[1] == CoverageLevels::kCells);
           CHECK(odd_cells[2] == CoverageLevels::kCells);
+        }
+      }
+    }
+  }
+}
+
+// Bits of x as an integer whose difference counts the doubles between two
+// values of one sign.
+static std::int64_t Ordered(double x) {
+  std::int64_t i;
+  std::memcpy(&i, &x, sizeof i);
+  return i;
+}
+
+TEST_CASE("kernels: every instruction set's application passes equal the scalar maps, row by "
+          "row and wherever a row sits in its batch", "[kernels]") {
+  for (const kernels::KernelTable* table : kernels::AvailableKernels()) {
+    INFO("isa " << table->isa);
+    const size_t lanes = table->lanes;
+    std::vector<int> lengths;
+    for (int n = 1; n <= static_cast<int>(2 * lanes + 1); ++n) lengths.push_back(n);
+    lengths.push_back(4099);
+    // Confidences: logits out to +-40 (sigmoid at its ends) and exactly 0.
+    for (ClsMethod m : kAllClsMethods) {
+      const maps::MethodTraits& t = maps::TraitsOf(m);
+      const auto pass = table->calibrated_confidence[static_cast<size_t>(m)];
+      if (t.kind != maps::FitKind::kSmooth) {
+        CHECK(pass == nullptr);
+        continue;
+      }
+      REQUIRE(pass != nullptr);
+      std::int64_t worst_ulps = 0;
+      for (int n : lengths) {
+        INFO(t.name << " n=" << n);
+        ConfidenceSlice s = RandomConfidences(n + static_cast<int>(lanes), 500 + static_cast<std::uint64_t>(n));
+        s.logit(0) = 40.0;
+        if (n > 1) s.logit(1) = -40.0;
+        if (n > 2) s.logit(2) = 0.0;
+        const std::vector<double> p = Params(m, 9 + static_cast<std::uint64_t>(n));
+        const double gamma = 0.3;
+        std::vector<double> out(static_cast<size_t>(n), -1.0);
+        pass(s.logit.data(), s.z.data(), static_cast<size_t>(n), gamma, p.data(), out.data());
+        for (int i = 0; i < n; ++i) {
+          const double scalar = maps::CalibratedConfidence(m, p.data(), {}, s.logit(i), s.z(i), gamma);
+          INFO("row " << i << " logit " << s.logit(i) << ": " << out[static_cast<size_t>(i)] << " vs " << scalar);
+          CHECK(std::abs(out[static_cast<size_t>(i)] - scalar) <= 1e-14 * scalar);
+          worst_ulps = std::max(worst_ulps, std::abs(Ordered(out[static_cast<size_t>(i)]) - Ordered(scalar)));
+        }
+        // The same rows one to lanes - 1 places later in their batches: the same bits.
+        for (size_t shift = 1; shift < lanes; ++shift) {
+          // Rows n .. n + shift - 1 of the slice first, then rows 0 .. n - 1.
+          std::vector<double> l, z;
+          for (size_t k = 0; k < shift; ++k) {
+            l.push_back(s.logit(n + static_cast<int>(k)));
+            z.push_back(s.z(n + static_cast<int>(k)));
+          }
+          l.insert(l.end(), s.logit.data(), s.logit.data() + n);
+          z.insert(z.end(), s.z.data(), s.z.data() + n);
+          std::vector<double> shifted(l.size(), -1.0);
+          pass(l.data(), z.data(), l.size(), gamma, p.data(), shifted.data());
+          for (int i = 0; i < n; ++i)
+            CHECK(std::memcmp(&shifted[shift + static_cast<size_t>(i)], &out[static_cast<size_t>(i)],
+                              sizeof(double)) == 0);
+        }
+      }
+      INFO(t.name << ": at most " << worst_ulps << " doubles from the scalar map");
+      CHECK(worst_ulps <= 64);
+    }
+    // Variances: every map and output kind, the floor reached by Depth.
+    for (RegMethod m : kAllRegMethods) {
+      const maps::MethodTraits& t = maps::TraitsOf(m);
+      const auto pass = table->calibrated_variance[static_cast<size_t>(m)];
+      REQUIRE(pass != nullptr);
+      for (int n : lengths) {
+        INFO(t.name << " n=" << n);
+        const VarianceSlice s = RandomVariances(n, 700 + static_cast<std::uint64_t>(n), n % 2 == 1);
+        std::vector<double> p = Params(m, 13 + static_cast<std::uint64_t>(n));
+        if (m == RegMethod::kDepth) p = {-0.002, 0.06};  // floored beyond d = 30
+        const double gamma = 0.3;
+        std::vector<double> out(static_cast<size_t>(n), -1.0);
+        pass(s.v.data(), s.ego_dist.data(), s.z.data(), static_cast<size_t>(n), gamma, p.data(), out.data());
+        for (int i = 0; i < n; ++i) {
+          const double scalar =
+              maps::CalibratedVariance(m, p.data(), s.v(i), s.ego_dist(i), s.z(i), gamma);
+          INFO("row " << i << ": " << out[static_cast<size_t>(i)] << " vs " << scalar);
+          CHECK(std::abs(out[static_cast<size_t>(i)] - scalar) <= 1e-14 * scalar);
+          // TS and Depth use no transcendental function: the same bits.
+          if (m != RegMethod::kDATS) CHECK(out[static_cast<size_t>(i)] == scalar);
         }
       }
     }

@@ -1,5 +1,6 @@
 #include "commands/sweep_fingerprint.hpp"
 
+#include "calib/artefact.hpp"
 #include "calib/version.hpp"
 #include "options/flag_text.hpp"
 
@@ -104,7 +105,8 @@ Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector
              {"thresholds", thresholds},
              {"evaluation",
               {{"mca_variant", std::string(McaVariantName(options.mca_variant))},
-               {"keep_curves", options.keep_curves}}},
+               {"keep_curves", options.keep_curves},
+               {"map_application", MapApplication()}}},
              {"fit", fit}};
   if (split.part != "all") fp["calib_fraction"] = split.calib_fraction;
   return fp;

@@ -7,7 +7,7 @@
 #include "calib/error.hpp"
 #include "calib/fitters/schedule.hpp"
 #include "calib/math.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "ceres_module.hpp"
 
 namespace calib::fit_internal {

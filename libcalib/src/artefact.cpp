@@ -1,9 +1,13 @@
 #include "calib/artefact.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
+#include <string_view>
 
 #include "calib/error.hpp"
+#include "calib/kernels/kernels.hpp"
 
 namespace calib {
 
@@ -49,28 +53,117 @@ double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detectio
   ThrowInvalidData(msg.str());
 }
 
+// The positions [0, rows.size()) grouped by the parameter set they take: one
+// group under global scope, one per class under class-wise scope; each in
+// row order. Group g is order[begin[g], begin[g + 1]) and takes
+// f.SetFor(a.scope, g).
+struct ParameterGroups {
+  std::vector<size_t> order;
+  std::vector<size_t> begin;
+};
+
+ParameterGroups GroupByParameterSet(const Artefact& a, const Detections& d,
+                                    const std::vector<Eigen::Index>& rows,
+                                    const std::string& source) {
+  ParameterGroups g;
+  g.order.resize(rows.size());
+  if (a.scope == Scope::kGlobal) {
+    for (size_t j = 0; j < rows.size(); ++j) g.order[j] = j;
+    g.begin = {0, rows.size()};
+    return g;
+  }
+  const size_t classes = a.class_names.size();
+  g.begin.assign(classes + 1, 0);
+  for (size_t j = 0; j < rows.size(); ++j) {
+    const int label = d.label(rows[j]);
+    if (label < 0 || static_cast<size_t>(label) >= classes) {
+      std::ostringstream msg;
+      msg << source << ": row " << rows[j] << ": label " << label << " is not one of the "
+          << classes << " classes of the artefact";
+      ThrowInvalidData(msg.str());
+    }
+    ++g.begin[static_cast<size_t>(label) + 1];
+  }
+  for (size_t c = 0; c < classes; ++c) g.begin[c + 1] += g.begin[c];
+  std::vector<size_t> next(g.begin.begin(), g.begin.end() - 1);
+  for (size_t j = 0; j < rows.size(); ++j) g.order[next[static_cast<size_t>(d.label(rows[j]))]++] = j;
+  return g;
+}
+
+// Rows are gathered, mapped by the SIMD pass and scattered back this many at
+// a time (a few columns of them stay in the first-level cache).
+constexpr size_t kApplyBlock = 1024;
+
+// CALIB_APPLY=scalar in the environment: every map row by row through the
+// scalar definitions (the standard library's exp and tanh), the bits calib
+// gave before the SIMD passes applied maps (docs/choices.md, "Applying a
+// map through the SIMD passes"). Read at every call, so a test can set it.
+bool ScalarApplication() {
+  const char* v = std::getenv("CALIB_APPLY");
+  return v != nullptr && std::string_view(v) == "scalar";
+}
+
+// Calls block(set, at, m) for the positions at[0, m) of each group in turn,
+// kApplyBlock at a time, with the parameter set the group takes.
+template <typename Block>
+void ForEachGroupBlock(const Artefact& a, const ThresholdFit& f, const ParameterGroups& groups,
+                       const Block& block) {
+  for (size_t g = 0; g + 1 < groups.begin.size(); ++g) {
+    if (groups.begin[g] == groups.begin[g + 1]) continue;
+    const ParameterSet& set = f.SetFor(a.scope, static_cast<int>(g));
+    for (size_t from = groups.begin[g]; from < groups.begin[g + 1]; from += kApplyBlock)
+      block(set, groups.order.data() + from, std::min(kApplyBlock, groups.begin[g + 1] - from));
+  }
+}
+
 // CalibratedVariances with var_at(j, k) the uncalibrated variance of rows[j],
-// its inputs checked by the caller.
+// its inputs checked by the caller. Each output of a parameter group's rows
+// goes through the SIMD pass of the map (the map text of
+// calib/definitions/maps.hpp on batches); the first row, in row order and
+// then output order, whose calibrated output is not finite and positive is
+// reported.
 template <typename VarAt>
 BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                const std::vector<Eigen::Index>& rows, const VarAt& var_at,
                                const std::string& source) {
   BoxArray out(static_cast<Eigen::Index>(rows.size()), kBoxDims);
-  for (size_t j = 0; j < rows.size(); ++j) {
-    const Eigen::Index i = rows[j];
-    const auto& c = std::get<RegressionCalibrator>(f.SetFor(a.scope, d.label(i)));
-    const double z = DensityDeviation(a, f, d, i);
-    const double e = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
+  const ParameterGroups groups = GroupByParameterSet(a, d, rows, source);
+  std::vector<double> v(kApplyBlock), e(kApplyBlock), z(kApplyBlock), w(kApplyBlock);
+  const bool scalar = ScalarApplication();
+  ForEachGroupBlock(a, f, groups, [&](const ParameterSet& set, const size_t* at, size_t m) {
+    const auto& c = std::get<RegressionCalibrator>(set);
+    const kernels::CalibratedVariance pass =
+        scalar ? nullptr : kernels::ActiveKernels().calibrated_variance[static_cast<size_t>(c.method)];
+    for (size_t j = 0; j < m; ++j) {
+      const Eigen::Index i = rows[at[j]];
+      e[j] = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
+      z[j] = DensityDeviation(a, f, d, i);
+    }
     for (int k = 0; k < kBoxDims; ++k) {
-      const double w = c.Apply(k, var_at(j, k), e, z);
-      if (!(std::isfinite(w) && w > 0.0)) ThrowNonFinite(source, i, "the calibrated variance", w);
-      out(static_cast<Eigen::Index>(j), k) = w;
+      for (size_t j = 0; j < m; ++j) v[j] = var_at(at[j], k);
+      if (pass != nullptr) {
+        pass(v.data(), e.data(), z.data(), m, c.gamma, c.params[static_cast<size_t>(k)].data(),
+             w.data());
+      } else {
+        for (size_t j = 0; j < m; ++j) w[j] = c.Apply(k, v[j], e[j], z[j]);
+      }
+      for (size_t j = 0; j < m; ++j) out(static_cast<Eigen::Index>(at[j]), k) = w[j];
+    }
+  });
+  for (size_t j = 0; j < rows.size(); ++j) {
+    for (int k = 0; k < kBoxDims; ++k) {
+      const double x = out(static_cast<Eigen::Index>(j), k);
+      if (!(std::isfinite(x) && x > 0.0)) ThrowNonFinite(source, rows[j], "the calibrated variance", x);
     }
   }
   return out;
 }
 
 }  // namespace
+
+std::string MapApplication() {
+  return ScalarApplication() ? "scalar" : std::string(kernels::ActiveKernels().isa);
+}
 
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const std::string& source) {
@@ -101,12 +194,30 @@ Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, c
                                      const std::string& source) {
   CheckArtefactInputs(a, f, d, source);
   Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
+  const ParameterGroups groups = GroupByParameterSet(a, d, rows, source);
+  std::vector<double> l(kApplyBlock), z(kApplyBlock), s(kApplyBlock);
+  const bool scalar = ScalarApplication();
+  ForEachGroupBlock(a, f, groups, [&](const ParameterSet& set, const size_t* at, size_t m) {
+    const auto& c = std::get<ClassificationCalibrator>(set);
+    for (size_t j = 0; j < m; ++j) {
+      const Eigen::Index i = rows[at[j]];
+      l[j] = d.logit(i);
+      z[j] = DensityDeviation(a, f, d, i);
+    }
+    // A smooth map goes through its SIMD pass; a table (isotonic knots, bins)
+    // is looked up row by row, as is every map under CALIB_APPLY=scalar.
+    const kernels::CalibratedConfidence pass =
+        scalar ? nullptr : kernels::ActiveKernels().calibrated_confidence[static_cast<size_t>(c.method)];
+    if (pass != nullptr) {
+      pass(l.data(), z.data(), m, c.gamma, c.params.data(), s.data());
+    } else {
+      for (size_t j = 0; j < m; ++j) s[j] = c.Apply(l[j], z[j]);
+    }
+    for (size_t j = 0; j < m; ++j) out(static_cast<Eigen::Index>(at[j])) = s[j];
+  });
   for (size_t j = 0; j < rows.size(); ++j) {
-    const Eigen::Index i = rows[j];
-    const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i)));
-    const double s = c.Apply(d.logit(i), DensityDeviation(a, f, d, i));
-    if (!(s >= 0.0 && s <= 1.0)) ThrowNonFinite(source, i, "the calibrated confidence", s);
-    out(static_cast<Eigen::Index>(j)) = s;
+    const double x = out(static_cast<Eigen::Index>(j));
+    if (!(x >= 0.0 && x <= 1.0)) ThrowNonFinite(source, rows[j], "the calibrated confidence", x);
   }
   return out;
 }

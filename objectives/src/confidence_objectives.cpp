@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "calib/error.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "calib/objectives/isotonic_feature_objective.hpp"
 
 namespace calib {

@@ -10,7 +10,7 @@
 
 #include <tbb/parallel_for.h>
 
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 
 namespace calib {
 

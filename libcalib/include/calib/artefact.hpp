@@ -16,7 +16,9 @@ namespace calib {
 
 // Calibrated confidences of `rows` of `d` under the classification fit `f`:
 // the class's parameter set (class-wise scope), the density standardised
-// with the fit's statistics, or z_dens as is. Throws kInvalidData (naming
+// with the fit's statistics, or z_dens as is. A smooth map runs on the SIMD
+// passes of the CPU's instruction set (within a few doubles of the scalar
+// definitions; MapApplication()), a table row by row. Throws kInvalidData (naming
 // `source`) when a density-aware artefact meets a file without density or
 // z_dens, the class names differ from the artefact's, or a confidence comes
 // out non-finite (row named).
@@ -35,6 +37,13 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const BoxArray& var,
                              const std::string& source);
+
+// How CalibratedConfidences and CalibratedVariances apply a map now: the
+// instruction set of their SIMD passes ("avx512", "avx2", "sse2",
+// "generic"), or "scalar" under CALIB_APPLY=scalar (the scalar definitions
+// row by row, with the standard library's exp and tanh). Evaluations record
+// it: it changes the last bits of their metrics.
+std::string MapApplication();
 
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);

@@ -18,7 +18,7 @@
 
 #include "calib/definitions/maps.hpp"
 #include "simd/batch_select.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/kernels/kernels.hpp"
 
 namespace calib::kernels::CALIB_KERNEL_ISA {
 namespace {
@@ -210,7 +210,7 @@ void StandardisedResidualCellsOf(const VarianceColumns& rows, std::size_t begin,
   StandardiseRows<Map, true>(rows, begin, end, gamma, p, out, cells_per_unit, cell_count, cells);
 }
 
-// ---- the MCA objective's float32 pass (calib/objectives/kernels.hpp:
+// ---- the MCA objective's float32 pass (calib/kernels/kernels.hpp:
 // StandardisedCellPairsF32): the same map text on float batches, twice the
 // lanes of a double batch.
 using FloatBatch = xsimd::batch<float>;
@@ -328,6 +328,44 @@ void StandardisedCellPairsF32Of(const VarianceColumnsF32& rows, std::size_t begi
                                 pairs, standardised);
 }
 
+// ---- applying a fitted map to many rows: each batch's values stored in
+// row order (a padded tail stores its valid lanes only).
+inline void StoreRows(const Batch& x, const Mask* mask, std::size_t count, double* out) {
+  if (mask == nullptr) {
+    x.store_unaligned(out);
+    return;
+  }
+  alignas(64) double lanes[kLanes];
+  x.store_aligned(lanes);
+  for (std::size_t k = 0; k < count; ++k) out[k] = lanes[k];
+}
+
+template <class Map>
+void CalibratedConfidenceOf(const double* logit, const double* z, std::size_t n, double gamma,
+                            const double* p, double* out) {
+  std::size_t at = 0;
+  ForEachBatch(
+      n,
+      [&](const Mask* mask, const Batch& l, const Batch& zb) {
+        StoreRows(maps::Sigmoid(Map::Logit(p, l, zb, gamma)), mask, n - at, out + at);
+        at += kLanes;
+      },
+      Column{logit, 0.0}, Column{z, 0.0});
+}
+
+template <class Map>
+void CalibratedVarianceOf(const double* v, const double* ego_dist, const double* z, std::size_t n,
+                          double gamma, const double* p, double* out) {
+  std::size_t at = 0;
+  ForEachBatch(
+      n,
+      [&](const Mask* mask, const Batch& vb, const Batch& d, const Batch& zb) {
+        StoreRows(maps::FloorVariance(Map::Output(p, vb, d, zb, gamma)), mask, n - at, out + at);
+        at += kLanes;
+      },
+      Column{v, 1.0}, Column{ego_dist, 0.0}, Column{z, 0.0});
+}
+
 template <std::size_t... I>
 KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
   KernelTable t;
@@ -338,6 +376,7 @@ KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
     if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
       t.nll[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kNll>;
       t.brier[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kBrier>;
+      t.calibrated_confidence[decltype(index)::value] = &CalibratedConfidenceOf<Map>;
     }
   };
   (fill_confidence(std::integral_constant<std::size_t, I>{}), ...);
@@ -351,6 +390,7 @@ void FillRegression(KernelTable* t, std::index_sequence<I...>) {
     t->gaussian_nll[decltype(index)::value] = &GaussianNllSumOf<Map>;
     t->standardised_residuals[decltype(index)::value] = &StandardisedResidualsOf<Map>;
     t->standardised_residual_cells[decltype(index)::value] = &StandardisedResidualCellsOf<Map>;
+    t->calibrated_variance[decltype(index)::value] = &CalibratedVarianceOf<Map>;
     if constexpr (!std::is_same_v<Map, maps::DepthVarMap>)
       t->standardised_cell_pairs_f32[decltype(index)::value] = &StandardisedCellPairsF32Of<Map>;
   };

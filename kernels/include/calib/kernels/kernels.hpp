@@ -1,10 +1,10 @@
-// The per-row passes of the fit objectives, compiled once per instruction
-// set (kernels_<isa>.cpp) from one template text (kernels_impl.hpp) and
-// chosen at run time by the CPU's features (kernel_dispatch.cpp). Each pass
-// reads contiguous columns, evaluates the map definitions of
-// calib/definitions/maps.hpp on SIMD batches, and accumulates in double in a
-// fixed order: the same inputs give the same bits on one instruction set,
-// whatever the thread count.
+// The per-row passes of the fit objectives and of applying a fitted map,
+// compiled once per instruction set (kernels_<isa>.cpp) from one template
+// text (kernels_impl.hpp) and chosen at run time by the CPU's features
+// (kernel_dispatch.cpp). Each pass reads contiguous columns, evaluates the
+// map definitions of calib/definitions/maps.hpp on SIMD batches, and
+// accumulates in double in a fixed order: the same inputs give the same bits
+// on one instruction set, whatever the thread count.
 #pragma once
 
 #include <array>
@@ -91,6 +91,18 @@ using StandardisedCellPairsF32 = void (*)(const VarianceColumnsF32& rows, std::s
                                           std::int32_t cell_count, std::int32_t* pairs,
                                           float* standardised);
 
+// A smooth confidence map applied to rows [0, n): out[i] = sigmoid(m), m the
+// map's logit of logit[i] and z[i] (z is read for every map; zeros when the
+// map ignores it). A row's value does not depend on the rows beside it.
+using CalibratedConfidence = void (*)(const double* logit, const double* z, std::size_t n,
+                                      double gamma, const double* params, double* out);
+// A variance map applied to one output's rows [0, n): out[i] the floored
+// calibrated output of v[i], ego_dist[i] and z[i] (both read for every map;
+// zeros when unused).
+using CalibratedVariance = void (*)(const double* v, const double* ego_dist, const double* z,
+                                    std::size_t n, double gamma, const double* params,
+                                    double* out);
+
 inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
 inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
 
@@ -106,6 +118,10 @@ struct KernelTable {
   // TS and DA-TS only (null for Depth, whose a d + b can cancel: no relative
   // error bound holds for it).
   std::array<StandardisedCellPairsF32, kNumRegMethods> standardised_cell_pairs_f32{};
+  // Applying a fitted map: null for the confidence methods that are not
+  // smooth (their tables are looked up row by row).
+  std::array<CalibratedConfidence, kNumClsMethods> calibrated_confidence{};
+  std::array<CalibratedVariance, kNumRegMethods> calibrated_variance{};
 };
 
 // The table of the widest instruction set this CPU runs, chosen on first use;

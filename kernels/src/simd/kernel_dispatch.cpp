@@ -4,8 +4,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "calib/error.hpp"
-#include "calib/objectives/kernels.hpp"
+#include "calib/definitions/error.hpp"
+#include "calib/kernels/kernels.hpp"
 
 namespace calib::kernels {
 
