@@ -280,6 +280,10 @@ struct Split {
   std::shared_ptr<const Detections> data;
   std::vector<Eigen::Index> rows;
   std::string sha256;
+  // The evaluation input of `rows`, built once for every job (it does not
+  // depend on the artefact): a shifted file's arrays are taken from `data`
+  // into it, but for those artefacts read again (ArtefactInputs).
+  std::shared_ptr<const EvaluationInput> input;
 };
 
 // Why a metrics file is redone: its split's own members named with the split
@@ -387,14 +391,19 @@ int RunSweep(const SweepFlags& f) {
   io::HashedDetections val_read = io::ReadAndHashDetections(f.data);
   auto val = std::make_shared<const Detections>(std::move(val_read.detections));
   const std::string val_sha = std::move(val_read.sha256);
-  std::vector<Split> splits = {{"val-test", f.data, Part::kTest, val,
-                                SelectPart(val->sample, Part::kTest, f.calib_fraction), val_sha}};
+  std::vector<Eigen::Index> test_rows = SelectPart(val->sample, Part::kTest, f.calib_fraction);
+  auto test_input = std::make_shared<const EvaluationInput>(MakeEvaluationInput(*val, test_rows));
+  std::vector<Split> splits = {
+      {"val-test", f.data, Part::kTest, val, std::move(test_rows), val_sha, std::move(test_input)}};
   for (const auto& s : f.shifts) {
     io::HashedDetections read = io::ReadAndHashDetections(s);
+    std::vector<Eigen::Index> all(static_cast<size_t>(read.detections.size()));
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Eigen::Index>(i);
+    auto input = std::make_shared<const EvaluationInput>(
+        MakeEvaluationInput(read.detections, all, ArtefactInputs{true, true}));
     auto d = std::make_shared<const Detections>(std::move(read.detections));
-    std::vector<Eigen::Index> all(static_cast<size_t>(d->size()));
-    for (Eigen::Index i = 0; i < d->size(); ++i) all[static_cast<size_t>(i)] = i;
-    splits.push_back({fs::path(s).stem().string(), s, Part::kAll, d, std::move(all), std::move(read.sha256)});
+    splits.push_back({fs::path(s).stem().string(), s, Part::kAll, d, std::move(all),
+                      std::move(read.sha256), std::move(input)});
   }
   const std::vector<Eigen::Index> calib_rows = SelectPart(val->sample, Part::kCalib, f.calib_fraction);
 
@@ -465,8 +474,7 @@ int RunSweep(const SweepFlags& f) {
     SharedDetectorEvaluation& shared = detector_evaluations[static_cast<size_t>(&s - splits.data())];
     std::call_once(shared.once, [&] {
       tbb::this_task_arena::isolate([&] {
-        const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
-        shared.evaluation = EvaluateOnGrid(base, {*s.data, s.path, s.rows}, nullptr, "", grid, options);
+        shared.evaluation = EvaluateOnGrid(*s.input, {*s.data, s.path, s.rows}, nullptr, "", grid, options);
       });
     });
     return *shared.evaluation;
@@ -483,7 +491,7 @@ int RunSweep(const SweepFlags& f) {
     Verdict v = Judge(stored, wanted);
     if (v.keep) return v;
     if (stored.is_object()) v.why = MetricsDifferences(stored, wanted, s.name);
-    const EvaluationInput base = MakeEvaluationInput(*s.data, s.rows);
+    const EvaluationInput& base = *s.input;
     const Evaluation& detector = detector_evaluation(s);
     const Evaluation e = a == nullptr ? detector
                                       : EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path,
