@@ -56,6 +56,26 @@ VarianceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
   return s;
 }
 
+// The group's rows (and their z) in order of |z|, ties in their own order:
+// the order the MCA objective of a density-aware map keeps its rows in
+// (calib/objectives/variance_objectives.hpp), set once here for the seven
+// outputs instead of by each one's objective. The objective's counts do not
+// depend on the rows' order, nor do the bounds (medians): the same bits.
+void PutInDensityOrder(fit_internal::FitRows* g) {
+  std::vector<size_t> order(g->rows.size());
+  for (size_t j = 0; j < order.size(); ++j) order[j] = j;
+  std::stable_sort(order.begin(), order.end(),
+                   [g](size_t a, size_t b) { return std::abs(g->z[a]) < std::abs(g->z[b]); });
+  std::vector<Eigen::Index> rows(order.size());
+  std::vector<double> z(order.size());
+  for (size_t j = 0; j < order.size(); ++j) {
+    rows[j] = g->rows[order[j]];
+    z[j] = g->z[order[j]];
+  }
+  g->rows = std::move(rows);
+  g->z = std::move(z);
+}
+
 // One output's fit, seeded by (threshold k, label, output j) alone.
 FitResult FitOutput(const RegressionFitOptions& o, const VarianceSlice& slice, size_t k, int label, int j) {
   FitResult r = FitVarianceMap(o, slice, fit_internal::DeriveFitSeed(o.seed, k, label, j));
@@ -256,6 +276,9 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
       grid.size(), options.parallel_thresholds, input.path,
       [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
+  if (options.loss == VarianceLoss::kMca && t.density_aware)
+    for (fit_internal::ThresholdPlan& plan : plans)
+      for (fit_internal::FitRows& g : plan.groups) PutInDensityOrder(&g);
   const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
                             fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
                                                          options.seed);

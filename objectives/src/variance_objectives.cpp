@@ -127,7 +127,9 @@ class McaObjective final : public Objective {
   McaObjective(const VarianceSlice& s, double gamma, McaVariant variant, RegMethod method,
                int num_params, kernels::StandardisedResidualCells standardise,
                kernels::StandardisedCellPairsF32 float_pass, bool order_by_density)
-      : ordered_(order_by_density ? std::optional<VarianceSlice>(OrderedByDensity(s)) : std::nullopt),
+      : ordered_(order_by_density && !InDensityOrder(s)
+                     ? std::optional<VarianceSlice>(OrderedByDensity(s))
+                     : std::nullopt),
         s_(ordered_ ? *ordered_ : s), gamma_(gamma), variant_(variant), levels_(LevelsOf(variant)),
         pair_buckets_(PairBucketsOf(variant)), method_(method), num_params_(num_params),
         standardise_(standardise) {
@@ -288,6 +290,14 @@ class McaObjective final : public Objective {
     }
   }
 
+  // Whether the slice's rows are in order of |z| already (a fit's slices
+  // are: fit_regression.cpp sorts each group's rows once for its outputs).
+  static bool InDensityOrder(const VarianceSlice& s) {
+    for (Eigen::Index i = 1; i < s.size(); ++i)
+      if (std::abs(s.z(i)) < std::abs(s.z(i - 1))) return false;
+    return true;
+  }
+
   // The slice's rows in order of |z| (ties in their own order).
   static VarianceSlice OrderedByDensity(const VarianceSlice& s) {
     std::vector<Eigen::Index> order(static_cast<std::size_t>(s.size()));
@@ -304,8 +314,9 @@ class McaObjective final : public Objective {
     return out;
   }
 
-  // The slice in order of |z| for a density-aware map (s_ refers to it),
-  // else none (s_ is the caller's slice, which outlives the objective).
+  // The slice in order of |z| for a density-aware map whose slice is not in
+  // that order (s_ refers to it), else none (s_ is the caller's slice, which
+  // outlives the objective).
   const std::optional<VarianceSlice> ordered_;
   const VarianceSlice& s_;
   double gamma_;
