@@ -1,6 +1,8 @@
 // Metrics on cases small enough to work out by hand (DESIGN section 5).
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "calib/math.hpp"
@@ -68,6 +70,43 @@ TEST_CASE("KS of one point against chi-square(3)", "[metrics][hand]") {
   // One sample at x: D = max(1 - F(x), F(x)). chi2(3) CDF at 3 is 0.6083748237.
   const std::vector<double> m2 = {3.0};
   CHECK(calib::KsChiSquare(m2, 3.0) == Approx(0.608374823728911).epsilon(1e-10));
+}
+
+TEST_CASE("KS of long samples equals its definition over std::sort's order", "[metrics]") {
+  // KsChiSquare radix-sorts long samples of non-negative values; the
+  // definition, D = max_i max((i + 1) / n - F(x_i), F(x_i) - i / n) over the
+  // sorted sample, is evaluated here over std::sort's order. Duplicates,
+  // zeros, subnormals, +inf, and (falling back to std::sort) a negative
+  // value and a NaN-free sample with -0.
+  auto definition = [](std::vector<double> x) {
+    std::sort(x.begin(), x.end());
+    const double n = static_cast<double>(x.size());
+    double d = 0.0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      const double f = calib::math::ChiSquareCdf(x[i], 3.0);
+      d = std::max({d, static_cast<double>(i + 1) / n - f, f - static_cast<double>(i) / n});
+    }
+    return d;
+  };
+  std::uint64_t state = 12345;
+  auto next = [&state] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) * 0x1p-53;
+  };
+  for (size_t n : {1023, 16383, 16384, 50000}) {
+    for (int variant = 0; variant < 3; ++variant) {
+      std::vector<double> x(n);
+      for (size_t i = 0; i < n; ++i) x[i] = -2.0 * std::log(1.0 - next()) * 1.5;  // chi-square-like
+      for (size_t i = 0; i < n; i += 7) x[i] = x[(i * 31) % n];                    // duplicates
+      x[1] = 0.0;
+      x[2] = 4.9e-324;
+      x[3] = INFINITY;
+      if (variant == 1) x[5] = -0.5;
+      if (variant == 2) x[6] = -0.0;
+      INFO("n " << n << " variant " << variant);
+      CHECK(calib::KsChiSquare(x, 3.0) == definition(x));
+    }
+  }
 }
 
 TEST_CASE("standardised residuals wrap yaw and use kappa", "[metrics][hand]") {

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "calib/math.hpp"
@@ -177,9 +179,59 @@ double StandardisedResidual(double gt, double mu, double v, bool yaw) {
   return (gt - mu) / std::sqrt(v);
 }
 
+namespace {
+
+// Sorts `v` ascending. Values that are all non-negative and not NaN (sign bit
+// clear, below +inf's bits or +inf) order as their bit patterns do, and a
+// long run of them is radix-sorted on those bits (least significant digit
+// first, 11-bit digits, a digit that every value shares skipped): the same
+// array std::sort gives. Measured on chi-square(3) samples, KsChiSquare's
+// whole time (the CDF at every value included): 300,000 values 37.1 ->
+// 28.5 ms, 30,000 3.10 -> 2.23 ms, 20,000 2.04 -> 1.51 ms, 10,000 0.91 ms
+// either way, 3,000 0.13 -> 0.14 ms; so shorter runs, and the others, go to
+// std::sort. (The five-gamma sweep's classes are mostly shorter: no change
+// there beyond noise.)
+void SortAscending(std::vector<double>* v) {
+  constexpr size_t kDigitBits = 11, kBuckets = size_t{1} << kDigitBits, kDigits = 6;
+  const size_t n = v->size();
+  if (n < 16384) {
+    std::sort(v->begin(), v->end());
+    return;
+  }
+  std::vector<std::uint64_t> keys(n), other(n);
+  constexpr std::uint64_t kInfinity = 0x7ff0000000000000ULL;
+  std::vector<std::uint32_t> counts(kDigits * kBuckets, 0);
+  for (size_t i = 0; i < n; ++i) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &(*v)[i], sizeof bits);
+    if (bits > kInfinity) {  // a negative value (sign bit) or a NaN
+      std::sort(v->begin(), v->end());
+      return;
+    }
+    keys[i] = bits;
+    for (size_t d = 0; d < kDigits; ++d) ++counts[d * kBuckets + ((bits >> (d * kDigitBits)) & (kBuckets - 1))];
+  }
+  for (size_t d = 0; d < kDigits; ++d) {
+    std::uint32_t* count = counts.data() + d * kBuckets;
+    const size_t shift = d * kDigitBits;
+    if (count[(keys[0] >> shift) & (kBuckets - 1)] == n) continue;  // one digit for all
+    std::uint32_t offset = 0;
+    for (size_t b = 0; b < kBuckets; ++b) {
+      const std::uint32_t c = count[b];
+      count[b] = offset;
+      offset += c;
+    }
+    for (size_t i = 0; i < n; ++i) other[count[(keys[i] >> shift) & (kBuckets - 1)]++] = keys[i];
+    keys.swap(other);
+  }
+  for (size_t i = 0; i < n; ++i) std::memcpy(&(*v)[i], &keys[i], sizeof(double));
+}
+
+}  // namespace
+
 double KsChiSquare(std::span<const double> sample, double dof) {
   std::vector<double> sorted(sample.begin(), sample.end());
-  std::sort(sorted.begin(), sorted.end());
+  SortAscending(&sorted);
   const double n = static_cast<double>(sorted.size());
   double d = 0.0;
   for (size_t i = 0; i < sorted.size(); ++i) {
