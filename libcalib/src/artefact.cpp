@@ -194,27 +194,33 @@ Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, c
                                      const std::string& source) {
   CheckArtefactInputs(a, f, d, source);
   Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
-  const ParameterGroups groups = GroupByParameterSet(a, d, rows, source);
-  std::vector<double> l(kApplyBlock), z(kApplyBlock), s(kApplyBlock);
-  const bool scalar = ScalarApplication();
-  ForEachGroupBlock(a, f, groups, [&](const ParameterSet& set, const size_t* at, size_t m) {
-    const auto& c = std::get<ClassificationCalibrator>(set);
-    for (size_t j = 0; j < m; ++j) {
-      const Eigen::Index i = rows[at[j]];
-      l[j] = d.logit(i);
-      z[j] = DensityDeviation(a, f, d, i);
+  const kernels::CalibratedConfidence pass =
+      ScalarApplication()
+          ? nullptr
+          : kernels::ActiveKernels().calibrated_confidence[static_cast<size_t>(std::get<ClsMethod>(a.method))];
+  if (pass == nullptr) {
+    // A table (isotonic knots, bins), or any map under CALIB_APPLY=scalar:
+    // row by row, each with its own parameter set.
+    for (size_t j = 0; j < rows.size(); ++j) {
+      const Eigen::Index i = rows[j];
+      const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i)));
+      out(static_cast<Eigen::Index>(j)) = c.Apply(d.logit(i), DensityDeviation(a, f, d, i));
     }
-    // A smooth map goes through its SIMD pass; a table (isotonic knots, bins)
-    // is looked up row by row, as is every map under CALIB_APPLY=scalar.
-    const kernels::CalibratedConfidence pass =
-        scalar ? nullptr : kernels::ActiveKernels().calibrated_confidence[static_cast<size_t>(c.method)];
-    if (pass != nullptr) {
+  } else {
+    // A smooth map: each parameter set's rows through the SIMD pass.
+    const ParameterGroups groups = GroupByParameterSet(a, d, rows, source);
+    std::vector<double> l(kApplyBlock), z(kApplyBlock), s(kApplyBlock);
+    ForEachGroupBlock(a, f, groups, [&](const ParameterSet& set, const size_t* at, size_t m) {
+      const auto& c = std::get<ClassificationCalibrator>(set);
+      for (size_t j = 0; j < m; ++j) {
+        const Eigen::Index i = rows[at[j]];
+        l[j] = d.logit(i);
+        z[j] = DensityDeviation(a, f, d, i);
+      }
       pass(l.data(), z.data(), m, c.gamma, c.params.data(), s.data());
-    } else {
-      for (size_t j = 0; j < m; ++j) s[j] = c.Apply(l[j], z[j]);
-    }
-    for (size_t j = 0; j < m; ++j) out(static_cast<Eigen::Index>(at[j])) = s[j];
-  });
+      for (size_t j = 0; j < m; ++j) out(static_cast<Eigen::Index>(at[j])) = s[j];
+    });
+  }
   for (size_t j = 0; j < rows.size(); ++j) {
     const double x = out(static_cast<Eigen::Index>(j));
     if (!(x >= 0.0 && x <= 1.0)) ThrowNonFinite(source, rows[j], "the calibrated confidence", x);
