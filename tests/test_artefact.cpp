@@ -6,7 +6,9 @@
 
 #include "calib/error.hpp"
 #include "calib/fitters/fit_classification.hpp"
+#include "calib/golden_vectors.hpp"
 #include "calib/io/artefact_json.hpp"
+#include "calib/kernels/kernels.hpp"
 #include "calib/math.hpp"
 #include "calib/rng.hpp"
 #include "support.hpp"
@@ -212,10 +214,30 @@ TEST_CASE("applying an artefact: each row takes its own class's map, in any row 
         CHECK(worst <= 1e-14);
         // Class-wise, another class's map would be told apart.
         if (scope == Scope::kClasswise) CHECK(other_class > 1e-3);
-        // CALIB_APPLY=scalar: the scalar definitions' bits, row by row.
+        // CALIB_APPLY=scalar, or MapPath::kScalar: the scalar definitions'
+        // bits, row by row; another value of CALIB_APPLY is refused.
         setenv("CALIB_APPLY", "scalar", 1);
         const Eigen::ArrayXd q = CalibratedConfidences(a, f, d, rows, "data");
+        setenv("CALIB_APPLY", "fast", 1);
+        try {
+          CalibratedConfidences(a, f, d, rows, "data");
+          FAIL("CALIB_APPLY=fast accepted");
+        } catch (const Error& e) {
+          CHECK(e.code() == ErrorCode::kUsage);
+          CHECK_THAT(e.what(), Catch::Contains("CALIB_APPLY=fast") && Catch::Contains("scalar"));
+        }
         unsetenv("CALIB_APPLY");
+        CHECK((CalibratedConfidences(a, f, d, rows, "data", MapPath::kScalar) == q).all());
+        // Golden vectors, which the runtime and exported headers reproduce to
+        // the bit, come from the scalar definitions.
+        const GoldenVectors g = MakeGoldenVectors(a, f);
+        for (Eigen::Index i = 0; i < g.size(); ++i) {
+          const double z = IsDensityAware(m) ? f.density->Z(g.label(i), g.density(i)) : 0.0;
+          CHECK(g.confidence(i) ==
+                std::get<ClassificationCalibrator>(f.SetFor(a.scope, g.label(i))).Apply(g.logit(i), z));
+        }
+        // What the last bits depend on: the instruction set for a smooth map.
+        CHECK(MapApplicationOf(a) == (m == ClsMethod::kIR ? "" : std::string(kernels::ActiveKernels().isa)));
         for (size_t j = 0; j < rows.size(); ++j) {
           const Eigen::Index i = rows[j];
           const double z = IsDensityAware(m) ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;

@@ -415,6 +415,9 @@ TEST_CASE("applying a regression artefact: each row and output takes its class's
       setenv("CALIB_APPLY", "scalar", 1);
       const BoxArray q = CalibratedVariances(a, f, d, rows, "d");
       unsetenv("CALIB_APPLY");
+      CHECK((CalibratedVariances(a, f, d, rows, "d", MapPath::kScalar) == q).all());
+      // Only DA-TS's last bits depend on the instruction set.
+      CHECK(MapApplicationOf(a).empty() == (m != RegMethod::kDATS));
       for (size_t j = 0; j < rows.size(); ++j) {
         const Eigen::Index i = rows[j];
         const double z = m == RegMethod::kDATS ? f.density->Z(d.label(i), (*d.density)(i)) : 0.0;

@@ -21,6 +21,7 @@
 #include <sstream>
 
 #include "calib/error.hpp"
+#include "calib/artefact.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_cost.hpp"
@@ -487,6 +488,12 @@ int RunSweep(const SweepFlags& f) {
     Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
     wanted["full_curves"] = f.full_curves;  // what the file holds
+    // The instruction set (or "scalar") that the last bits of the artefact's
+    // outputs depend on, where they depend on one (calib/artefact.hpp).
+    if (a != nullptr) {
+      const std::string application = MapApplicationOf(*a);
+      if (!application.empty()) wanted["evaluation"]["map_application"] = application;
+    }
     const json stored = StoredFingerprint(out, "calib.evaluation");
     Verdict v = Judge(stored, wanted);
     if (v.keep) return v;

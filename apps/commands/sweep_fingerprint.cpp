@@ -1,6 +1,5 @@
 #include "commands/sweep_fingerprint.hpp"
 
-#include "calib/artefact.hpp"
 #include "calib/version.hpp"
 #include "options/flag_text.hpp"
 
@@ -105,8 +104,7 @@ Fingerprint EvaluationFingerprint(const EvaluatedSplit& split, const std::vector
              {"thresholds", thresholds},
              {"evaluation",
               {{"mca_variant", std::string(McaVariantName(options.mca_variant))},
-               {"keep_curves", options.keep_curves},
-               {"map_application", MapApplication()}}},
+               {"keep_curves", options.keep_curves}}},
              {"fit", fit}};
   if (split.part != "all") fp["calib_fraction"] = split.calib_fraction;
   return fp;

@@ -62,31 +62,36 @@ struct ParameterGroups {
   std::vector<size_t> begin;
 };
 
+// The label of row i, checked against the artefact's classes (a reader
+// checks a file's labels against its own class names; detections built in
+// memory may hold any).
+int CheckedLabel(const Artefact& a, const Detections& d, Eigen::Index i, const std::string& source) {
+  const int label = d.label(i);
+  if (label < 0 || static_cast<size_t>(label) >= a.class_names.size()) {
+    std::ostringstream msg;
+    msg << source << ": row " << i << ": label " << label << " is not one of the "
+        << a.class_names.size() << " classes of the artefact";
+    ThrowInvalidData(msg.str());
+  }
+  return label;
+}
+
 ParameterGroups GroupByParameterSet(const Artefact& a, const Detections& d,
                                     const std::vector<Eigen::Index>& rows,
                                     const std::string& source) {
   ParameterGroups g;
   g.order.resize(rows.size());
-  if (a.scope == Scope::kGlobal) {
-    for (size_t j = 0; j < rows.size(); ++j) g.order[j] = j;
-    g.begin = {0, rows.size()};
-    return g;
-  }
-  const size_t classes = a.class_names.size();
-  g.begin.assign(classes + 1, 0);
+  const size_t groups = a.scope == Scope::kGlobal ? 1 : a.class_names.size();
+  g.begin.assign(groups + 1, 0);
+  std::vector<size_t> group_of(rows.size(), 0);
   for (size_t j = 0; j < rows.size(); ++j) {
-    const int label = d.label(rows[j]);
-    if (label < 0 || static_cast<size_t>(label) >= classes) {
-      std::ostringstream msg;
-      msg << source << ": row " << rows[j] << ": label " << label << " is not one of the "
-          << classes << " classes of the artefact";
-      ThrowInvalidData(msg.str());
-    }
-    ++g.begin[static_cast<size_t>(label) + 1];
+    const int label = CheckedLabel(a, d, rows[j], source);
+    if (a.scope == Scope::kClasswise) group_of[j] = static_cast<size_t>(label);
+    ++g.begin[group_of[j] + 1];
   }
-  for (size_t c = 0; c < classes; ++c) g.begin[c + 1] += g.begin[c];
+  for (size_t c = 0; c < groups; ++c) g.begin[c + 1] += g.begin[c];
   std::vector<size_t> next(g.begin.begin(), g.begin.end() - 1);
-  for (size_t j = 0; j < rows.size(); ++j) g.order[next[static_cast<size_t>(d.label(rows[j]))]++] = j;
+  for (size_t j = 0; j < rows.size(); ++j) g.order[next[group_of[j]]++] = j;
   return g;
 }
 
@@ -94,13 +99,17 @@ ParameterGroups GroupByParameterSet(const Artefact& a, const Detections& d,
 // a time (a few columns of them stay in the first-level cache).
 constexpr size_t kApplyBlock = 1024;
 
-// CALIB_APPLY=scalar in the environment: every map row by row through the
-// scalar definitions (the standard library's exp and tanh), the bits calib
-// gave before the SIMD passes applied maps (docs/choices.md, "Applying a
-// map through the SIMD passes"). Read at every call, so a test can set it.
-bool ScalarApplication() {
+// Whether `path` comes to the scalar definitions: kScalar, or kDefault under
+// CALIB_APPLY=scalar (docs/choices.md, "Applying a map through the SIMD
+// passes"). The variable is read at every call, so a test can set it.
+bool Scalar(MapPath path) {
+  if (path == MapPath::kScalar) return true;
   const char* v = std::getenv("CALIB_APPLY");
-  return v != nullptr && std::string_view(v) == "scalar";
+  if (v == nullptr || *v == '\0' || std::string_view(v) == "simd") return false;
+  if (std::string_view(v) == "scalar") return true;
+  throw Error(ErrorCode::kUsage, std::string("CALIB_APPLY=") + v +
+                                     ": use scalar (every map row by row with the scalar "
+                                     "definitions) or simd (the default), or unset it");
 }
 
 // Calls block(set, at, m) for the positions at[0, m) of each group in turn,
@@ -125,11 +134,11 @@ void ForEachGroupBlock(const Artefact& a, const ThresholdFit& f, const Parameter
 template <typename VarAt>
 BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                const std::vector<Eigen::Index>& rows, const VarAt& var_at,
-                               const std::string& source) {
+                               const std::string& source, MapPath path) {
   BoxArray out(static_cast<Eigen::Index>(rows.size()), kBoxDims);
   const ParameterGroups groups = GroupByParameterSet(a, d, rows, source);
   std::vector<double> v(kApplyBlock), e(kApplyBlock), z(kApplyBlock), w(kApplyBlock);
-  const bool scalar = ScalarApplication();
+  const bool scalar = Scalar(path);
   ForEachGroupBlock(a, f, groups, [&](const ParameterSet& set, const size_t* at, size_t m) {
     const auto& c = std::get<RegressionCalibrator>(set);
     const kernels::CalibratedVariance pass =
@@ -161,12 +170,19 @@ BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const D
 
 }  // namespace
 
-std::string MapApplication() {
-  return ScalarApplication() ? "scalar" : std::string(kernels::ActiveKernels().isa);
+std::string MapApplicationOf(const Artefact& a) {
+  // The maps whose SIMD pass takes a transcendental function (xsimd's exp,
+  // log, log1p, tanh): a smooth confidence map; DA-TS's variance map.
+  const bool depends = a.task() == Task::kClassification
+                           ? a.traits().kind == maps::FitKind::kSmooth
+                           : std::get<RegMethod>(a.method) == RegMethod::kDATS;
+  if (!depends) return "";
+  return Scalar(MapPath::kDefault) ? "scalar" : std::string(kernels::ActiveKernels().isa);
 }
 
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                             const std::vector<Eigen::Index>& rows, const std::string& source) {
+                             const std::vector<Eigen::Index>& rows, const std::string& source,
+                             MapPath path) {
   CheckArtefactInputs(a, f, d, source);
   if (!d.var && !d.f32.var)
     ThrowInvalidData(source + ": a regression artefact needs /detections/var; the file has none");
@@ -176,34 +192,36 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
       [&](size_t j, int k) {
         return d.var ? (*d.var)(rows[j], k) : static_cast<double>((*d.f32.var)(rows[j], k));
       },
-      source);
+      source, path);
 }
 
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const BoxArray& var,
-                             const std::string& source) {
+                             const std::string& source, MapPath path) {
   if (var.rows() != static_cast<Eigen::Index>(rows.size()) || var.cols() != kBoxDims)
     throw Error(ErrorCode::kOther, "CalibratedVariances: the variances given are not one row a row");
   CheckArtefactInputs(a, f, d, source);
   return CalibratedVariancesOf(
-      a, f, d, rows, [&](size_t j, int k) { return var(static_cast<Eigen::Index>(j), k); }, source);
+      a, f, d, rows, [&](size_t j, int k) { return var(static_cast<Eigen::Index>(j), k); }, source,
+      path);
 }
 
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                      const std::vector<Eigen::Index>& rows,
-                                     const std::string& source) {
+                                     const std::string& source, MapPath path) {
   CheckArtefactInputs(a, f, d, source);
   Eigen::ArrayXd out(static_cast<Eigen::Index>(rows.size()));
+  const bool scalar = Scalar(path);
   const kernels::CalibratedConfidence pass =
-      ScalarApplication()
+      scalar || a.traits().kind != maps::FitKind::kSmooth
           ? nullptr
           : kernels::ActiveKernels().calibrated_confidence[static_cast<size_t>(std::get<ClsMethod>(a.method))];
   if (pass == nullptr) {
-    // A table (isotonic knots, bins), or any map under CALIB_APPLY=scalar:
-    // row by row, each with its own parameter set.
+    // A table (isotonic knots, bins), or any map on the scalar path: row by
+    // row, each with its own parameter set.
     for (size_t j = 0; j < rows.size(); ++j) {
       const Eigen::Index i = rows[j];
-      const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, d.label(i)));
+      const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, CheckedLabel(a, d, i, source)));
       out(static_cast<Eigen::Index>(j)) = c.Apply(d.logit(i), DensityDeviation(a, f, d, i));
     }
   } else {

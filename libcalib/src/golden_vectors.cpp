@@ -144,11 +144,13 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
     d.logit = Eigen::ArrayXd::Zero(n);
     d.ego_dist = g.ego_dist;
     d.var = g.var;
-    g.variance = CalibratedVariances(a, f, d, rows, "golden vectors");
+    // The scalar definitions, as the runtime and the exported header compute
+    // them: they reproduce these to the bit.
+    g.variance = CalibratedVariances(a, f, d, rows, "golden vectors", MapPath::kScalar);
   } else {
     g.logit = Eigen::Map<const Eigen::ArrayXd>(logit.data(), n);
     d.logit = g.logit;
-    g.confidence = CalibratedConfidences(a, f, d, rows, "golden vectors");
+    g.confidence = CalibratedConfidences(a, f, d, rows, "golden vectors", MapPath::kScalar);
   }
   return g;
 }

@@ -194,7 +194,8 @@ namespace {
 void SortAscending(std::vector<double>* v) {
   constexpr size_t kDigitBits = 11, kBuckets = size_t{1} << kDigitBits, kDigits = 6;
   const size_t n = v->size();
-  if (n < 16384) {
+  // (Counts are 32-bit: longer runs go to std::sort too.)
+  if (n < 16384 || n > UINT32_MAX) {
     std::sort(v->begin(), v->end());
     return;
   }

@@ -1,4 +1,4 @@
-// The objective passes for avx2 (flags in objectives/CMakeLists.txt).
+// The objective passes for avx2 (flags in kernels/CMakeLists.txt).
 #define CALIB_KERNEL_ISA avx2
 #define CALIB_KERNEL_ISA_NAME "avx2"
 #include "simd/kernels_impl.hpp"

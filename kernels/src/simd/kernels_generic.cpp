@@ -1,4 +1,4 @@
-// The objective passes for generic (flags in objectives/CMakeLists.txt).
+// The objective passes for generic (flags in kernels/CMakeLists.txt).
 #define CALIB_KERNEL_ISA generic
 #define CALIB_KERNEL_ISA_NAME "generic"
 #include "simd/kernels_impl.hpp"

@@ -14,36 +14,45 @@
 
 namespace calib {
 
+// How a fitted map is applied to many rows. kDefault: a smooth confidence
+// map and every variance map through the SIMD passes of the CPU's
+// instruction set (within a few doubles of the scalar definitions; TS's and
+// Depth's variance maps to the bit), tables row by row; CALIB_APPLY=scalar
+// in the environment turns it into kScalar (CALIB_APPLY=simd or unset keeps
+// it; any other value is refused with kUsage). kScalar: every map row by
+// row with the scalar definitions and the standard library's exp and tanh,
+// as the runtime and exported headers compute them (golden vectors).
+enum class MapPath { kDefault, kScalar };
+
 // Calibrated confidences of `rows` of `d` under the classification fit `f`:
 // the class's parameter set (class-wise scope), the density standardised
-// with the fit's statistics, or z_dens as is. A smooth map runs on the SIMD
-// passes of the CPU's instruction set (within a few doubles of the scalar
-// definitions; MapApplication()), a table row by row. Throws kInvalidData (naming
+// with the fit's statistics, or z_dens as is. Throws kInvalidData (naming
 // `source`) when a density-aware artefact meets a file without density or
-// z_dens, the class names differ from the artefact's, or a confidence comes
-// out non-finite (row named).
+// z_dens, the class names differ from the artefact's, a label is not one of
+// its classes, or a confidence comes out non-finite (row named).
 Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, const Detections& d,
                                      const std::vector<Eigen::Index>& rows,
-                                     const std::string& source);
+                                     const std::string& source, MapPath path = MapPath::kDefault);
 
 // Calibrated variances (kappa in column 6) of `rows` of `d` under the
 // regression fit `f`. Throws kInvalidData (naming `source`) when the file
 // lacks `var`, `ego_dist` (methods that use it) or density (density-aware
-// methods), or an output comes out non-finite (row named).
+// methods), a label is not one of the artefact's classes, or an output
+// comes out non-finite (row named).
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                             const std::vector<Eigen::Index>& rows, const std::string& source);
+                             const std::vector<Eigen::Index>& rows, const std::string& source,
+                             MapPath path = MapPath::kDefault);
 // The same with the uncalibrated variances of `rows` given, row j for
 // rows[j] (an evaluation's own, gathered already), instead of read from `d`.
 BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Detections& d,
                              const std::vector<Eigen::Index>& rows, const BoxArray& var,
-                             const std::string& source);
+                             const std::string& source, MapPath path = MapPath::kDefault);
 
-// How CalibratedConfidences and CalibratedVariances apply a map now: the
-// instruction set of their SIMD passes ("avx512", "avx2", "sse2",
-// "generic"), or "scalar" under CALIB_APPLY=scalar (the scalar definitions
-// row by row, with the standard library's exp and tanh). Evaluations record
-// it: it changes the last bits of their metrics.
-std::string MapApplication();
+// What the last bits of `a`'s outputs under MapPath::kDefault depend on: the
+// instruction set of the SIMD passes ("avx512", "avx2", "sse2", "generic"),
+// or "scalar" under CALIB_APPLY=scalar; empty where they depend on neither
+// (tables, TS's and Depth's variance maps). Evaluations record it.
+std::string MapApplicationOf(const Artefact& a);
 
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);

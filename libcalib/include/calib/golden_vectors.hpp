@@ -17,7 +17,10 @@ struct GoldenVectors {
                             // where the method ignores density
   Eigen::ArrayXd ego_dist;  // regression
   BoxArray var;             // regression: sigma^2, kappa in column 6
-  // Expected outputs, from the same code path as `calib apply`.
+  // Expected outputs, `calib apply`'s on the scalar path (MapPath::kScalar:
+  // the scalar definitions, which the runtime and an exported header run, so
+  // that they reproduce them to the bit; `calib apply` itself, on the SIMD
+  // passes, is within a few doubles).
   Eigen::ArrayXd confidence;  // classification
   BoxArray variance;          // regression
 

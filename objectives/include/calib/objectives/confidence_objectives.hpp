@@ -40,7 +40,7 @@ inline double ClippedConfidenceLoss(ConfidenceLoss loss, double s, double y) {
 }
 
 // Mean loss of a smooth map over the slice, for any parameter type: the
-// scalar text the SIMD pass (objectives/src/simd) is tested against.
+// scalar text the SIMD pass (kernels/src/simd) is tested against.
 template <class Map, typename T>
 T MeanConfidenceLoss(const ConfidenceSlice& slice, ConfidenceLoss loss, double gamma,
                      const T* params) {

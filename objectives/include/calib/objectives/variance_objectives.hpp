@@ -33,7 +33,7 @@ T FlooredOutput(const T* p, double v, double d, double z, double gamma) {
 }
 
 // The scalar text of the "gaussian-nll" objective, for any parameter type:
-// the reference the SIMD pass (objectives/src/simd) is tested against.
+// the reference the SIMD pass (kernels/src/simd) is tested against.
 template <class Map, typename T>
 T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
   T sum(0.0);
@@ -48,7 +48,8 @@ T MeanGaussianNll(const VarianceSlice& s, double gamma, const T* p) {
 // has the bits of the double pass alone (docs/choices.md).
 // Gaussian NLL: with analytic gradients.
 // The slice must outlive the objective and stay unchanged while it lives
-// (the MCA objective keeps copies of it: in order of |z|, and in float32).
+// (the MCA objective reads it, or a copy in order of |z| when a density-aware
+// map's slice is not in that order, and keeps a float32 copy).
 std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss loss,
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant = McaVariant::kDesign);
