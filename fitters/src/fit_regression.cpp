@@ -56,21 +56,19 @@ VarianceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
   return s;
 }
 
-// The group's rows (and their z) in order of |z|, ties in their own order:
-// the order the MCA objective of a density-aware map keeps its rows in
-// (calib/objectives/variance_objectives.hpp), set once here for the seven
-// outputs instead of by each one's objective. The objective's counts do not
-// depend on the rows' order, nor do the bounds (medians): the same bits.
+// The group's rows (and their z) in DensityOrder, the order the MCA
+// objective of a density-aware map keeps its rows in, set once here for the
+// seven outputs instead of by each one's objective. The objective's counts
+// do not depend on the rows' order, nor do the bounds (medians): the same
+// bits.
 void PutInDensityOrder(fit_internal::FitRows* g) {
-  std::vector<size_t> order(g->rows.size());
-  for (size_t j = 0; j < order.size(); ++j) order[j] = j;
-  std::stable_sort(order.begin(), order.end(),
-                   [g](size_t a, size_t b) { return std::abs(g->z[a]) < std::abs(g->z[b]); });
+  const std::vector<Eigen::Index> order =
+      DensityOrder(g->z.data(), static_cast<Eigen::Index>(g->z.size()));
   std::vector<Eigen::Index> rows(order.size());
   std::vector<double> z(order.size());
   for (size_t j = 0; j < order.size(); ++j) {
-    rows[j] = g->rows[order[j]];
-    z[j] = g->z[order[j]];
+    rows[j] = g->rows[static_cast<size_t>(order[j])];
+    z[j] = g->z[static_cast<size_t>(order[j])];
   }
   g->rows = std::move(rows);
   g->z = std::move(z);

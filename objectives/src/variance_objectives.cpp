@@ -298,13 +298,9 @@ class McaObjective final : public Objective {
     return true;
   }
 
-  // The slice's rows in order of |z| (ties in their own order).
+  // The slice's rows in DensityOrder.
   static VarianceSlice OrderedByDensity(const VarianceSlice& s) {
-    std::vector<Eigen::Index> order(static_cast<std::size_t>(s.size()));
-    std::iota(order.begin(), order.end(), Eigen::Index{0});
-    std::stable_sort(order.begin(), order.end(), [&s](Eigen::Index a, Eigen::Index b) {
-      return std::abs(s.z(a)) < std::abs(s.z(b));
-    });
+    const std::vector<Eigen::Index> order = DensityOrder(s.z.data(), s.size());
     VarianceSlice out;
     out.yaw = s.yaw;
     out.v = s.v(order);
@@ -361,6 +357,14 @@ class GaussianNllObjective final : public Objective {
 };
 
 }  // namespace
+
+std::vector<Eigen::Index> DensityOrder(const double* z, Eigen::Index n) {
+  std::vector<Eigen::Index> order(static_cast<std::size_t>(n));
+  std::iota(order.begin(), order.end(), Eigen::Index{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [z](Eigen::Index a, Eigen::Index b) { return std::abs(z[a]) < std::abs(z[b]); });
+  return order;
+}
 
 float McaFloatPassMargin(RegMethod method, double gamma) { return FloatPassMargin(method, gamma); }
 
