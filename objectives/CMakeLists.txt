@@ -2,7 +2,6 @@
 # passes are the SIMD kernels (kernels/), chosen at run time by the CPU.
 add_library(calib_objectives
   src/confidence_objectives.cpp
-  src/density_order.cpp
   src/isotonic_feature_objective.cpp
   src/objective.cpp
   src/variance_objectives.cpp)

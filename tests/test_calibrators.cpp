@@ -182,66 +182,6 @@ TEST_CASE("the NLL objective equals the clipped metric away from the clip", "[ob
   CHECK(f->Value(&T) == Approx(expected / 5).epsilon(1e-13));
 }
 
-TEST_CASE("a density-aware confidence objective sums its rows in order of |z|", "[objectives]") {
-  // Rows drawn so that tanh's argument falls on both sides of xsimd's
-  // branch point (|x| = 0.625) inside most batches of the slice's own order.
-  Rng rng(31);
-  const int n = 2051;  // a tail on every instruction set
-  ConfidenceSlice slice;
-  slice.logit.resize(n);
-  slice.z.resize(n);
-  slice.y.resize(n);
-  for (int i = 0; i < n; ++i) {
-    slice.logit(i) = rng.Normal(0.5, 2.0);
-    slice.z(i) = rng.Normal(0.0, 1.5);
-    slice.y(i) = rng.Uniform() < 0.4 ? 1.0 : 0.0;
-  }
-  std::vector<Eigen::Index> order(static_cast<size_t>(n)), reversed(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) order[static_cast<size_t>(i)] = reversed[static_cast<size_t>(n - 1 - i)] = i;
-  std::stable_sort(order.begin(), order.end(), [&](Eigen::Index a, Eigen::Index b) {
-    return std::abs(slice.z(a)) < std::abs(slice.z(b));
-  });
-  auto permuted = [&](const std::vector<Eigen::Index>& o) {
-    ConfidenceSlice out;
-    out.logit = slice.logit(o);
-    out.z = slice.z(o);
-    out.y = slice.y(o);
-    return out;
-  };
-  const ConfidenceSlice sorted = permuted(order), backwards = permuted(reversed);
-  const double gamma = 0.3;
-  for (ClsMethod method : {ClsMethod::kDATS, ClsMethod::kDAPS}) {
-    INFO(ClsMethodName(method));
-    const std::vector<double> x = method == ClsMethod::kDATS ? std::vector<double>{1.3, -0.8}
-                                                             : std::vector<double>{0.9, -0.2, 0.7, -1.1};
-    for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
-      INFO(ConfidenceLossName(loss));
-      const auto own = MakeConfidenceObjective(method, loss, slice, gamma);
-      const auto in_order = MakeConfidenceObjective(method, loss, sorted, gamma);
-      const auto reversed_rows = MakeConfidenceObjective(method, loss, backwards, gamma);
-      // Every order of the rows gives the bits of the |z| order (no two
-      // |z| are equal here, so the stable order is one order).
-      const double v = in_order->Value(x.data());
-      CHECK(own->Value(x.data()) == v);
-      CHECK(reversed_rows->Value(x.data()) == v);
-      std::vector<double> g_own(x.size()), g_sorted(x.size());
-      CHECK(own->ValueAndGradient(x.data(), g_own.data()) ==
-            in_order->ValueAndGradient(x.data(), g_sorted.data()));
-      CHECK(g_own == g_sorted);
-      // And the value is the mean loss of the scalar definitions.
-      long double expected = 0;
-      for (int i = 0; i < n; ++i) {
-        const double m =
-            method == ClsMethod::kDATS
-                ? maps::DaTsMap::Logit(x.data(), slice.logit(i), slice.z(i), gamma)
-                : maps::DaPsMap::Logit(x.data(), slice.logit(i), slice.z(i), gamma);
-        expected += ConfidenceLossOfLogit(loss, m, slice.y(i));
-      }
-      CHECK(v == Approx(static_cast<double>(expected / n)).epsilon(1e-13));
-    }
-  }
-}
-
 TEST_CASE("IR and DA-IR match scikit-learn", "[calibrators][golden]") {
   const json cases = test::LoadJson(std::string(CALIB_GOLDEN_DIR) + "/isotonic_cases.json");
   for (const auto& c : cases["cases"]) {

@@ -357,9 +357,6 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   std::vector<fit_internal::ThresholdPlan> plans = fit_internal::PlanGrid(
       grid.size(), options.parallel_thresholds, input.path,
       [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
-  if (maps::UsesGamma(maps::TraitsOf(options.method)))  // DA-TS, DA-PS: their tanh
-    for (fit_internal::ThresholdPlan& plan : plans)
-      for (fit_internal::FitRows& g : plan.groups) fit_internal::PutInDensityOrder(&g);
   const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
                             fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
                                                          options.seed);

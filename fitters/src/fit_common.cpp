@@ -8,7 +8,6 @@
 #include "calib/fitters/schedule.hpp"
 #include "calib/math.hpp"
 #include "calib/kernels/kernels.hpp"
-#include "calib/objectives/density_order.hpp"
 #include "ceres_module.hpp"
 
 namespace calib::fit_internal {
@@ -268,19 +267,6 @@ PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&
     best.evaluations = evaluations;
     return best;
   };
-}
-
-void PutInDensityOrder(FitRows* g) {
-  const std::vector<Eigen::Index> order =
-      DensityOrder(g->z.data(), static_cast<Eigen::Index>(g->z.size()));
-  std::vector<Eigen::Index> rows(order.size());
-  std::vector<double> z(order.size());
-  for (size_t j = 0; j < order.size(); ++j) {
-    rows[j] = g->rows[static_cast<size_t>(order[j])];
-    z[j] = g->z[static_cast<size_t>(order[j])];
-  }
-  g->rows = std::move(rows);
-  g->z = std::move(z);
 }
 
 }  // namespace calib::fit_internal

@@ -120,13 +120,4 @@ void RunGridTasks(const std::vector<GridTask>& tasks, const std::vector<Threshol
 PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,
                               std::vector<double> start);
 
-// The group's rows (and their z) in DensityOrder (calib/objectives/
-// density_order.hpp), the order the objectives of a density-aware smooth map
-// keep their rows in, set once per group for all its fits instead of by
-// each fit's objectives (a copy and a sort each). Regression MCA: the
-// objective's counts do not depend on the rows' order, nor do the bounds
-// (medians), so the bits are those of any order. Classification NLL and
-// Brier: the objective sums in this order whatever order it is given.
-void PutInDensityOrder(FitRows* g);
-
 }  // namespace calib::fit_internal

@@ -56,6 +56,24 @@ VarianceSlice Gather(const Detections& d, const std::vector<Eigen::Index>& tps,
   return s;
 }
 
+// The group's rows (and their z) in DensityOrder, the order the MCA
+// objective of a density-aware map keeps its rows in, set once here for the
+// seven outputs instead of by each one's objective. The objective's counts
+// do not depend on the rows' order, nor do the bounds (medians): the same
+// bits.
+void PutInDensityOrder(fit_internal::FitRows* g) {
+  const std::vector<Eigen::Index> order =
+      DensityOrder(g->z.data(), static_cast<Eigen::Index>(g->z.size()));
+  std::vector<Eigen::Index> rows(order.size());
+  std::vector<double> z(order.size());
+  for (size_t j = 0; j < order.size(); ++j) {
+    rows[j] = g->rows[static_cast<size_t>(order[j])];
+    z[j] = g->z[static_cast<size_t>(order[j])];
+  }
+  g->rows = std::move(rows);
+  g->z = std::move(z);
+}
+
 // One output's fit, seeded by (threshold k, label, output j) alone.
 FitResult FitOutput(const RegressionFitOptions& o, const VarianceSlice& slice, size_t k, int label, int j) {
   FitResult r = FitVarianceMap(o, slice, fit_internal::DeriveFitSeed(o.seed, k, label, j));
@@ -258,7 +276,7 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
       [&](size_t k) { return FitThreshold(d, rows, options, grid[k]); });
   if (options.loss == VarianceLoss::kMca && t.density_aware)
     for (fit_internal::ThresholdPlan& plan : plans)
-      for (fit_internal::FitRows& g : plan.groups) fit_internal::PutInDensityOrder(&g);
+      for (fit_internal::FitRows& g : plan.groups) PutInDensityOrder(&g);
   const bool reuse_global = options.scope == Scope::kClasswise && options.global_fits != nullptr &&
                             fit_internal::CanReuseGlobal(*options.global_fits, a, plans, settings,
                                                          options.seed);

@@ -8,7 +8,6 @@
 #include <vector>
 
 #include "calib/metrics.hpp"
-#include "calib/objectives/density_order.hpp"
 #include "calib/objectives/objective.hpp"
 #include "calib/calibrators.hpp"
 #include "calib/definitions/maps.hpp"
@@ -56,6 +55,12 @@ std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss 
                                                  const VarianceSlice& slice, double gamma,
                                                  McaVariant variant = McaVariant::kDesign);
 
+// The positions [0, n) of z in order of |z|, ties in their own order: the
+// order the MCA objective of a density-aware map keeps its rows in (xsimd's
+// tanh then computes one of its two branches for most batches). A fit that
+// builds several slices of the same rows puts them in this order once
+// (fit_regression.cpp); the objective then uses the slice as it is.
+std::vector<Eigen::Index> DensityOrder(const double* z, Eigen::Index n);
 
 // The float32 pass's relative margin for TS or DA-TS at gamma: four times a
 // bound of its standardised residual's relative error against the double
