@@ -68,6 +68,12 @@ else()
   set(calib_python OFF)
 endif()
 
+# The instruction sets the SIMD kernels are compiled for besides the x86-64
+# baseline (kernels/, chosen at run time), and the programs that check a
+# kernel's arithmetic per instruction set (benchmarks/float_tanh_error.cpp).
+set(CALIB_AVX2_FLAGS -mavx2 -mfma)
+set(CALIB_AVX512_FLAGS -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -mavx2 -mfma)
+
 # The core: data model, metrics, calibrators. Knows nothing of HDF5, JSON or the CLI.
 # The one definition of every calibrator, the artefact model and parser.
 add_subdirectory(definitions)

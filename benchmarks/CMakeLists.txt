@@ -14,8 +14,8 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
     target_include_directories(calib_float_tanh_error_${isa} PRIVATE ${PROJECT_SOURCE_DIR}/kernels/src)
     set_target_properties(calib_float_tanh_error_${isa} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   endforeach()
-  target_compile_options(calib_float_tanh_error_avx2 PRIVATE -mavx2 -mfma)
-  target_compile_options(calib_float_tanh_error_avx512 PRIVATE -mavx512f -mavx512cd -mavx512dq
-                         -mavx512bw -mavx512vl -mavx2 -mfma -Wno-maybe-uninitialized -Wno-uninitialized)
+  target_compile_options(calib_float_tanh_error_avx2 PRIVATE ${CALIB_AVX2_FLAGS})
+  target_compile_options(calib_float_tanh_error_avx512 PRIVATE ${CALIB_AVX512_FLAGS}
+                         -Wno-maybe-uninitialized -Wno-uninitialized)
   target_compile_definitions(calib_float_tanh_error_avx512 PRIVATE CALIB_TANH_CHECK_AVX512)
 endif()

@@ -14,11 +14,11 @@ set(calib_kernel_sources src/simd/kernel_dispatch.cpp)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   list(APPEND calib_kernel_sources src/simd/kernels_sse2.cpp src/simd/kernels_avx2.cpp
        src/simd/kernels_avx512.cpp)
-  set_source_files_properties(src/simd/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(src/simd/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "${CALIB_AVX2_FLAGS}")
   # GCC 12's own avx512fintrin.h trips -W(maybe-)uninitialized in
   # _mm512_sqrt_pd and the shifts (their _mm512_undefined_* pass-through): not our code.
   set_source_files_properties(src/simd/kernels_avx512.cpp PROPERTIES COMPILE_OPTIONS
-    "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-mavx512vl;-mavx2;-mfma;-Wno-maybe-uninitialized;-Wno-uninitialized")
+    "${CALIB_AVX512_FLAGS};-Wno-maybe-uninitialized;-Wno-uninitialized")
   set(calib_kernels_x86 ON)
 else()
   list(APPEND calib_kernel_sources src/simd/kernels_generic.cpp)

@@ -34,8 +34,9 @@ kernels::VarianceColumns ColumnsOf(const VarianceSlice& s) {
 // 0.45 turns into 1.35u of tanh; tanh's own error is at most 1.35u absolute
 // over every float (xsimd 8.1, checked exhaustively against the double
 // tanh: 1.3474u at 0.63172078, with fused polynomials on AVX2 and AVX-512,
-// whose results are the same bits, and 1.3474u unfused), taken as 4u; phi = 1 + gamma tanh adds three roundings and is at
-// least 1 - gamma; s v + b (all >= 0) has 5u; their product adds u.
+// whose results are the same bits, and 1.3474u unfused; benchmarks/
+// float_tanh_error.cpp), taken as 4u; phi = 1 + gamma tanh adds three
+// roundings and is at least 1 - gamma; s v + b (all >= 0) has 5u; their product adds u.
 // s = |r| / sqrt(w) by an inverse square root with one Newton step (8u, see
 // the kernel's StandardisedF32): u for r, half of w's error, 8u, and two
 // roundings (|r| sqrt(w) = |r| (w / sqrt(w)) of yaw's included): 11u + w/2.

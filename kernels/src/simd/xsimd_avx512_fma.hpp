@@ -11,9 +11,10 @@
 // fma3<avx2>, as single-rounding vfmadd/vfmsub/vfnmadd/vfnmsub. They must be
 // declared after xsimd's architecture kernels and before its public API
 // (xsimd_api.hpp), whose xsimd::fma calls kernel::fma<A>(x, y, z, A{}) by
-// qualified name: so this header includes the batch types (which pull in
-// every kernel), declares the overloads, then includes <xsimd/xsimd.hpp>; it must come before any other inclusion of <xsimd/xsimd.hpp>
-// in the translation unit (kernels_avx512.cpp includes it first).
+// qualified name. So this header includes the batch types (which pull in
+// every kernel), declares the overloads, then includes <xsimd/xsimd.hpp>;
+// it must come before any other inclusion of xsimd in the translation unit
+// (kernels_avx512.cpp includes it first).
 //
 // Only xsimd's own calls of fma change: the map definitions' expressions stay
 // separate multiplications and additions, so the passes keep the same bits
