@@ -6,7 +6,13 @@ grid, DE at scipy's defaults on both sides (popsize 15, tol 0.01, mutation
 L-BFGS-B in scipy, calib's Ceres L-BFGS). It times scipy's fits alone (no
 reading, no selection, no standardisation) and calib's whole processes
 (`calib fit`, reading and hashing the file, writing the artefact), and
-compares the objective values each reaches.
+compares the objective values each reaches. A second table says what bounds
+the ratio: the row-evaluations each side made (rows times evaluations, summed
+over the fits), calib's throughput per core-second of its processes, and the
+share of calib's DE trials accepted (an accepted trial's energy joins the
+population, so it needs its full evaluation whatever screens the rejected
+ones); and the throughput per core that --target-ratio would need of
+calib's row-evaluations on --cores cores with no fixed cost at all.
 
 Usage: benchmarks/scipy_fit_compare.py CALIB_BINARY VAL.h5 [--thresholds A:B:S]
        [--calib-fraction F] [--runs R] [--configs TS:global,DA-PS:classwise,...]
@@ -15,6 +21,8 @@ Needs Debian's python3-numpy, -scipy and -h5py (for comparison only).
 import argparse
 import json
 import math
+import os
+import re
 import statistics
 import subprocess
 import sys
@@ -35,6 +43,8 @@ parser.add_argument("--runs", type=int, default=3, help="calib runs (median); sc
 parser.add_argument("--configs", default="TS:global,PS:global,DA-TS:global,DA-PS:global,"
                     "TS:classwise,PS:classwise,DA-TS:classwise,DA-PS:classwise")
 parser.add_argument("--min-class-samples", type=int, default=50)
+parser.add_argument("--target-ratio", type=float, default=30.0)
+parser.add_argument("--cores", type=int, default=2)
 args = parser.parse_args()
 gamma = 0.2
 
@@ -91,7 +101,24 @@ def scipy_fit(method, l, y, z, seed):
 
     t0 = time.perf_counter()
     r = differential_evolution(nll, bounds, seed=seed)
-    return time.perf_counter() - t0, r.fun, r.nfev
+    return time.perf_counter() - t0, r.fun, r.nfev * len(l)
+
+
+def row_evaluations(artefact, scope):
+    """calib's rows x evaluations over the single fits of an artefact (a
+    class-wise threshold record holds the totals of its global and class
+    fits), and its DE trials: accepted, and all (from each fit's message)."""
+    rows = accepted = trials = 0
+    for fit in artefact["fits"]:
+        fits = [c for c in fit["classes"].values() if c.get("fit")]
+        total = fit["fit"]["evaluations"] - sum(c["fit"]["evaluations"] for c in fits)
+        rows += fit["n"] * total + sum(c["n"] * c["fit"]["evaluations"] for c in fits)
+        for record in ([fit["fit"]] if scope == "global" else [c["fit"] for c in fits]):
+            m = re.search(r"(\d+) of (\d+) trials accepted", record["message"])
+            if m:
+                accepted += int(m.group(1))
+                trials += int(m.group(2))
+    return rows, accepted, trials
 
 
 configs = [c.split(":") for c in args.configs.split(",")]
@@ -102,34 +129,43 @@ print(f"{'configuration':<18} {'scipy fit s':>11} {'calib s':>9} {'ratio':>7} "
       f"{'max |dNLL|':>10} {'calib better':>12}")
 total_scipy = total_calib = 0.0
 worst = 0.0
+costs = []  # per configuration: (name, scipy and calib row-evaluations, calib CPU s, accepted, trials)
 for method, scope in configs:
-    scipy_seconds, scipy_values = 0.0, {}
+    scipy_seconds, scipy_values, scipy_rows = 0.0, {}, 0
     for k, t in enumerate(grid):
         keep = part & (expit(logit) >= t)
         l, y, c = logit[keep], matched[keep], label[keep]
         z = standardise(density[keep], c)
-        seconds, value, _ = scipy_fit(method, l, y, z, seed=k)
+        seconds, value, rows = scipy_fit(method, l, y, z, seed=k)
         scipy_seconds += seconds
+        scipy_rows += rows
         scipy_values[(k, -1)] = value
         if scope == "classwise":
             for cls in range(n_classes):
                 m = c == cls
                 if m.sum() < args.min_class_samples:
                     continue
-                seconds, value, _ = scipy_fit(method, l[m], y[m], z[m], seed=k)
+                seconds, value, rows = scipy_fit(method, l[m], y[m], z[m], seed=k)
                 scipy_seconds += seconds
+                scipy_rows += rows
                 scipy_values[(k, cls)] = value
-    calib_times = []
+    calib_times, calib_cpu = [], []
     with tempfile.TemporaryDirectory() as tmp:
         out = f"{tmp}/a.json"
         for _ in range(args.runs):
             t0 = time.perf_counter()
+            c0 = os.times()
             subprocess.run([args.calib, "fit", "--data", args.data, "--task", "cls", "--method",
                             method, "--scope", scope, "--thresholds", args.thresholds,
                             "--calib-fraction", str(args.calib_fraction), "--out", out, "--quiet"]
                            + (["--gamma", str(gamma)] if method.startswith("DA-") else []), check=True)
             calib_times.append(time.perf_counter() - t0)
+            c1 = os.times()
+            calib_cpu.append(c1.children_user + c1.children_system - c0.children_user - c0.children_system)
         artefact = json.load(open(out))
+    calib_rows, accepted, trials = row_evaluations(artefact, scope)
+    costs.append((method + " " + scope, scipy_rows, calib_rows, statistics.median(calib_cpu),
+                  accepted, trials))
     # Objective values side by side (calib records each fit's mean NLL).
     diffs, better = [], 0
     for k, fit in enumerate(artefact["fits"]):
@@ -155,3 +191,15 @@ for method, scope in configs:
           f"{better:>5}/{len(diffs):<6}")
 print(f"{'all':<18} {total_scipy:>11.2f} {total_calib:>9.3f} {total_scipy / total_calib:>6.1f}x "
       f"{worst:>10.1e}")
+
+print()
+print("What bounds the ratio: row-evaluations (rows x evaluations, summed over the fits)")
+print(f"{'configuration':<18} {'scipy':>9} {'calib':>9} {'calib M/s/core':>14} {'accepted':>9}")
+all_rows = 0
+for name, scipy_rows, calib_rows, cpu, accepted, trials in costs:
+    all_rows += calib_rows
+    share = f"{100.0 * accepted / trials:.0f} %" if trials else "-"
+    print(f"{name:<18} {scipy_rows:>9.3g} {calib_rows:>9.3g} {calib_rows / cpu / 1e6:>14.0f} {share:>9}")
+budget = total_scipy / args.target_ratio
+print(f"{args.target_ratio:.0f}x: the {len(costs)} processes in {budget:.2f} s; with no fixed cost that is "
+      f"{all_rows / (args.cores * budget) / 1e6:.0f} M row-evaluations/s per core on {args.cores} cores")

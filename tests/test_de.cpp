@@ -171,6 +171,40 @@ TEST_CASE("convergence follows std(E) <= atol + tol |mean(E)|", "[de]") {
   CHECK(s.generations == 1);
 }
 
+TEST_CASE("accepted trials count the trials that replaced their target", "[de]") {
+  // Values that only grow with each call: no trial is ever at or below the
+  // energy it is compared with, so none is accepted. Values that only fall:
+  // every trial is accepted. A constant: every trial ties, and ties are
+  // accepted. tol = atol = 0 keeps the moving ones from converging, so each
+  // runs maxiter = 7 generations of 30 trials (population 15 * 2).
+  for (const DeUpdating updating : {DeUpdating::kImmediate, DeUpdating::kDeferred}) {
+    INFO(DeUpdatingName(updating));
+    DeOptions o;
+    o.polish = false;
+    o.updating = updating;
+    o.threads = 1;  // one evaluation at a time, so the calls keep their order
+    o.tol = 0.0;
+    o.maxiter = 7;
+    int calls = 0;
+    const FitResult rising = DifferentialEvolution(
+        Function(2, [&](const double*, int) { return static_cast<double>(++calls); }), Box(2, 0, 1),
+        o);
+    CHECK(rising.evaluations == 8 * 30);
+    CHECK(rising.accepted_trials == 0);
+    calls = 0;
+    const FitResult falling = DifferentialEvolution(
+        Function(2, [&](const double*, int) { return -static_cast<double>(++calls); }), Box(2, 0, 1),
+        o);
+    CHECK(falling.evaluations == 8 * 30);
+    CHECK(falling.accepted_trials == 7 * 30);
+    // The constant converges after its first generation (std = 0 <= 0).
+    const FitResult constant =
+        DifferentialEvolution(Function(2, [](const double*, int) { return 3.0; }), Box(2, 0, 1), o);
+    CHECK(constant.generations == 1);
+    CHECK(constant.accepted_trials == 30);
+  }
+}
+
 TEST_CASE("an evaluation budget stops the search", "[de]") {
   DeOptions o = Tight(5);
   o.max_evaluations = 500;

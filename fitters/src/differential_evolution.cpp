@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <ostream>
+#include <string>
 
 #include "calib/error.hpp"
 #include "calib/fitters/sobol.hpp"
@@ -76,7 +77,7 @@ class Solver {
       converged = Converged();
       if (o_.verbosity > 0 && o_.log) {
         *o_.log << "de generation " << nit << ": best " << energy_[0] << ", spread "
-                << Spread() << "\n";
+                << Spread() << ", " << accepted_ << " trials accepted so far\n";
       }
       if (budget_hit || converged) break;
     }
@@ -85,6 +86,10 @@ class Solver {
     r.message = converged ? "converged (std(E) <= atol + tol |mean(E)|)"
                 : budget_hit ? "maximum number of evaluations reached"
                              : "maximum number of generations reached";
+    // How many trials replaced their target: an accepted trial's energy joins
+    // the population, so no screening of trials could spare its evaluation.
+    r.message += "; " + std::to_string(accepted_) + " of " + std::to_string(nfev_ - members_) +
+                 " trials accepted";
     r.x = Scaled(&pop_[0]);
     r.value = energy_[0];
     if (o_.polish && polish) {
@@ -96,6 +101,7 @@ class Solver {
       }
     }
     r.evaluations = nfev_;
+    r.accepted_trials = accepted_;
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return r;
   }
@@ -250,6 +256,7 @@ class Solver {
       const double e = Evaluate(trial.data());
       ++nfev_;
       if (e <= energy_[static_cast<size_t>(c)]) {
+        ++accepted_;
         std::copy(trial.begin(), trial.end(), Member(pop_, c));
         energy_[static_cast<size_t>(c)] = e;
         if (e <= energy_[0]) PromoteLowest();
@@ -266,6 +273,7 @@ class Solver {
     EvaluateAll(trials, energies);
     for (int c = 0; c < members_; ++c) {
       if (energies[static_cast<size_t>(c)] <= energy_[static_cast<size_t>(c)]) {
+        ++accepted_;
         std::copy(&trials[static_cast<size_t>(c * n_)], &trials[static_cast<size_t>(c * n_)] + n_,
                   Member(pop_, c));
         energy_[static_cast<size_t>(c)] = energies[static_cast<size_t>(c)];
@@ -308,6 +316,7 @@ class Solver {
   std::vector<char> cross_scratch_;
   double scale_ = 0.5;
   std::int64_t nfev_ = 0;
+  std::int64_t accepted_ = 0;  // trials that replaced their target member
 };
 
 }  // namespace

@@ -20,6 +20,11 @@ struct FitResult {
   double value = 0.0;
   std::int64_t evaluations = 0;
   std::int64_t generations = 0;  // DE generations, or local iterations
+  // DE: the trials that replaced their target member (ties included), of
+  // the evaluations after the initial population; 0 for the other fitters.
+  // It bounds what screening trials could save: an accepted trial's energy
+  // joins the population, so it needs the full evaluation.
+  std::int64_t accepted_trials = 0;
   bool converged = false;
   std::string message;
   double seconds = 0.0;
