@@ -245,11 +245,14 @@ void BM_Objective_Mca(benchmark::State& state) {
   tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
   for (auto _ : state) benchmark::DoNotOptimize(f->Value(p));
   state.SetItemsProcessed(state.iterations() * s.size());
-  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +
-                 " s_sigma " + (state.range(1) == 0 ? "0.4" : "-1.02"));
+  // (Depth reads p as a = 1.2, b = 0.001: a d + b; it has no float32 pass.)
+  std::string label = std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa);
+  if (m == RegMethod::kDATS) label += std::string(" s_sigma ") + (state.range(1) == 0 ? "0.4" : "-1.02");
+  state.SetLabel(label);
 }
 BENCHMARK(BM_Objective_Mca)
     ->Args({static_cast<int>(RegMethod::kTS), 0})
+    ->Args({static_cast<int>(RegMethod::kDepth), 0})
     ->ArgsProduct({{static_cast<int>(RegMethod::kDATS)}, {0, 1}});
 
 }  // namespace
