@@ -15,6 +15,7 @@ import inspect
 import numpy as np
 
 from ._detections import Detections
+from ._evaluate import SEARCH_SETTINGS
 from ._evaluate import fit as _fit
 
 # sigmoid(logit) >= 0 holds for every finite logit: the threshold that keeps all rows.
@@ -60,11 +61,16 @@ class _Estimator:
 
     def _fit_on(self, task, det, **settings):
         """calib fit on every row of `det` (threshold 0, part all)."""
+        search = {} if self.search is None else dict(self.search)
+        unknown = sorted(set(search) - set(SEARCH_SETTINGS))
+        if unknown:
+            raise ValueError(f"{type(self).__name__}: search has {', '.join(map(repr, unknown))}; "
+                             f"its keys are {', '.join(SEARCH_SETTINGS)}")
         self.artefact_ = _fit(det, task=task, method=self.method, scope=self.scope,
                               thresholds=[_EVERY_ROW], gamma=self.gamma, fitter=self.fitter,
                               objective=self.objective, seed=self.seed, part="all",
                               min_class_samples=self.min_class_samples, threads=self.threads,
-                              **settings)
+                              **settings, **search)
         self.n_classes_ = len(det.class_names)
         return self
 
@@ -90,10 +96,14 @@ class ConfidenceCalibrator(_Estimator):
     fitter: "de", "nlopt" or "ceres". objective: "nll" or "brier".
     class_names: the names of the label values (None: "0", "1", ...); give
     your files' names to apply `artefact_` to them with the command line.
+    search: None, or a dict of calib.fit's search settings (bounds,
+    de_popsize, de_tol, ..., nlopt_algorithm, da_ir_search), e.g.
+    {"de_popsize": 30, "da_ir_search": "full"}.
     """
 
     def __init__(self, method="DA-PS", scope="classwise", gamma=0.2, fitter="de", seed=0,
-                 objective="nll", min_class_samples=50, hb_bins=15, threads=0, class_names=None):
+                 objective="nll", min_class_samples=50, hb_bins=15, threads=0, class_names=None,
+                 search=None):
         self.method = method
         self.scope = scope
         self.gamma = gamma
@@ -104,6 +114,7 @@ class ConfidenceCalibrator(_Estimator):
         self.hb_bins = hb_bins
         self.threads = threads
         self.class_names = class_names
+        self.search = search
 
     def _rows(self, logit, matched, label, density, z_dens, class_names):
         logit = np.asarray(logit)
@@ -139,13 +150,13 @@ class VarianceCalibrator(_Estimator):
     Every row given to fit is a true positive with its ground truth.
     method: Depth, TS, DA-TS (DESIGN section 6), fitted for each of the
     seven outputs (x y z l w h yaw; var column 6 is the yaw concentration
-    kappa). objective: "mca" or "gaussian-nll". class_names: as for
-    ConfidenceCalibrator.
+    kappa). objective: "mca" or "gaussian-nll". class_names and search: as
+    for ConfidenceCalibrator.
     """
 
     def __init__(self, method="DA-TS", scope="classwise", gamma=0.3, fitter="de", seed=0,
                  objective="mca", mca_variant="design", min_class_samples=50, threads=0,
-                 class_names=None):
+                 class_names=None, search=None):
         self.method = method
         self.scope = scope
         self.gamma = gamma
@@ -156,6 +167,7 @@ class VarianceCalibrator(_Estimator):
         self.min_class_samples = min_class_samples
         self.threads = threads
         self.class_names = class_names
+        self.search = search
 
     @staticmethod
     def _rows(var, label, density, ego_dist, z_dens, class_names, mean=None, gt=None):

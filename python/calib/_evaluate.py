@@ -59,19 +59,53 @@ def _non_negative_int(value, name):
     return int(value)
 
 
+# The keywords of calib.fit that are `calib fit` flags of the same name
+# (underscores for dashes), passed as the flags' text only when given.
+SEARCH_SETTINGS = ("bounds", "de_strategy", "de_popsize", "de_mutation", "de_recombination",
+                   "de_tol", "de_atol", "de_maxiter", "de_init", "de_updating", "de_polish",
+                   "nlopt_algorithm", "nlopt_maxeval", "da_ir_search")
+
+
+def _flag_text(name, value):
+    """The command line's text of a search setting: numbers with repr (every
+    bit kept), de_mutation also as a pair (lo, hi), bounds also as a dict
+    {parameter: (lo, hi)}; anything else as str."""
+    def number(v):
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            return str(v)
+        return repr(v) if isinstance(v, numbers.Integral) else repr(float(v))
+    if name == "bounds" and isinstance(value, dict):
+        return ",".join(f"{k}={number(lo)}:{number(hi)}" for k, (lo, hi) in value.items())
+    if name == "de_mutation" and isinstance(value, (tuple, list)):
+        return ",".join(number(v) for v in value)
+    return number(value)
+
+
 def fit(detections, *, task, method, scope="global", thresholds="0.05:0.60:0.05", gamma=None,
         fitter="de", objective=None, seed=0, part="calib", calib_fraction=0.4,
-        min_class_samples=50, hb_bins=15, mca_variant="design", threads=0):
+        min_class_samples=50, hb_bins=15, mca_variant="design", threads=0, bounds=None,
+        de_strategy=None, de_popsize=None, de_mutation=None, de_recombination=None, de_tol=None,
+        de_atol=None, de_maxiter=None, de_init=None, de_updating=None, de_polish=None,
+        nlopt_algorithm=None, nlopt_maxeval=None, da_ir_search=None):
     """What `calib fit` writes, as a calib.Artefact: the same settings on the
     same file give the same artefact (all but the recorded wall times).
 
     task: "cls" or "reg". method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (cls);
     Depth, TS, DA-TS (reg). gamma: None for 0.2 (cls) or 0.3 (reg).
     objective: None for nll (cls) or mca (reg); brier, gaussian-nll.
-    The fit runs on `part` of the sequential split by sample. Raises
-    ValueError for bad arguments or data and calib.FitError (a ValueError)
-    when a fit cannot succeed.
+    The fit runs on `part` of the sequential split by sample.
+    bounds ("T=0.1:10" or {"T": (0.1, 10)}), de_strategy, de_popsize,
+    de_mutation (F or (lo, hi)), de_recombination, de_tol, de_atol,
+    de_maxiter, de_init, de_updating, de_polish, nlopt_algorithm,
+    nlopt_maxeval and da_ir_search are the `calib fit` flags of those names
+    (docs/fitting.md), None for the flag's default; as there, one that the
+    method or fitter does not use is refused. Raises ValueError for bad
+    arguments or data and calib.FitError (a ValueError) when a fit cannot
+    succeed.
     """
+    arguments = locals()
+    flags = [("--" + name.replace("_", "-"), _flag_text(name, arguments[name]))
+             for name in SEARCH_SETTINGS if arguments[name] is not None]
     det = as_detections(detections)
     if task not in _TASKS:
         raise ValueError(f"--task: {task!r} must be cls or reg")
@@ -84,5 +118,5 @@ def fit(detections, *, task, method, scope="global", thresholds="0.05:0.60:0.05"
         calib_fraction=float(calib_fraction),
         min_class_samples=_non_negative_int(min_class_samples, "min-class-samples"),
         hb_bins=int(hb_bins), mca_variant=str(mca_variant),
-        threads=_non_negative_int(threads, "threads"))
+        threads=_non_negative_int(threads, "threads"), flags=flags)
     return Artefact._wrap(handle)

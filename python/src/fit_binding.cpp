@@ -27,12 +27,20 @@ struct FitArguments {
   int min_class_samples = 50;
   int hb_bins = 15;
   int threads = 0;
+  // The other method-setting flags given (--bounds, --de-*, --nlopt-*,
+  // --da-ir-search), each as the command line's flag and its text.
+  std::vector<std::pair<std::string, std::string>> flags;
 };
 
 // The command line's flags, as calib fit takes them: one builder of fit
 // options (apps/options/fit_options.hpp) serves the CLI, sweep and Python.
-app::MethodSettingFlags SettingsOf(const FitArguments& f) {
+// The keywords of `flags` are parsed by the command line's own flag
+// definitions (so their ranges and messages are the CLI's), and `given`
+// records them, so that one the method or fitter does not use is refused
+// as `calib fit` refuses it.
+app::MethodSettingFlags SettingsOf(const FitArguments& f, CLI::App* given) {
   app::MethodSettingFlags settings;
+  app::RegisterMethodSettingFlags(*given, &settings);
   settings.fitter = f.fitter;
   settings.objective = f.objective;
   settings.mca_variant = f.mca_variant;
@@ -40,6 +48,17 @@ app::MethodSettingFlags SettingsOf(const FitArguments& f) {
   settings.min_class_samples = f.min_class_samples;
   settings.hb_bins = f.hb_bins;
   settings.threads = f.threads;
+  // CLI11 parses its arguments from the last.
+  std::vector<std::string> argv;
+  for (auto it = f.flags.rbegin(); it != f.flags.rend(); ++it) {
+    argv.push_back(it->second);
+    argv.push_back(it->first);
+  }
+  try {
+    given->parse(argv);
+  } catch (const CLI::ParseError& e) {
+    ThrowUsage(e.what());
+  }
   return settings;
 }
 
@@ -69,10 +88,12 @@ std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArgume
     ThrowUsage("--calib-fraction must lie in [0, 1]");
   const Part part = ParsePart(f.part, "--part");
   auto out = std::make_shared<ArtefactHandle>();
+  CLI::App given;
   if (f.task == "reg") {
     const RegressionFitOptions o = app::MakeRegressionFitOptions(
-        SettingsOf(f), TargetOf(f, app::ParseRegMethodFlag(f.method, "--method (--task reg)"),
-                                app::kDefaultRegGamma));
+        SettingsOf(f, &given),
+        TargetOf(f, app::ParseRegMethodFlag(f.method, "--method (--task reg)"), app::kDefaultRegGamma),
+        &given);
     py::gil_scoped_release unlocked;
     const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
     out->a = FitRegressionArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));
@@ -80,8 +101,9 @@ std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArgume
   }
   if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
   const ClassificationFitOptions o = app::MakeClassificationFitOptions(
-      SettingsOf(f), TargetOf(f, app::ParseClsMethodFlag(f.method, "--method (--task cls)"),
-                              app::kDefaultClsGamma));
+      SettingsOf(f, &given),
+      TargetOf(f, app::ParseClsMethodFlag(f.method, "--method (--task cls)"), app::kDefaultClsGamma),
+      &given);
   py::gil_scoped_release unlocked;
   const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
   out->a = FitClassificationArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));
@@ -96,18 +118,19 @@ void RegisterFit(py::module_& m) {
       [](const DetectionsHandle& det, std::string task, std::string method, std::string scope,
          std::string thresholds, std::optional<double> gamma, std::string fitter,
          std::string objective, std::uint64_t seed, std::string part, double calib_fraction,
-         int min_class_samples, int hb_bins, std::string mca_variant, int threads) {
+         int min_class_samples, int hb_bins, std::string mca_variant, int threads,
+         std::vector<std::pair<std::string, std::string>> flags) {
         FitArguments f{std::move(task),   std::move(method),     std::move(scope),
                        std::move(thresholds), std::move(fitter), std::move(objective),
                        std::move(part),   std::move(mca_variant), gamma,
                        seed,              calib_fraction,        min_class_samples,
-                       hb_bins,           threads};
+                       hb_bins,           threads,               std::move(flags)};
         return Fit(det, f);
       },
       py::arg("detections"), py::arg("task"), py::arg("method"), py::arg("scope"),
       py::arg("thresholds"), py::arg("gamma"), py::arg("fitter"), py::arg("objective"),
       py::arg("seed"), py::arg("part"), py::arg("calib_fraction"), py::arg("min_class_samples"),
-      py::arg("hb_bins"), py::arg("mca_variant"), py::arg("threads"));
+      py::arg("hb_bins"), py::arg("mca_variant"), py::arg("threads"), py::arg("flags"));
 }
 
 }  // namespace calib::python

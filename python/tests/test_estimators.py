@@ -14,7 +14,7 @@ def test_parameters_follow_scikit_learn():
     c = calib.ConfidenceCalibrator()
     assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="de",
                                   seed=0, objective="nll", min_class_samples=50, hb_bins=15,
-                                  threads=0, class_names=None)
+                                  threads=0, class_names=None, search=None)
     assert c.set_params(method="TS", gamma=0.5) is c
     assert c.get_params()["method"] == "TS" and c.gamma == 0.5
     with pytest.raises(ValueError, match="invalid parameter 'temperature'"):
@@ -30,6 +30,10 @@ def test_parameters_follow_scikit_learn():
     assert type(v)(**v.get_params()).get_params() == v.get_params()
     with pytest.raises(ValueError, match="not fitted yet"):
         v.transform(np.ones((2, 7)))
+    # search takes calib.fit's search settings, and only those.
+    typo = calib.ConfidenceCalibrator(method="TS", scope="global", search={"popsize": 20})
+    with pytest.raises(ValueError, match=r"search has 'popsize'; its keys are bounds, de_strategy"):
+        typo.fit(np.zeros(3), np.array([0, 1, 0]))
 
 
 def rows_of(det, keep):
@@ -50,9 +54,12 @@ def cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, class_names, flags):
     return calib.read_detections(tmp_path / "out.h5")
 
 
-@pytest.mark.parametrize("method,scope", [("DA-PS", "classwise"), ("TS", "global"),
-                                          ("IR", "classwise"), ("DA-IR", "global")])
-def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method, scope):
+@pytest.mark.parametrize("method,scope,search", [
+    ("DA-PS", "classwise", None), ("TS", "global", None), ("IR", "classwise", None),
+    ("DA-IR", "global", None),
+    ("DA-IR", "global", {"da_ir_search": "full", "de_popsize": 6}),
+    ("PS", "global", {"bounds": {"a": (0.2, 4), "b": (-2, 2)}, "de_mutation": (0.4, 0.9)})])
+def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method, scope, search):
     det = calib.read_detections(golden / "val_f32.h5")
     score = 1 / (1 + np.exp(-det.logit))
     # The caller's choice of rows: the first 60 samples above 0.1 fit, the rest is predicted.
@@ -62,9 +69,13 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     names = [str(k) for k in range(int(fit_rows["label"].max()) + 1)]
     apply_keep = apply_rows["label"] < len(names)
     apply_rows = {k: v[apply_keep] for k, v in apply_rows.items()}
+    # The search settings as the command line's flags.
+    flags = {"da_ir_search": ["--da-ir-search", "full"], "de_popsize": ["--de-popsize", "6"],
+             "bounds": ["--bounds", "a=0.2:4,b=-2:2"], "de_mutation": ["--de-mutation", "0.4,0.9"]}
+    extra = [text for key in (search or {}) for text in flags[key]]
     want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
-                         ["--task", "cls", "--method", method, "--scope", scope])
-    est = calib.ConfidenceCalibrator(method=method, scope=scope).fit(
+                         ["--task", "cls", "--method", method, "--scope", scope, *extra])
+    est = calib.ConfidenceCalibrator(method=method, scope=scope, search=search).fit(
         fit_rows["logit"], fit_rows["matched"], label=fit_rows["label"],
         density=fit_rows["density"])
     got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],
