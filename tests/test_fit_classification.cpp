@@ -4,6 +4,7 @@
 // are reproducible.
 #include <catch2/catch.hpp>
 #include <Eigen/Dense>
+#include <atomic>
 #include <cmath>
 
 #include "calib/error.hpp"
@@ -276,6 +277,66 @@ TEST_CASE("fits are reproducible and independent of threads", "[fit][determinism
         CHECK(Cls(a.fits[k].global).isotonic.y == Cls(b.fits[k].global).isotonic.y);
         for (size_t c = 0; c < 3; ++c)
           CHECK(Cls(a.fits[k].classes[c].set).params == Cls(b.fits[k].classes[c].set).params);
+      }
+    }
+  }
+}
+
+namespace {
+
+// The objective with Value only: Objective::ValueUnlessAbove's default, the
+// energy of every trial in full.
+class ValuesInFull : public Objective {
+ public:
+  explicit ValuesInFull(const Objective& f) : f_(f) {}
+  int dimension() const override { return f_.dimension(); }
+  std::string name() const override { return f_.name(); }
+  double Value(const double* x) const override { return f_.Value(x); }
+
+ protected:
+  const Objective& f_;
+};
+
+// The objective's own ValueUnlessAbove, counting the calls that returned
+// something other than the value (the trials it stopped early).
+class CountingCuts final : public ValuesInFull {
+ public:
+  using ValuesInFull::ValuesInFull;
+  double ValueUnlessAbove(const double* x, double bound) const override {
+    const double got = f_.ValueUnlessAbove(x, bound);
+    if (got != f_.Value(x)) ++cuts;
+    return got;
+  }
+  mutable std::atomic<int> cuts{0};
+};
+
+}  // namespace
+
+TEST_CASE("DE keeps the same trials when the objective stops rejected ones early", "[fit][de]") {
+  // The confidence objectives stop a trial's pass once a partial mean passes
+  // its target's energy; DE must then keep and drop exactly the trials it
+  // keeps and drops with every energy in full: the same result, bit for bit.
+  const ConfidenceSlice s = Simulate(3000, 77, [](double l, double z) { return 0.7 * l - 0.3 + 0.4 * z; });
+  for (ClsMethod m : {ClsMethod::kPS, ClsMethod::kDAPS}) {
+    for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
+      for (DeUpdating updating : {DeUpdating::kImmediate, DeUpdating::kDeferred}) {
+        INFO(ClsMethodName(m) << " " << ConfidenceLossName(loss) << " " << DeUpdatingName(updating));
+        const auto objective = MakeConfidenceObjective(m, loss, s, 0.2);
+        DeOptions de;
+        de.seed = 11;
+        de.updating = updating;
+        de.polish = false;
+        const Bounds bounds = DefaultClassificationBounds(m);
+        const CountingCuts cut(*objective);
+        const FitResult a = DifferentialEvolution(cut, bounds, de);
+        const FitResult b = DifferentialEvolution(ValuesInFull(*objective), bounds, de);
+        CHECK(a.x == b.x);
+        CHECK(a.value == b.value);
+        CHECK(a.evaluations == b.evaluations);
+        CHECK(a.generations == b.generations);
+        CHECK(a.accepted_trials == b.accepted_trials);
+        // The early stop did happen: about half the trials are rejected.
+        CHECK(cut.cuts > a.evaluations / 10);
       }
     }
   }

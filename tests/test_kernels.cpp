@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "calib/metrics.hpp"
@@ -129,6 +130,50 @@ TEST_CASE("kernels: every instruction set's confidence passes equal the scalar d
             INFO("d/d" << t.params[static_cast<size_t>(j)].name);
             CHECK(std::abs(gradient[j] / n - numeric) < 1e-6 * std::max(1.0, std::abs(numeric)));
           }
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("kernels: a confidence mean unless above a bound has the value's bits or exceeds the bound",
+          "[kernels]") {
+  for (const kernels::KernelTable* table : kernels::AvailableKernels()) {
+    INFO("isa " << table->isa);
+    for (ClsMethod m : kAllClsMethods) {
+      if (maps::TraitsOf(m).kind != maps::FitKind::kSmooth) {
+        CHECK(table->nll_unless_above[static_cast<size_t>(m)] == nullptr);
+        continue;
+      }
+      for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
+        const bool nll = loss == ConfidenceLoss::kNll;
+        const auto sum = nll ? table->nll[static_cast<size_t>(m)] : table->brier[static_cast<size_t>(m)];
+        const auto unless = nll ? table->nll_unless_above[static_cast<size_t>(m)]
+                                : table->brier_unless_above[static_cast<size_t>(m)];
+        REQUIRE(unless != nullptr);
+        // Lengths around the checks' spacing (16 batches) and a long slice.
+        for (int n : {1, 7, 127, 128, 129, 255, 257, 4099}) {
+          INFO(maps::TraitsOf(m).name << " " << ConfidenceLossName(loss) << " n=" << n);
+          const ConfidenceSlice s = RandomConfidences(n, 900 + static_cast<std::uint64_t>(n));
+          const std::vector<double> p = Params(m, 31 + static_cast<std::uint64_t>(n));
+          const kernels::ConfidenceColumns rows{s.logit.data(), s.z.data(), s.y.data(),
+                                                static_cast<size_t>(n)};
+          const double value = sum(rows, 0.3, p.data(), nullptr) / n;
+          const double inf = std::numeric_limits<double>::infinity();
+          // At or below the bound: the value, bit for bit.
+          CHECK(unless(rows, 0.3, p.data(), inf) == value);
+          CHECK(unless(rows, 0.3, p.data(), value) == value);
+          CHECK(unless(rows, 0.3, p.data(), 2.0 * value) == value);
+          // Above it: a number above the bound, and never above the value
+          // (a partial mean of non-negative losses).
+          for (double bound : {std::nextafter(value, 0.0), 0.9 * value, 0.1 * value, 0.0}) {
+            const double got = unless(rows, 0.3, p.data(), bound);
+            CHECK(got > bound);
+            CHECK(got <= value);
+          }
+          // A bound the first rows pass stops the pass there: a mean of part
+          // of the rows, below the whole mean (every loss here is positive).
+          if (n == 4099) CHECK(unless(rows, 0.3, p.data(), 0.0) < value);
         }
       }
     }

@@ -117,12 +117,19 @@ class Solver {
 
   // Called concurrently (initial population, deferred updating): the scaled
   // point lives on the stack for the dimensions of the method table.
-  double Evaluate(const double* unit) const {
+  // With a finite `bound` (a trial's target energy), the energy only when it
+  // is at most bound, else some number above it (Objective::
+  // ValueUnlessAbove): the trial is kept or not exactly as with its energy.
+  double Evaluate(const double* unit,
+                  double bound = std::numeric_limits<double>::infinity()) const {
+    const auto value = [&](const double* x) {
+      return Sanitise(std::isinf(bound) ? f_.Value(x) : f_.ValueUnlessAbove(x, bound));
+    };
     constexpr int kStack = 16;
-    if (n_ > kStack) return Sanitise(f_.Value(Scaled(unit).data()));
+    if (n_ > kStack) return value(Scaled(unit).data());
     double x[kStack];
     for (int j = 0; j < n_; ++j) x[j] = center_[j] + (unit[j] - 0.5) * width_[j];
-    return Sanitise(f_.Value(x));
+    return value(x);
   }
 
   void Initialise() {
@@ -155,10 +162,14 @@ class Solver {
     }
   }
 
-  void EvaluateAll(const std::vector<double>& pop, std::vector<double>& energy) {
+  // bounds: null, or each member's bound for Evaluate.
+  void EvaluateAll(const std::vector<double>& pop, std::vector<double>& energy,
+                   const std::vector<double>* bounds = nullptr) {
     auto body = [&] {
       tbb::parallel_for(0, members_, [&](int i) {
-        energy[static_cast<size_t>(i)] = Evaluate(&pop[static_cast<size_t>(i * n_)]);
+        const auto k = static_cast<size_t>(i);
+        energy[k] = bounds ? Evaluate(&pop[k * static_cast<size_t>(n_)], (*bounds)[k])
+                           : Evaluate(&pop[k * static_cast<size_t>(n_)]);
       });
     };
     if (o_.threads > 0) {
@@ -253,7 +264,7 @@ class Solver {
     for (int c = 0; c < members_; ++c) {
       if (!BudgetLeft()) return true;
       Mutate(c, trial.data());
-      const double e = Evaluate(trial.data());
+      const double e = Evaluate(trial.data(), energy_[static_cast<size_t>(c)]);
       ++nfev_;
       if (e <= energy_[static_cast<size_t>(c)]) {
         ++accepted_;
@@ -270,7 +281,7 @@ class Solver {
     std::vector<double> trials(pop_.size());
     for (int c = 0; c < members_; ++c) Mutate(c, &trials[static_cast<size_t>(c * n_)]);
     std::vector<double> energies(energy_.size());
-    EvaluateAll(trials, energies);
+    EvaluateAll(trials, energies, &energy_);
     for (int c = 0; c < members_; ++c) {
       if (energies[static_cast<size_t>(c)] <= energy_[static_cast<size_t>(c)]) {
         ++accepted_;

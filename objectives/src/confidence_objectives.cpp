@@ -25,12 +25,19 @@ class SmoothConfidenceObjective final : public Objective {
   SmoothConfidenceObjective(ConfidenceLoss loss, const ConfidenceSlice& slice, double gamma,
                             const kernels::KernelTable& table, std::size_t method)
       : loss_(loss), slice_(slice), gamma_(gamma),
-        sum_(loss == ConfidenceLoss::kNll ? table.nll[method] : table.brier[method]) {}
+        sum_(loss == ConfidenceLoss::kNll ? table.nll[method] : table.brier[method]),
+        unless_above_(loss == ConfidenceLoss::kNll ? table.nll_unless_above[method]
+                                                   : table.brier_unless_above[method]) {}
 
   int dimension() const override { return kNumParams; }
   std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
 
   double Value(const double* x) const override { return sum_(Rows(), gamma_, x, nullptr) / Count(); }
+
+  // The same bits as Value at or below bound (kernels.hpp).
+  double ValueUnlessAbove(const double* x, double bound) const override {
+    return unless_above_(Rows(), gamma_, x, bound);
+  }
 
   bool HasGradient() const override { return true; }
 
@@ -51,6 +58,7 @@ class SmoothConfidenceObjective final : public Objective {
   const ConfidenceSlice& slice_;
   double gamma_;
   kernels::ConfidenceSum sum_;
+  kernels::ConfidenceMeanUnlessAbove unless_above_;
 };
 
 }  // namespace

@@ -62,6 +62,29 @@ inline void ForEachBatch(std::size_t n, Row&& row, const Columns&... columns) {
   }
 }
 
+// ForEachBatch that calls stop() after every `rows_between` rows of whole
+// batches (a multiple of kLanes) and returns true, leaving the rest, as soon
+// as it says so; false when every row was passed to row().
+template <typename Row, typename Stop, typename... Columns>
+inline bool ForEachBatchUntil(std::size_t n, std::size_t rows_between, Row&& row, Stop&& stop,
+                              const Columns&... columns) {
+  std::size_t i = 0;
+  std::size_t next_check = rows_between;
+  for (; i + kLanes <= n; i += kLanes) {
+    row(static_cast<const Mask*>(nullptr), Batch::load_unaligned(columns.data + i)...);
+    if (i + kLanes == next_check) {
+      if (stop()) return true;
+      next_check += rows_between;
+    }
+  }
+  if (i < n) {
+    const std::size_t rest = n - i;
+    const Mask mask = FirstLanes(rest);
+    row(&mask, LoadPartial(columns.data + i, rest, columns.pad)...);
+  }
+  return false;
+}
+
 // The lanes summed in lane order (a fixed order, whatever the library's
 // horizontal add does).
 inline double SumLanes(const Batch& x) {
@@ -100,6 +123,11 @@ struct Sums {
 // ---- confidence: sum of NLL or Brier of sigmoid(m), m the map's logit.
 enum class Loss { kNll, kBrier };
 
+template <Loss kLoss>
+inline Batch LossOfLogit(const Batch& m, const Batch& y) {
+  return kLoss == Loss::kNll ? maps::NllOfLogit(m, y) : maps::BrierOfLogit(m, y);
+}
+
 template <class Map, Loss kLoss>
 double ConfidenceSumOf(const ConfidenceColumns& rows, double gamma, const double* p,
                        double* gradient_sums) {
@@ -110,8 +138,7 @@ double ConfidenceSumOf(const ConfidenceColumns& rows, double gamma, const double
       rows.n,
       [&](const Mask* mask, const Batch& l, const Batch& z, const Batch& y) {
         const Batch m = Map::Logit(p, l, z, gamma);
-        sums.value += Masked(kLoss == Loss::kNll ? maps::NllOfLogit(m, y) : maps::BrierOfLogit(m, y),
-                             mask);
+        sums.value += Masked(LossOfLogit<kLoss>(m, y), mask);
         if (!with_gradient) return;
         Batch dm[kParams];
         Map::Gradient(p, l, z, gamma, dm);
@@ -122,6 +149,31 @@ double ConfidenceSumOf(const ConfidenceColumns& rows, double gamma, const double
       },
       Column{rows.logit, 0.0}, Column{rows.z, 0.0}, Column{rows.y, 0.0});
   return sums.Finish(gradient_sums);
+}
+
+// ConfidenceSumOf's value pass (the same additions into the same lanes, so
+// the same bits), its partial mean compared with `bound` every kCheckRows
+// rows (128 on AVX-512): their losses cost about 0.5-1 us, the check (the
+// lanes' sum and a division) a few ns; 512 rows saved less (DA-PS's class-
+// wise fits 0.950 of the time against 0.942).
+template <class Map, Loss kLoss>
+double ConfidenceMeanUnlessAboveOf(const ConfidenceColumns& rows, double gamma, const double* p,
+                                   double bound) {
+  constexpr std::size_t kCheckRows = 16 * kLanes;
+  Batch value(0.0);
+  const double count = static_cast<double>(rows.n);
+  double partial_mean = 0.0;
+  const bool above = ForEachBatchUntil(
+      rows.n, kCheckRows,
+      [&](const Mask* mask, const Batch& l, const Batch& z, const Batch& y) {
+        value += Masked(LossOfLogit<kLoss>(Map::Logit(p, l, z, gamma), y), mask);
+      },
+      [&] {
+        partial_mean = SumLanes(value) / count;
+        return partial_mean > bound;
+      },
+      Column{rows.logit, 0.0}, Column{rows.z, 0.0}, Column{rows.y, 0.0});
+  return above ? partial_mean : SumLanes(value) / count;
 }
 
 // ---- regression outputs (padding v = 1, d = z = r = 0).
@@ -376,6 +428,8 @@ KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
     if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
       t.nll[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kNll>;
       t.brier[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kBrier>;
+      t.nll_unless_above[decltype(index)::value] = &ConfidenceMeanUnlessAboveOf<Map, Loss::kNll>;
+      t.brier_unless_above[decltype(index)::value] = &ConfidenceMeanUnlessAboveOf<Map, Loss::kBrier>;
       t.calibrated_confidence[decltype(index)::value] = &CalibratedConfidenceOf<Map>;
     }
   };

@@ -41,6 +41,17 @@ struct VarianceColumns {
 // not null it receives the sums of the loss's derivatives by each parameter.
 using ConfidenceSum = double (*)(const ConfidenceColumns& rows, double gamma, const double* params,
                                  double* gradient_sums);
+// The mean of ConfidenceSum's loss (its sum over rows.n), unless it is above
+// `bound`: then some number above bound, found as soon as a partial mean
+// passes it. Both losses are non-negative on every row (the NLL for labels in
+// [0, 1], in floating point too), and the partial sums grow only, so a
+// partial mean above bound proves the whole one is. Rows are summed in
+// ConfidenceSum's order into the same lanes: a mean at or below bound has the
+// bits of ConfidenceSum(rows, gamma, params, nullptr) / rows.n. (Differential
+// evolution compares a trial with its target's energy only, and keeps the
+// trial, and so needs its energy, only when it is at or below.)
+using ConfidenceMeanUnlessAbove = double (*)(const ConfidenceColumns& rows, double gamma,
+                                             const double* params, double bound);
 // Sum over rows of the Gaussian NLL of the floored calibrated output, with
 // the sums of its derivatives when `gradient_sums` is not null.
 using VarianceNllSum = double (*)(const VarianceColumns& rows, double gamma, const double* params,
@@ -112,6 +123,8 @@ struct KernelTable {
   // Indexed by method; null for the methods that are not smooth.
   std::array<ConfidenceSum, kNumClsMethods> nll{};
   std::array<ConfidenceSum, kNumClsMethods> brier{};
+  std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> nll_unless_above{};
+  std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> brier_unless_above{};
   std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
   std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
   std::array<StandardisedResidualCells, kNumRegMethods> standardised_residual_cells{};

@@ -15,6 +15,12 @@ class Objective {
   virtual std::string name() const = 0;
   // Must be safe to call concurrently from several threads.
   virtual double Value(const double* x) const = 0;
+  // Value(x) when it is at most `bound`; otherwise any number above bound
+  // (an objective that can prove it sooner, from part of its rows, returns
+  // then). Differential evolution keeps a trial only when its energy is at
+  // most its target's, so it asks no more than this. Must be safe to call
+  // concurrently.
+  virtual double ValueUnlessAbove(const double* x, double /*bound*/) const { return Value(x); }
   virtual bool HasGradient() const { return false; }
   // Value and gradient (dimension() entries); only when HasGradient().
   virtual double ValueAndGradient(const double* x, double* gradient) const;
