@@ -71,9 +71,10 @@ def _flag_text(name, value):
     bit kept), de_mutation also as a pair (lo, hi), bounds also as a dict
     {parameter: (lo, hi)}; anything else as str."""
     def number(v):
+        # int() and float() first: numpy's scalars print their type in numpy 2.
         if isinstance(v, bool) or not isinstance(v, numbers.Real):
             return str(v)
-        return repr(v) if isinstance(v, numbers.Integral) else repr(float(v))
+        return str(int(v)) if isinstance(v, numbers.Integral) else repr(float(v))
     if name == "bounds" and isinstance(value, dict):
         return ",".join(f"{k}={number(lo)}:{number(hi)}" for k, (lo, hi) in value.items())
     if name == "de_mutation" and isinstance(value, (tuple, list)):

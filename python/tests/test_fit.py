@@ -120,6 +120,11 @@ def test_search_settings_as_python_values_and_their_errors(golden, tmp_path, cli
     as_text = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3,
                         bounds="a=0.1:5,b=-3:3", de_mutation="0.5,0.9")
     assert without_seconds(as_values.to_dict()) == without_seconds(as_text.to_dict())
+    # numpy's scalars as Python's numbers.
+    as_numpy = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3,
+                         bounds={"a": (np.float64(0.1), np.int64(5)), "b": (-3, 3)},
+                         de_mutation=(np.float32(0.5), 0.9), de_popsize=np.int64(15))
+    assert without_seconds(as_numpy.to_dict()) == without_seconds(as_text.to_dict())
     settings = as_values.to_dict()["fits"][0]["fit"]["settings"]
     assert settings["bounds"] == "a=0.1:5,b=-3:3"
     assert (settings["mutation_lo"], settings["mutation_hi"]) == (0.5, 0.9)
