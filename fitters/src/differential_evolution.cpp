@@ -168,8 +168,8 @@ class Solver {
     auto body = [&] {
       tbb::parallel_for(0, members_, [&](int i) {
         const auto k = static_cast<size_t>(i);
-        energy[k] = bounds ? Evaluate(&pop[k * static_cast<size_t>(n_)], (*bounds)[k])
-                           : Evaluate(&pop[k * static_cast<size_t>(n_)]);
+        energy[k] = Evaluate(&pop[k * static_cast<size_t>(n_)],
+                             bounds ? (*bounds)[k] : std::numeric_limits<double>::infinity());
       });
     };
     if (o_.threads > 0) {

@@ -27,9 +27,7 @@ std::string FitResult::BriefReport() const {
   std::ostringstream s;
   s.precision(10);
   s << fitter << ": value " << value << " after " << evaluations << " evaluations, "
-    << generations << " generations, ";
-  if (fitter == "de") s << accepted_trials << " trials accepted, ";
-  s << (converged ? "converged" : "not converged");
+    << generations << " generations, " << (converged ? "converged" : "not converged");
   if (!message.empty()) s << " (" << message << ")";
   s.precision(3);
   s << ", " << seconds << " s";
