@@ -10,13 +10,15 @@ add_library(calib_io
   ${CMAKE_CURRENT_BINARY_DIR}/definitions_text.cpp
   src/artefact_json.cpp
   src/atomic_file.cpp
+  src/deflate_filter.cpp
   src/detections_file.cpp
   src/detections_wire.cpp
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp
   src/guarded_child.cpp
-  src/sha256.cpp)
+  src/sha256.cpp
+  src/sha256_ni.cpp)
 add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -32,6 +34,7 @@ target_include_directories(calib_io PUBLIC
 # link the shared library.
 option(CALIB_STATIC_HDF5 "link the calib program with libhdf5's static archives" ON)
 set(CALIB_HDF5_STATIC_LIBS "")
+find_package(ZLIB REQUIRED)
 if(CALIB_STATIC_HDF5)
   list(GET HDF5_C_LIBRARIES 0 CALIB_HDF5_SHARED_C)
   get_filename_component(CALIB_HDF5_LIBDIR "${CALIB_HDF5_SHARED_C}" DIRECTORY)
@@ -39,7 +42,6 @@ if(CALIB_STATIC_HDF5)
   find_library(CALIB_HDF5_STATIC_CXX NAMES libhdf5_cpp.a libhdf5_serial_cpp.a PATHS ${CALIB_HDF5_LIBDIR}
                NO_DEFAULT_PATH)
   find_library(CALIB_SZ_LIBRARY NAMES sz)
-  find_package(ZLIB)
   if(CALIB_HDF5_STATIC_C AND CALIB_HDF5_STATIC_CXX AND CALIB_SZ_LIBRARY AND ZLIB_FOUND)
     # The archives' own dependencies (libhdf5.settings, "Extra libraries");
     # libcurl only if an object that needs it is pulled in.
@@ -58,8 +60,28 @@ if(NOT CALIB_HDF5_STATIC_LIBS)
 endif()
 target_include_directories(calib_io SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(calib_io PRIVATE ${HDF5_DEFINITIONS})
+# libdeflate inflates the deflate filter's chunks (src/deflate_filter.cpp),
+# registered by libhdf5's exported but internal H5Z_register: where it does
+# not link, libhdf5's own zlib filter stays (docs/choices.md).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+include(CheckCSourceCompiles)
+set(CMAKE_REQUIRED_INCLUDES ${HDF5_INCLUDE_DIRS})
+set(CMAKE_REQUIRED_DEFINITIONS ${HDF5_DEFINITIONS})
+set(CMAKE_REQUIRED_LIBRARIES ${HDF5_C_LIBRARIES})
+check_c_source_compiles([[
+#include <hdf5.h>
+herr_t H5Z_register(const H5Z_class2_t* cls);
+int main(void) { return H5Z_register(0) == 0 && H5Zfilter_avail(H5Z_FILTER_DEFLATE) > 0; }
+]] CALIB_HAVE_H5Z_REGISTER)
+unset(CMAKE_REQUIRED_INCLUDES)
+unset(CMAKE_REQUIRED_DEFINITIONS)
+unset(CMAKE_REQUIRED_LIBRARIES)
+set_property(SOURCE src/deflate_filter.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+             "CALIB_HAVE_H5Z_REGISTER=$<BOOL:${CALIB_HAVE_H5Z_REGISTER}>")
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE ${CALIB_HDF5_LINK} ${CMAKE_DL_LIBS} Threads::Threads)
+                      PRIVATE ${CALIB_HDF5_LINK} PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS}
+                      Threads::Threads)
 # libcrypto is loaded at the first hash (src/sha256.cpp), by the file name
 # its development symlink points to (libcrypto.so.3 for OpenSSL 3): only its
 # headers are used at build time.

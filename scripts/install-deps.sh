@@ -24,6 +24,8 @@ packages=(
   libceres-dev           # Ceres 2.1
   libboost-dev           # Boost.Math 1.74 (header-only)
   libhdf5-dev            # HDF5 1.10 with the C++ API
+  libdeflate-dev         # libdeflate 1.14: inflates HDF5's deflate chunks
+  zlib1g-dev             # zlib: HDF5's deflate on write
   nlohmann-json3-dev     # nlohmann-json 3.11
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021

@@ -5,6 +5,7 @@ if(CALIB_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
 
+find_package(ZLIB REQUIRED)  # test_deflate_filter.cpp makes its zlib streams
 add_executable(calib_tests
   support.cpp
   test_artefact.cpp
@@ -16,6 +17,7 @@ add_executable(calib_tests
   test_cli_flags.cpp
   test_coverage.cpp
   test_de.cpp
+  test_deflate_filter.cpp
   test_detections_file.cpp
   test_evaluate.cpp
   test_export_apply.cpp
@@ -38,7 +40,7 @@ add_executable(calib_tests
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
 target_link_libraries(calib_tests PRIVATE calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain
-                      hdf5::hdf5_cpp hdf5::hdf5 nlohmann_json::nlohmann_json)
+                      hdf5::hdf5_cpp hdf5::hdf5 ZLIB::ZLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"
   CALIB_HOSTILE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/hostile"

@@ -1,8 +1,16 @@
-#include <catch2/catch.hpp>
+#include <sys/stat.h>
 
+#include <catch2/catch.hpp>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include "../io/src/sha256_engine.hpp"
+#include "../io/src/sha256_ni.hpp"
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/sha256.hpp"
+#include "support.hpp"
 
 TEST_CASE("SHA-256 of the FIPS 180-2 test messages", "[sha256]") {
   using calib::io::Sha256Hex;
@@ -37,4 +45,50 @@ TEST_CASE("a read with its hash gives the detections and the file's digest", "[s
   } catch (const calib::Error& e) {
     CHECK(e.code() == calib::ErrorCode::kInvalidData);
   }
+}
+
+TEST_CASE("SHA-256 on the SHA extensions agrees with libcrypto", "[sha256]") {
+  using calib::io::detail::Sha256Engine;
+  using calib::io::detail::Sha256HexWith;
+  if (!calib::io::detail::CpuHasShaNi()) {
+    WARN("this CPU has no SHA extensions: only libcrypto is used, and checked above");
+    return;
+  }
+  std::mt19937 rng(11);
+  std::string bytes(5000, '\0');
+  for (char& c : bytes) c = static_cast<char>(rng());
+  // Every length around the padding's boundaries (55, 56, 63, 64 bytes of
+  // the last block) and a few longer ones.
+  for (size_t n = 0; n <= 300; ++n) {
+    const std::string_view part(bytes.data(), n);
+    INFO("length " << n);
+    CHECK(Sha256HexWith(Sha256Engine::kShaNi, part) == Sha256HexWith(Sha256Engine::kLibcrypto, part));
+  }
+  for (size_t n : {1000, 4095, 4096, 4097, 5000}) {
+    const std::string_view part(bytes.data(), n);
+    CHECK(Sha256HexWith(Sha256Engine::kShaNi, part) == Sha256HexWith(Sha256Engine::kLibcrypto, part));
+  }
+}
+
+TEST_CASE("a file's SHA-256 through mapped windows and through reads", "[sha256]") {
+  const auto dir = calib::test::TempDir("sha256_files");
+  std::mt19937 rng(5);
+  // Empty, under a block, and over one 8 MiB window (two windows).
+  for (const size_t size : {size_t{0}, size_t{100}, (size_t{8} << 20) + 12345}) {
+    std::string bytes(size, '\0');
+    for (char& c : bytes) c = static_cast<char>(rng());
+    const auto path = dir / ("f" + std::to_string(size));
+    std::ofstream(path, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(size));
+    CHECK(calib::io::Sha256OfFile(path) ==
+          calib::io::detail::Sha256HexWith(calib::io::detail::Sha256Engine::kLibcrypto, bytes));
+  }
+  // A FIFO cannot be mapped: it is read.
+  const auto fifo = dir / "fifo";
+  std::filesystem::remove(fifo);
+  REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
+  const std::string message(3 << 20, 'q');
+  std::thread writer([&] { std::ofstream(fifo, std::ios::binary) << message; });
+  const std::string digest = calib::io::Sha256OfFile(fifo);
+  writer.join();
+  CHECK(digest == calib::io::detail::Sha256HexWith(calib::io::detail::Sha256Engine::kLibcrypto, message));
 }

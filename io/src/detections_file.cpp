@@ -20,6 +20,7 @@
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/sha256.hpp"
+#include "deflate_filter.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
 #include "joined_parallel_for.hpp"
@@ -522,6 +523,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
 template <typename Open>
 void ReadToWire(const ReadContext& ctx, const Open& open, int result_fd) {
   H5::Exception::dontPrint();
+  detail::UseLibdeflateForDeflate();
   try {
     const H5::H5File file = open();
     detail::WireWriter out(result_fd);

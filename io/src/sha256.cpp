@@ -3,9 +3,13 @@
 #include <dlfcn.h>
 #include <fcntl.h>
 #include <openssl/evp.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -13,16 +17,19 @@
 #include <vector>
 
 #include "calib/error.hpp"
+#include "sha256_engine.hpp"
+#include "sha256_ni.hpp"
 
 namespace calib::io {
 namespace {
 
-// OpenSSL's libcrypto picks its SHA-256 code at run time (SHA-NI, AVX2,
-// SSSE3 or scalar): about 2 GB/s with SHA-NI, against 0.2 GB/s for the
-// portable C++ this replaced, which was a third of the fixed cost of a fit.
-// It is loaded at the first hash rather than linked: loading it took 4 ms of
-// every calib process's start, and the first hash runs in a thread beside
-// the guarded reader (ReadAndHashDetections), off the critical path.
+// Where the CPU has the SHA extensions, calib's own compression runs on them
+// (sha256_ni.cpp, about 2 GB/s). Elsewhere OpenSSL's libcrypto picks its
+// code at run time (AVX2, SSSE3 or scalar), against 0.2 GB/s for the
+// portable C++ it replaced. It is loaded at the first hash that needs it
+// rather than linked: loading it took 4 ms of every calib process's start
+// (and 4-5 ms of the hash beside the guarded reader, which the SHA
+// extensions now save).
 struct Crypto {
   EVP_MD_CTX* (*ctx_new)();
   void (*ctx_free)(EVP_MD_CTX*);
@@ -68,18 +75,63 @@ const Crypto& LoadCrypto() {
   return crypto;
 }
 
+// One hash in progress, on the SHA extensions where the CPU has them and on
+// libcrypto otherwise.
 class Sha256 {
  public:
-  Sha256() : crypto_(LoadCrypto()), ctx_(crypto_.ctx_new(), crypto_.ctx_free) {
-    if (!ctx_ || crypto_.init(ctx_.get(), crypto_.sha256(), nullptr) != 1) Fail();
+  explicit Sha256(detail::Sha256Engine engine) {
+    using detail::Sha256Engine;
+    sha_ni_ = engine == Sha256Engine::kShaNi ||
+              (engine == Sha256Engine::kAuto && detail::CpuHasShaNi());
+    if (sha_ni_) return;
+    crypto_ = &LoadCrypto();
+    ctx_ = {crypto_->ctx_new(), crypto_->ctx_free};
+    if (!ctx_ || crypto_->init(ctx_.get(), crypto_->sha256(), nullptr) != 1) Fail();
   }
+
   void Update(const void* data, size_t size) {
-    if (size > 0 && crypto_.update(ctx_.get(), data, size) != 1) Fail();
+    if (size == 0) return;
+    if (!sha_ni_) {
+      if (crypto_->update(ctx_.get(), data, size) != 1) Fail();
+      return;
+    }
+    auto bytes = static_cast<const unsigned char*>(data);
+    length_ += size;
+    if (pending_ > 0) {
+      const size_t take = std::min(size, sizeof block_ - pending_);
+      std::memcpy(block_ + pending_, bytes, take);
+      pending_ += take;
+      bytes += take;
+      size -= take;
+      if (pending_ < sizeof block_) return;
+      detail::ShaNiCompress(state_, block_, 1);
+      pending_ = 0;
+    }
+    const size_t whole = size / 64;
+    if (whole > 0) detail::ShaNiCompress(state_, bytes, whole);
+    std::memcpy(block_, bytes + 64 * whole, size - 64 * whole);
+    pending_ = size - 64 * whole;
   }
+
   std::string HexDigest() {
     unsigned char digest[EVP_MAX_MD_SIZE];
     unsigned int length = 0;
-    if (crypto_.final(ctx_.get(), digest, &length) != 1) Fail();
+    if (sha_ni_) {
+      // FIPS 180-4, 5.1.1: a one bit, zeros to 56 bytes modulo 64, and the
+      // message length in bits, big-endian.
+      const std::uint64_t bits = static_cast<std::uint64_t>(length_) * 8;
+      unsigned char tail[128] = {0x80};
+      const size_t pad = (pending_ < 56 ? 56 : 120) - pending_;
+      for (int i = 0; i < 8; ++i) tail[pad + i] = static_cast<unsigned char>(bits >> (56 - 8 * i));
+      Update(tail, pad + 8);
+      for (int i = 0; i < 8; ++i) {
+        for (int j = 0; j < 4; ++j)
+          digest[4 * i + j] = static_cast<unsigned char>(state_[i] >> (24 - 8 * j));
+      }
+      length = 32;
+    } else if (crypto_->final(ctx_.get(), digest, &length) != 1) {
+      Fail();
+    }
     static const char* hex = "0123456789abcdef";
     std::string out;
     out.reserve(2 * length);
@@ -94,16 +146,28 @@ class Sha256 {
   [[noreturn]] static void Fail() {
     throw Error(ErrorCode::kOther, "SHA-256: libcrypto failed (out of memory?)");
   }
-  const Crypto& crypto_;
-  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx_;
+
+  bool sha_ni_ = false;
+  // FIPS 180-4, 5.3.3: the initial hash value.
+  std::uint32_t state_[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
+                             0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+  unsigned char block_[64] = {};
+  size_t pending_ = 0;
+  size_t length_ = 0;
+  const Crypto* crypto_ = nullptr;
+  std::unique_ptr<EVP_MD_CTX, void (*)(EVP_MD_CTX*)> ctx_{nullptr, nullptr};
 };
 
 }  // namespace
 
-std::string Sha256Hex(std::string_view bytes) {
-  Sha256 h;
+std::string detail::Sha256HexWith(Sha256Engine engine, std::string_view bytes) {
+  Sha256 h(engine);
   h.Update(bytes.data(), bytes.size());
   return h.HexDigest();
+}
+
+std::string Sha256Hex(std::string_view bytes) {
+  return detail::Sha256HexWith(detail::Sha256Engine::kAuto, bytes);
 }
 
 std::string Sha256OfFile(const std::filesystem::path& path) {
@@ -116,20 +180,41 @@ std::string Sha256OfFile(const std::filesystem::path& path) {
     close(*f);
     delete f;
   });
+  const auto unreadable = [&path] {
+    return Error(ErrorCode::kOther, path.string() + ": cannot read to hash it (" +
+                                        std::strerror(errno) + ")");
+  };
+  Sha256 h(detail::Sha256Engine::kAuto);
+  // A regular file is hashed through windows of 8 MiB mapped with their
+  // pages (one call each, no copy, no buffer to fault in) and unmapped
+  // after, so that the file adds at most a window to the resident memory.
+  struct stat info {};
+  if (fstat(fd, &info) == 0 && S_ISREG(info.st_mode)) {
+    constexpr off_t kWindow = off_t{8} << 20;
+    const off_t size = info.st_size;
+    off_t at = 0;
+    for (; at < size; at += kWindow) {
+      const auto length = static_cast<size_t>(std::min(kWindow, size - at));
+      void* window = mmap(nullptr, length, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, at);
+      if (window == MAP_FAILED) break;  // a file system without mmap: read it below
+      // A file truncated while mapped raises SIGBUS here; calib reads
+      // inputs nobody is writing (docs/robustness.md).
+      h.Update(window, length);
+      munmap(window, length);
+    }
+    if (at >= size) return h.HexDigest();
+    if (lseek(fd, at, SEEK_SET) < 0) throw unreadable();
+  }
   // Sequential read-ahead; blocks of 1 MiB stay in the cache between the
   // read and the hash.
   posix_fadvise(fd, 0, 0, POSIX_FADV_SEQUENTIAL);
-  Sha256 h;
-  std::vector<char> buffer(1 << 20);
+  std::unique_ptr<char[]> buffer(new char[1 << 20]);
   while (true) {
-    const ssize_t n = read(fd, buffer.data(), buffer.size());
+    const ssize_t n = read(fd, buffer.get(), 1 << 20);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      throw Error(ErrorCode::kOther, path.string() + ": cannot read to hash it (" +
-                                         std::strerror(errno) + ")");
-    }
+    if (n < 0) throw unreadable();
     if (n == 0) break;
-    h.Update(buffer.data(), static_cast<size_t>(n));
+    h.Update(buffer.get(), static_cast<size_t>(n));
   }
   return h.HexDigest();
 }
