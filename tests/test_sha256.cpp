@@ -70,10 +70,10 @@ TEST_CASE("SHA-256 on the SHA extensions agrees with libcrypto", "[sha256]") {
   }
 }
 
-TEST_CASE("a file's SHA-256 through mapped windows and through reads", "[sha256]") {
+TEST_CASE("a file's SHA-256, regular or a FIFO, agrees with libcrypto's of its bytes", "[sha256]") {
   const auto dir = calib::test::TempDir("sha256_files");
   std::mt19937 rng(5);
-  // Empty, under a block, and over one 8 MiB window (two windows).
+  // Empty, under a block, and many read buffers with a partial last one.
   for (const size_t size : {size_t{0}, size_t{100}, (size_t{8} << 20) + 12345}) {
     std::string bytes(size, '\0');
     for (char& c : bytes) c = static_cast<char>(rng());
@@ -82,7 +82,7 @@ TEST_CASE("a file's SHA-256 through mapped windows and through reads", "[sha256]
     CHECK(calib::io::Sha256OfFile(path) ==
           calib::io::detail::Sha256HexWith(calib::io::detail::Sha256Engine::kLibcrypto, bytes));
   }
-  // A FIFO cannot be mapped: it is read.
+  // A FIFO: read until its writer closes it.
   const auto fifo = dir / "fifo";
   std::filesystem::remove(fifo);
   REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <memory>
 #include <type_traits>
 #include <vector>
 
@@ -136,37 +137,22 @@ class WireReader {
       Populate(out, block.count * c.out_size);
       const std::uint64_t element = SizeOf(c.type);
       const std::uint64_t offset = c.offset + block.first * element;
-      const std::uint64_t bytes = block.count * element;
-      // The block's pages of the memory file, mapped with their pages (the
-      // child wrote them: nothing to zero) and read in place: no copy into a
-      // buffer whose fresh pages would fault. Where mapping fails, pread.
-      if (offset > size_ || bytes > size_ - offset) Fail();
-      const std::uint64_t map_begin = offset / kPage * kPage;
-      const std::uint64_t map_bytes = offset + bytes - map_begin;
-      void* mapped = bytes > 0 ? mmap(nullptr, map_bytes, PROT_READ, MAP_SHARED | MAP_POPULATE, fd_,
-                                      static_cast<off_t>(map_begin))
-                               : MAP_FAILED;
-      const char* source = mapped == MAP_FAILED
-                               ? nullptr
-                               : static_cast<const char*>(mapped) + (offset - map_begin);
       if (element == c.out_size) {
-        if (source != nullptr) {
-          std::memcpy(out, source, bytes);
-        } else {
-          Raw(out, bytes, offset);
-        }
+        Raw(out, block.count * element, offset);
       } else {
-        std::vector<float> buffer;
-        const float* narrow = reinterpret_cast<const float*>(source);
-        if (source == nullptr) {
-          buffer.resize(static_cast<size_t>(block.count));
-          Raw(buffer.data(), bytes, offset);
-          narrow = buffer.data();
-        }
+        // Widened through a small buffer that stays in the cache: its 16
+        // pages are faulted in once per block, where a buffer of the
+        // block's size would fault in 128 (10-15 us each on the
+        // development VM).
+        constexpr std::uint64_t kStage = 16384;
+        std::unique_ptr<float[]> stage(new float[kStage]);
         auto* wide = reinterpret_cast<double*>(out);
-        for (std::uint64_t i = 0; i < block.count; ++i) wide[i] = static_cast<double>(narrow[i]);
+        for (std::uint64_t done = 0; done < block.count; done += kStage) {
+          const std::uint64_t n = std::min(kStage, block.count - done);
+          Raw(stage.get(), n * element, offset + done * element);
+          for (std::uint64_t i = 0; i < n; ++i) wide[done + i] = static_cast<double>(stage[i]);
+        }
       }
-      if (mapped != MAP_FAILED) munmap(mapped, map_bytes);
       // Whole pages only; a failure only costs memory, never the answer.
       const std::uint64_t from = RoundUp(offset);
       const std::uint64_t to = (offset + block.count * element) / kPage * kPage;
