@@ -1,6 +1,8 @@
-add_executable(calib_benchmarks bench_metrics.cpp bench_fits.cpp bench_runtime.cpp)
+find_package(ZLIB REQUIRED)  # bench_io.cpp makes its zlib streams
+add_executable(calib_benchmarks bench_metrics.cpp bench_fits.cpp bench_io.cpp bench_runtime.cpp)
 target_link_libraries(calib_benchmarks PRIVATE calib::fitters calib::core calib::io calib::runtime benchmark::benchmark
-                      TBB::tbb)
+                      TBB::tbb hdf5::hdf5 ZLIB::ZLIB)
+target_include_directories(calib_benchmarks SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
 set_target_properties(calib_benchmarks PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 # The float tanh's error bound that the MCA objective's float32 pass assumes,
