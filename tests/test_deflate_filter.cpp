@@ -29,7 +29,7 @@ Filtered Run(H5Z_func_t filter, unsigned flags, unsigned level,
              const std::vector<unsigned char>& input) {
   std::size_t buf_size = input.empty() ? 1 : input.size();
   void* buf = H5allocate_memory(buf_size, false);
-  std::memcpy(buf, input.data(), input.size());
+  if (!input.empty()) std::memcpy(buf, input.data(), input.size());
   const unsigned cd[1] = {level};
   Filtered out;
   out.length = filter(flags, 1, cd, input.size(), &buf_size, &buf);
