@@ -5,9 +5,7 @@
 #include <zlib.h>
 
 #include <atomic>
-#include <cstdint>
 #include <memory>
-#include <mutex>
 
 // libhdf5's own registration of a filter class. Its public wrapper,
 // H5Zregister, refuses the predefined filter identifiers (below 256), deflate

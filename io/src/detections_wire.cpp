@@ -141,9 +141,9 @@ class WireReader {
         Raw(out, block.count * element, offset);
       } else {
         // Widened through a small buffer that stays in the cache: its 16
-        // pages are faulted in once per block, where a buffer of the
-        // block's size would fault in 128 (10-15 us each on the
-        // development VM).
+        // pages come back from the heap block after block, where a fresh
+        // buffer of the block's size faulted in 128 each time (10-15 us a
+        // page on the development VM).
         constexpr std::uint64_t kStage = 16384;
         std::unique_ptr<float[]> stage(new float[kStage]);
         auto* wide = reinterpret_cast<double*>(out);

@@ -12,7 +12,6 @@
 #include <memory>
 #include <mutex>
 #include <string>
-#include <vector>
 
 #include "calib/error.hpp"
 #include "sha256_engine.hpp"
