@@ -1,6 +1,7 @@
 // libhdf5's deflate filter (H5Z_FILTER_DEFLATE, gzip in h5py) with its
-// decompression done by libdeflate, which inflates about 3.6 times as fast
-// as zlib (docs/choices.md, "Inflating with libdeflate"). Compression stays
+// decompression done by libdeflate, which inflates 1.9 (one shuffled
+// float32 chunk, BM_InflateChunk_*) to 3.6 times (all datasets of a synth
+// file) as fast as zlib (docs/choices.md, "Inflating with libdeflate"). Compression stays
 // zlib's, as libhdf5 does it, so a file calib writes has the same bytes.
 #pragma once
 
