@@ -8,6 +8,7 @@
 #include <string>
 
 #include "calib/error.hpp"
+#include "calib/io/atomic_file.hpp"
 #include "calib/version.hpp"
 #include "commands/commands.hpp"
 
@@ -25,8 +26,15 @@ namespace {
 // atexit handlers (libhdf5's, TBB's), which took about 2.5 ms of a 70 ms
 // fit (docs/choices.md). Under
 // AddressSanitizer the normal exit stays, for LeakSanitizer's check.
+// Output that did not reach standard output (a full disk, a closed pipe's
+// EIO, /dev/full) fails a command that had succeeded: exit 1, named.
 [[noreturn]] void Finish(int status) {
-  std::cout.flush();
+  std::string why;
+  if (!calib::io::FlushStandardOutput(&why) && status == 0) {
+    std::cerr << "calib: cannot write to standard output" << (why.empty() ? "" : " (" + why + ")")
+              << "; the output is incomplete: is the disk full or the reader gone?\n";
+    status = static_cast<int>(calib::ErrorCode::kOther);
+  }
   std::cerr.flush();
   std::fflush(nullptr);
 #if defined(__SANITIZE_ADDRESS__) || defined(CALIB_HAS_ASAN)

@@ -31,6 +31,7 @@ add_executable(calib_tests
   test_guarded_child.cpp
   test_hostile_files.cpp
   test_metrics_hand.cpp
+  test_outputs.cpp
   test_report.cpp
   test_rng.cpp
   test_schedule.cpp

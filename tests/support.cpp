@@ -1,7 +1,10 @@
 #include "support.hpp"
 
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -60,10 +63,9 @@ Detections SmallDetections(int n) {
   return d;
 }
 
-CommandResult RunCalib(const std::string& args) {
-  const std::string command = std::string("'") + CALIB_BINARY + "' " + args + " 2>&1";
+CommandResult RunShell(const std::string& line) {
   CommandResult result;
-  FILE* pipe = popen(command.c_str(), "r");
+  FILE* pipe = popen(("{ " + line + "; } 2>&1").c_str(), "r");
   if (!pipe) return result;
   std::array<char, 4096> buffer;
   size_t got;
@@ -71,6 +73,27 @@ CommandResult RunCalib(const std::string& args) {
   const int status = pclose(pipe);
   result.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return result;
+}
+
+CommandResult RunCalib(const std::string& args) {
+  return RunShell(std::string("'") + CALIB_BINARY + "' " + args);
+}
+
+CompetingLoops::CompetingLoops() {
+  const long cpus = std::max(1L, sysconf(_SC_NPROCESSORS_ONLN));
+  for (long i = 0; i < 8 * cpus; ++i) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      volatile unsigned long spin = 0;
+      for (;;) spin = spin + 1;
+    }
+    if (pid > 0) pids_.push_back(pid);
+  }
+}
+
+CompetingLoops::~CompetingLoops() {
+  for (int pid : pids_) kill(pid, SIGKILL);
+  for (int pid : pids_) waitpid(pid, nullptr, 0);
 }
 
 }  // namespace calib::test

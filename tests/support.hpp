@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "calib/detections.hpp"
 
@@ -29,5 +30,20 @@ struct CommandResult {
 };
 // Runs the calib binary with `args` (a shell-quoted string).
 CommandResult RunCalib(const std::string& args);
+// Runs a whole shell command line; stdout and stderr of the line together.
+CommandResult RunShell(const std::string& line);
+
+// Busy processes that compete for every CPU while the object lives, eight
+// for each CPU: a process of the test then gets about an eighth of a CPU.
+class CompetingLoops {
+ public:
+  CompetingLoops();
+  ~CompetingLoops();
+  CompetingLoops(const CompetingLoops&) = delete;
+  CompetingLoops& operator=(const CompetingLoops&) = delete;
+
+ private:
+  std::vector<int> pids_;
+};
 
 }  // namespace calib::test

@@ -206,15 +206,13 @@ TEST_CASE("a read fills only the optional datasets asked for", "[io]") {
   CHECK_THROWS_AS(io::ReadDetections(path, options), Error);
 }
 
-TEST_CASE("a read may leave center_dist out, which stays required in the file", "[io]") {
+TEST_CASE("every read checks center_dist, whatever optional datasets it asks for", "[io]") {
   Detections d = test::SmallDetections(12);
-  d.center_dist(4) = NAN;  // a matched row: broken, but not read below
+  d.center_dist(4) = NAN;  // a matched row
   io::ReadOptions options;
-  options.center_dist = false;
-  const Detections r = io::ReadDetections(Write("no_center_dist", d), options);
-  CHECK(r.center_dist.size() == 0);
-  CHECK((r.logit == d.logit).all());
-  CHECK_THROWS_AS(io::ReadDetections(Write("no_center_dist_read", d)), Error);
+  options.datasets = io::OptionalDatasets::None();
+  CHECK_THROWS_WITH(io::ReadDetections(Write("no_center_dist_read", d), options),
+                    Catch::Contains("center_dist") && Catch::Contains("row 4"));
 }
 
 TEST_CASE("fixed-length strings and narrow integers are accepted", "[io]") {

@@ -47,12 +47,11 @@ struct FitInput {
 // the guarded child reads (the hash's thread starts after the fork: a thread
 // running at a fork can hold a lock the child then waits on forever, as one
 // did under AddressSanitizer, whose allocator has no fork handler).
-FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets, bool center_dist) {
+FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
   io::ReadOptions read;
   read.datasets = datasets;
-  read.center_dist = center_dist;
   io::HashedDetections read_in = io::ReadAndHashDetections(f.data, read);
   in.d = std::move(read_in.detections);
   in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
@@ -97,7 +96,7 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.mean = datasets.var = datasets.gt = datasets.ego_dist = true;
   datasets.density = datasets.z_dens = true;
-  const FitInput in = LoadFitInput(f, datasets, true);
+  const FitInput in = LoadFitInput(f, datasets);
   const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
@@ -129,7 +128,7 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
   // only for the density-aware methods.
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.density = datasets.z_dens = IsDensityAware(o.method);
-  const FitInput in = LoadFitInput(f, datasets, false);
+  const FitInput in = LoadFitInput(f, datasets);
   const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {

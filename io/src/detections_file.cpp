@@ -510,7 +510,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
       Reject(ctx.name, "matched", i, "matched is " + std::to_string(v) + "; it must be 0 or 1");
     }
   });
-  if (ctx.options.center_dist) reader.Floats("center_dist", WireColumn::kCenterDist);
+  reader.Floats("center_dist", WireColumn::kCenterDist);
   optional(want.ego_dist, "ego_dist", WireColumn::kEgoDist, 1);
   optional(want.density, "density", WireColumn::kDensity, 1);
   optional(want.z_dens, "z_dens", WireColumn::kZDens, 1);
@@ -599,7 +599,7 @@ Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
   // the children's memory held is trusted.
   std::vector<int> fds;
   for (const auto& r : results) fds.push_back(r.fd());
-  Detections d = detail::ReadWire(fds, name, options.float32_boxes, options.center_dist);
+  Detections d = detail::ReadWire(fds, name, options.float32_boxes);
   results.clear();
   CheckRows(name, d);
   return d;
@@ -832,11 +832,6 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
                          const std::optional<Eigen::ArrayXd>& score,
                          const std::optional<BoxArray>& var) {
   H5::Exception::dontPrint();
-  const std::filesystem::path folder = out.parent_path().empty() ? "." : out.parent_path();
-  if (!std::filesystem::is_directory(folder)) {
-    throw Error(ErrorCode::kOther, "--out " + out.string() + ": the folder " + folder.string() +
-                                       " does not exist; create it first");
-  }
   WriteAtomically(out, [&](const std::filesystem::path& tmp) {
     std::error_code ec;
     std::filesystem::copy_file(source, tmp, std::filesystem::copy_options::overwrite_existing, ec);

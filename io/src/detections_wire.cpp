@@ -261,8 +261,7 @@ void WireWriter::End() {
   Count(static_cast<std::uint64_t>(WireColumn::kEnd));
 }
 
-Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes,
-                    bool center_dist) {
+Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes) {
   if (fds.empty()) throw Error(ErrorCode::kOther, name + ": no result to read");
   std::vector<WireReader> readers;
   readers.reserve(fds.size());
@@ -341,7 +340,7 @@ Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool f
                         WireColumn::kMatched}) {
     if (!seen[static_cast<size_t>(required)]) readers.front().Fail();
   }
-  if (seen[static_cast<size_t>(WireColumn::kCenterDist)] != center_dist) readers.front().Fail();
+  if (!seen[static_cast<size_t>(WireColumn::kCenterDist)]) readers.front().Fail();
   for (const WireReader& r : readers) r.CopyAll();
   return d;
 }

@@ -53,11 +53,9 @@ class WireWriter {
 // Reads the encoding from `fd`, freeing the memory file's pages as it goes.
 // Bytes that are not such an encoding (a truncated report) give an Error with
 // ErrorCode::kOther naming `name`.
-// With `float32_boxes`, float32 mean, var and gt go to Detections::f32;
-// without `center_dist`, that column is not expected.
+// With `float32_boxes`, float32 mean, var and gt go to Detections::f32.
 // Reads the wires of one read's parts (the first holds the required
 // columns; the others hold box columns and the same attributes).
-Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes,
-                    bool center_dist);
+Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool float32_boxes);
 
 }  // namespace calib::io::detail

@@ -63,7 +63,7 @@ bool AllRowsValid(const Detections& d, Eigen::Index begin, Eigen::Index end) {
     return (static_cast<unsigned>(label[i]) < num_classes) & IsFinite(logit[i]) &
            (matched[i] <= 1);
   });
-  if (ok && d.center_dist.size() != 0) {
+  if (ok) {
     ok = AllRows(begin, end, [&](Eigen::Index i) {
       return (matched[i] != 1) | ((cd[i] >= 0.0) & (cd[i] <= kMax));
     });
@@ -115,8 +115,7 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
   if (auto v = check(d.sample.size(), "sample")) return v;
   if (auto v = check(d.label.size(), "label")) return v;
   if (auto v = check(d.matched.size(), "matched")) return v;
-  if (d.center_dist.size() != 0)  // empty: not read
-    if (auto v = check(d.center_dist.size(), "center_dist")) return v;
+  if (auto v = check(d.center_dist.size(), "center_dist")) return v;
   if (d.ego_dist) if (auto v = check(d.ego_dist->size(), "ego_dist")) return v;
   if (d.density) if (auto v = check(d.density->size(), "density")) return v;
   if (d.z_dens) if (auto v = check(d.z_dens->size(), "z_dens")) return v;
@@ -154,7 +153,7 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
       return Row("matched", i,
                  "matched is " + std::to_string(m) + "; it must be 0 or 1");
     }
-    if (m == 1 && d.center_dist.size() != 0) {
+    if (m == 1) {
       const double cd = d.center_dist(i);
       if (!std::isfinite(cd) || cd < 0.0) {
         return Row("center_dist", i,

@@ -45,8 +45,7 @@ struct Detections {
   Eigen::ArrayXi label;
   Eigen::ArrayXd logit;
   ByteArray matched;
-  // NaN where unmatched; empty (and unchecked) when a reader was asked not
-  // to read it (io::ReadOptions::center_dist: confidence fits do not use it).
+  // NaN where unmatched.
   Eigen::ArrayXd center_dist;
 
   // Optional; std::nullopt when the file lacks the dataset.

@@ -61,10 +61,6 @@ struct ReadOptions {
   // read Detections::f32 (MakeEvaluationInput does); float64 datasets are
   // read into mean, var and gt either way.
   bool float32_boxes = false;
-  // Read /detections/center_dist. It is required (a file without it is
-  // refused either way), but a confidence fit never uses it: unread,
-  // Detections::center_dist stays empty and its rule is not checked.
-  bool center_dist = true;
 
   bool IsValid(std::string* why) const;
 };
