@@ -12,6 +12,7 @@
 
 #include "../io/src/guarded_child.hpp"
 #include "calib/error.hpp"
+#include "support.hpp"
 
 namespace calib {
 namespace {
@@ -40,7 +41,8 @@ TEST_CASE("a guarded child that stalls in a loop is a corrupt file, one that wai
   CHECK(looped.code() == ErrorCode::kInvalidData);
   const std::string loop_message = looped.what();
   CHECK(loop_message.rfind("stall.h5: libhdf5 hung while reading the file (no progress for 1 s, ", 0) == 0);
-  CHECK(loop_message.find(" s of CPU in that time; the process was stopped); the file is corrupt") !=
+  CHECK(loop_message.find(" s of CPU and was runnable for ") != std::string::npos);
+  CHECK(loop_message.find(" s in that time; the process was stopped); the file is corrupt") !=
         std::string::npos);
 
   const Error waited = StallOf([] { sleep(60); });
@@ -50,13 +52,27 @@ TEST_CASE("a guarded child that stalls in a loop is a corrupt file, one that wai
   CHECK(wait_message.rfind("stall.h5: the guarded reader made no progress while reading the file "
                            "for 1 s and used ",
                            0) == 0);
-  CHECK(wait_message.find(" s of CPU in that time: it was waiting, not computing") !=
-        std::string::npos);
+  CHECK(wait_message.find(" s of CPU and was runnable for 0.") != std::string::npos);
+  CHECK(wait_message.find(" s in that time: it was waiting, not computing") != std::string::npos);
   CHECK(wait_message.find("raise CALIB_HDF5_STALL_SECONDS") != std::string::npos);
   // Each child is stopped at its stall limit, not at the end of its work.
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   CHECK(seconds < 20.0);
+}
+
+TEST_CASE("a looping child starved of CPU is still a corrupt file, a waiting one still a wait",
+          "[io][guard]") {
+  const test::CompetingLoops load;
+  const Error looped = StallOf([] {
+    volatile unsigned long spin = 0;
+    for (;;) spin = spin + 1;
+  });
+  INFO(looped.what());
+  CHECK(looped.code() == ErrorCode::kInvalidData);
+  const Error waited = StallOf([] { sleep(60); });
+  INFO(waited.what());
+  CHECK(waited.code() == ErrorCode::kOther);
 }
 
 }  // namespace

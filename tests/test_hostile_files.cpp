@@ -119,6 +119,22 @@ TEST_CASE("every hostile HDF5 file gives exit 3 naming it in validate, evaluate 
   }
 }
 
+// A looping libhdf5 read is a corrupt file however busy the machine: the
+// reader of a machine under load gets little CPU but stays runnable
+// (../shared/repro/hdf5/hang_937_load.h5 gave exit 1 under load before).
+TEST_CASE("a libhdf5 loop gives exit 3 under competing busy loops too", "[hostile][cli][guard]") {
+  const ScopedEnv stall(io::kPreflightStallVariable, "3");
+  const std::string file = std::string(CALIB_HOSTILE_DIR) + "/hdf5/hang_937_load.h5";
+  const test::CompetingLoops load;
+  for (const std::string& command : {"validate " + Quote(file), "evaluate --data " + Quote(file)}) {
+    INFO(command);
+    const auto r = RunCalib(command);
+    INFO(r.output);
+    CHECK(r.exit_status == 3);
+    CHECK(r.output.find("libhdf5 hung while reading the file (no progress for 3 s") != std::string::npos);
+  }
+}
+
 TEST_CASE("a crash or hang inside libhdf5 is reported as a corrupt file", "[hostile][io]") {
   io::ReadOptions options;
   options.preflight_stall_seconds = 3;

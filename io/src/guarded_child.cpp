@@ -154,42 +154,73 @@ ChildResult MakeResultFile(const std::string& name) {
   return ChildResult(fd);
 }
 
-// The CPU time (user + system) the process `pid` has used, in seconds, or a
-// negative number when /proc cannot tell.
-double CpuSecondsOf(pid_t pid) {
-  const std::string path = "/proc/" + std::to_string(pid) + "/stat";
+// The text of /proc/PID/NAME (its first kilobyte), or empty when /proc cannot
+// tell.
+std::string ProcText(pid_t pid, const char* name) {
+  const std::string path = "/proc/" + std::to_string(pid) + "/" + name;
   const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return -1.0;
+  if (fd < 0) return {};
   char text[1024];
   const ssize_t n = read(fd, text, sizeof text - 1);
   close(fd);
-  if (n <= 0) return -1.0;
-  text[n] = '\0';
+  return n > 0 ? std::string(text, static_cast<size_t>(n)) : std::string();
+}
+
+// The CPU time (user + system) the process `pid` has used, in seconds, or a
+// negative number when /proc cannot tell.
+double CpuSecondsOf(pid_t pid) {
+  const std::string text = ProcText(pid, "stat");
   // Fields after the command name, which is in parentheses and may hold
   // spaces: state is field 3, utime 14 and stime 15.
-  const char* rest = std::strrchr(text, ')');
-  if (rest == nullptr) return -1.0;
+  const size_t paren = text.rfind(')');
+  if (paren == std::string::npos) return -1.0;
   unsigned long long utime = 0, stime = 0;
-  if (std::sscanf(rest + 1, " %*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &utime,
-                  &stime) != 2)
+  if (std::sscanf(text.c_str() + paren + 1, " %*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu",
+                  &utime, &stime) != 2)
     return -1.0;
   const long ticks = sysconf(_SC_CLK_TCK);
   return ticks > 0 ? static_cast<double>(utime + stime) / static_cast<double>(ticks) : -1.0;
 }
 
+// The time (seconds) the process `pid` has been runnable: on a CPU, or
+// waiting in a run queue for one (/proc/PID/schedstat's first two fields),
+// or a negative number when the kernel does not keep schedstat. A loop is
+// runnable all the time however busy the machine, while a wait (a stalled
+// file system, a lock) is not runnable at all; CPU time alone cannot tell a
+// starved loop from a wait.
+double RunnableSecondsOf(pid_t pid) {
+  unsigned long long on_cpu_ns = 0, waiting_ns = 0;
+  if (std::sscanf(ProcText(pid, "schedstat").c_str(), "%llu %llu", &on_cpu_ns, &waiting_ns) != 2)
+    return -1.0;
+  return static_cast<double>(on_cpu_ns + waiting_ns) * 1e-9;
+}
+
 namespace {
+
+// What a child did since its last progress: CPU used and time runnable,
+// each negative when /proc cannot tell.
+struct Activity {
+  double cpu = -1.0;
+  double runnable = -1.0;
+
+  static Activity Of(pid_t pid) { return {CpuSecondsOf(pid), RunnableSecondsOf(pid)}; }
+  Activity Since(const Activity& before) const {
+    return {cpu >= 0.0 && before.cpu >= 0.0 ? cpu - before.cpu : -1.0,
+            runnable >= 0.0 && before.runnable >= 0.0 ? runnable - before.runnable : -1.0};
+  }
+};
 
 // One forked child as the parent follows it.
 struct Child {
   pid_t pid = -1;
   int pipe = -1;                 // read end of its report pipe; -1 once at its end
   std::chrono::steady_clock::time_point deadline;
-  double cpu_at_progress = -1.0;
-  std::chrono::steady_clock::time_point cpu_sampled;
+  Activity at_progress;  // sampled at (about) its last progress
+  std::chrono::steady_clock::time_point sampled;
   std::string report;            // from the first byte that is not kProgress
   bool stalled = false;
   bool stopped = false;          // killed because an earlier child failed
-  double cpu_in_stall = -1.0;
+  Activity in_stall;
   int status = 0;
 
   // What the report and exit status say: done, or a failure.
@@ -199,26 +230,38 @@ struct Child {
   bool Failed() const { return !report.empty() && report[0] != kDone; }
 };
 
+std::string Seconds(double s) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(1);
+  out << s;
+  return out.str();
+}
+
+// A stall is a wait when the child was runnable (computing, or queued for a
+// CPU) for less than a quarter of it; without schedstat, when it used less
+// than a quarter of it in CPU time (an idle machine's answer).
 [[noreturn]] void ThrowStall(const std::string& name, const GuardedChildOptions& options,
-                             double cpu_in_stall) {
-  std::ostringstream cpu;
-  cpu.setf(std::ios::fixed);
-  cpu.precision(1);
-  cpu << cpu_in_stall;
+                             const Activity& in_stall) {
+  const double busy = in_stall.runnable >= 0.0 ? in_stall.runnable : in_stall.cpu;
+  std::string used;
+  if (in_stall.cpu >= 0.0) used = Seconds(in_stall.cpu) + " s of CPU";
+  if (in_stall.runnable >= 0.0)
+    used += (used.empty() ? "" : " and ") + std::string("was runnable for ") +
+            Seconds(in_stall.runnable) + " s";
   std::ostringstream msg;
-  const bool waited = cpu_in_stall >= 0.0 && cpu_in_stall < 0.25 * options.stall_seconds;
-  if (waited) {
+  if (busy >= 0.0 && busy < 0.25 * options.stall_seconds) {
     // Not evidence against the file: exit 1, not 3.
     msg << name << ": the guarded reader made no progress while " << options.activity
-        << " the file for " << options.stall_seconds << " s and used " << cpu.str()
-        << " s of CPU in that time: it was waiting, not computing (a stalled file system, or "
+        << " the file for " << options.stall_seconds << " s and " << (in_stall.cpu >= 0.0 ? "used " : "")
+        << used << " in that time: it was waiting, not computing (a stalled file system, or "
            "a lock held when it was forked); the process was stopped. On a slow file system "
            "raise CALIB_HDF5_STALL_SECONDS";
     throw Error(ErrorCode::kOther, msg.str());
   }
   msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
       << options.stall_seconds << " s";
-  if (cpu_in_stall >= 0.0) msg << ", " << cpu.str() << " s of CPU in that time";
+  if (!used.empty()) msg << ", " << (in_stall.cpu >= 0.0 ? "" : "it ") << used << " in that time";
   msg << "; the process was stopped); the file is corrupt";
   ThrowInvalidData(msg.str());
 }
@@ -319,11 +362,11 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       std::chrono::duration<double>(std::max(0.001, options.stall_seconds)));
   for (Child& c : children) {
     c.deadline = Clock::now() + stall;
-    // The child's CPU time at (about) its last progress, sampled at most
+    // The child's activity at (about) its last progress, sampled at most
     // every 100 ms: /proc costs microseconds a read and the child reports
-    // every chunk; the stall's CPU figure is then high by at most 0.1 s.
-    c.cpu_at_progress = CpuSecondsOf(c.pid);
-    c.cpu_sampled = Clock::now();
+    // every chunk; the stall's figures are then high by at most 0.1 s.
+    c.at_progress = Activity::Of(c.pid);
+    c.sampled = Clock::now();
   }
   std::vector<char> buffer(1 << 16);
   // Stops the children after `failed`: an earlier failure is reported
@@ -356,11 +399,11 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       for (size_t i : which) {
         Child& c = children[i];
         if (c.deadline > Clock::now()) continue;
-        // What the child did while it made no progress: a loop uses the
-        // CPU, a wait (a stalled file system, a lock held when it was
-        // forked) does not.
+        // What the child did while it made no progress: a loop is
+        // runnable, a wait (a stalled file system, a lock held when it was
+        // forked) is not.
         c.stalled = true;
-        c.cpu_in_stall = c.cpu_at_progress >= 0.0 ? CpuSecondsOf(c.pid) - c.cpu_at_progress : -1.0;
+        c.in_stall = Activity::Of(c.pid).Since(c.at_progress);
       }
       stalled = true;
       break;
@@ -384,9 +427,9 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       }
       const auto now = Clock::now();
       c.deadline = now + stall;
-      if (now - c.cpu_sampled >= std::chrono::milliseconds(100)) {
-        c.cpu_at_progress = CpuSecondsOf(c.pid);
-        c.cpu_sampled = now;
+      if (now - c.sampled >= std::chrono::milliseconds(100)) {
+        c.at_progress = Activity::Of(c.pid);
+        c.sampled = now;
       }
       ssize_t first = 0;
       if (c.report.empty()) {
@@ -412,7 +455,7 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
   // not finish; a child stopped because another failed or stalled has none.
   for (const Child& c : children) {
     if (c.stopped) continue;
-    if (c.stalled) ThrowStall(name, options, c.cpu_in_stall);
+    if (c.stalled) ThrowStall(name, options, c.in_stall);
     if (!c.Done()) ThrowFailure(name, options, c);
   }
   if (beside.joinable()) beside.join();
