@@ -149,7 +149,8 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   }
   r = calib::test::RunCalib("export --artefact '" + art + "' --format json --namespace ns --out '" + out + "'");
   CHECK(r.exit_status == 2);
-  // A fit whose map overflows is refused when read, naming the artefact and the member.
+  // A parameter outside its method's bounds (one whose map would overflow) is
+  // refused when read, naming the artefact, the member and the bounds.
   json overflow = calib::test::LoadJson(kDeploy + "/reg_ts_global.json");
   for (auto& [name, p] : overflow["fits"][1]["global"]["params"].items()) {
     (void)name;
@@ -160,9 +161,9 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   r = calib::test::RunCalib("export --artefact '" + overflow_path.string() +
                             "' --format c-header --threshold 0.3 --out '" + out + "'");
   CHECK(r.exit_status == 3);
-  CHECK_THAT(r.output, Catch::Contains("overflow.json: fits[1].global.params.x: the parameters give a "
-                                       "non-finite or non-positive output") &&
-                           Catch::Contains("refit the artefact"));
+  CHECK_THAT(r.output, Catch::Contains("overflow.json: fits[1].global.params.x.T: is 4.9406564584124654e-324, "
+                                       "outside the bounds [0.01, 100] of T of TS") &&
+                           Catch::Contains("refit it"));
   r = calib::test::RunCalib("export --artefact '" + (dir / "missing.json").string() + "' --format json --out '" + out + "'");
   CHECK(r.exit_status == 3);
   CHECK_THAT(r.output, Catch::Contains("missing.json: cannot open the artefact"));

@@ -26,7 +26,8 @@ const Case kCases[] = {
     {"number_overflow.json", "not valid JSON"},
     {"dats_nan.json", "fits[0].density_pooled"},
     {"regdats_nan.json", "fits[0].density_pooled"},
-    {"regts_inf.json", "fits[0].global.params.x"},
+    {"regts_inf.json", "fits[0].global.params.x.T: is 4.9406564584124654e-324, outside the bounds [0.01, 100]"},
+    {"regdats_s_negative.json", "fits[0].global.params.x.s: is -1, outside the bounds [0.01, 100] of s of DA-TS"},
 };
 
 }  // namespace

@@ -269,9 +269,13 @@ TEST_CASE("a class-wise fit takes its global fits from the global artefact of th
       SmallBudgets(&o);
       CheckGlobalReuse(
           o, [&](const ClassificationFitOptions& x) { return FitClassificationArtefact(d, rows, x, ArtefactInput{}); },
-          [](ParameterSet* set) {
+          [m](ParameterSet* set) {
+            // Moved by 0.125, inward where that would leave the bounds.
             auto& c = std::get<ClassificationCalibrator>(*set);
-            for (double& p : c.params) p += 0.125;
+            for (size_t j = 0; j < c.params.size(); ++j) {
+              const double upper = maps::TraitsOf(m).params[j].upper;
+              c.params[j] += c.params[j] + 0.125 <= upper ? 0.125 : -0.125;
+            }
             for (double& y : c.isotonic.y) y *= 0.5;
             for (double& v : c.histogram.values) v *= 0.5;
           });

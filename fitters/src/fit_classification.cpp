@@ -1,6 +1,7 @@
 #include "calib/fitters/fit_classification.hpp"
 
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -29,12 +30,21 @@ Bounds BoundsFor(const ClassificationFitOptions& o) {
   return b;
 }
 
+// The shortest text that reads back as the same double.
+std::string ExactNumber(double v) {
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;
+  return std::string(text, end);
+}
+
+// The search bounds as an artefact records them (its reader checks every
+// parameter against them, so they are written exactly).
 std::string DescribeBounds(ClsMethod m, const Bounds& b) {
-  std::ostringstream s;
+  std::string s;
   const auto& names = ParameterNames(m);
   for (size_t j = 0; j < names.size(); ++j)
-    s << (j ? "," : "") << names[j] << "=" << b.lower[j] << ":" << b.upper[j];
-  return s.str();
+    s += (j ? "," : "") + names[j] + "=" + ExactNumber(b.lower[j]) + ":" + ExactNumber(b.upper[j]);
+  return s;
 }
 
 Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {

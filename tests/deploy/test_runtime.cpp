@@ -122,13 +122,18 @@ TEST_CASE("runtime: every fit is checked, not only the one loaded") {
 
 TEST_CASE("runtime: extreme thresholds still give a LoadError with the grid") {
   json doc = Artefact("TS", "global", Fit(1e-310, {{"params", {{"T", 2.0}}}}));
-  doc["fits"].push_back(Fit(1.7976931348623157e308, {{"params", {{"T", 2.0}}}}));
+  doc["fits"].push_back(Fit(1.0, {{"params", {{"T", 2.0}}}}));
   LoadOptions at;
   at.threshold = 1e-320;
   at.threshold_tolerance = 0.0;
   CHECK_THROWS_AS(ConfidenceCalibrator::FromJson(doc, at, "a.json"), LoadError);
   CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
-                    "a.json: fits: has no fit at threshold 1e-320; its grid is 1e-310,1.7976931348623157e+308");
+                    "a.json: fits: has no fit at threshold 1e-320; its grid is 1e-310,1");
+  // A grid threshold outside [0, 1] is refused whatever threshold is asked for.
+  doc["fits"].push_back(Fit(1.7976931348623157e308, {{"params", {{"T", 2.0}}}}));
+  at.threshold = 1.0;
+  CHECK_THROWS_WITH(ConfidenceCalibrator::FromJson(doc, at, "a.json"),
+                    "a.json: fits[2].threshold: must lie in [0, 1]: thresholds select on sigmoid(logit)");
 }
 
 TEST_CASE("runtime: density_source z_dens takes the density argument as z") {

@@ -16,7 +16,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <locale>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -90,10 +92,60 @@ class Reader {
   std::string source_;
 };
 
+// The interval each parameter of a set must lie in: the bounds its fit
+// searched. Bounds that scale with the fitting data (regression's
+// BoundScale, docs/fitting.md) are known here only by sign: a zero bound
+// stays zero, a negative one negative and a positive one positive.
+struct ParameterLimits {
+  std::vector<double> lower, upper;
+};
+
+// The method's default bounds, with those that `bounds` names ("T=0.05:20,
+// s_T=-10:10", as a fit records its search bounds) in their place.
+inline ParameterLimits LimitsOf(const Reader& r, const maps::MethodTraits& t, const std::string& bounds,
+                                const std::string& where) {
+  ParameterLimits l;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < t.num_params; ++j) {
+    const maps::ParameterTraits& p = t.params[static_cast<std::size_t>(j)];
+    const bool fixed = p.scale == maps::BoundScale::kFixed;
+    l.lower.push_back(fixed ? p.lower : p.lower > 0.0 ? 0.0 : p.lower < 0.0 ? -kInf : 0.0);
+    l.upper.push_back(fixed ? p.upper : p.upper > 0.0 ? kInf : p.upper < 0.0 ? 0.0 : 0.0);
+  }
+  std::size_t begin = 0;
+  while (begin < bounds.size()) {
+    std::size_t end = bounds.find(',', begin);
+    if (end == std::string::npos) end = bounds.size();
+    const std::string item = bounds.substr(begin, end - begin);
+    begin = end + 1;
+    const std::size_t eq = item.find('='), colon = item.find(':', eq == std::string::npos ? 0 : eq);
+    double lo = 0.0, hi = 0.0;
+    bool ok = eq != std::string::npos && colon != std::string::npos;
+    if (ok) {
+      std::istringstream lo_in(item.substr(eq + 1, colon - eq - 1)), hi_in(item.substr(colon + 1));
+      lo_in.imbue(std::locale::classic());
+      hi_in.imbue(std::locale::classic());
+      ok = static_cast<bool>(lo_in >> lo) && lo_in.eof() && static_cast<bool>(hi_in >> hi) && hi_in.eof() &&
+           std::isfinite(lo) && std::isfinite(hi) && lo < hi;
+    }
+    if (!ok) r.Fail(where, "'" + Quoted(item) + "' is not name=lo:hi with finite lo < hi");
+    const std::string name = item.substr(0, eq);
+    int index = -1;
+    for (int j = 0; j < t.num_params; ++j)
+      if (name == t.params[static_cast<std::size_t>(j)].name) index = j;
+    if (index < 0) r.Fail(where, "'" + Quoted(name) + "' is not a parameter of " + t.name);
+    l.lower[static_cast<std::size_t>(index)] = lo;
+    l.upper[static_cast<std::size_t>(index)] = hi;
+  }
+  return l;
+}
+
 // The parameters of method m from `params` (an object keyed by name), each
-// checked against its domain.
+// checked against its domain and its limits. A fit's last step may land a
+// rounding error outside its bounds (lo + (hi - lo) s with s -> 1), so the
+// limits allow 1e-12 of the interval's width.
 inline std::vector<double> Parameters(const Reader& r, const json& params, const std::string& where,
-                                      const maps::MethodTraits& t) {
+                                      const maps::MethodTraits& t, const ParameterLimits& limits) {
   std::vector<double> out;
   for (int j = 0; j < t.num_params; ++j) {
     const maps::ParameterTraits& p = t.params[static_cast<std::size_t>(j)];
@@ -103,18 +155,28 @@ inline std::vector<double> Parameters(const Reader& r, const json& params, const
       r.Fail(w, std::string("must be > 0 (") + p.name + " of " + t.name + ")");
     if (p.domain == maps::Domain::kNonNegative && !(v >= 0.0))
       r.Fail(w, std::string("must be >= 0 (") + p.name + " of " + t.name + ")");
+    const double lo = limits.lower[static_cast<std::size_t>(j)], hi = limits.upper[static_cast<std::size_t>(j)];
+    const double slack = std::isfinite(hi - lo) ? 1e-12 * (hi - lo) : 0.0;
+    if (!(v >= lo - slack && v <= hi + slack)) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << "is " << v << ", outside the bounds [" << lo << ", " << hi << "] of " << p.name << " of "
+          << t.name << " (the fit's search bounds" << (p.scale == maps::BoundScale::kFixed ? "" : ", by sign: they scale with the data")
+          << "); the artefact is corrupt or hand-edited: refit it";
+      r.Fail(w, msg.str());
+    }
     out.push_back(v);
   }
   return out;
 }
 
 inline ClassificationCalibrator Confidence(const Reader& r, const json& j, const std::string& where,
-                                           ClsMethod m, double gamma) {
+                                           ClsMethod m, double gamma, const ParameterLimits& limits) {
   const maps::MethodTraits& t = maps::TraitsOf(m);
   ClassificationCalibrator c;
   c.method = m;
   c.gamma = gamma;
-  c.params = Parameters(r, r.Member(j, where, "params"), where + ".params", t);
+  c.params = Parameters(r, r.Member(j, where, "params"), where + ".params", t, limits);
   if (t.kind == maps::FitKind::kIsotonic) {
     const std::string w = where + ".isotonic";
     const json& iso = r.Member(j, where, "isotonic");
@@ -144,7 +206,7 @@ inline ClassificationCalibrator Confidence(const Reader& r, const json& j, const
 }
 
 inline RegressionCalibrator Variance(const Reader& r, const json& j, const std::string& where,
-                                     RegMethod m, double gamma) {
+                                     RegMethod m, double gamma, const ParameterLimits& limits) {
   const maps::MethodTraits& t = maps::TraitsOf(m);
   RegressionCalibrator c;
   c.method = m;
@@ -153,7 +215,7 @@ inline RegressionCalibrator Variance(const Reader& r, const json& j, const std::
   for (int k = 0; k < kNumOutputs; ++k) {
     const std::string output(kOutputNames[static_cast<std::size_t>(k)]);
     c.params[static_cast<std::size_t>(k)] =
-        Parameters(r, r.Member(params, where + ".params", output), where + ".params." + output, t);
+        Parameters(r, r.Member(params, where + ".params", output), where + ".params." + output, t, limits);
   }
   return c;
 }
@@ -251,20 +313,36 @@ inline const json& ClassMember(const Reader& r, const json& j, const std::string
                                const std::string& name) {
   if (!j.is_object()) r.Fail(where, "must be a JSON object keyed by class name");
   const auto it = j.find(name);
-  if (it == j.end()) r.Fail(where, "missing class '" + name + "'");
+  if (it == j.end()) r.Fail(where, "missing class '" + Quoted(name) + "'");
   return *it;
 }
 
 inline ParameterSet ReadSet(const Reader& r, const json& j, const std::string& where,
-                            const Artefact& a) {
-  if (const auto* m = std::get_if<ClsMethod>(&a.method)) return Confidence(r, j, where, *m, a.gamma);
-  return Variance(r, j, where, std::get<RegMethod>(a.method), a.gamma);
+                            const Artefact& a, const ParameterLimits& limits) {
+  if (const auto* m = std::get_if<ClsMethod>(&a.method)) return Confidence(r, j, where, *m, a.gamma, limits);
+  return Variance(r, j, where, std::get<RegMethod>(a.method), a.gamma, limits);
+}
+
+// The limits of a fit's parameter sets: its record's search bounds (a
+// classification fit records them as settings.bounds), else the method's.
+inline ParameterLimits LimitsOfFit(const Reader& r, const FitRecord& record, const Artefact& a,
+                                   const std::string& where) {
+  std::string bounds;
+  const auto it = record.settings.find("bounds");
+  if (a.task() == Task::kClassification && it != record.settings.end()) {
+    const auto* text = std::get_if<std::string>(&it->second);
+    if (text == nullptr) r.Fail(where + ".fit.settings.bounds", "must be text such as T=0.05:20");
+    bounds = *text;
+  }
+  return LimitsOf(r, a.traits(), bounds, where + ".fit.settings.bounds");
 }
 
 inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& where,
                             const Artefact& a) {
   ThresholdFit f;
   f.threshold = r.Number(r.Member(jf, where, "threshold"), where + ".threshold");
+  if (!(f.threshold >= 0.0 && f.threshold <= 1.0))
+    r.Fail(where + ".threshold", "must lie in [0, 1]: thresholds select on sigmoid(logit)");
   if (const json* n = r.Optional(jf, "n")) f.n = r.Count(*n, where + ".n");
   const bool density_aware = a.DensityAware();
   if (density_aware) {
@@ -277,7 +355,7 @@ inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& 
       s.pooled = Stats(r, r.Member(jf, where, "density_pooled"), where + ".density_pooled");
       const json& per_class = r.Member(jf, where, "density");
       for (const auto& name : a.class_names) {
-        const std::string w = where + ".density." + name;
+        const std::string w = where + ".density." + Quoted(name);
         const json& entry = ClassMember(r, per_class, where + ".density", name);
         const json* pooled = entry.is_object() ? r.Optional(entry, "pooled") : nullptr;
         if (pooled && r.Boolean(*pooled, w + ".pooled")) s.per_class.emplace_back(std::nullopt);
@@ -288,14 +366,16 @@ inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& 
       r.Fail(where + ".density_source", "must be density or z_dens");
     }
   }
-  f.global = ReadSet(r, r.Member(jf, where, "global"), where + ".global", a);
+  f.fit = Record(r, r.Member(jf, where, "fit"), where + ".fit");
+  const ParameterLimits limits = LimitsOfFit(r, f.fit, a, where);
+  f.global = ReadSet(r, r.Member(jf, where, "global"), where + ".global", a, limits);
   if (a.scope == Scope::kClasswise) {
     const json& classes = r.Member(jf, where, "classes");
     for (const std::string& name : a.class_names) {
-      const std::string wc = where + ".classes." + name;
+      const std::string wc = where + ".classes." + Quoted(name);
       const json& jc = ClassMember(r, classes, where + ".classes", name);
       ClassFit cf;
-      cf.set = ReadSet(r, jc, wc, a);
+      cf.set = ReadSet(r, jc, wc, a, limits);
       if (const json* n = r.Optional(jc, "n")) cf.n = r.Count(*n, wc + ".n");
       if (const json* fb = r.Optional(jc, "fallback")) {
         if (!fb->is_string() || fb->get<std::string>() != "global")
@@ -306,14 +386,13 @@ inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& 
       f.classes.push_back(std::move(cf));
     }
   }
-  f.fit = Record(r, r.Member(jf, where, "fit"), where + ".fit");
   // Every set, on the densities of every class it may calibrate.
   for (std::size_t c = 0; c < a.class_names.size(); ++c) {
     const int label = static_cast<int>(c);
     CheckFiniteOutputs(r, f.global, f, label, density_aware, where + ".global");
     if (a.scope == Scope::kClasswise)
       CheckFiniteOutputs(r, f.classes[c].set, f, label, density_aware,
-                         where + ".classes." + a.class_names[c]);
+                         where + ".classes." + Quoted(a.class_names[c]));
   }
   return f;
 }
@@ -328,7 +407,7 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
   const json* schema = r.Optional(j, "schema");
   const std::string schema_text = schema && schema->is_string() ? schema->get<std::string>() : "";
   if (schema_text != kArtefactSchema)
-    r.Fail("schema", "is '" + schema_text + "', not 'calib.artefact': this is not a calib artefact");
+    r.Fail("schema", "is '" + Quoted(schema_text) + "', not 'calib.artefact': this is not a calib artefact");
   const json& version = r.Member(j, "", "schema_version");
   if (!version.is_number_integer()) r.Fail("schema_version", "must be an integer");
   if (version.is_number_unsigned() ? version.get<std::uint64_t>() > kArtefactSchemaVersion
@@ -336,8 +415,8 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
     r.Fail("schema_version", "is " + version.dump() +
                                  ", newer than this reader reads (1); upgrade calib (or "
                                  "calib/runtime.hpp) to use it");
-  if (!version.is_number_unsigned() && version.get<std::int64_t>() < 1)
-    r.Fail("schema_version", "must be >= 1");
+  if (version.get<std::int64_t>() != kArtefactSchemaVersion)
+    r.Fail("schema_version", "is " + version.dump() + "; artefact versions start at 1");
 
   Artefact a;
   if (const json* v = r.Optional(j, "calib_version")) a.calib_version = r.String(*v, "calib_version");
@@ -346,22 +425,22 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
   if (task == "classification") {
     const auto m = maps::FindMethod<ClsMethod>(method);
     if (!m)
-      r.Fail("method", "'" + method + "' is not a classification method (" +
+      r.Fail("method", "'" + Quoted(method) + "' is not a classification method (" +
                            maps::MethodNameList<ClsMethod>() + ")");
     a.method = *m;
   } else if (task == "regression") {
     const auto m = maps::FindMethod<RegMethod>(method);
     if (!m)
-      r.Fail("method", "'" + method + "' is not a regression method (" +
+      r.Fail("method", "'" + Quoted(method) + "' is not a regression method (" +
                            maps::MethodNameList<RegMethod>() + ")");
     a.method = *m;
   } else {
-    r.Fail("task", "is '" + task + "'; expected classification or regression");
+    r.Fail("task", "is '" + Quoted(task) + "'; expected classification or regression");
   }
   const std::string scope = r.String(r.Member(j, "", "scope"), "scope");
   if (scope == "global") a.scope = Scope::kGlobal;
   else if (scope == "classwise") a.scope = Scope::kClasswise;
-  else r.Fail("scope", "is '" + scope + "'; expected global or classwise");
+  else r.Fail("scope", "is '" + Quoted(scope) + "'; expected global or classwise");
   a.gamma = r.Number(r.Member(j, "", "gamma"), "gamma");
   if (!(a.gamma >= 0.0 && a.gamma < 1.0)) r.Fail("gamma", "must lie in [0, 1) so that phi stays positive");
   const json& names = r.Member(j, "", "class_names");

@@ -6,6 +6,7 @@
 // Header-only C++17, standard library only.
 #pragma once
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 
@@ -29,6 +30,17 @@ class Error : public std::runtime_error {
  private:
   ErrorCode code_;
 };
+
+// A value quoted in a message: at most kQuotedCharacters bytes of it (cut
+// at a UTF-8 character boundary), then how long it was, so that a 50 MB
+// string never becomes a 50 MB message.
+inline constexpr std::size_t kQuotedCharacters = 200;
+inline std::string Quoted(const std::string& value) {
+  if (value.size() <= kQuotedCharacters) return value;
+  std::size_t cut = kQuotedCharacters;
+  while (cut > 0 && (static_cast<unsigned char>(value[cut]) & 0xC0) == 0x80) --cut;
+  return value.substr(0, cut) + "... (" + std::to_string(value.size()) + " bytes)";
+}
 
 [[noreturn]] inline void ThrowUsage(const std::string& message) {
   throw Error(ErrorCode::kUsage, message);
