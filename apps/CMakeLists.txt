@@ -14,7 +14,8 @@ add_library(calib_report STATIC
   report/svg.cpp
   report/plots.cpp
   report/plots_data.cpp
-  report/write.cpp)
+  report/write.cpp
+  commands/sweep_fingerprint.cpp)
 target_include_directories(calib_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_report PUBLIC calib::io calib::cli_options)
 add_library(calib::report ALIAS calib_report)
@@ -28,7 +29,6 @@ add_executable(calib
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp
-  commands/sweep_fingerprint.cpp
   commands/synth.cpp
   commands/table.cpp
   commands/validate.cpp)

@@ -19,6 +19,7 @@
 #include <mutex>
 #include <optional>
 #include <sstream>
+#include <variant>
 
 #include "calib/error.hpp"
 #include "calib/artefact.hpp"
@@ -32,6 +33,7 @@
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
+#include "calib/version.hpp"
 #include "commands/commands.hpp"
 #include "commands/sweep_fingerprint.hpp"
 #include "options/fit_options.hpp"
@@ -339,6 +341,19 @@ struct SharedDetectorEvaluation {
   std::optional<Evaluation> evaluation;
 };
 
+// What a sweep was asked for, as its manifest shows it to a reader.
+json SweepSettingsSummary(const SweepFlags& f, const std::vector<double>& grid) {
+  return {{"data", f.data},
+          {"shifts", f.shifts},
+          {"methods", f.methods},
+          {"scopes", f.scopes},
+          {"thresholds", grid},
+          {"gamma", f.gammas ? json(*f.gammas) : json("default")},
+          {"fitter", f.settings.fitter},
+          {"seed", f.settings.seed},
+          {"calib_fraction", f.calib_fraction}};
+}
+
 // Whether a job's outputs were all kept, written anew, or redone, and why.
 struct JobOutcome {
   std::string status;
@@ -481,19 +496,53 @@ int RunSweep(const SweepFlags& f) {
     return *shared.evaluation;
   };
 
-  // Writes the metrics file unless one with the same fingerprint is there.
-  auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
-                      const std::string& id, const Split& s) {
-    const fs::path out = dir / "metrics" / (id + "__" + s.name + ".json");
+  // The fingerprint of job `id`'s metrics file of split s; `method` is the
+  // artefact's (none for the detector as is), `fit` its fit's fingerprint.
+  using MethodId = std::variant<ClsMethod, RegMethod>;
+  auto metrics_fingerprint = [&](const std::optional<MethodId>& method, const Fingerprint& fit,
+                                 const Split& s) {
     Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
     wanted["full_curves"] = f.full_curves;  // what the file holds
     // The instruction set (or "scalar") that the last bits of the artefact's
     // outputs depend on, where they depend on one (calib/artefact.hpp).
-    if (a != nullptr) {
-      const std::string application = MapApplicationOf(*a);
+    if (method) {
+      const std::string application = MapApplicationOf(*method);
       if (!application.empty()) wanted["evaluation"]["map_application"] = application;
     }
+    return wanted;
+  };
+  auto metrics_name = [](const std::string& id, const Split& s) { return id + "__" + s.name + ".json"; };
+  auto method_of = [](const FitJob& job) -> MethodId {
+    if (job.task == Task::kClassification) return *ParseClsMethod(job.method);
+    return *ParseRegMethod(job.method);
+  };
+
+  // The run's manifest: every metrics file this sweep (all its shards)
+  // makes, with its fingerprint, so that `calib report` shows this run's
+  // results and no other's. Written before any job, so a run stopped early
+  // still says what it was to make.
+  {
+    json outputs = json::object();
+    for (const Split& s : splits) outputs[metrics_name("uncalibrated", s)] = metrics_fingerprint(std::nullopt, nullptr, s);
+    for (const FitJob& job : fits) {
+      const Fingerprint fit = fingerprint(job, {val_sha, f.calib_fraction});
+      for (const Split& s : splits) outputs[metrics_name(job.id, s)] = metrics_fingerprint(method_of(job), fit, s);
+    }
+    json manifest = {{"schema", kSweepRunSchema},
+                     {"schema_version", 1},
+                     {"calib_version", std::string(Version())},
+                     {"settings", SweepSettingsSummary(f, grid)},
+                     {"outputs", std::move(outputs)}};
+    io::WriteTextAtomically(dir / kSweepRunFile, manifest.dump(1) + "\n");
+  }
+
+  // Writes the metrics file unless one with the same fingerprint is there.
+  auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
+                      const std::string& id, const Split& s) {
+    const fs::path out = dir / "metrics" / metrics_name(id, s);
+    const Fingerprint wanted =
+        metrics_fingerprint(a ? std::optional<MethodId>(a->method) : std::nullopt, fit, s);
     const json stored = StoredFingerprint(out, "calib.evaluation");
     Verdict v = Judge(stored, wanted);
     if (v.keep) return v;

@@ -16,6 +16,12 @@ namespace calib::app {
 
 using Fingerprint = nlohmann::json;
 
+// The manifest a sweep writes into its folder before its jobs: every
+// metrics file the run (all its shards) makes, with the fingerprint it must
+// carry. `calib report` shows those results and no others.
+inline constexpr const char* kSweepRunFile = "sweep-run.json";
+inline constexpr const char* kSweepRunSchema = "calib.sweep-run";
+
 // The data a fit reads: the file's sha256 and its calibration part.
 struct FitData {
   std::string sha256;

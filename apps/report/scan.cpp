@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <fstream>
+#include <map>
+#include <set>
 
 #include "calib/definitions/maps.hpp"
 #include "calib/error.hpp"
+#include "commands/sweep_fingerprint.hpp"
 
 namespace calib::report {
 namespace fs = std::filesystem;
@@ -96,29 +99,105 @@ Result ResultFromJson(const json& j, const fs::path& file) {
   return r;
 }
 
+namespace {
+
+// The last sweep's manifest (commands/sweep_fingerprint.hpp): the metrics
+// files it makes and their fingerprints.
+json ReadManifest(const fs::path& dir) {
+  const fs::path path = dir / app::kSweepRunFile;
+  std::ifstream in(path);
+  if (!in)
+    ThrowInvalidData(dir.string() + ": has no " + app::kSweepRunFile +
+                     " (the manifest calib sweep writes, which says which results belong to its "
+                     "last run); run calib sweep on this folder again with the same flags: it keeps "
+                     "every result whose fingerprint matches and writes the manifest");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const std::exception&) {
+    ThrowInvalidData(path.string() + ": not valid JSON; run calib sweep on this folder again to rewrite it");
+  }
+  if (!j.is_object() || j.value("schema", std::string()) != app::kSweepRunSchema ||
+      !j.contains("outputs") || !j["outputs"].is_object())
+    ThrowInvalidData(path.string() + ": not a manifest of calib sweep (schema " +
+                     std::string(app::kSweepRunSchema) + " with an 'outputs' object); run calib "
+                     "sweep on this folder again to rewrite it");
+  if (!j.contains("schema_version") || !j["schema_version"].is_number_integer() ||
+      j["schema_version"].get<std::int64_t>() != 1)
+    ThrowInvalidData(path.string() + ": schema_version must be 1; this calib reads version 1 manifests");
+  return j;
+}
+
+// "a, b, c and 4 more": a bounded list of file names for a note.
+std::string NameList(const std::vector<std::string>& names) {
+  constexpr size_t kShown = 8;
+  std::string out;
+  for (size_t i = 0; i < names.size() && i < kShown; ++i) out += (i ? ", " : "") + names[i];
+  if (names.size() > kShown) out += " and " + std::to_string(names.size() - kShown) + " more";
+  return out;
+}
+
+std::string Joined(const std::vector<std::string>& parts) {
+  std::string out;
+  for (const auto& p : parts) out += (out.empty() ? "" : "; ") + p;
+  return out;
+}
+
+}  // namespace
+
 Scan ScanResults(const fs::path& dir) {
   const fs::path metrics = dir / "metrics";
   if (!fs::is_directory(metrics))
     ThrowInvalidData(dir.string() + ": no metrics/ folder; give the --out folder of calib sweep");
+  const json manifest = ReadManifest(dir);
+  const json& outputs = manifest["outputs"];
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(metrics))
     if (e.path().extension() == ".json") files.push_back(e.path());
   std::sort(files.begin(), files.end());  // directory order varies between file systems
   Scan scan;
   size_t without_curves = 0;
+  // Files of other runs, by why they are not this run's.
+  std::map<std::string, std::vector<std::string>> left_out;
+  std::set<std::string> found;
   for (const auto& path : files) {
+    const std::string name = path.filename().string();
+    if (!outputs.contains(name)) {
+      left_out["not asked for by the last sweep (another method, scope, gamma or split)"].push_back(name);
+      continue;
+    }
     std::ifstream in(path);
     json j;
     try {
       j = json::parse(in);
     } catch (const std::exception&) {
-      ThrowInvalidData(path.string() + ": not valid JSON; re-run calib sweep to redo it");
+      left_out["unreadable (a run stopped while writing it? re-run calib sweep)"].push_back(name);
+      continue;
     }
+    const json stored = j.is_object() && j.contains("fingerprint") ? j["fingerprint"] : json();
+    const std::vector<std::string> why = app::FingerprintDifferences(stored, outputs[name]);
+    if (stored.is_null() || !why.empty()) {
+      left_out["from another run (" + (stored.is_null() ? std::string("no fingerprint") : Joined(why)) +
+               "; re-run calib sweep to redo it)"]
+          .push_back(name);
+      continue;
+    }
+    found.insert(name);
     scan.results.push_back(ResultFromJson(j, path));
     if (scan.results.back().pooled_curves.is_null()) ++without_curves;
   }
+  for (const auto& [why, names] : left_out)
+    scan.notes.push_back(std::to_string(names.size()) + " metrics file" + (names.size() > 1 ? "s" : "") +
+                         " left out, " + why + ": " + NameList(names));
+  std::vector<std::string> missing;
+  for (const auto& [name, fingerprint] : outputs.items())
+    if (!found.count(name)) missing.push_back(name);
+  if (!missing.empty())
+    scan.notes.push_back(std::to_string(missing.size()) + " of the last sweep's " +
+                         std::to_string(outputs.size()) + " results are not there yet (a shard not run, or "
+                         "a run stopped; calib sweep resumes): " + NameList(missing));
   if (scan.results.empty())
-    ThrowInvalidData(dir.string() + ": metrics/ holds no results yet; run calib sweep");
+    ThrowInvalidData(dir.string() + ": metrics/ holds no results of the last sweep yet; run calib sweep");
   if (without_curves > 0)
     scan.notes.push_back(std::to_string(without_curves) +
                          " metrics files have no pooled_curves (written by an older calib): their curves are "

@@ -127,6 +127,11 @@ std::string WriteReport(const fs::path& dir) {
     io::WriteTextAtomically(out / (t.name + ".csv"), Csv(t));
     io::WriteTextAtomically(out / (t.name + ".tex"), Latex(t));
   }
+  if (!scan.notes.empty()) {
+    markdown += "## Left out\n\n";
+    for (const auto& n : scan.notes) markdown += "- " + n + "\n";
+    markdown += "\n";
+  }
   io::WriteTextAtomically(out / "tables.md", markdown);
   io::WriteTextAtomically(out / "index.html", page);
   return markdown;

@@ -170,12 +170,14 @@ BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const D
 
 }  // namespace
 
-std::string MapApplicationOf(const Artefact& a) {
+std::string MapApplicationOf(const Artefact& a) { return MapApplicationOf(a.method); }
+
+std::string MapApplicationOf(const std::variant<ClsMethod, RegMethod>& method) {
   // The maps whose SIMD pass takes a transcendental function (xsimd's exp,
   // log, log1p, tanh): a smooth confidence map; DA-TS's variance map.
-  const bool depends = a.task() == Task::kClassification
-                           ? a.traits().kind == maps::FitKind::kSmooth
-                           : std::get<RegMethod>(a.method) == RegMethod::kDATS;
+  const auto* cls = std::get_if<ClsMethod>(&method);
+  const bool depends = cls ? maps::TraitsOf(*cls).kind == maps::FitKind::kSmooth
+                           : std::get<RegMethod>(method) == RegMethod::kDATS;
   if (!depends) return "";
   return Scalar(MapPath::kDefault) ? "scalar" : std::string(kernels::ActiveKernels().isa);
 }

@@ -5,6 +5,7 @@
 
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "calib/calibrators.hpp"
@@ -53,6 +54,8 @@ BoxArray CalibratedVariances(const Artefact& a, const ThresholdFit& f, const Det
 // or "scalar" under CALIB_APPLY=scalar; empty where they depend on neither
 // (tables, TS's and Depth's variance maps). Evaluations record it.
 std::string MapApplicationOf(const Artefact& a);
+// The same for any artefact of `method` (it depends on the method alone).
+std::string MapApplicationOf(const std::variant<ClsMethod, RegMethod>& method);
 
 // Checks that the artefact was fitted for the classes of `d`.
 void CheckSameClasses(const Artefact& a, const Detections& d, const std::string& source);
