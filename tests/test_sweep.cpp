@@ -293,3 +293,56 @@ TEST_CASE("a gamma ablation fits a map gamma does not change once, at the defaul
   CHECK(fs::exists(out / "artefacts" / "cls-DA-TS-global-g0.1.json"));
   CHECK(fs::exists(out / "artefacts" / "cls-DA-TS-global-g0.3.json"));
 }
+
+// calib report shows the results of the folder's last sweep and none of an
+// earlier run's (shared/repro/sweep/stale_report.sh): the earlier run's
+// files are listed as left out, with why, and never enter a table.
+TEST_CASE("report shows only the last sweep's results and lists what it left out", "[sweep][report][cli]") {
+  const fs::path root = calib::test::TempDir("sweep_one_run");
+  for (const char* seed : {"1", "2"})
+    REQUIRE(RunCalib("synth --out '" + (root / ("d" + std::string(seed))).string() +
+                     "' --samples 300 --shift-samples 50 --seed " + seed)
+                .exit_status == 0);
+  const fs::path out = root / "r";
+  auto sweep = [&](const std::string& data, const std::string& extra) {
+    const auto r = RunCalib("sweep --data '" + (root / data / "val.h5").string() + "' --shift '" +
+                            (root / data / "shift" / "snow-1.h5").string() +
+                            "' --methods cls:TS,reg:DA-TS --scopes global --fitter ceres --out '" + out.string() +
+                            "' " + extra);
+    INFO(r.output);
+    REQUIRE(r.exit_status == 0);
+  };
+  sweep("d1", "--thresholds 0.3");
+  sweep("d2", "--thresholds 0.2 --gamma 0.2");
+  const auto r = RunCalib("report '" + out.string() + "'");
+  INFO(r.output);
+  REQUIRE(r.exit_status == 0);
+  const std::string tables = ReadAll(out / "report" / "tables.md");
+  // The first run's DA-TS at gamma 0.3 is in metrics/ but not in any table.
+  CHECK(fs::exists(out / "metrics" / "reg-DA-TS-global-g0.3__val-test.json"));
+  CHECK(tables.find("g=0.3") == std::string::npos);
+  CHECK(tables.find("g=0.2") != std::string::npos);
+  CHECK(tables.find("## Left out") != std::string::npos);
+  CHECK(tables.find("2 metrics files left out, not asked for by the last sweep") != std::string::npos);
+  CHECK(tables.find("reg-DA-TS-global-g0.3__snow-1.json, reg-DA-TS-global-g0.3__val-test.json") !=
+        std::string::npos);
+  const std::string page = ReadAll(out / "report" / "index.html");
+  CHECK(page.find("not asked for by the last sweep") != std::string::npos);
+
+  // A result of the last run's name with another run's fingerprint is left out too.
+  const fs::path file = out / "metrics" / "cls-TS-global__val-test.json";
+  json j = calib::test::LoadJson(file);
+  j["fingerprint"]["thresholds"] = json::array({0.5});
+  std::ofstream(file) << j.dump();
+  REQUIRE(RunCalib("report '" + out.string() + "'").exit_status == 0);
+  const std::string again = ReadAll(out / "report" / "tables.md");
+  CHECK(again.find("1 metrics file left out, from another run (thresholds changed") != std::string::npos);
+  CHECK(again.find("1 of the last sweep's 6 results are not there yet") != std::string::npos);
+
+  // Without the manifest the folder is refused, saying how to make one.
+  fs::remove(out / "sweep-run.json");
+  const auto none = RunCalib("report '" + out.string() + "'");
+  CHECK(none.exit_status == 3);
+  CHECK(none.output.find("has no sweep-run.json") != std::string::npos);
+  CHECK(none.output.find("run calib sweep on this folder again with the same flags") != std::string::npos);
+}
