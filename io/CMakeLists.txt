@@ -16,7 +16,14 @@ add_library(calib_io
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp
+  src/export_onnx.cpp
+  src/export_onnx_append.cpp
   src/guarded_child.cpp
+  src/onnx_calibrator.cpp
+  src/onnx_graph.cpp
+  src/onnx_model_reader.cpp
+  src/onnx_table.cpp
+  src/protobuf_wire.cpp
   src/sha256.cpp
   src/sha256_ni.cpp)
 add_library(calib::io ALIAS calib_io)

@@ -31,6 +31,7 @@ add_executable(calib_tests
   test_guarded_child.cpp
   test_hostile_files.cpp
   test_metrics_hand.cpp
+  test_onnx_wire.cpp
   test_report.cpp
   test_rng.cpp
   test_schedule.cpp
@@ -56,3 +57,12 @@ add_test(NAME report_browser
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_report_browser.sh $<TARGET_FILE:calib>
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/report_browser)
 set_tests_properties(report_browser PROPERTIES TIMEOUT 600)
+
+# ONNX exports (calib export --format onnx) checked with Debian's python3-onnx
+# and run in onnxruntime (npm's onnxruntime-node, pinned by
+# tests/onnx/package-lock.json, installed into the build tree on the first
+# run); skipped, saying why, where those cannot be had.
+add_test(NAME onnx_export
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/onnx/run_tests.sh $<TARGET_FILE:calib> ${CALIB_DEPLOY_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/tmp/onnx)
+set_tests_properties(onnx_export PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

@@ -131,7 +131,7 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   const std::string out = (dir / "x.hpp").string();
   auto r = calib::test::RunCalib("export --artefact '" + art + "' --format yaml --out '" + out + "'");
   CHECK(r.exit_status == 2);
-  CHECK_THAT(r.output, Catch::Contains("--format 'yaml': expected c-header or json"));
+  CHECK_THAT(r.output, Catch::Contains("--format 'yaml': expected c-header, json or onnx"));
   r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --out '" + out + "'");
   CHECK(r.exit_status == 2);
   CHECK_THAT(r.output, Catch::Contains("a c-header holds one fit") && Catch::Contains("grid 0.1,0.3"));
@@ -177,4 +177,43 @@ TEST_CASE("export: flag and input errors name the flag and exit 2 or 3") {
   r = calib::test::RunCalib("export --artefact '" + art + "' --format c-header --threshold 0.1 --namespace a::b --out -");
   REQUIRE(r.exit_status == 0);
   CHECK_THAT(r.output, Catch::Contains("namespace a::b {") && Catch::Contains("kThreshold = 0.1;"));
+}
+
+TEST_CASE("export: the ONNX flags are checked together, each error naming its flag", "[onnx]") {
+  const std::string art = kDeploy + "/cls_ts_classwise.json";
+  const auto dir = calib::test::TempDir("export_onnx_flags");
+  const std::string out = (dir / "x.onnx").string();
+  const std::string base = "export --artefact '" + art + "' --out '" + out + "' ";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--format onnx", "--threshold: an ONNX model holds one fit"},
+      {"--format onnx --threshold 0.3 --precision half", "--precision 'half': expected float32"},
+      {"--format json --precision float64", "--precision: only an ONNX export"},
+      {"--format c-header --threshold 0.3 --append-to d.onnx --connect logit=x", "--append-to: only an ONNX export"},
+      {"--format onnx --threshold 0.3 --connect logit=x", "--connect: feeds the calibrator from a model's tensors"},
+      {"--format onnx --threshold 0.3 --append-to d.onnx", "--append-to d.onnx: say which tensors"},
+      {"--format onnx --threshold 0.3 --namespace ns", "--namespace: only a c-header export"},
+  };
+  for (const auto& [flags, message] : cases) {
+    INFO(flags);
+    const auto r = calib::test::RunCalib(base + flags);
+    CHECK(r.exit_status == 2);
+    CHECK_THAT(r.output, Catch::Contains(message));
+  }
+  CHECK_FALSE(std::filesystem::exists(out));
+  // A standalone model is one ModelProto: the bytes are what the exporter wrote, every run.
+  const auto one = dir / "one.onnx", two = dir / "two.onnx";
+  REQUIRE(calib::test::RunCalib("export --artefact '" + art + "' --format onnx --threshold 0.3 --out '" + one.string() + "'").exit_status == 0);
+  REQUIRE(calib::test::RunCalib("export --artefact '" + art + "' --format onnx --threshold 0.3 --out '" + two.string() + "'").exit_status == 0);
+  auto bytes = [](const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  CHECK(bytes(one).size() > 1000);
+  CHECK(bytes(one) == bytes(two));
+  // --out over the model it appends to is refused before anything is written.
+  const auto r = calib::test::RunCalib("export --artefact '" + art + "' --format onnx --threshold 0.3 --append-to '" +
+                                       one.string() + "' --connect logit=logit --out '" + one.string() + "'");
+  CHECK(r.exit_status == 2);
+  CHECK_THAT(r.output, Catch::Contains("--out"));
+  CHECK(bytes(one) == bytes(two));
 }

@@ -10,6 +10,7 @@
 #include "calib/io/export.hpp"
 #include "calib/version.hpp"
 #include "definitions_text.hpp"
+#include "parameter_sets.hpp"
 
 namespace calib::io {
 namespace {
@@ -62,15 +63,6 @@ std::string CommentText(const std::string& text) {
   std::string out = text;
   for (char& c : out)
     if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
-  return out;
-}
-
-// The parameter sets in the order Calibrate indexes them.
-template <typename Calibrator>
-std::vector<const Calibrator*> SetsOf(const Artefact& a, const ThresholdFit& f) {
-  if (a.scope == Scope::kGlobal) return {&std::get<Calibrator>(f.global)};
-  std::vector<const Calibrator*> out;
-  for (const ClassFit& c : f.classes) out.push_back(&std::get<Calibrator>(c.set));
   return out;
 }
 

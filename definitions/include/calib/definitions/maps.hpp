@@ -412,16 +412,24 @@ struct TableView {
   const double* y = nullptr;
 };
 
-// The calibrated confidence of one detection under map Map with parameters p.
-template <typename Map>
-double CalibratedConfidence(const double* p, const TableView& table, double logit, double z,
-                            double gamma) {
+// A table's lookups: TableInterpolate for isotonic knots, TableBin for
+// histogram bins. A consumer with another table type (the ONNX exporter's
+// graph tables) gives its own overloads, found by argument-dependent lookup.
+inline double TableInterpolate(const TableView& t, double v) {
+  return Interpolate(t.x, t.y, t.x_size, v);
+}
+inline double TableBin(const TableView& t, double p) { return BinValue(t.x, t.x_size, t.y, p); }
+
+// The calibrated confidence of one detection under map Map with parameters p
+// (a template on the parameter, input and table types, like the maps).
+template <typename Map, typename P, typename X, typename Table>
+X CalibratedConfidence(const P* p, const Table& table, const X& logit, const X& z, double gamma) {
   if constexpr (Map::kTraits.kind == FitKind::kSmooth) {
     return Sigmoid(Map::Logit(p, logit, z, gamma));
   } else if constexpr (Map::kTraits.kind == FitKind::kIsotonic) {
-    return Interpolate(table.x, table.y, table.x_size, Map::Feature(p, logit, z));
+    return TableInterpolate(table, Map::Feature(p, logit, z));
   } else {
-    return BinValue(table.x, table.x_size, table.y, Map::Feature(p, logit, z));
+    return TableBin(table, Map::Feature(p, logit, z));
   }
 }
 
@@ -433,9 +441,9 @@ inline double CalibratedConfidence(ClsMethod m, const double* p, const TableView
 }
 
 // The calibrated output (floored to stay positive) of one regression output.
-template <typename Map>
-double CalibratedVariance(const double* p, double v, double ego_dist, double z, double gamma) {
-  return FloorVariance(Map::Output(p, v, ego_dist, z, gamma));
+template <typename Map, typename P, typename X>
+X CalibratedVariance(const P* p, const X& v, const X& ego_dist, const X& z, double gamma) {
+  return FloorVariance(X(Map::Output(p, v, ego_dist, z, gamma)));
 }
 
 inline double CalibratedVariance(RegMethod m, const double* p, double v, double ego_dist,

@@ -111,10 +111,19 @@ inline T FloorVariance(const T& w) {
 }
 
 // z = (density - mu) / sigma: the density deviation standardised with a
-// class's calibration statistics (DESIGN section 4).
-template <typename T>
-inline T StandardisedDensity(const T& density, double mu, double sigma) {
+// class's calibration statistics (DESIGN section 4). The statistics are
+// doubles, or of the density's type where a graph gathers them by class.
+template <typename T, typename S = double>
+inline T StandardisedDensity(const T& density, const S& mu, const S& sigma) {
   return (density - mu) / sigma;
+}
+
+// The linear interpolation at v between knots (x0, y0) and (x1, y1), x0 <= v
+// <= x1; the right-hand value y1 where the knots coincide. Interpolate's
+// segment, also instantiated on the ONNX exporter's graph values.
+template <typename T>
+inline T InterpolateBetween(const T& x0, const T& x1, const T& y0, const T& y1, const T& v) {
+  return Select(x1 == x0, y1, T(y0 + (v - x0) * (y1 - y0) / (x1 - x0)));
 }
 
 // Linear interpolation through the knots (x, y), clipped to the end values;
@@ -124,9 +133,7 @@ inline double Interpolate(const double* x, const double* y, std::size_t n, doubl
   if (v <= x[0]) return y[0];
   if (v >= x[n - 1]) return y[n - 1];
   const auto k = static_cast<std::size_t>(std::upper_bound(x, x + n, v) - x);
-  const double x0 = x[k - 1], x1 = x[k];
-  if (x1 == x0) return y[k];
-  return y[k - 1] + (v - x0) * (y[k] - y[k - 1]) / (x1 - x0);
+  return InterpolateBetween(x[k - 1], x[k], y[k - 1], y[k], v);
 }
 
 // The value of the bin holding p: bin b holds the p with exactly b inner
