@@ -39,7 +39,15 @@ if $with_tests; then
     chromium             # headless rendering of the report (tests/browser/)
     python3-dev pybind11-dev python3-numpy  # the Python package (python/)
     python3-pytest python3-h5py             # its tests
+    python3-onnx         # onnx 1.12: onnx.checker on the ONNX exports (tests/onnx)
+    slurm-wlm munge      # a one-node SLURM cluster for the sharded sweep (tests/cluster)
+    parallel             # GNU parallel, the other engine of tests/cluster
   )
+  # npm installs onnxruntime-node for tests/onnx. A Node.js from elsewhere
+  # (NodeSource's bundles npm) is kept: Debian's npm package would replace it.
+  if ! command -v npm >/dev/null 2>&1; then
+    packages+=(nodejs npm)
+  fi
 fi
 
 if [ "${1:-}" = "--fuzz" ]; then

@@ -29,7 +29,10 @@ if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
     -DCALIB_BUILD_BENCHMARKS=OFF -DCALIB_BUILD_PYTHON=OFF
   # Left out under the sanitizers (docs/robustness.md): the consumer test
   # (installs and builds the example package: a build check, run above), the
-  # Python suite (not built here), the browser test (Chromium, not ours), and
+  # Python suite (not built here), the browser test (Chromium, not ours), the
+  # onnxruntime and cluster tests (onnxruntime, SLURM and parallel are not
+  # ours; calib's part of them, export, apply and sweep, runs in other
+  # sanitized tests, and the ONNX reader's in calib_tests [onnx]), and
   # four long fitting tests (10 min of the 2 cores under ASan, run above in
   # the Release build) whose code every other fitting test under the
   # sanitizers runs too.
@@ -38,7 +41,7 @@ if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
   ASAN_OPTIONS=detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1 \
   LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0" \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --test-dir "$asan" --output-on-failure -j "$(nproc)" -E "example consumer|python|browser|$slow"
+    ctest --test-dir "$asan" --output-on-failure -j "$(nproc)" -E "example consumer|python|browser|onnx_export|cluster_|$slow"
 fi
 
 if [ "${CALIB_FUZZ_SMOKE:-ON}" != OFF ]; then

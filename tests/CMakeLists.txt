@@ -66,3 +66,14 @@ add_test(NAME onnx_export
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/onnx/run_tests.sh $<TARGET_FILE:calib> ${CALIB_DEPLOY_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/onnx)
 set_tests_properties(onnx_export PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+
+# A sweep's shards under real engines equal the single-process sweep
+# (tests/cluster): a one-node SLURM cluster (Debian slurm-wlm and munge, as
+# root) running `sbatch --array`, and GNU parallel; each skipped, saying why,
+# where its engine is not installed.
+foreach(engine slurm parallel)
+  add_test(NAME cluster_${engine}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster/test_cluster.sh ${engine} $<TARGET_FILE:calib>
+                   ${CMAKE_CURRENT_BINARY_DIR}/tmp/cluster_${engine})
+  set_tests_properties(cluster_${engine} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+endforeach()
