@@ -60,6 +60,28 @@ class Artefact:
         det = as_detections(detections)
         return self._h.apply(det._h, float(threshold), self.path or "artefact")
 
+    def to_onnx(self, path, threshold=None, precision="float32", append_to=None, connect=None):
+        """Writes the fit at `threshold` (None: the artefact's only fit) as an
+        ONNX model (opset 13, standard operators), what `calib export --format
+        onnx` writes: inputs `logit` [N] float32 (classification) or `var`
+        [N, 7] float32 (regression), and `label` [N] int64, `density` or
+        `z_dens` [N], `ego_dist` [N] where the fit reads them; output `score`
+        [N] or `var_calibrated` [N, 7] float32. `precision="float64"` computes
+        in double inside the graph (onnxruntime; TensorRT has no float64).
+        With `append_to` (a detector's .onnx) the calibrator is grafted onto
+        that model, `connect` ({"logit": "scores", ...}) naming the tensor that
+        feeds each input; the model's outputs are kept and the calibrated one
+        added. Written atomically. ValueError for a bad threshold, precision
+        or connection (the command line's messages); FileNotFoundError where
+        `append_to` does not exist. Returns `path`."""
+        path = os.fspath(path)
+        if connect is not None and not isinstance(connect, dict):
+            raise ValueError("connect: expected a dict {calibrator input: model tensor}, e.g. {'logit': 'scores'}")
+        self._h.write_onnx(path, None if threshold is None else float(threshold), str(precision),
+                           None if append_to is None else os.fspath(append_to),
+                           {str(k): str(v) for k, v in (connect or {}).items()}, self.path or "artefact")
+        return path
+
     # Pickled as its document (a fitted estimator pickles with it).
     def __getstate__(self):
         return {"document": self._doc, "path": self.path}
