@@ -21,3 +21,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
                          -Wno-maybe-uninitialized -Wno-uninitialized)
   target_compile_definitions(calib_float_tanh_error_avx512 PRIVATE CALIB_TANH_CHECK_AVX512)
 endif()
+
+# The C++ runtime's throughput on raw input files, beside onnxruntime on the
+# ONNX export (benchmarks/onnx_compare.sh).
+add_executable(calib_runtime_throughput runtime_throughput.cpp)
+target_link_libraries(calib_runtime_throughput PRIVATE calib::runtime)
+set_target_properties(calib_runtime_throughput PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -21,7 +21,9 @@ function readTensor(spec) {
 async function main() {
   const jobs = JSON.parse(fs.readFileSync(process.argv[2], 'utf8'));
   for (const job of jobs) {
-    const session = await ort.InferenceSession.create(job.model, { graphOptimizationLevel: job.optimization || 'all' });
+    const options = { graphOptimizationLevel: job.optimization || 'all' };
+    if (job.threads) options.intraOpNumThreads = job.threads;  // benchmarks: one thread, as the runtime
+    const session = await ort.InferenceSession.create(job.model, options);
     const feeds = {};
     for (const [name, spec] of Object.entries(job.inputs)) feeds[name] = readTensor(spec);
     const repeats = job.repeats || 1;
