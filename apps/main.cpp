@@ -46,6 +46,21 @@ namespace {
 
 int Run(int argc, char** argv);
 
+// For every command: a switch given twice, a single-valued option given
+// twice, or any option given an empty value is a usage error (CLI11 would
+// take the last one, or an empty text for "not given").
+void RefuseRepeatsAndEmptyValues(const CLI::App& command) {
+  for (const CLI::Option* option : command.get_options()) {
+    if (option->count() == 0) continue;
+    const std::string name = option->get_name();
+    if (option->get_items_expected_max() <= 1 && option->count() > 1)
+      calib::ThrowUsage(name + " is given " + std::to_string(option->count()) + " times; give it once");
+    for (const std::string& value : option->results())
+      if (value.empty() && option->get_items_expected_max() > 0)
+        calib::ThrowUsage(name + " has an empty value; give it a value, or leave the flag out for its default");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) { Finish(Run(argc, argv)); }
@@ -96,7 +111,9 @@ int Run(int argc, char** argv) {
   }
   try {
     for (auto& [sub, run] : commands) {
-      if (sub->parsed()) return run();
+      if (!sub->parsed()) continue;
+      RefuseRepeatsAndEmptyValues(*sub);
+      return run();
     }
     return static_cast<int>(calib::ErrorCode::kUsage);
   } catch (const calib::Error& e) {

@@ -14,13 +14,15 @@ for scope in global classwise; do
     case $method in
       TS|PS|DA-TS|DA-PS) fitters="de nlopt ceres" ;;
       DA-IR) fitters="de nlopt" ;;
-      *) fitters="de" ;;  # closed form: the fitter flag does not apply
+      *) fitters="closed-form" ;;  # IR, HB: no fitter searches them, so no --fitter
     esac
     for fitter in $fitters; do
       a="$out/$method-$scope-$fitter.json"
+      route=(--fitter "$fitter")
+      [ "$fitter" = closed-form ] && route=()
       start=$(date +%s.%N)
       "$calib" fit --data "$val" --task cls --method "$method" --scope "$scope" \
-        --fitter "$fitter" --out "$a" --quiet
+        "${route[@]}" --out "$a" --quiet
       printf '%-6s %-9s %-5s %6.1f s\n' "$method" "$scope" "$fitter" "$(echo "$(date +%s.%N) - $start" | bc -l)"
       artefacts+=(--artefact "$a")
     done

@@ -123,12 +123,35 @@ TEST_CASE("grids: ranges non-empty and increasing, lists strictly increasing", "
 }
 
 TEST_CASE("lists have no empty item", "[cli][flags]") {
-  Usage(kSweep + "--methods ''", {"--methods", "empty item"});
+  Usage(kSweep + "--methods ''", {"--methods has an empty value"});
   Usage(kSweep + "--methods cls:TS,,", {"--methods", "empty item"});
-  Usage(kSweep + "--scopes ''", {"--scopes", "empty item"});
+  Usage(kSweep + "--scopes ''", {"--scopes has an empty value"});
   Usage(kSweep + "--methods cls:DA-TS --gamma 0.1,,0.2", {"--gamma", "empty item"});
   Usage(kFit + "--bounds T=1:2,", {"--bounds", "empty item"});
-  Usage(kFit + "--thresholds 0.1,,0.3", {"--thresholds", "is not a number"});
+  Usage(kFit + "--thresholds 0.1,,0.3", {"--thresholds", "is not a plain decimal number"});
+}
+
+// Numbers are plain decimal everywhere (no hexadecimal, no sign where none is
+// meaningful, no spaces), empty values and repeated switches are refused, and
+// a flag the method does not use is a usage error (issue 31).
+TEST_CASE("numbers are plain decimal; empty values, repeats and unused flags are refused", "[cli][flags]") {
+  for (const char* bad : {"0x1p-2", "'0.3 '", "' 0.3'", "+0.3", "-0.3", "0.3e", "1e", ".", "inf", "nan", "'0,3 '"}) {
+    Usage(kFit + "--thresholds " + bad, {"--thresholds", "is not a plain decimal number"});
+    Usage(kEvaluate + "--thresholds " + std::string(bad), {"--thresholds", "is not a plain decimal number"});
+  }
+  Usage(kFit + "--calib-fraction 0x1p-2", {"--calib-fraction", "must be a number in (0, 1)"});
+  Usage(kFit + "--calib-fraction +0.5", {"--calib-fraction", "must be a number in (0, 1)"});
+  Usage(kFit + "--de-tol ' 0.1'", {"--de-tol", "must be a number in [0, inf)"});
+  Usage(kFit + "--de-popsize +20", {"--de-popsize", "must be an integer in [1, "});
+  Usage(kFit + "--de-popsize -0", {"--de-popsize", "must be an integer in [1, "});
+  Usage(kFit + "--bounds ''", {"--bounds has an empty value"});
+  Usage(kFit + "--seed ''", {"--seed: '' must be an integer"});
+  Usage(kFit + "--quiet --quiet", {"--quiet is given 2 times; give it once"});
+  Usage(kFit + "--seed 1 --seed 2", {"--seed", "At Most 1"});
+  const std::string fit = "fit --data absent.h5 --out never.json --task cls --scope global ";
+  Usage(fit + "--method IR --fitter nlopt", {"--fitter does not apply here: IR is fitted in closed form"});
+  Usage(fit + "--method HB --fitter de", {"--fitter does not apply here: HB is fitted in closed form"});
+  Usage(fit + "--method DA-IR --gamma 0.3", {"--gamma does not apply here: DA-IR's isotonic map has no gain"});
 }
 
 TEST_CASE("shards are K/N with 1 <= K <= N and nothing trailing", "[cli][flags]") {

@@ -87,7 +87,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
     d = std::move(read_in.detections);
     sha256 = std::move(read_in.sha256);
   }
-  const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
+  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", flags.data);
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;

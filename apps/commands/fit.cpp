@@ -54,7 +54,7 @@ FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
   read.datasets = datasets;
   io::HashedDetections read_in = io::ReadAndHashDetections(f.data, read);
   in.d = std::move(read_in.detections);
-  in.rows = SelectPart(in.d.sample, part, f.calib_fraction);
+  in.rows = SelectNonEmptyPart(in.d.sample, part, f.calib_fraction, "--calib-fraction", f.data);
   in.input.path = f.data;
   in.input.sha256 = std::move(read_in.sha256);
   in.input.part = std::string(PartName(part));

@@ -407,7 +407,8 @@ int RunSweep(const SweepFlags& f) {
   io::HashedDetections val_read = io::ReadAndHashDetections(f.data);
   auto val = std::make_shared<const Detections>(std::move(val_read.detections));
   const std::string val_sha = std::move(val_read.sha256);
-  std::vector<Eigen::Index> test_rows = SelectPart(val->sample, Part::kTest, f.calib_fraction);
+  std::vector<Eigen::Index> test_rows =
+      SelectNonEmptyPart(val->sample, Part::kTest, f.calib_fraction, "--calib-fraction", f.data);
   auto test_input = std::make_shared<const EvaluationInput>(MakeEvaluationInput(*val, test_rows));
   std::vector<Split> splits = {
       {"val-test", f.data, Part::kTest, val, std::move(test_rows), val_sha, std::move(test_input)}};

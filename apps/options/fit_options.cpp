@@ -42,10 +42,11 @@ void ApplySearchFlags(const MethodSettingFlags& f, DeOptions* de, NloptOptions* 
 }
 
 // The fitter-specific flags apply to their fitter only; none applies to a
-// closed-form method. --fitter itself is accepted with IR and HB, as sweeps
-// and scripts give one fitter for every method.
+// closed-form method, nor does --fitter (a sweep's --fitter, which serves
+// every method it fits, is not checked here).
 void RefuseOtherFittersFlags(const CLI::App& app, Fitter fitter, bool closed_form, const std::string& method) {
   if (closed_form) {
+    RefuseIfGiven(app, "--fitter", method + " is fitted in closed form; no fitter searches it");
     for (const char* flag : kDeFlags) RefuseIfGiven(app, flag, method + " is fitted in closed form");
     for (const char* flag : kNloptFlags) RefuseIfGiven(app, flag, method + " is fitted in closed form");
     return;
@@ -66,6 +67,8 @@ void RefuseInapplicableFlags(const CLI::App& app, const ClassificationFitOptions
     RefuseIfGiven(app, "--bounds", method + " has no parameters to bound");
   if (o.scope != Scope::kClasswise) RefuseIfGiven(app, "--min-class-samples", "it sets --scope classwise");
   if (!IsDensityAware(o.method)) RefuseIfGiven(app, "--gamma", method + " does not use the density");
+  else if (!maps::UsesGamma(maps::TraitsOf(o.method)))
+    RefuseIfGiven(app, "--gamma", method + "'s isotonic map has no gain phi_gamma");
   RefuseOtherFittersFlags(app, o.fitter, o.method == ClsMethod::kIR || o.method == ClsMethod::kHB, method);
 }
 

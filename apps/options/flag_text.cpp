@@ -1,6 +1,7 @@
 #include "options/flag_text.hpp"
 
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -15,15 +16,12 @@ namespace {
 double RoundTo12(double v) { return std::round(v * 1e12) / 1e12; }
 
 double GridNumber(const std::string& token, std::string_view flag, std::string_view whole) {
-  const char* begin = token.c_str();
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(begin, &end);
-  if (token.empty() || end != begin + token.size() || errno != 0 || !std::isfinite(v)) {
-    ThrowUsage(std::string(flag) + ": '" + std::string(whole) + "' is not a threshold grid ('" +
-               token + "' is not a number); write 0.3, 0.1,0.3 or 0.05:0.60:0.05");
+  const auto v = ParsePlainDecimal(token, false);
+  if (!v) {
+    ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(whole)) + "' is not a threshold grid ('" +
+               Quoted(token) + "' is not a plain decimal number); write 0.3, 0.1,0.3 or 0.05:0.60:0.05");
   }
-  return v;
+  return *v;
 }
 
 std::vector<std::string> SplitKeepingEmpty(std::string_view text, char sep) {
@@ -33,7 +31,7 @@ std::vector<std::string> SplitKeepingEmpty(std::string_view text, char sep) {
     if (c == sep) {
       parts.push_back(current);
       current.clear();
-    } else if (c != ' ') {
+    } else {
       current += c;
     }
   }
@@ -43,6 +41,42 @@ std::vector<std::string> SplitKeepingEmpty(std::string_view text, char sep) {
 
 }  // namespace
 
+bool IsPlainDecimal(std::string_view text, bool minus_allowed) {
+  size_t i = 0;
+  if (i < text.size() && text[i] == '-') {
+    if (!minus_allowed) return false;
+    ++i;
+  }
+  const auto digits = [&] {
+    const size_t from = i;
+    while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i;
+    return i - from;
+  };
+  size_t mantissa = digits();
+  if (i < text.size() && text[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return false;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    ++i;
+    if (i < text.size() && (text[i] == '-' || text[i] == '+')) ++i;
+    if (digits() == 0) return false;
+  }
+  return i == text.size();
+}
+
+std::optional<double> ParsePlainDecimal(std::string_view text, bool minus_allowed) {
+  if (!IsPlainDecimal(text, minus_allowed)) return std::nullopt;
+  const std::string copy(text);
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(copy.c_str(), &end);
+  // Overflow is refused; underflow to a subnormal or zero is the number.
+  if (end != copy.c_str() + copy.size() || !std::isfinite(v)) return std::nullopt;
+  return v;
+}
+
 std::vector<double> ParseThresholdGrid(std::string_view text, std::string_view flag) {
   constexpr size_t kMaxPoints = 100000;
   const std::string name(flag), whole(text);
@@ -50,17 +84,17 @@ std::vector<double> ParseThresholdGrid(std::string_view text, std::string_view f
   if (text.find(':') != std::string_view::npos) {
     const auto parts = SplitKeepingEmpty(text, ':');
     if (parts.size() != 3) {
-      ThrowUsage(name + ": range '" + whole + "' must be start:stop:step, e.g. 0.05:0.60:0.05");
+      ThrowUsage(name + ": range '" + Quoted(whole) + "' must be start:stop:step, e.g. 0.05:0.60:0.05");
     }
     const double start = GridNumber(parts[0], flag, text);
     const double stop = GridNumber(parts[1], flag, text);
     const double step = GridNumber(parts[2], flag, text);
     if (!(step > 0.0) || !(stop > start)) {
-      ThrowUsage(name + ": range '" + whole +
+      ThrowUsage(name + ": range '" + Quoted(whole) +
                  "' needs start < stop and step > 0 (for one threshold write it alone, e.g. 0.3)");
     }
     if ((stop - start) / step >= static_cast<double>(kMaxPoints)) {
-      ThrowUsage(name + ": range '" + whole + "' has more than 100000 points");
+      ThrowUsage(name + ": range '" + Quoted(whole) + "' has more than 100000 points");
     }
     for (long k = 0;; ++k) {
       const double t = start + static_cast<double>(k) * step;
@@ -72,7 +106,7 @@ std::vector<double> ParseThresholdGrid(std::string_view text, std::string_view f
     if (grid.size() > kMaxPoints) ThrowUsage(name + ": the list has more than 100000 thresholds");
     for (size_t k = 1; k < grid.size(); ++k) {
       if (!(grid[k] > grid[k - 1])) {
-        ThrowUsage(name + ": list '" + whole +
+        ThrowUsage(name + ": list '" + Quoted(whole) +
                    "' must be strictly increasing, each threshold once (e.g. 0.1,0.3)");
       }
     }
@@ -89,7 +123,7 @@ std::vector<double> ParseThresholdGrid(std::string_view text, std::string_view f
 Part ParsePart(std::string_view text, std::string_view flag) {
   for (Part p : {Part::kCalib, Part::kTest, Part::kAll})
     if (PartName(p) == text) return p;
-  ThrowUsage(std::string(flag) + ": '" + std::string(text) + "' is not a part; use calib, test or all");
+  ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) + "' is not a part; use calib, test or all");
 }
 
 }  // namespace calib
@@ -104,7 +138,7 @@ Enum ByName(std::string_view text, std::string_view flag, const Enum (&values)[N
     if (name_of(v) == text) return v;
     choices += (choices.empty() ? "" : ", ") + std::string(name_of(v));
   }
-  ThrowUsage(std::string(flag) + ": '" + std::string(text) + "' is not one of " + choices);
+  ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) + "' is not one of " + choices);
 }
 
 std::string IntervalText(double lo, bool lo_open, double hi, bool hi_open) {
@@ -113,19 +147,17 @@ std::string IntervalText(double lo, bool lo_open, double hi, bool hi_open) {
   return s.str();
 }
 
-// The number `text` spells, or nothing when it is not all one finite number.
-std::optional<double> StrictReal(const std::string& text) {
-  if (text.empty() || std::isspace(static_cast<unsigned char>(text.front()))) return std::nullopt;
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v)) return std::nullopt;
-  return v;
+// The number `text` spells in plain decimal, or nothing; a '-' only where
+// the interval it must lie in has negative numbers.
+std::optional<double> StrictReal(const std::string& text, bool minus_allowed = true) {
+  return ParsePlainDecimal(text, minus_allowed);
 }
 
-// Decimal digits with an optional leading '-'; nothing when out of int64.
-std::optional<std::int64_t> StrictInteger(const std::string& text) {
+// Decimal digits with an optional leading '-' (where allowed); nothing when
+// out of int64.
+std::optional<std::int64_t> StrictInteger(const std::string& text, bool minus_allowed = true) {
   const size_t digits_from = !text.empty() && text.front() == '-' ? 1 : 0;
+  if (digits_from == 1 && !minus_allowed) return std::nullopt;
   if (text.size() == digits_from || text.size() > 20) return std::nullopt;
   for (size_t i = digits_from; i < text.size(); ++i)
     if (text[i] < '0' || text[i] > '9') return std::nullopt;
@@ -140,13 +172,13 @@ std::optional<std::int64_t> StrictInteger(const std::string& text) {
 
 ClsMethod ParseClsMethodFlag(std::string_view text, std::string_view flag) {
   if (const auto m = ParseClsMethod(text)) return *m;
-  ThrowUsage(std::string(flag) + ": '" + std::string(text) +
+  ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) +
              "' is not a classification method; use " + maps::MethodNameList<ClsMethod>());
 }
 
 RegMethod ParseRegMethodFlag(std::string_view text, std::string_view flag) {
   if (const auto m = ParseRegMethod(text)) return *m;
-  ThrowUsage(std::string(flag) + ": '" + std::string(text) +
+  ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) +
              "' is not a regression method; use " + maps::MethodNameList<RegMethod>());
 }
 
@@ -206,30 +238,40 @@ VarianceLoss ParseVarianceLoss(std::string_view text, std::string_view flag) {
 
 double ParseReal(std::string_view text, std::string_view flag, double lo, bool lo_open, double hi,
                  bool hi_open) {
-  const auto v = StrictReal(std::string(text));
+  const auto v = StrictReal(std::string(text), lo < 0.0);
   if (!v || (lo_open ? !(*v > lo) : !(*v >= lo)) || (hi_open ? !(*v < hi) : !(*v <= hi))) {
-    ThrowUsage(std::string(flag) + ": '" + std::string(text) + "' must be a number in " +
+    ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) + "' must be a number in " +
                IntervalText(lo, lo_open, hi, hi_open));
   }
   return *v;
+}
+
+double CheckRealIn(double v, std::string_view name, double lo, bool lo_open, double hi, bool hi_open) {
+  if (!std::isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) || (hi_open ? !(v < hi) : !(v <= hi))) {
+    char text[32];
+    const auto end = std::to_chars(text, text + sizeof text, v).ptr;
+    ThrowUsage(std::string(name) + ": '" + std::string(text, end) + "' must be a number in " +
+               IntervalText(lo, lo_open, hi, hi_open));
+  }
+  return v;
 }
 
 std::pair<double, double> ParseMutation(std::string_view text, std::string_view flag) {
   const std::string name(flag), whole(text);
   const auto comma = text.find(',');
   if (comma == std::string_view::npos) {
-    const auto f = StrictReal(whole);
+    const auto f = StrictReal(whole, false);
     if (!f || !(*f > 0.0 && *f <= 2.0)) {
-      ThrowUsage(name + ": '" + whole + "' must be F in (0, 2] (e.g. 0.8), or lo,hi with 0 <= lo < hi <= 2 (e.g. 0.5,1)");
+      ThrowUsage(name + ": '" + Quoted(whole) + "' must be F in (0, 2] (e.g. 0.8), or lo,hi with 0 <= lo < hi <= 2 (e.g. 0.5,1)");
     }
     return {*f, *f};
   }
-  const auto lo = StrictReal(whole.substr(0, comma)), hi = StrictReal(whole.substr(comma + 1));
+  const auto lo = StrictReal(whole.substr(0, comma), false), hi = StrictReal(whole.substr(comma + 1), false);
   if (!lo || !hi || !(*lo >= 0.0 && *hi <= 2.0)) {
-    ThrowUsage(name + ": '" + whole + "' must be lo,hi with 0 <= lo < hi <= 2 (e.g. 0.5,1), or F in (0, 2]");
+    ThrowUsage(name + ": '" + Quoted(whole) + "' must be lo,hi with 0 <= lo < hi <= 2 (e.g. 0.5,1), or F in (0, 2]");
   }
   if (!(*lo < *hi)) {
-    ThrowUsage(name + ": '" + whole + "' needs lo < hi for dithering (write the smaller first, or a single F)");
+    ThrowUsage(name + ": '" + Quoted(whole) + "' needs lo < hi for dithering (write the smaller first, or a single F)");
   }
   return {*lo, *hi};
 }
@@ -240,14 +282,14 @@ std::map<std::string, std::pair<double, double>> ParseBounds(std::string_view te
   for (const std::string& item : ParseList(text, flag)) {
     const auto eq = item.find('='), colon = item.find(':', eq == std::string::npos ? 0 : eq);
     if (eq == std::string::npos || eq == 0 || colon == std::string::npos) {
-      ThrowUsage(name + ": '" + item + "' must be name=lo:hi, e.g. T=0.1:10");
+      ThrowUsage(name + ": '" + Quoted(item) + "' must be name=lo:hi, e.g. T=0.1:10");
     }
     const std::string key = item.substr(0, eq);
     const auto lo = StrictReal(item.substr(eq + 1, colon - eq - 1));
     const auto hi = StrictReal(item.substr(colon + 1));
-    if (!lo || !hi) ThrowUsage(name + ": '" + item + "' needs two finite numbers, name=lo:hi");
-    if (!(*lo < *hi)) ThrowUsage(name + ": '" + item + "' needs lo < hi");
-    if (out.count(key)) ThrowUsage(name + ": '" + key + "' is bounded twice; give each parameter once");
+    if (!lo || !hi) ThrowUsage(name + ": '" + Quoted(item) + "' needs two finite numbers, name=lo:hi");
+    if (!(*lo < *hi)) ThrowUsage(name + ": '" + Quoted(item) + "' needs lo < hi");
+    if (out.count(key)) ThrowUsage(name + ": '" + Quoted(key) + "' is bounded twice; give each parameter once");
     out[key] = {*lo, *hi};
   }
   return out;
@@ -262,7 +304,7 @@ std::vector<std::string> ParseList(std::string_view text, std::string_view flag)
       continue;
     }
     if (current.empty()) {
-      ThrowUsage(std::string(flag) + ": '" + std::string(text) +
+      ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) +
                  "' has an empty item; write a comma-separated list such as a,b");
     }
     for (const auto& seen : items)
@@ -277,11 +319,11 @@ std::pair<int, int> ParseShard(std::string_view text, std::string_view flag) {
   const std::string whole(text);
   const auto slash = whole.find('/');
   if (slash != std::string::npos) {
-    const auto k = StrictInteger(whole.substr(0, slash)), n = StrictInteger(whole.substr(slash + 1));
+    const auto k = StrictInteger(whole.substr(0, slash), false), n = StrictInteger(whole.substr(slash + 1), false);
     if (k && n && *n >= 1 && *n <= 100000 && *k >= 1 && *k <= *n)
       return {static_cast<int>(*k), static_cast<int>(*n)};
   }
-  ThrowUsage(std::string(flag) + ": '" + whole +
+  ThrowUsage(std::string(flag) + ": '" + Quoted(whole) +
              "' must be K/N with integers 1 <= K <= N <= 100000, e.g. 2/4");
 }
 
@@ -289,8 +331,8 @@ CLI::Validator IntegerIn(std::int64_t lo, std::int64_t hi) {
   const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   return CLI::Validator(
       [lo, hi, range](std::string& text) -> std::string {
-        const auto v = StrictInteger(text);
-        if (!v || *v < lo || *v > hi) return "'" + text + "' must be an integer in " + range;
+        const auto v = StrictInteger(text, lo < 0);
+        if (!v || *v < lo || *v > hi) return "'" + Quoted(text) + "' must be an integer in " + range;
         return {};
       },
       "INT in " + range);
@@ -300,9 +342,9 @@ CLI::Validator RealIn(double lo, bool lo_open, double hi, bool hi_open) {
   const std::string range = IntervalText(lo, lo_open, hi, hi_open);
   return CLI::Validator(
       [=](std::string& text) -> std::string {
-        const auto v = StrictReal(text);
+        const auto v = StrictReal(text, lo < 0.0);
         if (!v || (lo_open ? !(*v > lo) : !(*v >= lo)) || (hi_open ? !(*v < hi) : !(*v <= hi)))
-          return "'" + text + "' must be a number in " + range;
+          return "'" + Quoted(text) + "' must be a number in " + range;
         return {};
       },
       "NUMBER in " + range);
@@ -319,9 +361,27 @@ CLI::Validator Seed() {
           std::strtoull(text.c_str(), &end, 10);
           if (errno != ERANGE) return {};
         }
-        return "'" + text + "' must be an integer in [0, 18446744073709551615]";
+        return "'" + Quoted(text) + "' must be an integer in [0, 18446744073709551615]";
       },
       "UINT64");
+}
+
+std::vector<Eigen::Index> SelectNonEmptyPart(const Int64Array& sample, Part part, double fraction,
+                                             std::string_view flag, const std::string& file) {
+  if (part != Part::kAll) {
+    const PartSampleCounts c = CountPartSamples(sample, fraction);
+    std::ostringstream f;
+    f.precision(17);
+    f << fraction;
+    if (c.samples > 0 && c.calib_samples == 0)
+      ThrowUsage(std::string(flag) + " " + f.str() + " puts none of the " + std::to_string(c.samples) +
+                 " samples of " + file + " in the calibration part (floor(fraction x " +
+                 std::to_string(c.samples) + ") = 0); give at least 1/" + std::to_string(c.samples));
+    if (c.samples > 0 && c.calib_samples >= c.samples)
+      ThrowUsage(std::string(flag) + " " + f.str() + " leaves none of the " + std::to_string(c.samples) +
+                 " samples of " + file + " in the test part; give a smaller fraction");
+  }
+  return SelectPart(sample, part, fraction);
 }
 
 void RefuseOutputOverInput(const std::string& out, std::string_view out_flag, const std::string& in,

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -31,6 +32,14 @@ namespace calib {
 // (Moved here from libcalib with its name and signature; the fuzz harnesses
 // reach it and ParsePart through this header.)
 std::vector<double> ParseThresholdGrid(std::string_view text, std::string_view flag);
+
+// A plain decimal number: digits with an optional fraction (or a fraction
+// alone, .5) and an optional exponent (1e-3), with a leading '-' only where
+// `minus_allowed`; no '+', no spaces, no hexadecimal, inf or nan. Every
+// number of a flag is read by this rule.
+bool IsPlainDecimal(std::string_view text, bool minus_allowed);
+// Its value, or nothing when `text` is not plain decimal or overflows.
+std::optional<double> ParsePlainDecimal(std::string_view text, bool minus_allowed);
 
 // "calib", "test", "all"; throws a usage Error naming `flag` otherwise.
 Part ParsePart(std::string_view text, std::string_view flag);
@@ -73,12 +82,23 @@ std::pair<int, int> ParseShard(std::string_view text, std::string_view flag);
 double ParseReal(std::string_view text, std::string_view flag, double lo, bool lo_open, double hi,
                  bool hi_open);
 
+// The same check on a number that arrived as a number (from Python): the
+// message is the flag's, "NAME: 'V' must be a number in (0, 1)", with V
+// written as the shortest decimal that reads back as v.
+double CheckRealIn(double v, std::string_view name, double lo, bool lo_open, double hi, bool hi_open);
+
 // CLI11 validators that run the checks above on a flag's text where CLI11
 // parses it (the error becomes "FLAG: message", exit 2).
 CLI::Validator IntegerIn(std::int64_t lo, std::int64_t hi);
 CLI::Validator RealIn(double lo, bool lo_open, double hi, bool hi_open);
 // An unsigned 64-bit integer: decimal digits only, at most 18446744073709551615.
 CLI::Validator Seed();
+
+// The rows of `part` (SelectPart), refusing a fraction (usage error naming
+// `flag`) that leaves the calibration or the test part of `file` without a
+// sample, e.g. --calib-fraction 1e-300.
+std::vector<Eigen::Index> SelectNonEmptyPart(const Int64Array& sample, Part part, double fraction,
+                                             std::string_view flag, const std::string& file);
 
 // Refuses an output path that is the same file as one of the inputs
 // (filesystem equivalence, so ./x.h5 and x.h5 and hard links match): a usage

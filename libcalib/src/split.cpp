@@ -79,4 +79,13 @@ std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double
   return rows;
 }
 
+PartSampleCounts CountPartSamples(const Int64Array& sample, double fraction) {
+  std::vector<std::int64_t> distinct(sample.data(), sample.data() + sample.size());
+  std::sort(distinct.begin(), distinct.end());
+  PartSampleCounts c;
+  c.samples = static_cast<size_t>(std::unique(distinct.begin(), distinct.end()) - distinct.begin());
+  c.calib_samples = static_cast<size_t>(std::floor(fraction * static_cast<double>(c.samples)));
+  return c;
+}
+
 }  // namespace calib

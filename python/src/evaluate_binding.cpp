@@ -49,15 +49,13 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   const Part part = ParsePart(part_text, "--part");
   const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
   for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
-  if (!(calib_fraction >= 0.0 && calib_fraction <= 1.0)) {
-    ThrowUsage("--calib-fraction: " + std::to_string(calib_fraction) + " is outside [0, 1]");
-  }
+  app::CheckRealIn(calib_fraction, "calib_fraction", 0.0, true, 1.0, true);
   EvaluationOptions options;
   options.mca_variant = app::ParseMcaVariant(mca_variant, "--mca-variant");
   options.keep_curves = keep_curves;
 
   const Detections& d = det.d;
-  const auto rows = SelectPart(d.sample, part, calib_fraction);
+  const auto rows = app::SelectNonEmptyPart(d.sample, part, calib_fraction, "calib_fraction", det.Source());
   const EvaluationInput input = MakeEvaluationInput(d, rows);
   const std::string source = det.Source();
   const EvaluationRows evaluated{d, source, rows};

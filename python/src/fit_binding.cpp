@@ -84,8 +84,7 @@ ArtefactInput InputOf(const DetectionsHandle& det, const FitArguments& f, Part p
 }
 
 std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArguments& f) {
-  if (!(f.calib_fraction >= 0.0 && f.calib_fraction <= 1.0))
-    ThrowUsage("--calib-fraction must lie in [0, 1]");
+  app::CheckRealIn(f.calib_fraction, "calib_fraction", 0.0, true, 1.0, true);
   const Part part = ParsePart(f.part, "--part");
   auto out = std::make_shared<ArtefactHandle>();
   CLI::App given;
@@ -95,7 +94,7 @@ std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArgume
         TargetOf(f, app::ParseRegMethodFlag(f.method, "--method (--task reg)"), app::kDefaultRegGamma),
         &given);
     py::gil_scoped_release unlocked;
-    const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
+    const auto rows = app::SelectNonEmptyPart(det.d.sample, part, f.calib_fraction, "calib_fraction", det.Source());
     out->a = FitRegressionArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));
     return out;
   }
@@ -105,7 +104,7 @@ std::shared_ptr<ArtefactHandle> Fit(const DetectionsHandle& det, const FitArgume
       TargetOf(f, app::ParseClsMethodFlag(f.method, "--method (--task cls)"), app::kDefaultClsGamma),
       &given);
   py::gil_scoped_release unlocked;
-  const auto rows = SelectPart(det.d.sample, part, f.calib_fraction);
+  const auto rows = app::SelectNonEmptyPart(det.d.sample, part, f.calib_fraction, "calib_fraction", det.Source());
   out->a = FitClassificationArtefact(det.d, rows, o, InputOf(det, f, part, rows.size()));
   return out;
 }

@@ -55,8 +55,13 @@ foreach(case IN LISTS cases)
   list(GET parts 3 fitter)
   string(TOLOWER "${task}_${method}_${scope}" id)
   string(REPLACE "-" "_" id "${id}")
+  # IR and HB are fitted in closed form: --fitter does not apply to them.
+  set(route --fitter ${fitter})
+  if(method STREQUAL "IR" OR method STREQUAL "HB")
+    set(route "")
+  endif()
   run(${CALIB} fit --data ${data} --task ${task} --method ${method} --scope ${scope}
-      --thresholds 0.1,0.3 --fitter ${fitter} --seed 7 --quiet --out ${OUT}/${id}.json)
+      --thresholds 0.1,0.3 ${route} --seed 7 --quiet --out ${OUT}/${id}.json)
   list(APPEND ids "${id}")
 endforeach()
 

@@ -20,4 +20,12 @@ std::string_view PartName(Part part);
 // numpy would compute it.
 std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double fraction);
 
+// S, the number of distinct sample values, and floor(fraction * S), the
+// calibration part's share of them.
+struct PartSampleCounts {
+  size_t samples = 0;
+  size_t calib_samples = 0;
+};
+PartSampleCounts CountPartSamples(const Int64Array& sample, double fraction);
+
 }  // namespace calib
