@@ -391,6 +391,18 @@ TEST_CASE("class names must be distinct UTF-8 text", "[io][reject]") {
   const auto empty = Write("empty_names", test::SmallDetections());
   set_names(empty, {});
   CHECK(Rejection(empty).find("'class_names'") != std::string::npos);
+  // A 3 x 1 array of the same three names is not a list of them.
+  const auto two_d = Write("two_d_names", test::SmallDetections());
+  EditFile(two_d, [](H5::H5File& f) {
+    f.removeAttr("class_names");
+    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    const char* names[3] = {"car", "truck", "pedestrian"};
+    const hsize_t dims[2] = {3, 1};
+    H5::Attribute a = f.createAttribute("class_names", type, H5::DataSpace(2, dims));
+    a.write(type, names);
+  });
+  CHECK(Rejection(two_d).find("root attribute 'class_names': has 2 dimensions; it must be a "
+                              "one-dimensional array") != std::string::npos);
 }
 
 TEST_CASE("a group where a dataset belongs is rejected by name", "[io][reject]") {

@@ -420,6 +420,12 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
     if (attr.getTypeClass() != H5T_STRING) {
       Reject(ctx.name, "class_names", -1, "must be an array of strings");
     }
+    const int rank = attr.getSpace().getSimpleExtentNdims();
+    if (rank > 1) {
+      Reject(ctx.name, "class_names", -1,
+             "has " + std::to_string(rank) + " dimensions; it must be a one-dimensional array of "
+             "strings, one name per class index");
+    }
     d.class_names = ReadStringAttribute(attr, ctx, "class_names");
   }
   if (d.class_names.empty()) {
