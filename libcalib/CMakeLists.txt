@@ -1,6 +1,9 @@
 configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 add_library(calib_core
   src/artefact.cpp
+  src/bootstrap.cpp
+  src/bootstrap_intervals.cpp
+  src/bootstrap_statistics.cpp
   src/calibrators.cpp
   src/density.cpp
   src/detections.cpp
@@ -8,6 +11,7 @@ add_library(calib_core
   src/grid.cpp
   src/math.cpp
   src/metrics.cpp
+  src/resamples.cpp
   src/evaluate.cpp
   src/evaluate_artefact.cpp
   src/rng.cpp

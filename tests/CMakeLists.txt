@@ -10,6 +10,7 @@ add_executable(calib_tests
   support.cpp
   test_artefact.cpp
   test_beta.cpp
+  test_bootstrap_golden.cpp
   test_calibrators.cpp
   test_dair_angle.cpp
   test_cli.cpp

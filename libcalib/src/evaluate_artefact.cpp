@@ -64,7 +64,8 @@ void ForUsedRows(const EvaluationInput& base, const EvaluationRows& in, double t
 
 Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in, const Artefact* artefact,
                           const std::string& artefact_path, const std::vector<double>& grid,
-                          const EvaluationOptions& options, const Evaluation* detector) {
+                          const EvaluationOptions& options, const Evaluation* detector,
+                          const GridBootstrap* bootstrap) {
   if (artefact != nullptr) RequireFitsAt(*artefact, artefact_path, grid);
   const bool classification_artefact = artefact != nullptr && artefact->task() == Task::kClassification;
   const bool take_other = artefact != nullptr && detector != nullptr;
@@ -75,6 +76,24 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
     own.classification_metrics = options.classification_metrics && classification_artefact;
     own.regression_metrics = options.regression_metrics && !classification_artefact;
   }
+  if (bootstrap != nullptr) {
+    if (bootstrap->replicates == nullptr || (artefact != nullptr && bootstrap->detector == nullptr))
+      throw Error(ErrorCode::kOther, "EvaluateOnGrid: a bootstrap needs its replicates (and the detector's)");
+    if (artefact == nullptr) {
+      *bootstrap->replicates = BootstrapEvaluate(base, bootstrap->frames, bootstrap->resamples, grid, options);
+    } else {
+      *bootstrap->replicates = ReplicateFigures(bootstrap->resamples.replicates(), grid.size());
+    }
+  }
+  // The bootstrap of an artefact's outputs, at threshold t (its own family).
+  const auto bootstrap_threshold = [&](size_t t, const EvaluationOverrides& overrides) {
+    if (bootstrap == nullptr || artefact == nullptr) return;
+    EvaluationOptions family = options;
+    family.classification_metrics = options.classification_metrics && classification_artefact;
+    family.regression_metrics = options.regression_metrics && !classification_artefact;
+    BootstrapThreshold(base, bootstrap->frames, bootstrap->resamples, grid, t, family, overrides,
+                       bootstrap->replicates);
+  };
   std::vector<ThresholdResult> per_threshold(grid.size());
   tbb::parallel_for(size_t{0}, grid.size(), [&](size_t t) {
     // Only what the artefact changes is computed per threshold, and only for
@@ -141,7 +160,12 @@ Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in,
     }
     per_threshold[t] = EvaluateThreshold(base, grid[t], own, overrides);
     if (take_other) TakeFamily(detector->per_threshold[t], !classification_artefact, &per_threshold[t]);
+    bootstrap_threshold(t, overrides);
   });
+  if (bootstrap != nullptr && artefact != nullptr) {
+    bootstrap->replicates->TakeFamily(*bootstrap->detector, !classification_artefact);
+    bootstrap->replicates->Summarise();
+  }
   return Summarise(std::move(per_threshold), in.data.num_classes());
 }
 

@@ -15,6 +15,9 @@ std::uint64_t SplitMix64(std::uint64_t& x) {
 
 std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
+// GCC's and Clang's 128-bit integer (__extension__: not ISO C++).
+__extension__ using Uint128 = unsigned __int128;
+
 }  // namespace
 
 Rng::Rng(std::uint64_t seed, std::uint64_t stream) {
@@ -45,6 +48,22 @@ std::uint64_t Rng::UniformInt(std::uint64_t n) {
     v = NextU64();
   } while (v >= limit);
   return v % n;
+}
+
+std::uint64_t Rng::Below(std::uint64_t n) {
+  assert(n >= 1);
+  Uint128 product = static_cast<Uint128>(NextU64()) * n;
+  auto low = static_cast<std::uint64_t>(product);
+  if (low < n) {
+    // 2^64 mod n: products whose low word falls below it are rejected, so
+    // that every value of the high word is equally likely.
+    const std::uint64_t reject_below = (0 - n) % n;
+    while (low < reject_below) {
+      product = static_cast<Uint128>(NextU64()) * n;
+      low = static_cast<std::uint64_t>(product);
+    }
+  }
+  return static_cast<std::uint64_t>(product >> 64);
 }
 
 double Rng::Normal() {

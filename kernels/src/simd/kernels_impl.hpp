@@ -418,6 +418,8 @@ void CalibratedVarianceOf(const double* v, const double* ego_dist, const double*
       Column{v, 1.0}, Column{ego_dist, 0.0}, Column{z, 0.0});
 }
 
+#include "simd/bootstrap_passes.hpp"
+
 template <std::size_t... I>
 KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
   KernelTable t;
@@ -457,6 +459,12 @@ const KernelTable& Table() {
   static const KernelTable table = [] {
     KernelTable t = MakeTable(CALIB_KERNEL_ISA_NAME, std::make_index_sequence<kNumClsMethods>{});
     FillRegression(&t, std::make_index_sequence<kNumRegMethods>{});
+    t.weighted_run_sums[0] = &WeightCountsOf;
+    t.weighted_run_sums[2] = &WeightedRunSumsOf<2>;
+    t.weighted_run_sums[4] = &WeightedRunSumsOf<4>;
+    t.ks_bounds = &KsBoundsOf;
+    t.ks_walk = &KsWalkOf;
+    t.coverage_area = &CoverageAreaOf;
     return t;
   }();
   return table;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "calib/artefact.hpp"
+#include "calib/bootstrap.hpp"
 #include "calib/detections.hpp"
 #include "calib/evaluate.hpp"
 
@@ -31,9 +32,21 @@ struct EvaluationRows {
 // family the artefact does not change (regression for a classification
 // artefact, and the reverse) is then copied from it instead of computed
 // again; it is the same computation on the same inputs.
+//
+// With `bootstrap`, its `replicates` receive every figure on every resample
+// as well (calib/bootstrap.hpp), from the same outputs of the artefact; the
+// family an artefact leaves alone from `bootstrap->detector` (this
+// function's replicates without an artefact), which must then be given.
+struct GridBootstrap {
+  const FrameIndex& frames;
+  const Resamples& resamples;
+  const ReplicateFigures* detector = nullptr;
+  ReplicateFigures* replicates = nullptr;
+};
 Evaluation EvaluateOnGrid(const EvaluationInput& base, const EvaluationRows& in, const Artefact* artefact,
                           const std::string& artefact_path, const std::vector<double>& grid,
-                          const EvaluationOptions& options, const Evaluation* detector = nullptr);
+                          const EvaluationOptions& options, const Evaluation* detector = nullptr,
+                          const GridBootstrap* bootstrap = nullptr);
 
 // Whether `artefact` has a fit at every threshold of `grid`.
 bool HasFitsAt(const Artefact& artefact, const std::vector<double>& grid);

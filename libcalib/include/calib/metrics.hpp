@@ -122,6 +122,14 @@ inline int CoverageBucketInCell(double abs_r, std::int64_t cell, const CoverageL
   return bucket != CoverageLevels::kMixedCell ? bucket : CoverageBucket(abs_r, levels);
 }
 
+// Area between the coverage curve and the diagonal over one segment of
+// width h whose ends lie d0 and d1 off it: the trapezoid of |d|, or, for the
+// toolbox variant where the curve crosses the diagonal, the two triangles.
+inline double MiscalibrationSegment(double h, double d0, double d1, McaVariant variant) {
+  if (variant == McaVariant::kDesign || d0 * d1 >= 0.0) return 0.5 * h * (std::abs(d0) + std::abs(d1));
+  return 0.5 * h * (d0 * d0 + d1 * d1) / (std::abs(d0) + std::abs(d1));
+}
+
 // Miscalibration area from per-bucket counts (bucket k: residuals first
 // covered at level k) of n residuals: the cumulative counts are the coverage.
 double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n,

@@ -21,6 +21,12 @@ class Rng {
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
   // Uniform integer in [0, n), n >= 1 (unbiased, by rejection).
   std::uint64_t UniformInt(std::uint64_t n);
+  // Uniform integer in [0, n), n >= 1, unbiased, by Lemire's multiply and
+  // reject: the high word of a 64 x 64-bit product, no division but in the
+  // rare rejection test (the bootstrap draws tens of millions of frames; a
+  // 64-bit modulo a draw was most of that). Not the same values as
+  // UniformInt, which stays as it is for what it already draws.
+  std::uint64_t Below(std::uint64_t n);
   // Standard normal (Box-Muller; the second value is kept for the next call).
   double Normal();
   double Normal(double mean, double sd) { return mean + sd * Normal(); }

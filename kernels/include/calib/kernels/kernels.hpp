@@ -114,6 +114,54 @@ using CalibratedVariance = void (*)(const double* v, const double* ego_dist, con
                                     std::size_t n, double gamma, const double* params,
                                     double* out);
 
+// A sparse cells x frames table of the bootstrap's per-frame sums (libcalib's
+// bootstrap statistics): cell c's entries are [start[c], start[c + 1]),
+// each a frame and `width` values (width 0: none, each entry counts once).
+struct WeightedRuns {
+  const std::int64_t* start = nullptr;  // cells + 1
+  std::int64_t cells = 0;
+  const std::int32_t* frame = nullptr;
+  const double* value = nullptr;
+  int width = 0;
+};
+// Resamples summed at once: weights[f * kRunLanes + j] is frame f's weight
+// in resample j of a block.
+inline constexpr std::size_t kRunLanes = 8;
+// out[(c * max(width, 1) + v) * kRunLanes + j] = the sum over cell c's
+// entries, in order, of value v times the entry's frame weight in lane j
+// (width 0: of the weight). Products, then sums, each rounded (no fused
+// multiply-add): every instruction set gives the same bits.
+using WeightedRunSums = void (*)(const WeightedRuns& runs, const double* weights, double* out);
+inline constexpr int kMaxRunWidth = 4;
+
+// The bootstrap's KS statistic (libcalib/src/bootstrap.cpp): a class's true
+// positives in M^2 order, their frames, bands and chi-square CDF.
+struct KsRows {
+  const std::int32_t* frame = nullptr;
+  const std::int32_t* band = nullptr;
+  const double* cdf = nullptr;
+};
+// For blocks k < blocks of those rows, in each lane: with C = count[k *
+// stride + j] and C' = count[(k + 1) * stride + j] the weighted rows before
+// and after block k, and F, F' the CDF of its first and last row,
+// best[j] = max(best[j], C' - n F', n F - C) (the end rows' terms) and
+// bound[k * kRunLanes + j] = max(C' - n F, n F' - C) (a bound of every row's).
+using KsBoundsPass = void (*)(const double* count, std::size_t stride, std::int64_t blocks,
+                              const double* first_cdf, const double* last_cdf, const double* n,
+                              double* best, double* bound);
+// Rows [begin, end) selected at `band` (their band above it) in order, from
+// the weighted count count_before: after a row of weight w the count is C,
+// and best[j] = max(best[j], C - n F, n F - (C - w)).
+using KsWalkPass = void (*)(const KsRows& rows, std::int64_t begin, std::int64_t end, int band,
+                            const double* weights, const double* count_before, const double* n,
+                            double* best);
+// The miscalibration area of coverage counts (bucket q's count in lane j at
+// counts[q * kRunLanes + j], n[j] residuals) at `levels`: the segments of
+// calib::MiscalibrationSegment over the offsets C_q - n p_q, C the
+// cumulative counts, divided by n.
+using CoverageAreaPass = void (*)(const double* counts, const double* levels, std::size_t num_levels,
+                                  bool toolbox, const double* n, double* area);
+
 inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
 inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
 
@@ -135,6 +183,11 @@ struct KernelTable {
   // smooth (their tables are looked up row by row).
   std::array<CalibratedConfidence, kNumClsMethods> calibrated_confidence{};
   std::array<CalibratedVariance, kNumRegMethods> calibrated_variance{};
+  // The bootstrap's weighted sums, indexed by width (null for widths 1, 3).
+  std::array<WeightedRunSums, kMaxRunWidth + 1> weighted_run_sums{};
+  KsBoundsPass ks_bounds = nullptr;
+  KsWalkPass ks_walk = nullptr;
+  CoverageAreaPass coverage_area = nullptr;
 };
 
 // The table of the widest instruction set this CPU runs, chosen on first use;
