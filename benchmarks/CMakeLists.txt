@@ -1,5 +1,5 @@
 find_package(ZLIB REQUIRED)  # bench_io.cpp makes its zlib streams
-add_executable(calib_benchmarks bench_metrics.cpp bench_fits.cpp bench_io.cpp bench_runtime.cpp)
+add_executable(calib_benchmarks bench_metrics.cpp bench_bootstrap.cpp bench_fits.cpp bench_io.cpp bench_runtime.cpp)
 target_link_libraries(calib_benchmarks PRIVATE calib::fitters calib::core calib::io calib::runtime benchmark::benchmark
                       TBB::tbb hdf5::hdf5 ZLIB::ZLIB)
 target_include_directories(calib_benchmarks SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})

@@ -10,6 +10,7 @@ add_library(calib_io
   ${CMAKE_CURRENT_BINARY_DIR}/definitions_text.cpp
   src/artefact_json.cpp
   src/atomic_file.cpp
+  src/bootstrap_json.cpp
   src/deflate_filter.cpp
   src/detections_file.cpp
   src/detections_wire.cpp

@@ -2,14 +2,17 @@
 #include <sstream>
 
 #include "calib/artefact.hpp"
+#include "calib/bootstrap_intervals.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
+#include "calib/io/bootstrap_json.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
+#include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
@@ -26,6 +29,32 @@ struct EvaluateFlags {
   std::string json;
   std::string mca_variant = "design";
   bool no_curves = false;
+  // The frame bootstrap (DESIGN section 14): resamples, 0 for none.
+  int bootstrap = 0;
+  std::optional<double> confidence;
+  std::optional<std::uint64_t> bootstrap_seed;
+};
+
+// The bootstrap's settings, checked: --confidence and --bootstrap-seed only
+// with --bootstrap.
+BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
+  if (flags.bootstrap == 0 && flags.confidence)
+    ThrowUsage("--confidence does not apply here: it sets the intervals of --bootstrap, which is not given");
+  if (flags.bootstrap == 0 && flags.bootstrap_seed)
+    ThrowUsage("--bootstrap-seed does not apply here: it seeds the resamples of --bootstrap, which is not given");
+  BootstrapOptions options;
+  options.replicates = flags.bootstrap;
+  if (flags.confidence) options.confidence = *flags.confidence;
+  if (flags.bootstrap_seed) options.seed = *flags.bootstrap_seed;
+  return options;
+}
+
+// The evaluations' resamples and figures on them, when --bootstrap is given.
+struct EvaluateBootstrap {
+  BootstrapOptions options;
+  FrameIndex frames;
+  std::optional<Resamples> resamples;
+  std::vector<ReplicateFigures> replicates;  // [0] the detector's, [k + 1] artefact k's
 };
 
 std::string GridSummary(const std::vector<double>& grid) {
@@ -88,6 +117,17 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
+  EvaluateBootstrap boot;
+  boot.options = BootstrapOptionsOf(flags);
+  if (flags.bootstrap > 0) {
+    boot.frames = IndexFrames(d.sample, rows);
+    boot.resamples = Resamples::Draw(boot.frames.size(), boot.options.replicates, boot.options.seed);
+    boot.replicates.resize(artefacts.size() + 1);
+  }
+  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
+    if (!boot.resamples) return std::nullopt;
+    return GridBootstrap{boot.frames, *boot.resamples, k == 0 ? nullptr : &boot.replicates[0], &boot.replicates[k]};
+  };
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
@@ -95,13 +135,34 @@ int RunEvaluate(const EvaluateFlags& flags) {
     (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
   const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
   const EvaluationRows evaluated{d, flags.data, rows};
-  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
+  const std::optional<GridBootstrap> own = grid_bootstrap(0);
+  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
     CheckSameClasses(artefacts[k], d, flags.data);
     // The family an artefact leaves alone is the detector's, from e.
-    calibrated.push_back(
-        EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options, &e));
+    const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
+    calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options,
+                                        &e, with ? &*with : nullptr));
+  }
+  std::vector<std::string> labels = {"uncalibrated"};
+  std::vector<const Evaluation*> points = {&e};
+  std::vector<const Artefact*> given;
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    labels.push_back(ArtefactLabel(artefacts[k]));
+    points.push_back(&calibrated[k]);
+    given.push_back(&artefacts[k]);
+  }
+  std::vector<PairedComparison> comparisons;
+  std::vector<EvaluationIntervals> intervals;
+  io::BootstrapRecord record{boot.options.replicates, boot.options.confidence, boot.options.seed, boot.frames.size()};
+  if (boot.resamples) {
+    std::vector<const ReplicateFigures*> replicates;
+    for (size_t k = 0; k < points.size(); ++k) {
+      replicates.push_back(&boot.replicates[k]);
+      intervals.push_back(IntervalsOf(*points[k], boot.replicates[k], boot.options.confidence));
+    }
+    comparisons = CompareArtefacts(given, points, replicates, boot.options.confidence);
   }
 
   io::EvaluationContext ctx;
@@ -128,13 +189,11 @@ int RunEvaluate(const EvaluateFlags& flags) {
     if (artefacts.empty()) {
       PrintEvaluationTable(std::cout, e, d.class_names);
     } else {
-      std::vector<std::string> labels = {"uncalibrated"};
-      std::vector<const Evaluation*> all = {&e};
-      for (size_t k = 0; k < artefacts.size(); ++k) {
-        labels.push_back(ArtefactLabel(artefacts[k]));
-        all.push_back(&calibrated[k]);
-      }
-      PrintComparisonTables(std::cout, labels, all, d.class_names);
+      PrintComparisonTables(std::cout, labels, points, d.class_names);
+    }
+    if (boot.resamples) {
+      PrintIntervalTable(std::cout, labels, points, intervals, record);
+      PrintPairedComparisons(std::cout, comparisons, labels, boot.options.confidence);
     }
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
@@ -143,6 +202,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
   if (!flags.json.empty()) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+    if (boot.resamples) io::AddIntervalsToJson(intervals[0], nullptr, &out);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -154,6 +214,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
           c.variance_source = "artefact " + flags.artefacts[k];
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+        if (boot.resamples) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
@@ -163,6 +224,10 @@ int RunEvaluate(const EvaluateFlags& flags) {
       }
       out = results[1];
       if (artefacts.size() > 1) out["results"] = results;
+    }
+    if (boot.resamples) {
+      out["comparisons"] = io::ComparisonsToJson(comparisons, labels);
+      out["bootstrap"] = io::BootstrapRecordToJson(record);
     }
     const std::string text = out.dump(1) + "\n";
     if (json_to_stdout) {
@@ -196,6 +261,14 @@ Command RegisterEvaluate(CLI::App& app) {
       ->capture_default_str();
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
+  app.add_option("--bootstrap", flags->bootstrap,
+                 "B: percentile intervals of every figure from B resamples of the frames (sample values), "
+                 "and paired comparisons (docs/metrics.md)")
+      ->check(IntegerIn(1, 100'000));
+  app.add_option("--confidence", flags->confidence, "of the --bootstrap intervals, in (0, 1) (default 0.95)")
+      ->check(RealIn(0.0, true, 1.0, true));
+  app.add_option("--bootstrap-seed", flags->bootstrap_seed, "seed of the --bootstrap resamples (default 0)")
+      ->check(Seed());
   return [flags]() { return RunEvaluate(*flags); };
 }
 
