@@ -2,7 +2,7 @@
 #include <sstream>
 
 #include "calib/artefact.hpp"
-#include "calib/bootstrap_intervals.hpp"
+#include "calib/evaluate_bootstrap.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
@@ -48,14 +48,6 @@ BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
   if (flags.bootstrap_seed) options.seed = *flags.bootstrap_seed;
   return options;
 }
-
-// The evaluations' resamples and figures on them, when --bootstrap is given.
-struct EvaluateBootstrap {
-  BootstrapOptions options;
-  FrameIndex frames;
-  std::optional<Resamples> resamples;
-  std::vector<ReplicateFigures> replicates;  // [0] the detector's, [k + 1] artefact k's
-};
 
 std::string GridSummary(const std::vector<double>& grid) {
   std::ostringstream s;
@@ -117,16 +109,13 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
-  EvaluateBootstrap boot;
-  boot.options = BootstrapOptionsOf(flags);
-  if (flags.bootstrap > 0) {
-    boot.frames = IndexFrames(d.sample, rows);
-    boot.resamples = Resamples::Draw(boot.frames.size(), boot.options.replicates, boot.options.seed);
-    boot.replicates.resize(artefacts.size() + 1);
-  }
+  // The resamples, of the part's frames: before the input takes `sample`.
+  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags);
+  std::optional<EvaluateBootstrap> boot;
+  if (flags.bootstrap > 0) boot.emplace(d.sample, rows, bootstrap_options, artefacts.size() + 1);
   const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
-    if (!boot.resamples) return std::nullopt;
-    return GridBootstrap{boot.frames, *boot.resamples, k == 0 ? nullptr : &boot.replicates[0], &boot.replicates[k]};
+    if (!boot) return std::nullopt;
+    return boot->For(k);
   };
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
@@ -155,14 +144,11 @@ int RunEvaluate(const EvaluateFlags& flags) {
   }
   std::vector<PairedComparison> comparisons;
   std::vector<EvaluationIntervals> intervals;
-  io::BootstrapRecord record{boot.options.replicates, boot.options.confidence, boot.options.seed, boot.frames.size()};
-  if (boot.resamples) {
-    std::vector<const ReplicateFigures*> replicates;
-    for (size_t k = 0; k < points.size(); ++k) {
-      replicates.push_back(&boot.replicates[k]);
-      intervals.push_back(IntervalsOf(*points[k], boot.replicates[k], boot.options.confidence));
-    }
-    comparisons = CompareArtefacts(given, points, replicates, boot.options.confidence);
+  io::BootstrapRecord record;
+  if (boot) {
+    intervals = boot->Intervals(points);
+    comparisons = boot->Comparisons(given, points);
+    record = io::BootstrapRecordOf(*boot);
   }
 
   io::EvaluationContext ctx;
@@ -191,9 +177,9 @@ int RunEvaluate(const EvaluateFlags& flags) {
     } else {
       PrintComparisonTables(std::cout, labels, points, d.class_names);
     }
-    if (boot.resamples) {
+    if (boot) {
       PrintIntervalTable(std::cout, labels, points, intervals, record);
-      PrintPairedComparisons(std::cout, comparisons, labels, boot.options.confidence);
+      PrintPairedComparisons(std::cout, comparisons, labels, boot->confidence());
     }
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
@@ -202,7 +188,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
   if (!flags.json.empty()) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
-    if (boot.resamples) io::AddIntervalsToJson(intervals[0], nullptr, &out);
+    if (boot) io::AddIntervalsToJson(intervals[0], nullptr, &out);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -214,7 +200,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
           c.variance_source = "artefact " + flags.artefacts[k];
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
-        if (boot.resamples) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
+        if (boot) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
@@ -225,7 +211,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
       out = results[1];
       if (artefacts.size() > 1) out["results"] = results;
     }
-    if (boot.resamples) {
+    if (boot) {
       out["comparisons"] = io::ComparisonsToJson(comparisons, labels);
       out["bootstrap"] = io::BootstrapRecordToJson(record);
     }

@@ -79,4 +79,8 @@ json BootstrapRecordToJson(const BootstrapRecord& record) {
   return out;
 }
 
+BootstrapRecord BootstrapRecordOf(const EvaluateBootstrap& bootstrap) {
+  return {bootstrap.replicates(), bootstrap.confidence(), bootstrap.seed(), bootstrap.frames()};
+}
+
 }  // namespace calib::io

@@ -3,6 +3,8 @@
 import numbers
 import os
 
+import numpy as np
+
 from . import _calib
 from ._artefact import Artefact
 from ._detections import as_detections
@@ -23,8 +25,38 @@ def _grid_text(thresholds, what="thresholds"):
     return ",".join(repr(v) for v in values)
 
 
+def _bootstrap_arguments(bootstrap, confidence, bootstrap_seed, replicates):
+    """(resamples, draws, confidence, seed) for the extension, checked as
+    the command line checks --bootstrap, --confidence and --bootstrap-seed."""
+    if bootstrap is None:
+        for name, value in (("confidence", confidence), ("bootstrap-seed", bootstrap_seed)):
+            if value is not None:
+                raise ValueError(f"--{name} does not apply here: it needs --bootstrap, which is not given")
+        if replicates:
+            raise ValueError("replicates=True does not apply here: it needs bootstrap, which is not given")
+        return 0, None, 0.95, 0
+    if confidence is None:
+        confidence = 0.95
+    if isinstance(confidence, bool) or not isinstance(confidence, numbers.Real) or not 0 < confidence < 1:
+        raise ValueError(f"--confidence: {confidence!r} must be a number in (0, 1)")
+    if isinstance(bootstrap, numbers.Integral) and not isinstance(bootstrap, bool):
+        if not 1 <= bootstrap <= 100000:
+            raise ValueError(f"--bootstrap: {bootstrap!r} must be an integer in [1, 100000]")
+        seed = _non_negative_int(0 if bootstrap_seed is None else bootstrap_seed, "bootstrap-seed")
+        return int(bootstrap), None, float(confidence), seed
+    if bootstrap_seed is not None:
+        raise ValueError("--bootstrap-seed does not apply here: the resamples are given, not drawn")
+    draws = np.asarray(bootstrap)
+    if draws.ndim != 2 or draws.shape[0] < 1 or not np.issubdtype(draws.dtype, np.integer):
+        raise ValueError("bootstrap: expected the number of resamples, or resamples as a 2-D integer array "
+                         f"[resamples, frames] of frame indices; got {type(bootstrap).__name__}"
+                         + (f" of shape {draws.shape} and dtype {draws.dtype}" if hasattr(draws, "shape") else ""))
+    return 0, draws.astype(np.int64).tolist(), float(confidence), 0
+
+
 def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
-             artefacts=(), curves=True):
+             artefacts=(), curves=True, bootstrap=None, confidence=None, bootstrap_seed=None,
+             replicates=False):
     """What `calib evaluate --json -` prints, as a dict (the same members
     and, for the same file and settings, the same numbers to the last bit).
 
@@ -35,6 +67,16 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
     then the first artefact's, with `results` holding all when there are
     several). curves=False leaves out reliability bins and coverage curves
     (`--no-curves`).
+
+    bootstrap: the number of resamples of the frames (`--bootstrap B`, with
+    confidence and bootstrap_seed as `--confidence` and `--bootstrap-seed`):
+    `intervals`, `comparisons` and `bootstrap` as DESIGN section 14 names
+    them. Or the resamples themselves, a 2-D integer array [B, S] whose row
+    r lists the S frames resample r draws (indices into the part's sorted
+    distinct `sample` values), to feed calib another implementation's
+    resamples. replicates=True adds to each evaluation's object every
+    resample's figures (`replicates`: `headline` and `per_threshold`,
+    {metric: [B values, None where undefined]}).
     """
     det = as_detections(detections)
     named = []
@@ -45,9 +87,12 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
             raise ValueError(f"artefacts[{k}]: expected calib.Artefact or a file path; "
                              f"got {type(a).__name__}")
         named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
+    resamples, draws, confidence, seed = _bootstrap_arguments(bootstrap, confidence, bootstrap_seed,
+                                                              replicates)
     return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
                            calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
-                           artefacts=named, keep_curves=bool(curves))
+                           artefacts=named, keep_curves=bool(curves), bootstrap=resamples, draws=draws,
+                           confidence=confidence, seed=seed, replicates=bool(replicates))
 
 
 _TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}

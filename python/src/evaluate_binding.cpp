@@ -9,9 +9,11 @@
 
 #include "artefact_handle.hpp"
 #include "calib/error.hpp"
+#include "calib/evaluate_bootstrap.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
 #include "options/flag_text.hpp"
+#include "calib/io/bootstrap_json.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
 #include "detections_handle.hpp"
@@ -42,10 +44,22 @@ std::vector<double> GridOf(const std::optional<std::string>& text,
   return grid;
 }
 
+// The bootstrap as calib.evaluate asks for it: B drawn resamples (seeded),
+// or given ones (the debug route: a reference implementation's), with or
+// without every resample's figures in the result.
+struct BootstrapRequest {
+  int replicates = 0;  // 0: none
+  std::optional<std::vector<std::vector<std::int64_t>>> draws;
+  double confidence = 0.95;
+  std::uint64_t seed = 0;
+  bool with_replicates = false;
+};
+
 nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& part_text,
                               const std::optional<std::string>& thresholds_text,
                               double calib_fraction, const std::string& mca_variant,
-                              const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
+                              const std::vector<NamedArtefact>& artefacts, bool keep_curves,
+                              const BootstrapRequest& request) {
   const Part part = ParsePart(part_text, "--part");
   const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
   for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
@@ -58,17 +72,53 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
 
   const Detections& d = det.d;
   const auto rows = SelectPart(d.sample, part, calib_fraction);
+  std::optional<EvaluateBootstrap> boot;
+  if (request.draws) {
+    boot.emplace(d.sample, rows, *request.draws, request.confidence, "bootstrap", artefacts.size() + 1);
+  } else if (request.replicates > 0) {
+    BootstrapOptions o;
+    o.replicates = request.replicates;
+    o.confidence = request.confidence;
+    o.seed = request.seed;
+    boot.emplace(d.sample, rows, o, artefacts.size() + 1);
+  }
+  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
+    if (!boot) return std::nullopt;
+    return boot->For(k);
+  };
   const EvaluationInput input = MakeEvaluationInput(d, rows);
   const std::string source = det.Source();
   const EvaluationRows evaluated{d, source, rows};
-  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
+  const std::optional<GridBootstrap> own = grid_bootstrap(0);
+  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
   std::vector<Evaluation> calibrated;
-  for (const auto& [h, name] : artefacts) {
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    const auto& [h, name] = artefacts[k];
     CheckSameClasses(h->a, d, source);
     // The family an artefact leaves alone is the detector's, from e (as in
     // calib evaluate).
-    calibrated.push_back(EvaluateOnGrid(input, evaluated, &h->a, name, thresholds, options, &e));
+    const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
+    calibrated.push_back(EvaluateOnGrid(input, evaluated, &h->a, name, thresholds, options, &e, with ? &*with : nullptr));
   }
+  std::vector<std::string> labels = {"uncalibrated"};
+  std::vector<const Evaluation*> points = {&e};
+  std::vector<const Artefact*> given;
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    labels.push_back(ArtefactLabel(artefacts[k].first->a));
+    points.push_back(&calibrated[k]);
+    given.push_back(&artefacts[k].first->a);
+  }
+  std::vector<EvaluationIntervals> intervals;
+  if (boot) intervals = boot->Intervals(points);
+  // DESIGN section 14's members of evaluation k's document.
+  const auto add_intervals = [&](size_t k, nlohmann::json* doc) {
+    if (boot) io::AddIntervalsToJson(intervals[k], request.with_replicates ? &boot->Replicates(k) : nullptr, doc);
+  };
+  const auto add_bootstrap = [&](nlohmann::json* doc) {
+    if (!boot) return;
+    (*doc)["comparisons"] = io::ComparisonsToJson(boot->Comparisons(given, points), labels);
+    (*doc)["bootstrap"] = io::BootstrapRecordToJson(io::BootstrapRecordOf(*boot));
+  };
 
   io::EvaluationContext ctx;
   ctx.path = det.path;
@@ -82,19 +132,24 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   ctx.regression_absent_reason = input.regression_absent_reason;
   ctx.mca_variant = mca_variant;
   nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
-  if (artefacts.empty()) return out;
+  add_intervals(0, &out);
+  if (artefacts.empty()) {
+    add_bootstrap(&out);
+    return out;
+  }
   nlohmann::json results = nlohmann::json::array({out});
   for (size_t k = 0; k < artefacts.size(); ++k) {
     const Artefact& a = artefacts[k].first->a;
     const std::string& name = artefacts[k].second;
     io::EvaluationContext c = ctx;
-    c.label = ArtefactLabel(a);
+    c.label = labels[k + 1];
     if (a.task() == Task::kClassification) {
       c.confidence_source = "artefact " + name;
     } else {
       c.variance_source = "artefact " + name;
     }
     nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+    add_intervals(k + 1, &r);
     r["artefact"] = {{"path", name},
                      {"task", std::string(TaskName(a.task()))},
                      {"method", std::string(a.MethodName())},
@@ -104,6 +159,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   }
   out = results[1];
   if (artefacts.size() > 1) out["results"] = results;
+  add_bootstrap(&out);
   return out;
 }
 
@@ -115,17 +171,20 @@ void RegisterEvaluate(py::module_& m) {
       [](const DetectionsHandle& det, const std::string& part,
          const std::optional<std::string>& thresholds, double calib_fraction,
          const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
-         bool keep_curves) {
+         bool keep_curves, int bootstrap, std::optional<std::vector<std::vector<std::int64_t>>> draws,
+         double confidence, std::uint64_t seed, bool with_replicates) {
+        const BootstrapRequest request{bootstrap, std::move(draws), confidence, seed, with_replicates};
         nlohmann::json out;
         {
           py::gil_scoped_release unlocked;
           out = EvaluateToJson(det, part, thresholds, calib_fraction, mca_variant, artefacts,
-                               keep_curves);
+                               keep_curves, request);
         }
         return JsonToPython(out);
       },
       py::arg("detections"), py::arg("part"), py::arg("thresholds"), py::arg("calib_fraction"),
-      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"));
+      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"), py::arg("bootstrap"),
+      py::arg("draws"), py::arg("confidence"), py::arg("seed"), py::arg("replicates"));
 }
 
 }  // namespace calib::python

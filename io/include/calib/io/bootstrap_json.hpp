@@ -11,6 +11,7 @@
 
 #include "calib/bootstrap.hpp"
 #include "calib/bootstrap_intervals.hpp"
+#include "calib/evaluate_bootstrap.hpp"
 
 namespace calib::io {
 
@@ -37,5 +38,6 @@ struct BootstrapRecord {
 // {replicates, confidence, seed, unit: "sample", frames}; seed null and
 // `resamples: "given"` where the resamples were given, not drawn.
 nlohmann::json BootstrapRecordToJson(const BootstrapRecord& record);
+BootstrapRecord BootstrapRecordOf(const EvaluateBootstrap& bootstrap);
 
 }  // namespace calib::io
