@@ -10,6 +10,8 @@ add_executable(calib_tests
   support.cpp
   test_artefact.cpp
   test_beta.cpp
+  test_bootstrap.cpp
+  test_bootstrap_coverage.cpp
   test_bootstrap_golden.cpp
   test_calibrators.cpp
   test_dair_angle.cpp
