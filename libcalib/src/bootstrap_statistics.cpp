@@ -16,10 +16,16 @@ namespace {
 
 // Collects (cell, frame, sums) entries in frame order, then lays them out
 // cell by cell (a stable counting sort keeps the frames ascending within a
-// cell) and adds up a frame's entries of one cell (in the order they came).
+// cell) and, for a width above 0, adds up a frame's entries of one cell (in
+// the order they came).
 class CellRunsBuilder {
  public:
-  CellRunsBuilder(std::int64_t cells, int width) : cells_(cells), width_(width) {}
+  // `expected`: about how many entries will come (reserved).
+  CellRunsBuilder(std::int64_t cells, int width, size_t expected) : cells_(cells), width_(width) {
+    cell_.reserve(expected);
+    frame_.reserve(expected);
+    value_.reserve(expected * static_cast<size_t>(width));
+  }
 
   // An entry with its `width` values.
   template <size_t Width>
@@ -35,36 +41,56 @@ class CellRunsBuilder {
 
   CellRuns Finish() {
     const size_t n = cell_.size(), width = static_cast<size_t>(width_);
-    std::vector<std::int64_t> next(static_cast<size_t>(cells_) + 1, 0);
-    for (std::int64_t c : cell_) ++next[static_cast<size_t>(c) + 1];
-    for (size_t c = 1; c < next.size(); ++c) next[c] += next[c - 1];
-    std::vector<size_t> order(n);
-    for (size_t e = 0; e < n; ++e) order[static_cast<size_t>(next[static_cast<size_t>(cell_[e])]++)] = e;
     CellRuns out;
     out.width = width_;
     out.start.assign(static_cast<size_t>(cells_) + 1, 0);
-    out.frame.reserve(n);
-    out.value.reserve(n * width);
-    size_t e = 0;
-    for (std::int64_t c = 0; c < cells_; ++c) {
-      out.start[static_cast<size_t>(c)] = static_cast<std::int64_t>(out.frame.size());
-      for (; e < n && cell_[order[e]] == c; ++e) {
-        const size_t from = order[e];
-        if (width > 0 && out.frame.size() > static_cast<size_t>(out.start[static_cast<size_t>(c)]) &&
-            out.frame.back() == frame_[from]) {
-          double* sums = out.value.data() + out.value.size() - width;
-          for (size_t v = 0; v < width; ++v) sums[v] += value_[from * width + v];
-        } else {
-          out.frame.push_back(frame_[from]);
-          for (size_t v = 0; v < width; ++v) out.value.push_back(value_[from * width + v]);
-        }
-      }
+    for (std::int64_t c : cell_) ++out.start[static_cast<size_t>(c) + 1];
+    for (size_t c = 1; c < out.start.size(); ++c) out.start[c] += out.start[c - 1];
+    // Each entry straight to its place (cell_ reused as the cells' next slots).
+    out.frame.resize(n);
+    out.value.resize(n * width);
+    std::vector<std::int64_t> next(out.start.begin(), out.start.end() - 1);
+    for (size_t e = 0; e < n; ++e) {
+      const auto at = static_cast<size_t>(next[static_cast<size_t>(cell_[e])]++);
+      out.frame[at] = frame_[e];
+      for (size_t v = 0; v < width; ++v) out.value[at * width + v] = value_[e * width + v];
     }
-    out.start[static_cast<size_t>(cells_)] = static_cast<std::int64_t>(out.frame.size());
+    std::vector<std::int64_t>().swap(cell_);
+    std::vector<std::int32_t>().swap(frame_);
+    std::vector<double>().swap(value_);
+    if (width > 0) MergeFrames(&out);
     return out;
   }
 
  private:
+  // A frame's entries of one cell, adjacent after the sort, into one.
+  static void MergeFrames(CellRuns* runs) {
+    const size_t width = static_cast<size_t>(runs->width);
+    size_t kept = 0;
+    std::int64_t begin = 0;
+    for (size_t c = 0; c + 1 < runs->start.size(); ++c) {
+      const std::int64_t end = runs->start[c + 1];
+      const size_t first = kept;
+      for (std::int64_t e = begin; e < end; ++e) {
+        const auto from = static_cast<size_t>(e);
+        if (kept > first && runs->frame[kept - 1] == runs->frame[from]) {
+          for (size_t v = 0; v < width; ++v) runs->value[(kept - 1) * width + v] += runs->value[from * width + v];
+          continue;
+        }
+        runs->frame[kept] = runs->frame[from];
+        for (size_t v = 0; v < width; ++v) runs->value[kept * width + v] = runs->value[from * width + v];
+        ++kept;
+      }
+      runs->start[c] = static_cast<std::int64_t>(first);
+      begin = end;
+    }
+    runs->start.back() = static_cast<std::int64_t>(kept);
+    runs->frame.resize(kept);
+    runs->value.resize(kept * width);
+    runs->frame.shrink_to_fit();
+    runs->value.shrink_to_fit();
+  }
+
   std::int64_t cells_;
   int width_;
   std::vector<std::int64_t> cell_;
@@ -158,10 +184,16 @@ ClassStatistics BuildClass(const EvaluationInput& in, const FrameIndex& frames, 
   const ClassificationOptions& o = options.classification;
   const CoverageLevels& levels = LevelsOf(options.mca_variant);
   const auto num_levels = static_cast<std::int64_t>(levels.levels.size());
-  CellRunsBuilder bins(classification ? static_cast<std::int64_t>(bands) * o.bins : 0, 2);
-  CellRunsBuilder totals(classification ? bands : 0, 4);
-  CellRunsBuilder coverage(regression ? static_cast<std::int64_t>(bands) * kBoxDims * num_levels : 0, 0);
+  const size_t rows = classification ? positions.size() : 0;
+  size_t true_positives = 0;
+  if (regression)
+    for (std::int64_t p : positions) true_positives += in.matched(static_cast<Eigen::Index>(p)) != 0;
+  CellRunsBuilder bins(classification ? static_cast<std::int64_t>(bands) * o.bins : 0, 2, rows);
+  CellRunsBuilder totals(classification ? bands : 0, 4, rows);
+  CellRunsBuilder coverage(regression ? static_cast<std::int64_t>(bands) * kBoxDims * num_levels : 0, 0,
+                           true_positives * kBoxDims);
   std::vector<TruePositive> tps;
+  tps.reserve(true_positives);
   for (std::int64_t p : positions) {
     const std::int32_t frame = frames.of_row[static_cast<size_t>(p)];
     const int b = band[static_cast<size_t>(p)];
@@ -183,18 +215,18 @@ ClassStatistics BuildClass(const EvaluationInput& in, const FrameIndex& frames, 
   }
   // At most about 1024 blocks: their bounds cost a resample blocks x bands,
   // their rows' weights rows.
-  const auto rows = static_cast<std::int64_t>(tps.size());
-  out.ks_block = std::max<std::int64_t>(32, (rows + 1023) / 1024);
-  const std::int64_t blocks = (rows + out.ks_block - 1) / out.ks_block;
-  CellRunsBuilder ks_blocks(blocks * bands, 0);
-  for (std::int64_t e = 0; e < rows; ++e) {
+  const auto tp_rows = static_cast<std::int64_t>(tps.size());
+  out.ks_block = std::max<std::int64_t>(32, (tp_rows + 1023) / 1024);
+  const std::int64_t blocks = (tp_rows + out.ks_block - 1) / out.ks_block;
+  CellRunsBuilder ks_blocks(blocks * bands, 0, static_cast<size_t>(tp_rows));
+  for (std::int64_t e = 0; e < tp_rows; ++e) {
     const auto k = static_cast<size_t>(e);
     ks_blocks.AddCount(e / out.ks_block * bands + out.ks_band[k] - 1, out.ks_frame[k]);
   }
   out.ks_blocks = ks_blocks.Finish();
   for (std::int64_t k = 0; k < blocks; ++k) {
     out.ks_first_cdf.push_back(out.ks_cdf[static_cast<size_t>(k * out.ks_block)]);
-    out.ks_last_cdf.push_back(out.ks_cdf[static_cast<size_t>(std::min(rows, (k + 1) * out.ks_block) - 1)]);
+    out.ks_last_cdf.push_back(out.ks_cdf[static_cast<size_t>(std::min(tp_rows, (k + 1) * out.ks_block) - 1)]);
   }
   return out;
 }
