@@ -16,6 +16,8 @@
 #include "calib/evaluate_artefact.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/detections_file.hpp"
+#include "calib/kernels/kernels.hpp"
+#include "calib/rng.hpp"
 #include "calib/resamples.hpp"
 #include "calib/simulate.hpp"
 #include "calib/split.hpp"
@@ -281,4 +283,87 @@ TEST_CASE("calib evaluate --bootstrap: DESIGN 14's members, the terminal's inter
     INFO(bad);
     CHECK(calib::test::RunCalib("evaluate --data '" + dir + "boot.h5' " + bad).exit_status == 2);
   }
+}
+
+TEST_CASE("the bootstrap's passes give the same bits on every instruction set", "[bootstrap][kernels]") {
+  // A table of 50 cells over 40 frames, runs of 0 to 9 entries; weights are
+  // counts 0..4; values and CDFs random doubles.
+  Rng rng(3);
+  constexpr size_t kLanes = kernels::kRunLanes;
+  const std::int64_t cells = 50, frames = 40;
+  std::vector<std::int64_t> start = {0};
+  std::vector<std::int32_t> frame;
+  for (std::int64_t c = 0; c < cells; ++c) {
+    const auto n = static_cast<std::int64_t>(rng.UniformInt(10));
+    for (std::int64_t e = 0; e < n; ++e) frame.push_back(static_cast<std::int32_t>(rng.UniformInt(frames)));
+    start.push_back(static_cast<std::int64_t>(frame.size()));
+  }
+  std::vector<double> value(frame.size() * 4), weights(static_cast<size_t>(frames) * kLanes);
+  std::vector<float> counts(weights.size());
+  for (double& v : value) v = rng.Normal();
+  for (size_t k = 0; k < weights.size(); ++k) counts[k] = static_cast<float>(weights[k] = static_cast<double>(rng.UniformInt(5)));
+  std::vector<std::int32_t> band(frame.size());
+  std::vector<double> cdf(frame.size()), n(kLanes, 0.0), before(kLanes, 0.0);
+  for (size_t e = 0; e < frame.size(); ++e) {
+    band[e] = 1 + static_cast<std::int32_t>(rng.UniformInt(3));
+    cdf[e] = (static_cast<double>(e) + rng.Uniform()) / static_cast<double>(frame.size());
+  }
+  for (size_t e = 0; e < frame.size(); ++e)
+    for (size_t j = 0; j < kLanes; ++j) n[j] += band[e] > 1 ? weights[static_cast<size_t>(frame[e]) * kLanes + j] : 0.0;
+  const std::vector<double> levels = {0.0, 0.1, 0.35, 0.5, 1.0};
+  std::vector<double> coverage(levels.size() * kLanes);
+  for (double& c : coverage) c = static_cast<double>(rng.UniformInt(20));
+
+  // Every pass's output on one instruction set, as bytes.
+  const auto outputs = [&](const kernels::KernelTable& t) {
+    std::vector<double> out;
+    for (int width : {0, 2, 4}) {
+      std::vector<double> sums(static_cast<size_t>(cells) * static_cast<size_t>(std::max(width, 1)) * kLanes);
+      t.weighted_run_sums[static_cast<size_t>(width)](
+          kernels::WeightedRuns{start.data(), cells, frame.data(), value.data(), width}, weights.data(), sums.data());
+      out.insert(out.end(), sums.begin(), sums.end());
+    }
+    std::vector<double> f32(static_cast<size_t>(cells) * kLanes);
+    t.weight_counts_f32(kernels::WeightedRuns{start.data(), cells, frame.data(), nullptr, 0}, counts.data(), f32.data());
+    // The float pass gives the double pass's counts (width 0, first in out).
+    CHECK(std::equal(f32.begin(), f32.end(), out.begin()));
+    std::vector<double> best(kLanes, 0.0), bound(static_cast<size_t>(cells) * kLanes);
+    std::vector<double> cumulative(static_cast<size_t>(cells + 1) * kLanes);
+    for (std::int64_t k = 0; k < cells; ++k)
+      for (size_t j = 0; j < kLanes; ++j)
+        cumulative[static_cast<size_t>(k + 1) * kLanes + j] = cumulative[static_cast<size_t>(k) * kLanes + j] + out[static_cast<size_t>(k) * kLanes + j];
+    std::vector<double> first(static_cast<size_t>(cells)), last(static_cast<size_t>(cells));
+    for (std::int64_t k = 0; k < cells; ++k) {
+      first[static_cast<size_t>(k)] = static_cast<double>(k) / cells;
+      last[static_cast<size_t>(k)] = static_cast<double>(k + 1) / cells;
+    }
+    t.ks_bounds(cumulative.data(), kLanes, cells, first.data(), last.data(), n.data(), best.data(), bound.data());
+    out.insert(out.end(), bound.begin(), bound.end());
+    t.ks_walk(kernels::KsRows{frame.data(), band.data(), cdf.data()}, 0, static_cast<std::int64_t>(frame.size()), 1,
+              weights.data(), before.data(), n.data(), best.data());
+    out.insert(out.end(), best.begin(), best.end());
+    for (bool toolbox : {false, true}) {
+      std::vector<double> area(kLanes);
+      t.coverage_area(coverage.data(), levels.data(), levels.size(), toolbox, n.data(), area.data());
+      out.insert(out.end(), area.begin(), area.end());
+    }
+    return out;
+  };
+  const std::vector<const kernels::KernelTable*> tables = kernels::AvailableKernels();
+  const std::vector<double> widest = outputs(*tables.front());
+  for (const kernels::KernelTable* t : tables) {
+    INFO(t->isa);
+    const std::vector<double> here = outputs(*t);
+    REQUIRE(here.size() == widest.size());
+    CHECK(std::memcmp(here.data(), widest.data(), here.size() * sizeof(double)) == 0);
+  }
+  // The width-2 sums by hand for one cell.
+  const auto c = static_cast<size_t>(std::find_if(start.begin() + 1, start.end(), [&](std::int64_t s) { return s > 0; }) - start.begin() - 1);
+  double sum = 0.0;
+  for (std::int64_t e = start[c]; e < start[c + 1]; ++e)
+    sum += value[static_cast<size_t>(e) * 2] * weights[static_cast<size_t>(frame[static_cast<size_t>(e)]) * kLanes];
+  std::vector<double> sums(static_cast<size_t>(cells) * 2 * kLanes);
+  kernels::ActiveKernels().weighted_run_sums[2](kernels::WeightedRuns{start.data(), cells, frame.data(), value.data(), 2},
+                                                 weights.data(), sums.data());
+  CHECK(sums[c * 2 * kLanes] == sum);
 }

@@ -73,10 +73,25 @@ using bootstrap_detail::GroupStatistics;
 // Resamples summed at once: one cache line of weights a frame.
 constexpr int kLanes = static_cast<int>(kernels::kRunLanes);
 
+// A block's frame weights, frame by frame: as doubles, and as floats where
+// every count sum of the block stays below 2^24 (then exact: the same
+// numbers from half the bytes), else null.
+struct BlockWeights {
+  const double* value = nullptr;
+  const float* count = nullptr;
+};
+
 // out[(cell * width + v) * kLanes + j] (width 0: one value) = the sum over
 // the cell's entries of value v times the entry's frame weight in lane j,
 // on the CPU's SIMD instruction set (the same bits on every one).
-void SumRuns(const CellRuns& runs, const double* weights, std::vector<double>* out) {
+void SumRuns(const CellRuns& runs, const BlockWeights& w, std::vector<double>* out) {
+  const double* weights = w.value;
+  if (runs.width == 0 && w.count != nullptr) {
+    out->resize(static_cast<size_t>(runs.cells()) * kLanes);
+    kernels::ActiveKernels().weight_counts_f32(
+        kernels::WeightedRuns{runs.start.data(), runs.cells(), runs.frame.data(), nullptr, 0}, w.count, out->data());
+    return;
+  }
   const kernels::WeightedRunSums sums =
       runs.width <= kernels::kMaxRunWidth ? kernels::ActiveKernels().weighted_run_sums[static_cast<size_t>(runs.width)]
                                           : nullptr;
@@ -119,7 +134,7 @@ struct Scratch {
   std::vector<std::uint8_t> ks_walked;
 };
 
-void ClassificationFigures(const ClassStatistics& s, const double* weights, const EvaluationOptions& options,
+void ClassificationFigures(const ClassStatistics& s, const BlockWeights& weights, const EvaluationOptions& options,
                            int bands, Scratch* scratch, BlockSums* out) {
   const int num_bins = options.classification.bins;
   SumRuns(s.bins, weights, &scratch->bins);
@@ -160,7 +175,7 @@ void ClassificationFigures(const ClassStatistics& s, const double* weights, cons
 // of the largest bound (it usually holds the supremum), then the rest.
 class KsWalk {
  public:
-  KsWalk(const ClassStatistics& s, const double* weights, int bands)
+  KsWalk(const ClassStatistics& s, const BlockWeights& weights, int bands)
       : s_(s), weights_(weights), bands_(bands), kernels_(kernels::ActiveKernels()) {}
 
   void Run(Scratch* scratch, std::vector<double>* n, std::vector<double>* sup) {
@@ -181,7 +196,7 @@ class KsWalk {
                          s_.ks_last_cdf.data(), nb, best, bound.data());
       const auto walk = [&](std::int64_t k) {
         walked[static_cast<size_t>(k)] = 1;
-        kernels_.ks_walk(order, k * s_.ks_block, std::min(rows, (k + 1) * s_.ks_block), b, weights_,
+        kernels_.ks_walk(order, k * s_.ks_block, std::min(rows, (k + 1) * s_.ks_block), b, weights_.value,
                          count + At(k, b), nb, best);
       };
       walked.assign(static_cast<size_t>(blocks_), 0);
@@ -229,13 +244,13 @@ class KsWalk {
   }
 
   const ClassStatistics& s_;
-  const double* weights_;
+  BlockWeights weights_;
   int bands_;
   const kernels::KernelTable& kernels_;
   std::int64_t blocks_ = 0;
 };
 
-void RegressionFigures(const ClassStatistics& s, const double* weights, const EvaluationOptions& options,
+void RegressionFigures(const ClassStatistics& s, const BlockWeights& weights, const EvaluationOptions& options,
                        int bands, Scratch* scratch, BlockSums* out) {
   if (s.ks_frame.empty()) return;  // no true positive
   std::vector<double>& n = scratch->ks_n;
@@ -265,6 +280,16 @@ void RegressionFigures(const ClassStatistics& s, const double* weights, const Ev
   }
 }
 
+// The most entries of a cell of the width-0 tables (coverage, KS blocks).
+std::int64_t LongestCountRun(const GroupStatistics& g) {
+  std::int64_t longest = 0;
+  for (const ClassStatistics& s : g.classes)
+    for (const CellRuns* runs : {&s.coverage, &s.ks_blocks})
+      for (size_t c = 0; c + 1 < runs->start.size(); ++c)
+        longest = std::max(longest, runs->start[c + 1] - runs->start[c]);
+  return longest;
+}
+
 // Every resample's figures at the group's thresholds (grid positions
 // `positions`, ascending threshold), into `out`: the families the group
 // computes, class-averaged.
@@ -274,10 +299,13 @@ void ReplicateGroup(const GroupStatistics& g, const Resamples& resamples, const 
   const int blocks = (replicates + kLanes - 1) / kLanes;
   const int first_metric = options.classification_metrics ? 0 : kNumClassificationMetrics;
   const int last_metric = options.regression_metrics ? kNumMetrics : kNumClassificationMetrics;
+  // A count sum is at most a cell's entries times the largest weight.
+  const bool float_counts = LongestCountRun(g) * resamples.MaxCount() < (std::int64_t{1} << 24);
   // A thread's buffers serve its blocks one after the other (scratch only:
   // no value carries from one block to the next).
   struct Buffers {
     std::vector<double> weights;
+    std::vector<float> counts;
     BlockSums sums;
     Scratch scratch;
   };
@@ -286,17 +314,20 @@ void ReplicateGroup(const GroupStatistics& g, const Resamples& resamples, const 
     Buffers& local = buffers.local();
     std::vector<double>& weights = local.weights;
     weights.resize(static_cast<size_t>(resamples.num_frames()) * kLanes);
+    if (float_counts) local.counts.resize(weights.size());
+    const BlockWeights block_weights{weights.data(), float_counts ? local.counts.data() : nullptr};
     BlockSums& sums = local.sums;
     sums.bands = g.bands;
     Scratch& scratch = local.scratch;
     for (int block = range.begin(); block < range.end(); ++block) {
       const int first = block * kLanes, count = std::min(kLanes, replicates - first);
       resamples.Weights(first, count, kLanes, weights.data());
+      if (float_counts) resamples.Weights(first, count, kLanes, local.counts.data());
       sums.sum.assign(static_cast<size_t>(kLanes) * static_cast<size_t>(g.bands) * kNumMetrics, 0.0);
       sums.count.assign(sums.sum.size(), 0);
       for (const ClassStatistics& s : g.classes) {
-        if (g.classification) ClassificationFigures(s, weights.data(), options, g.bands, &scratch, &sums);
-        if (g.regression) RegressionFigures(s, weights.data(), options, g.bands, &scratch, &sums);
+        if (g.classification) ClassificationFigures(s, block_weights, options, g.bands, &scratch, &sums);
+        if (g.regression) RegressionFigures(s, block_weights, options, g.bands, &scratch, &sums);
       }
       for (int j = 0; j < count; ++j) {
         for (int b = 0; b < g.bands; ++b) {

@@ -46,6 +46,7 @@ void Resamples::StoreInBlocks(const DrawsOf& draws_of) {
   constexpr int kBlock = 64;
   const int blocks = (replicates_ + kBlock - 1) / kBlock;
   std::vector<std::vector<High>> high(static_cast<size_t>(blocks));
+  std::vector<std::uint8_t> block_max(static_cast<size_t>(blocks), 0);
   tbb::parallel_for(0, blocks, [&](int block) {
     const int first = block * kBlock, count = std::min(kBlock, replicates_ - first);
     // The block's counts mod 256, frame-major as low_; a count passing 255
@@ -57,11 +58,13 @@ void Resamples::StoreInBlocks(const DrawsOf& draws_of) {
         if (++counts[static_cast<size_t>(f) * kBlock + static_cast<size_t>(j)] == 0) wraps.push_back({first + j, f, 1});
       });
     }
+    block_max[static_cast<size_t>(block)] = counts.empty() ? 0 : *std::max_element(counts.begin(), counts.end());
     for (std::int64_t f = 0; f < num_frames_; ++f) {
       std::copy_n(counts.data() + static_cast<size_t>(f) * kBlock, count,
                   low_.get() + static_cast<size_t>(f) * static_cast<size_t>(replicates_) + static_cast<size_t>(first));
     }
   });
+  for (std::uint8_t m : block_max) max_count_ = std::max<std::int64_t>(max_count_, m);
   for (auto& block : high) {
     std::sort(block.begin(), block.end(), [](const High& a, const High& b) {
       return a.replicate < b.replicate || (a.replicate == b.replicate && a.frame < b.frame);
@@ -74,6 +77,7 @@ void Resamples::StoreInBlocks(const DrawsOf& draws_of) {
       }
     }
   }
+  for (const High& h : high_) max_count_ = std::max(max_count_, 256 * h.multiple + 255);
 }
 
 Resamples Resamples::Draw(std::int64_t num_frames, int replicates, std::uint64_t seed) {
@@ -123,18 +127,27 @@ std::int64_t Resamples::Count(int r, std::int64_t f) const {
 }
 
 void Resamples::Weights(int first, int count, int lanes, double* out) const {
+  WeightsAs(first, count, lanes, out);
+}
+
+void Resamples::Weights(int first, int count, int lanes, float* out) const {
+  WeightsAs(first, count, lanes, out);
+}
+
+template <typename T>
+void Resamples::WeightsAs(int first, int count, int lanes, T* out) const {
   for (std::int64_t f = 0; f < num_frames_; ++f) {
     const std::uint8_t* row =
         low_.get() + static_cast<size_t>(f) * static_cast<size_t>(replicates_) + static_cast<size_t>(first);
-    double* w = out + static_cast<size_t>(f) * static_cast<size_t>(lanes);
+    T* w = out + static_cast<size_t>(f) * static_cast<size_t>(lanes);
     for (int j = 0; j < count; ++j) w[j] = row[j];
-    for (int j = count; j < lanes; ++j) w[j] = 0.0;
+    for (int j = count; j < lanes; ++j) w[j] = 0;
   }
   const auto begin = std::lower_bound(high_.begin(), high_.end(), first,
                                       [](const High& h, int r) { return h.replicate < r; });
   for (auto h = begin; h != high_.end() && h->replicate < first + count; ++h)
     out[static_cast<size_t>(h->frame) * static_cast<size_t>(lanes) + static_cast<size_t>(h->replicate - first)] +=
-        256.0 * static_cast<double>(h->multiple);
+        static_cast<T>(256 * h->multiple);
 }
 
 }  // namespace calib

@@ -45,6 +45,41 @@ inline void WeightCountsOf(const WeightedRuns& runs, const double* weights, doub
   }
 }
 
+// The block's float lanes: one batch of kRunLanes floats where the
+// instruction set has one that size (AVX-512 uses AVX2's), else several.
+using CountBatch = std::conditional_t<std::is_void_v<xsimd::make_sized_batch_t<float, kRunLanes>>,
+                                      xsimd::batch<float>, xsimd::make_sized_batch_t<float, kRunLanes>>;
+constexpr std::size_t kCountBatches = kRunLanes / CountBatch::size;
+static_assert(kRunLanes % CountBatch::size == 0, "a block of resamples is whole float batches");
+
+// WeightCountsOf on float weights: four chains, exact below 2^24.
+inline void WeightCountsF32Of(const WeightedRuns& runs, const float* weights, double* out) {
+  constexpr std::int64_t kChains = 4;
+  constexpr std::size_t kStep = CountBatch::size;
+  for (std::int64_t c = 0; c < runs.cells; ++c) {
+    CountBatch sums[kChains][kCountBatches];
+    for (auto& chain : sums)
+      for (CountBatch& b : chain) b = CountBatch(0.0f);
+    const std::int64_t begin = runs.start[c], end = runs.start[c + 1];
+    std::int64_t e = begin;
+    for (; e + kChains <= end; e += kChains) {
+      for (std::int64_t k = 0; k < kChains; ++k) {
+        const float* w = weights + static_cast<std::size_t>(runs.frame[e + k]) * kRunLanes;
+        for (std::size_t i = 0; i < kCountBatches; ++i) sums[k][i] += CountBatch::load_unaligned(w + i * kStep);
+      }
+    }
+    for (std::int64_t k = 0; e < end; ++e, ++k) {
+      const float* w = weights + static_cast<std::size_t>(runs.frame[e]) * kRunLanes;
+      for (std::size_t i = 0; i < kCountBatches; ++i) sums[k][i] += CountBatch::load_unaligned(w + i * kStep);
+    }
+    alignas(64) float total[kRunLanes];
+    for (std::size_t i = 0; i < kCountBatches; ++i)
+      ((sums[0][i] + sums[1][i]) + (sums[2][i] + sums[3][i])).store_aligned(total + i * kStep);
+    double* cell = out + static_cast<std::size_t>(c) * kRunLanes;
+    for (std::size_t j = 0; j < kRunLanes; ++j) cell[j] = static_cast<double>(total[j]);
+  }
+}
+
 // Width 1 or more: one cell's sums in registers, kRunLanes lanes of each
 // value in batches, the entries in order.
 template <int Width>

@@ -462,6 +462,7 @@ const KernelTable& Table() {
     t.weighted_run_sums[0] = &WeightCountsOf;
     t.weighted_run_sums[2] = &WeightedRunSumsOf<2>;
     t.weighted_run_sums[4] = &WeightedRunSumsOf<4>;
+    t.weight_counts_f32 = &WeightCountsF32Of;
     t.ks_bounds = &KsBoundsOf;
     t.ks_walk = &KsWalkOf;
     t.coverage_area = &CoverageAreaOf;

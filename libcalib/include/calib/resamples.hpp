@@ -49,10 +49,15 @@ class Resamples {
   // out[f * lanes + j] = Count(first + j, f) for j < count, 0 for count <= j
   // < lanes: the weights of a block of resamples, frame by frame.
   void Weights(int first, int count, int lanes, double* out) const;
+  // The same as floats (exact: every count is at most MaxCount()).
+  void Weights(int first, int count, int lanes, float* out) const;
+  // The largest count of any frame in any resample.
+  std::int64_t MaxCount() const { return max_count_; }
 
  private:
   std::int64_t num_frames_ = 0;
   int replicates_ = 0;
+  std::int64_t max_count_ = 0;
   // Count mod 256, frame-major ([f * replicates + r]): a block of resamples
   // reads one run per frame. Counts of 256 or more (a frame drawn that often
   // needs more than 255 frames, and is then as likely as a Poisson(1) count
@@ -66,6 +71,8 @@ class Resamples {
   std::vector<High> high_;
 
   Resamples(std::int64_t num_frames, int replicates);
+  template <typename T>
+  void WeightsAs(int first, int count, int lanes, T* out) const;
   // Every resample's counts from draws_of(r, add), which calls add(f) for
   // each frame f resample r draws; in blocks of resamples (in parallel:
   // every block writes its own columns of low_).

@@ -133,6 +133,11 @@ inline constexpr std::size_t kRunLanes = 8;
 // multiply-add): every instruction set gives the same bits.
 using WeightedRunSums = void (*)(const WeightedRuns& runs, const double* weights, double* out);
 inline constexpr int kMaxRunWidth = 4;
+// WeightedRunSums of a width-0 table from float weights (the same counts as
+// floats, weights[f * kRunLanes + j]), out in double: exact, and so the same
+// numbers, where every cell's count stays below 2^24 (the caller checks);
+// half the weights' bytes, which is what the pass waits for.
+using WeightCountsF32 = void (*)(const WeightedRuns& runs, const float* weights, double* out);
 
 // The bootstrap's KS statistic (libcalib/src/bootstrap.cpp): a class's true
 // positives in M^2 order, their frames, bands and chi-square CDF.
@@ -185,6 +190,7 @@ struct KernelTable {
   std::array<CalibratedVariance, kNumRegMethods> calibrated_variance{};
   // The bootstrap's weighted sums, indexed by width (null for widths 1, 3).
   std::array<WeightedRunSums, kMaxRunWidth + 1> weighted_run_sums{};
+  WeightCountsF32 weight_counts_f32 = nullptr;
   KsBoundsPass ks_bounds = nullptr;
   KsWalkPass ks_walk = nullptr;
   CoverageAreaPass coverage_area = nullptr;
