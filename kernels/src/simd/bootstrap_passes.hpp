@@ -20,28 +20,35 @@ inline void StoreLanes(const Batch* x, double* out) {
 // into chain e mod 4, then the chains in order), so that an addition's
 // latency does not bound the pass; the sums are of integers, exact in any
 // order.
-inline void WeightCountsOf(const WeightedRuns& runs, const double* weights, double* out) {
-  constexpr std::size_t kBatches = kRunBatches;
+// On doubles (B = Batch) or floats (B = CountBatch below, exact while the
+// sums stay below 2^24), widened to double.
+template <typename B>
+void WeightCountsAs(const WeightedRuns& runs, const typename B::value_type* weights, double* out) {
+  using T = typename B::value_type;
+  constexpr std::size_t kStep = B::size, kBatches = kRunLanes / B::size;
+  static_assert(kRunLanes % B::size == 0, "a block of resamples is whole batches");
   constexpr std::int64_t kChains = 4;
   for (std::int64_t c = 0; c < runs.cells; ++c) {
-    Batch sums[kChains][kBatches];
+    B sums[kChains][kBatches];
     for (auto& chain : sums)
-      for (Batch& b : chain) b = Batch(0.0);
+      for (B& b : chain) b = B(T(0));
     const std::int64_t begin = runs.start[c], end = runs.start[c + 1];
     std::int64_t e = begin;
     for (; e + kChains <= end; e += kChains) {
       for (std::int64_t k = 0; k < kChains; ++k) {
-        const double* w = weights + static_cast<std::size_t>(runs.frame[e + k]) * kRunLanes;
-        for (std::size_t i = 0; i < kBatches; ++i) sums[k][i] += Batch::load_unaligned(w + i * kLanes);
+        const T* w = weights + static_cast<std::size_t>(runs.frame[e + k]) * kRunLanes;
+        for (std::size_t i = 0; i < kBatches; ++i) sums[k][i] += B::load_unaligned(w + i * kStep);
       }
     }
     for (std::int64_t k = 0; e < end; ++e, ++k) {
-      const double* w = weights + static_cast<std::size_t>(runs.frame[e]) * kRunLanes;
-      for (std::size_t i = 0; i < kBatches; ++i) sums[k][i] += Batch::load_unaligned(w + i * kLanes);
+      const T* w = weights + static_cast<std::size_t>(runs.frame[e]) * kRunLanes;
+      for (std::size_t i = 0; i < kBatches; ++i) sums[k][i] += B::load_unaligned(w + i * kStep);
     }
-    double* cell = out + static_cast<std::size_t>(c) * kRunLanes;
+    alignas(64) T total[kRunLanes];
     for (std::size_t i = 0; i < kBatches; ++i)
-      ((sums[0][i] + sums[1][i]) + (sums[2][i] + sums[3][i])).store_unaligned(cell + i * kLanes);
+      ((sums[0][i] + sums[1][i]) + (sums[2][i] + sums[3][i])).store_aligned(total + i * kStep);
+    double* cell = out + static_cast<std::size_t>(c) * kRunLanes;
+    for (std::size_t j = 0; j < kRunLanes; ++j) cell[j] = static_cast<double>(total[j]);
   }
 }
 
@@ -49,35 +56,12 @@ inline void WeightCountsOf(const WeightedRuns& runs, const double* weights, doub
 // instruction set has one that size (AVX-512 uses AVX2's), else several.
 using CountBatch = std::conditional_t<std::is_void_v<xsimd::make_sized_batch_t<float, kRunLanes>>,
                                       xsimd::batch<float>, xsimd::make_sized_batch_t<float, kRunLanes>>;
-constexpr std::size_t kCountBatches = kRunLanes / CountBatch::size;
-static_assert(kRunLanes % CountBatch::size == 0, "a block of resamples is whole float batches");
 
-// WeightCountsOf on float weights: four chains, exact below 2^24.
+inline void WeightCountsOf(const WeightedRuns& runs, const double* weights, double* out) {
+  WeightCountsAs<Batch>(runs, weights, out);
+}
 inline void WeightCountsF32Of(const WeightedRuns& runs, const float* weights, double* out) {
-  constexpr std::int64_t kChains = 4;
-  constexpr std::size_t kStep = CountBatch::size;
-  for (std::int64_t c = 0; c < runs.cells; ++c) {
-    CountBatch sums[kChains][kCountBatches];
-    for (auto& chain : sums)
-      for (CountBatch& b : chain) b = CountBatch(0.0f);
-    const std::int64_t begin = runs.start[c], end = runs.start[c + 1];
-    std::int64_t e = begin;
-    for (; e + kChains <= end; e += kChains) {
-      for (std::int64_t k = 0; k < kChains; ++k) {
-        const float* w = weights + static_cast<std::size_t>(runs.frame[e + k]) * kRunLanes;
-        for (std::size_t i = 0; i < kCountBatches; ++i) sums[k][i] += CountBatch::load_unaligned(w + i * kStep);
-      }
-    }
-    for (std::int64_t k = 0; e < end; ++e, ++k) {
-      const float* w = weights + static_cast<std::size_t>(runs.frame[e]) * kRunLanes;
-      for (std::size_t i = 0; i < kCountBatches; ++i) sums[k][i] += CountBatch::load_unaligned(w + i * kStep);
-    }
-    alignas(64) float total[kRunLanes];
-    for (std::size_t i = 0; i < kCountBatches; ++i)
-      ((sums[0][i] + sums[1][i]) + (sums[2][i] + sums[3][i])).store_aligned(total + i * kStep);
-    double* cell = out + static_cast<std::size_t>(c) * kRunLanes;
-    for (std::size_t j = 0; j < kRunLanes; ++j) cell[j] = static_cast<double>(total[j]);
-  }
+  WeightCountsAs<CountBatch>(runs, weights, out);
 }
 
 // Width 1 or more: one cell's sums in registers, kRunLanes lanes of each
