@@ -208,6 +208,27 @@ TEST_CASE("the quantile rule by hand, and intervals where a resample is undefine
   CHECK(!PercentileInterval(thousand, 0.95));
 }
 
+TEST_CASE("a basic interval is the percentile interval reflected about the figure", "[bootstrap]") {
+  const Detections d = io::ReadDetections(std::string(CALIB_GOLDEN_DIR) + "/val_f32.h5");
+  const auto rows = SelectPart(d.sample, Part::kTest, 0.4);
+  const FrameIndex frames = IndexFrames(d.sample, rows);
+  const Resamples resamples = Resamples::Draw(frames.size(), 50, 3);
+  const EvaluationInput in = MakeEvaluationInput(d, rows);
+  const Evaluation point = Evaluate(in, kGrid, EvaluationOptions{});
+  const ReplicateFigures reps = BootstrapEvaluate(in, frames, resamples, kGrid, EvaluationOptions{});
+  const EvaluationIntervals percentile = IntervalsOf(point, reps, 0.9, IntervalKind::kPercentile);
+  const EvaluationIntervals basic = IntervalsOf(point, reps, 0.9, IntervalKind::kBasic);
+  for (int m = 0; m < kNumMetrics; ++m) {
+    INFO(kMetricNames[m]);
+    REQUIRE(percentile.headline[m].has_value() == basic.headline[m].has_value());
+    if (!basic.headline[m]) continue;
+    const double x = *point.metrics[m];
+    CHECK(basic.headline[m]->lo == 2.0 * x - percentile.headline[m]->hi);
+    CHECK(basic.headline[m]->hi == 2.0 * x - percentile.headline[m]->lo);
+  }
+  CHECK(IntervalKindName(IntervalKind::kBasic) == "basic");
+}
+
 TEST_CASE("which pairs are compared", "[bootstrap]") {
   const auto make = [](std::variant<ClsMethod, RegMethod> method, Scope scope, std::vector<double> grid) {
     Artefact a;
@@ -252,8 +273,8 @@ TEST_CASE("calib evaluate --bootstrap: DESIGN 14's members, the terminal's inter
   CHECK_THAT(run.output, Catch::Contains("90 % percentile intervals (frame bootstrap: 30 resamples of the 72 frames, seed 9"));
   CHECK_THAT(run.output, Catch::Contains("paired comparisons on the same resamples"));
   const nlohmann::json doc = calib::test::LoadJson(out);
-  CHECK(doc["bootstrap"] == nlohmann::json({{"replicates", 30}, {"confidence", 0.9}, {"seed", 9}, {"unit", "sample"},
-                                            {"frames", 72}}));
+  CHECK(doc["bootstrap"] == nlohmann::json({{"replicates", 30}, {"confidence", 0.9}, {"interval", "percentile"},
+                                            {"seed", 9}, {"unit", "sample"}, {"frames", 72}}));
   for (const char* metric : {"dece", "laece", "laace", "nll", "brier", "mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"}) {
     INFO(metric);
     const auto& interval = doc["intervals"][metric];
@@ -278,8 +299,8 @@ TEST_CASE("calib evaluate --bootstrap: DESIGN 14's members, the terminal's inter
   const double uncalibrated = nlohmann::json::parse(plain.output)["metrics"]["dece"].get<double>();
   CHECK(doc["comparisons"][0]["difference"].get<double>() == doc["metrics"]["dece"].get<double>() - uncalibrated);
 
-  for (const char* bad : {"--confidence 0.9", "--bootstrap-seed 1", "--bootstrap 0", "--bootstrap 10 --confidence 1",
-                          "--bootstrap 100001"}) {
+  for (const char* bad : {"--confidence 0.9", "--bootstrap-seed 1", "--interval basic", "--bootstrap 0",
+                          "--bootstrap 10 --confidence 1", "--bootstrap 100001", "--bootstrap 10 --interval bca"}) {
     INFO(bad);
     CHECK(calib::test::RunCalib("evaluate --data '" + dir + "boot.h5' " + bad).exit_status == 2);
   }

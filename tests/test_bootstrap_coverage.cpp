@@ -17,7 +17,8 @@
 // sd 4.1 at the p = 0.94 seen (282; 928 of 1000 samples of 150 frames: the
 // percentile interval is a little narrow on small samples), so the band is
 // about 3 sd either side; the seeds are fixed, so the test gives the same
-// count every run. The true D-ECE: 200,000 frames (about 2 million
+// count every run. The basic intervals (--interval basic) of the same
+// resamples too: 282 as well (the bias is small here by design). The true D-ECE: 200,000 frames (about 2 million
 // detections), whose own sampling error (about 0.02 points of D-ECE) is a
 // hundredth of an interval's half-width (about 2). About 0.5 s of CPU in a
 // Release build.
@@ -92,7 +93,7 @@ TEST_CASE("95 % intervals of D-ECE cover the true D-ECE in 90-99 % of small samp
   CHECK(truth > 15.0);
   CHECK(truth < 25.0);
 
-  int covered = 0;
+  int covered = 0, covered_basic = 0;
   const int trials = 300;
   double width = 0.0;
   for (int trial = 0; trial < trials; ++trial) {
@@ -103,12 +104,17 @@ TEST_CASE("95 % intervals of D-ECE cover the true D-ECE in 90-99 % of small samp
     const Evaluation point = Evaluate(small.input, grid, ClassificationOnly());
     const ReplicateFigures reps = BootstrapEvaluate(small.input, frames, resamples, grid, ClassificationOnly());
     const auto interval = IntervalsOf(point, reps, 0.95).headline[int(Metric::kDece)];
+    const auto basic = IntervalsOf(point, reps, 0.95, IntervalKind::kBasic).headline[int(Metric::kDece)];
     REQUIRE(interval);
+    REQUIRE(basic);
     covered += interval->lo <= truth && truth <= interval->hi;
+    covered_basic += basic->lo <= truth && truth <= basic->hi;
     width += interval->hi - interval->lo;
   }
-  INFO("true D-ECE " << truth << "; " << covered << " of " << trials << " intervals cover it; mean width "
-                     << width / trials);
+  INFO("true D-ECE " << truth << "; " << covered << " of " << trials << " intervals cover it (basic: "
+                     << covered_basic << "); mean width " << width / trials);
   CHECK(covered >= 270);
   CHECK(covered <= 297);
+  CHECK(covered_basic >= 270);
+  CHECK(covered_basic <= 297);
 }

@@ -32,7 +32,9 @@ std::string Percent(double confidence) {
 void PrintIntervalTable(std::ostream& out, const std::vector<std::string>& labels,
                         const std::vector<const Evaluation*>& points,
                         const std::vector<EvaluationIntervals>& intervals, const io::BootstrapRecord& record) {
-  out << "\nheadline figures with " << Percent(record.confidence) << " percentile intervals (frame bootstrap: "
+  out << "\nheadline figures with " << Percent(record.confidence) << " "
+      << (record.interval == IntervalKind::kPercentile ? "percentile" : "basic (reverse-percentile)")
+      << " intervals (frame bootstrap: "
       << record.replicates << " resamples of the " << record.frames << " frames, "
       << (record.seed ? "seed " + std::to_string(*record.seed) : std::string("resamples given"))
       << "; [-]: undefined on some resample)\n";

@@ -32,6 +32,7 @@ struct EvaluateFlags {
   // The frame bootstrap (DESIGN section 14): resamples, 0 for none.
   int bootstrap = 0;
   std::optional<double> confidence;
+  std::optional<std::string> interval;
   std::optional<std::uint64_t> bootstrap_seed;
 };
 
@@ -42,9 +43,12 @@ BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
     ThrowUsage("--confidence does not apply here: it sets the intervals of --bootstrap, which is not given");
   if (flags.bootstrap == 0 && flags.bootstrap_seed)
     ThrowUsage("--bootstrap-seed does not apply here: it seeds the resamples of --bootstrap, which is not given");
+  if (flags.bootstrap == 0 && flags.interval)
+    ThrowUsage("--interval does not apply here: it reads the intervals of --bootstrap, which is not given");
   BootstrapOptions options;
   options.replicates = flags.bootstrap;
   if (flags.confidence) options.confidence = *flags.confidence;
+  if (flags.interval) options.interval = ParseIntervalKind(*flags.interval, "--interval");
   if (flags.bootstrap_seed) options.seed = *flags.bootstrap_seed;
   return options;
 }
@@ -253,6 +257,8 @@ Command RegisterEvaluate(CLI::App& app) {
       ->check(IntegerIn(1, 100'000));
   app.add_option("--confidence", flags->confidence, "of the --bootstrap intervals, in (0, 1) (default 0.95)")
       ->check(RealIn(0.0, true, 1.0, true));
+  app.add_option("--interval", flags->interval,
+                 "percentile (default: the resamples' quantiles) or basic (those reflected about the figure)");
   app.add_option("--bootstrap-seed", flags->bootstrap_seed, "seed of the --bootstrap resamples (default 0)")
       ->check(Seed());
   return [flags]() { return RunEvaluate(*flags); };

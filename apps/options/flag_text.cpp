@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "calib/bootstrap_intervals.hpp"
 #include "calib/error.hpp"
 
 namespace calib {
@@ -197,6 +198,11 @@ McaVariant ParseMcaVariant(std::string_view text, std::string_view flag) {
 ConfidenceLoss ParseConfidenceLoss(std::string_view text, std::string_view flag) {
   static const ConfidenceLoss kAll[] = {ConfidenceLoss::kNll, ConfidenceLoss::kBrier};
   return ByName(text, flag, kAll, ConfidenceLossName);
+}
+
+IntervalKind ParseIntervalKind(std::string_view text, std::string_view flag) {
+  static const IntervalKind kAll[] = {IntervalKind::kPercentile, IntervalKind::kBasic};
+  return ByName(text, flag, kAll, IntervalKindName);
 }
 
 VarianceLoss ParseVarianceLoss(std::string_view text, std::string_view flag) {

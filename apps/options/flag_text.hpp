@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "calib/artefact.hpp"
+#include "calib/bootstrap.hpp"
 #include "calib/calibrators.hpp"
 #include "calib/fitters/differential_evolution.hpp"
 #include "calib/fitters/fit_classification.hpp"
@@ -53,6 +54,7 @@ Scope ParseScope(std::string_view text, std::string_view flag);
 McaVariant ParseMcaVariant(std::string_view text, std::string_view flag);
 std::string_view McaVariantName(McaVariant v);  // "design", "uncertainty-toolbox"
 ConfidenceLoss ParseConfidenceLoss(std::string_view text, std::string_view flag);
+IntervalKind ParseIntervalKind(std::string_view text, std::string_view flag);  // percentile, basic
 VarianceLoss ParseVarianceLoss(std::string_view text, std::string_view flag);
 
 // "F" with F in (0, 2], or "lo,hi" with 0 <= lo < hi <= 2 (dithering).

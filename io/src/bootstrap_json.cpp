@@ -72,6 +72,7 @@ json ComparisonsToJson(const std::vector<PairedComparison>& comparisons, const s
 json BootstrapRecordToJson(const BootstrapRecord& record) {
   json out = {{"replicates", record.replicates},
               {"confidence", record.confidence},
+              {"interval", std::string(IntervalKindName(record.interval))},
               {"seed", record.seed ? json(*record.seed) : json(nullptr)},
               {"unit", "sample"},
               {"frames", record.frames}};
@@ -80,7 +81,7 @@ json BootstrapRecordToJson(const BootstrapRecord& record) {
 }
 
 BootstrapRecord BootstrapRecordOf(const EvaluateBootstrap& bootstrap) {
-  return {bootstrap.replicates(), bootstrap.confidence(), bootstrap.seed(), bootstrap.frames()};
+  return {bootstrap.replicates(), bootstrap.confidence(), bootstrap.interval(), bootstrap.seed(), bootstrap.frames()};
 }
 
 }  // namespace calib::io

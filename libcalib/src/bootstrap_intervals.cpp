@@ -29,32 +29,47 @@ std::optional<Interval> PercentileInterval(std::vector<double> replicates, doubl
   return Interval{Quantile(replicates, (1.0 - confidence) / 2.0), Quantile(replicates, (1.0 + confidence) / 2.0)};
 }
 
+std::optional<Interval> BootstrapInterval(std::vector<double> replicates, double point, double confidence,
+                                          IntervalKind kind) {
+  const std::optional<Interval> q = PercentileInterval(std::move(replicates), confidence);
+  if (!q || kind == IntervalKind::kPercentile) return q;
+  return Interval{2.0 * point - q->hi, 2.0 * point - q->lo};
+}
+
+std::string_view IntervalKindName(IntervalKind kind) {
+  return kind == IntervalKind::kPercentile ? "percentile" : "basic";
+}
+
 namespace {
 
 template <typename Value>
-std::optional<Interval> IntervalOfReplicates(int replicates, const Value& value, double confidence) {
+std::optional<Interval> IntervalOfReplicates(int replicates, const Value& value, double point, double confidence,
+                                             IntervalKind kind) {
   std::vector<double> values(static_cast<size_t>(replicates));
   for (int r = 0; r < replicates; ++r) values[static_cast<size_t>(r)] = value(r);
-  return PercentileInterval(std::move(values), confidence);
+  return BootstrapInterval(std::move(values), point, confidence, kind);
 }
 
 }  // namespace
 
-EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures& replicates, double confidence) {
+EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures& replicates, double confidence,
+                                IntervalKind kind) {
   if (replicates.thresholds() != point.per_threshold.size())
     throw Error(ErrorCode::kOther, "IntervalsOf: the replicates are of another grid");
   EvaluationIntervals out;
   for (int m = 0; m < kNumMetrics; ++m) {
     if (!point.metrics[m]) continue;
     out.headline[m] = IntervalOfReplicates(
-        replicates.replicates(), [&](int r) { return replicates.Headline(r, m); }, confidence);
+        replicates.replicates(), [&](int r) { return replicates.Headline(r, m); }, *point.metrics[m], confidence,
+        kind);
   }
   out.per_threshold.resize(point.per_threshold.size());
   for (size_t t = 0; t < point.per_threshold.size(); ++t) {
     for (int m = 0; m < kNumMetrics; ++m) {
       if (!point.per_threshold[t].metrics[m]) continue;
       out.per_threshold[t][m] = IntervalOfReplicates(
-          replicates.replicates(), [&](int r) { return replicates.PerThreshold(r, t, m); }, confidence);
+          replicates.replicates(), [&](int r) { return replicates.PerThreshold(r, t, m); },
+          *point.per_threshold[t].metrics[m], confidence, kind);
     }
   }
   return out;
@@ -62,7 +77,7 @@ EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures&
 
 PairedComparison ComparePaired(size_t a, size_t b, const Evaluation& point_a, const Evaluation& point_b,
                                const ReplicateFigures& replicates_a, const ReplicateFigures& replicates_b,
-                               int metric, double confidence) {
+                               int metric, double confidence, IntervalKind kind) {
   if (replicates_a.replicates() != replicates_b.replicates())
     throw Error(ErrorCode::kOther, "ComparePaired: the replicates are of other resamples");
   PairedComparison out;
@@ -79,7 +94,7 @@ PairedComparison ComparePaired(size_t a, size_t b, const Evaluation& point_a, co
     differences[static_cast<size_t>(r)] = x - y;
     better += x < y ? 1 : 0;
   }
-  out.interval = PercentileInterval(std::move(differences), confidence);
+  out.interval = BootstrapInterval(std::move(differences), *out.difference, confidence, kind);
   if (out.interval) out.share_a_better = static_cast<double>(better) / replicates;
   return out;
 }
@@ -117,7 +132,7 @@ std::vector<ComparedPair> PairsToCompare(const std::vector<const Artefact*>& art
 std::vector<PairedComparison> CompareArtefacts(const std::vector<const Artefact*>& artefacts,
                                                const std::vector<const Evaluation*>& points,
                                                const std::vector<const ReplicateFigures*>& replicates,
-                                               double confidence) {
+                                               double confidence, IntervalKind kind) {
   if (points.size() != artefacts.size() + 1 || replicates.size() != points.size())
     throw Error(ErrorCode::kOther, "CompareArtefacts: one evaluation a calibration, and the detector's first");
   std::vector<PairedComparison> out;
@@ -126,7 +141,7 @@ std::vector<PairedComparison> CompareArtefacts(const std::vector<const Artefact*
     const int last = p.classification ? kNumClassificationMetrics : kNumMetrics;
     for (int m = first; m < last; ++m)
       out.push_back(ComparePaired(p.a, p.b, *points[p.a], *points[p.b], *replicates[p.a], *replicates[p.b], m,
-                                  confidence));
+                                  confidence, kind));
   }
   return out;
 }

@@ -25,16 +25,19 @@ def _grid_text(thresholds, what="thresholds"):
     return ",".join(repr(v) for v in values)
 
 
-def _bootstrap_arguments(bootstrap, confidence, bootstrap_seed, replicates):
-    """(resamples, draws, confidence, seed) for the extension, checked as
-    the command line checks --bootstrap, --confidence and --bootstrap-seed."""
+def _bootstrap_arguments(bootstrap, confidence, interval, bootstrap_seed, replicates):
+    """(resamples, draws, confidence, interval, seed) for the extension,
+    checked as the command line checks --bootstrap, --confidence, --interval
+    and --bootstrap-seed."""
     if bootstrap is None:
-        for name, value in (("confidence", confidence), ("bootstrap-seed", bootstrap_seed)):
+        for name, value in (("confidence", confidence), ("interval", interval),
+                            ("bootstrap-seed", bootstrap_seed)):
             if value is not None:
                 raise ValueError(f"--{name} does not apply here: it needs --bootstrap, which is not given")
         if replicates:
             raise ValueError("replicates=True does not apply here: it needs bootstrap, which is not given")
-        return 0, None, 0.95, 0
+        return 0, None, 0.95, "percentile", 0
+    interval = "percentile" if interval is None else str(interval)
     if confidence is None:
         confidence = 0.95
     if isinstance(confidence, bool) or not isinstance(confidence, numbers.Real) or not 0 < confidence < 1:
@@ -43,7 +46,7 @@ def _bootstrap_arguments(bootstrap, confidence, bootstrap_seed, replicates):
         if not 1 <= bootstrap <= 100000:
             raise ValueError(f"--bootstrap: {bootstrap!r} must be an integer in [1, 100000]")
         seed = _non_negative_int(0 if bootstrap_seed is None else bootstrap_seed, "bootstrap-seed")
-        return int(bootstrap), None, float(confidence), seed
+        return int(bootstrap), None, float(confidence), interval, seed
     if bootstrap_seed is not None:
         raise ValueError("--bootstrap-seed does not apply here: the resamples are given, not drawn")
     draws = np.asarray(bootstrap)
@@ -51,12 +54,12 @@ def _bootstrap_arguments(bootstrap, confidence, bootstrap_seed, replicates):
         raise ValueError("bootstrap: expected the number of resamples, or resamples as a 2-D integer array "
                          f"[resamples, frames] of frame indices; got {type(bootstrap).__name__}"
                          + (f" of shape {draws.shape} and dtype {draws.dtype}" if hasattr(draws, "shape") else ""))
-    return 0, draws.astype(np.int64).tolist(), float(confidence), 0
+    return 0, draws.astype(np.int64).tolist(), float(confidence), interval, 0
 
 
 def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
-             artefacts=(), curves=True, bootstrap=None, confidence=None, bootstrap_seed=None,
-             replicates=False):
+             artefacts=(), curves=True, bootstrap=None, confidence=None, interval=None,
+             bootstrap_seed=None, replicates=False):
     """What `calib evaluate --json -` prints, as a dict (the same members
     and, for the same file and settings, the same numbers to the last bit).
 
@@ -69,7 +72,8 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
     (`--no-curves`).
 
     bootstrap: the number of resamples of the frames (`--bootstrap B`, with
-    confidence and bootstrap_seed as `--confidence` and `--bootstrap-seed`):
+    confidence, interval ("percentile" or "basic") and bootstrap_seed as
+    `--confidence`, `--interval` and `--bootstrap-seed`):
     `intervals`, `comparisons` and `bootstrap` as DESIGN section 14 names
     them. Or the resamples themselves, a 2-D integer array [B, S] whose row
     r lists the S frames resample r draws (indices into the part's sorted
@@ -87,12 +91,13 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
             raise ValueError(f"artefacts[{k}]: expected calib.Artefact or a file path; "
                              f"got {type(a).__name__}")
         named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
-    resamples, draws, confidence, seed = _bootstrap_arguments(bootstrap, confidence, bootstrap_seed,
-                                                              replicates)
+    resamples, draws, confidence, interval, seed = _bootstrap_arguments(bootstrap, confidence, interval,
+                                                                        bootstrap_seed, replicates)
     return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
                            calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
                            artefacts=named, keep_curves=bool(curves), bootstrap=resamples, draws=draws,
-                           confidence=confidence, seed=seed, replicates=bool(replicates))
+                           confidence=confidence, interval=interval, seed=seed,
+                           replicates=bool(replicates))
 
 
 _TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}

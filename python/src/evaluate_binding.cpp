@@ -51,6 +51,7 @@ struct BootstrapRequest {
   int replicates = 0;  // 0: none
   std::optional<std::vector<std::vector<std::int64_t>>> draws;
   double confidence = 0.95;
+  std::string interval = "percentile";
   std::uint64_t seed = 0;
   bool with_replicates = false;
 };
@@ -73,13 +74,14 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   const Detections& d = det.d;
   const auto rows = SelectPart(d.sample, part, calib_fraction);
   std::optional<EvaluateBootstrap> boot;
+  BootstrapOptions o;
+  o.replicates = request.replicates;
+  o.confidence = request.confidence;
+  o.interval = app::ParseIntervalKind(request.interval, "--interval");
+  o.seed = request.seed;
   if (request.draws) {
-    boot.emplace(d.sample, rows, *request.draws, request.confidence, "bootstrap", artefacts.size() + 1);
+    boot.emplace(d.sample, rows, *request.draws, o, "bootstrap", artefacts.size() + 1);
   } else if (request.replicates > 0) {
-    BootstrapOptions o;
-    o.replicates = request.replicates;
-    o.confidence = request.confidence;
-    o.seed = request.seed;
     boot.emplace(d.sample, rows, o, artefacts.size() + 1);
   }
   const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
@@ -172,8 +174,8 @@ void RegisterEvaluate(py::module_& m) {
          const std::optional<std::string>& thresholds, double calib_fraction,
          const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
          bool keep_curves, int bootstrap, std::optional<std::vector<std::vector<std::int64_t>>> draws,
-         double confidence, std::uint64_t seed, bool with_replicates) {
-        const BootstrapRequest request{bootstrap, std::move(draws), confidence, seed, with_replicates};
+         double confidence, const std::string& interval, std::uint64_t seed, bool with_replicates) {
+        const BootstrapRequest request{bootstrap, std::move(draws), confidence, interval, seed, with_replicates};
         nlohmann::json out;
         {
           py::gil_scoped_release unlocked;
@@ -184,7 +186,7 @@ void RegisterEvaluate(py::module_& m) {
       },
       py::arg("detections"), py::arg("part"), py::arg("thresholds"), py::arg("calib_fraction"),
       py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"), py::arg("bootstrap"),
-      py::arg("draws"), py::arg("confidence"), py::arg("seed"), py::arg("replicates"));
+      py::arg("draws"), py::arg("confidence"), py::arg("interval"), py::arg("seed"), py::arg("replicates"));
 }
 
 }  // namespace calib::python

@@ -64,8 +64,8 @@ def test_given_resamples_give_the_references_figures(cases, name):
                 close_interval(got["per_threshold"][t]["intervals"][metric], row[m],
                                f"{want['label']} {metric} threshold {t}")
     assert doc["bootstrap"] == {"replicates": len(case["resamples"]), "confidence": case["confidence"],
-                                "seed": None, "unit": "sample", "frames": len(case["frames"]),
-                                "resamples": "given"}
+                                "interval": "percentile", "seed": None, "unit": "sample",
+                                "frames": len(case["frames"]), "resamples": "given"}
     assert len(doc["comparisons"]) == len(case["comparisons"])
     for got, want in zip(doc["comparisons"], case["comparisons"]):
         assert (got["a"], got["b"], got["metric"]) == (want["a"], want["b"], want["metric"])
@@ -74,14 +74,25 @@ def test_given_resamples_give_the_references_figures(cases, name):
         assert got["share_a_better"] == want["share_a_better"]
 
 
+def test_basic_intervals_are_the_references_reflected_about_the_figure(cases):
+    case = next(c for c in cases if c["name"] == "test_part")
+    doc, results = evaluate_case(case, interval="basic")
+    assert doc["bootstrap"]["interval"] == "basic"
+    for got, want in zip(results, case["evaluations"]):
+        for m, metric in enumerate(METRICS):
+            point, q = want["point"]["headline"][m], want["intervals"]["headline"][m]
+            close_interval(got["intervals"][metric], None if q is None else [2 * point - q[1], 2 * point - q[0]],
+                           f"{want['label']} {metric}")
+
+
 def test_drawn_resamples_give_the_command_lines_document(cli):
     path = str(BOOT / "boot.h5")
     artefacts = [str(BOOT / "cls_ts.json"), str(BOOT / "cls_dats.json")]
     flags = [a for p in artefacts for a in ("--artefact", p)]
     want = cli.json("evaluate", "--data", path, "--part", "test", *flags, "--bootstrap", 64,
-                    "--bootstrap-seed", 11, "--confidence", 0.8, "--no-curves", "--json", "-")
+                    "--bootstrap-seed", 11, "--confidence", 0.8, "--interval", "basic", "--no-curves", "--json", "-")
     got = calib.evaluate(path, part="test", artefacts=artefacts, bootstrap=64, bootstrap_seed=11,
-                         confidence=0.8, curves=False)
+                         confidence=0.8, interval="basic", curves=False)
     # Equal text means equal bits of every float (repr round-trips).
     assert json.dumps(got, sort_keys=True) == json.dumps(want, sort_keys=True)
     assert {c["b"] for c in got["comparisons"]} == {"uncalibrated", "cls TS global"}
@@ -92,6 +103,8 @@ def test_drawn_resamples_give_the_command_lines_document(cli):
 @pytest.mark.parametrize("kwargs,message", [
     (dict(confidence=0.9), "--confidence does not apply here"),
     (dict(bootstrap_seed=1), "--bootstrap-seed does not apply here"),
+    (dict(interval="basic"), "--interval does not apply here"),
+    (dict(bootstrap=10, interval="bca"), "--interval"),
     (dict(replicates=True), "replicates=True does not apply here"),
     (dict(bootstrap=0), "--bootstrap: 0 must be an integer in [1, 100000]"),
     (dict(bootstrap=10, confidence=1.0), "--confidence: 1.0 must be a number in (0, 1)"),

@@ -18,10 +18,17 @@
 
 namespace calib {
 
+// How an interval is read off the resamples' values v of a figure x:
+// kPercentile, the (1 - c) / 2 and (1 + c) / 2 quantiles of v (DESIGN
+// section 14's); kBasic, those quantiles reflected about x, [2x - q_hi,
+// 2x - q_lo] (the "basic" or reverse-percentile interval, which takes off
+// the shift of the resamples' values from x, a figure's bias on small data).
+enum class IntervalKind { kPercentile, kBasic };
+
 struct BootstrapOptions {
   int replicates = 1000;
-  // Of the percentile intervals: the (1 - c) / 2 and (1 + c) / 2 quantiles.
   double confidence = 0.95;
+  IntervalKind interval = IntervalKind::kPercentile;
   std::uint64_t seed = 0;
 
   bool IsValid(std::string* error) const;

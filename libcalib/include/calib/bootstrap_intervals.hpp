@@ -5,6 +5,7 @@
 #include <array>
 #include <optional>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "calib/artefact.hpp"
@@ -28,6 +29,11 @@ double Quantile(std::span<const double> sorted, double q);
 // replicates; nullopt when a replicate is NaN (undefined on a resample: no
 // interval is better than one of the resamples that happen to define it).
 std::optional<Interval> PercentileInterval(std::vector<double> replicates, double confidence);
+// The interval of `kind` (BootstrapOptions) of the replicates of a figure
+// whose value is `point`.
+std::optional<Interval> BootstrapInterval(std::vector<double> replicates, double point, double confidence,
+                                          IntervalKind kind);
+std::string_view IntervalKindName(IntervalKind kind);  // "percentile", "basic"
 
 using MetricIntervals = std::array<std::optional<Interval>, kNumMetrics>;
 
@@ -38,7 +44,8 @@ struct EvaluationIntervals {
 
 // The interval of every figure of `point` (nullopt where the figure itself
 // is null) from its replicates.
-EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures& replicates, double confidence);
+EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures& replicates, double confidence,
+                                IntervalKind kind = IntervalKind::kPercentile);
 
 // Two evaluations of the same rows on the same resamples compared: a - b of
 // a headline figure, the interval of the replicates' differences and the
@@ -55,7 +62,7 @@ struct PairedComparison {
 
 PairedComparison ComparePaired(size_t a, size_t b, const Evaluation& point_a, const Evaluation& point_b,
                                const ReplicateFigures& replicates_a, const ReplicateFigures& replicates_b,
-                               int metric, double confidence);
+                               int metric, double confidence, IntervalKind kind = IntervalKind::kPercentile);
 
 // Which evaluations are compared, index 0 the uncalibrated detector and
 // k + 1 artefacts[k]: each artefact against the detector, and each
@@ -74,6 +81,7 @@ std::vector<ComparedPair> PairsToCompare(const std::vector<const Artefact*>& art
 std::vector<PairedComparison> CompareArtefacts(const std::vector<const Artefact*>& artefacts,
                                                const std::vector<const Evaluation*>& points,
                                                const std::vector<const ReplicateFigures*>& replicates,
-                                               double confidence);
+                                               double confidence,
+                                               IntervalKind kind = IntervalKind::kPercentile);
 
 }  // namespace calib

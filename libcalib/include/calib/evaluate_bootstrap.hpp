@@ -21,9 +21,10 @@ class EvaluateBootstrap {
                     const BootstrapOptions& options, size_t evaluations);
   // Given resamples (draws[r]: the frames resample r draws, indices into the
   // part's sample values ascending; Resamples::FromDraws's rules, errors
-  // naming `what`) and the intervals' confidence.
+  // naming `what`), with the intervals of `rule` (its confidence and
+  // interval; its replicates and seed are the draws').
   EvaluateBootstrap(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
-                    const std::vector<std::vector<std::int64_t>>& draws, double confidence,
+                    const std::vector<std::vector<std::int64_t>>& draws, const BootstrapOptions& rule,
                     const std::string& what, size_t evaluations);
 
   // What EvaluateOnGrid takes for evaluation k (0: the detector, evaluated
@@ -39,6 +40,7 @@ class EvaluateBootstrap {
 
   int replicates() const { return resamples_.replicates(); }
   double confidence() const { return confidence_; }
+  IntervalKind interval() const { return interval_; }
   std::optional<std::uint64_t> seed() const { return seed_; }  // none: given resamples
   std::int64_t frames() const { return frames_.size(); }
   const ReplicateFigures& Replicates(size_t k) const { return replicates_.at(k); }
@@ -47,6 +49,7 @@ class EvaluateBootstrap {
   FrameIndex frames_;
   Resamples resamples_;
   double confidence_;
+  IntervalKind interval_;
   std::optional<std::uint64_t> seed_;
   std::vector<ReplicateFigures> replicates_;
 };

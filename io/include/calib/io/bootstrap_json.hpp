@@ -32,10 +32,11 @@ nlohmann::json ComparisonsToJson(const std::vector<PairedComparison>& comparison
 struct BootstrapRecord {
   int replicates = 0;
   double confidence = 0.95;
+  IntervalKind interval = IntervalKind::kPercentile;
   std::optional<std::uint64_t> seed;  // none: the resamples were given
   std::int64_t frames = 0;
 };
-// {replicates, confidence, seed, unit: "sample", frames}; seed null and
+// {replicates, confidence, interval, seed, unit: "sample", frames}; seed null and
 // `resamples: "given"` where the resamples were given, not drawn.
 nlohmann::json BootstrapRecordToJson(const BootstrapRecord& record);
 BootstrapRecord BootstrapRecordOf(const EvaluateBootstrap& bootstrap);
