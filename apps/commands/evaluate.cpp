@@ -36,8 +36,8 @@ struct EvaluateFlags {
   std::optional<std::uint64_t> bootstrap_seed;
 };
 
-// The bootstrap's settings, checked: --confidence and --bootstrap-seed only
-// with --bootstrap.
+// The bootstrap's settings, checked: --confidence, --interval and
+// --bootstrap-seed only with --bootstrap.
 BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
   if (flags.bootstrap == 0 && flags.confidence)
     ThrowUsage("--confidence does not apply here: it sets the intervals of --bootstrap, which is not given");

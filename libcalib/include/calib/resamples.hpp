@@ -2,6 +2,13 @@
 // (DESIGN section 14): a resample draws as many frames as there are, with
 // replacement, and every detection of a drawn frame comes with it, so a
 // resample is the number of times each frame is drawn.
+//
+// A figure joins the bootstrap by weighting per-frame statistics of its own
+// with Weights(): sums per frame where it is a sum (the calibration figures,
+// calib/bootstrap.hpp), a weighted walk over one sorted order where it needs
+// an order (KS there; AP's precision-recall curve likewise: predictions in
+// score order, each frame's true and false positives and ground truth
+// counted with its weight).
 #pragma once
 
 #include <cstdint>
