@@ -79,6 +79,7 @@ set(CALIB_AVX512_FLAGS -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -ma
 add_subdirectory(definitions)
 add_subdirectory(kernels)
 add_subdirectory(libcalib)
+add_subdirectory(density)
 add_subdirectory(runtime)
 add_subdirectory(objectives)
 add_subdirectory(fitters)
