@@ -22,6 +22,7 @@ add_library(calib::report ALIAS calib_report)
 add_executable(calib
   main.cpp
   commands/apply.cpp
+  commands/density.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp

@@ -8,13 +8,14 @@ set(CALIB_PYTHON_PACKAGE_DIR ${PROJECT_BINARY_DIR}/python/calib)
 # the command line compiles it), no stripping.
 pybind11_add_module(calib_python MODULE NO_EXTRAS
   src/artefact_binding.cpp
+  src/density_binding.cpp
   src/detections_binding.cpp
   src/errors.cpp
   src/evaluate_binding.cpp
   src/fit_binding.cpp
   src/json_convert.cpp
   src/module.cpp)
-target_link_libraries(calib_python PRIVATE calib::cli_options calib::io calib::fitters TBB::tbb)
+target_link_libraries(calib_python PRIVATE calib::density calib::cli_options calib::io calib::fitters TBB::tbb)
 set_target_properties(calib_python PROPERTIES
   OUTPUT_NAME _calib
   LIBRARY_OUTPUT_DIRECTORY ${CALIB_PYTHON_PACKAGE_DIR})
@@ -24,6 +25,7 @@ set_target_properties(calib_python PROPERTIES
 set(CALIB_PYTHON_SOURCES
   __init__.py
   _artefact.py
+  _density.py
   _detections.py
   _estimators.py
   _evaluate.py)

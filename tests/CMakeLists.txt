@@ -13,10 +13,12 @@ add_executable(calib_tests
   test_calibrators.cpp
   test_dair_angle.cpp
   test_cli.cpp
+  test_cli_density.cpp
   test_cli_fit.cpp
   test_cli_flags.cpp
   test_coverage.cpp
   test_de.cpp
+  test_density_files.cpp
   test_density_flow.cpp
   test_density_gaussian.cpp
   test_density_gmm.cpp

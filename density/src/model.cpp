@@ -174,6 +174,7 @@ DensityModel FitDensityModel(const FeatureView& x, std::span<const int> labels,
   model.settings = request.settings;
   model.seed = request.seed;
   model.dims = x.cols();
+  model.input.rows = x.rows();
   model.class_names = request.class_names;
   for (int c = static_cast<int>(model.class_names.size()); c < c_count; ++c) model.class_names.push_back(std::to_string(c));
   model.classes.resize(static_cast<size_t>(c_count));

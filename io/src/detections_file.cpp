@@ -23,6 +23,7 @@
 #include "deflate_filter.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
+#include "h5_strings.hpp"
 #include "joined_parallel_for.hpp"
 
 namespace calib::io {
@@ -135,26 +136,7 @@ std::vector<std::string> ReadStringAttribute(const H5::Attribute& attr, const Re
            "declares " + std::to_string(count) + " entries, more than the file's " +
                std::to_string(ctx.file_bytes) + " bytes can hold; the file is corrupt");
   }
-  if (file_type.isVariableStr()) {
-    std::vector<char*> ptrs(count, nullptr);
-    H5::StrType mem(H5::PredType::C_S1, H5T_VARIABLE);
-    mem.setCset(file_type.getCset());
-    attr.read(mem, ptrs.data());
-    for (char* p : ptrs) out.emplace_back(p ? p : "");
-    H5::DataSpace space = attr.getSpace();
-    H5Dvlen_reclaim(mem.getId(), space.getId(), H5P_DEFAULT, ptrs.data());
-  } else {
-    const size_t len = file_type.getSize();
-    std::vector<char> buffer(count * len);
-    attr.read(file_type, buffer.data());
-    for (hsize_t i = 0; i < count; ++i) {
-      std::string s(buffer.data() + i * len, len);
-      // Fixed-length strings are NUL-terminated or NUL/space padded.
-      s.erase(std::find(s.begin(), s.end(), '\0'), s.end());
-      while (!s.empty() && s.back() == ' ') s.pop_back();
-      out.push_back(s);
-    }
-  }
+  out = detail::ReadStringValues(attr, count);
   ctx.heartbeat();
   return out;
 }
@@ -828,9 +810,15 @@ void WriteDetections(const std::filesystem::path& path, const Detections& d,
   });
 }
 
-void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesystem::path& out,
-                         const std::optional<Eigen::ArrayXd>& score,
-                         const std::optional<BoxArray>& var) {
+namespace {
+
+// A byte copy of `source` at `out` (atomically) with datasets of /detections
+// added or replaced by `add`, which runs in a guarded child: libhdf5 edits a
+// copy of a file it may not survive (the source was only read so far), so a
+// crash costs the child and leaves nothing at `out`.
+void WriteCopyWith(const std::filesystem::path& source, const std::filesystem::path& out,
+                   const std::string& activity, const std::string& what,
+                   const std::function<void(H5::Group&, DatasetWriter&)>& add) {
   H5::Exception::dontPrint();
   const std::filesystem::path folder = out.parent_path().empty() ? "." : out.parent_path();
   if (!std::filesystem::is_directory(folder)) {
@@ -844,12 +832,9 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
       throw Error(ErrorCode::kOther, out.string() + ": cannot copy " + source.string() + " (" +
                                          ec.message() + ")");
     }
-    // libhdf5 edits a copy of a file it may not survive (the source was
-    // only read so far): in a guarded child too, so that a crash costs the
-    // child and leaves nothing at `out`.
     detail::GuardedChildOptions guard;
     guard.stall_seconds = ReadOptions{}.preflight_stall_seconds;
-    guard.activity = "adding the calibrated outputs to a copy of";
+    guard.activity = activity;
     detail::RunInGuardedChild(source.string(), guard, [&](const detail::Heartbeat&, int) {
       try {
         H5::H5File file(tmp.string(), H5F_ACC_RDWR);
@@ -857,21 +842,42 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
         WriteOptions options;
         options.floats = FloatStorage::kFloat64;
         DatasetWriter w(group, options);
-        if (score) {
-          if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
-          w.Floats("score_calibrated", *score);
-        }
-        if (var) {
-          if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
-          w.Boxes("var_calibrated", *var);
-        }
+        add(group, w);
         file.close();
       } catch (const H5::Exception& e) {
-        throw Error(ErrorCode::kOther, out.string() + ": HDF5 could not add the calibrated outputs (" +
+        throw Error(ErrorCode::kOther, out.string() + ": HDF5 could not add " + what + " (" +
                                            e.getDetailMsg() + ")");
       }
     });
   });
+}
+
+}  // namespace
+
+void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesystem::path& out,
+                         const std::optional<Eigen::ArrayXd>& score,
+                         const std::optional<BoxArray>& var) {
+  WriteCopyWith(source, out, "adding the calibrated outputs to a copy of", "the calibrated outputs",
+                [&](H5::Group& group, DatasetWriter& w) {
+                  if (score) {
+                    if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
+                    w.Floats("score_calibrated", *score);
+                  }
+                  if (var) {
+                    if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
+                    w.Boxes("var_calibrated", *var);
+                  }
+                });
+}
+
+void WriteDensityCopy(const std::filesystem::path& source, const std::filesystem::path& out,
+                      const Eigen::ArrayXd& density, bool remove_z_dens) {
+  WriteCopyWith(source, out, "adding the density to a copy of", "the density",
+                [&](H5::Group& group, DatasetWriter& w) {
+                  if (group.nameExists("density")) group.unlink("density");
+                  if (remove_z_dens && group.nameExists("z_dens")) group.unlink("z_dens");
+                  w.Floats("density", density);
+                });
 }
 
 }  // namespace calib::io

@@ -7,6 +7,7 @@ The command line's operations on objects (DESIGN section 10):
 - fit(det, task=..., method=..., ...): an Artefact, as `calib fit` writes it;
   Artefact.load/save/to_dict/apply.
 - ConfidenceCalibrator, VarianceCalibrator: scikit-learn-style estimators.
+- DensityEstimator: the query density (gda, gmm, flow) of DESIGN section 13.
 
 Errors: ValueError for bad data or arguments (FitError, a ValueError, when a
 fit cannot succeed), FileNotFoundError / OSError for files, each with the
@@ -23,9 +24,10 @@ except ImportError as e:  # e.g. a pyenv interpreter beside Debian's python3-num
 
 from ._calib import FitError, __version__
 from ._artefact import Artefact
+from ._density import DensityEstimator
 from ._detections import Detections, read_detections
 from ._estimators import ConfidenceCalibrator, VarianceCalibrator
 from ._evaluate import evaluate, fit
 
-__all__ = ["Artefact", "ConfidenceCalibrator", "Detections", "FitError", "VarianceCalibrator",
+__all__ = ["Artefact", "ConfidenceCalibrator", "DensityEstimator", "Detections", "FitError", "VarianceCalibrator",
            "__version__", "evaluate", "fit", "read_detections"]

@@ -5,6 +5,7 @@
 
 #include "artefact_handle.hpp"
 #include "calib/version.hpp"
+#include "density_binding.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 
@@ -16,4 +17,5 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterArtefact(m);
   calib::python::RegisterFit(m);
   calib::python::RegisterEvaluate(m);
+  calib::python::RegisterDensity(m);
 }

@@ -38,6 +38,13 @@ struct ClassModel {
   std::shared_ptr<const ClassDensity> density;  // the pooled one when fallback
 };
 
+// What the model was fitted on (the command line fills it; arrays from
+// Python leave the path and digest empty).
+struct ModelInput {
+  std::string path, sha256;
+  Eigen::Index rows = 0;
+};
+
 struct DensityModel {
   const EstimatorDefinition* estimator = nullptr;
   Settings settings;
@@ -50,6 +57,7 @@ struct DensityModel {
   std::shared_ptr<const ClassDensity> pooled;
   Quantiles pooled_quantiles;
   std::vector<FitNote> pooled_notes;
+  ModelInput input;
 
   int num_classes() const { return static_cast<int>(classes.size()); }
 };

@@ -114,4 +114,11 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
                          const std::optional<Eigen::ArrayXd>& score,
                          const std::optional<BoxArray>& var);
 
+// The same with /detections/density (float64, section 13's normalised query
+// density) added or replaced: what `calib density score` writes. With
+// `remove_z_dens`, /detections/z_dens is removed (it takes precedence over
+// density in every density-aware fit, so it would be stale).
+void WriteDensityCopy(const std::filesystem::path& source, const std::filesystem::path& out,
+                      const Eigen::ArrayXd& density, bool remove_z_dens);
+
 }  // namespace calib::io
