@@ -21,3 +21,17 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
                          -Wno-maybe-uninitialized -Wno-uninitialized)
   target_compile_definitions(calib_float_tanh_error_avx512 PRIVATE CALIB_TANH_CHECK_AVX512)
 endif()
+
+# The flow's engine measured (docs/choices.md, "The flow's engine"): calib's
+# Eigen RealNVP against the same network in libtorch's C++ API. Built only
+# where Debian's libtorch-dev is installed; calib itself does not use it.
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  add_executable(calib_density_flow_engines density_flow_engines.cpp)
+  target_link_libraries(calib_density_flow_engines PRIVATE calib::density TBB::tbb ${TORCH_LIBRARIES})
+  # libtorch's headers are not warning-clean under -Wpedantic.
+  target_compile_options(calib_density_flow_engines PRIVATE -w)
+  set_target_properties(calib_density_flow_engines PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+else()
+  message(STATUS "calib_density_flow_engines not built: libtorch-dev (find_package(Torch)) not found")
+endif()

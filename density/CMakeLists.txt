@@ -21,4 +21,4 @@ add_library(calib::density ALIAS calib_density)
 target_include_directories(calib_density PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(calib_density PUBLIC calib::core Eigen3::Eigen PRIVATE TBB::tbb)
+target_link_libraries(calib_density PUBLIC calib::core Eigen3::Eigen PRIVATE calib::kernels TBB::tbb)

@@ -10,18 +10,22 @@
 # the compiler's default target. No file is built with -march=native.
 find_package(xsimd 8 REQUIRED)
 
-set(calib_kernel_sources src/simd/kernel_dispatch.cpp)
+# The density passes (density_<isa>.cpp, calib/kernels/density_kernels.hpp)
+# are compiled the same way, beside them.
+set(calib_kernel_sources src/simd/kernel_dispatch.cpp src/simd/density_dispatch.cpp)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   list(APPEND calib_kernel_sources src/simd/kernels_sse2.cpp src/simd/kernels_avx2.cpp
-       src/simd/kernels_avx512.cpp)
-  set_source_files_properties(src/simd/kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "${CALIB_AVX2_FLAGS}")
+       src/simd/kernels_avx512.cpp src/simd/density_sse2.cpp src/simd/density_avx2.cpp
+       src/simd/density_avx512.cpp)
+  set_source_files_properties(src/simd/kernels_avx2.cpp src/simd/density_avx2.cpp PROPERTIES
+    COMPILE_OPTIONS "${CALIB_AVX2_FLAGS}")
   # GCC 12's own avx512fintrin.h trips -W(maybe-)uninitialized in
   # _mm512_sqrt_pd and the shifts (their _mm512_undefined_* pass-through): not our code.
-  set_source_files_properties(src/simd/kernels_avx512.cpp PROPERTIES COMPILE_OPTIONS
-    "${CALIB_AVX512_FLAGS};-Wno-maybe-uninitialized;-Wno-uninitialized")
+  set_source_files_properties(src/simd/kernels_avx512.cpp src/simd/density_avx512.cpp PROPERTIES
+    COMPILE_OPTIONS "${CALIB_AVX512_FLAGS};-Wno-maybe-uninitialized;-Wno-uninitialized")
   set(calib_kernels_x86 ON)
 else()
-  list(APPEND calib_kernel_sources src/simd/kernels_generic.cpp)
+  list(APPEND calib_kernel_sources src/simd/kernels_generic.cpp src/simd/density_generic.cpp)
   set(calib_kernels_x86 OFF)
 endif()
 

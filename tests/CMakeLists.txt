@@ -45,7 +45,7 @@ add_executable(calib_tests
   test_sweep.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
-target_link_libraries(calib_tests PRIVATE calib::density calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain
+target_link_libraries(calib_tests PRIVATE calib::density calib::kernels calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 ZLIB::ZLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"

@@ -78,7 +78,7 @@ TEST_CASE("flow: the log-density of PyTorch's RealNVP with the same weights", "[
 TEST_CASE("flow: the batch loss and its analytic gradient equal PyTorch's autograd", "[density][flow]") {
   const FlowCase f;
   Eigen::VectorXd gradient;
-  const double loss = BatchLoss(f.flow, f.train.data(), 16, gradient);
+  const double loss = BatchLoss()(f.flow, f.train.data(), 16, gradient);
   CHECK(RelativelyClose(loss, f.doc["batch_loss"].get<double>(), 1e-12));
   CheckClose(gradient, Flatten(f.doc["batch_gradient"], f.shape), 1e-11);
 }
@@ -89,7 +89,7 @@ TEST_CASE("flow: three Adam steps as torch.optim.Adam", "[density][flow]") {
   Eigen::VectorXd gradient;
   for (const auto& step : f.doc["adam"]["steps"]) {
     const int begin = step["rows"][0].get<int>(), end = step["rows"][1].get<int>();
-    BatchLoss(f.flow, f.train.row(begin).data(), end - begin, gradient);
+    BatchLoss()(f.flow, f.train.row(begin).data(), end - begin, gradient);
     adam.Step(f.flow.mutable_parameters(), gradient, step["lr"].get<double>());
   }
   CheckClose(f.flow.parameters(), Flatten(f.doc["adam"]["parameters"], f.shape), 1e-10);

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "calib/density/gda.hpp"
+#include "calib/kernels/density_kernels.hpp"
 #include "calib/error.hpp"
 #include "density_fixtures.hpp"
 
@@ -135,4 +136,38 @@ TEST_CASE("DDU's jitter schedule: 0, DBL_MIN, then 1e-308 ... 1e-1", "[density][
   Eigen::MatrixXd negative = Eigen::MatrixXd::Identity(3, 3);
   negative(1, 1) = -1e-9;
   CHECK(FirstWorkingJitter(negative) == 302u);
+}
+
+TEST_CASE("the quadratic-form pass of every instruction set equals a plain double loop", "[density][kernels]") {
+  // Sizes around the passes' blocks (8 lanes, 32-column blocks, 4-row tiles).
+  for (const std::size_t d : {1u, 3u, 8u, 31u, 33u, 70u}) {
+    Rng rng(d);
+    const std::size_t stride = kernels::QuadraticFormStride(d), rows = 11;
+    std::vector<double> x(rows * d), mu(d), u_copy(d * d, 0.0);
+    for (std::size_t k = 0; k < d; ++k)
+      for (std::size_t j = k; j < d; ++j) u_copy[k * d + j] = rng.Normal();
+    for (auto& v : x) v = rng.Normal() * 3;
+    for (auto& v : mu) v = rng.Normal();
+    std::vector<double> want(rows, 0.0);
+    for (std::size_t i = 0; i < rows; ++i)
+      for (std::size_t j = 0; j < d; ++j) {
+        double y = 0;
+        for (std::size_t k = 0; k <= j; ++k) y += (x[i * d + k] - mu[k]) * u_copy[k * d + j];
+        want[i] += y * y;
+      }
+    for (const kernels::DensityKernelTable* t : kernels::AvailableDensityKernels()) {
+      // U in the pass's layout, at a 64-byte boundary.
+      std::vector<double> buffer(d * stride + 8, 0.0);
+      double* u = buffer.data();
+      while (reinterpret_cast<std::uintptr_t>(u) % 64 != 0) ++u;
+      for (std::size_t k = 0; k < d; ++k)
+        for (std::size_t j = 0; j < stride; ++j) u[k * stride + j] = j < d ? u_copy[k * d + j] : 0.0;
+      std::vector<double> out(rows);
+      t->upper_quadratic_forms(x.data(), rows, d, mu.data(), u, stride, out.data());
+      for (std::size_t i = 0; i < rows; ++i) {
+        INFO(t->isa << ", d " << d << ", row " << i);
+        CHECK(std::abs(out[i] - want[i]) <= 1e-13 * want[i]);
+      }
+    }
+  }
 }

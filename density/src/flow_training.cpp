@@ -41,23 +41,24 @@ void Adam::Step(Eigen::VectorXd& parameters, const Eigen::VectorXd& gradient, do
   parameters.array() -= step_size * m_.array() / (v_.array().sqrt() / correction2_sqrt + epsilon_);
 }
 
-double BatchLoss(const RealNvp& flow, const double* rows, Eigen::Index count,
-                 Eigen::VectorXd& gradient) {
-  const Eigen::Index d = flow.shape().dims;
-  const Eigen::Index chunks = (count + kFlowChunkRows - 1) / kFlowChunkRows;
-  std::vector<Eigen::VectorXd> grads(static_cast<size_t>(chunks));
-  std::vector<double> losses(static_cast<size_t>(chunks));
-  tbb::parallel_for(Eigen::Index{0}, chunks, [&](Eigen::Index c) {
-    const Eigen::Index begin = c * kFlowChunkRows, n = std::min(kFlowChunkRows, count - begin);
-    Eigen::VectorXd& g = grads[static_cast<size_t>(c)];
-    g = Eigen::VectorXd::Zero(flow.parameters().size());
-    losses[static_cast<size_t>(c)] = flow.NegativeLogLikelihood(rows + begin * d, n, &g);
+double BatchLoss::operator()(const RealNvp& flow, const double* rows, Eigen::Index count,
+                             Eigen::VectorXd& gradient) {
+  const Eigen::Index d = flow.shape().dims, size = flow.parameters().size();
+  const auto chunks = static_cast<size_t>((count + kFlowChunkRows - 1) / kFlowChunkRows);
+  if (workspaces_.size() < chunks) workspaces_.resize(chunks);
+  gradients_.resize(std::max(gradients_.size(), chunks));
+  losses_.resize(chunks);
+  tbb::parallel_for(size_t{0}, chunks, [&](size_t c) {
+    const Eigen::Index begin = static_cast<Eigen::Index>(c) * kFlowChunkRows;
+    const Eigen::Index n = std::min(kFlowChunkRows, count - begin);
+    gradients_[c].setZero(size);
+    losses_[c] = flow.NegativeLogLikelihood(rows + begin * d, n, &gradients_[c], workspaces_[c]);
   });
-  gradient.setZero(flow.parameters().size());
+  gradient.setZero(size);
   double loss = 0;
-  for (Eigen::Index c = 0; c < chunks; ++c) {
-    gradient += grads[static_cast<size_t>(c)];
-    loss += losses[static_cast<size_t>(c)];
+  for (size_t c = 0; c < chunks; ++c) {
+    gradient += gradients_[c];
+    loss += losses_[c];
   }
   const double scale = 1.0 / static_cast<double>(count);
   gradient *= scale;
@@ -72,6 +73,7 @@ FlowTrainingRecord TrainFlow(RealNvp& flow, const RowMatrixXd& x, const FlowTrai
   std::iota(order.begin(), order.end(), Eigen::Index{0});
   RowMatrixXd batch(std::min<Eigen::Index>(options.batch_size, n), d);
   Eigen::VectorXd gradient;
+  BatchLoss batch_loss;
   FlowTrainingRecord record;
   for (int epoch = 0; epoch < options.epochs; ++epoch) {
     // Fisher-Yates from the back, with calib's generator.
@@ -84,7 +86,7 @@ FlowTrainingRecord TrainFlow(RealNvp& flow, const RowMatrixXd& x, const FlowTrai
     for (Eigen::Index begin = 0; begin < n; begin += options.batch_size) {
       const Eigen::Index count = std::min<Eigen::Index>(options.batch_size, n - begin);
       for (Eigen::Index i = 0; i < count; ++i) batch.row(i) = x.row(order[static_cast<size_t>(begin + i)]);
-      const double loss = BatchLoss(flow, batch.data(), count, gradient);
+      const double loss = batch_loss(flow, batch.data(), count, gradient);
       if (!std::isfinite(loss) || !gradient.allFinite()) {
         throw Error(ErrorCode::kFitFailed,
                     what + ": the flow's training diverged in epoch " + std::to_string(epoch + 1) +

@@ -29,11 +29,6 @@ std::optional<Eigen::MatrixXd> PrecisionCholesky(const Eigen::MatrixXd& cov) {
   return Eigen::MatrixXd(inverse.transpose());
 }
 
-void MahalanobisSquared(const double* rows, Eigen::Index count, const Eigen::VectorXd& mu,
-                        const Eigen::MatrixXd& upper, double* out) {
-  detail::UpperQuadraticForms(rows, count, mu.size(), mu.data(), upper, out);
-}
-
 double LogSumExp(const double* v, Eigen::Index count) {
   return LogSumExpOf(count, [v](long k) { return v[k]; });
 }
@@ -51,7 +46,7 @@ GaussianMixtureDensity::GaussianMixtureDensity(GaussianMixtureParameters paramet
                       " has no Cholesky factor (it is not positive definite)");
     }
     log_det_(k) = upper->diagonal().array().log().sum();
-    precision_cholesky_.push_back(std::move(*upper));
+    precision_cholesky_.push_back(std::make_shared<const detail::UpperTriangle>(*upper));
   }
 }
 
@@ -62,7 +57,7 @@ void GaussianMixtureDensity::ComponentLogDensities(const double* rows, Eigen::In
   Eigen::VectorXd squared(count);
   for (Eigen::Index k = 0; k < k_count; ++k) {
     const Eigen::VectorXd mu = parameters_.means.row(k).transpose();
-    MahalanobisSquared(rows, count, mu, precision_cholesky_[static_cast<size_t>(k)], squared.data());
+    precision_cholesky_[static_cast<size_t>(k)]->QuadraticForms(rows, count, mu.data(), squared.data());
     const double log_weight = weighted ? std::log(parameters_.weights(k)) : 0.0;
     for (Eigen::Index i = 0; i < count; ++i) {
       out[i * k_count + k] = -0.5 * (d * kLog2Pi + squared(i)) + log_det_(k) + log_weight;

@@ -28,41 +28,60 @@ BlockLayout LayoutOf(const RealNvpShape& s, int block) {
   return l;
 }
 
+}  // namespace
+
 // What the backward pass needs of one block's forward pass.
 struct BlockTape {
   RowMatrixXd a, b, hidden_pre, log_scale;
 };
 
-// The forward pass over `count` rows: the base's input z (count x D) and
-// each row's log-Jacobian (the blocks' and the standardisation's), with
-// the tapes when `tapes` is not null.
+struct RealNvpWorkspace::Buffers {
+  std::vector<BlockTape> tapes;
+  RowMatrixXd z, next, u, dv, dprev, d_out, hidden, d_hidden, out;
+  Eigen::VectorXd log_jacobian;
+};
+
+RealNvpWorkspace::RealNvpWorkspace() : buffers_(std::make_unique<Buffers>()) {}
+RealNvpWorkspace::~RealNvpWorkspace() = default;
+RealNvpWorkspace::RealNvpWorkspace(RealNvpWorkspace&&) noexcept = default;
+RealNvpWorkspace& RealNvpWorkspace::operator=(RealNvpWorkspace&&) noexcept = default;
+
+namespace {
+
+// The forward pass over `count` rows: the base's input w.z (count x D) and
+// each row's log-Jacobian w.log_jacobian (the blocks' and the
+// standardisation's), with the tapes when `tape` is set.
 void Forward(const RealNvpShape& s, const Eigen::VectorXd& mean, const Eigen::VectorXd& scale,
-             const double* p, const double* rows, Eigen::Index count, RowMatrixXd& v,
-             Eigen::VectorXd& log_jacobian, std::vector<BlockTape>* tapes) {
+             const double* p, const double* rows, Eigen::Index count, RealNvpWorkspace::Buffers& w,
+             bool tape) {
   const Eigen::Index d1 = s.first(), d2 = s.second(), h = s.hidden;
+  RowMatrixXd& v = w.z;
   v = (ConstRowMap(rows, count, s.dims).rowwise() - mean.transpose()).array().rowwise() /
       scale.transpose().array();
-  log_jacobian = Eigen::VectorXd::Constant(count, -scale.array().log().sum());
-  RowMatrixXd next(count, s.dims);
+  w.log_jacobian.setConstant(count, -scale.array().log().sum());
+  w.next.resize(count, s.dims);
+  if (tape) w.tapes.resize(static_cast<size_t>(s.blocks));
+  BlockTape scratch;
   for (int k = 0; k < s.blocks; ++k) {
     const BlockLayout l = LayoutOf(s, k);
     const ConstRowMap w1(p + l.w1, h, d1), w2(p + l.w2, 2 * d2, h);
     const ConstVecMap b1(p + l.b1, h), b2(p + l.b2, 2 * d2);
-    RowMatrixXd hidden_pre = (v.leftCols(d1) * w1.transpose()).rowwise() + b1.transpose();
-    const RowMatrixXd out = (hidden_pre.cwiseMax(0.0) * w2.transpose()).rowwise() + b2.transpose();
-    RowMatrixXd log_scale = out.leftCols(d2);
-    if (s.log_scale == LogScaleMap::kTanh) log_scale = log_scale.array().tanh();
-    next.leftCols(d2) = (v.rightCols(d2).array() * log_scale.array().exp() + out.rightCols(d2).array()).matrix();
-    next.rightCols(d1) = v.leftCols(d1);
-    log_jacobian += log_scale.rowwise().sum();
-    if (tapes) {
-      BlockTape& t = (*tapes)[static_cast<size_t>(k)];
+    BlockTape& t = tape ? w.tapes[static_cast<size_t>(k)] : scratch;
+    t.hidden_pre.noalias() = v.leftCols(d1) * w1.transpose();
+    t.hidden_pre.rowwise() += b1.transpose();
+    w.hidden = t.hidden_pre.cwiseMax(0.0);
+    w.out.noalias() = w.hidden * w2.transpose();
+    w.out.rowwise() += b2.transpose();
+    t.log_scale = w.out.leftCols(d2);
+    if (s.log_scale == LogScaleMap::kTanh) t.log_scale = t.log_scale.array().tanh();
+    w.next.leftCols(d2) = (v.rightCols(d2).array() * t.log_scale.array().exp() + w.out.rightCols(d2).array()).matrix();
+    w.next.rightCols(d1) = v.leftCols(d1);
+    w.log_jacobian += t.log_scale.rowwise().sum();
+    if (tape) {
       t.a = v.leftCols(d1);
       t.b = v.rightCols(d2);
-      t.hidden_pre = std::move(hidden_pre);
-      t.log_scale = std::move(log_scale);
     }
-    v.swap(next);
+    v.swap(w.next);
   }
 }
 
@@ -78,70 +97,78 @@ RealNvp::RealNvp(RealNvpShape shape, Eigen::VectorXd input_mean, Eigen::VectorXd
 }
 
 void RealNvp::LogDensity(const double* rows, Eigen::Index count, double* out) const {
-  RowMatrixXd z;
-  Eigen::VectorXd log_jacobian;
+  RealNvpWorkspace workspace;
+  RealNvpWorkspace::Buffers& w = workspace.buffers();
   const double* p = parameters_.data();
-  Forward(shape_, input_mean_, input_scale_, p, rows, count, z, log_jacobian, nullptr);
+  Forward(shape_, input_mean_, input_scale_, p, rows, count, w, false);
   const Eigen::Index base = shape_.blocks * shape_.block_size(), d = shape_.dims;
   const ConstVecMap loc(p + base, d), log_sd(p + base + d, d);
   const Eigen::ArrayXd inv_sd = (-log_sd.array()).exp();
   const double constant = -0.5 * static_cast<double>(d) * kLog2Pi - log_sd.sum();
   for (Eigen::Index i = 0; i < count; ++i) {
-    const double quad = ((z.row(i).transpose() - loc).array() * inv_sd).square().sum();
-    out[i] = constant - 0.5 * quad + log_jacobian(i);
+    const double quad = ((w.z.row(i).transpose() - loc).array() * inv_sd).square().sum();
+    out[i] = constant - 0.5 * quad + w.log_jacobian(i);
   }
 }
 
 double RealNvp::NegativeLogLikelihood(const double* rows, Eigen::Index count,
                                       Eigen::VectorXd* gradient) const {
+  RealNvpWorkspace workspace;
+  return NegativeLogLikelihood(rows, count, gradient, workspace);
+}
+
+double RealNvp::NegativeLogLikelihood(const double* rows, Eigen::Index count, Eigen::VectorXd* gradient,
+                                      RealNvpWorkspace& workspace) const {
   const RealNvpShape& s = shape_;
   const Eigen::Index d1 = s.first(), d2 = s.second(), h = s.hidden, d = s.dims;
   const double* p = parameters_.data();
-  std::vector<BlockTape> tapes(gradient ? static_cast<size_t>(s.blocks) : 0);
-  RowMatrixXd z;
-  Eigen::VectorXd log_jacobian;
-  Forward(s, input_mean_, input_scale_, p, rows, count, z, log_jacobian, gradient ? &tapes : nullptr);
+  RealNvpWorkspace::Buffers& w = workspace.buffers();
+  Forward(s, input_mean_, input_scale_, p, rows, count, w, gradient != nullptr);
   const Eigen::Index base = s.blocks * s.block_size();
   const ConstVecMap loc(p + base, d), log_sd(p + base + d, d);
   const Eigen::ArrayXd inv_sd = (-log_sd.array()).exp();
   // standardised base coordinates (z - loc) / sd
-  const RowMatrixXd u = (z.rowwise() - loc.transpose()).array().rowwise() * inv_sd.transpose();
+  w.u = (w.z.rowwise() - loc.transpose()).array().rowwise() * inv_sd.transpose();
   const double constant = -0.5 * static_cast<double>(d) * kLog2Pi - log_sd.sum();
   double nll = 0;
   for (Eigen::Index i = 0; i < count; ++i) {
-    nll -= constant - 0.5 * u.row(i).squaredNorm() + log_jacobian(i);
+    nll -= constant - 0.5 * w.u.row(i).squaredNorm() + w.log_jacobian(i);
   }
   if (!gradient) return nll;
 
   double* g = gradient->data();
   // d(-log N)/d loc = -sum u / sd; d/d log_sd = sum (1 - u^2).
-  VecMap(g + base, d) -= (u.colwise().sum().transpose().array() * inv_sd).matrix();
-  VecMap(g + base + d, d) += (static_cast<double>(count) - u.array().square().colwise().sum()).matrix().transpose();
+  VecMap(g + base, d) -= (w.u.colwise().sum().transpose().array() * inv_sd).matrix();
+  VecMap(g + base + d, d) += (static_cast<double>(count) - w.u.array().square().colwise().sum()).matrix().transpose();
   // dv: the loss's derivative by the current block output, (z - loc) / sd^2.
-  RowMatrixXd dv = u.array().rowwise() * inv_sd.transpose();
-  RowMatrixXd dprev(count, d), d_out(count, 2 * d2);
+  w.dv = w.u.array().rowwise() * inv_sd.transpose();
+  w.dprev.resize(count, d);
+  w.d_out.resize(count, 2 * d2);
   for (int k = s.blocks - 1; k >= 0; --k) {
     const BlockLayout l = LayoutOf(s, k);
     const ConstRowMap w1(p + l.w1, h, d1), w2(p + l.w2, 2 * d2, h);
-    const BlockTape& t = tapes[static_cast<size_t>(k)];
+    const BlockTape& t = w.tapes[static_cast<size_t>(k)];
     // output [b * e^s + t, a]: the first d2 columns of dv belong to b', the rest to a.
-    const Eigen::ArrayXXd scale = t.log_scale.array().exp();
-    const auto d_bprime = dv.leftCols(d2).array();
+    const auto scale = t.log_scale.array().exp();
+    const auto d_bprime = w.dv.leftCols(d2).array();
     // -log q holds -sum s: each s adds -1 beside b * e^s's derivative.
-    Eigen::ArrayXXd d_log_scale = d_bprime * t.b.array() * scale - 1.0;
-    if (s.log_scale == LogScaleMap::kTanh) d_log_scale *= 1.0 - t.log_scale.array().square();
-    d_out.leftCols(d2) = d_log_scale.matrix();
-    d_out.rightCols(d2) = dv.leftCols(d2);
-    const RowMatrixXd hidden = t.hidden_pre.cwiseMax(0.0);
-    RowMap(g + l.w2, 2 * d2, h) += d_out.transpose() * hidden;
-    VecMap(g + l.b2, 2 * d2) += d_out.colwise().sum().transpose();
-    const RowMatrixXd d_hidden =
-        ((d_out * w2).array() * (t.hidden_pre.array() > 0.0).cast<double>()).matrix();
-    RowMap(g + l.w1, h, d1) += d_hidden.transpose() * t.a;
-    VecMap(g + l.b1, h) += d_hidden.colwise().sum().transpose();
-    dprev.leftCols(d1) = dv.rightCols(d1) + d_hidden * w1;
-    dprev.rightCols(d2) = (d_bprime * scale).matrix();
-    dv.swap(dprev);
+    if (s.log_scale == LogScaleMap::kTanh) {
+      w.d_out.leftCols(d2) = ((d_bprime * t.b.array() * scale - 1.0) * (1.0 - t.log_scale.array().square())).matrix();
+    } else {
+      w.d_out.leftCols(d2) = (d_bprime * t.b.array() * scale - 1.0).matrix();
+    }
+    w.d_out.rightCols(d2) = w.dv.leftCols(d2);
+    w.hidden = t.hidden_pre.cwiseMax(0.0);
+    RowMap(g + l.w2, 2 * d2, h).noalias() += w.d_out.transpose() * w.hidden;
+    VecMap(g + l.b2, 2 * d2) += w.d_out.colwise().sum().transpose();
+    w.d_hidden.noalias() = w.d_out * w2;
+    w.d_hidden.array() *= (t.hidden_pre.array() > 0.0).cast<double>();
+    RowMap(g + l.w1, h, d1).noalias() += w.d_hidden.transpose() * t.a;
+    VecMap(g + l.b1, h) += w.d_hidden.colwise().sum().transpose();
+    w.dprev.leftCols(d1) = w.dv.rightCols(d1);
+    w.dprev.leftCols(d1).noalias() += w.d_hidden * w1;
+    w.dprev.rightCols(d2) = (d_bprime * scale).matrix();
+    w.dv.swap(w.dprev);
   }
   return nll;
 }

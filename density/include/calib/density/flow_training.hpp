@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "calib/density/real_nvp.hpp"
 #include "calib/rng.hpp"
@@ -38,10 +39,19 @@ class Adam {
 };
 
 // The mean negative log-likelihood of `count` rows (row-major) and its
-// gradient, the rows split into chunks of kFlowChunkRows summed in order.
+// gradient, the rows split into chunks of kFlowChunkRows summed in order
+// (in parallel; the chunks do not depend on the threads). The buffers of
+// every chunk are kept from batch to batch.
 inline constexpr Eigen::Index kFlowChunkRows = 64;
-double BatchLoss(const RealNvp& flow, const double* rows, Eigen::Index count,
-                 Eigen::VectorXd& gradient);
+class BatchLoss {
+ public:
+  double operator()(const RealNvp& flow, const double* rows, Eigen::Index count, Eigen::VectorXd& gradient);
+
+ private:
+  std::vector<RealNvpWorkspace> workspaces_;
+  std::vector<Eigen::VectorXd> gradients_;
+  std::vector<double> losses_;
+};
 
 struct FlowTrainingRecord {
   double last_epoch_nll = 0;  // mean over the last epoch's rows

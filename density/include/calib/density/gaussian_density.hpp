@@ -7,12 +7,16 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <optional>
 #include <vector>
 
 #include "calib/density/estimator.hpp"
 
 namespace calib::density {
+namespace detail {
+class UpperTriangle;
+}
 
 struct GaussianMixtureParameters {
   Eigen::VectorXd weights;                   // [K], summing to 1
@@ -23,11 +27,6 @@ struct GaussianMixtureParameters {
 // U = L^-T for the covariance `cov`, or nullopt when its Cholesky factor
 // does not exist (a pivot is not positive, or not finite).
 std::optional<Eigen::MatrixXd> PrecisionCholesky(const Eigen::MatrixXd& cov);
-
-// sum_j ((x_i - mu) U)_j^2 for `count` rows of x (row-major, count x D), U
-// upper triangular (D x D): the squared Mahalanobis distance of each row.
-void MahalanobisSquared(const double* rows, Eigen::Index count, const Eigen::VectorXd& mu,
-                        const Eigen::MatrixXd& upper, double* out);
 
 class GaussianMixtureDensity : public ClassDensity {
  public:
@@ -54,7 +53,8 @@ class GaussianMixtureDensity : public ClassDensity {
 
  private:
   GaussianMixtureParameters parameters_;
-  std::vector<Eigen::MatrixXd> precision_cholesky_;
+  // The precision Cholesky factors, in the SIMD pass's layout.
+  std::vector<std::shared_ptr<const detail::UpperTriangle>> precision_cholesky_;
   Eigen::VectorXd log_det_;  // sum log diag(U_k)
   std::vector<FitNote> notes_;
 };

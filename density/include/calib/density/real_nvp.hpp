@@ -16,6 +16,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 
 #include "calib/density/features.hpp"
 #include "calib/rng.hpp"
@@ -38,6 +39,21 @@ struct RealNvpShape {
   Eigen::Index parameter_count() const { return blocks * block_size() + 2 * dims; }
 };
 
+// Buffers of one forward and backward pass, reused from batch to batch (a
+// fresh buffer's pages cost a fault each on first touch). One per thread.
+class RealNvpWorkspace {
+ public:
+  RealNvpWorkspace();
+  ~RealNvpWorkspace();
+  RealNvpWorkspace(RealNvpWorkspace&&) noexcept;
+  RealNvpWorkspace& operator=(RealNvpWorkspace&&) noexcept;
+  struct Buffers;
+  Buffers& buffers() { return *buffers_; }
+
+ private:
+  std::unique_ptr<Buffers> buffers_;
+};
+
 class RealNvp {
  public:
   RealNvp(RealNvpShape shape, Eigen::VectorXd input_mean, Eigen::VectorXd input_scale,
@@ -56,6 +72,8 @@ class RealNvp {
   // layout), its derivative by every parameter.
   double NegativeLogLikelihood(const double* rows, Eigen::Index count,
                                Eigen::VectorXd* gradient) const;
+  double NegativeLogLikelihood(const double* rows, Eigen::Index count, Eigen::VectorXd* gradient,
+                               RealNvpWorkspace& workspace) const;
 
  private:
   RealNvpShape shape_;
