@@ -1,7 +1,10 @@
 // calib density fit | score (DESIGN section 13): the query-density model
 // fitted on matched training queries, and the normalised density it gives
 // the queries of a detections file.
+#include <tbb/global_control.h>
+
 #include <iomanip>
+#include <optional>
 #include <iostream>
 #include <map>
 #include <set>
@@ -24,6 +27,7 @@ using density::EstimatorDefinition;
 struct DensityFitFlags {
   std::string features, estimator, out;
   std::uint64_t seed = 0;
+  int threads = 0;
   bool quiet = false;
   // Setting name -> flag text, for every setting flag given.
   std::map<std::string, std::string> settings;
@@ -31,6 +35,7 @@ struct DensityFitFlags {
 
 struct DensityScoreFlags {
   std::string model, data, features, out;
+  int threads = 0;
   bool quiet = false;
 };
 
@@ -114,7 +119,16 @@ void PrintModel(const density::DensityModel& m, const std::string& out) {
   if (m.pooled) std::cout << "  the fit on all classes' queries: " << NoteText(m.pooled_notes) << "\n";
 }
 
+// At most `threads` threads for the work (0: every core). The results do not
+// depend on it.
+std::optional<tbb::global_control> ThreadLimit(int threads) {
+  if (threads <= 0) return std::nullopt;
+  return std::optional<tbb::global_control>(std::in_place, tbb::global_control::max_allowed_parallelism,
+                                            static_cast<size_t>(threads));
+}
+
 int RunDensityFit(const DensityFitFlags& f) {
+  const auto limit = ThreadLimit(f.threads);
   RefuseOutputOverInput(f.out, "--out", f.features, "--features");
   const EstimatorDefinition* estimator = density::FindEstimator(f.estimator);
   if (!estimator) {
@@ -154,6 +168,7 @@ void CheckClasses(const density::DensityModel& m, const Detections& d, const std
 }
 
 int RunDensityScore(const DensityScoreFlags& f) {
+  const auto limit = ThreadLimit(f.threads);
   // --out may be --data itself: the in-place update keeps every dataset.
   RefuseOutputOverInput(f.out, "--out", f.model, "--model");
   if (!f.features.empty()) RefuseOutputOverInput(f.out, "--out", f.features, "--features");
@@ -189,6 +204,9 @@ void RegisterDensityFit(CLI::App& app, DensityFitFlags& f) {
   app.add_option("--estimator", f.estimator, density::EstimatorNames())->required();
   app.add_option("--out", f.out, "density model to write (HDF5)")->required();
   app.add_option("--seed", f.seed, "seed of every random draw")->check(Seed())->capture_default_str();
+  app.add_option("--threads", f.threads, "at most this many threads (0: every core); the model does not depend on it")
+      ->check(IntegerIn(0, 1024))
+      ->capture_default_str();
   for (const density::SettingSpec* spec : AllSettingSpecs()) {
     const std::string name(spec->name);
     app.add_option_function<std::string>(
@@ -205,6 +223,7 @@ void RegisterDensityScore(CLI::App& app, DensityScoreFlags& f) {
                  "the queries, from this file's /features/query or /predictions/query, row "
                  "/detections/prediction_index of each detection (default: /detections/query of --data)");
   app.add_option("--out", f.out, "a copy of --data with /detections/density (--data itself updates it in place)")->required();
+  app.add_option("--threads", f.threads, "at most this many threads (0: every core)")->check(IntegerIn(0, 1024))->capture_default_str();
   app.add_flag("--quiet", f.quiet, "print nothing on success");
 }
 

@@ -206,11 +206,11 @@ def gmm_fixture():
 
 
 class Coupling(torch.nn.Module):
-    def __init__(self, d1, d2, hidden):
+    def __init__(self, d1, d2, hidden, dtype=torch.float64):
         super().__init__()
         self.d1 = d1
-        self.inner = torch.nn.Linear(d1, hidden, dtype=torch.float64)
-        self.outer = torch.nn.Linear(hidden, 2 * d2, dtype=torch.float64)
+        self.inner = torch.nn.Linear(d1, hidden, dtype=dtype)
+        self.outer = torch.nn.Linear(hidden, 2 * d2, dtype=dtype)
 
     def forward(self, v):
         a, b = v[:, :self.d1], v[:, self.d1:]
@@ -222,17 +222,19 @@ class Coupling(torch.nn.Module):
 
 
 class RealNVP(torch.nn.Module):
-    def __init__(self, d, blocks, hidden, mean, scale):
+    """docs/density.md's flow (benchmarks/density_peer.py trains it in float32)."""
+
+    def __init__(self, d, blocks, hidden, mean, scale, dtype=torch.float64):
         super().__init__()
-        self.register_buffer("mean", torch.tensor(mean))
-        self.register_buffer("scale", torch.tensor(scale))
-        self.blocks = torch.nn.ModuleList(Coupling(d // 2, d - d // 2, hidden) for _ in range(blocks))
-        self.loc = torch.nn.Parameter(torch.zeros(d, dtype=torch.float64))
-        self.log_sd = torch.nn.Parameter(torch.zeros(d, dtype=torch.float64))
+        self.register_buffer("mean", torch.tensor(mean, dtype=dtype))
+        self.register_buffer("scale", torch.tensor(scale, dtype=dtype))
+        self.blocks = torch.nn.ModuleList(Coupling(d // 2, d - d // 2, hidden, dtype) for _ in range(blocks))
+        self.loc = torch.nn.Parameter(torch.zeros(d, dtype=dtype))
+        self.log_sd = torch.nn.Parameter(torch.zeros(d, dtype=dtype))
 
     def log_prob(self, x):
         v = (x - self.mean) / self.scale
-        log_det = -torch.log(self.scale).sum() * torch.ones(x.shape[0], dtype=torch.float64)
+        log_det = -torch.log(self.scale).sum() * torch.ones(x.shape[0], dtype=x.dtype)
         for block in self.blocks:
             v, ld = block(v)
             log_det = log_det + ld
