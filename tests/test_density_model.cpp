@@ -153,3 +153,22 @@ TEST_CASE("gda: the same bits at 1 and 2 threads; joint jitter as DDU's code", "
   const DensityModel joint = fit_with(2, "joint");
   for (int c = 0; c < 3; ++c) CHECK(joint.classes[static_cast<size_t>(c)].notes[0].value == std::numeric_limits<double>::min());
 }
+
+TEST_CASE("gmm: the same seed gives the same bits at 1 and 2 threads", "[density][model][gmm]") {
+  // Enough rows for several E-step blocks (512 rows each) per class.
+  const Data d = Clusters({1500, 1100});
+  const auto request = test::Request("gmm", {{"n_components", "3"}, {"n_init", "2"}}, 21);
+  auto fit_with = [&](int threads) {
+    tbb::task_arena arena(threads);
+    DensityModel m;
+    arena.execute([&] { m = FitDensityModel(FeatureView(d.x), d.labels, request); });
+    return m;
+  };
+  const DensityModel one = fit_with(1), two = fit_with(2);
+  for (int c = 0; c < 2; ++c) {
+    const auto a = one.classes[static_cast<size_t>(c)].density->Parameters();
+    const auto b = two.classes[static_cast<size_t>(c)].density->Parameters();
+    for (size_t k = 0; k < a.arrays.size(); ++k) CHECK((a.arrays[k].values == b.arrays[k].values).all());
+    CHECK(one.classes[static_cast<size_t>(c)].notes[2].value == two.classes[static_cast<size_t>(c)].notes[2].value);
+  }
+}
