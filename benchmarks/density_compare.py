@@ -91,7 +91,10 @@ def write_data(work, a):
         q = g.create_dataset("query", shape=(n, a.dims), dtype=np.float32)
         for b in range(0, n, 100000):
             m = min(100000, n - b)
-            q[b:b + m] = (centres[lab[b:b + m]] + 1.2 * rng.normal(size=(m, a.dims)) @ mix).astype(np.float32)
+            # Half as the training queries, half a little shifted (spread 1.03):
+            # densities across [0, 1], as on a validation split.
+            spread = np.where(rng.random(m) < 0.5, 1.0, 1.03)[:, None]
+            q[b:b + m] = (centres[lab[b:b + m]] + spread * (rng.normal(size=(m, a.dims)) @ mix)).astype(np.float32)
 
 
 def main():

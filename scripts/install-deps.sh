@@ -10,11 +10,13 @@ set -euo pipefail
 
 with_tests=false
 fuzz=false
+peers=false
 case "${1:-}" in
   "") ;;
   --test) with_tests=true ;;
   --fuzz) fuzz=true ;;  # only what scripts/fuzz.sh adds: clang 14 and its libFuzzer runtime
-  *) echo "install-deps: unknown argument '$1'; use no argument (main job), --test (test command) or --fuzz (scripts/fuzz.sh)" >&2; exit 2 ;;
+  --peers) peers=true ;;  # only the density benchmarks' peers and fixture scripts (below)
+  *) echo "install-deps: unknown argument '$1'; use no argument (main job), --test (test command), --fuzz (scripts/fuzz.sh) or --peers (density benchmarks and fixtures)" >&2; exit 2 ;;
 esac
 
 packages=(
@@ -56,6 +58,13 @@ fi
 
 if $fuzz; then
   packages=(clang-14 libclang-rt-14-dev)
+fi
+
+# The density's peers: scikit-learn, scipy and PyTorch for
+# benchmarks/density_compare.py and tests/golden/density/make_density_golden.py,
+# libtorch's C++ API for benchmarks/density_flow_engines.cpp (built when found).
+if $peers; then
+  packages=(python3-sklearn python3-scipy python3-torch python3-h5py libtorch-dev)
 fi
 
 missing=()

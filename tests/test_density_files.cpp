@@ -124,6 +124,10 @@ TEST_CASE("model files of another schema, a newer version or with parts missing 
     f.openGroup("/settings").removeAttr("jitter_scope");
   }
   CheckInvalid([&] { io::ReadDensityModel(path); }, {"attribute 'jitter_scope' of '/settings'", "is missing"});
+  // A truncated model (a copy cut in half) is refused, naming the file.
+  io::WriteDensityModel(path, m);
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) / 2);
+  CheckInvalid([&] { io::ReadDensityModel(path); }, {"m.h5"});
   // A features file is not a model.
   test::WriteFeatures(dir / "f.h5", t.x, t.labels);
   CheckInvalid([&] { io::ReadDensityModel(dir / "f.h5"); }, {"f.h5", "root attribute 'schema' is missing"});

@@ -1,12 +1,11 @@
 """calib.DensityEstimator (DESIGN section 13): the model `calib density fit`
-writes for the same rows, section 13 evaluated independently in numpy and
-scipy on the estimator's class log-densities, the model file both ways, and
+writes for the same rows, section 13 evaluated independently in numpy on
+the estimator's class log-densities, the model file both ways, and
 the errors."""
 
 import h5py
 import numpy as np
 import pytest
-import scipy.special
 
 import calib
 
@@ -17,6 +16,12 @@ def _clusters(n=600, d=5, classes=3, seed=0):
     centres = rng.normal(size=(classes, d)) * 4
     x = (centres[label] + rng.normal(size=(n, d)) * (1 + label[:, None] * 0.5)).astype(np.float32)
     return x, label
+
+
+def _logsumexp(v, axis):
+    """scipy.special.logsumexp in numpy: the maximum, then the sum of exp(v - max)."""
+    top = v.max(axis=axis, keepdims=True)
+    return (np.log(np.exp(v - top).sum(axis=axis, keepdims=True)) + top).squeeze(axis)
 
 
 def _write_features(path, x, label, names=None):
@@ -55,7 +60,7 @@ def test_section_13_in_numpy():
     log_q = est.class_log_densities(x)
     priors = np.bincount(label) / len(label)
     np.testing.assert_allclose(est.priors_, priors, rtol=1e-15)
-    marginal = scipy.special.logsumexp(log_q + np.log(priors), axis=1)
+    marginal = _logsumexp(log_q + np.log(priors), axis=1)
     np.testing.assert_allclose(est.score_samples(x), marginal, rtol=1e-12)
     for c in range(3):
         q = [np.quantile(marginal[label == c], 0.001), np.quantile(marginal[label == c], 0.999)]

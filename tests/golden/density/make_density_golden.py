@@ -30,6 +30,7 @@ documentation, not from calib's C++:
   parameter (autograd); the parameters after three torch.optim.Adam steps
   on three batches with learning rates 1e-2, 5e-3, 2e-3.
 
+  bash scripts/install-deps.sh --peers     # python3-sklearn, -scipy, -torch
   /usr/bin/python3 tests/golden/density/make_density_golden.py
 
 writes the three files beside this script; the seeds are fixed, so a re-run
