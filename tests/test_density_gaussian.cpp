@@ -171,3 +171,46 @@ TEST_CASE("the quadratic-form pass of every instruction set equals a plain doubl
     }
   }
 }
+
+TEST_CASE("the flow's passes of every instruction set: products and log-scales", "[density][kernels]") {
+  Rng rng(4);
+  // C (m x n) = A (m x k) B (k x n) with leading dimensions wider than the
+  // shapes, n beyond whole batches and blocks, m beyond whole tiles.
+  const std::size_t m = 7, n = 45, k = 13, lda = 16, ldb = 50, ldc = 47;
+  std::vector<double> a(m * lda), b(k * ldb), c0(m * ldc);
+  for (auto& v : a) v = rng.Normal();
+  for (auto& v : b) v = rng.Normal();
+  for (auto& v : c0) v = rng.Normal();
+  std::vector<double> raw(37);
+  for (auto& v : raw) v = rng.Normal() * 3;
+  for (const kernels::DensityKernelTable* t : kernels::AvailableDensityKernels()) {
+    for (const bool accumulate : {false, true}) {
+      std::vector<double> c = c0;
+      t->matrix_product(m, n, k, a.data(), lda, b.data(), ldb, c.data(), ldc, accumulate);
+      for (std::size_t i = 0; i < m; ++i)
+        for (std::size_t j = 0; j < ldc; ++j) {
+          INFO(t->isa << " accumulate " << accumulate << " C(" << i << ", " << j << ")");
+          if (j >= n) {
+            CHECK(c[i * ldc + j] == c0[i * ldc + j]);  // beyond n: untouched
+            continue;
+          }
+          double want = accumulate ? c0[i * ldc + j] : 0.0, size = std::abs(want);
+          for (std::size_t q = 0; q < k; ++q) {
+            want += a[i * lda + q] * b[q * ldb + j];
+            size += std::abs(a[i * lda + q] * b[q * ldb + j]);
+          }
+          CHECK(std::abs(c[i * ldc + j] - want) <= 1e-14 * size);
+        }
+    }
+    for (const bool tanh : {true, false}) {
+      std::vector<double> s = raw, scale(raw.size());
+      t->log_scales(s.data(), s.size(), tanh, scale.data());
+      for (std::size_t i = 0; i < raw.size(); ++i) {
+        const double want = tanh ? std::tanh(raw[i]) : raw[i];
+        INFO(t->isa << " tanh " << tanh << " value " << raw[i]);
+        CHECK(std::abs(s[i] - want) <= 4e-16 * std::max(1.0, std::abs(want)));
+        CHECK(std::abs(scale[i] - std::exp(s[i])) <= 4e-16 * std::exp(s[i]));
+      }
+    }
+  }
+}

@@ -4,8 +4,28 @@
 #include <cmath>
 #include <vector>
 
+#include "calib/kernels/density_kernels.hpp"
+
 namespace calib::density {
 namespace {
+
+// C = A B (or C += A B) on the dispatched SIMD pass, for row-major Eigen
+// matrices, maps and column blocks of them.
+template <typename A, typename B, typename C>
+void Product(const A& a, const B& b, C&& c, bool accumulate) {
+  assert(a.cols() == b.rows() && c.rows() == a.rows() && c.cols() == b.cols());
+  kernels::ActiveDensityKernels().matrix_product(
+      static_cast<std::size_t>(a.rows()), static_cast<std::size_t>(b.cols()), static_cast<std::size_t>(a.cols()),
+      a.data(), static_cast<std::size_t>(a.outerStride()), b.data(), static_cast<std::size_t>(b.outerStride()),
+      c.data(), static_cast<std::size_t>(c.outerStride()), accumulate);
+}
+
+// `m` transposed into `out` (row-major), for a product that needs it.
+template <typename M>
+const RowMatrixXd& Transposed(const M& m, RowMatrixXd& out) {
+  out = m.transpose();
+  return out;
+}
 
 constexpr double kLog2Pi = 1.8378770664093454835606594728112;
 
@@ -32,12 +52,12 @@ BlockLayout LayoutOf(const RealNvpShape& s, int block) {
 
 // What the backward pass needs of one block's forward pass.
 struct BlockTape {
-  RowMatrixXd a, b, hidden_pre, log_scale;
+  RowMatrixXd a, b, hidden_pre, log_scale, scale;
 };
 
 struct RealNvpWorkspace::Buffers {
   std::vector<BlockTape> tapes;
-  RowMatrixXd z, next, u, dv, dprev, d_out, hidden, d_hidden, out;
+  RowMatrixXd z, next, u, dv, dprev, d_out, hidden, d_hidden, out, transposed, transposed_weights;
   Eigen::VectorXd log_jacobian;
 };
 
@@ -67,14 +87,18 @@ void Forward(const RealNvpShape& s, const Eigen::VectorXd& mean, const Eigen::Ve
     const ConstRowMap w1(p + l.w1, h, d1), w2(p + l.w2, 2 * d2, h);
     const ConstVecMap b1(p + l.b1, h), b2(p + l.b2, 2 * d2);
     BlockTape& t = tape ? w.tapes[static_cast<size_t>(k)] : scratch;
-    t.hidden_pre.noalias() = v.leftCols(d1) * w1.transpose();
+    t.hidden_pre.resize(count, h);
+    Product(v.leftCols(d1), Transposed(w1, w.transposed_weights), t.hidden_pre, false);
     t.hidden_pre.rowwise() += b1.transpose();
     w.hidden = t.hidden_pre.cwiseMax(0.0);
-    w.out.noalias() = w.hidden * w2.transpose();
+    w.out.resize(count, 2 * d2);
+    Product(w.hidden, Transposed(w2, w.transposed_weights), w.out, false);
     w.out.rowwise() += b2.transpose();
     t.log_scale = w.out.leftCols(d2);
-    if (s.log_scale == LogScaleMap::kTanh) t.log_scale = t.log_scale.array().tanh();
-    w.next.leftCols(d2) = (v.rightCols(d2).array() * t.log_scale.array().exp() + w.out.rightCols(d2).array()).matrix();
+    t.scale.resize(count, d2);
+    kernels::ActiveDensityKernels().log_scales(t.log_scale.data(), static_cast<std::size_t>(t.log_scale.size()),
+                                               s.log_scale == LogScaleMap::kTanh, t.scale.data());
+    w.next.leftCols(d2) = (v.rightCols(d2).array() * t.scale.array() + w.out.rightCols(d2).array()).matrix();
     w.next.rightCols(d1) = v.leftCols(d1);
     w.log_jacobian += t.log_scale.rowwise().sum();
     if (tape) {
@@ -149,7 +173,7 @@ double RealNvp::NegativeLogLikelihood(const double* rows, Eigen::Index count, Ei
     const ConstRowMap w1(p + l.w1, h, d1), w2(p + l.w2, 2 * d2, h);
     const BlockTape& t = w.tapes[static_cast<size_t>(k)];
     // output [b * e^s + t, a]: the first d2 columns of dv belong to b', the rest to a.
-    const auto scale = t.log_scale.array().exp();
+    const auto scale = t.scale.array();
     const auto d_bprime = w.dv.leftCols(d2).array();
     // -log q holds -sum s: each s adds -1 beside b * e^s's derivative.
     if (s.log_scale == LogScaleMap::kTanh) {
@@ -159,14 +183,15 @@ double RealNvp::NegativeLogLikelihood(const double* rows, Eigen::Index count, Ei
     }
     w.d_out.rightCols(d2) = w.dv.leftCols(d2);
     w.hidden = t.hidden_pre.cwiseMax(0.0);
-    RowMap(g + l.w2, 2 * d2, h).noalias() += w.d_out.transpose() * w.hidden;
+    Product(Transposed(w.d_out, w.transposed), w.hidden, RowMap(g + l.w2, 2 * d2, h), true);
     VecMap(g + l.b2, 2 * d2) += w.d_out.colwise().sum().transpose();
-    w.d_hidden.noalias() = w.d_out * w2;
+    w.d_hidden.resize(count, h);
+    Product(w.d_out, w2, w.d_hidden, false);
     w.d_hidden.array() *= (t.hidden_pre.array() > 0.0).cast<double>();
-    RowMap(g + l.w1, h, d1).noalias() += w.d_hidden.transpose() * t.a;
+    Product(Transposed(w.d_hidden, w.transposed), t.a, RowMap(g + l.w1, h, d1), true);
     VecMap(g + l.b1, h) += w.d_hidden.colwise().sum().transpose();
     w.dprev.leftCols(d1) = w.dv.rightCols(d1);
-    w.dprev.leftCols(d1).noalias() += w.d_hidden * w1;
+    Product(w.d_hidden, w1, w.dprev.leftCols(d1), true);
     w.dprev.rightCols(d2) = (d_bprime * scale).matrix();
     w.dv.swap(w.dprev);
   }

@@ -20,9 +20,24 @@ using UpperQuadraticForms = void (*)(const double* rows, std::size_t count, std:
                                      const double* mu, const double* upper, std::size_t stride,
                                      double* out);
 
+// C = A B, or C += A B with `accumulate`: A [m, k], B [k, n], C [m, n], all
+// row-major with leading dimensions lda, ldb, ldc (the flow's layers and
+// their gradients). Each C[i, j] is C's value (or 0) plus A[i, 0] B[0, j],
+// A[i, 1] B[1, j], ... added in k order, whatever the shapes around it.
+using MatrixProduct = void (*)(std::size_t m, std::size_t n, std::size_t k, const double* a,
+                               std::size_t lda, const double* b, std::size_t ldb, double* c,
+                               std::size_t ldc, bool accumulate);
+
+// The flow's coupling log-scales and scales of n values: s[i] = tanh(raw[i])
+// (or raw[i] when !tanh), written over raw, and scale[i] = exp(s[i]), with
+// xsimd's tanh and exp (each value independent of its neighbours).
+using LogScales = void (*)(double* raw, std::size_t n, bool tanh, double* scale);
+
 struct DensityKernelTable {
   std::string_view isa;
   UpperQuadraticForms upper_quadratic_forms = nullptr;
+  MatrixProduct matrix_product = nullptr;
+  LogScales log_scales = nullptr;
 };
 
 // The row stride UpperQuadraticForms wants for d columns.
