@@ -81,6 +81,12 @@ density::Settings SettingsFromFlags(const EstimatorDefinition& estimator, const 
     if (!settings.Has(name)) {
       ThrowUsage(flag + " does not apply here: --estimator " + f.estimator + " has no setting '" + name + "'");
     }
+    const density::SettingSpec* spec = nullptr;
+    for (const density::SettingSpec* s : settings.specs()) spec = s->name == name ? s : spec;
+    // Numbers are plain decimal, as every flag's (flag_text.hpp).
+    if (spec->kind != density::SettingKind::kChoice && !IsPlainDecimal(text, spec->min < 0)) {
+      ThrowUsage(flag + ": '" + text + "' is not a plain decimal number");
+    }
     settings.Set(name, text, flag);
   }
   return settings;
