@@ -149,6 +149,15 @@ TEST_CASE("features files: the datasets' presence, shapes and types are checked"
     h.unlink("/features/label");
   }
   CheckInvalid([&] { io::ReadTrainingFeatures(path); }, {"train.h5: dataset '/features/label' is missing"});
+  test::WriteFeatures(path, t.x, t.labels);
+  {
+    H5::H5File h(path.string(), H5F_ACC_RDWR);
+    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    const char* names[4] = {"a", "b", "c", "d"};
+    const hsize_t dims[2] = {2, 2};
+    h.createAttribute("class_names", type, H5::DataSpace(2, dims)).write(type, names);
+  }
+  CheckInvalid([&] { io::ReadTrainingFeatures(path); }, {"root attribute 'class_names' must be a list of strings (one dimension)"});
   std::vector<int> short_labels(t.labels.begin(), t.labels.end() - 1);
   test::WriteFeatures(path, t.x, short_labels);
   CheckInvalid([&] { io::ReadTrainingFeatures(path); }, {"'/features/label' has 49 rows but there are 50 queries"});

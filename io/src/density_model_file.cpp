@@ -129,7 +129,7 @@ class Reader {
   }
   std::vector<std::string> Strings(const std::string& object, const std::string& attribute) const {
     const auto& a = Get(object, attribute);
-    if (!a.is_string) Fail(object, attribute, "must be strings");
+    if (!a.is_string || a.rank > 1) Fail(object, attribute, "must be a list of strings");
     return a.strings;
   }
   std::vector<double> Numbers(const std::string& object, const std::string& attribute, size_t count) const {

@@ -68,7 +68,9 @@ QueryFeatures ReadTrainingFeatures(const std::filesystem::path& path) {
     out.labels[i] = static_cast<int>(v);
   }
   if (const auto* names = c.Attribute("/", "class_names")) {
-    if (!names->is_string) ThrowInvalidData(path.string() + ": root attribute 'class_names' must be strings");
+    if (!names->is_string || names->rank > 1) {
+      ThrowInvalidData(path.string() + ": root attribute 'class_names' must be a list of strings (one dimension)");
+    }
     out.class_names = names->strings;
   }
   out.storage = c.mapping;

@@ -194,6 +194,7 @@ void ReadAttributes(const H5::H5Object& object, const std::string& path, const C
     ctx.index.U8(kAttributeTag);
     ctx.index.Text(path);
     ctx.index.Text(attr.getName());
+    ctx.index.U64(static_cast<std::uint64_t>(std::max(0, attr.getSpace().getSimpleExtentNdims())));
     if (cls == H5T_STRING) {
       const std::vector<std::string> values = ReadStringValues(attr, count);
       ctx.index.U8(1);
@@ -361,6 +362,7 @@ H5Contents Parse(int fd, const std::string& name) {
     } else if (tag == kAttributeTag) {
       const std::string object = index.Text(), attr_name = index.Text();
       H5Attribute a;
+      a.rank = static_cast<int>(std::min<std::uint64_t>(index.U64(), 32));
       const std::uint8_t kind = index.U8();
       a.is_string = kind == 1;
       a.is_integer = index.U8() == 1;

@@ -44,6 +44,7 @@ struct H5Array {
 };
 
 struct H5Attribute {
+  int rank = 0;  // 0 for a scalar
   bool is_string = false;
   bool is_integer = false;
   std::vector<std::string> strings;
