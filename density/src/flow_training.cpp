@@ -67,6 +67,9 @@ double BatchLoss::operator()(const RealNvp& flow, const double* rows, Eigen::Ind
 
 FlowTrainingRecord TrainFlow(RealNvp& flow, const RowMatrixXd& x, const FlowTrainingOptions& options,
                              Rng& rng, const std::string& what) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage(what + ": flow training options: " + why);
+  if (x.cols() != flow.shape().dims || x.rows() < 1) ThrowUsage(what + ": the rows do not fit the flow's dimension");
   const Eigen::Index n = x.rows(), d = x.cols();
   Adam adam(flow.parameters().size(), options);
   std::vector<Eigen::Index> order(static_cast<size_t>(n));

@@ -126,6 +126,11 @@ GaussianMixtureParameters MStep(const RowMatrixXd& x, const Eigen::MatrixXd& res
 GaussianMixtureFit FitGaussianMixtureFromLabels(const RowMatrixXd& x, const Eigen::VectorXi& labels,
                                                 const GaussianMixtureOptions& options,
                                                 const std::string& what) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage(what + ": Gaussian mixture options: " + why);
+  if (labels.size() != x.rows() || (labels.size() > 0 && (labels.minCoeff() < 0 || labels.maxCoeff() >= options.components))) {
+    ThrowUsage(what + ": the initial labels must be one per row, in [0, components)");
+  }
   Eigen::MatrixXd resp = Eigen::MatrixXd::Zero(x.rows(), options.components);
   for (Eigen::Index i = 0; i < x.rows(); ++i) resp(i, labels(i)) = 1.0;
   GaussianMixtureParameters initial = Estimate(x, resp, options.reg_covar);
@@ -135,6 +140,12 @@ GaussianMixtureFit FitGaussianMixtureFromLabels(const RowMatrixXd& x, const Eige
 
 GaussianMixtureFit FitGaussianMixture(const RowMatrixXd& x, const GaussianMixtureOptions& options,
                                       Rng& rng, const std::string& what) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage(what + ": Gaussian mixture options: " + why);
+  if (x.rows() < options.components) {
+    throw Error(ErrorCode::kFitFailed, what + ": " + std::to_string(x.rows()) + " queries cannot fit " +
+                                           std::to_string(options.components) + " components");
+  }
   KMeansOptions kmeans = options.kmeans;
   kmeans.clusters = options.components;
   GaussianMixtureFit best;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "calib/error.hpp"
+
 namespace calib::density {
 namespace {
 
@@ -150,6 +152,9 @@ KMeansResult Lloyd(const RowMatrixXd& x, const RowMatrixXd& initial_centers,
 }
 
 KMeansResult KMeans(const RowMatrixXd& x, const KMeansOptions& options, Rng& rng) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage("k-means options: " + why);
+  if (x.rows() < options.clusters) ThrowUsage("k-means: fewer rows than clusters");
   // Centred, as sklearn computes k-means (the labels do not change; the
   // rounding of the distances does).
   const Eigen::RowVectorXd mean = x.colwise().mean();
