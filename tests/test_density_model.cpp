@@ -79,6 +79,12 @@ TEST_CASE("a class with fewer queries than it needs uses the pooled fit and quan
   CHECK(t.classes[1].fallback);
 }
 
+TEST_CASE("too few queries even for the pooled fit are refused", "[density][model]") {
+  const Data d = Clusters({2, 1});  // 3 queries in 3 dimensions: gda needs 4
+  CheckError([&] { FitDensityModel(FeatureView(d.x), d.labels, test::Request("gda")); }, ErrorCode::kInvalidData,
+             {"3 training queries in all", "fewer than the 4 gda needs"});
+}
+
 TEST_CASE("an empty class is refused, naming it", "[density][model]") {
   Data d = Clusters({60, 60, 60});
   for (int& l : d.labels) {

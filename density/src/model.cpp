@@ -213,6 +213,12 @@ DensityModel FitDensityModel(const FeatureView& x, std::span<const int> labels,
   const bool any_fallback = std::any_of(model.classes.begin(), model.classes.end(),
                                         [](const ClassModel& cm) { return cm.fallback; });
   if (any_fallback) {
+    const Eigen::Index needed = request.estimator->min_samples(request.settings, x.cols());
+    if (x.rows() < needed) {
+      ThrowInvalidData(source.name + ": " + std::to_string(x.rows()) + " training queries in all, fewer than the " +
+                       std::to_string(needed) + " " + std::string(request.estimator->name) +
+                       " needs even for the fit on every class's queries; give more training queries");
+    }
     std::vector<Eigen::Index> all(static_cast<size_t>(x.rows()));
     for (Eigen::Index i = 0; i < x.rows(); ++i) all[static_cast<size_t>(i)] = i;
     Rng rng(request.seed, 0);
