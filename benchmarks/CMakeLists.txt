@@ -28,6 +28,11 @@ add_executable(calib_runtime_throughput runtime_throughput.cpp)
 target_link_libraries(calib_runtime_throughput PRIVATE calib::runtime)
 set_target_properties(calib_runtime_throughput PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
+# The density model file's format measured (docs/choices.md): HDF5 against JSON.
+add_executable(calib_density_model_format density_model_format.cpp)
+target_link_libraries(calib_density_model_format PRIVATE calib::io calib::density nlohmann_json::nlohmann_json)
+set_target_properties(calib_density_model_format PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
 # The flow's engine measured (docs/choices.md, "The flow's engine"): calib's
 # Eigen RealNVP against the same network in libtorch's C++ API. Built only
 # where Debian's libtorch-dev is installed; calib itself does not use it.
