@@ -171,3 +171,29 @@ TEST_CASE("density fit and score refuse bad input with its exit status and write
     CHECK_FALSE(std::filesystem::exists(s.dir / "never.h5"));
   }
 }
+
+TEST_CASE("hostile HDF5 files as features or density models give exit 3 naming them", "[density][cli][hostile]") {
+  // The hang reproducers cost one stall limit per command (4 s, as the
+  // detections reader's hostile test allows).
+  setenv(io::kPreflightStallVariable, "4", 1);
+  const Setup s("cli_density_hostile");
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(CALIB_HOSTILE_DIR) + "/hdf5")) {
+    if (entry.path().extension() == ".h5") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  REQUIRE(files.size() >= 9);
+  const std::string out = Q(s.dir / "never.h5");
+  for (const auto& file : files) {
+    for (const std::string& command :
+         {"density fit --features " + Q(file) + " --estimator gda --out " + out,
+          "density score --model " + Q(file) + " --data " + Q(s.dets) + " --out " + out}) {
+      const auto r = RunCalib(command);
+      INFO(command << "\n" << r.output);
+      CHECK(r.exit_status == 3);
+      CHECK_THAT(r.output, Contains(file.string() + ": "));
+      CHECK_FALSE(std::filesystem::exists(s.dir / "never.h5"));
+    }
+  }
+  unsetenv(io::kPreflightStallVariable);
+}
