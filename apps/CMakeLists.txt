@@ -24,6 +24,7 @@ add_executable(calib
   main.cpp
   commands/apply.cpp
   commands/bootstrap_table.cpp
+  commands/density.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp

@@ -12,6 +12,7 @@ add_library(calib_io
   src/atomic_file.cpp
   src/bootstrap_json.cpp
   src/deflate_filter.cpp
+  src/density_model_file.cpp
   src/detections_file.cpp
   src/detections_wire.cpp
   src/evaluation_json.cpp
@@ -19,7 +20,9 @@ add_library(calib_io
   src/export_json.cpp
   src/export_onnx.cpp
   src/export_onnx_append.cpp
+  src/features_file.cpp
   src/guarded_child.cpp
+  src/guarded_h5_reader.cpp
   src/onnx_calibrator.cpp
   src/onnx_graph.cpp
   src/onnx_model_reader.cpp
@@ -87,7 +90,7 @@ unset(CMAKE_REQUIRED_DEFINITIONS)
 unset(CMAKE_REQUIRED_LIBRARIES)
 set_property(SOURCE src/deflate_filter.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              "CALIB_HAVE_H5Z_REGISTER=$<BOOL:${CALIB_HAVE_H5Z_REGISTER}>")
-target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
+target_link_libraries(calib_io PUBLIC calib::core calib::density nlohmann_json::nlohmann_json
                       PRIVATE ${CALIB_HDF5_LINK} PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS}
                       Threads::Threads)
 # libcrypto is loaded at the first hash (src/sha256.cpp), by the file name
