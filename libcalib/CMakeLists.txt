@@ -3,11 +3,15 @@ add_library(calib_core
   src/artefact.cpp
   src/calibrators.cpp
   src/density.cpp
+  src/detection_metrics.cpp
   src/detections.cpp
   src/golden_vectors.cpp
   src/grid.cpp
+  src/matching.cpp
   src/math.cpp
   src/metrics.cpp
+  src/nuscenes_benchmark.cpp
+  src/raw_boxes.cpp
   src/evaluate.cpp
   src/evaluate_artefact.cpp
   src/rng.cpp

@@ -18,6 +18,8 @@ add_executable(calib_tests
   test_coverage.cpp
   test_de.cpp
   test_deflate_filter.cpp
+  test_detection_golden.cpp
+  nuscenes_fixture.cpp
   test_detections_file.cpp
   test_evaluate.cpp
   test_export_apply.cpp

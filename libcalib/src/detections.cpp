@@ -130,6 +130,8 @@ std::optional<Violation> FindShapeViolation(const Detections& d) {
   if (d.f32.gt) if (auto v = check(d.f32.gt->rows(), "gt")) return v;
   if (d.var_calibrated)
     if (auto v = check(d.var_calibrated->rows(), "var_calibrated")) return v;
+  if (d.prediction_index)
+    if (auto v = check(d.prediction_index->size(), "prediction_index")) return v;
   return std::nullopt;
 }
 

@@ -58,6 +58,8 @@ struct Detections {
   std::optional<BoxArray> gt;   // NaN rows where unmatched
   std::optional<Eigen::ArrayXd> score_calibrated;
   std::optional<BoxArray> var_calibrated;
+  // Written by `calib match` (DESIGN section 11): each row's raw prediction.
+  std::optional<Int64Array> prediction_index;
   // Where a reader asked for float32 boxes and the file stores them so, the
   // boxes are here and mean, var and gt above stay std::nullopt.
   Float32Boxes f32;

@@ -1,0 +1,383 @@
+#include "calib/matching.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include "calib/error.hpp"
+#include "calib/math.hpp"
+#include "calib/nuscenes_benchmark.hpp"
+
+namespace calib {
+namespace {
+
+// Dense ids for the sample values of predictions and ground truth: the value
+// minus the smallest where the values span a range not much larger than the
+// rows (the usual frame indices), else the rank among the distinct values.
+struct SampleIds {
+  std::vector<std::int64_t> pred, gt;
+  std::int64_t count = 0;
+};
+
+SampleIds DenseSampleIds(const Int64Array& pred, const Int64Array& gt) {
+  SampleIds ids;
+  const Eigen::Index rows = pred.size() + gt.size();
+  if (rows == 0) return ids;
+  std::int64_t lo = std::numeric_limits<std::int64_t>::max(), hi = std::numeric_limits<std::int64_t>::min();
+  for (const Int64Array* a : {&pred, &gt}) {
+    if (a->size() == 0) continue;
+    lo = std::min(lo, a->minCoeff());
+    hi = std::max(hi, a->maxCoeff());
+  }
+  const auto to_vector = [](const Int64Array& a) {
+    return std::vector<std::int64_t>(a.data(), a.data() + a.size());
+  };
+  ids.pred = to_vector(pred);
+  ids.gt = to_vector(gt);
+  // hi - lo may overflow for extreme values: compare as unsigned.
+  const auto span = static_cast<std::uint64_t>(hi) - static_cast<std::uint64_t>(lo);
+  if (span <= 2 * static_cast<std::uint64_t>(rows) + 1024) {
+    for (auto* v : {&ids.pred, &ids.gt})
+      for (auto& s : *v) s = static_cast<std::int64_t>(static_cast<std::uint64_t>(s) - static_cast<std::uint64_t>(lo));
+    ids.count = static_cast<std::int64_t>(span) + 1;
+    return ids;
+  }
+  std::vector<std::int64_t> distinct(ids.pred);
+  distinct.insert(distinct.end(), ids.gt.begin(), ids.gt.end());
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end()), distinct.end());
+  for (auto* v : {&ids.pred, &ids.gt})
+    for (auto& s : *v) s = std::lower_bound(distinct.begin(), distinct.end(), s) - distinct.begin();
+  ids.count = static_cast<std::int64_t>(distinct.size());
+  return ids;
+}
+
+// Stable counting sort of `rows` by key(row) in [0, keys).
+template <typename Key>
+std::vector<Eigen::Index> CountingSort(const std::vector<Eigen::Index>& rows, std::int64_t keys, Key key,
+                                       std::vector<Eigen::Index>* begin_out = nullptr) {
+  std::vector<Eigen::Index> begin(static_cast<size_t>(keys) + 1, 0);
+  for (Eigen::Index r : rows) ++begin[static_cast<size_t>(key(r)) + 1];
+  std::partial_sum(begin.begin(), begin.end(), begin.begin());
+  std::vector<Eigen::Index> next(begin.begin(), begin.end() - 1), out(rows.size());
+  for (Eigen::Index r : rows) out[static_cast<size_t>(next[static_cast<size_t>(key(r))]++)] = r;
+  if (begin_out) *begin_out = std::move(begin);
+  return out;
+}
+
+double CentreDistance(const BoxArray& pred, Eigen::Index p, const BoxArray& gt, Eigen::Index g) {
+  // np.linalg.norm(pred[:2] - gt[:2]): sqrt of the dot product, in that order.
+  const double dx = pred(p, 0) - gt(g, 0);
+  const double dy = pred(p, 1) - gt(g, 1);
+  return std::sqrt(dx * dx + dy * dy);
+}
+
+std::string SampleName(const RawDetections& raw, std::int64_t sample) {
+  const auto s = static_cast<size_t>(sample);
+  if (sample >= 0 && s < raw.sample_tokens.size()) return "sample '" + raw.sample_tokens[s] + "'";
+  return "sample " + std::to_string(sample);
+}
+
+[[noreturn]] void RejectViolation(const std::string& source, const Violation& v) {
+  std::ostringstream msg;
+  msg << source << ": " << v.dataset;
+  if (v.row >= 0) msg << ", row " << v.row;
+  msg << ": " << v.rule;
+  ThrowInvalidData(msg.str());
+}
+
+}  // namespace
+
+std::vector<int> BenchmarkClassOfLabels(const std::vector<std::string>& class_names,
+                                        const std::string& source) {
+  std::vector<int> out;
+  for (size_t c = 0; c < class_names.size(); ++c) {
+    const auto index = nuscenes::ClassIndex(class_names[c]);
+    if (!index) {
+      std::string names;
+      for (const auto& k : nuscenes::DetectionClasses()) names += (names.empty() ? "" : ", ") + std::string(k.name);
+      ThrowInvalidData(source + ": class name '" + class_names[c] + "' (index " + std::to_string(c) +
+                       ") is not a nuScenes detection class; the classes are " + names);
+    }
+    out.push_back(*index);
+  }
+  return out;
+}
+
+std::vector<Eigen::Index> RowsEvaluated(const BoxSet& boxes, const std::vector<int>& benchmark_class,
+                                        bool class_range, const Eigen::ArrayXi* num_pts) {
+  const auto& classes = nuscenes::DetectionClasses();
+  std::vector<Eigen::Index> rows;
+  rows.reserve(static_cast<size_t>(boxes.size()));
+  for (Eigen::Index i = 0; i < boxes.size(); ++i) {
+    if (class_range) {
+      // EvalBox.ego_dist: np.sqrt(np.sum(ego_translation[:2] ** 2)).
+      const double ex = boxes.ego_offset(i, 0), ey = boxes.ego_offset(i, 1);
+      const double ego_dist = std::sqrt(ex * ex + ey * ey);
+      const double range = classes[static_cast<size_t>(benchmark_class[static_cast<size_t>(boxes.label(i))])].range;
+      if (!(ego_dist < range)) continue;
+    }
+    if (num_pts && (*num_pts)(i) == 0) continue;
+    rows.push_back(i);
+  }
+  return rows;
+}
+
+BoxSet TakeRows(const BoxSet& b, const std::vector<Eigen::Index>& rows) {
+  BoxSet out;
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  out.sample.resize(n);
+  out.label.resize(n);
+  out.box.resize(n, kBoxDims);
+  out.velocity.resize(n, 2);
+  out.attribute.resize(n);
+  out.ego_offset.resize(n, 2);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index i = rows[static_cast<size_t>(k)];
+    out.sample(k) = b.sample(i);
+    out.label(k) = b.label(i);
+    out.box.row(k) = b.box.row(i);
+    out.velocity.row(k) = b.velocity.row(i);
+    out.attribute(k) = b.attribute(i);
+    out.ego_offset.row(k) = b.ego_offset.row(i);
+  }
+  return out;
+}
+
+GroundTruth TakeRows(const GroundTruth& g, const std::vector<Eigen::Index>& rows) {
+  GroundTruth out;
+  static_cast<BoxSet&>(out) = TakeRows(static_cast<const BoxSet&>(g), rows);
+  out.num_pts.resize(static_cast<Eigen::Index>(rows.size()));
+  for (size_t k = 0; k < rows.size(); ++k) out.num_pts(static_cast<Eigen::Index>(k)) = g.num_pts(rows[k]);
+  return out;
+}
+
+// --- the greedy matching ---------------------------------------------------------
+
+MatchIndex::MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score,
+                       const BoxSet& ground_truth, int num_labels)
+    : pred_(predictions), gt_(ground_truth), num_labels_(num_labels) {
+  const SampleIds ids = DenseSampleIds(predictions.sample, ground_truth.sample);
+  pred_sample_id_ = ids.pred;
+  const Eigen::Index n = predictions.size();
+  // The devkit's list puts a sample's boxes where its first prediction is.
+  std::vector<Eigen::Index> first_row(static_cast<size_t>(ids.count), n);
+  for (Eigen::Index i = n - 1; i >= 0; --i) first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(i)])] = i;
+
+  std::vector<Eigen::Index> all(static_cast<size_t>(n));
+  std::iota(all.begin(), all.end(), Eigen::Index{0});
+  order_ = CountingSort(all, num_labels, [&](Eigen::Index r) { return predictions.label(r); }, &label_begin_);
+  tbb::parallel_for(0, num_labels, [&](int c) {
+    const auto begin = order_.begin() + label_begin_[static_cast<size_t>(c)];
+    const auto end = order_.begin() + label_begin_[static_cast<size_t>(c) + 1];
+    std::sort(begin, end, [&](Eigen::Index a, Eigen::Index b) {
+      if (score(a) != score(b)) return score(a) > score(b);
+      const Eigen::Index fa = first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(a)])];
+      const Eigen::Index fb = first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(b)])];
+      if (fa != fb) return fa > fb;
+      return a > b;
+    });
+  });
+
+  std::vector<Eigen::Index> gt_all(static_cast<size_t>(ground_truth.size()));
+  std::iota(gt_all.begin(), gt_all.end(), Eigen::Index{0});
+  gt_count_.assign(static_cast<size_t>(num_labels), 0);
+  for (Eigen::Index g = 0; g < ground_truth.size(); ++g) ++gt_count_[static_cast<size_t>(ground_truth.label(g))];
+  const std::vector<Eigen::Index> by_label =
+      CountingSort(gt_all, num_labels, [&](Eigen::Index r) { return ground_truth.label(r); });
+  gt_sorted_ = CountingSort(by_label, ids.count,
+                            [&](Eigen::Index r) { return ids.gt[static_cast<size_t>(r)]; }, &gt_begin_);
+}
+
+std::span<const Eigen::Index> MatchIndex::ClassOrder(int label) const {
+  const auto begin = static_cast<size_t>(label_begin_[static_cast<size_t>(label)]);
+  const auto end = static_cast<size_t>(label_begin_[static_cast<size_t>(label) + 1]);
+  return {order_.data() + begin, end - begin};
+}
+
+Eigen::Index MatchIndex::GroundTruthCount(int label) const { return gt_count_[static_cast<size_t>(label)]; }
+
+void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken,
+                            Matches& out) const {
+  const Eigen::Index* sorted = gt_sorted_.data();
+  for (Eigen::Index p : ClassOrder(label)) {
+    const auto id = static_cast<size_t>(pred_sample_id_[static_cast<size_t>(p)]);
+    // This sample's ground truth of this class: a run of the sorted rows.
+    const Eigen::Index* begin = sorted + gt_begin_[id];
+    const Eigen::Index* end = sorted + gt_begin_[id + 1];
+    const auto by_label = [this](Eigen::Index g, int c) { return gt_.label(g) < c; };
+    begin = std::lower_bound(begin, end, label, by_label);
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Index best_row = -1;
+    for (const Eigen::Index* g = begin; g != end && gt_.label(*g) == label; ++g) {
+      if (taken[static_cast<size_t>(*g)]) continue;
+      const double d = CentreDistance(pred_.box, p, gt_.box, *g);
+      if (d < best) {
+        best = d;
+        best_row = *g;
+      }
+    }
+    if (best < threshold) {
+      taken[static_cast<size_t>(best_row)] = 1;
+      out.gt_row(p) = best_row;
+      out.distance(p) = best;
+    }
+  }
+}
+
+Matches MatchIndex::Match(double threshold) const { return std::move(Match(std::span(&threshold, 1))[0]); }
+
+std::vector<Matches> MatchIndex::Match(std::span<const double> thresholds) const {
+  const Eigen::Index n = pred_.size();
+  const size_t t_count = thresholds.size();
+  std::vector<Matches> out(t_count);
+  std::vector<std::vector<std::uint8_t>> taken(t_count);
+  for (size_t t = 0; t < t_count; ++t) {
+    out[t].gt_row = Int64Array::Constant(n, -1);
+    out[t].distance = Eigen::ArrayXd::Constant(n, std::numeric_limits<double>::quiet_NaN());
+    taken[t].assign(static_cast<size_t>(gt_.size()), 0);
+  }
+  // Classes take disjoint ground truth and write disjoint rows.
+  tbb::parallel_for(size_t{0}, t_count * static_cast<size_t>(num_labels_), [&](size_t task) {
+    const size_t t = task / static_cast<size_t>(num_labels_);
+    MatchClass(static_cast<int>(task % static_cast<size_t>(num_labels_)), thresholds[t], taken[t], out[t]);
+  });
+  return out;
+}
+
+// --- calib match -------------------------------------------------------------------
+
+bool MatchOptions::IsValid(std::string* why) const {
+  if (!(match_distance > 0) || !std::isfinite(match_distance)) {
+    if (why) *why = "the match distance must be a positive number of metres";
+    return false;
+  }
+  if (!(logit_clip > 0 && logit_clip < 0.5)) {
+    if (why) *why = "logit_clip must lie in (0, 0.5)";
+    return false;
+  }
+  return true;
+}
+
+void CheckRawDetections(const RawDetections& raw, const std::string& source) {
+  BenchmarkClassOfLabels(raw.class_names, source + ": class_names");
+  const int classes = static_cast<int>(raw.class_names.size());
+  const int attributes = static_cast<int>(raw.attribute_names.size());
+  if (auto v = FindPredictionViolation(raw.predictions, classes, attributes)) RejectViolation(source, *v);
+  if (auto v = FindGroundTruthViolation(raw.ground_truth, classes, attributes)) RejectViolation(source, *v);
+  // The devkit's load_prediction allows at most 500 boxes per sample.
+  std::vector<Eigen::Index> rows(static_cast<size_t>(raw.predictions.size()));
+  std::iota(rows.begin(), rows.end(), Eigen::Index{0});
+  std::sort(rows.begin(), rows.end(), [&](Eigen::Index a, Eigen::Index b) {
+    return raw.predictions.sample(a) < raw.predictions.sample(b);
+  });
+  for (size_t k = 0; k < rows.size();) {
+    size_t e = k;
+    while (e < rows.size() && raw.predictions.sample(rows[e]) == raw.predictions.sample(rows[k])) ++e;
+    if (e - k > static_cast<size_t>(nuscenes::kMaxBoxesPerSample)) {
+      ThrowInvalidData(source + ": " + SampleName(raw, raw.predictions.sample(rows[k])) + " has " +
+                       std::to_string(e - k) + " predictions; the nuScenes benchmark allows at most " +
+                       std::to_string(nuscenes::kMaxBoxesPerSample) +
+                       " per sample (keep the highest-scoring 500)");
+    }
+    k = e;
+  }
+}
+
+namespace {
+
+Detections SectionThreeRows(const RawDetections& raw, const std::vector<Eigen::Index>& kept,
+                            const GroundTruth& gt, const Matches& m, const MatchOptions& options) {
+  const Predictions& p = raw.predictions;
+  const auto n = static_cast<Eigen::Index>(kept.size());
+  Detections d;
+  d.class_names = raw.class_names;
+  d.split = raw.split;
+  d.corruption = raw.corruption;
+  d.severity = raw.severity;
+  d.sample.resize(n);
+  d.label.resize(n);
+  d.logit.resize(n);
+  d.matched.resize(n);
+  d.center_dist.resize(n);
+  Eigen::ArrayXd ego(n);
+  BoxArray mean(n, kBoxDims), gt_box(n, kBoxDims);
+  Int64Array index(n);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Index i = kept[static_cast<size_t>(k)];
+    index(k) = i;
+    d.sample(k) = p.sample(i);
+    d.label(k) = p.label(i);
+    if (p.logit) {
+      d.logit(k) = (*p.logit)(i);
+    } else {
+      const double s = std::clamp(p.score(i), options.logit_clip, 1.0 - options.logit_clip);
+      d.logit(k) = std::log(s) - std::log1p(-s);
+    }
+    const Eigen::Index g = m.gt_row(k);
+    d.matched(k) = g >= 0 ? 1 : 0;
+    d.center_dist(k) = m.distance(k);
+    const double ex = p.ego_offset(i, 0), ey = p.ego_offset(i, 1);
+    ego(k) = std::sqrt(ex * ex + ey * ey);
+    mean.row(k) = p.box.row(i);
+    if (g >= 0) gt_box.row(k) = gt.box.row(g); else gt_box.row(k).setConstant(nan);
+  }
+  d.ego_dist = std::move(ego);
+  d.mean = std::move(mean);
+  d.gt = std::move(gt_box);
+  d.prediction_index = std::move(index);
+  auto take = [&](const std::optional<Eigen::ArrayXd>& a, std::optional<Eigen::ArrayXd>& out) {
+    if (!a) return;
+    out = Eigen::ArrayXd(n);
+    for (Eigen::Index k = 0; k < n; ++k) (*out)(k) = (*a)(kept[static_cast<size_t>(k)]);
+  };
+  take(p.density, d.density);
+  take(p.z_dens, d.z_dens);
+  if (p.var) {
+    d.var = BoxArray(n, kBoxDims);
+    for (Eigen::Index k = 0; k < n; ++k) d.var->row(k) = p.var->row(kept[static_cast<size_t>(k)]);
+  }
+  return d;
+}
+
+}  // namespace
+
+MatchedDetections MatchToDetections(const RawDetections& raw, const MatchOptions& options,
+                                    const std::string& source) {
+  std::string why;
+  if (!options.IsValid(&why)) ThrowUsage("match: " + why);
+  CheckRawDetections(raw, source);
+  const std::vector<int> classes = BenchmarkClassOfLabels(raw.class_names, source);
+  const Predictions& p = raw.predictions;
+  const std::vector<Eigen::Index> kept = RowsEvaluated(p, classes, options.class_range);
+  const std::vector<Eigen::Index> gt_kept =
+      RowsEvaluated(raw.ground_truth, classes, options.class_range, &raw.ground_truth.num_pts);
+
+  MatchedDetections out;
+  out.truth.ground_truth = TakeRows(raw.ground_truth, gt_kept);
+  out.truth.attribute_names = raw.attribute_names;
+  out.truth.sample_tokens = raw.sample_tokens;
+  out.truth.class_range = options.class_range;
+  const BoxSet pred = TakeRows(static_cast<const BoxSet&>(p), kept);
+  out.truth.score.resize(pred.size());
+  for (Eigen::Index k = 0; k < pred.size(); ++k) out.truth.score(k) = p.score(kept[static_cast<size_t>(k)]);
+  out.truth.velocity = pred.velocity;
+  out.truth.attribute = pred.attribute;
+
+  const MatchIndex index(pred, out.truth.score, out.truth.ground_truth,
+                         static_cast<int>(raw.class_names.size()));
+  const Matches m = index.Match(options.match_distance);
+  out.detections = SectionThreeRows(raw, kept, out.truth.ground_truth, m, options);
+  if (p.query) {
+    out.query = QueryArray(pred.size(), p.query->cols());
+    for (Eigen::Index k = 0; k < pred.size(); ++k) out.query->row(k) = p.query->row(kept[static_cast<size_t>(k)]);
+  }
+  return out;
+}
+
+}  // namespace calib

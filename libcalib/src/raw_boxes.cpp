@@ -1,0 +1,166 @@
+#include "calib/raw_boxes.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace calib {
+namespace {
+
+constexpr double kMax = std::numeric_limits<double>::max();
+bool IsFinite(double v) { return std::fabs(v) <= kMax; }
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+Violation At(const std::string& dataset, Eigen::Index row, std::string rule) {
+  return Violation{dataset, row, std::move(rule)};
+}
+
+std::optional<Violation> LengthViolation(const std::string& dataset, Eigen::Index rows,
+                                         Eigen::Index n, const char* name) {
+  if (rows == n) return std::nullopt;
+  return At(dataset + "/" + name, -1,
+            "has " + std::to_string(rows) + " rows but must have " + std::to_string(n) +
+                " (one per box, like label)");
+}
+
+std::optional<Violation> BoxValueViolation(const BoxSet& b, Eigen::Index i, const std::string& dataset) {
+  static const char* kColumns[kBoxDims] = {"x", "y", "z", "l", "w", "h", "yaw"};
+  for (int k = 0; k < kBoxDims; ++k) {
+    const double v = b.box(i, k);
+    const bool size = k >= 3 && k <= 5;
+    if (!IsFinite(v) || (size && !(v > 0))) {
+      return At(dataset + "/box", i,
+                std::string("column ") + std::to_string(k) + " (" + kColumns[k] + ") is " + Num(v) +
+                    (size ? "; sizes must be positive finite numbers" : "; it must be a finite number"));
+    }
+  }
+  for (int k = 0; k < 2; ++k) {
+    if (std::isinf(b.velocity(i, k))) {
+      return At(dataset + "/velocity", i,
+                "is infinite; give a finite velocity, or NaN where it is not known");
+    }
+    if (!IsFinite(b.ego_offset(i, k))) {
+      return At(dataset + "/ego_translation", i,
+                "the offset from the ego vehicle is " + Num(b.ego_offset(i, k)) + "; it must be finite");
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+double QuaternionYaw(double w, double x, double y, double z) {
+  // pyquaternion's rotation_matrix: normalised unless already a unit
+  // quaternion to 1e-14, then the product of its left and right
+  // multiplication matrices. Of that product the devkit reads the rotated x
+  // axis, (R00, R10), summed in the matrix product's order.
+  const double squares = w * w + x * x + y * y + z * z;
+  if (!(std::fabs(1.0 - squares) < 1e-14)) {
+    const double n = std::sqrt(squares);
+    if (n > 0) {
+      w /= n;
+      x /= n;
+      y /= n;
+      z /= n;
+    }
+  }
+  const double r00 = x * x + w * w + (-z) * z + y * (-y);
+  const double r10 = y * x + z * w + w * z + (-x) * (-y);
+  return std::atan2(r10, r00);
+}
+
+std::optional<Violation> FindBoxViolation(const BoxSet& b, int num_classes, int num_attributes,
+                                          const std::string& dataset) {
+  const Eigen::Index n = b.label.size();
+  for (auto [rows, name] : {std::pair{b.sample.size(), "sample"}, std::pair{b.box.rows(), "box"},
+                            std::pair{b.velocity.rows(), "velocity"},
+                            std::pair{b.attribute.size(), "attribute"},
+                            std::pair{b.ego_offset.rows(), "ego_translation"}}) {
+    if (auto v = LengthViolation(dataset, rows, n, name)) return v;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (b.label(i) < 0 || b.label(i) >= num_classes) {
+      return At(dataset + "/label", i,
+                "label " + std::to_string(b.label(i)) + " is outside [0, " + std::to_string(num_classes) +
+                    "), the range of class_names");
+    }
+    if (b.attribute(i) < -1 || b.attribute(i) >= num_attributes) {
+      return At(dataset + "/attribute", i,
+                "attribute " + std::to_string(b.attribute(i)) + " is outside [-1, " +
+                    std::to_string(num_attributes) + ") (-1: none; else an index into attribute_names)");
+    }
+    if (auto v = BoxValueViolation(b, i, dataset)) return v;
+  }
+  return std::nullopt;
+}
+
+std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_classes,
+                                                 int num_attributes) {
+  const std::string dataset = "predictions";
+  if (auto v = FindBoxViolation(p, num_classes, num_attributes, dataset)) return v;
+  const Eigen::Index n = p.size();
+  if (auto v = LengthViolation(dataset, p.score.size(), n, "score")) return v;
+  if (p.logit) {
+    if (auto v = LengthViolation(dataset, p.logit->size(), n, "logit")) return v;
+  }
+  if (p.var) {
+    if (auto v = LengthViolation(dataset, p.var->rows(), n, "var")) return v;
+  }
+  if (p.density) {
+    if (auto v = LengthViolation(dataset, p.density->size(), n, "density")) return v;
+  }
+  if (p.z_dens) {
+    if (auto v = LengthViolation(dataset, p.z_dens->size(), n, "z_dens")) return v;
+  }
+  if (p.query) {
+    if (auto v = LengthViolation(dataset, p.query->rows(), n, "query")) return v;
+  }
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (!(p.score(i) >= 0.0 && p.score(i) <= 1.0)) {
+      return At(dataset + "/score", i, "score is " + Num(p.score(i)) + "; it must lie in [0, 1]");
+    }
+    if (p.logit && !IsFinite((*p.logit)(i))) {
+      return At(dataset + "/logit", i, "logit is " + Num((*p.logit)(i)) + "; it must be finite");
+    }
+    if (p.var) {
+      for (int k = 0; k < kBoxDims; ++k) {
+        const double v = (*p.var)(i, k);
+        if (!(v > 0.0 && v <= kMax)) {
+          return At(dataset + "/var", i,
+                    "column " + std::to_string(k) + " is " + Num(v) +
+                        "; variances (and kappa) must be positive finite numbers");
+        }
+      }
+    }
+    if (p.density && !((*p.density)(i) >= 0.0 && (*p.density)(i) <= 1.0)) {
+      return At(dataset + "/density", i, "density is " + Num((*p.density)(i)) + "; it must lie in [0, 1]");
+    }
+    if (p.z_dens && !IsFinite((*p.z_dens)(i))) {
+      return At(dataset + "/z_dens", i, "z_dens is " + Num((*p.z_dens)(i)) + "; it must be finite");
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<Violation> FindGroundTruthViolation(const GroundTruth& g, int num_classes,
+                                                  int num_attributes) {
+  const std::string dataset = "ground_truth";
+  if (auto v = FindBoxViolation(g, num_classes, num_attributes, dataset)) return v;
+  if (auto v = LengthViolation(dataset, g.num_pts.size(), g.size(), "num_pts")) return v;
+  for (Eigen::Index i = 0; i < g.size(); ++i) {
+    if (g.num_pts(i) < -1) {
+      return At(dataset + "/num_pts", i,
+                "num_pts is " + std::to_string(g.num_pts(i)) +
+                    "; it counts points (>= 0), or is -1 where unknown");
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace calib
