@@ -17,6 +17,7 @@ add_library(calib_io
   src/export_header.cpp
   src/export_json.cpp
   src/guarded_child.cpp
+  src/hdf5_writer.cpp
   src/sha256.cpp
   src/sha256_ni.cpp)
 add_library(calib::io ALIAS calib_io)

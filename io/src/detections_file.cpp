@@ -23,6 +23,7 @@
 #include "deflate_filter.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
+#include "hdf5_writer.hpp"
 #include "joined_parallel_for.hpp"
 
 namespace calib::io {
@@ -607,96 +608,6 @@ Detections ReadGuarded(const std::string& name, std::uintmax_t file_bytes,
 
 // --- writing ------------------------------------------------------------------
 
-void WriteStringAttribute(H5::H5Object& target, const char* name,
-                          const std::vector<std::string>& values, bool scalar) {
-  H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
-  type.setCset(H5T_CSET_UTF8);
-  std::vector<const char*> ptrs;
-  for (const auto& v : values) ptrs.push_back(v.c_str());
-  const hsize_t dims[1] = {values.size()};
-  H5::DataSpace space = scalar ? H5::DataSpace(H5S_SCALAR) : H5::DataSpace(1, dims);
-  H5::Attribute attr = target.createAttribute(name, type, space);
-  attr.write(type, ptrs.data());
-}
-
-void WriteIntegerAttribute(H5::H5Object& target, const char* name, std::int64_t value) {
-  H5::Attribute attr =
-      target.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
-  attr.write(H5::PredType::NATIVE_INT64, &value);
-}
-
-class DatasetWriter {
- public:
-  DatasetWriter(H5::Group& group, const WriteOptions& options)
-      : group_(group), options_(options) {}
-
-  // Each dataset is written with its own length: the writer stores what it
-  // is given, so that the reader's shape checks can be exercised.
-  template <typename Array>
-  void Column(const char* name, const Array& values, const H5::PredType& file_type,
-              const H5::PredType& mem_type) {
-    const Eigen::Index rows = values.size();
-    H5::DataSet ds = Create(name, rows, 1, file_type);
-    if (rows > 0) {
-      hsize_t dims[1] = {static_cast<hsize_t>(rows)};
-      H5::DataSpace space(1, dims);
-      ds.write(values.data(), mem_type, space, space);
-    }
-  }
-
-  void Floats(const char* name, const Eigen::ArrayXd& values) {
-    Column(name, values, FloatType(), H5::PredType::NATIVE_DOUBLE);
-  }
-
-  void Boxes(const char* name, const BoxArray& box) {
-    const Eigen::Index rows = box.rows();
-    H5::DataSet ds = Create(name, rows, kBoxDims, FloatType());
-    std::vector<double> buffer;
-    for (Eigen::Index begin = 0; begin < rows; begin += options_.chunk_rows) {
-      const Eigen::Index count = std::min(options_.chunk_rows, rows - begin);
-      buffer.resize(static_cast<size_t>(count * kBoxDims));
-      for (Eigen::Index i = 0; i < count; ++i)
-        for (int k = 0; k < kBoxDims; ++k)
-          buffer[static_cast<size_t>(i * kBoxDims + k)] = box(begin + i, k);
-      hsize_t offset[2] = {static_cast<hsize_t>(begin), 0};
-      hsize_t extent[2] = {static_cast<hsize_t>(count), kBoxDims};
-      H5::DataSpace file_space = ds.getSpace();
-      file_space.selectHyperslab(H5S_SELECT_SET, extent, offset);
-      H5::DataSpace mem_space(2, extent);
-      ds.write(buffer.data(), H5::PredType::NATIVE_DOUBLE, mem_space, file_space);
-    }
-  }
-
- private:
-  const H5::PredType& FloatType() const {
-    return options_.floats == FloatStorage::kFloat32 ? H5::PredType::IEEE_F32LE
-                                                     : H5::PredType::IEEE_F64LE;
-  }
-
-  H5::DataSet Create(const char* name, Eigen::Index rows, int cols, const H5::PredType& type) {
-    hsize_t dims[2] = {static_cast<hsize_t>(rows), static_cast<hsize_t>(cols)};
-    const int rank = cols == 1 ? 1 : 2;
-    H5::DataSpace space(rank, dims);
-    H5::DSetCreatPropList props;
-    // No modification times in object headers: the same data gives the same bytes.
-    H5Pset_obj_track_times(props.getId(), false);
-    if (rows > 0) {
-      hsize_t chunk[2] = {
-          static_cast<hsize_t>(std::min<Eigen::Index>(rows, options_.chunk_rows)),
-          static_cast<hsize_t>(cols)};
-      props.setChunk(rank, chunk);
-      if (options_.deflate_level > 0) {
-        props.setShuffle();
-        props.setDeflate(options_.deflate_level);
-      }
-    }
-    return group_.createDataSet(name, type, space, props);
-  }
-
-  H5::Group& group_;
-  const WriteOptions& options_;
-};
-
 }  // namespace
 
 bool ReadOptions::IsValid(std::string* why) const {
@@ -792,21 +703,15 @@ void WriteDetections(const std::filesystem::path& path, const Detections& d,
   WriteAtomically(path, [&](const std::filesystem::path& tmp) {
     try {
       H5::H5File file(tmp.string(), H5F_ACC_TRUNC);
-      WriteStringAttribute(file, "schema", {kDetectionsSchema}, true);
-      WriteIntegerAttribute(file, "schema_version", kDetectionsSchemaVersion);
-      WriteStringAttribute(file, "class_names", d.class_names, false);
-      if (!d.split.empty()) WriteStringAttribute(file, "split", {d.split}, true);
-      if (!d.corruption.empty()) WriteStringAttribute(file, "corruption", {d.corruption}, true);
-      if (d.severity) WriteIntegerAttribute(file, "severity", *d.severity);
+      detail::WriteStringAttribute(file, "schema", {kDetectionsSchema}, true);
+      detail::WriteIntegerAttribute(file, "schema_version", kDetectionsSchemaVersion);
+      detail::WriteStringAttribute(file, "class_names", d.class_names, false);
+      if (!d.split.empty()) detail::WriteStringAttribute(file, "split", {d.split}, true);
+      if (!d.corruption.empty()) detail::WriteStringAttribute(file, "corruption", {d.corruption}, true);
+      if (d.severity) detail::WriteIntegerAttribute(file, "severity", *d.severity);
 
-      hid_t group_props = H5Pcreate(H5P_GROUP_CREATE);
-      H5Pset_obj_track_times(group_props, false);
-      const hid_t group_id = H5Gcreate2(file.getId(), kGroup, H5P_DEFAULT, group_props, H5P_DEFAULT);
-      H5Pclose(group_props);
-      if (group_id < 0) throw H5::GroupIException("WriteDetections", "cannot create /detections");
-      H5::Group group(group_id);
-      H5Gclose(group_id);
-      DatasetWriter w(group, options);
+      H5::Group group = detail::CreateGroup(file, kGroup);
+      detail::DatasetWriter w(group, options);
       w.Column("sample", d.sample, H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
       w.Column("label", d.label, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
       w.Floats("logit", d.logit);
@@ -815,11 +720,11 @@ void WriteDetections(const std::filesystem::path& path, const Detections& d,
       if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
       if (d.density) w.Floats("density", *d.density);
       if (d.z_dens) w.Floats("z_dens", *d.z_dens);
-      if (d.mean) w.Boxes("mean", *d.mean);
-      if (d.var) w.Boxes("var", *d.var);
-      if (d.gt) w.Boxes("gt", *d.gt);
+      if (d.mean) w.Matrix("mean", *d.mean);
+      if (d.var) w.Matrix("var", *d.var);
+      if (d.gt) w.Matrix("gt", *d.gt);
       if (d.score_calibrated) w.Floats("score_calibrated", *d.score_calibrated);
-      if (d.var_calibrated) w.Boxes("var_calibrated", *d.var_calibrated);
+      if (d.var_calibrated) w.Matrix("var_calibrated", *d.var_calibrated);
       file.close();
     } catch (const H5::Exception& e) {
       throw Error(ErrorCode::kOther, path.string() + ": HDF5 could not write the file (" +
@@ -856,14 +761,14 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
         H5::Group group = file.openGroup(kGroup);
         WriteOptions options;
         options.floats = FloatStorage::kFloat64;
-        DatasetWriter w(group, options);
+        detail::DatasetWriter w(group, options);
         if (score) {
           if (group.nameExists("score_calibrated")) group.unlink("score_calibrated");
           w.Floats("score_calibrated", *score);
         }
         if (var) {
           if (group.nameExists("var_calibrated")) group.unlink("var_calibrated");
-          w.Boxes("var_calibrated", *var);
+          w.Matrix("var_calibrated", *var);
         }
         file.close();
       } catch (const H5::Exception& e) {
