@@ -40,6 +40,8 @@ find_package(NLopt 2.7 CONFIG REQUIRED
 find_package(Ceres 2.1 REQUIRED)
 find_package(HDF5 1.10 REQUIRED COMPONENTS C CXX)
 find_package(nlohmann_json 3.11 REQUIRED)
+# simdjson's On-Demand API reads nuScenes results JSON (hundreds of MB) at parse speed.
+find_package(simdjson 3.0 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(TBB REQUIRED)
 # libcrypto's SHA-256 (run-time dispatch to SHA-NI/AVX2) hashes inputs at disk speed.

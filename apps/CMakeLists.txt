@@ -22,9 +22,11 @@ add_library(calib::report ALIAS calib_report)
 add_executable(calib
   main.cpp
   commands/apply.cpp
+  commands/detection_table.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
+  commands/match.cpp
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp

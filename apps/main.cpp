@@ -62,6 +62,8 @@ int Run(int argc, char** argv) {
   add("report", "tables (Markdown, CSV, LaTeX) from a sweep's results", calib::app::RegisterReport);
   add("export", "an artefact's fit as a C++ header or minimal JSON for deployment", calib::app::RegisterExport);
   add("methods", "list the calibrators, their parameters and bounds", calib::app::RegisterMethods);
+  add("match", "match raw predictions to ground truth into a detections file (nuScenes matching)",
+      calib::app::RegisterMatch);
 
   // An unknown command word would otherwise be reported as a missing one.
   if (argc > 1 && argv[1][0] != '-') {
@@ -70,7 +72,7 @@ int Run(int argc, char** argv) {
     for (auto& [sub, run] : commands) known = known || sub->get_name() == word;
     if (!known) {
       std::cerr << "calib: unknown command '" << word
-                << "'; the commands are synth, validate, evaluate, fit, apply, sweep, report, export, methods (calib --help)\n";
+                << "'; the commands are synth, validate, evaluate, fit, apply, sweep, report, export, methods, match (calib --help)\n";
       return static_cast<int>(calib::ErrorCode::kUsage);
     }
   }

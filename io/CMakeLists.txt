@@ -11,13 +11,19 @@ add_library(calib_io
   src/artefact_json.cpp
   src/atomic_file.cpp
   src/deflate_filter.cpp
+  src/detection_json.cpp
   src/detections_file.cpp
   src/detections_wire.cpp
   src/evaluation_json.cpp
   src/export_header.cpp
   src/export_json.cpp
+  src/array_bundle.cpp
   src/guarded_child.cpp
   src/hdf5_writer.cpp
+  src/nuscenes_json.cpp
+  src/predictions_file.cpp
+  src/predictions_writer.cpp
+  src/raw_input.cpp
   src/sha256.cpp
   src/sha256_ni.cpp)
 add_library(calib::io ALIAS calib_io)
@@ -81,7 +87,7 @@ unset(CMAKE_REQUIRED_LIBRARIES)
 set_property(SOURCE src/deflate_filter.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              "CALIB_HAVE_H5Z_REGISTER=$<BOOL:${CALIB_HAVE_H5Z_REGISTER}>")
 target_link_libraries(calib_io PUBLIC calib::core nlohmann_json::nlohmann_json
-                      PRIVATE ${CALIB_HDF5_LINK} PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS}
+                      PRIVATE simdjson::simdjson ${CALIB_HDF5_LINK} PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS}
                       Threads::Threads)
 # libcrypto is loaded at the first hash (src/sha256.cpp), by the file name
 # its development symlink points to (libcrypto.so.3 for OpenSSL 3): only its

@@ -14,6 +14,7 @@ add_library(calib_core
   src/raw_boxes.cpp
   src/evaluate.cpp
   src/evaluate_artefact.cpp
+  src/evaluate_detection.cpp
   src/rng.cpp
   src/simulate.cpp
   src/split.cpp

@@ -27,6 +27,7 @@ packages=(
   libdeflate-dev         # libdeflate 1.14: inflates HDF5's deflate chunks
   zlib1g-dev             # zlib: HDF5's deflate on write
   nlohmann-json3-dev     # nlohmann-json 3.11
+  libsimdjson-dev        # simdjson 3.0: the nuScenes JSON reader (On-Demand API)
   libcli11-dev           # CLI11 2.1
   libtbb-dev             # oneTBB 2021
   libxsimd-dev           # xsimd 8.1 (SIMD batches for the objective passes)

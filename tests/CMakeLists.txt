@@ -19,6 +19,7 @@ add_executable(calib_tests
   test_de.cpp
   test_deflate_filter.cpp
   test_detection_golden.cpp
+  test_detection_io.cpp
   nuscenes_fixture.cpp
   test_detections_file.cpp
   test_evaluate.cpp

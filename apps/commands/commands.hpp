@@ -18,5 +18,6 @@ Command RegisterSweep(CLI::App& app);
 Command RegisterReport(CLI::App& app);
 Command RegisterExport(CLI::App& app);
 Command RegisterMethods(CLI::App& app);
+Command RegisterMatch(CLI::App& app);
 
 }  // namespace calib::app

@@ -4,6 +4,9 @@
 #include "calib/artefact.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/detection_json.hpp"
+#include "calib/io/predictions_file.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -11,6 +14,7 @@
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
+#include "commands/detection_table.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
 
@@ -26,7 +30,38 @@ struct EvaluateFlags {
   std::string json;
   std::string mca_variant = "design";
   bool no_curves = false;
+  std::optional<double> detection_fit;  // default: the grid's lowest threshold
 };
+
+// Detection quality (DESIGN section 12) where the file carries
+// /ground_truth: the measured score's, and each artefact's.
+struct DetectionResults {
+  std::optional<DetectionInput> input;
+  std::string absent_reason;
+  DetectionQuality detector;
+  std::vector<DetectionQuality> artefacts;
+};
+
+DetectionResults EvaluateDetection(std::optional<DetectionInput> input, std::string absent_reason,
+                                   const std::vector<Artefact>& artefacts, const std::vector<std::string>& paths,
+                                   double fit_threshold, const Detections& d, const std::vector<Eigen::Index>& rows) {
+  DetectionResults r;
+  r.input = std::move(input);
+  r.absent_reason = std::move(absent_reason);
+  if (!r.input) return r;
+  const DetectionInput& in = *r.input;
+  r.detector = EvaluateDetectionQuality(in.predictions, in.measured_score, in.ground_truth, in.class_names);
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    // A regression artefact leaves the scores, so their ranking, as they are.
+    if (artefacts[k].task() != Task::kClassification) {
+      r.artefacts.push_back(r.detector);
+      continue;
+    }
+    const Eigen::ArrayXd scores = ArtefactScores(artefacts[k], fit_threshold, d, rows, paths[k]);
+    r.artefacts.push_back(EvaluateDetectionQuality(in.predictions, scores, in.ground_truth, in.class_names));
+  }
+  return r;
+}
 
 std::string GridSummary(const std::vector<double>& grid) {
   std::ostringstream s;
@@ -88,6 +123,23 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectPart(d.sample, part, flags.calib_fraction);
+  // Detection quality's inputs are gathered before the evaluation input
+  // takes the detections' arrays.
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
+    detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
+  }
+  const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
+  if (flags.detection_fit && artefacts.empty()) {
+    ThrowUsage("--detection-fit does not apply here: it picks the fit of an --artefact, and none is given");
+  }
+  for (size_t k = 0; k < artefacts.size() && flags.detection_fit; ++k) {
+    if (artefacts[k].FitAt(fit_threshold) == nullptr) {
+      ThrowUsage("--detection-fit: " + flags.artefacts[k] + " has no fit at threshold " + std::to_string(fit_threshold) +
+                 "; give one of its grid's thresholds");
+    }
+  }
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
@@ -103,6 +155,9 @@ int RunEvaluate(const EvaluateFlags& flags) {
     calibrated.push_back(
         EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options, &e));
   }
+
+  const DetectionResults detection = EvaluateDetection(std::move(detection_input), detection_absent, artefacts,
+                                                      flags.artefacts, fit_threshold, d, rows);
 
   io::EvaluationContext ctx;
   ctx.path = flags.data;
@@ -139,10 +194,25 @@ int RunEvaluate(const EvaluateFlags& flags) {
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
     }
+    if (detection.input) {
+      PrintDetectionTable(std::cout, detection.detector, detection.input->score_source);
+      if (!artefacts.empty()) {
+        std::vector<std::string> labels = {"uncalibrated (" + detection.input->score_source + ")"};
+        std::vector<const DetectionQuality*> all = {&detection.detector};
+        for (size_t k = 0; k < artefacts.size(); ++k) {
+          labels.push_back(ArtefactLabel(artefacts[k]));
+          all.push_back(&detection.artefacts[k]);
+        }
+        PrintDetectionComparison(std::cout, labels, all);
+      }
+    } else if (!detection.absent_reason.empty()) {
+      std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
+    }
   }
   if (!flags.json.empty()) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+    if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -154,6 +224,14 @@ int RunEvaluate(const EvaluateFlags& flags) {
           c.variance_source = "artefact " + flags.artefacts[k];
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+        if (detection.input) {
+          const bool reranked = artefacts[k].task() == Task::kClassification;
+          nlohmann::ordered_json q = io::DetectionQualityToJson(
+              detection.artefacts[k],
+              reranked ? "artefact " + flags.artefacts[k] + " at threshold " + std::to_string(fit_threshold)
+                       : detection.input->score_source);
+          r["detection"] = q;
+        }
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
@@ -194,6 +272,10 @@ Command RegisterEvaluate(CLI::App& app) {
   app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
   app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
       ->capture_default_str();
+  app.add_option("--detection-fit", flags->detection_fit,
+                 "the threshold whose fit calibrates the scores that detection quality ranks, for files with "
+                 "/ground_truth (default: the lowest of the grid)")
+      ->check(RealIn(0.0, false, 1.0, false));
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
   return [flags]() { return RunEvaluate(*flags); };

@@ -697,40 +697,37 @@ Detections ReadDetectionsImage(const void* image, size_t size, const std::string
   });
 }
 
+void detail::WriteDetectionsInto(H5::H5File& file, const Detections& d, const WriteOptions& options) {
+  detail::WriteStringAttribute(file, "schema", {kDetectionsSchema}, true);
+  detail::WriteIntegerAttribute(file, "schema_version", kDetectionsSchemaVersion);
+  detail::WriteStringAttribute(file, "class_names", d.class_names, false);
+  if (!d.split.empty()) detail::WriteStringAttribute(file, "split", {d.split}, true);
+  if (!d.corruption.empty()) detail::WriteStringAttribute(file, "corruption", {d.corruption}, true);
+  if (d.severity) detail::WriteIntegerAttribute(file, "severity", *d.severity);
+
+  H5::Group group = detail::CreateGroup(file, kGroup);
+  detail::DatasetWriter w(group, options);
+  w.Column("sample", d.sample, H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
+  w.Column("label", d.label, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
+  w.Floats("logit", d.logit);
+  w.Column("matched", d.matched, H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8);
+  w.Floats("center_dist", d.center_dist);
+  if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
+  if (d.density) w.Floats("density", *d.density);
+  if (d.z_dens) w.Floats("z_dens", *d.z_dens);
+  if (d.mean) w.Matrix("mean", *d.mean);
+  if (d.var) w.Matrix("var", *d.var);
+  if (d.gt) w.Matrix("gt", *d.gt);
+  if (d.score_calibrated) w.Floats("score_calibrated", *d.score_calibrated);
+  if (d.var_calibrated) w.Matrix("var_calibrated", *d.var_calibrated);
+  if (d.prediction_index) {
+    w.Column("prediction_index", *d.prediction_index, H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
+  }
+}
+
 void WriteDetections(const std::filesystem::path& path, const Detections& d,
                      const WriteOptions& options) {
-  H5::Exception::dontPrint();
-  WriteAtomically(path, [&](const std::filesystem::path& tmp) {
-    try {
-      H5::H5File file(tmp.string(), H5F_ACC_TRUNC);
-      detail::WriteStringAttribute(file, "schema", {kDetectionsSchema}, true);
-      detail::WriteIntegerAttribute(file, "schema_version", kDetectionsSchemaVersion);
-      detail::WriteStringAttribute(file, "class_names", d.class_names, false);
-      if (!d.split.empty()) detail::WriteStringAttribute(file, "split", {d.split}, true);
-      if (!d.corruption.empty()) detail::WriteStringAttribute(file, "corruption", {d.corruption}, true);
-      if (d.severity) detail::WriteIntegerAttribute(file, "severity", *d.severity);
-
-      H5::Group group = detail::CreateGroup(file, kGroup);
-      detail::DatasetWriter w(group, options);
-      w.Column("sample", d.sample, H5::PredType::STD_I64LE, H5::PredType::NATIVE_INT64);
-      w.Column("label", d.label, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
-      w.Floats("logit", d.logit);
-      w.Column("matched", d.matched, H5::PredType::STD_U8LE, H5::PredType::NATIVE_UINT8);
-      w.Floats("center_dist", d.center_dist);
-      if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
-      if (d.density) w.Floats("density", *d.density);
-      if (d.z_dens) w.Floats("z_dens", *d.z_dens);
-      if (d.mean) w.Matrix("mean", *d.mean);
-      if (d.var) w.Matrix("var", *d.var);
-      if (d.gt) w.Matrix("gt", *d.gt);
-      if (d.score_calibrated) w.Floats("score_calibrated", *d.score_calibrated);
-      if (d.var_calibrated) w.Matrix("var_calibrated", *d.var_calibrated);
-      file.close();
-    } catch (const H5::Exception& e) {
-      throw Error(ErrorCode::kOther, path.string() + ": HDF5 could not write the file (" +
-                                         e.getDetailMsg() + "); is the folder writable?");
-    }
-  });
+  detail::WriteHdf5Atomically(path, [&](H5::H5File& file) { detail::WriteDetectionsInto(file, d, options); });
 }
 
 void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesystem::path& out,

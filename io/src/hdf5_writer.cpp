@@ -1,5 +1,8 @@
 #include "hdf5_writer.hpp"
 
+#include "calib/error.hpp"
+#include "calib/io/atomic_file.hpp"
+
 namespace calib::io::detail {
 
 void WriteStringAttribute(H5::H5Object& target, const char* name,
@@ -18,6 +21,20 @@ void WriteIntegerAttribute(H5::H5Object& target, const char* name, std::int64_t 
   H5::Attribute attr =
       target.createAttribute(name, H5::PredType::STD_I64LE, H5::DataSpace(H5S_SCALAR));
   attr.write(H5::PredType::NATIVE_INT64, &value);
+}
+
+void WriteHdf5Atomically(const std::filesystem::path& path, const std::function<void(H5::H5File&)>& write) {
+  H5::Exception::dontPrint();
+  WriteAtomically(path, [&](const std::filesystem::path& tmp) {
+    try {
+      H5::H5File file(tmp.string(), H5F_ACC_TRUNC);
+      write(file);
+      file.close();
+    } catch (const H5::Exception& e) {
+      throw Error(ErrorCode::kOther, path.string() + ": HDF5 could not write the file (" + e.getDetailMsg() +
+                                         "); is the folder writable?");
+    }
+  });
 }
 
 H5::Group CreateGroup(H5::H5Location& parent, const char* name) {

@@ -9,6 +9,8 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -22,6 +24,13 @@ void WriteIntegerAttribute(H5::H5Object& target, const char* name, std::int64_t 
 
 // A group without modification times.
 H5::Group CreateGroup(H5::H5Location& parent, const char* name);
+
+// Creates `path` through a temporary file (atomic_file.hpp) and hands it to
+// `write`; libhdf5's exceptions become an Error naming `path`.
+void WriteHdf5Atomically(const std::filesystem::path& path, const std::function<void(H5::H5File&)>& write);
+
+// The section-3 attributes and /detections of `d` (detections_file.cpp).
+void WriteDetectionsInto(H5::H5File& file, const Detections& d, const WriteOptions& options);
 
 class DatasetWriter {
  public:

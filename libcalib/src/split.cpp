@@ -79,4 +79,16 @@ std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double
   return rows;
 }
 
+std::vector<Eigen::Index> SelectPartByValue(const Int64Array& values, const Int64Array& sample, Part part,
+                                            double fraction) {
+  std::vector<Eigen::Index> rows;
+  const std::optional<std::int64_t> boundary =
+      part == Part::kAll ? std::nullopt : TestBoundary(sample, fraction);
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    const bool in_calib = !boundary || values(i) < *boundary;
+    if (part == Part::kAll || in_calib == (part == Part::kCalib)) rows.push_back(i);
+  }
+  return rows;
+}
+
 }  // namespace calib

@@ -20,4 +20,11 @@ std::string_view PartName(Part part);
 // numpy would compute it.
 std::vector<Eigen::Index> SelectPart(const Int64Array& sample, Part part, double fraction);
 
+// The rows of `values` (the sample values of other rows of the same split,
+// such as its ground truth) that fall in the part `sample`'s split defines:
+// below the test part's first sample value for the calibration part, at or
+// above it for the test part, every row for all.
+std::vector<Eigen::Index> SelectPartByValue(const Int64Array& values, const Int64Array& sample, Part part,
+                                            double fraction);
+
 }  // namespace calib

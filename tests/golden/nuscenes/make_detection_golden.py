@@ -353,7 +353,10 @@ def hand_scenarios():
     # Scores of exactly 0 (a zero confidence in the interpolated curve marks
     # the end of recall), tilted and non-unit quaternions, a sample with
     # ground truth and no predictions.
-    s = Scenario("zero_scores_quaternions", "detection_score 0, tilted and unnormalised quaternions, an empty sample")
+    # ego_translation per prediction: sample z3 has no ground truth to take
+    # its ego position from.
+    s = Scenario("zero_scores_quaternions", "detection_score 0, tilted and unnormalised quaternions, an empty sample",
+                 pred_ego_translation=True)
     s.sample("z1", (0.0, 0.0, 0.0),
              [box("car", 10.0, 0.0, num_pts=5), box("car", 20.0, 0.0, num_pts=5),
               box("car", 30.0, 0.0, num_pts=5, rotation=[0.9, 0.1, -0.2, 0.3])],

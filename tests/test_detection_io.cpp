@@ -1,0 +1,166 @@
+// The readers of raw predictions (nuScenes JSON, HDF5 calib.predictions),
+// calib match and the detection member of calib evaluate, against the
+// devkit's figures (tests/golden/nuscenes).
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstring>
+
+#include "calib/detection_metrics.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/nuscenes_json.hpp"
+#include "calib/io/predictions_file.hpp"
+#include "calib/matching.hpp"
+#include "calib/nuscenes_benchmark.hpp"
+#include "nuscenes_fixture.hpp"
+#include "support.hpp"
+
+using nlohmann::json;
+
+namespace {
+
+std::filesystem::path Fixture(const std::string& name, const char* kind) {
+  return calib::test::NuScenesFixtureDir() / (name + "." + kind + ".json");
+}
+
+bool Near(double actual, const json& expected) {
+  if (expected.is_null()) return std::isnan(actual);
+  return std::fabs(actual - expected.get<double>()) <= 1e-9;
+}
+
+bool NearJson(const json& actual, const json& expected) {
+  if (expected.is_null()) return actual.is_null();
+  return actual.is_number() && std::fabs(actual.get<double>() - expected.get<double>()) <= 1e-9;
+}
+
+void CheckSummaryJson(const json& actual, const json& expected) {
+  CHECK(NearJson(actual["mean_ap"], expected["mean_ap"]));
+  CHECK(NearJson(actual["nd_score"], expected["nd_score"]));
+  for (const char* member : {"label_aps", "label_tp_errors"}) {
+    for (const auto& [name, inner] : expected[member].items()) {
+      for (const auto& [key, value] : inner.items()) {
+        INFO(member << " " << name << " " << key);
+        CHECK(NearJson(actual[member][name][key], value));
+      }
+    }
+  }
+  for (const char* member : {"mean_dist_aps", "tp_errors", "tp_scores"}) {
+    for (const auto& [key, value] : expected[member].items()) {
+      INFO(member << " " << key);
+      CHECK(NearJson(actual[member][key], value));
+    }
+  }
+}
+
+// Section 3 rows and the truth of two matched files are the same bits.
+void CheckSameMatch(const calib::MatchedDetections& a, const calib::MatchedDetections& b) {
+  const auto& x = a.detections;
+  const auto& y = b.detections;
+  REQUIRE(x.size() == y.size());
+  CHECK((x.sample == y.sample).all());
+  CHECK((x.label == y.label).all());
+  CHECK(std::memcmp(x.logit.data(), y.logit.data(), sizeof(double) * static_cast<size_t>(x.size())) == 0);
+  CHECK((x.matched == y.matched).all());
+  CHECK(x.center_dist.isNaN().cast<int>().sum() == y.center_dist.isNaN().cast<int>().sum());
+  CHECK((x.center_dist.isNaN() || x.center_dist == y.center_dist).all());
+  CHECK((*x.mean == *y.mean).all());
+  CHECK((x.gt->isNaN() == y.gt->isNaN()).all());
+  CHECK((*x.ego_dist == *y.ego_dist).all());
+  CHECK((*x.prediction_index == *y.prediction_index).all());
+  CHECK((a.truth.score == b.truth.score).all());
+  CHECK((a.truth.attribute == b.truth.attribute).all());
+  CHECK((a.truth.ground_truth.box == b.truth.ground_truth.box).all());
+}
+
+}  // namespace
+
+TEST_CASE("the nuScenes JSON reader and calib match equal the devkit", "[detection][match]") {
+  for (const std::string& name : calib::test::NuScenesScenarios()) {
+    INFO("scenario " << name);
+    const auto f = calib::test::LoadNuScenesFixture(name);
+    const calib::RawDetections raw = calib::io::ReadNuScenesJson(Fixture(name, "results"), Fixture(name, "gt"));
+    REQUIRE(raw.predictions.size() == f.raw.predictions.size());
+    calib::MatchOptions options;
+    options.class_range = f.class_range;
+    const calib::MatchedDetections m = calib::MatchToDetections(raw, options, name);
+    const json& expected = f.expected["predictions"];
+    // Every kept prediction is a row, in input order; its match at 2 m is the devkit's.
+    Eigen::Index kept = 0;
+    for (const auto& e : expected) kept += e["kept"].get<bool>();
+    REQUIRE(m.detections.size() == kept);
+    for (Eigen::Index k = 0; k < m.detections.size(); ++k) {
+      const auto i = static_cast<size_t>((*m.detections.prediction_index)(k));
+      INFO("prediction " << i);
+      CHECK(expected[i]["kept"].get<bool>());
+      const json& match = expected[i]["match"]["2.0"];
+      REQUIRE((m.detections.matched(k) == 1) == !match.is_null());
+      if (match.is_null()) continue;
+      CHECK(Near(m.detections.center_dist(k), match["distance"]));
+    }
+    // Detection quality of the matched rows (what calib evaluate measures).
+    std::string absent;
+    std::vector<Eigen::Index> rows(static_cast<size_t>(m.detections.size()));
+    for (size_t k = 0; k < rows.size(); ++k) rows[k] = static_cast<Eigen::Index>(k);
+    const auto in = calib::MakeDetectionInput(m.detections, m.truth, rows, calib::Part::kAll, 0.4, name, &absent);
+    REQUIRE(in);
+    const calib::DetectionQuality q =
+        calib::EvaluateDetectionQuality(in->predictions, in->measured_score, in->ground_truth, in->class_names);
+    const json& summary = f.expected["metrics_summary"];
+    CHECK(Near(q.mean_ap, summary["mean_ap"]));
+    CHECK(Near(q.nd_score, summary["nd_score"]));
+  }
+}
+
+TEST_CASE("the HDF5 and JSON forms of the same boxes give the same detections file", "[detection][match]") {
+  const auto dir = calib::test::TempDir("match_forms");
+  for (const std::string name : {"random_medium", "zero_scores_quaternions", "missing_velocity_attribute"}) {
+    INFO(name);
+    const calib::RawDetections raw = calib::io::ReadNuScenesJson(Fixture(name, "results"), Fixture(name, "gt"));
+    const auto h5 = dir / (name + ".h5");
+    calib::io::WritePredictionsFile(h5, raw);
+    const calib::io::RawFile back = calib::io::ReadPredictionsFile(h5);
+    REQUIRE(back.has_ground_truth);
+    const auto a = calib::MatchToDetections(raw, {}, name);
+    const auto b = calib::MatchToDetections(back.raw, {}, h5.string());
+    CheckSameMatch(a, b);
+    // And through the command line: the two detections files hold the same datasets.
+    const auto out_json = dir / (name + ".from_json.h5"), out_h5 = dir / (name + ".from_h5.h5");
+    const auto r1 = calib::test::RunCalib("match --pred '" + Fixture(name, "results").string() + "' --gt '" +
+                                          Fixture(name, "gt").string() + "' --out '" + out_json.string() + "'");
+    INFO(r1.output);
+    REQUIRE(r1.exit_status == 0);
+    const auto r2 = calib::test::RunCalib("match --pred '" + h5.string() + "' --out '" + out_h5.string() + "'");
+    INFO(r2.output);
+    REQUIRE(r2.exit_status == 0);
+    const auto e1 = calib::test::RunCalib("evaluate --data '" + out_json.string() + "' --json - --no-curves");
+    const auto e2 = calib::test::RunCalib("evaluate --data '" + out_h5.string() + "' --json - --no-curves");
+    REQUIRE(e1.exit_status == 0);
+    REQUIRE(e2.exit_status == 0);
+    const json j1 = json::parse(e1.output), j2 = json::parse(e2.output);
+    CHECK(j1["metrics"] == j2["metrics"]);
+    CHECK(j1["detection"] == j2["detection"]);
+    CHECK(calib::test::RunCalib("validate '" + out_h5.string() + "'").exit_status == 0);
+  }
+}
+
+TEST_CASE("calib evaluate reports the devkit's detection figures", "[detection][match][cli]") {
+  const auto dir = calib::test::TempDir("evaluate_detection");
+  for (const std::string name : {"random_large", "barrier_cone", "class_range"}) {
+    INFO(name);
+    const auto f = calib::test::LoadNuScenesFixture(name);
+    const auto out = dir / (name + ".h5");
+    REQUIRE(calib::test::RunCalib("match --pred '" + Fixture(name, "results").string() + "' --gt '" +
+                                  Fixture(name, "gt").string() + "' --out '" + out.string() + "'")
+                .exit_status == 0);
+    const auto r = calib::test::RunCalib("evaluate --data '" + out.string() + "' --json - --no-curves");
+    INFO(r.output.substr(0, 2000));
+    REQUIRE(r.exit_status == 0);
+    const json j = json::parse(r.output);
+    REQUIRE(j.contains("detection"));
+    CHECK(j["detection"]["score"] == "score");
+    CheckSummaryJson(j["detection"], f.expected["metrics_summary"]);
+    // The terminal shows the figures too.
+    const auto t = calib::test::RunCalib("evaluate --data '" + out.string() + "'");
+    CHECK(t.output.find("detection quality") != std::string::npos);
+    CHECK(t.output.find("NDS") != std::string::npos);
+  }
+}
