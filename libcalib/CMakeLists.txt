@@ -17,6 +17,7 @@ add_library(calib_core
   src/evaluate_detection.cpp
   src/rng.cpp
   src/simulate.cpp
+  src/simulate_raw.cpp
   src/split.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)

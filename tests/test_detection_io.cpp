@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 
 #include "calib/detection_metrics.hpp"
 #include "calib/evaluate_detection.hpp"
@@ -162,5 +163,38 @@ TEST_CASE("calib evaluate reports the devkit's detection figures", "[detection][
     const auto t = calib::test::RunCalib("evaluate --data '" + out.string() + "'");
     CHECK(t.output.find("detection quality") != std::string::npos);
     CHECK(t.output.find("NDS") != std::string::npos);
+  }
+}
+
+TEST_CASE("synth --raw writes both forms of the same boxes and leaves the detections files as they were",
+          "[detection][match][cli]") {
+  const auto with = calib::test::TempDir("synth_raw"), without = calib::test::TempDir("synth_plain");
+  const std::string common = " --samples 120 --shift-samples 30 --seed 5";
+  const auto r = calib::test::RunCalib("synth --out '" + with.string() + "'" + common + " --raw --raw-json");
+  INFO(r.output);
+  REQUIRE(r.exit_status == 0);
+  REQUIRE(calib::test::RunCalib("synth --out '" + without.string() + "'" + common).exit_status == 0);
+  for (const char* file : {"val.h5", "shift/fog-2.h5"}) {
+    INFO(file);
+    CHECK(calib::test::RunCalib("validate '" + (with / file).string() + "'").exit_status == 0);
+    std::ifstream a(with / file, std::ios::binary), b(without / file, std::ios::binary);
+    const std::string x((std::istreambuf_iterator<char>(a)), {}), y((std::istreambuf_iterator<char>(b)), {});
+    CHECK(x == y);
+  }
+  for (const std::string split : {"val", "shift/snow-3"}) {
+    INFO(split);
+    const auto base = with / "raw" / split;
+    const calib::RawDetections json = calib::io::ReadNuScenesJson(base.string() + ".results.json", base.string() + ".gt.json");
+    const calib::io::RawFile h5 = calib::io::ReadPredictionsFile(base.string() + ".h5");
+    REQUIRE(h5.has_ground_truth);
+    const auto a = calib::MatchToDetections(json, {}, "json");
+    const auto b = calib::MatchToDetections(h5.raw, {}, "h5");
+    CheckSameMatch(a, b);
+    CHECK((*a.detections.var == *b.detections.var).all());
+    CHECK((*a.detections.density == *b.detections.density).all());
+    // Misses, ranges and points: not every object is found, some boxes are dropped.
+    CHECK(a.detections.size() < json.predictions.size());
+    CHECK(a.truth.ground_truth.size() < json.ground_truth.size());
+    CHECK((a.detections.matched == 0).any());
   }
 }

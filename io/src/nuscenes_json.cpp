@@ -2,6 +2,7 @@
 
 #include <simdjson.h>
 
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -523,13 +524,45 @@ class JsonText {
   std::string text_;
 };
 
+// A rotation about z whose yaw (QuaternionYaw, as the reader takes it) is
+// `yaw` to the bit: (cos(yaw/2), 0, 0, sin(yaw/2)) reads back within a few
+// ulps, so its w and z components are stepped by ulps (up to 24 each way)
+// until it reads back exactly; where none does, the nearest is kept.
+std::array<double, 4> YawQuaternion(double yaw) {
+  const double w0 = std::cos(yaw / 2), z0 = std::sin(yaw / 2);
+  const auto step = [](double v, int k) {
+    for (; k > 0; --k) v = std::nextafter(v, 2.0);
+    for (; k < 0; ++k) v = std::nextafter(v, -2.0);
+    return v;
+  };
+  std::array<double, 4> best = {w0, 0.0, 0.0, z0};
+  double best_error = std::fabs(QuaternionYaw(w0, 0, 0, z0) - yaw);
+  // Nearest first: by the larger of the two step counts.
+  for (int radius = 0; radius <= 24 && best_error != 0; ++radius) {
+    for (int i = -radius; i <= radius && best_error != 0; ++i) {
+      for (int j = -radius; j <= radius; ++j) {
+        if (std::max(std::abs(i), std::abs(j)) != radius) continue;
+        const double w = step(w0, i), z = step(z0, j);
+        const double error = std::fabs(QuaternionYaw(w, 0, 0, z) - yaw);
+        if (error < best_error) {
+          best_error = error;
+          best = {w, 0.0, 0.0, z};
+          if (error == 0) break;
+        }
+      }
+    }
+  }
+  return best;
+}
+
 // The fields every box has, in the devkit's serialisation order.
 void BoxFields(JsonText& j, const BoxSet& b, Eigen::Index i, const std::string& token) {
   const double yaw = b.box(i, kYawColumn);
   j.Key("sample_token").String(token).Raw(", ");
   j.Key("translation").Numbers({b.box(i, 0), b.box(i, 1), b.box(i, 2)}).Raw(", ");
   j.Key("size").Numbers({b.box(i, 4), b.box(i, 3), b.box(i, 5)}).Raw(", ");
-  j.Key("rotation").Numbers({std::cos(yaw / 2), 0.0, 0.0, std::sin(yaw / 2)}).Raw(", ");
+  const std::array<double, 4> q = YawQuaternion(yaw);
+  j.Key("rotation").Numbers({q[0], q[1], q[2], q[3]}).Raw(", ");
   j.Key("velocity").Numbers({b.velocity(i, 0), b.velocity(i, 1)}).Raw(", ");
   j.Key("ego_translation").Numbers({b.ego_offset(i, 0), b.ego_offset(i, 1), b.box(i, 2)}).Raw(", ");
 }

@@ -51,8 +51,10 @@ void ParseNuScenesJson(std::string_view text, const std::string& name, bool grou
 
 // Writes `raw` in the two forms (the results with ego_translation per box,
 // so that no pose need be derived), atomically. Yaw becomes the quaternion
-// (cos(yaw/2), 0, 0, sin(yaw/2)); numbers are written in the shortest form
-// that reads back to the same double.
+// (cos(yaw/2), 0, 0, sin(yaw/2)), its z component nudged by ulps until it
+// reads back to the same yaw; numbers are written in the shortest form that
+// reads back to the same double. So the two forms of the same boxes read
+// into the same doubles.
 void WriteNuScenesJson(const std::filesystem::path& results, const std::filesystem::path& ground_truth,
                        const RawDetections& raw);
 
