@@ -20,6 +20,7 @@ add_executable(calib_tests
   test_deflate_filter.cpp
   test_detection_golden.cpp
   test_detection_io.cpp
+  test_match_bad_input.cpp
   nuscenes_fixture.cpp
   test_detections_file.cpp
   test_evaluate.cpp
