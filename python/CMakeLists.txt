@@ -13,6 +13,7 @@ pybind11_add_module(calib_python MODULE NO_EXTRAS
   src/evaluate_binding.cpp
   src/fit_binding.cpp
   src/json_convert.cpp
+  src/match_binding.cpp
   src/module.cpp)
 target_link_libraries(calib_python PRIVATE calib::cli_options calib::io calib::fitters TBB::tbb)
 set_target_properties(calib_python PROPERTIES
@@ -26,7 +27,8 @@ set(CALIB_PYTHON_SOURCES
   _artefact.py
   _detections.py
   _estimators.py
-  _evaluate.py)
+  _evaluate.py
+  _match.py)
 foreach(file IN LISTS CALIB_PYTHON_SOURCES)
   configure_file(calib/${file} ${CALIB_PYTHON_PACKAGE_DIR}/${file} COPYONLY)
 endforeach()

@@ -36,7 +36,7 @@ while [ $# -gt 0 ]; do
     *) echo "fuzz.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
-[ "${#harnesses[@]}" -eq 0 ] && harnesses=(fuzz_flags fuzz_artefact fuzz_runtime fuzz_detections_image)
+[ "${#harnesses[@]}" -eq 0 ] && harnesses=(fuzz_flags fuzz_artefact fuzz_runtime fuzz_detections_image fuzz_nuscenes_json)
 
 bash "$root/scripts/install-deps.sh" --fuzz
 launcher=()

@@ -33,36 +33,6 @@ struct EvaluateFlags {
   std::optional<double> detection_fit;  // default: the grid's lowest threshold
 };
 
-// Detection quality (DESIGN section 12) where the file carries
-// /ground_truth: the measured score's, and each artefact's.
-struct DetectionResults {
-  std::optional<DetectionInput> input;
-  std::string absent_reason;
-  DetectionQuality detector;
-  std::vector<DetectionQuality> artefacts;
-};
-
-DetectionResults EvaluateDetection(std::optional<DetectionInput> input, std::string absent_reason,
-                                   const std::vector<Artefact>& artefacts, const std::vector<std::string>& paths,
-                                   double fit_threshold, const Detections& d, const std::vector<Eigen::Index>& rows) {
-  DetectionResults r;
-  r.input = std::move(input);
-  r.absent_reason = std::move(absent_reason);
-  if (!r.input) return r;
-  const DetectionInput& in = *r.input;
-  r.detector = EvaluateDetectionQuality(in.predictions, in.measured_score, in.ground_truth, in.class_names);
-  for (size_t k = 0; k < artefacts.size(); ++k) {
-    // A regression artefact leaves the scores, so their ranking, as they are.
-    if (artefacts[k].task() != Task::kClassification) {
-      r.artefacts.push_back(r.detector);
-      continue;
-    }
-    const Eigen::ArrayXd scores = ArtefactScores(artefacts[k], fit_threshold, d, rows, paths[k]);
-    r.artefacts.push_back(EvaluateDetectionQuality(in.predictions, scores, in.ground_truth, in.class_names));
-  }
-  return r;
-}
-
 std::string GridSummary(const std::vector<double>& grid) {
   std::ostringstream s;
   s << grid.size() << " threshold" << (grid.size() == 1 ? "" : "s");
@@ -156,8 +126,10 @@ int RunEvaluate(const EvaluateFlags& flags) {
         EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options, &e));
   }
 
-  const DetectionResults detection = EvaluateDetection(std::move(detection_input), detection_absent, artefacts,
-                                                      flags.artefacts, fit_threshold, d, rows);
+  std::vector<const Artefact*> artefact_ptrs;
+  for (const Artefact& a : artefacts) artefact_ptrs.push_back(&a);
+  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
+                                                            artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
 
   io::EvaluationContext ctx;
   ctx.path = flags.data;

@@ -208,6 +208,7 @@ void ReadSamples(const H5::H5File& file, const Source& src) {
 // What one read asks of the file.
 struct Wanted {
   bool predictions = false, ground_truth = false, detection_extras = false, query = false;
+  bool ground_truth_required = false;  // else read only where present
 };
 
 void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawReadOptions& options,
@@ -232,10 +233,10 @@ void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawR
     ReadRootAttributes(file, src);
     ReadSamples(file, src);
     if (want.predictions) ReadBoxGroup(file, "predictions", true, src);
-    if (want.ground_truth && (file.nameExists("ground_truth") || !want.predictions)) {
+    if (want.ground_truth && (file.nameExists("ground_truth") || want.ground_truth_required)) {
       ReadBoxGroup(file, "ground_truth", false, src);
     }
-    if (want.detection_extras && file.nameExists("detections")) {
+    if (want.detection_extras && file.nameExists("detections") && file.nameExists("ground_truth")) {
       const H5::Group g = file.openGroup("detections");
       if (!g.nameExists("logit")) RejectDataset(name, "detections/logit", -1, "is missing");
       const Eigen::Index n = ReadDataset(g, "detections", "logit", -1, 1, Kind::kFloat, src, "detections/logit");
@@ -473,7 +474,7 @@ RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOpti
 
 RawDetections ReadGroundTruthFile(const std::filesystem::path& path, const RawReadOptions& options) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{false, true, false});
+  const detail::ChildResult result = ReadGuarded(name, options, Wanted{false, true, false, false, true});
   const detail::BundleReader bundle(result.fd(), name);
   bool has = false;
   RawDetections raw = Assemble(bundle, name, false, &has);
@@ -501,6 +502,7 @@ std::optional<DetectionTruth> ReadDetectionTruth(const std::filesystem::path& pa
   }
   t.score = a.Doubles("detections/score");
   t.velocity = a.Matrix<2>("detections/velocity");
+  if (a.Has("detections/prediction_index")) t.prediction_index = a.Int64s("detections/prediction_index");
   t.attribute = a.Ints("detections/attribute", -1, static_cast<std::int64_t>(t.attribute_names.size()),
                        "attributes must be -1 (none) or an index into attribute_names");
   for (Eigen::Index i = 0; i < n; ++i) {

@@ -53,4 +53,25 @@ Eigen::ArrayXd ArtefactScores(const Artefact& artefact, double threshold, const 
   return CalibratedConfidences(artefact, *fit, d, rows, path);
 }
 
+DetectionResults EvaluateDetectionScores(std::optional<DetectionInput> input, std::string absent_reason,
+                                         const std::vector<const Artefact*>& artefacts,
+                                         const std::vector<std::string>& artefact_paths, double fit_threshold,
+                                         const Detections& d, const std::vector<Eigen::Index>& rows) {
+  DetectionResults r;
+  r.input = std::move(input);
+  r.absent_reason = std::move(absent_reason);
+  if (!r.input) return r;
+  const DetectionInput& in = *r.input;
+  r.detector = EvaluateDetectionQuality(in.predictions, in.measured_score, in.ground_truth, in.class_names);
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    if (artefacts[k]->task() != Task::kClassification) {
+      r.artefacts.push_back(r.detector);
+      continue;
+    }
+    const Eigen::ArrayXd scores = ArtefactScores(*artefacts[k], fit_threshold, d, rows, artefact_paths[k]);
+    r.artefacts.push_back(EvaluateDetectionQuality(in.predictions, scores, in.ground_truth, in.class_names));
+  }
+  return r;
+}
+
 }  // namespace calib

@@ -3,6 +3,8 @@
 The command line's operations on objects (DESIGN section 10):
 
 - read_detections(path), Detections(...): the detections of one split.
+- match(predictions, ground_truth, ...), read_nuscenes(results, gt): raw
+  predictions matched to ground truth as `calib match` does (DESIGN section 11).
 - evaluate(det, ...): the document `calib evaluate --json` writes.
 - fit(det, task=..., method=..., ...): an Artefact, as `calib fit` writes it;
   Artefact.load/save/to_dict/apply.
@@ -26,6 +28,7 @@ from ._artefact import Artefact
 from ._detections import Detections, read_detections
 from ._estimators import ConfidenceCalibrator, VarianceCalibrator
 from ._evaluate import evaluate, fit
+from ._match import match, read_nuscenes
 
 __all__ = ["Artefact", "ConfidenceCalibrator", "Detections", "FitError", "VarianceCalibrator",
-           "__version__", "evaluate", "fit", "read_detections"]
+           "__version__", "evaluate", "fit", "match", "read_detections", "read_nuscenes"]

@@ -117,6 +117,10 @@ class Detections:
     split = property(lambda self: self._h.split)
     corruption = property(lambda self: self._h.corruption)
     severity = property(lambda self: self._h.severity)
+    prediction_index = property(lambda self: self._h.prediction_index,
+                                doc="Each row's raw prediction (calib match), or None.")
+    has_ground_truth = property(lambda self: self._h.has_ground_truth,
+                                doc="Whether the ground truth is kept (detection quality can be measured).")
 
 
 def _view(name):

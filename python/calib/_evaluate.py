@@ -24,7 +24,7 @@ def _grid_text(thresholds, what="thresholds"):
 
 
 def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
-             artefacts=(), curves=True):
+             artefacts=(), curves=True, detection_fit=None):
     """What `calib evaluate --json -` prints, as a dict (the same members
     and, for the same file and settings, the same numbers to the last bit).
 
@@ -34,7 +34,10 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
     or artefact file paths, each applied at every threshold (the result is
     then the first artefact's, with `results` holding all when there are
     several). curves=False leaves out reliability bins and coverage curves
-    (`--no-curves`).
+    (`--no-curves`). Detections that keep their ground truth (a file written
+    by `calib match`, or calib.match's result) also get the `detection`
+    member (DESIGN section 12; per artefact too, its scores from its fit at
+    `detection_fit`, by default the grid's lowest threshold).
     """
     det = as_detections(detections)
     named = []
@@ -47,7 +50,8 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
         named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
     return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
                            calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
-                           artefacts=named, keep_curves=bool(curves))
+                           artefacts=named, keep_curves=bool(curves),
+                           detection_fit=None if detection_fit is None else float(detection_fit))
 
 
 _TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}

@@ -8,6 +8,7 @@
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
+#include "calib/io/predictions_file.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 #include "numpy_views.hpp"
@@ -86,6 +87,8 @@ std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
     io::HashedDetections read = io::ReadAndHashDetections(path);
     h->d = std::move(read.detections);
     h->sha256 = std::move(read.sha256);
+    h->truth = io::ReadDetectionTruth(path);
+    if (h->truth && h->truth->prediction_index.size() == h->d.size()) h->d.prediction_index = h->truth->prediction_index;
   }
   return h;
 }
@@ -156,7 +159,11 @@ void RegisterDetections(py::module_& m) {
              io::WriteOptions options;
              options.floats = float32 ? io::FloatStorage::kFloat32 : io::FloatStorage::kFloat64;
              py::gil_scoped_release unlocked;
-             io::WriteDetections(path, h.d, options);
+             if (h.truth) {
+               io::WriteMatchedDetections(path, MatchedDetections{h.d, *h.truth, h.query}, options);
+             } else {
+               io::WriteDetections(path, h.d, options);
+             }
            },
            py::arg("path"), py::arg("float32"))
       .def_property_readonly("path", [](const H& h) -> py::object {
@@ -181,7 +188,9 @@ void RegisterDetections(py::module_& m) {
       .def_property_readonly("var", &FieldView<&Detections::var>)
       .def_property_readonly("gt", &FieldView<&Detections::gt>)
       .def_property_readonly("score_calibrated", &FieldView<&Detections::score_calibrated>)
-      .def_property_readonly("var_calibrated", &FieldView<&Detections::var_calibrated>);
+      .def_property_readonly("var_calibrated", &FieldView<&Detections::var_calibrated>)
+      .def_property_readonly("prediction_index", &FieldView<&Detections::prediction_index>)
+      .def_property_readonly("has_ground_truth", [](const H& h) { return h.truth.has_value(); });
 }
 
 }  // namespace calib::python

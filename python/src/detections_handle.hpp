@@ -7,6 +7,8 @@
 #include <string>
 
 #include "calib/detections.hpp"
+#include "calib/matching.hpp"
+#include "calib/raw_boxes.hpp"
 
 namespace calib::python {
 
@@ -17,10 +19,16 @@ struct DetectionsHandle {
   // The file's SHA-256, computed when it was read (so that a result never
   // names the bytes of a later version of the file); empty for arrays.
   std::string sha256;
+  // What detection quality needs (a file written by calib match, or the
+  // result of calib.match); nullopt otherwise.
+  std::optional<DetectionTruth> truth;
+  // The query features calib.match kept (written by save); nullopt otherwise.
+  std::optional<QueryArray> query;
   // How messages name these detections: the path, or "Detections".
   std::string Source() const { return path.empty() ? std::string("Detections") : path; }
 };
 
 void RegisterDetections(pybind11::module_& m);
+void RegisterMatch(pybind11::module_& m);
 
 }  // namespace calib::python

@@ -10,6 +10,8 @@
 #include "artefact_handle.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/detection_json.hpp"
 #include "calib/grid.hpp"
 #include "options/flag_text.hpp"
 #include "calib/io/evaluation_json.hpp"
@@ -45,7 +47,8 @@ std::vector<double> GridOf(const std::optional<std::string>& text,
 nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& part_text,
                               const std::optional<std::string>& thresholds_text,
                               double calib_fraction, const std::string& mca_variant,
-                              const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
+                              const std::vector<NamedArtefact>& artefacts, bool keep_curves,
+                              const std::optional<double>& detection_fit) {
   const Part part = ParsePart(part_text, "--part");
   const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
   for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
@@ -70,6 +73,26 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     calibrated.push_back(EvaluateOnGrid(input, evaluated, &h->a, name, thresholds, options, &e));
   }
 
+  // Detection quality where the detections keep their ground truth (as in
+  // calib evaluate).
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (det.truth) {
+    detection_input = MakeDetectionInput(d, *det.truth, rows, part, calib_fraction, source, &detection_absent);
+  }
+  if (detection_fit && artefacts.empty()) {
+    ThrowUsage("detection_fit does not apply here: it picks the fit of an artefact, and none is given");
+  }
+  const double fit_threshold = detection_fit.value_or(thresholds.front());
+  std::vector<const Artefact*> artefact_ptrs;
+  std::vector<std::string> artefact_names;
+  for (const auto& [h, name] : artefacts) {
+    artefact_ptrs.push_back(&h->a);
+    artefact_names.push_back(name);
+  }
+  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
+                                                            artefact_ptrs, artefact_names, fit_threshold, d, rows);
+
   io::EvaluationContext ctx;
   ctx.path = det.path;
   ctx.sha256 = det.sha256;
@@ -82,6 +105,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   ctx.regression_absent_reason = input.regression_absent_reason;
   ctx.mca_variant = mca_variant;
   nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+  if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
   if (artefacts.empty()) return out;
   nlohmann::json results = nlohmann::json::array({out});
   for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -95,6 +119,12 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
       c.variance_source = "artefact " + name;
     }
     nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+    if (detection.input) {
+      r["detection"] = io::DetectionQualityToJson(
+          detection.artefacts[k], a.task() == Task::kClassification
+                                      ? "artefact " + name + " at threshold " + std::to_string(fit_threshold)
+                                      : detection.input->score_source);
+    }
     r["artefact"] = {{"path", name},
                      {"task", std::string(TaskName(a.task()))},
                      {"method", std::string(a.MethodName())},
@@ -115,17 +145,18 @@ void RegisterEvaluate(py::module_& m) {
       [](const DetectionsHandle& det, const std::string& part,
          const std::optional<std::string>& thresholds, double calib_fraction,
          const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
-         bool keep_curves) {
+         bool keep_curves, const std::optional<double>& detection_fit) {
         nlohmann::json out;
         {
           py::gil_scoped_release unlocked;
           out = EvaluateToJson(det, part, thresholds, calib_fraction, mca_variant, artefacts,
-                               keep_curves);
+                               keep_curves, detection_fit);
         }
         return JsonToPython(out);
       },
       py::arg("detections"), py::arg("part"), py::arg("thresholds"), py::arg("calib_fraction"),
-      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"));
+      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"),
+      py::arg("detection_fit") = std::nullopt);
 }
 
 }  // namespace calib::python

@@ -16,4 +16,5 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterArtefact(m);
   calib::python::RegisterFit(m);
   calib::python::RegisterEvaluate(m);
+  calib::python::RegisterMatch(m);
 }

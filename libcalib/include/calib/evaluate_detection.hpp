@@ -40,4 +40,20 @@ std::optional<DetectionInput> MakeDetectionInput(const Detections& d, const Dete
 Eigen::ArrayXd ArtefactScores(const Artefact& artefact, double threshold, const Detections& d,
                               const std::vector<Eigen::Index>& rows, const std::string& path);
 
+// Detection quality of every score an evaluation measures: the input's
+// measured score, and each artefact's (a classification artefact's
+// confidences at its fit at `fit_threshold`, re-ranked; a regression
+// artefact leaves the ranking, so its figures are the detector's). Empty
+// (input nullopt) where the file has no ground truth or no boxes.
+struct DetectionResults {
+  std::optional<DetectionInput> input;
+  std::string absent_reason;
+  DetectionQuality detector;
+  std::vector<DetectionQuality> artefacts;  // one per artefact, in order
+};
+DetectionResults EvaluateDetectionScores(std::optional<DetectionInput> input, std::string absent_reason,
+                                         const std::vector<const Artefact*>& artefacts,
+                                         const std::vector<std::string>& artefact_paths, double fit_threshold,
+                                         const Detections& d, const std::vector<Eigen::Index>& rows);
+
 }  // namespace calib

@@ -76,6 +76,7 @@ struct DetectionTruth {
   Eigen::ArrayXd score;                    // one per detection row
   VelocityArray velocity;
   Eigen::ArrayXi attribute;
+  Int64Array prediction_index;             // empty where the file has none
   bool class_range = true;                 // false: `calib match --class-range none`
 };
 
