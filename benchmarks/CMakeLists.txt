@@ -21,3 +21,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
                          -Wno-maybe-uninitialized -Wno-uninitialized)
   target_compile_definitions(calib_float_tanh_error_avx512 PRIVATE CALIB_TANH_CHECK_AVX512)
 endif()
+
+# The nuScenes JSON read in MB/s, calib's reader against nlohmann-json
+# (benchmarks/detection_compare.sh runs it).
+add_executable(calib_bench_json bench_json_read.cpp)
+target_link_libraries(calib_bench_json PRIVATE calib::io calib::core nlohmann_json::nlohmann_json)
+set_target_properties(calib_bench_json PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

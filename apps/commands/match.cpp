@@ -17,6 +17,7 @@ struct MatchFlags {
   std::string pred, gt, query, out;
   double match_distance = 2.0;
   std::string class_range = "detection_cvpr_2019";
+  int deflate = 0;
 };
 
 int RunMatch(const MatchFlags& flags) {
@@ -33,7 +34,9 @@ int RunMatch(const MatchFlags& flags) {
   }
   const RawDetections raw = io::ReadRawInput({flags.pred, flags.gt, flags.query});
   const MatchedDetections m = MatchToDetections(raw, options, flags.pred);
-  io::WriteMatchedDetections(flags.out, m);
+  io::WriteOptions write;
+  write.deflate_level = flags.deflate;
+  io::WriteMatchedDetections(flags.out, m, write);
 
   const Detections& d = m.detections;
   const Eigen::Index matched = (d.matched != 0).count();
@@ -65,6 +68,10 @@ Command RegisterMatch(CLI::App& app) {
       ->capture_default_str();
   app.add_option("--class-range", flags->class_range,
                  "detection_cvpr_2019 (drop boxes beyond their class range, as the devkit does) or none")
+      ->capture_default_str();
+  app.add_option("--deflate", flags->deflate,
+                 "gzip level of the output's datasets, 0 (none: the fastest) to 9; 4 about halves the file")
+      ->check(IntegerIn(0, 9))
       ->capture_default_str();
   app.add_option("--out", flags->out, "detections file to write (HDF5, DESIGN section 3, with /ground_truth)")->required();
   return [flags]() { return RunMatch(*flags); };

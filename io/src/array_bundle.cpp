@@ -6,6 +6,7 @@
 #include <cerrno>
 
 #include "calib/error.hpp"
+#include "page_advice.hpp"
 
 namespace calib::io::detail {
 namespace {
@@ -26,7 +27,7 @@ void PreadAll(int fd, void* out, std::uint64_t size, std::uint64_t offset, const
 
 std::uint64_t ElementSize(BundleType type) {
   switch (type) {
-    case BundleType::kI64: case BundleType::kF64: return 8;
+    case BundleType::kI64: case BundleType::kF64: case BundleType::kF64Columns: return 8;
     case BundleType::kI32: case BundleType::kF32: return 4;
     case BundleType::kStrings: return 0;
   }
@@ -123,7 +124,12 @@ const BundleRecord& BundleReader::At(const std::string& key) const {
 
 void BundleReader::Copy(const std::string& key, void* out) const {
   const BundleRecord& r = At(key);
-  PreadAll(fd_, out, r.rows * r.cols * ElementSize(r.type), r.offset, name_);
+  const std::uint64_t bytes = r.rows * r.cols * ElementSize(r.type);
+  // Faulting fresh pages one by one was most of a read's time: huge pages
+  // where the kernel has them, and the pages populated in one call.
+  AdviseHugePages(out, bytes);
+  Populate(out, bytes);
+  PreadAll(fd_, out, bytes, r.offset, name_);
 }
 
 }  // namespace calib::io::detail

@@ -14,14 +14,17 @@
 
 namespace calib::io::detail {
 
-enum class BundleType : std::uint64_t { kI64 = 1, kI32 = 2, kF64 = 3, kF32 = 4, kStrings = 5 };
+// kF64Columns: a [rows, cols] array of doubles stored column by column (as
+// Eigen's column-major arrays hold it), so that the reader copies it once.
+enum class BundleType : std::uint64_t { kI64 = 1, kI32 = 2, kF64 = 3, kF32 = 4, kStrings = 5, kF64Columns = 6 };
 
 class BundleWriter {
  public:
   explicit BundleWriter(int fd) : fd_(fd) {}
   // Starts an array of rows x cols elements of `type`; Values fills it.
   void Begin(const std::string& name, BundleType type, std::uint64_t rows, std::uint64_t cols);
-  // Elements [first, first + count) of the current array, in row-major order.
+  // Elements [first, first + count) of the current array, in its order
+  // (row-major; column by column for kF64Columns).
   void Values(std::uint64_t first, const void* data, std::uint64_t count);
   void Strings(const std::string& name, const std::vector<std::string>& values);
 

@@ -280,10 +280,10 @@ void ReadSamples(od::object samples, bool ground_truth, Place& at, std::vector<s
   at.Sample("");
 }
 
-void ParseDocument(std::string_view text, const std::string& name, bool ground_truth, std::vector<std::string>& tokens,
-                   std::unordered_map<std::string, std::int64_t>& index, Columns& out) {
+void ParseDocument(const simdjson::padded_string& padded, const std::string& name, bool ground_truth,
+                   std::vector<std::string>& tokens, std::unordered_map<std::string, std::int64_t>& index,
+                   Columns& out) {
   Place at(name);
-  simdjson::padded_string padded(text);
   od::parser parser;
   od::document doc = Get(parser.iterate(padded), at, "");
   od::object root = Get(doc.get_object(), at, "");
@@ -306,11 +306,13 @@ void ParseDocument(std::string_view text, const std::string& name, bool ground_t
   if (doc.current_location().get(rest) == simdjson::SUCCESS) at.Fail(simdjson::TRAILING_CONTENT, "");
 }
 
-std::string ReadWhole(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) ThrowInvalidData(path.string() + ": cannot open; give the path of a nuScenes JSON file");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) ThrowInvalidData(path.string() + ": cannot read");
+// The file into simdjson's padded buffer (one read, no copy).
+simdjson::padded_string ReadWhole(const std::filesystem::path& path) {
+  simdjson::padded_string text;
+  if (auto e = simdjson::padded_string::load(path.string()).get(text); e) {
+    ThrowInvalidData(path.string() + ": cannot read (" + simdjson::error_message(e) +
+                     "); give the path of a nuScenes JSON file");
+  }
   return text;
 }
 
@@ -423,7 +425,7 @@ void ParseNuScenesJson(std::string_view text, const std::string& name, bool grou
   std::unordered_map<std::string, std::int64_t> index;
   for (size_t s = 0; s < out.sample_tokens.size(); ++s) index.emplace(out.sample_tokens[s], static_cast<std::int64_t>(s));
   Columns c;
-  ParseDocument(text, name, ground_truth, out.sample_tokens, index, c);
+  ParseDocument(simdjson::padded_string(text), name, ground_truth, out.sample_tokens, index, c);
   if (ground_truth) {
     Fill(out.ground_truth, c);
     out.ground_truth.num_pts = Eigen::Map<const Eigen::ArrayXi>(c.num_pts.data(), static_cast<Eigen::Index>(c.num_pts.size()));
@@ -441,11 +443,11 @@ RawDetections ReadNuScenesJson(const std::filesystem::path& results, const std::
   std::unordered_map<std::string, std::int64_t> index;
   Columns pred, gt;
   {
-    const std::string text = ReadWhole(results);
+    const simdjson::padded_string text = ReadWhole(results);
     ParseDocument(text, results_name, false, raw.sample_tokens, index, pred);
   }
   {
-    const std::string text = ReadWhole(ground_truth);
+    const simdjson::padded_string text = ReadWhole(ground_truth);
     ParseDocument(text, gt_name, true, raw.sample_tokens, index, gt);
   }
   // Every sample of the results must be listed in the ground truth

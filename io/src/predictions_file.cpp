@@ -45,7 +45,9 @@ struct Source {
   ThrowInvalidData(file + ": root attribute '" + attribute + "': " + rule);
 }
 
-enum class Kind { kInteger, kFloat, kFloat32 };
+// kInt32: integers that must fit 32 bits (labels, attributes, point counts),
+// narrowed here; kFloat: doubles, [N, K] arrays sent column by column.
+enum class Kind { kInteger, kInt32, kFloat, kFloat32 };
 
 // One dataset of `group` into the bundle as `key`: rank 1 when cols == 1,
 // else [rows, cols] (cols 0: any width); rows -1: any length. Integers
@@ -74,10 +76,9 @@ Eigen::Index ReadDataset(const H5::Group& group, const std::string& group_name, 
     RejectDataset(src.name, dataset, -1, "has shape " + have + " but must be " + want + " (DESIGN section 11)");
   }
   const H5T_class_t cls = ds.getTypeClass();
-  const bool type_ok = kind == Kind::kInteger ? cls == H5T_INTEGER : (cls == H5T_FLOAT || cls == H5T_INTEGER);
-  if (!type_ok) {
-    RejectDataset(src.name, dataset, -1, kind == Kind::kInteger ? "must hold integers" : "must hold numbers");
-  }
+  const bool integer = kind == Kind::kInteger || kind == Kind::kInt32;
+  const bool type_ok = integer ? cls == H5T_INTEGER : (cls == H5T_FLOAT || cls == H5T_INTEGER);
+  if (!type_ok) RejectDataset(src.name, dataset, -1, integer ? "must hold integers" : "must hold numbers");
   const std::uint64_t n = dims[0], width = rank == 2 ? dims[1] : 1;
   const double declared = static_cast<double>(n) * static_cast<double>(width) *
                           static_cast<double>(std::max<size_t>(1, ds.getDataType().getSize()));
@@ -87,22 +88,48 @@ Eigen::Index ReadDataset(const H5::Group& group, const std::string& group_name, 
                   "declares " + std::to_string(n) + " rows, more than the file's " +
                       std::to_string(src.file_bytes) + " bytes can hold; the file is corrupt or truncated");
   }
+  const bool columns = kind == Kind::kFloat && rank == 2;
   const BundleType type = kind == Kind::kInteger ? BundleType::kI64
-                          : kind == Kind::kFloat ? BundleType::kF64 : BundleType::kF32;
-  const H5::PredType& mem = kind == Kind::kInteger ? H5::PredType::NATIVE_INT64
+                          : kind == Kind::kInt32 ? BundleType::kI32
+                          : kind == Kind::kFloat32 ? BundleType::kF32
+                          : columns ? BundleType::kF64Columns : BundleType::kF64;
+  const H5::PredType& mem = integer ? H5::PredType::NATIVE_INT64
                             : kind == Kind::kFloat ? H5::PredType::NATIVE_DOUBLE : H5::PredType::NATIVE_FLOAT;
+  const size_t mem_size = integer ? 8 : detail::ElementSize(type);
   src.out.Begin(key, type, n, width);
   std::vector<char> buffer;
+  std::vector<double> column;
+  std::vector<std::int32_t> narrow;
   const auto chunk = static_cast<std::uint64_t>(std::max<Eigen::Index>(1, src.chunk_rows));
   for (std::uint64_t begin = 0; begin < n; begin += chunk) {
     const std::uint64_t count = std::min(chunk, n - begin);
-    buffer.resize(count * width * detail::ElementSize(type));
+    buffer.resize(count * width * mem_size);
     hsize_t offset[2] = {begin, 0}, extent[2] = {count, width};
     H5::DataSpace file_space = ds.getSpace();
     file_space.selectHyperslab(H5S_SELECT_SET, extent, offset);
     H5::DataSpace mem_space(rank, extent);
     ds.read(buffer.data(), mem, mem_space, file_space);
-    src.out.Values(begin * width, buffer.data(), count * width);
+    if (kind == Kind::kInt32) {
+      const auto* wide = reinterpret_cast<const std::int64_t*>(buffer.data());
+      narrow.resize(count);
+      for (std::uint64_t i = 0; i < count; ++i) {
+        if (wide[i] < std::numeric_limits<std::int32_t>::min() || wide[i] > std::numeric_limits<std::int32_t>::max()) {
+          RejectDataset(src.name, dataset, static_cast<Eigen::Index>(begin + i),
+                        "is " + std::to_string(wide[i]) + "; it must fit a 32-bit integer");
+        }
+        narrow[i] = static_cast<std::int32_t>(wide[i]);
+      }
+      src.out.Values(begin, narrow.data(), count);
+    } else if (columns) {
+      const auto* rows_of = reinterpret_cast<const double*>(buffer.data());
+      column.resize(count);
+      for (std::uint64_t k = 0; k < width; ++k) {
+        for (std::uint64_t i = 0; i < count; ++i) column[i] = rows_of[i * width + k];
+        src.out.Values(k * n + begin, column.data(), count);
+      }
+    } else {
+      src.out.Values(begin * width, buffer.data(), count * width);
+    }
     src.heartbeat();
   }
   return static_cast<Eigen::Index>(n);
@@ -162,14 +189,14 @@ void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictio
   for (const char* required : {"sample", "label", "box"}) {
     if (!g.nameExists(required)) RejectDataset(src.name, prefix + required, -1, "is missing; it is required (DESIGN section 11)");
   }
-  const Eigen::Index n = ReadDataset(g, group_name, "label", -1, 1, Kind::kInteger, src, prefix + "label");
+  const Eigen::Index n = ReadDataset(g, group_name, "label", -1, 1, Kind::kInt32, src, prefix + "label");
   ReadDataset(g, group_name, "sample", n, 1, Kind::kInteger, src, prefix + "sample");
   ReadDataset(g, group_name, "box", n, kBoxDims, Kind::kFloat, src, prefix + "box");
   const auto optional = [&](const char* name, Eigen::Index cols, Kind kind) {
     if (g.nameExists(name)) ReadDataset(g, group_name, name, n, cols, kind, src, prefix + name);
   };
   optional("velocity", 2, Kind::kFloat);
-  optional("attribute", 1, Kind::kInteger);
+  optional("attribute", 1, Kind::kInt32);
   optional("ego_translation", 0, Kind::kFloat);
   if (predictions) {
     if (!g.nameExists("score") && !g.nameExists("logit")) {
@@ -182,7 +209,7 @@ void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictio
     optional("z_dens", 1, Kind::kFloat);
     optional("query", 0, Kind::kFloat32);
   } else {
-    optional("num_pts", 1, Kind::kInteger);
+    optional("num_pts", 1, Kind::kInt32);
   }
 }
 
@@ -241,7 +268,7 @@ void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawR
       if (!g.nameExists("logit")) RejectDataset(name, "detections/logit", -1, "is missing");
       const Eigen::Index n = ReadDataset(g, "detections", "logit", -1, 1, Kind::kFloat, src, "detections/logit");
       for (const auto& [ds, cols, kind] : {std::tuple{"score", 1, Kind::kFloat}, std::tuple{"velocity", 2, Kind::kFloat},
-                                           std::tuple{"attribute", 1, Kind::kInteger},
+                                           std::tuple{"attribute", 1, Kind::kInt32},
                                            std::tuple{"prediction_index", 1, Kind::kInteger}}) {
         if (g.nameExists(ds)) ReadDataset(g, "detections", ds, n, cols, kind, src, std::string("detections/") + ds);
       }
@@ -270,27 +297,27 @@ class Assembler {
     b_.Copy(key, out.data());
     return out;
   }
-  // int64 values narrowed to int after checking [lo, hi).
+  // 32-bit integers, checked to lie in [lo, hi).
   Eigen::ArrayXi Ints(const std::string& key, std::int64_t lo, std::int64_t hi, const std::string& rule) const {
-    const Int64Array wide = Int64s(key);
-    Eigen::ArrayXi out(wide.size());
-    for (Eigen::Index i = 0; i < wide.size(); ++i) {
-      if (wide(i) < lo || wide(i) >= hi) RejectDataset(name_, key, i, "is " + std::to_string(wide(i)) + "; " + rule);
-      out(i) = static_cast<int>(wide(i));
+    const auto& r = b_.At(key);
+    if (r.type != detail::BundleType::kI32) throw Error(ErrorCode::kOther, name_ + ": the reader's result has " + key + " of another type");
+    Eigen::ArrayXi out(static_cast<Eigen::Index>(r.rows));
+    b_.Copy(key, out.data());
+    for (Eigen::Index i = 0; i < out.size(); ++i) {
+      if (out(i) < lo || out(i) >= hi) RejectDataset(name_, key, i, "is " + std::to_string(out(i)) + "; " + rule);
     }
     return out;
   }
-  // A row-major [N, K] record into a column-major array.
+  // An [N, K] record, copied once into a column-major array.
   template <int K>
   Eigen::Array<double, Eigen::Dynamic, K> Matrix(const std::string& key) const {
     const auto& r = b_.At(key);
-    if (K != Eigen::Dynamic && r.cols != static_cast<std::uint64_t>(K)) {
-      throw Error(ErrorCode::kOther, name_ + ": the reader's result has " + key + " of another width");
+    if ((K != Eigen::Dynamic && r.cols != static_cast<std::uint64_t>(K)) || r.type != detail::BundleType::kF64Columns) {
+      throw Error(ErrorCode::kOther, name_ + ": the reader's result has " + key + " of another shape");
     }
-    Eigen::Array<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows(static_cast<Eigen::Index>(r.rows),
-                                                                            static_cast<Eigen::Index>(r.cols));
-    b_.Copy(key, rows.data());
-    return rows;
+    Eigen::Array<double, Eigen::Dynamic, K> out(static_cast<Eigen::Index>(r.rows), static_cast<Eigen::Index>(r.cols));
+    b_.Copy(key, out.data());
+    return out;
   }
   Eigen::ArrayXXd AnyMatrix(const std::string& key) const { return Matrix<Eigen::Dynamic>(key); }
   QueryArray Query(const std::string& key) const {

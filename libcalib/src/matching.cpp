@@ -69,13 +69,6 @@ std::vector<Eigen::Index> CountingSort(const std::vector<Eigen::Index>& rows, st
   return out;
 }
 
-double CentreDistance(const BoxArray& pred, Eigen::Index p, const BoxArray& gt, Eigen::Index g) {
-  // np.linalg.norm(pred[:2] - gt[:2]): sqrt of the dot product, in that order.
-  const double dx = pred(p, 0) - gt(g, 0);
-  const double dy = pred(p, 1) - gt(g, 1);
-  return std::sqrt(dx * dx + dy * dy);
-}
-
 std::string SampleName(const RawDetections& raw, std::int64_t sample) {
   const auto s = static_cast<size_t>(sample);
   if (sample >= 0 && s < raw.sample_tokens.size()) return "sample '" + raw.sample_tokens[s] + "'";
@@ -162,7 +155,6 @@ MatchIndex::MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score,
                        const BoxSet& ground_truth, int num_labels)
     : pred_(predictions), gt_(ground_truth), num_labels_(num_labels) {
   const SampleIds ids = DenseSampleIds(predictions.sample, ground_truth.sample);
-  pred_sample_id_ = ids.pred;
   const Eigen::Index n = predictions.size();
   // The devkit's list puts a sample's boxes where its first prediction is.
   std::vector<Eigen::Index> first_row(static_cast<size_t>(ids.count), n);
@@ -189,8 +181,39 @@ MatchIndex::MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score,
   for (Eigen::Index g = 0; g < ground_truth.size(); ++g) ++gt_count_[static_cast<size_t>(ground_truth.label(g))];
   const std::vector<Eigen::Index> by_label =
       CountingSort(gt_all, num_labels, [&](Eigen::Index r) { return ground_truth.label(r); });
+  std::vector<Eigen::Index> gt_begin;
   gt_sorted_ = CountingSort(by_label, ids.count,
-                            [&](Eigen::Index r) { return ids.gt[static_cast<size_t>(r)]; }, &gt_begin_);
+                            [&](Eigen::Index r) { return ids.gt[static_cast<size_t>(r)]; }, &gt_begin);
+  gt_x_.resize(gt_sorted_.size());
+  gt_y_.resize(gt_sorted_.size());
+  for (size_t s = 0; s < gt_sorted_.size(); ++s) {
+    gt_x_[s] = ground_truth.box(gt_sorted_[s], 0);
+    gt_y_[s] = ground_truth.box(gt_sorted_[s], 1);
+  }
+  IndexRuns(ids.pred, gt_begin);
+}
+
+void MatchIndex::IndexRuns(const std::vector<std::int64_t>& pred_sample_id, const std::vector<Eigen::Index>& gt_begin) {
+  const size_t n = order_.size();
+  pred_x_.resize(n);
+  pred_y_.resize(n);
+  run_begin_.resize(n);
+  run_end_.resize(n);
+  const Eigen::Index* sorted = gt_sorted_.data();
+  for (size_t k = 0; k < n; ++k) {
+    const Eigen::Index p = order_[k];
+    pred_x_[k] = pred_.box(p, 0);
+    pred_y_[k] = pred_.box(p, 1);
+    // This sample's ground truth of this class: a run of the sorted rows.
+    const auto id = static_cast<size_t>(pred_sample_id[static_cast<size_t>(p)]);
+    const int label = pred_.label(p);
+    const auto by_label = [this](Eigen::Index g, int c) { return gt_.label(g) < c; };
+    const Eigen::Index* begin = std::lower_bound(sorted + gt_begin[id], sorted + gt_begin[id + 1], label, by_label);
+    const Eigen::Index* end = begin;
+    while (end != sorted + gt_begin[id + 1] && gt_.label(*end) == label) ++end;
+    run_begin_[k] = begin - sorted;
+    run_end_[k] = end - sorted;
+  }
 }
 
 std::span<const Eigen::Index> MatchIndex::ClassOrder(int label) const {
@@ -203,27 +226,27 @@ Eigen::Index MatchIndex::GroundTruthCount(int label) const { return gt_count_[st
 
 void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken,
                             Matches& out) const {
-  const Eigen::Index* sorted = gt_sorted_.data();
-  for (Eigen::Index p : ClassOrder(label)) {
-    const auto id = static_cast<size_t>(pred_sample_id_[static_cast<size_t>(p)]);
-    // This sample's ground truth of this class: a run of the sorted rows.
-    const Eigen::Index* begin = sorted + gt_begin_[id];
-    const Eigen::Index* end = sorted + gt_begin_[id + 1];
-    const auto by_label = [this](Eigen::Index g, int c) { return gt_.label(g) < c; };
-    begin = std::lower_bound(begin, end, label, by_label);
+  const auto first = static_cast<size_t>(label_begin_[static_cast<size_t>(label)]);
+  const auto last = static_cast<size_t>(label_begin_[static_cast<size_t>(label) + 1]);
+  for (size_t k = first; k < last; ++k) {
+    const double px = pred_x_[k], py = pred_y_[k];
     double best = std::numeric_limits<double>::infinity();
-    Eigen::Index best_row = -1;
-    for (const Eigen::Index* g = begin; g != end && gt_.label(*g) == label; ++g) {
-      if (taken[static_cast<size_t>(*g)]) continue;
-      const double d = CentreDistance(pred_.box, p, gt_.box, *g);
+    Eigen::Index best_at = -1;
+    for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) {
+      if (taken[static_cast<size_t>(s)]) continue;
+      // np.linalg.norm(pred[:2] - gt[:2]): sqrt of the dot product, in that order.
+      const double dx = px - gt_x_[static_cast<size_t>(s)];
+      const double dy = py - gt_y_[static_cast<size_t>(s)];
+      const double d = std::sqrt(dx * dx + dy * dy);
       if (d < best) {
         best = d;
-        best_row = *g;
+        best_at = s;
       }
     }
     if (best < threshold) {
-      taken[static_cast<size_t>(best_row)] = 1;
-      out.gt_row(p) = best_row;
+      taken[static_cast<size_t>(best_at)] = 1;
+      const Eigen::Index p = order_[k];
+      out.gt_row(p) = gt_sorted_[static_cast<size_t>(best_at)];
       out.distance(p) = best;
     }
   }

@@ -55,7 +55,8 @@ struct Matches {
 //
 // Ground truth is grouped by sample and class, so each prediction scans only
 // its own group; classes run in parallel. The result does not depend on the
-// number of threads.
+// number of threads. The index refers to `predictions` and `ground_truth`,
+// which must outlive it.
 class MatchIndex {
  public:
   MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score, const BoxSet& ground_truth,
@@ -72,6 +73,7 @@ class MatchIndex {
 
  private:
   void MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken, Matches& out) const;
+  void IndexRuns(const std::vector<std::int64_t>& pred_sample_id, const std::vector<Eigen::Index>& gt_begin);
 
   const BoxSet& pred_;
   const BoxSet& gt_;
@@ -79,11 +81,15 @@ class MatchIndex {
   std::vector<Eigen::Index> order_;         // prediction rows by label, then in matching order
   std::vector<Eigen::Index> label_begin_;   // order_[label_begin_[c], label_begin_[c + 1]) is class c
   std::vector<Eigen::Index> gt_count_;      // per label
-  // Ground truth rows sorted by (sample id, label, row), and where each
-  // sample id's rows begin.
+  // Ground truth rows sorted by (sample id, label, row), and their centres
+  // in that order: a prediction's candidates are one contiguous run.
   std::vector<Eigen::Index> gt_sorted_;
-  std::vector<Eigen::Index> gt_begin_;
-  std::vector<std::int64_t> pred_sample_id_;  // dense sample id of each prediction
+  std::vector<double> gt_x_, gt_y_;
+  // Per position k of order_: the prediction's centre and its run of
+  // candidates [run_begin_[k], run_end_[k]) in gt_sorted_ (matching walks
+  // order_ in sequence, so these are read in sequence).
+  std::vector<double> pred_x_, pred_y_;
+  std::vector<Eigen::Index> run_begin_, run_end_;
 };
 
 struct MatchOptions {
