@@ -198,3 +198,48 @@ TEST_CASE("synth --raw writes both forms of the same boxes and leaves the detect
     CHECK((a.detections.matched == 0).any());
   }
 }
+
+TEST_CASE("calib evaluate --artefact re-ranks by the artefact's scores for detection quality",
+          "[detection][match][cli]") {
+  const auto dir = calib::test::TempDir("evaluate_detection_artefact");
+  const auto m = dir / "m.h5";
+  REQUIRE(calib::test::RunCalib("match --pred '" + Fixture("random_large", "results").string() + "' --gt '" +
+                                Fixture("random_large", "gt").string() + "' --out '" + m.string() + "'")
+              .exit_status == 0);
+  const auto ts = dir / "ts.json", hb = dir / "hb.json";
+  for (const auto& [method, out] : {std::pair{"TS", ts}, std::pair{"HB", hb}}) {
+    const auto r = calib::test::RunCalib("fit --data '" + m.string() + "' --task cls --method " + method +
+                                         " --scope global --thresholds 0.1,0.3 --out '" + out.string() + "'");
+    INFO(r.output);
+    REQUIRE(r.exit_status == 0);
+  }
+  const auto r = calib::test::RunCalib("evaluate --data '" + m.string() + "' --artefact '" + ts.string() +
+                                       "' --artefact '" + hb.string() + "' --json - --no-curves");
+  INFO(r.output.substr(0, 3000));
+  REQUIRE(r.exit_status == 0);
+  const json j = json::parse(r.output);
+  REQUIRE(j["results"].size() == 3);
+  const json& detector = j["results"][0]["detection"];
+  const json& scaled = j["results"][1]["detection"];
+  const json& binned = j["results"][2]["detection"];
+  CHECK(detector["score"] == "score");
+  CHECK(scaled["score"].get<std::string>().find("at threshold 0.1") != std::string::npos);
+  // Temperature scaling keeps the order of the scores, so the APs; the TP
+  // errors are interpolated at the curve's confidences (the devkit's
+  // accumulate), so NDS moves a little with the scores' values.
+  CHECK(std::fabs(scaled["mean_ap"].get<double>() - detector["mean_ap"].get<double>()) <= 1e-12);
+  CHECK(std::fabs(scaled["nd_score"].get<double>() - detector["nd_score"].get<double>()) <= 1e-3);
+  // Histogram binning ties the scores within a bin: the ranking, so mAP, changes.
+  CHECK(binned["mean_ap"].get<double>() != detector["mean_ap"].get<double>());
+  // The calibration figures' labels stay the detector's (matched at 2 m).
+  CHECK(j["results"][1]["per_threshold"][0]["n_true_positives"] == j["results"][0]["per_threshold"][0]["n_true_positives"]);
+  // --detection-fit picks another threshold's map; one the artefact has not is a usage error.
+  const auto other = calib::test::RunCalib("evaluate --data '" + m.string() + "' --artefact '" + hb.string() +
+                                           "' --detection-fit 0.3 --json - --no-curves");
+  REQUIRE(other.exit_status == 0);
+  CHECK(json::parse(other.output)["detection"]["score"].get<std::string>().find("at threshold 0.3") != std::string::npos);
+  const auto bad = calib::test::RunCalib("evaluate --data '" + m.string() + "' --artefact '" + hb.string() +
+                                         "' --detection-fit 0.2");
+  CHECK(bad.exit_status == 2);
+  CHECK(bad.output.find("--detection-fit") != std::string::npos);
+}
