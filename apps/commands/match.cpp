@@ -32,17 +32,18 @@ int RunMatch(const MatchFlags& flags) {
   for (const auto& [in, flag] : {std::pair{flags.pred, "--pred"}, std::pair{flags.gt, "--gt"}, std::pair{flags.query, "--query"}}) {
     if (!in.empty()) RefuseOutputOverInput(flags.out, "--out", in, flag);
   }
-  const RawDetections raw = io::ReadRawInput({flags.pred, flags.gt, flags.query});
-  const MatchedDetections m = MatchToDetections(raw, options, flags.pred);
+  RawDetections raw = io::ReadRawInput({flags.pred, flags.gt, flags.query});
+  const Eigen::Index n_predictions = raw.predictions.size(), n_ground_truth = raw.ground_truth.size();
+  const size_t n_samples = raw.sample_tokens.size();
+  const MatchedDetections m = MatchToDetections(std::move(raw), options, flags.pred);
   io::WriteOptions write;
   write.deflate_level = flags.deflate;
   io::WriteMatchedDetections(flags.out, m, write);
 
   const Detections& d = m.detections;
   const Eigen::Index matched = (d.matched != 0).count();
-  std::cout << "calib match: " << raw.predictions.size() << " predictions, " << raw.ground_truth.size()
-            << " ground-truth boxes";
-  if (!raw.sample_tokens.empty()) std::cout << " over " << raw.sample_tokens.size() << " samples";
+  std::cout << "calib match: " << n_predictions << " predictions, " << n_ground_truth << " ground-truth boxes";
+  if (n_samples > 0) std::cout << " over " << n_samples << " samples";
   std::cout << "\n  kept " << d.size() << " predictions and " << m.truth.ground_truth.size() << " ground-truth boxes ("
             << (options.class_range ? "class ranges of detection_cvpr_2019" : "no class range")
             << ", num_pts > 0 or unknown)\n  matched " << matched << " at " << options.match_distance

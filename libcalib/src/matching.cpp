@@ -69,6 +69,19 @@ std::vector<Eigen::Index> CountingSort(const std::vector<Eigen::Index>& rows, st
   return out;
 }
 
+// Rows `rows` of every column of `a`, a column at a time (the arrays are
+// column-major, so each pass reads one column and writes one).
+template <typename Array>
+Array GatherRows(const Array& a, const std::vector<Eigen::Index>& rows) {
+  Array out(static_cast<Eigen::Index>(rows.size()), a.cols());
+  for (Eigen::Index c = 0; c < a.cols(); ++c) {
+    const auto* in = a.col(c).data();
+    auto* o = out.col(c).data();
+    for (size_t k = 0; k < rows.size(); ++k) o[k] = in[rows[k]];
+  }
+  return out;
+}
+
 std::string SampleName(const RawDetections& raw, std::int64_t sample) {
   const auto s = static_cast<size_t>(sample);
   if (sample >= 0 && s < raw.sample_tokens.size()) return "sample '" + raw.sample_tokens[s] + "'";
@@ -122,30 +135,19 @@ std::vector<Eigen::Index> RowsEvaluated(const BoxSet& boxes, const std::vector<i
 
 BoxSet TakeRows(const BoxSet& b, const std::vector<Eigen::Index>& rows) {
   BoxSet out;
-  const auto n = static_cast<Eigen::Index>(rows.size());
-  out.sample.resize(n);
-  out.label.resize(n);
-  out.box.resize(n, kBoxDims);
-  out.velocity.resize(n, 2);
-  out.attribute.resize(n);
-  out.ego_offset.resize(n, 2);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = rows[static_cast<size_t>(k)];
-    out.sample(k) = b.sample(i);
-    out.label(k) = b.label(i);
-    out.box.row(k) = b.box.row(i);
-    out.velocity.row(k) = b.velocity.row(i);
-    out.attribute(k) = b.attribute(i);
-    out.ego_offset.row(k) = b.ego_offset.row(i);
-  }
+  out.sample = GatherRows(b.sample, rows);
+  out.label = GatherRows(b.label, rows);
+  out.box = GatherRows(b.box, rows);
+  out.velocity = GatherRows(b.velocity, rows);
+  out.attribute = GatherRows(b.attribute, rows);
+  out.ego_offset = GatherRows(b.ego_offset, rows);
   return out;
 }
 
 GroundTruth TakeRows(const GroundTruth& g, const std::vector<Eigen::Index>& rows) {
   GroundTruth out;
   static_cast<BoxSet&>(out) = TakeRows(static_cast<const BoxSet&>(g), rows);
-  out.num_pts.resize(static_cast<Eigen::Index>(rows.size()));
-  for (size_t k = 0; k < rows.size(); ++k) out.num_pts(static_cast<Eigen::Index>(k)) = g.num_pts(rows[k]);
+  out.num_pts = GatherRows(g.num_pts, rows);
   return out;
 }
 
@@ -314,7 +316,8 @@ void CheckRawDetections(const RawDetections& raw, const std::string& source) {
 namespace {
 
 Detections SectionThreeRows(const RawDetections& raw, const std::vector<Eigen::Index>& kept,
-                            const GroundTruth& gt, const Matches& m, const MatchOptions& options) {
+                            const BoxSet& pred, const GroundTruth& gt, const Matches& m,
+                            const MatchOptions& options) {
   const Predictions& p = raw.predictions;
   const auto n = static_cast<Eigen::Index>(kept.size());
   Detections d;
@@ -322,85 +325,76 @@ Detections SectionThreeRows(const RawDetections& raw, const std::vector<Eigen::I
   d.split = raw.split;
   d.corruption = raw.corruption;
   d.severity = raw.severity;
-  d.sample.resize(n);
-  d.label.resize(n);
-  d.logit.resize(n);
-  d.matched.resize(n);
-  d.center_dist.resize(n);
-  Eigen::ArrayXd ego(n);
-  BoxArray mean(n, kBoxDims), gt_box(n, kBoxDims);
-  Int64Array index(n);
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = kept[static_cast<size_t>(k)];
-    index(k) = i;
-    d.sample(k) = p.sample(i);
-    d.label(k) = p.label(i);
-    if (p.logit) {
-      d.logit(k) = (*p.logit)(i);
-    } else {
-      const double s = std::clamp(p.score(i), options.logit_clip, 1.0 - options.logit_clip);
+  d.sample = pred.sample;
+  d.label = pred.label;
+  if (p.logit) {
+    d.logit = GatherRows(*p.logit, kept);
+  } else {
+    d.logit.resize(n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double s = std::clamp(p.score(kept[static_cast<size_t>(k)]), options.logit_clip, 1.0 - options.logit_clip);
       d.logit(k) = std::log(s) - std::log1p(-s);
     }
-    const Eigen::Index g = m.gt_row(k);
-    d.matched(k) = g >= 0 ? 1 : 0;
-    d.center_dist(k) = m.distance(k);
-    const double ex = p.ego_offset(i, 0), ey = p.ego_offset(i, 1);
-    ego(k) = std::sqrt(ex * ex + ey * ey);
-    mean.row(k) = p.box.row(i);
-    if (g >= 0) gt_box.row(k) = gt.box.row(g); else gt_box.row(k).setConstant(nan);
   }
-  d.ego_dist = std::move(ego);
-  d.mean = std::move(mean);
+  d.matched = (m.gt_row >= 0).cast<std::uint8_t>();
+  d.center_dist = m.distance;
+  d.ego_dist = (pred.ego_offset.col(0) * pred.ego_offset.col(0) + pred.ego_offset.col(1) * pred.ego_offset.col(1)).sqrt();
+  d.mean = pred.box;
+  BoxArray gt_box(n, kBoxDims);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int c = 0; c < kBoxDims; ++c) {
+    const double* in = gt.box.col(c).data();
+    double* o = gt_box.col(c).data();
+    for (Eigen::Index k = 0; k < n; ++k) o[k] = m.gt_row(k) >= 0 ? in[m.gt_row(k)] : nan;
+  }
   d.gt = std::move(gt_box);
-  d.prediction_index = std::move(index);
-  auto take = [&](const std::optional<Eigen::ArrayXd>& a, std::optional<Eigen::ArrayXd>& out) {
-    if (!a) return;
-    out = Eigen::ArrayXd(n);
-    for (Eigen::Index k = 0; k < n; ++k) (*out)(k) = (*a)(kept[static_cast<size_t>(k)]);
-  };
-  take(p.density, d.density);
-  take(p.z_dens, d.z_dens);
-  if (p.var) {
-    d.var = BoxArray(n, kBoxDims);
-    for (Eigen::Index k = 0; k < n; ++k) d.var->row(k) = p.var->row(kept[static_cast<size_t>(k)]);
-  }
+  d.prediction_index = Eigen::Map<const Int64Array>(kept.data(), n);
+  if (p.density) d.density = GatherRows(*p.density, kept);
+  if (p.z_dens) d.z_dens = GatherRows(*p.z_dens, kept);
+  if (p.var) d.var = GatherRows(*p.var, kept);
   return d;
 }
 
 }  // namespace
 
-MatchedDetections MatchToDetections(const RawDetections& raw, const MatchOptions& options,
-                                    const std::string& source) {
+MatchedDetections MatchToDetections(RawDetections&& raw, const MatchOptions& options, const std::string& source) {
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("match: " + why);
   CheckRawDetections(raw, source);
   const std::vector<int> classes = BenchmarkClassOfLabels(raw.class_names, source);
-  const Predictions& p = raw.predictions;
+  Predictions& p = raw.predictions;
   const std::vector<Eigen::Index> kept = RowsEvaluated(p, classes, options.class_range);
   const std::vector<Eigen::Index> gt_kept =
       RowsEvaluated(raw.ground_truth, classes, options.class_range, &raw.ground_truth.num_pts);
 
+  // Each input array is released once what is kept of it is gathered, so
+  // that the input and the output are not both held whole.
   MatchedDetections out;
   out.truth.ground_truth = TakeRows(raw.ground_truth, gt_kept);
+  raw.ground_truth = GroundTruth{};
   out.truth.attribute_names = raw.attribute_names;
   out.truth.sample_tokens = raw.sample_tokens;
   out.truth.class_range = options.class_range;
-  const BoxSet pred = TakeRows(static_cast<const BoxSet&>(p), kept);
-  out.truth.score.resize(pred.size());
-  for (Eigen::Index k = 0; k < pred.size(); ++k) out.truth.score(k) = p.score(kept[static_cast<size_t>(k)]);
+  BoxSet pred = TakeRows(static_cast<const BoxSet&>(p), kept);
+  static_cast<BoxSet&>(p) = BoxSet{};
+  out.truth.score = GatherRows(p.score, kept);
   out.truth.velocity = pred.velocity;
   out.truth.attribute = pred.attribute;
 
   const MatchIndex index(pred, out.truth.score, out.truth.ground_truth,
                          static_cast<int>(raw.class_names.size()));
   const Matches m = index.Match(options.match_distance);
-  out.detections = SectionThreeRows(raw, kept, out.truth.ground_truth, m, options);
+  out.detections = SectionThreeRows(raw, kept, pred, out.truth.ground_truth, m, options);
   if (p.query) {
     out.query = QueryArray(pred.size(), p.query->cols());
     for (Eigen::Index k = 0; k < pred.size(); ++k) out.query->row(k) = p.query->row(kept[static_cast<size_t>(k)]);
   }
   return out;
+}
+
+MatchedDetections MatchToDetections(const RawDetections& raw, const MatchOptions& options,
+                                    const std::string& source) {
+  return MatchToDetections(RawDetections(raw), options, source);
 }
 
 }  // namespace calib

@@ -31,9 +31,8 @@ void RegisterMatch(py::module_& m) {
         for (const auto& path : {predictions, ground_truth, query}) {
           if (!path.empty() && !std::filesystem::is_regular_file(path)) throw MissingFile(path + ": no such file");
         }
-        const RawDetections raw =
-            io::ReadRawInput({predictions, ground_truth, query}, {}, "predictions", "ground_truth");
-        MatchedDetections matched = MatchToDetections(raw, options, predictions);
+        RawDetections raw = io::ReadRawInput({predictions, ground_truth, query}, {}, "predictions", "ground_truth");
+        MatchedDetections matched = MatchToDetections(std::move(raw), options, predictions);
         if (!out.empty()) {
           io::WriteMatchedDetections(out, matched);
           h->path = out;

@@ -123,6 +123,10 @@ struct MatchedDetections {
 // usage Error.
 MatchedDetections MatchToDetections(const RawDetections& raw, const MatchOptions& options,
                                     const std::string& source = "input");
+// The same, releasing each of `raw`'s arrays once what is kept of it is
+// gathered (the input and the output are then not both held whole).
+MatchedDetections MatchToDetections(RawDetections&& raw, const MatchOptions& options,
+                                    const std::string& source = "input");
 
 // The checks of MatchToDetections alone.
 void CheckRawDetections(const RawDetections& raw, const std::string& source);
