@@ -1,5 +1,7 @@
 // calib match: raw predictions + ground truth -> a section-3 detections file
 // (DESIGN section 11).
+#include <malloc.h>
+
 #include <iomanip>
 #include <iostream>
 
@@ -21,6 +23,11 @@ struct MatchFlags {
 };
 
 int RunMatch(const MatchFlags& flags) {
+  // The input's arrays are freed as the output's are gathered: kept in the
+  // heap rather than unmapped, their pages serve the output without a fault
+  // each (about 10 us a page on a virtual machine).
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   MatchOptions options;
   options.match_distance = flags.match_distance;
   if (flags.class_range == "none") {
