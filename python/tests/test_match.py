@@ -9,9 +9,6 @@ import pytest
 
 import calib
 
-NUSCENES = None
-
-
 @pytest.fixture(scope="module")
 def nuscenes(golden):
     return golden.parent / "nuscenes" / "data"
