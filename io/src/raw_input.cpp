@@ -9,8 +9,8 @@ RawDetections ReadRawInput(const RawInputPaths& paths, const RawReadOptions& opt
   const std::string pred = paths.predictions.string(), gt = paths.ground_truth.string();
   if (LooksLikeJson(paths.predictions)) {
     if (paths.ground_truth.empty()) {
-      ThrowUsage(gt_flag + ": " + pred + " is a nuScenes results JSON; name its ground truth (the devkit's "
-                 "serialised EvalBoxes JSON)");
+      ThrowUsage(gt_flag + ": " + pred + " (" + pred_flag + ") is a nuScenes results JSON; name its ground truth "
+                 "(the devkit's serialised EvalBoxes JSON)");
     }
     if (!LooksLikeJson(paths.ground_truth)) {
       ThrowUsage(gt_flag + ": " + gt + " is not JSON; a results JSON takes its ground truth in the devkit's "
@@ -28,7 +28,7 @@ RawDetections ReadRawInput(const RawInputPaths& paths, const RawReadOptions& opt
   RawFile file = ReadPredictionsFile(paths.predictions, options);
   if (paths.ground_truth.empty()) {
     if (!file.has_ground_truth) {
-      ThrowUsage(gt_flag + ": " + pred + " holds no /ground_truth; name the file that does");
+      ThrowUsage(gt_flag + ": " + pred + " (" + pred_flag + ") holds no /ground_truth; name the file that does");
     }
     return std::move(file.raw);
   }
