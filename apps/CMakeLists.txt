@@ -25,9 +25,11 @@ add_executable(calib
   commands/apply.cpp
   commands/bootstrap_table.cpp
   commands/density.cpp
+  commands/detection_table.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
+  commands/match.cpp
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp

@@ -46,3 +46,8 @@ if(Torch_FOUND)
 else()
   message(STATUS "calib_density_flow_engines not built: libtorch-dev (find_package(Torch)) not found")
 endif()
+# The nuScenes JSON read in MB/s, calib's reader against nlohmann-json
+# (benchmarks/detection_compare.sh runs it).
+add_executable(calib_bench_json bench_json_read.cpp)
+target_link_libraries(calib_bench_json PRIVATE calib::io calib::core nlohmann_json::nlohmann_json)
+set_target_properties(calib_bench_json PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -6,17 +6,23 @@ add_library(calib_core
   src/bootstrap_statistics.cpp
   src/calibrators.cpp
   src/density.cpp
+  src/detection_metrics.cpp
   src/detections.cpp
   src/golden_vectors.cpp
   src/grid.cpp
+  src/matching.cpp
   src/math.cpp
   src/metrics.cpp
   src/resamples.cpp
+  src/nuscenes_benchmark.cpp
+  src/raw_boxes.cpp
   src/evaluate.cpp
   src/evaluate_artefact.cpp
   src/evaluate_bootstrap.cpp
+  src/evaluate_detection.cpp
   src/rng.cpp
   src/simulate.cpp
+  src/simulate_raw.cpp
   src/split.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)

@@ -27,6 +27,10 @@ add_executable(calib_tests
   test_density_gmm.cpp
   test_density_model.cpp
   test_deflate_filter.cpp
+  test_detection_golden.cpp
+  test_detection_io.cpp
+  test_match_bad_input.cpp
+  nuscenes_fixture.cpp
   test_detections_file.cpp
   test_evaluate.cpp
   test_export_apply.cpp

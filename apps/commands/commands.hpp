@@ -19,5 +19,6 @@ Command RegisterReport(CLI::App& app);
 Command RegisterExport(CLI::App& app);
 Command RegisterMethods(CLI::App& app);
 Command RegisterDensity(CLI::App& app);
+Command RegisterMatch(CLI::App& app);
 
 }  // namespace calib::app

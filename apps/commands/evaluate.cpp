@@ -5,6 +5,9 @@
 #include "calib/evaluate_bootstrap.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/detection_json.hpp"
+#include "calib/io/predictions_file.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -14,6 +17,7 @@
 #include "calib/split.hpp"
 #include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
+#include "commands/detection_table.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
 
@@ -34,6 +38,7 @@ struct EvaluateFlags {
   std::optional<double> confidence;
   std::optional<std::string> interval;
   std::optional<std::uint64_t> bootstrap_seed;
+  std::optional<double> detection_fit;  // default: the grid's lowest threshold
 };
 
 // The bootstrap's settings, checked: --confidence, --interval and
@@ -121,6 +126,23 @@ int RunEvaluate(const EvaluateFlags& flags) {
     if (!boot) return std::nullopt;
     return boot->For(k);
   };
+  // Detection quality's inputs are gathered before the evaluation input
+  // takes the detections' arrays.
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
+    detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
+  }
+  const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
+  if (flags.detection_fit && artefacts.empty()) {
+    ThrowUsage("--detection-fit does not apply here: it picks the fit of an --artefact, and none is given");
+  }
+  for (size_t k = 0; k < artefacts.size() && flags.detection_fit; ++k) {
+    if (artefacts[k].FitAt(fit_threshold) == nullptr) {
+      ThrowUsage("--detection-fit: " + flags.artefacts[k] + " has no fit at threshold " + std::to_string(fit_threshold) +
+                 "; give one of its grid's thresholds");
+    }
+  }
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
@@ -155,6 +177,11 @@ int RunEvaluate(const EvaluateFlags& flags) {
     record = io::BootstrapRecordOf(*boot);
   }
 
+  std::vector<const Artefact*> artefact_ptrs;
+  for (const Artefact& a : artefacts) artefact_ptrs.push_back(&a);
+  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
+                                                            artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
+
   io::EvaluationContext ctx;
   ctx.path = flags.data;
   ctx.part = std::string(PartName(part));
@@ -188,11 +215,26 @@ int RunEvaluate(const EvaluateFlags& flags) {
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
     }
+    if (detection.input) {
+      PrintDetectionTable(std::cout, detection.detector, detection.input->score_source);
+      if (!artefacts.empty()) {
+        std::vector<std::string> labels = {"uncalibrated (" + detection.input->score_source + ")"};
+        std::vector<const DetectionQuality*> all = {&detection.detector};
+        for (size_t k = 0; k < artefacts.size(); ++k) {
+          labels.push_back(ArtefactLabel(artefacts[k]));
+          all.push_back(&detection.artefacts[k]);
+        }
+        PrintDetectionComparison(std::cout, labels, all);
+      }
+    } else if (!detection.absent_reason.empty()) {
+      std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
+    }
   }
   if (!flags.json.empty()) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
     if (boot) io::AddIntervalsToJson(intervals[0], nullptr, &out);
+    if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -205,6 +247,14 @@ int RunEvaluate(const EvaluateFlags& flags) {
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
         if (boot) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
+        if (detection.input) {
+          const bool reranked = artefacts[k].task() == Task::kClassification;
+          nlohmann::ordered_json q = io::DetectionQualityToJson(
+              detection.artefacts[k],
+              reranked ? "artefact " + flags.artefacts[k] + " at threshold " + std::to_string(fit_threshold)
+                       : detection.input->score_source);
+          r["detection"] = q;
+        }
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
@@ -249,6 +299,10 @@ Command RegisterEvaluate(CLI::App& app) {
   app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
   app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
       ->capture_default_str();
+  app.add_option("--detection-fit", flags->detection_fit,
+                 "the threshold whose fit calibrates the scores that detection quality ranks, for files with "
+                 "/ground_truth (default: the lowest of the grid)")
+      ->check(RealIn(0.0, false, 1.0, false));
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
   app.add_option("--bootstrap", flags->bootstrap,

@@ -58,8 +58,8 @@ def _bootstrap_arguments(bootstrap, confidence, interval, bootstrap_seed, replic
 
 
 def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
-             artefacts=(), curves=True, bootstrap=None, confidence=None, interval=None,
-             bootstrap_seed=None, replicates=False):
+             artefacts=(), curves=True, detection_fit=None, bootstrap=None, confidence=None,
+             interval=None, bootstrap_seed=None, replicates=False):
     """What `calib evaluate --json -` prints, as a dict (the same members
     and, for the same file and settings, the same numbers to the last bit).
 
@@ -69,7 +69,10 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
     or artefact file paths, each applied at every threshold (the result is
     then the first artefact's, with `results` holding all when there are
     several). curves=False leaves out reliability bins and coverage curves
-    (`--no-curves`).
+    (`--no-curves`). Detections that keep their ground truth (a file written
+    by `calib match`, or calib.match's result) also get the `detection`
+    member (DESIGN section 12; per artefact too, its scores from its fit at
+    `detection_fit`, by default the grid's lowest threshold).
 
     bootstrap: the number of resamples of the frames (`--bootstrap B`, with
     confidence, interval ("percentile" or "basic") and bootstrap_seed as
@@ -95,9 +98,10 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
                                                                         bootstrap_seed, replicates)
     return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
                            calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
-                           artefacts=named, keep_curves=bool(curves), bootstrap=resamples, draws=draws,
-                           confidence=confidence, interval=interval, seed=seed,
-                           replicates=bool(replicates))
+                           artefacts=named, keep_curves=bool(curves),
+                           detection_fit=None if detection_fit is None else float(detection_fit),
+                           bootstrap=resamples, draws=draws, confidence=confidence, interval=interval,
+                           seed=seed, replicates=bool(replicates))
 
 
 _TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}

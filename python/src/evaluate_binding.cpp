@@ -11,6 +11,8 @@
 #include "calib/error.hpp"
 #include "calib/evaluate_bootstrap.hpp"
 #include "calib/evaluate_artefact.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/detection_json.hpp"
 #include "calib/grid.hpp"
 #include "options/flag_text.hpp"
 #include "calib/io/bootstrap_json.hpp"
@@ -60,7 +62,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
                               const std::optional<std::string>& thresholds_text,
                               double calib_fraction, const std::string& mca_variant,
                               const std::vector<NamedArtefact>& artefacts, bool keep_curves,
-                              const BootstrapRequest& request) {
+                              const std::optional<double>& detection_fit, const BootstrapRequest& request) {
   const Part part = ParsePart(part_text, "--part");
   const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
   for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
@@ -120,6 +122,26 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     (*doc)["bootstrap"] = io::BootstrapRecordToJson(io::BootstrapRecordOf(*boot));
   };
 
+  // Detection quality where the detections keep their ground truth (as in
+  // calib evaluate).
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (det.truth) {
+    detection_input = MakeDetectionInput(d, *det.truth, rows, part, calib_fraction, source, &detection_absent);
+  }
+  if (detection_fit && artefacts.empty()) {
+    ThrowUsage("detection_fit does not apply here: it picks the fit of an artefact, and none is given");
+  }
+  const double fit_threshold = detection_fit.value_or(thresholds.front());
+  std::vector<const Artefact*> artefact_ptrs;
+  std::vector<std::string> artefact_names;
+  for (const auto& [h, name] : artefacts) {
+    artefact_ptrs.push_back(&h->a);
+    artefact_names.push_back(name);
+  }
+  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
+                                                            artefact_ptrs, artefact_names, fit_threshold, d, rows);
+
   io::EvaluationContext ctx;
   ctx.path = det.path;
   ctx.sha256 = det.sha256;
@@ -133,6 +155,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   ctx.mca_variant = mca_variant;
   nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
   add_intervals(0, &out);
+  if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
   if (artefacts.empty()) {
     add_bootstrap(&out);
     return out;
@@ -150,6 +173,12 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     }
     nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
     add_intervals(k + 1, &r);
+    if (detection.input) {
+      r["detection"] = io::DetectionQualityToJson(
+          detection.artefacts[k], a.task() == Task::kClassification
+                                      ? "artefact " + name + " at threshold " + std::to_string(fit_threshold)
+                                      : detection.input->score_source);
+    }
     r["artefact"] = {{"path", name},
                      {"task", std::string(TaskName(a.task()))},
                      {"method", std::string(a.MethodName())},
@@ -171,20 +200,22 @@ void RegisterEvaluate(py::module_& m) {
       [](const DetectionsHandle& det, const std::string& part,
          const std::optional<std::string>& thresholds, double calib_fraction,
          const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
-         bool keep_curves, int bootstrap, std::optional<std::vector<std::vector<std::int64_t>>> draws,
-         double confidence, const std::string& interval, std::uint64_t seed, bool with_replicates) {
+         bool keep_curves, const std::optional<double>& detection_fit, int bootstrap,
+         std::optional<std::vector<std::vector<std::int64_t>>> draws, double confidence,
+         const std::string& interval, std::uint64_t seed, bool with_replicates) {
         const BootstrapRequest request{bootstrap, std::move(draws), confidence, interval, seed, with_replicates};
         nlohmann::json out;
         {
           py::gil_scoped_release unlocked;
           out = EvaluateToJson(det, part, thresholds, calib_fraction, mca_variant, artefacts,
-                               keep_curves, request);
+                               keep_curves, detection_fit, request);
         }
         return JsonToPython(out);
       },
       py::arg("detections"), py::arg("part"), py::arg("thresholds"), py::arg("calib_fraction"),
-      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"), py::arg("bootstrap"),
-      py::arg("draws"), py::arg("confidence"), py::arg("interval"), py::arg("seed"), py::arg("replicates"));
+      py::arg("mca_variant"), py::arg("artefacts"), py::arg("keep_curves"), py::arg("detection_fit"),
+      py::arg("bootstrap"), py::arg("draws"), py::arg("confidence"), py::arg("interval"), py::arg("seed"),
+      py::arg("replicates"));
 }
 
 }  // namespace calib::python

@@ -18,4 +18,5 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterFit(m);
   calib::python::RegisterEvaluate(m);
   calib::python::RegisterDensity(m);
+  calib::python::RegisterMatch(m);
 }
