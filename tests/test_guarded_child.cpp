@@ -19,7 +19,7 @@ namespace {
 
 Error StallOf(void (*work)()) {
   io::detail::GuardedChildOptions options;
-  options.stall_seconds = 1;
+  options.stall_seconds = 2;
   try {
     io::detail::RunInGuardedChild("stall.h5", options,
                                   [work](const io::detail::Heartbeat&, int) { work(); });
@@ -40,20 +40,21 @@ TEST_CASE("a guarded child that stalls in a loop is a corrupt file, one that wai
   INFO(looped.what());
   CHECK(looped.code() == ErrorCode::kInvalidData);
   const std::string loop_message = looped.what();
-  CHECK(loop_message.rfind("stall.h5: libhdf5 hung while reading the file (no progress for 1 s, ", 0) == 0);
+  CHECK(loop_message.rfind("stall.h5: libhdf5 hung while reading the file (no progress for 2 s, in the last ",
+                           0) == 0);
+  CHECK(loop_message.find(" s of it it used ") != std::string::npos);
   CHECK(loop_message.find(" s of CPU and was runnable for ") != std::string::npos);
-  CHECK(loop_message.find(" s in that time; the process was stopped); the file is corrupt") !=
-        std::string::npos);
+  CHECK(loop_message.find(" s; the process was stopped); the file is corrupt") != std::string::npos);
 
   const Error waited = StallOf([] { sleep(60); });
   INFO(waited.what());
   CHECK(waited.code() == ErrorCode::kOther);
   const std::string wait_message = waited.what();
   CHECK(wait_message.rfind("stall.h5: the guarded reader made no progress while reading the file "
-                           "for 1 s and used ",
+                           "for 2 s and in the last ",
                            0) == 0);
-  CHECK(wait_message.find(" s of CPU and was runnable for 0.") != std::string::npos);
-  CHECK(wait_message.find(" s in that time: it was waiting, not computing") != std::string::npos);
+  CHECK(wait_message.find(" s of CPU and was runnable for 0.0 s: it was waiting, not computing") !=
+        std::string::npos);
   CHECK(wait_message.find("raise CALIB_HDF5_STALL_SECONDS") != std::string::npos);
   // Each child is stopped at its stall limit, not at the end of its work.
   const double seconds =

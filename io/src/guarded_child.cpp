@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include <cstring>
 #include <exception>
 #include <memory>
+#include <optional>
 #include <new>
 #include <sstream>
 #include <string>
@@ -217,10 +219,17 @@ struct Child {
   std::chrono::steady_clock::time_point deadline;
   Activity at_progress;  // sampled at (about) its last progress
   std::chrono::steady_clock::time_point sampled;
+  // Sampled once half its stall limit has passed without progress, so
+  // that the verdict judges the stall's second half: a child queued behind
+  // a busy machine's other work right after its fork (or its last
+  // progress) is runnable for a while even when it then waits.
+  std::optional<Activity> halfway;
+  std::chrono::steady_clock::time_point halfway_at;
   std::string report;            // from the first byte that is not kProgress
   bool stalled = false;
   bool stopped = false;          // killed because an earlier child failed
   Activity in_stall;
+  double in_stall_seconds = 0;  // the stretch in_stall covers
   int status = 0;
 
   // What the report and exit status say: done, or a failure.
@@ -239,29 +248,31 @@ std::string Seconds(double s) {
 }
 
 // A stall is a wait when the child was runnable (computing, or queued for a
-// CPU) for less than a quarter of it; without schedstat, when it used less
-// than a quarter of it in CPU time (an idle machine's answer).
+// CPU) for less than a quarter of the stretch judged (the stall's second
+// half); without schedstat, when it used less than a quarter of it in CPU
+// time (an idle machine's answer).
 [[noreturn]] void ThrowStall(const std::string& name, const GuardedChildOptions& options,
-                             const Activity& in_stall) {
+                             const Activity& in_stall, double seconds) {
   const double busy = in_stall.runnable >= 0.0 ? in_stall.runnable : in_stall.cpu;
   std::string used;
   if (in_stall.cpu >= 0.0) used = Seconds(in_stall.cpu) + " s of CPU";
   if (in_stall.runnable >= 0.0)
     used += (used.empty() ? "" : " and ") + std::string("was runnable for ") +
             Seconds(in_stall.runnable) + " s";
+  const std::string stretch = "in the last " + Seconds(seconds) + " s of it";
   std::ostringstream msg;
-  if (busy >= 0.0 && busy < 0.25 * options.stall_seconds) {
+  if (busy >= 0.0 && busy < 0.25 * seconds) {
     // Not evidence against the file: exit 1, not 3.
     msg << name << ": the guarded reader made no progress while " << options.activity
-        << " the file for " << options.stall_seconds << " s and " << (in_stall.cpu >= 0.0 ? "used " : "")
-        << used << " in that time: it was waiting, not computing (a stalled file system, or "
+        << " the file for " << options.stall_seconds << " s and " << stretch << " used " << used
+        << ": it was waiting, not computing (a stalled file system, or "
            "a lock held when it was forked); the process was stopped. On a slow file system "
            "raise CALIB_HDF5_STALL_SECONDS";
     throw Error(ErrorCode::kOther, msg.str());
   }
   msg << name << ": libhdf5 hung while " << options.activity << " the file (no progress for "
       << options.stall_seconds << " s";
-  if (!used.empty()) msg << ", " << (in_stall.cpu >= 0.0 ? "" : "it ") << used << " in that time";
+  if (!used.empty()) msg << ", " << stretch << " it used " << used;
   msg << "; the process was stopped); the file is corrupt";
   ThrowInvalidData(msg.str());
 }
@@ -394,22 +405,40 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       next_deadline = std::min(next_deadline, children[i].deadline);
     }
     if (polls.empty()) break;  // every child is at its end
+    // Half a stall without progress: the sample the verdict starts from.
+    auto next_wake = next_deadline;
+    for (size_t i : which) {
+      Child& c = children[i];
+      const auto half = c.deadline - stall / 2;
+      if (c.halfway) continue;
+      if (Clock::now() >= half) {
+        c.halfway = Activity::Of(c.pid);
+        c.halfway_at = Clock::now();
+      } else {
+        next_wake = std::min(next_wake, half);
+      }
+    }
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(next_deadline - Clock::now());
     if (left.count() <= 0) {
       for (size_t i : which) {
         Child& c = children[i];
-        if (c.deadline > Clock::now()) continue;
+        const auto now = Clock::now();
+        if (c.deadline > now) continue;
         // What the child did while it made no progress: a loop is
         // runnable, a wait (a stalled file system, a lock held when it was
         // forked) is not.
         c.stalled = true;
-        c.in_stall = Activity::Of(c.pid).Since(c.at_progress);
+        const Activity at_end = Activity::Of(c.pid);
+        c.in_stall = c.halfway ? at_end.Since(*c.halfway) : at_end.Since(c.at_progress);
+        c.in_stall_seconds = c.halfway ? std::chrono::duration<double>(now - c.halfway_at).count()
+                                       : options.stall_seconds;
       }
       stalled = true;
       break;
     }
+    const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(next_wake - Clock::now());
     const int ready = poll(polls.data(), polls.size(),
-                           static_cast<int>(std::min<std::int64_t>(left.count() + 1, 1 << 30)));
+                           static_cast<int>(std::clamp<std::int64_t>(wait.count() + 1, 0, 1 << 30)));
     if (ready < 0 && errno == EINTR) continue;
     if (ready <= 0) continue;  // the deadline check above decides
     for (size_t k = 0; k < polls.size(); ++k) {
@@ -427,6 +456,7 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       }
       const auto now = Clock::now();
       c.deadline = now + stall;
+      c.halfway.reset();
       if (now - c.sampled >= std::chrono::milliseconds(100)) {
         c.at_progress = Activity::Of(c.pid);
         c.sampled = now;
@@ -455,7 +485,7 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
   // not finish; a child stopped because another failed or stalled has none.
   for (const Child& c : children) {
     if (c.stopped) continue;
-    if (c.stalled) ThrowStall(name, options, c.in_stall);
+    if (c.stalled) ThrowStall(name, options, c.in_stall, c.in_stall_seconds);
     if (!c.Done()) ThrowFailure(name, options, c);
   }
   if (beside.joinable()) beside.join();
