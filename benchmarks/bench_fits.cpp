@@ -12,6 +12,7 @@
 #include "calib/calibrators.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
+#include "calib/fitters/mca_scale_search.hpp"
 #include "calib/math.hpp"
 #include "calib/kernels/kernels.hpp"
 #include "calib/rng.hpp"
@@ -233,6 +234,41 @@ BENCHMARK(BM_Objective_NllValueAndGradient)
     ->ArgsProduct({{static_cast<int>(ClsMethod::kTS), static_cast<int>(ClsMethod::kPS),
                     static_cast<int>(ClsMethod::kDATS), static_cast<int>(ClsMethod::kDAPS)},
                    {0, 1}});
+
+// The auto route's pass: value, gradient and Hessian.
+void BM_Objective_NllValueGradientHessian(benchmark::State& state) {
+  const auto m = static_cast<ClsMethod>(state.range(0));
+  static const ConfidenceSlice s = Confidences(100000);
+  const auto f = MakeConfidenceObjective(m, ConfidenceLoss::kNll, s, 0.2);
+  const std::vector<double> p = BenchParameters(m, state);
+  double g[maps::kMaxParameters], h[maps::kMaxParameters * maps::kMaxParameters];
+  for (auto _ : state) benchmark::DoNotOptimize(f->ValueGradientHessian(p.data(), g, h));
+  state.SetItemsProcessed(state.iterations() * s.size());
+  state.SetLabel(std::string(maps::TraitsOf(m).name) + " " + std::string(kernels::ActiveKernels().isa) +
+                 (state.range(1) == 0 ? " identity" : " fitted"));
+}
+BENCHMARK(BM_Objective_NllValueGradientHessian)
+    ->ArgsProduct({{static_cast<int>(ClsMethod::kTS), static_cast<int>(ClsMethod::kPS),
+                    static_cast<int>(ClsMethod::kDATS), static_cast<int>(ClsMethod::kDAPS),
+                    static_cast<int>(ClsMethod::kBeta)},
+                   {1}});
+
+// The exact search over one scale of the outputs (auto's regression TS on
+// MCA), on n rows of squared standardised residuals.
+void BM_BestOutputScale(benchmark::State& state) {
+  const VarianceSlice s = Variances(static_cast<int>(state.range(0)));
+  std::vector<double> squared(static_cast<size_t>(s.size()));
+  for (Eigen::Index i = 0; i < s.size(); ++i) squared[static_cast<size_t>(i)] = s.residual(i) * s.residual(i) / s.v(i);
+  std::int64_t breakpoints = 0;
+  for (auto _ : state) {
+    const OutputScale best = BestOutputScale(squared, false, 0.01, 100.0, McaVariant::kDesign);
+    breakpoints = best.breakpoints;
+    benchmark::DoNotOptimize(best.value);
+  }
+  state.SetItemsProcessed(state.iterations() * s.size());
+  state.counters["breakpoints_per_row"] = static_cast<double>(breakpoints) / static_cast<double>(s.size());
+}
+BENCHMARK(BM_BestOutputScale)->Arg(3000)->Arg(36000);
 
 void BM_Objective_Mca(benchmark::State& state) {
   const auto m = static_cast<RegMethod>(state.range(0));

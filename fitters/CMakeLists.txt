@@ -1,6 +1,7 @@
 # Differential evolution (our own), NLopt global search, Ceres local
 # refinement, and the fits of the calibrators over a threshold grid.
 add_library(calib_fitters
+  src/box_newton.cpp
   src/ceres_module_loader.cpp
   src/ceres_refine.cpp
   src/differential_evolution.cpp
@@ -10,6 +11,9 @@ add_library(calib_fitters
   src/fit_cost.cpp
   src/fit_regression.cpp
   src/fit_result.cpp
+  src/mca_scale_search.cpp
+  src/mca_search.cpp
+  src/multi_start.cpp
   src/nlopt_search.cpp
   src/schedule.cpp
   src/sobol.cpp)

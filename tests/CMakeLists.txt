@@ -21,6 +21,7 @@ add_executable(calib_tests
   test_detections_file.cpp
   test_evaluate.cpp
   test_export_apply.cpp
+  test_fit_auto.cpp
   test_fit_classification.cpp
   test_fit_regression.cpp
   test_kernels.cpp

@@ -73,4 +73,21 @@ CommandResult RunCalib(const std::string& args) {
   return result;
 }
 
+std::vector<Eigen::Index> AllRows(const Detections& d) {
+  std::vector<Eigen::Index> rows(static_cast<size_t>(d.size()));
+  for (Eigen::Index i = 0; i < d.size(); ++i) rows[static_cast<size_t>(i)] = i;
+  return rows;
+}
+
+ConfidenceSlice ConfidenceSliceFrom(const nlohmann::json& c) {
+  ConfidenceSlice s;
+  const auto l = c["logit"].get<std::vector<double>>(), z = c["z"].get<std::vector<double>>(),
+             y = c["y"].get<std::vector<double>>();
+  const auto n = static_cast<Eigen::Index>(l.size());
+  s.logit = Eigen::Map<const Eigen::ArrayXd>(l.data(), n);
+  s.z = Eigen::Map<const Eigen::ArrayXd>(z.data(), n);
+  s.y = Eigen::Map<const Eigen::ArrayXd>(y.data(), n);
+  return s;
+}
+
 }  // namespace calib::test

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "calib/detections.hpp"
+#include "calib/objectives/confidence_objectives.hpp"
 
 namespace calib::test {
 
@@ -22,6 +23,12 @@ bool Close(const std::optional<double>& actual, const nlohmann::json& expected,
 // A small valid detections table with every optional dataset: n rows over
 // three classes, every second row matched.
 Detections SmallDetections(int n = 8);
+
+// Every row index of d, in order.
+std::vector<Eigen::Index> AllRows(const Detections& d);
+
+// A confidence slice from a golden case's "logit", "z" and "y" arrays.
+ConfidenceSlice ConfidenceSliceFrom(const nlohmann::json& c);
 
 struct CommandResult {
   int exit_status = -1;

@@ -88,7 +88,7 @@ TEST_CASE("fit is deterministic across thread counts", "[cli][fit][determinism]"
   const auto dir = calib::test::TempDir("cli_fit_threads");
   auto fit = [&](int threads) {
     const auto out = dir / ("t" + std::to_string(threads) + ".json");
-    const auto r = RunCalib("fit --data '" + val + "' --task cls --method DA-PS --scope classwise --thresholds 0.1 --de-updating deferred --threads " + std::to_string(threads) + " --seed 4 --out '" + out.string() + "' --quiet");
+    const auto r = RunCalib("fit --data '" + val + "' --task cls --method DA-PS --scope classwise --thresholds 0.1 --fitter de --de-updating deferred --threads " + std::to_string(threads) + " --seed 4 --out '" + out.string() + "' --quiet");
     REQUIRE(r.exit_status == 0);
     json j = calib::test::LoadJson(out);
     return j["fits"][0];
@@ -233,10 +233,11 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
                     "' " + extra);
   };
   const auto ceres = fit("TS", "--fitter ceres");
-  const auto polish = fit("PS", "");  // de polishes with Ceres by default
+  const auto polish = fit("PS", "--fitter de");  // de polishes with Ceres by default
   const auto closed_form = fit("HB", "");
-  const auto unpolished = fit("TS", "--de-polish none");
+  const auto unpolished = fit("TS", "--fitter de --de-polish none");
   const auto nlopt = fit("DA-TS", "--fitter nlopt");
+  const auto automatic = fit("DA-PS", "");  // auto (the default) never uses Ceres
   unsetenv("CALIB_CERES_MODULE");
   for (const auto* r : {&ceres, &polish}) {
     INFO(r->output);
@@ -244,7 +245,7 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
     CHECK(r->output.find(missing + " (absent)") != std::string::npos);
     CHECK(r->output.find("--de-polish none") != std::string::npos);
   }
-  for (const auto* r : {&closed_form, &unpolished, &nlopt}) {
+  for (const auto* r : {&closed_form, &unpolished, &nlopt, &automatic}) {
     INFO(r->output);
     CHECK(r->exit_status == 0);
   }

@@ -22,17 +22,6 @@ const ClassificationCalibrator& Cls(const ParameterSet& set) {
   return std::get<ClassificationCalibrator>(set);
 }
 
-ConfidenceSlice SliceFrom(const json& c) {
-  ConfidenceSlice s;
-  const auto l = c["logit"].get<std::vector<double>>(), z = c["z"].get<std::vector<double>>(),
-             y = c["y"].get<std::vector<double>>();
-  const auto n = static_cast<Eigen::Index>(l.size());
-  s.logit = Eigen::Map<const Eigen::ArrayXd>(l.data(), n);
-  s.z = Eigen::Map<const Eigen::ArrayXd>(z.data(), n);
-  s.y = Eigen::Map<const Eigen::ArrayXd>(y.data(), n);
-  return s;
-}
-
 // Draws outcomes from a known calibrated logit m(l, z).
 template <typename F>
 ConfidenceSlice Simulate(int n, std::uint64_t seed, F true_logit) {
@@ -83,16 +72,16 @@ const ClsMethod kParametric[] = {ClsMethod::kTS, ClsMethod::kPS, ClsMethod::kDAT
 
 }  // namespace
 
-TEST_CASE("de, nlopt and ceres reach scipy's NLL optimum", "[fit][golden]") {
+TEST_CASE("de, nlopt, ceres and auto reach scipy's NLL optimum", "[fit][golden]") {
   const json golden = test::LoadJson(std::string(CALIB_GOLDEN_DIR) + "/parametric_optima.json");
   REQUIRE(golden["gamma"].get<double>() == 0.2);
   for (const auto& c : golden["cases"]) {
-    const ConfidenceSlice s = SliceFrom(c);
+    const ConfidenceSlice s = test::ConfidenceSliceFrom(c);
     for (ClsMethod m : kParametric) {
       const json& opt = c["optima"][std::string(ClsMethodName(m))];
       const double best = opt["nll"].get<double>();
       const auto params = opt["params"].get<std::vector<double>>();
-      for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres}) {
+      for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres, Fitter::kAuto}) {
         DYNAMIC_SECTION(c["name"].get<std::string>() << " " << ClsMethodName(m) << " " << FitterName(fitter)) {
           const FitResult r = FitBy(fitter, m, s, 11);
           INFO(r.BriefReport());
@@ -108,7 +97,7 @@ TEST_CASE("de, nlopt and ceres reach scipy's NLL optimum", "[fit][golden]") {
 
 TEST_CASE("every NLopt global algorithm reaches the optimum", "[fit][nlopt]") {
   const json golden = test::LoadJson(std::string(CALIB_GOLDEN_DIR) + "/parametric_optima.json");
-  const ConfidenceSlice s = SliceFrom(golden["cases"][1]);
+  const ConfidenceSlice s = test::ConfidenceSliceFrom(golden["cases"][1]);
   for (NloptAlgorithm a : {NloptAlgorithm::kCrs2Lm, NloptAlgorithm::kIsres, NloptAlgorithm::kDirectL,
                            NloptAlgorithm::kMlslLds}) {
     DYNAMIC_SECTION(NloptAlgorithmName(a)) {
@@ -195,12 +184,6 @@ Detections ClasswiseData(int n, const std::vector<double>& temps, std::uint64_t 
   return d;
 }
 
-std::vector<Eigen::Index> AllRows(const Detections& d) {
-  std::vector<Eigen::Index> rows(static_cast<size_t>(d.size()));
-  for (Eigen::Index i = 0; i < d.size(); ++i) rows[static_cast<size_t>(i)] = i;
-  return rows;
-}
-
 }  // namespace
 
 TEST_CASE("class-wise fits recover each class's temperature", "[fit][recovery]") {
@@ -211,7 +194,7 @@ TEST_CASE("class-wise fits recover each class's temperature", "[fit][recovery]")
   o.scope = Scope::kClasswise;
   o.thresholds = {0.0};
   o.fitter = Fitter::kCeres;
-  const Artefact a = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
+  const Artefact a = FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{});
   REQUIRE(a.fits.size() == 1);
   const ThresholdFit& f = a.fits[0];
   for (int c = 0; c < 3; ++c) {
@@ -247,7 +230,7 @@ TEST_CASE("small classes fall back to the global parameters", "[fit]") {
   o.thresholds = {0.0, 0.5};
   o.fitter = Fitter::kCeres;
   o.min_class_samples = 150;  // bus has about 100 rows
-  const Artefact a = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
+  const Artefact a = FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{});
   for (const auto& f : a.fits) {
     CHECK(f.classes[2].fallback);
     CHECK(Cls(f.classes[2].set).params == Cls(f.global).params);
@@ -266,12 +249,13 @@ TEST_CASE("fits are reproducible and independent of threads", "[fit][determinism
       o.scope = Scope::kClasswise;
       o.thresholds = {0.05, 0.3};
       o.seed = 3;
+      o.fitter = Fitter::kDe;
       o.de.updating = DeUpdating::kDeferred;
       o.de.threads = 1;
-      const Artefact a = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
+      const Artefact a = FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{});
       o.de.threads = 2;
       o.parallel_thresholds = false;
-      const Artefact b = FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
+      const Artefact b = FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{});
       for (size_t k = 0; k < a.fits.size(); ++k) {
         CHECK(Cls(a.fits[k].global).params == Cls(b.fits[k].global).params);
         CHECK(Cls(a.fits[k].global).isotonic.y == Cls(b.fits[k].global).isotonic.y);
@@ -348,7 +332,7 @@ TEST_CASE("fits that cannot run fail clearly", "[fit]") {
   o.method = ClsMethod::kTS;
   o.thresholds = {0.9999999};
   try {
-    FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{});
+    FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{});
     FAIL("fitted an empty threshold");
   } catch (const Error& e) {
     CHECK(e.code() == ErrorCode::kFitFailed);
@@ -358,7 +342,7 @@ TEST_CASE("fits that cannot run fail clearly", "[fit]") {
   o.thresholds = {0.1};
   d.density.reset();
   try {
-    FitClassificationArtefact(d, AllRows(d), o, ArtefactInput{"x.h5", "", "calib", 0.4, 0});
+    FitClassificationArtefact(d, test::AllRows(d), o, ArtefactInput{"x.h5", "", "calib", 0.4, 0});
     FAIL("fitted DA-TS without density");
   } catch (const Error& e) {
     CHECK(e.code() == ErrorCode::kInvalidData);
@@ -392,9 +376,9 @@ TEST_CASE("DA-IR improves on IR where density carries information", "[fit]") {
   ClassificationFitOptions o;
   o.thresholds = {0.0};
   o.method = ClsMethod::kIR;
-  const double ir = FitClassificationArtefact(d, AllRows(d), o, {}).fits[0].fit.objective_value;
+  const double ir = FitClassificationArtefact(d, test::AllRows(d), o, {}).fits[0].fit.objective_value;
   o.method = ClsMethod::kDAIR;
-  const Artefact dair = FitClassificationArtefact(d, AllRows(d), o, {});
+  const Artefact dair = FitClassificationArtefact(d, test::AllRows(d), o, {});
   CHECK(dair.fits[0].fit.objective_value < ir - 0.02);
   CHECK(Cls(dair.fits[0].global).params[1] > 0.0);  // weight on density is positive
 }

@@ -206,7 +206,7 @@ TEST_CASE("TS recovers a known variance scale", "[reg][recovery]") {
         return yaw ? T0 / v : v / T0;
       });
       for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
-        for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt}) {
+        for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kAuto}) {
           RegressionFitOptions o = Options(RegMethod::kTS, loss);
           o.fitter = fitter;  // NLopt: derivative-free CRS2 for MCA
           const FitResult r = FitVarianceMap(o, s, 7);
@@ -228,7 +228,7 @@ TEST_CASE("Gaussian-NLL TS has its closed-form optimum by every route", "[reg][g
     for (Eigen::Index i = 0; i < s.size(); ++i)
       acc += yaw ? s.v(i) * s.residual(i) * s.residual(i) : s.residual(i) * s.residual(i) / s.v(i);
     const double closed = yaw ? acc / s.size() : s.size() / acc;
-    for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres}) {
+    for (Fitter fitter : {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres, Fitter::kAuto}) {
       RegressionFitOptions o = Options(RegMethod::kTS, VarianceLoss::kGaussianNll);
       o.fitter = fitter;
       const FitResult r = FitVarianceMap(o, s, 3);

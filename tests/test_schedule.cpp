@@ -14,6 +14,7 @@
 #include "calib/fitters/schedule.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/simulate.hpp"
+#include "support.hpp"
 
 using namespace calib;
 using nlohmann::json;
@@ -41,12 +42,6 @@ const Detections& SmallSplit() {
     return SimulateSplit(s, -1, 0);
   }();
   return d;
-}
-
-std::vector<Eigen::Index> AllRows(const Detections& d) {
-  std::vector<Eigen::Index> rows(static_cast<size_t>(d.size()));
-  for (Eigen::Index i = 0; i < d.size(); ++i) rows[static_cast<size_t>(i)] = i;
-  return rows;
 }
 
 // Budgets small enough for a fast test: the claim is equality, not quality.
@@ -140,14 +135,15 @@ TEST_CASE("RunLargestFirst rethrows the failure of the smallest index", "[schedu
 
 TEST_CASE("classification artefacts are the same bits at 1 and 2 threads", "[fit][determinism][schedule]") {
   const Detections& d = SmallSplit();
-  const auto rows = AllRows(d);
+  const auto rows = test::AllRows(d);
   struct Route {
     ClsMethod method;
     Fitter fitter;
   };
   for (const Route& r : {Route{ClsMethod::kDATS, Fitter::kDe}, Route{ClsMethod::kDATS, Fitter::kNlopt},
                          Route{ClsMethod::kDATS, Fitter::kCeres}, Route{ClsMethod::kDAIR, Fitter::kDe},
-                         Route{ClsMethod::kDAIR, Fitter::kNlopt}}) {
+                         Route{ClsMethod::kDAIR, Fitter::kNlopt}, Route{ClsMethod::kDATS, Fitter::kAuto},
+                         Route{ClsMethod::kDAPS, Fitter::kAuto}, Route{ClsMethod::kDAIR, Fitter::kAuto}}) {
     for (Scope scope : {Scope::kGlobal, Scope::kClasswise}) {
       DYNAMIC_SECTION(ClsMethodName(r.method) << " " << FitterName(r.fitter) << " " << ScopeName(scope)) {
         ClassificationFitOptions o;
@@ -167,13 +163,14 @@ TEST_CASE("classification artefacts are the same bits at 1 and 2 threads", "[fit
 
 TEST_CASE("regression artefacts are the same bits at 1 and 2 threads", "[fit][determinism][schedule]") {
   const Detections& d = SmallSplit();
-  const auto rows = AllRows(d);
+  const auto rows = test::AllRows(d);
   struct Route {
     Fitter fitter;
     VarianceLoss loss;  // Ceres needs the smooth Gaussian NLL
   };
   for (const Route& r : {Route{Fitter::kDe, VarianceLoss::kMca}, Route{Fitter::kNlopt, VarianceLoss::kMca},
-                         Route{Fitter::kCeres, VarianceLoss::kGaussianNll}}) {
+                         Route{Fitter::kCeres, VarianceLoss::kGaussianNll}, Route{Fitter::kAuto, VarianceLoss::kMca},
+                         Route{Fitter::kAuto, VarianceLoss::kGaussianNll}}) {
     for (Scope scope : {Scope::kGlobal, Scope::kClasswise}) {
       DYNAMIC_SECTION(FitterName(r.fitter) << " " << VarianceLossName(r.loss) << " " << ScopeName(scope)) {
         RegressionFitOptions o;
@@ -193,7 +190,7 @@ TEST_CASE("regression artefacts are the same bits at 1 and 2 threads", "[fit][de
 
 TEST_CASE("the expected cost counts the fits an artefact runs", "[schedule]") {
   const Detections& d = SmallSplit();
-  const auto rows = AllRows(d);
+  const auto rows = test::AllRows(d);
   RegressionFitOptions o;
   o.method = RegMethod::kDATS;
   o.scope = Scope::kClasswise;
@@ -261,7 +258,7 @@ void CheckGlobalReuse(Options o, const Fit& fit, const Alter& alter) {
 TEST_CASE("a class-wise fit takes its global fits from the global artefact of the same options",
           "[fit][schedule]") {
   const Detections& d = SmallSplit();
-  const auto rows = AllRows(d);
+  const auto rows = test::AllRows(d);
   for (ClsMethod m : kAllClsMethods) {
     DYNAMIC_SECTION("cls " << ClsMethodName(m)) {
       ClassificationFitOptions o;

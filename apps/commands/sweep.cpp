@@ -652,7 +652,7 @@ Command RegisterSweep(CLI::App& app) {
   app.add_option("--gamma", f->gammas,
                  "gammas in [0, 1) for the density-aware methods, e.g. 0.1,0.2,0.3 (default 0.2 cls, 0.3 reg)");
   app.add_option("--fitter", f->settings.fitter,
-                 "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
+                 "auto, de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
       ->capture_default_str();
   app.add_option("--da-ir-search", f->settings.da_ir_search, "DA-IR's search: angle or full (as calib fit)")
       ->capture_default_str();

@@ -31,6 +31,14 @@ json NloptJson(const NloptOptions& n) {
           {"polish", n.polish}};
 }
 
+json MultiStartJson(const MultiStartOptions& m) {
+  return {{"quasi_random_starts", m.quasi_random_starts},
+          {"grid_below_rows", m.grid_below_rows},
+          {"agreement", m.agreement},
+          {"max_iterations", m.local.max_iterations},
+          {"gradient_tolerance", m.local.gradient_tolerance}};
+}
+
 json CeresJson(const CeresOptions& c) {
   return {{"max_iterations", c.max_iterations},
           {"function_tolerance", c.function_tolerance},
@@ -38,12 +46,21 @@ json CeresJson(const CeresOptions& c) {
           {"parameter_tolerance", c.parameter_tolerance}};
 }
 
-// The route's members: what the chosen fitter reads. DE polishes with Ceres.
+// The route's members: what the chosen fitter reads. DE polishes with Ceres;
+// auto runs Newton on a smooth objective and its own search on the others
+// (DE with its seed for DA-IR; fit_internal::FitAutoMca for MCA).
 void AddRoute(json* fp, Fitter fitter, std::uint64_t seed, const DeOptions& de, const NloptOptions& nlopt,
-              const CeresOptions& ceres, bool smooth) {
+              const CeresOptions& ceres, const MultiStartOptions& multi_start, bool smooth) {
   (*fp)["fitter"] = std::string(FitterName(fitter));
   json settings;
-  if (fitter == Fitter::kDe) {
+  if (fitter == Fitter::kAuto) {
+    if (smooth) {
+      settings["auto"] = MultiStartJson(multi_start);
+    } else {
+      (*fp)["seed"] = seed;
+      settings["de"] = DeJson(de);
+    }
+  } else if (fitter == Fitter::kDe) {
     (*fp)["seed"] = seed;
     settings["de"] = DeJson(de);
     if (de.polish && smooth) settings["ceres"] = CeresJson(ceres);
@@ -82,7 +99,7 @@ Fingerprint FitFingerprint(const ClassificationFitOptions& o, const FitData& dat
   fp["bounds"] = bounds;
   // Only where it applies, so that the other methods' stored results stay valid.
   if (HasAngleSearch(o.method)) fp["feature_search"] = std::string(FeatureSearchName(o.feature_search));
-  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
+  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, o.multi_start, IsParametric(o.method));
   return fp;
 }
 
@@ -92,7 +109,7 @@ Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data) {
   fp["objective"] = std::string(VarianceLossName(o.loss));
   if (o.loss == VarianceLoss::kMca) fp["mca_variant"] = std::string(McaVariantName(o.mca_variant));
   fp["min_class_samples"] = o.min_class_samples;
-  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll);
+  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, o.multi_start, o.loss == VarianceLoss::kGaussianNll);
   return fp;
 }
 

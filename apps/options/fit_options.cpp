@@ -102,7 +102,7 @@ void Check(const Options& o, const CLI::App* given) {
 }  // namespace
 
 void RegisterMethodSettingFlags(CLI::App& app, MethodSettingFlags* f) {
-  app.add_option("--fitter", f->fitter, "de, nlopt or ceres")->capture_default_str();
+  app.add_option("--fitter", f->fitter, "auto (multi-start Newton; docs/fitting.md), de, nlopt or ceres")->capture_default_str();
   app.add_option("--objective", f->objective, "cls: nll (default) or brier; reg: mca (default) or gaussian-nll");
   app.add_option("--mca-variant", f->mca_variant, "reg MCA objective: design or uncertainty-toolbox")
       ->capture_default_str();

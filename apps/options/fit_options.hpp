@@ -15,7 +15,7 @@
 namespace calib::app {
 
 struct MethodSettingFlags {
-  std::string fitter = "de";
+  std::string fitter = "auto";
   std::string objective;  // default: nll (cls), mca (reg)
   std::string mca_variant = "design";
   std::uint64_t seed = 0;
@@ -50,7 +50,7 @@ struct FitTarget {
   Scope scope = Scope::kGlobal;
   double gamma = 0.2;
   std::vector<double> thresholds;
-  Fitter fitter = Fitter::kDe;
+  Fitter fitter = Fitter::kAuto;
 };
 using ClassificationTarget = FitTarget<ClsMethod>;
 using RegressionTarget = FitTarget<RegMethod>;

@@ -176,7 +176,7 @@ NloptAlgorithm ParseNloptAlgorithm(std::string_view text, std::string_view flag)
 }
 
 Fitter ParseFitter(std::string_view text, std::string_view flag) {
-  static const Fitter kAll[] = {Fitter::kDe, Fitter::kNlopt, Fitter::kCeres};
+  static const Fitter kAll[] = {Fitter::kAuto, Fitter::kDe, Fitter::kNlopt, Fitter::kCeres};
   return ByName(text, flag, kAll, FitterName);
 }
 

@@ -46,7 +46,10 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   if (t.kind == maps::FitKind::kHistogram) s["hb_bins"] = static_cast<std::int64_t>(o.hb_bins);
   if (t.num_params == 0) return s;
   s["bounds"] = DescribeBounds(o.method, bounds);
-  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, IsParametric(o.method), &s);
+  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, o.multi_start, IsParametric(o.method), &s);
+  // auto searches DA-IR's angle by DE (FitAuto).
+  if (o.fitter == Fitter::kAuto && !IsSmooth(o.method))
+    fit_internal::AddRouteSettings(Fitter::kDe, o.de, o.nlopt, o.ceres, o.multi_start, false, &s);
   if (HasAngleSearch(o.method)) s["feature_search"] = std::string(FeatureSearchName(o.feature_search));
   if (o.fitter == Fitter::kCeres) s["start"] = std::string("identity");
   return s;
@@ -85,10 +88,11 @@ std::string FitClosedForm(const ClassificationFitOptions& o, const ConfidenceSli
 struct OneFit {
   ClassificationCalibrator calibrator;
   FitRecord record;
+  std::vector<std::vector<double>> minima;  // auto: the next threshold's warm starts
 };
 
 OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, std::uint64_t seed,
-              const Settings& settings) {
+              const Settings& settings, const std::vector<std::vector<double>>& warm) {
   OneFit out;
   out.calibrator.method = o.method;
   out.calibrator.gamma = o.gamma;
@@ -108,7 +112,7 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
     return out;
   }
 
-  const FitResult r = FitConfidenceMap(o, slice, seed);
+  const FitResult r = FitConfidenceMap(o, slice, seed, warm);
   if (!std::isfinite(r.value)) {
     throw Error(ErrorCode::kFitFailed, std::string(traits.name) +
                                            ": the fit reached no finite objective value (" +
@@ -123,6 +127,8 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
   rec.objective_value = r.value;
   rec.converged = r.converged;
   rec.message = r.message;
+  rec.starts = r.starts;
+  out.minima = r.minima;
   rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -215,8 +221,31 @@ FitResult FitOverAngle(const ClassificationFitOptions& o, const Objective& objec
 
 }  // namespace
 
+// The auto route: Newton from the starts of a smooth map; a non-smooth one
+// (DA-IR) searched by DE, as --fitter de searches it (docs/fitting.md: the
+// fastest search measured that reaches DE's optimum is DE itself).
+FitResult FitAuto(const ClassificationFitOptions& o, const ConfidenceSlice& slice, std::uint64_t seed,
+                  const std::vector<std::vector<double>>& warm) {
+  const Bounds bounds = BoundsFor(o);
+  const std::vector<double> start = IdentityParameters(o.method);
+  std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  if (!IsSmooth(o.method)) {
+    ClassificationFitOptions de = o;
+    de.fitter = Fitter::kDe;
+    FitResult r = FitConfidenceMap(de, slice, seed);
+    r.fitter = "auto";
+    r.message = "de (DA-IR's search under auto): " + r.message;
+    return r;
+  }
+  const maps::MethodTraits& t = maps::TraitsOf(o.method);
+  std::vector<bool> gains;
+  for (int j = 0; j < t.num_params; ++j) gains.push_back(t.params[static_cast<size_t>(j)].density_gain);
+  return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), o.multi_start);
+}
+
 FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSlice& slice,
-                           std::uint64_t seed) {
+                           std::uint64_t seed, const std::vector<std::vector<double>>& warm) {
+  if (o.fitter == Fitter::kAuto) return FitAuto(o, slice, seed, warm);
   const Bounds bounds = BoundsFor(o);
   const std::vector<double> start = IdentityParameters(o.method);
   std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
@@ -247,6 +276,8 @@ FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSl
     }
     case Fitter::kCeres:
       return CeresRefineConfidence(o.method, o.loss, slice, o.gamma, bounds, start, o.ceres);
+    case Fitter::kAuto:
+      break;  // FitAuto, above
   }
   return {};
 }
@@ -265,6 +296,7 @@ std::string_view FitterName(Fitter f) {
     case Fitter::kDe: return "de";
     case Fitter::kNlopt: return "nlopt";
     case Fitter::kCeres: return "ceres";
+    case Fitter::kAuto: return "auto";
   }
   return "?";
 }
@@ -327,7 +359,8 @@ bool ClassificationFitOptions::IsValid(std::string* error) const {
       return false;
     }
   }
-  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error);
+  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error) &&
+         multi_start.IsValid(error);
 }
 
 Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen::Index>& rows,
@@ -362,14 +395,24 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
                                                          options.seed);
   const std::vector<fit_internal::GridTask> tasks = fit_internal::GridTasks(plans, 0, reuse_global);
   std::vector<OneFit> results(tasks.size());
-  fit_internal::RunGridTasks(
-      tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
-      options.parallel_thresholds, input.path, [&](size_t i) {
-        const fit_internal::GridTask& task = tasks[i];
-        const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
-        results[i] = FitOne(options, Gather(d, g.rows, g.z),
-                            fit_internal::DeriveFitSeed(options.seed, task.threshold, g.label), settings);
-      });
+  auto fit = [&](size_t i, const size_t* previous) {
+    const fit_internal::GridTask& task = tasks[i];
+    const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
+    const std::vector<std::vector<double>> warm =
+        previous != nullptr ? results[*previous].minima : std::vector<std::vector<double>>{};
+    results[i] = FitOne(options, Gather(d, g.rows, g.z),
+                        fit_internal::DeriveFitSeed(options.seed, task.threshold, g.label), settings, warm);
+  };
+  const auto cost = [&](std::int64_t n) { return ExpectedFitSeconds(options, n); };
+  // auto starts each fit from the previous threshold's optimum of its
+  // group: each group's thresholds run in order (docs/fitting.md).
+  if (options.fitter == Fitter::kAuto && IsSmooth(options.method)) {
+    fit_internal::RunGridChains(fit_internal::ThresholdChains(tasks, plans), tasks, plans, cost,
+                                options.parallel_thresholds, input.path, fit);
+  } else {
+    fit_internal::RunGridTasks(tasks, plans, cost, options.parallel_thresholds, input.path,
+                               [&](size_t i) { fit(i, nullptr); });
+  }
   for (size_t i = 0; i < tasks.size(); ++i) {
     fit_internal::ThresholdPlan& plan = plans[tasks[i].threshold];
     fit_internal::PlaceFit(plan.groups[tasks[i].group].label, std::move(results[i].calibrator),

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <limits>
+#include <map>
 #include <variant>
 
 #include "calib/error.hpp"
@@ -22,7 +23,8 @@ std::uint64_t DeriveFitSeed(std::uint64_t seed, size_t threshold_index, int labe
 }
 
 void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nlopt,
-                      const CeresOptions& ceres, bool smooth, Settings* s) {
+                      const CeresOptions& ceres, const MultiStartOptions& multi_start, bool smooth,
+                      Settings* s) {
   // The objective passes' instruction set: their sums differ in the last
   // bits between sets (docs/choices.md), so the record says which ran.
   (*s)["simd"] = std::string(kernels::ActiveKernels().isa);
@@ -51,6 +53,16 @@ void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nl
       (*s)["max_iterations"] = static_cast<std::int64_t>(ceres.max_iterations);
       (*s)["function_tolerance"] = ceres.function_tolerance;
       (*s)["gradient_tolerance"] = ceres.gradient_tolerance;
+      break;
+    case Fitter::kAuto:
+      if (!smooth) break;
+      (*s)["local"] = std::string("newton");
+      (*s)["starts"] = std::string("warm, naive, identity, gain grid, sobol");
+      (*s)["grid_below_rows"] = static_cast<std::int64_t>(multi_start.grid_below_rows);
+      (*s)["quasi_random_starts"] = static_cast<std::int64_t>(multi_start.quasi_random_starts);
+      (*s)["agreement"] = multi_start.agreement;
+      (*s)["max_iterations"] = static_cast<std::int64_t>(multi_start.local.max_iterations);
+      (*s)["gradient_tolerance"] = multi_start.local.gradient_tolerance;
       break;
   }
 }
@@ -241,6 +253,42 @@ void RunGridTasks(const std::vector<GridTask>& tasks, const std::vector<Threshol
   for (const GridTask& t : tasks)
     costs.push_back(cost(static_cast<std::int64_t>(plans[t.threshold].groups[t.group].rows.size())));
   WithPath(path, [&] { RunLargestFirst(costs, parallel, fit); });
+}
+
+std::vector<std::vector<size_t>> ThresholdChains(const std::vector<GridTask>& tasks,
+                                                 const std::vector<ThresholdPlan>& plans) {
+  std::vector<std::vector<size_t>> chains;
+  std::map<std::pair<int, int>, size_t> chain_of;  // (label, output) -> chain
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    const GridTask& t = tasks[i];
+    const std::pair<int, int> key{plans[t.threshold].groups[t.group].label, t.output};
+    const auto [it, added] = chain_of.emplace(key, chains.size());
+    if (added) chains.emplace_back();
+    chains[it->second].push_back(i);
+  }
+  return chains;
+}
+
+void RunGridChains(const std::vector<std::vector<size_t>>& chains, const std::vector<GridTask>& tasks,
+                   const std::vector<ThresholdPlan>& plans, const std::function<double(std::int64_t)>& cost,
+                   bool parallel, const std::string& path,
+                   const std::function<void(size_t task, const size_t* previous)>& fit) {
+  std::vector<double> costs;
+  costs.reserve(chains.size());
+  for (const std::vector<size_t>& chain : chains) {
+    double total = 0.0;
+    for (size_t i : chain) {
+      const GridTask& t = tasks[i];
+      total += cost(static_cast<std::int64_t>(plans[t.threshold].groups[t.group].rows.size()));
+    }
+    costs.push_back(total);
+  }
+  WithPath(path, [&] {
+    RunLargestFirst(costs, parallel, [&](size_t c) {
+      const std::vector<size_t>& chain = chains[c];
+      for (size_t k = 0; k < chain.size(); ++k) fit(chain[k], k > 0 ? &chain[k - 1] : nullptr);
+    });
+  });
 }
 
 PolishFunction TwoStartPolish(std::function<FitResult(const std::vector<double>&)> refine,

@@ -18,9 +18,12 @@ namespace calib::fit_internal {
 std::uint64_t DeriveFitSeed(std::uint64_t seed, size_t threshold_index, int label, int output = -1);
 
 // The settings of the chosen route, recorded in every fit record. `polish`
-// names the polish that runs ("ceres", "LD_LBFGS" or "none").
+// names the polish that runs ("ceres", "LD_LBFGS" or "none"). auto on a
+// smooth objective records its local solver and starts; on another, the
+// caller records the search it runs.
 void AddRouteSettings(Fitter fitter, const DeOptions& de, const NloptOptions& nlopt,
-                      const CeresOptions& ceres, bool smooth, Settings* settings);
+                      const CeresOptions& ceres, const MultiStartOptions& multi_start, bool smooth,
+                      Settings* settings);
 
 // Loads the Ceres module now when the route refines with Ceres (the ceres
 // fitter, or de with its polish on a smooth objective), so that a missing
@@ -114,6 +117,20 @@ std::vector<GridTask> GridTasks(const std::vector<ThresholdPlan>& plans, int out
 void RunGridTasks(const std::vector<GridTask>& tasks, const std::vector<ThresholdPlan>& plans,
                   const std::function<double(std::int64_t)>& cost, bool parallel,
                   const std::string& path, const std::function<void(size_t)>& fit);
+
+// The auto route's warm starts: the tasks of `tasks` (in canonical order)
+// as chains, one per (group label, output), each in threshold order, so that
+// a fit can start from the previous threshold's optimum of its chain.
+std::vector<std::vector<size_t>> ThresholdChains(const std::vector<GridTask>& tasks,
+                                                 const std::vector<ThresholdPlan>& plans);
+
+// RunGridTasks over chains: each chain runs as one task (its cost the sum of
+// its fits'), its fits in order on one thread, fit(task, previous) told the
+// chain's previous task (none for the first). A failing fit stops its chain.
+void RunGridChains(const std::vector<std::vector<size_t>>& chains, const std::vector<GridTask>& tasks,
+                   const std::vector<ThresholdPlan>& plans, const std::function<double(std::int64_t)>& cost,
+                   bool parallel, const std::string& path,
+                   const std::function<void(size_t task, const size_t* previous)>& fit);
 
 // A DE polish that refines from DE's best member and from `start`, keeping
 // the better (see docs/fitting.md for why two starts).

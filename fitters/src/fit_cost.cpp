@@ -51,6 +51,10 @@ constexpr double kDeGenerationsAngle = 5.1;
 constexpr double kDeGenerationsIsotonic = 2.4;
 constexpr double kDeGenerationsMca = 12;
 constexpr double kNloptEvaluationsSmooth = 2800;
+// auto's local Newton solves: evaluations (value, gradient and Hessian) per
+// fit, and their cost against a value-and-gradient evaluation.
+constexpr double kAutoEvaluations = 24;
+constexpr double kAutoHessianFactor = 1.5;
 
 double PerRow(const maps::MethodTraits& t, double base) {
   if (t.task == Task::kRegression) return t.density_aware ? base * kRegDensityAwareFactor : base;
@@ -110,6 +114,7 @@ double ExpectedFitSeconds(const ClassificationFitOptions& o, std::int64_t rows) 
   }
   const double gradient = PerRow(t, kClsGradient), value = PerRow(t, kClsValue);
   switch (o.fitter) {
+    case Fitter::kAuto: return n * kAutoEvaluations * kAutoHessianFactor * gradient;
     case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, kDeGenerationsSmooth) * value +
@@ -129,6 +134,9 @@ double ExpectedFitSeconds(const RegressionFitOptions& o, std::int64_t rows) {
   const double gradient = PerRow(t, kRegNllGradient);
   const double polish = mca ? 0.0 : 2 * CeresEvaluations(t.num_params) * gradient;
   switch (o.fitter) {
+    case Fitter::kAuto:
+      if (!mca) return n * kAutoEvaluations * kAutoHessianFactor * gradient;
+      return n * DeEvaluations(o.de, t.num_params, kDeGenerationsMca) * value;
     case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, mca ? kDeGenerationsMca : kDeGenerationsSmooth) * value +

@@ -12,8 +12,11 @@
 #include "calib/math.hpp"
 #include "calib/version.hpp"
 #include "fit_common.hpp"
+#include "mca_search.hpp"
 
 namespace calib {
+using fit_internal::AddAutoMcaSettings;
+using fit_internal::FitAutoMca;
 namespace {
 
 double Median(const Eigen::ArrayXd& a) {
@@ -31,7 +34,9 @@ Settings SettingsOf(const RegressionFitOptions& o) {
   s["bounds"] = std::string("scaled by the data: docs/fitting.md");
   if (o.loss == VarianceLoss::kMca)
     s["mca_variant"] = std::string(o.mca_variant == McaVariant::kDesign ? "design" : "uncertainty-toolbox");
-  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll, &s);
+  fit_internal::AddRouteSettings(o.fitter, o.de, o.nlopt, o.ceres, o.multi_start,
+                                 o.loss == VarianceLoss::kGaussianNll, &s);
+  if (o.fitter == Fitter::kAuto && o.loss == VarianceLoss::kMca) AddAutoMcaSettings(o, &s);
   return s;
 }
 
@@ -75,8 +80,9 @@ void PutInDensityOrder(fit_internal::FitRows* g) {
 }
 
 // One output's fit, seeded by (threshold k, label, output j) alone.
-FitResult FitOutput(const RegressionFitOptions& o, const VarianceSlice& slice, size_t k, int label, int j) {
-  FitResult r = FitVarianceMap(o, slice, fit_internal::DeriveFitSeed(o.seed, k, label, j));
+FitResult FitOutput(const RegressionFitOptions& o, const VarianceSlice& slice, size_t k, int label, int j,
+                    const std::vector<std::vector<double>>& warm) {
+  FitResult r = FitVarianceMap(o, slice, fit_internal::DeriveFitSeed(o.seed, k, label, j), warm);
   if (!std::isfinite(r.value)) {
     throw Error(ErrorCode::kFitFailed, std::string(RegMethodName(o.method)) + " output " +
                                            std::string(kOutputNames[j]) +
@@ -114,6 +120,10 @@ OneFit CombineOutputs(const RegressionFitOptions& o, const FitResult* outputs, s
     rec.output_values.push_back(r.value);
     total += r.value;
     fitter = r.fitter;
+    for (StartRecord start : r.starts) {
+      start.output = std::string(kOutputNames[j]);
+      rec.starts.push_back(std::move(start));
+    }
   }
   rec.fitter = fitter;
   rec.objective_value = total / kBoxDims;
@@ -196,11 +206,18 @@ std::vector<double> VarianceStart(RegMethod method, const VarianceSlice& slice) 
 }
 
 FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& slice,
-                         std::uint64_t seed) {
+                         std::uint64_t seed, const std::vector<std::vector<double>>& warm) {
   const Bounds bounds = VarianceBounds(o.method, slice);
   const std::vector<double> start = VarianceStart(o.method, slice);
   const auto objective = MakeVarianceObjective(o.method, o.loss, slice, o.gamma, o.mca_variant);
   switch (o.fitter) {
+    case Fitter::kAuto: {
+      if (o.loss == VarianceLoss::kMca) return FitAutoMca(o, slice, *objective, bounds, start, seed, warm);
+      const maps::MethodTraits& t = maps::TraitsOf(o.method);
+      std::vector<bool> gains;
+      for (int j = 0; j < t.num_params; ++j) gains.push_back(t.params[static_cast<size_t>(j)].density_gain);
+      return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), o.multi_start);
+    }
     case Fitter::kDe: {
       DeOptions de = o.de;
       de.seed = seed;
@@ -239,7 +256,8 @@ bool RegressionFitOptions::IsValid(std::string* error) const {
              "--objective gaussian-nll with ceres";
     return false;
   }
-  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error);
+  return de.IsValid(error) && nlopt.IsValid(error) && ceres.IsValid(error) &&
+         multi_start.IsValid(error);
 }
 
 Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Index>& rows,
@@ -283,14 +301,22 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   const std::vector<fit_internal::GridTask> tasks =
       fit_internal::GridTasks(plans, kBoxDims, reuse_global);
   std::vector<FitResult> results(tasks.size());
-  fit_internal::RunGridTasks(
-      tasks, plans, [&](std::int64_t n) { return ExpectedFitSeconds(options, n); },
-      options.parallel_thresholds, input.path, [&](size_t i) {
-        const fit_internal::GridTask& task = tasks[i];
-        const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
-        results[i] = FitOutput(options, Gather(d, g.rows, g.z, task.output), task.threshold, g.label,
-                               task.output);
-      });
+  auto fit = [&](size_t i, const size_t* previous) {
+    const fit_internal::GridTask& task = tasks[i];
+    const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
+    results[i] = FitOutput(options, Gather(d, g.rows, g.z, task.output), task.threshold, g.label,
+                           task.output, previous != nullptr ? results[*previous].minima : std::vector<std::vector<double>>{});
+  };
+  const auto cost = [&](std::int64_t n) { return ExpectedFitSeconds(options, n); };
+  // auto starts each output's fit from the previous threshold's optimum of
+  // its group and output: those run in threshold order (docs/fitting.md).
+  if (options.fitter == Fitter::kAuto) {
+    fit_internal::RunGridChains(fit_internal::ThresholdChains(tasks, plans), tasks, plans, cost,
+                                options.parallel_thresholds, input.path, fit);
+  } else {
+    fit_internal::RunGridTasks(tasks, plans, cost, options.parallel_thresholds, input.path,
+                               [&](size_t i) { fit(i, nullptr); });
+  }
   // GridTasks lists the seven outputs of a (threshold, group) together.
   for (size_t i = 0; i < tasks.size(); i += kBoxDims) {
     fit_internal::ThresholdPlan& plan = plans[tasks[i].threshold];

@@ -22,17 +22,34 @@ json SettingsToJson(const Settings& s) {
   return out;
 }
 
+json StartsToJson(const std::vector<StartRecord>& starts) {
+  json out = json::array();
+  for (const StartRecord& s : starts) {
+    json one = json::object();
+    if (!s.output.empty()) one["output"] = s.output;
+    one["start"] = s.start;
+    one["objective_value"] = s.objective_value;
+    one["evaluations"] = s.evaluations;
+    one["converged"] = s.converged;
+    one["kept"] = s.kept;
+    out.push_back(std::move(one));
+  }
+  return out;
+}
+
 json FitRecordToJson(const FitRecord& r) {
-  return {{"fitter", r.fitter},
-          {"objective", r.objective},
-          {"settings", SettingsToJson(r.settings)},
-          {"seed", r.seed},
-          {"evaluations", r.evaluations},
-          {"generations", r.generations},
-          {"objective_value", r.objective_value},
-          {"converged", r.converged},
-          {"seconds", r.seconds},
-          {"message", r.message}};
+  json out = {{"fitter", r.fitter},
+              {"objective", r.objective},
+              {"settings", SettingsToJson(r.settings)},
+              {"seed", r.seed},
+              {"evaluations", r.evaluations},
+              {"generations", r.generations},
+              {"objective_value", r.objective_value},
+              {"converged", r.converged},
+              {"seconds", r.seconds},
+              {"message", r.message}};
+  if (!r.starts.empty()) out["starts"] = StartsToJson(r.starts);
+  return out;
 }
 
 json FitRecordToJsonWithOutputs(const FitRecord& r) {

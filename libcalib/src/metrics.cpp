@@ -118,15 +118,14 @@ CoverageLevels MakeLevels(McaVariant variant) {
   return l;
 }
 
-// Area between the curve and the diagonal over one segment of width h whose
-// ends lie d0 and d1 off it: the trapezoid of |d|, or, for the toolbox
-// variant where the curve crosses the diagonal, the two triangles.
-double SegmentArea(double h, double d0, double d1, McaVariant variant) {
+}  // namespace
+
+// The trapezoid of |d|, or, for the toolbox variant where the curve crosses
+// the diagonal, the two triangles.
+double MiscalibrationSegmentArea(double h, double d0, double d1, McaVariant variant) {
   if (variant == McaVariant::kDesign || d0 * d1 >= 0.0) return 0.5 * h * (std::abs(d0) + std::abs(d1));
   return 0.5 * h * (d0 * d0 + d1 * d1) / (std::abs(d0) + std::abs(d1));
 }
-
-}  // namespace
 
 const CoverageLevels& LevelsOf(McaVariant variant) {
   static const CoverageLevels design = MakeLevels(McaVariant::kDesign);
@@ -159,7 +158,7 @@ double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n
   for (size_t k = 0; k < count; ++k) {
     cumulative += buckets[k];
     const double d = static_cast<double>(cumulative) / static_cast<double>(n) - levels.levels[k];
-    if (k > 0) area += SegmentArea(levels.levels[k] - levels.levels[k - 1], previous, d, variant);
+    if (k > 0) area += MiscalibrationSegmentArea(levels.levels[k] - levels.levels[k - 1], previous, d, variant);
     previous = d;
   }
   return area;
@@ -168,7 +167,7 @@ double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n
 double MiscalibrationArea(const CoverageCurve& curve, McaVariant variant) {
   double area = 0.0;
   for (size_t k = 0; k + 1 < curve.levels.size(); ++k) {
-    area += SegmentArea(curve.levels[k + 1] - curve.levels[k], curve.coverage[k] - curve.levels[k],
+    area += MiscalibrationSegmentArea(curve.levels[k + 1] - curve.levels[k], curve.coverage[k] - curve.levels[k],
                         curve.coverage[k + 1] - curve.levels[k + 1], variant);
   }
   return area;

@@ -27,7 +27,9 @@ class SmoothConfidenceObjective final : public Objective {
       : loss_(loss), slice_(slice), gamma_(gamma),
         sum_(loss == ConfidenceLoss::kNll ? table.nll[method] : table.brier[method]),
         unless_above_(loss == ConfidenceLoss::kNll ? table.nll_unless_above[method]
-                                                   : table.brier_unless_above[method]) {}
+                                                   : table.brier_unless_above[method]),
+        with_hessian_(loss == ConfidenceLoss::kNll ? table.nll_hessian[method]
+                                                   : table.brier_hessian[method]) {}
 
   int dimension() const override { return kNumParams; }
   std::string name() const override { return std::string(ConfidenceLossName(loss_)); }
@@ -47,6 +49,15 @@ class SmoothConfidenceObjective final : public Objective {
     return value / Count();
   }
 
+  bool HasHessian() const override { return true; }
+
+  double ValueGradientHessian(const double* x, double* gradient, double* hessian) const override {
+    double packed[kNumParams * (kNumParams + 1) / 2];
+    const double value = with_hessian_(Rows(), gamma_, x, gradient, packed);
+    UnpackMeanHessian(kNumParams, packed, Count(), gradient, hessian);
+    return value / Count();
+  }
+
  private:
   kernels::ConfidenceColumns Rows() const {
     return {slice_.logit.data(), slice_.z.data(), slice_.y.data(),
@@ -59,6 +70,7 @@ class SmoothConfidenceObjective final : public Objective {
   double gamma_;
   kernels::ConfidenceSum sum_;
   kernels::ConfidenceMeanUnlessAbove unless_above_;
+  kernels::ConfidenceSumWithHessian with_hessian_;
 };
 
 }  // namespace

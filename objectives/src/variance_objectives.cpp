@@ -335,8 +335,8 @@ class McaObjective final : public Objective {
 class GaussianNllObjective final : public Objective {
  public:
   GaussianNllObjective(const VarianceSlice& s, double gamma, int num_params,
-                       kernels::VarianceNllSum sum)
-      : s_(s), gamma_(gamma), num_params_(num_params), sum_(sum) {}
+                       kernels::VarianceNllSum sum, kernels::VarianceNllSumWithHessian with_hessian)
+      : s_(s), gamma_(gamma), num_params_(num_params), sum_(sum), with_hessian_(with_hessian) {}
   int dimension() const override { return num_params_; }
   std::string name() const override { return "gaussian-nll"; }
   double Value(const double* p) const override {
@@ -350,12 +350,22 @@ class GaussianNllObjective final : public Objective {
     return value / Count();
   }
 
+  bool HasHessian() const override { return true; }
+
+  double ValueGradientHessian(const double* p, double* gradient, double* hessian) const override {
+    double packed[maps::kMaxParameters * (maps::kMaxParameters + 1) / 2];
+    const double value = with_hessian_(ColumnsOf(s_), gamma_, p, gradient, packed);
+    UnpackMeanHessian(num_params_, packed, Count(), gradient, hessian);
+    return value / Count();
+  }
+
  private:
   double Count() const { return static_cast<double>(s_.size()); }
   const VarianceSlice& s_;
   double gamma_;
   int num_params_;
   kernels::VarianceNllSum sum_;
+  kernels::VarianceNllSumWithHessian with_hessian_;
 };
 
 }  // namespace
@@ -392,7 +402,8 @@ std::unique_ptr<Objective> MakeVarianceObjective(RegMethod method, VarianceLoss 
                                           table.standardised_cell_pairs_f32[index],
                                           maps::TraitsOf(method).density_aware);
   }
-  return std::make_unique<GaussianNllObjective>(slice, gamma, num_params, table.gaussian_nll[index]);
+  return std::make_unique<GaussianNllObjective>(slice, gamma, num_params, table.gaussian_nll[index],
+                                                table.gaussian_nll_hessian[index]);
 }
 
 }  // namespace calib

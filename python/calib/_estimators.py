@@ -93,7 +93,7 @@ class ConfidenceCalibrator(_Estimator):
     method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (DESIGN section 6). scope:
     "global" or "classwise" (a class with fewer than min_class_samples rows
     uses the global map). gamma: phi_gamma gain of the density-aware methods.
-    fitter: "de", "nlopt" or "ceres". objective: "nll" or "brier".
+    fitter: "auto" (default), "de", "nlopt" or "ceres". objective: "nll" or "brier".
     class_names: the names of the label values (None: "0", "1", ...); give
     your files' names to apply `artefact_` to them with the command line.
     search: None, or a dict of calib.fit's search settings (bounds,
@@ -101,7 +101,7 @@ class ConfidenceCalibrator(_Estimator):
     {"de_popsize": 30, "da_ir_search": "full"}.
     """
 
-    def __init__(self, method="DA-PS", scope="classwise", gamma=0.2, fitter="de", seed=0,
+    def __init__(self, method="DA-PS", scope="classwise", gamma=0.2, fitter="auto", seed=0,
                  objective="nll", min_class_samples=50, hb_bins=15, threads=0, class_names=None,
                  search=None):
         self.method = method
@@ -154,7 +154,7 @@ class VarianceCalibrator(_Estimator):
     for ConfidenceCalibrator.
     """
 
-    def __init__(self, method="DA-TS", scope="classwise", gamma=0.3, fitter="de", seed=0,
+    def __init__(self, method="DA-TS", scope="classwise", gamma=0.3, fitter="auto", seed=0,
                  objective="mca", mca_variant="design", min_class_samples=50, threads=0,
                  class_names=None, search=None):
         self.method = method

@@ -83,7 +83,7 @@ def _flag_text(name, value):
 
 
 def fit(detections, *, task, method, scope="global", thresholds="0.05:0.60:0.05", gamma=None,
-        fitter="de", objective=None, seed=0, part="calib", calib_fraction=0.4,
+        fitter="auto", objective=None, seed=0, part="calib", calib_fraction=0.4,
         min_class_samples=50, hb_bins=15, mca_variant="design", threads=0, bounds=None,
         de_strategy=None, de_popsize=None, de_mutation=None, de_recombination=None, de_tol=None,
         de_atol=None, de_maxiter=None, de_init=None, de_updating=None, de_polish=None,

@@ -12,7 +12,7 @@ import calib
 
 def test_parameters_follow_scikit_learn():
     c = calib.ConfidenceCalibrator()
-    assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="de",
+    assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="auto",
                                   seed=0, objective="nll", min_class_samples=50, hb_bins=15,
                                   threads=0, class_names=None, search=None)
     assert c.set_params(method="TS", gamma=0.5) is c

@@ -151,6 +151,54 @@ double ConfidenceSumOf(const ConfidenceColumns& rows, double gamma, const double
   return sums.Finish(gradient_sums);
 }
 
+// Sums<kParams> with the packed upper triangle of the Hessian beside it.
+template <int kParams>
+struct SumsWithHessian : Sums<kParams> {
+  static constexpr int kPacked = kParams * (kParams + 1) / 2;
+  Batch hessian[kPacked > 0 ? kPacked : 1];
+
+  SumsWithHessian() {
+    for (Batch& h : hessian) h = Batch(0.0);
+  }
+  // d2l: d2 loss / d output2 and dl: d loss / d output (both masked); d and
+  // d2: the output's first and (packed) second derivatives by the parameters.
+  void AddHessian(const Batch& d2l, const Batch& dl, const Batch* d, const Batch* d2) {
+    int at = 0;
+    for (int i = 0; i < kParams; ++i)
+      for (int j = i; j < kParams; ++j, ++at) hessian[at] += d2l * d[i] * d[j] + dl * d2[at];
+  }
+  double Finish(double* gradient_sums, double* hessian_sums) const {
+    for (int k = 0; k < kPacked; ++k) hessian_sums[k] = SumLanes(hessian[k]);
+    return Sums<kParams>::Finish(gradient_sums);
+  }
+};
+
+template <class Map, Loss kLoss>
+double ConfidenceSumWithHessianOf(const ConfidenceColumns& rows, double gamma, const double* p,
+                                  double* gradient_sums, double* hessian_sums) {
+  constexpr int kParams = Map::kTraits.num_params;
+  SumsWithHessian<kParams> sums;
+  ForEachBatch(
+      rows.n,
+      [&](const Mask* mask, const Batch& l, const Batch& z, const Batch& y) {
+        const Batch m = Map::Logit(p, l, z, gamma);
+        sums.value += Masked(LossOfLogit<kLoss>(m, y), mask);
+        Batch dm[kParams], d2m[SumsWithHessian<kParams>::kPacked];
+        Map::GradientAndHessian(p, l, z, gamma, dm, d2m);
+        const Batch s = maps::Sigmoid(m);
+        const Batch ds = s * (1.0 - s);
+        // NLL: dl/dm = s - y, d2l/dm2 = s (1 - s). Brier (s - y)^2:
+        // dl/dm = 2 (s - y) s (1 - s), d2l/dm2 = 2 s (1 - s) (s (1 - s) + (s - y) (1 - 2 s)).
+        const Batch dl = Masked(kLoss == Loss::kNll ? s - y : 2.0 * (s - y) * ds, mask);
+        const Batch d2l =
+            Masked(kLoss == Loss::kNll ? ds : 2.0 * ds * (ds + (s - y) * (1.0 - 2.0 * s)), mask);
+        sums.AddGradient(dl, dm);
+        sums.AddHessian(d2l, dl, dm, d2m);
+      },
+      Column{rows.logit, 0.0}, Column{rows.z, 0.0}, Column{rows.y, 0.0});
+  return sums.Finish(gradient_sums, hessian_sums);
+}
+
 // ConfidenceSumOf's value pass (the same additions into the same lanes, so
 // the same bits), its partial mean compared with `bound` every kCheckRows
 // rows (128 on AVX-512): their losses cost about 0.5-1 us, the check (the
@@ -202,6 +250,35 @@ double GaussianNllSumOf(const VarianceColumns& rows, double gamma, const double*
       Column{rows.v, 1.0}, Column{rows.ego_dist, 0.0}, Column{rows.z, 0.0},
       Column{rows.residual, 0.0});
   return sums.Finish(gradient_sums);
+}
+
+template <class Map>
+double GaussianNllSumWithHessianOf(const VarianceColumns& rows, double gamma, const double* p,
+                                   double* gradient_sums, double* hessian_sums) {
+  constexpr int kParams = Map::kTraits.num_params;
+  SumsWithHessian<kParams> sums;
+  ForEachBatch(
+      rows.n,
+      [&](const Mask* mask, const Batch& v, const Batch& d, const Batch& z, const Batch& r) {
+        const Batch raw = Map::Output(p, v, d, z, gamma);
+        const Batch w = maps::FloorVariance(raw);
+        sums.value += Masked(maps::GaussianNllOf(w, r, rows.yaw), mask);
+        const Batch r2 = r * r;
+        // Variance: l = log(w) / 2 + r^2 / (2 w); concentration: l = -log(w) / 2 + w r^2 / 2.
+        const Batch dl = rows.yaw ? -0.5 / w + 0.5 * r2 : 0.5 / w - 0.5 * r2 / (w * w);
+        const Batch d2l = rows.yaw ? 0.5 / (w * w) : r2 / (w * w * w) - 0.5 / (w * w);
+        Batch dw[kParams], d2w[SumsWithHessian<kParams>::kPacked];
+        Map::GradientAndHessian(p, v, d, z, gamma, dw, d2w);
+        // Flat at the floor: no derivative there.
+        const Mask above = raw > maps::kMinCalibratedVariance;
+        const Batch dl_used = Masked(xsimd::select(above, dl, Batch(0.0)), mask);
+        const Batch d2l_used = Masked(xsimd::select(above, d2l, Batch(0.0)), mask);
+        sums.AddGradient(dl_used, dw);
+        sums.AddHessian(d2l_used, dl_used, dw, d2w);
+      },
+      Column{rows.v, 1.0}, Column{rows.ego_dist, 0.0}, Column{rows.z, 0.0},
+      Column{rows.residual, 0.0});
+  return sums.Finish(gradient_sums, hessian_sums);
 }
 
 // Standardised residuals of rows [begin, end) into out, and, when `cells`
@@ -428,6 +505,8 @@ KernelTable MakeTable(std::string_view isa, std::index_sequence<I...>) {
     if constexpr (Map::kTraits.kind == maps::FitKind::kSmooth) {
       t.nll[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kNll>;
       t.brier[decltype(index)::value] = &ConfidenceSumOf<Map, Loss::kBrier>;
+      t.nll_hessian[decltype(index)::value] = &ConfidenceSumWithHessianOf<Map, Loss::kNll>;
+      t.brier_hessian[decltype(index)::value] = &ConfidenceSumWithHessianOf<Map, Loss::kBrier>;
       t.nll_unless_above[decltype(index)::value] = &ConfidenceMeanUnlessAboveOf<Map, Loss::kNll>;
       t.brier_unless_above[decltype(index)::value] = &ConfidenceMeanUnlessAboveOf<Map, Loss::kBrier>;
       t.calibrated_confidence[decltype(index)::value] = &CalibratedConfidenceOf<Map>;
@@ -442,6 +521,7 @@ void FillRegression(KernelTable* t, std::index_sequence<I...>) {
   auto fill = [&](auto index) {
     using Map = maps::MapAt<maps::RegressionMaps, decltype(index)::value>;
     t->gaussian_nll[decltype(index)::value] = &GaussianNllSumOf<Map>;
+    t->gaussian_nll_hessian[decltype(index)::value] = &GaussianNllSumWithHessianOf<Map>;
     t->standardised_residuals[decltype(index)::value] = &StandardisedResidualsOf<Map>;
     t->standardised_residual_cells[decltype(index)::value] = &StandardisedResidualCellsOf<Map>;
     t->calibrated_variance[decltype(index)::value] = &CalibratedVarianceOf<Map>;

@@ -122,6 +122,12 @@ inline int CoverageBucketInCell(double abs_r, std::int64_t cell, const CoverageL
   return bucket != CoverageLevels::kMixedCell ? bucket : CoverageBucket(abs_r, levels);
 }
 
+// The area between the coverage curve and the diagonal over one segment of
+// levels of width `width` whose ends lie d0 and d1 off it (coverage minus
+// level), under the variant's rule: MiscalibrationArea is the sum over the
+// segments.
+double MiscalibrationSegmentArea(double width, double d0, double d1, McaVariant variant);
+
 // Miscalibration area from per-bucket counts (bucket k: residuals first
 // covered at level k) of n residuals: the cumulative counts are the coverage.
 double MiscalibrationAreaFromBuckets(const std::int64_t* buckets, std::int64_t n,

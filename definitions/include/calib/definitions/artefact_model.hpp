@@ -32,8 +32,22 @@ using SettingValue = std::variant<bool, std::int64_t, std::uint64_t, double, std
 using Settings = std::map<std::string, SettingValue>;
 
 // What a fit did: DESIGN section 7's record.
+// One local search of the auto route: where it started (the start's name:
+// "warm", "naive", "identity", "sobol-1", ...), the objective value it ended
+// at, its evaluations, whether it converged, and whether its result is the
+// one kept. `output` names the regression output (x ... yaw) it fitted;
+// empty for a confidence fit.
+struct StartRecord {
+  std::string output;
+  std::string start;
+  double objective_value = 0.0;
+  std::int64_t evaluations = 0;
+  bool converged = false;
+  bool kept = false;
+};
+
 struct FitRecord {
-  std::string fitter;     // "de", "nlopt", "ceres", "pava", "binning"
+  std::string fitter;     // "auto", "de", "nlopt", "ceres", "pava", "binning"
   std::string objective;  // "nll", "brier", "mca", "gaussian-nll"
   Settings settings;
   std::uint64_t seed = 0;
@@ -45,6 +59,9 @@ struct FitRecord {
   std::string message;
   // Regression: the objective value of each output (x y z l w h yaw).
   std::vector<double> output_values;
+  // The auto route's local searches in the order they ran (all outputs'
+  // for regression); empty for the other routes.
+  std::vector<StartRecord> starts;
 };
 
 struct DensityStats {

@@ -203,6 +203,22 @@ inline FitRecord Record(const Reader& r, const json& j, const std::string& where
           r.Number(r.Member(*outputs, where + ".outputs", std::string(name)),
                    where + ".outputs." + std::string(name)));
   }
+  if (const json* starts = r.Optional(j, "starts")) {
+    if (!starts->is_array()) r.Fail(where + ".starts", "must be an array");
+    for (std::size_t k = 0; k < starts->size(); ++k) {
+      const json& s = (*starts)[k];
+      const std::string at = where + ".starts[" + std::to_string(k) + "]";
+      StartRecord one;
+      if (const json* v = r.Optional(s, "output")) one.output = r.String(*v, at + ".output");
+      one.start = r.String(r.Member(s, at, "start"), at + ".start");
+      const json& value = r.Member(s, at, "objective_value");
+      one.objective_value = value.is_number() ? value.get<double>() : r.Number(value, at + ".objective_value");
+      one.evaluations = r.Count(r.Member(s, at, "evaluations"), at + ".evaluations");
+      one.converged = r.Boolean(r.Member(s, at, "converged"), at + ".converged");
+      one.kept = r.Boolean(r.Member(s, at, "kept"), at + ".kept");
+      rec.starts.push_back(std::move(one));
+    }
+  }
   return rec;
 }
 

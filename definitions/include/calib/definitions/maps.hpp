@@ -55,7 +55,17 @@ struct ParameterTraits {
   double start = 0.0;               // the identity (uncalibrated) map
   Domain domain = Domain::kReal;
   BoundScale scale = BoundScale::kFixed;
+  // A density sensitivity (s_T, s_a, s_b, s_sigma): at 0 the map ignores the
+  // density. The auto fitter starts from the naive method's optimum, these
+  // held at 0 (docs/fitting.md).
+  bool density_gain = false;
 };
+
+// Second derivatives are stored as the packed upper triangle of the
+// symmetric matrix, row by row: (0,0), (0,1), ..., (0,k-1), (1,1), ...
+constexpr int PackedIndex(int i, int j, int k) {
+  return i <= j ? i * k - i * (i - 1) / 2 + (j - i) : PackedIndex(j, i, k);
+}
 
 inline constexpr int kMaxParameters = 6;
 
@@ -96,6 +106,12 @@ struct TsMap {
   static void Gradient(const double* p, const X& l, const X& /*z*/, double /*gamma*/, X* dm) {
     dm[0] = -l / (p[0] * p[0]);
   }
+  // The gradient and the Hessian (packed: PackedIndex) of m.
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    Gradient(p, l, z, gamma, dm);
+    d2m[0] = 2.0 * l / (p[0] * p[0] * p[0]);
+  }
 };
 
 // PS: sigmoid(a l + b).
@@ -112,6 +128,11 @@ struct PsMap {
   static void Gradient(const double* /*p*/, const X& l, const X& /*z*/, double /*gamma*/, X* dm) {
     dm[0] = l;
     dm[1] = X(1.0);
+  }
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    Gradient(p, l, z, gamma, dm);
+    for (int j = 0; j < 3; ++j) d2m[j] = X(0.0);
   }
 };
 
@@ -144,7 +165,8 @@ struct HbMap {
 struct DaTsMap {
   static constexpr MethodTraits kTraits = {
       "DA-TS", Task::kClassification, 2,
-      {{{"T", 0.05, 20.0, 1.0, Domain::kPositive}, {"s_T", -10.0, 10.0, 0.0}}},
+      {{{"T", 0.05, 20.0, 1.0, Domain::kPositive},
+        {"s_T", -10.0, 10.0, 0.0, Domain::kReal, BoundScale::kFixed, true}}},
       true, false, FitKind::kSmooth, "sigmoid(l / (T phi(s_T z)))", false, "TS"};
   template <typename P, typename X>
   static auto Logit(const P* p, const X& l, const X& z, double gamma) {
@@ -152,9 +174,27 @@ struct DaTsMap {
   }
   template <typename X>
   static void Gradient(const double* p, const X& l, const X& z, double gamma, X* dm) {
-    const X phi = Phi(gamma, p[1] * z);
+    using std::tanh;
+    GradientAt(p, l, z, gamma, X(tanh(p[1] * z)), dm);
+  }
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    using std::tanh;
+    const X t = tanh(p[1] * z);
+    GradientAt(p, l, z, gamma, t, dm);
+    const X phi = PhiOfTanh(gamma, t);
+    const X d1 = PhiPrimeOfTanh(gamma, t) * z;
+    const X d2 = PhiSecondOfTanh(gamma, t) * z * z;
+    d2m[0] = 2.0 * l / (p[0] * p[0] * p[0] * phi);
+    d2m[1] = l * d1 / (p[0] * p[0] * phi * phi);
+    d2m[2] = -l / p[0] * (d2 / (phi * phi) - 2.0 * d1 * d1 / (phi * phi * phi));
+  }
+  // The gradient given t = tanh(s_T z).
+  template <typename X>
+  static void GradientAt(const double* p, const X& l, const X& z, double gamma, const X& t, X* dm) {
+    const X phi = PhiOfTanh(gamma, t);
     dm[0] = -l / (p[0] * p[0] * phi);
-    dm[1] = -l / (p[0] * phi * phi) * PhiPrime(gamma, p[1] * z) * z;
+    dm[1] = -l / (p[0] * phi * phi) * PhiPrimeOfTanh(gamma, t) * z;
   }
 };
 
@@ -162,8 +202,9 @@ struct DaTsMap {
 struct DaPsMap {
   static constexpr MethodTraits kTraits = {
       "DA-PS", Task::kClassification, 4,
-      {{{"a", 0.01, 10.0, 1.0}, {"b", -10.0, 10.0, 0.0}, {"s_a", -10.0, 10.0, 0.0},
-        {"s_b", -10.0, 10.0, 0.0}}},
+      {{{"a", 0.01, 10.0, 1.0}, {"b", -10.0, 10.0, 0.0},
+        {"s_a", -10.0, 10.0, 0.0, Domain::kReal, BoundScale::kFixed, true},
+        {"s_b", -10.0, 10.0, 0.0, Domain::kReal, BoundScale::kFixed, true}}},
       true, false, FitKind::kSmooth, "sigmoid(a l phi(s_a z) + b phi(s_b z))", false, "PS"};
   template <typename P, typename X>
   static auto Logit(const P* p, const X& l, const X& z, double gamma) {
@@ -171,10 +212,29 @@ struct DaPsMap {
   }
   template <typename X>
   static void Gradient(const double* p, const X& l, const X& z, double gamma, X* dm) {
-    dm[0] = l * Phi(gamma, p[2] * z);
-    dm[1] = Phi(gamma, p[3] * z);
-    dm[2] = p[0] * l * PhiPrime(gamma, p[2] * z) * z;
-    dm[3] = p[1] * PhiPrime(gamma, p[3] * z) * z;
+    using std::tanh;
+    GradientAt(p, l, z, gamma, X(tanh(p[2] * z)), X(tanh(p[3] * z)), dm);
+  }
+  // Packed (a,a) (a,b) (a,s_a) (a,s_b) (b,b) (b,s_a) (b,s_b) (s_a,s_a) (s_a,s_b) (s_b,s_b).
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    using std::tanh;
+    const X ta = tanh(p[2] * z), tb = tanh(p[3] * z);
+    GradientAt(p, l, z, gamma, ta, tb, dm);
+    for (int j = 0; j < 10; ++j) d2m[j] = X(0.0);
+    d2m[2] = l * (PhiPrimeOfTanh(gamma, ta) * z);
+    d2m[6] = PhiPrimeOfTanh(gamma, tb) * z;
+    d2m[7] = p[0] * l * PhiSecondOfTanh(gamma, ta) * z * z;
+    d2m[9] = p[1] * PhiSecondOfTanh(gamma, tb) * z * z;
+  }
+  // The gradient given ta = tanh(s_a z) and tb = tanh(s_b z).
+  template <typename X>
+  static void GradientAt(const double* p, const X& l, const X& z, double gamma, const X& ta, const X& tb,
+                         X* dm) {
+    dm[0] = l * PhiOfTanh(gamma, ta);
+    dm[1] = PhiOfTanh(gamma, tb);
+    dm[2] = p[0] * l * PhiPrimeOfTanh(gamma, ta) * z;
+    dm[3] = p[1] * PhiPrimeOfTanh(gamma, tb) * z;
   }
 };
 
@@ -220,10 +280,17 @@ struct BetaMap {
     dm[1] = -log1p(-s);
     dm[2] = X(1.0);
   }
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    Gradient(p, l, z, gamma, dm);
+    for (int j = 0; j < 6; ++j) d2m[j] = X(0.0);
+  }
 };
 
 // ---- regression: the calibrated output of v (sigma^2, or kappa for yaw),
-// ego distance d and density deviation z, one output at a time.
+// ego distance d and density deviation z, one output at a time. Each map's
+// ScaleOutput(p, f) turns p into the parameters whose output is f times p's
+// (the auto fitter's exact search over that scale, docs/fitting.md).
 
 // Depth: a d + b (ignores v).
 struct DepthVarMap {
@@ -236,11 +303,21 @@ struct DepthVarMap {
   static auto Output(const P* p, const X& /*v*/, const X& d, const X& /*z*/, double /*gamma*/) {
     return p[0] * d + p[1];
   }
+  static void ScaleOutput(double* p, double f) {
+    p[0] *= f;
+    p[1] *= f;
+  }
   template <typename X>
   static void Gradient(const double* /*p*/, const X& /*v*/, const X& d, const X& /*z*/,
                        double /*gamma*/, X* dv) {
     dv[0] = d;
     dv[1] = X(1.0);
+  }
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& v, const X& d, const X& z, double gamma, X* dv,
+                                 X* d2v) {
+    Gradient(p, v, d, z, gamma, dv);
+    for (int j = 0; j < 3; ++j) d2v[j] = X(0.0);
   }
 };
 
@@ -253,10 +330,17 @@ struct TsVarMap {
   static auto Output(const P* p, const X& v, const X& /*d*/, const X& /*z*/, double /*gamma*/) {
     return v / p[0];
   }
+  static void ScaleOutput(double* p, double f) { p[0] /= f; }
   template <typename X>
   static void Gradient(const double* p, const X& v, const X& /*d*/, const X& /*z*/,
                        double /*gamma*/, X* dv) {
     dv[0] = -v / (p[0] * p[0]);
+  }
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& v, const X& d, const X& z, double gamma, X* dv,
+                                 X* d2v) {
+    Gradient(p, v, d, z, gamma, dv);
+    d2v[0] = 2.0 * v / (p[0] * p[0] * p[0]);
   }
 };
 
@@ -266,19 +350,44 @@ struct DaTsVarMap {
       "DA-TS", Task::kRegression, 3,
       {{{"s", 0.01, 100.0, 1.0},
         {"b", 0.0, 10.0, 0.0, Domain::kReal, BoundScale::kMedianOutput},
-        {"s_sigma", -10.0, 10.0, 0.0}}},
+        {"s_sigma", -10.0, 10.0, 0.0, Domain::kReal, BoundScale::kFixed, true}}},
       true, false, FitKind::kSmooth, "(s v + b) phi(s_sigma z)", false, "TS"};
   template <typename P, typename X>
   static auto Output(const P* p, const X& v, const X& /*d*/, const X& z, double gamma) {
     return (p[0] * v + p[1]) * Phi(gamma, p[2] * z);
   }
+  static void ScaleOutput(double* p, double f) {
+    p[0] *= f;
+    p[1] *= f;
+  }
   template <typename X>
   static void Gradient(const double* p, const X& v, const X& /*d*/, const X& z, double gamma,
                        X* dv) {
-    const X phi = Phi(gamma, p[2] * z);
+    using std::tanh;
+    GradientAt(p, v, z, gamma, X(tanh(p[2] * z)), dv);
+  }
+  // Packed (s,s) (s,b) (s,s_sigma) (b,b) (b,s_sigma) (s_sigma,s_sigma).
+  template <typename X>
+  static void GradientAndHessian(const double* p, const X& v, const X& /*d*/, const X& z, double gamma,
+                                 X* dv, X* d2v) {
+    using std::tanh;
+    const X t = tanh(p[2] * z);
+    GradientAt(p, v, z, gamma, t, dv);
+    const X d1 = PhiPrimeOfTanh(gamma, t) * z;
+    d2v[0] = X(0.0);
+    d2v[1] = X(0.0);
+    d2v[2] = v * d1;
+    d2v[3] = X(0.0);
+    d2v[4] = d1;
+    d2v[5] = (p[0] * v + p[1]) * PhiSecondOfTanh(gamma, t) * z * z;
+  }
+  // The gradient given t = tanh(s_sigma z).
+  template <typename X>
+  static void GradientAt(const double* p, const X& v, const X& z, double gamma, const X& t, X* dv) {
+    const X phi = PhiOfTanh(gamma, t);
     dv[0] = v * phi;
     dv[1] = phi;
-    dv[2] = (p[0] * v + p[1]) * PhiPrime(gamma, p[2] * z) * z;
+    dv[2] = (p[0] * v + p[1]) * PhiPrimeOfTanh(gamma, t) * z;
   }
 };
 

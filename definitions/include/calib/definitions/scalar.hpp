@@ -44,17 +44,30 @@ inline T Sigmoid(const T& u) {
 }
 
 // phi_gamma(x) = 1 + gamma tanh(x), the density modulation (DESIGN section 6),
-// and its derivative gamma (1 - tanh(x)^2).
+// its derivative gamma (1 - tanh(x)^2) and its second derivative
+// -2 gamma tanh(x) (1 - tanh(x)^2), from x or from t = tanh(x) (a map's
+// derivatives compute the tanh once).
+template <typename T>
+inline T PhiOfTanh(double gamma, const T& t) {
+  return 1.0 + gamma * t;
+}
+template <typename T>
+inline T PhiPrimeOfTanh(double gamma, const T& t) {
+  return gamma * (1.0 - t * t);
+}
+template <typename T>
+inline T PhiSecondOfTanh(double gamma, const T& t) {
+  return -2.0 * gamma * t * (1.0 - t * t);
+}
 template <typename T>
 inline T Phi(double gamma, const T& x) {
   using std::tanh;
-  return 1.0 + gamma * tanh(x);
+  return PhiOfTanh(gamma, T(tanh(x)));
 }
 template <typename T>
 inline T PhiPrime(double gamma, const T& x) {
   using std::tanh;
-  const T t = tanh(x);
-  return gamma * (1.0 - t * t);
+  return PhiPrimeOfTanh(gamma, T(tanh(x)));
 }
 
 // Probabilities are clipped here before a logarithm (DESIGN section 5).

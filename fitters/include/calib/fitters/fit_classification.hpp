@@ -12,13 +12,17 @@
 #include "calib/detections.hpp"
 #include "calib/fitters/ceres_refine.hpp"
 #include "calib/fitters/differential_evolution.hpp"
+#include "calib/fitters/multi_start.hpp"
 #include "calib/fitters/nlopt_search.hpp"
 #include "calib/objectives/confidence_objectives.hpp"
 
 namespace calib {
 
-enum class Fitter { kDe, kNlopt, kCeres };
-std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres"
+// auto (the default): local Newton solves from several starts for the
+// smooth objectives, the fastest method found to reach DE's optimum or
+// better for the others (docs/fitting.md); de: the paper's protocol.
+enum class Fitter { kDe, kNlopt, kCeres, kAuto };
+std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres", "auto"
 
 // How an isotonic map of a feature linear in its parameters (DA-IR) searches
 // them: over the angle of its two weights alone (the loss does not change
@@ -42,7 +46,7 @@ struct ClassificationFitOptions {
   // phi_gamma gain of the density-aware methods, fixed during the fit.
   double gamma = 0.2;
   std::vector<double> thresholds;  // empty: the paper's 0.05..0.60 grid
-  Fitter fitter = Fitter::kDe;
+  Fitter fitter = Fitter::kAuto;
   ConfidenceLoss loss = ConfidenceLoss::kNll;
   // Classes with fewer calibration detections at a threshold use the global
   // parameter set (class-wise scope).
@@ -55,6 +59,9 @@ struct ClassificationFitOptions {
   DeOptions de;
   NloptOptions nlopt;
   CeresOptions ceres;
+  // The auto route's local solves and starts (DA-IR: its angle search by DE
+  // with the settings above).
+  MultiStartOptions multi_start;
   // Every (threshold, class) fit derives its own seed from this one, so the
   // artefact does not depend on the order the fits run in.
   std::uint64_t seed = 0;
@@ -78,8 +85,10 @@ struct ClassificationFitOptions {
 // One fit of a parametric method or DA-IR on a slice by the chosen route:
 // what FitClassificationArtefact runs for each threshold and class. DE's
 // polish (Ceres) starts from DE's best member and from the identity map.
+// `warm` (auto only; may be empty): the neighbouring threshold's local
+// minima (its FitResult::minima), the first starts tried.
 FitResult FitConfidenceMap(const ClassificationFitOptions& options, const ConfidenceSlice& slice,
-                           std::uint64_t seed);
+                           std::uint64_t seed, const std::vector<std::vector<double>>& warm = {});
 
 // Fits on `rows` of `d` (the calibration part). Throws Error: kInvalidData
 // when a density-aware method meets a file without density or z_dens,

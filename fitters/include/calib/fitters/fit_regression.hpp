@@ -18,7 +18,7 @@ struct RegressionFitOptions {
   // phi_gamma gain of DA-TS, fixed during the fit.
   double gamma = 0.3;
   std::vector<double> thresholds;  // empty: 0.05..0.60
-  Fitter fitter = Fitter::kDe;
+  Fitter fitter = Fitter::kAuto;
   VarianceLoss loss = VarianceLoss::kMca;
   McaVariant mca_variant = McaVariant::kDesign;
   // Classes with fewer true positives at a threshold use the global set.
@@ -26,6 +26,8 @@ struct RegressionFitOptions {
   DeOptions de;
   NloptOptions nlopt;
   CeresOptions ceres;
+  // The auto route's local solves and starts (Gaussian NLL).
+  MultiStartOptions multi_start;
   std::uint64_t seed = 0;
   bool parallel_thresholds = true;
   // Class-wise: the global fits taken from this global artefact instead of
@@ -51,9 +53,10 @@ Bounds VarianceBounds(RegMethod method, const VarianceSlice& slice);
 // s_sigma = 0) or, for Depth, the constant v_med.
 std::vector<double> VarianceStart(RegMethod method, const VarianceSlice& slice);
 
-// One output's fit by the chosen route.
+// One output's fit by the chosen route; `warm` (auto only; may be empty):
+// the neighbouring threshold's local minima of the output, the first starts.
 FitResult FitVarianceMap(const RegressionFitOptions& options, const VarianceSlice& slice,
-                         std::uint64_t seed);
+                         std::uint64_t seed, const std::vector<std::vector<double>>& warm = {});
 
 // Throws Error: kInvalidData when the file lacks var/mean/gt, ego_dist
 // (Depth) or density (DA-TS); kFitFailed when a threshold leaves no true

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "calib/definitions/artefact_model.hpp"
+
 namespace calib {
 
 struct Bounds {
@@ -15,7 +17,7 @@ struct Bounds {
 };
 
 struct FitResult {
-  std::string fitter;  // "de", "nlopt:GN_CRS2_LM", "ceres"
+  std::string fitter;  // "auto", "de", "nlopt:GN_CRS2_LM", "ceres"
   std::vector<double> x;
   double value = 0.0;
   std::int64_t evaluations = 0;
@@ -28,6 +30,11 @@ struct FitResult {
   bool converged = false;
   std::string message;
   double seconds = 0.0;
+  // auto: each local search it ran, in order (the kept one marked), and the
+  // distinct local minima they found, lowest first (at most four): the warm
+  // starts of the next threshold's fit.
+  std::vector<StartRecord> starts;
+  std::vector<std::vector<double>> minima;
 
   // One line: fitter, value, evaluations, generations, convergence, time.
   std::string BriefReport() const;

@@ -56,6 +56,17 @@ using ConfidenceMeanUnlessAbove = double (*)(const ConfidenceColumns& rows, doub
 // the sums of its derivatives when `gradient_sums` is not null.
 using VarianceNllSum = double (*)(const VarianceColumns& rows, double gamma, const double* params,
                                   double* gradient_sums);
+// The sums of the loss, of its gradient and of its Hessian by the parameters
+// (the packed upper triangle, maps::PackedIndex), for the Newton steps of the
+// auto fitter: d2L/dm2 dm dm' + dL/dm d2m, with the map's Hessian of m (or
+// of the calibrated output w). Its value and gradient are those of the sums
+// above up to the order of the additions.
+using ConfidenceSumWithHessian = double (*)(const ConfidenceColumns& rows, double gamma,
+                                            const double* params, double* gradient_sums,
+                                            double* hessian_sums);
+using VarianceNllSumWithHessian = double (*)(const VarianceColumns& rows, double gamma,
+                                             const double* params, double* gradient_sums,
+                                             double* hessian_sums);
 // |residual| standardised by the floored calibrated output, rows [begin, end)
 // into out[0, end - begin): |r| / sqrt(w), or |r| sqrt(w) for a concentration.
 using StandardisedResiduals = void (*)(const VarianceColumns& rows, std::size_t begin,
@@ -126,6 +137,9 @@ struct KernelTable {
   std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> nll_unless_above{};
   std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> brier_unless_above{};
   std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
+  std::array<ConfidenceSumWithHessian, kNumClsMethods> nll_hessian{};
+  std::array<ConfidenceSumWithHessian, kNumClsMethods> brier_hessian{};
+  std::array<VarianceNllSumWithHessian, kNumRegMethods> gaussian_nll_hessian{};
   std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
   std::array<StandardisedResidualCells, kNumRegMethods> standardised_residual_cells{};
   // TS and DA-TS only (null for Depth, whose a d + b can cancel: no relative

@@ -24,6 +24,15 @@ class Objective {
   virtual bool HasGradient() const { return false; }
   // Value and gradient (dimension() entries); only when HasGradient().
   virtual double ValueAndGradient(const double* x, double* gradient) const;
+  virtual bool HasHessian() const { return false; }
+  // Value, gradient and Hessian (dimension()^2 entries, row-major, symmetric);
+  // only when HasHessian().
+  virtual double ValueGradientHessian(const double* x, double* gradient, double* hessian) const;
 };
+
+// Sums over n rows into means: gradient[0, k) divided by n in place, and the
+// packed upper triangle `packed` (maps::PackedIndex) divided by n into the
+// full row-major k x k `hessian`.
+void UnpackMeanHessian(int k, const double* packed, double n, double* gradient, double* hessian);
 
 }  // namespace calib
