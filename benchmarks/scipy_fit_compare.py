@@ -34,6 +34,9 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.special import expit
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import compare_data  # noqa: E402
+
 parser = argparse.ArgumentParser()
 parser.add_argument("calib")
 parser.add_argument("data")
@@ -64,19 +67,6 @@ with h5py.File(args.data, "r") as f:
 distinct = np.unique(sample)
 boundary = distinct[int(math.floor(args.calib_fraction * len(distinct)))]
 part = sample < boundary
-
-
-def standardise(q, c):
-    """Per-class population statistics; the pooled ones where a class has
-    fewer than 2 rows or no spread (calib's rule)."""
-    z = np.zeros_like(q)
-    for k in range(n_classes):
-        m = c == k
-        if m.sum() >= 2 and q[m].std() > 0:
-            z[m] = (q[m] - q[m].mean()) / q[m].std()
-        elif m.any():
-            z[m] = (q[m] - q.mean()) / q.std()
-    return z
 
 
 def phi(x):
@@ -135,7 +125,7 @@ for method, scope in configs:
     for k, t in enumerate(grid):
         keep = part & (expit(logit) >= t)
         l, y, c = logit[keep], matched[keep], label[keep]
-        z = standardise(density[keep], c)
+        z = compare_data.standardise(density[keep], c, n_classes)
         seconds, value, rows = scipy_fit(method, l, y, z, seed=k)
         scipy_seconds += seconds
         scipy_rows += rows
@@ -156,7 +146,7 @@ for method, scope in configs:
             t0 = time.perf_counter()
             c0 = os.times()
             subprocess.run([args.calib, "fit", "--data", args.data, "--task", "cls", "--method",
-                            method, "--scope", scope, "--thresholds", args.thresholds,
+                            method, "--scope", scope, "--fitter", "de", "--thresholds", args.thresholds,
                             "--calib-fraction", str(args.calib_fraction), "--out", out, "--quiet"]
                            + (["--gamma", str(gamma)] if method.startswith("DA-") else []), check=True)
             calib_times.append(time.perf_counter() - t0)

@@ -15,8 +15,10 @@ Needs Debian's python3-numpy, -scipy and -h5py (for comparison only).
 import argparse
 import json
 import math
+import os
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 
@@ -25,6 +27,9 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.special import expit
 from scipy.stats import norm
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import compare_data  # noqa: E402
 
 parser = argparse.ArgumentParser()
 parser.add_argument("calib")
@@ -53,26 +58,13 @@ boundary = distinct[int(math.floor(args.calib_fraction * len(distinct)))]
 selected = (sample < boundary) & (expit(logit) >= args.threshold)
 # Density statistics from every selected detection, per class (pooled where a
 # class has fewer than 2 or no spread); the fit uses the true positives.
-q, c = density[selected], label[selected]
-z_all = np.zeros_like(q)
-for k in range(n_classes):
-    m = c == k
-    if m.sum() >= 2 and q[m].std() > 0:
-        z_all[m] = (q[m] - q[m].mean()) / q[m].std()
-    elif m.any():
-        z_all[m] = (q[m] - q.mean()) / q.std()
+z_all = compare_data.standardise(density[selected], label[selected], n_classes)
 tp = matched[selected]
 z = z_all[tp]
 rows = np.flatnonzero(selected)[tp]
 
 levels = np.arange(101) / 100.0
 half = np.concatenate([[0.0], norm.ppf(0.5 + levels[1:100] / 2.0), [np.inf]])
-
-
-def wrap(a):
-    w = a - 2 * np.pi * np.floor((a + np.pi) / (2 * np.pi))
-    w = np.where(w >= np.pi, w - 2 * np.pi, w)
-    return np.where(w < -np.pi, -np.pi, w)
 
 
 def mca_objective(v, r, yaw):
@@ -98,7 +90,7 @@ for k, name in enumerate(outputs):
     v = var[rows, k]
     r = gt[rows, k] - mean[rows, k]
     if yaw:
-        r = wrap(r)
+        r = compare_data.wrap(r)
     v_med = np.partition(v, len(v) // 2)[len(v) // 2]  # calib's upper median
     bounds = [(0.01, 100.0), (0.0, 10.0 * v_med), (-10.0, 10.0)]
     t0 = time.perf_counter()
@@ -112,7 +104,7 @@ with tempfile.TemporaryDirectory() as tmp:
     for _ in range(args.runs):
         t0 = time.perf_counter()
         subprocess.run([args.calib, "fit", "--data", args.data, "--task", "reg", "--method", "DA-TS",
-                        "--scope", "global", "--thresholds", str(args.threshold), "--gamma",
+                        "--scope", "global", "--fitter", "de", "--thresholds", str(args.threshold), "--gamma",
                         str(gamma), "--calib-fraction", str(args.calib_fraction), "--out", out,
                         "--quiet"], check=True)
         calib_times.append(time.perf_counter() - t0)

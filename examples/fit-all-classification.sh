@@ -12,8 +12,8 @@ artefacts=()
 for scope in global classwise; do
   for method in TS PS DA-TS DA-PS IR HB DA-IR; do
     case $method in
-      TS|PS|DA-TS|DA-PS) fitters="de nlopt ceres" ;;
-      DA-IR) fitters="de nlopt" ;;
+      TS|PS|DA-TS|DA-PS) fitters="auto de nlopt ceres" ;;
+      DA-IR) fitters="auto de nlopt" ;;
       *) fitters="de" ;;  # closed form: the fitter flag does not apply
     esac
     for fitter in $fitters; do

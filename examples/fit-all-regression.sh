@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
-# Fits every variance calibrator x scope (MCA objective, differential
-# evolution) on a validation file's calibration part at the default threshold
+# Fits every variance calibrator x scope (MCA objective, by FITTER: auto by
+# default, or de) on a validation file's calibration part at the default threshold
 # grid, then evaluates them side by side on its test part and a shifted split.
 # Usage: examples/fit-all-regression.sh VAL.h5 SHIFT.h5 OUTDIR [FITTER]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 calib=${CALIB_BIN:-$root/build/bin/calib}
-val=$1 shift_file=$2 out=$3 fitter=${4:-de}
+val=$1 shift_file=$2 out=$3 fitter=${4:-auto}
 mkdir -p "$out"
 artefacts=()
 for scope in global classwise; do

@@ -19,12 +19,12 @@ echo
 "$calib" evaluate --data "$data/val.h5" --part test --thresholds 0.05:0.60:0.05 \
   --json "$data/val-test-uncalibrated.json"
 echo
-# Ceres for the smooth objectives keeps the sweep in minutes; IR, HB, DA-IR
-# and the MCA fits use their own routes (docs/sweep.md). The gamma ablation:
-# every density-aware method at gamma 0.1 ... 0.5 (0.2, the classification
+# The default route, auto (docs/fitting.md): Newton from several starts on
+# the smooth objectives, never above DE's optimum. The gamma ablation: every
+# density-aware method at gamma 0.1 ... 0.5 (0.2, the classification
 # default, and 0.3, the regression default, among them).
 "$calib" sweep --data "$data/val.h5" --shift "$data"/shift/*.h5 --out "$results" \
-  --fitter ceres --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5
+  --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5
 echo
 "$calib" report "$results"
 echo

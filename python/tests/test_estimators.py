@@ -73,9 +73,11 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     flags = {"da_ir_search": ["--da-ir-search", "full"], "de_popsize": ["--de-popsize", "6"],
              "bounds": ["--bounds", "a=0.2:4,b=-2:2"], "de_mutation": ["--de-mutation", "0.4,0.9"]}
     extra = [text for key in (search or {}) for text in flags[key]]
+    # The DE settings set the de fitter; without them, the default (auto).
+    fitter = "de" if search and any(key.startswith("de_") for key in search) else "auto"
     want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
-                         ["--task", "cls", "--method", method, "--scope", scope, *extra])
-    est = calib.ConfidenceCalibrator(method=method, scope=scope, search=search).fit(
+                         ["--task", "cls", "--method", method, "--scope", scope, "--fitter", fitter, *extra])
+    est = calib.ConfidenceCalibrator(method=method, scope=scope, fitter=fitter, search=search).fit(
         fit_rows["logit"], fit_rows["matched"], label=fit_rows["label"],
         density=fit_rows["density"])
     got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],

@@ -21,13 +21,13 @@ CASES = [
     dict(task="reg", method="Depth", scope="classwise"),
     dict(task="reg", method="TS", scope="global", objective="gaussian-nll", fitter="ceres"),
     # The search settings: the flags of the same names.
-    dict(task="cls", method="PS", scope="classwise", de_strategy="rand1bin", de_mutation="0.6",
+    dict(task="cls", method="PS", scope="classwise", fitter="de", de_strategy="rand1bin", de_mutation="0.6",
          de_recombination=0.9, de_polish="none", bounds="a=0.1:5,b=-3:3"),
-    dict(task="cls", method="DA-IR", scope="global", da_ir_search="full", de_popsize=6,
+    dict(task="cls", method="DA-IR", scope="global", fitter="de", da_ir_search="full", de_popsize=6,
          de_tol=0.05),
     dict(task="cls", method="TS", scope="global", fitter="nlopt", nlopt_algorithm="GN_DIRECT_L",
          nlopt_maxeval=300),
-    dict(task="reg", method="TS", scope="global", de_init="sobol", de_updating="deferred",
+    dict(task="reg", method="TS", scope="global", fitter="de", de_init="sobol", de_updating="deferred",
          de_maxiter=40, de_atol=1e-6),
 ]
 
@@ -115,13 +115,13 @@ def test_search_settings_as_python_values_and_their_errors(golden, tmp_path, cli
     path = str(golden / "val_f64.h5")
     det = calib.read_detections(path)
     # A dict of bounds and a pair of mutation factors are the flags' text.
-    as_values = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3,
+    as_values = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3, fitter="de",
                           bounds={"a": (0.1, 5), "b": (-3, 3)}, de_mutation=(0.5, 0.9))
-    as_text = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3,
+    as_text = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3, fitter="de",
                         bounds="a=0.1:5,b=-3:3", de_mutation="0.5,0.9")
     assert without_seconds(as_values.to_dict()) == without_seconds(as_text.to_dict())
     # numpy's scalars as Python's numbers.
-    as_numpy = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3,
+    as_numpy = calib.fit(det, task="cls", method="PS", thresholds=[0.2], seed=3, fitter="de",
                          bounds={"a": (np.float64(0.1), np.int64(5)), "b": (-3, 3)},
                          de_mutation=(np.float32(0.5), 0.9), de_popsize=np.int64(15))
     assert without_seconds(as_numpy.to_dict()) == without_seconds(as_text.to_dict())
@@ -130,10 +130,11 @@ def test_search_settings_as_python_values_and_their_errors(golden, tmp_path, cli
     assert (settings["mutation_lo"], settings["mutation_hi"]) == (0.5, 0.9)
     # Out of range: the command line's message, word for word.
     message = cli.error("fit", "--data", path, "--task", "cls", "--method", "TS", "--scope",
-                        "global", "--de-popsize", 0, "--out", tmp_path / "x.json", expect=2)
+                        "global", "--fitter", "de", "--de-popsize", 0, "--out", tmp_path / "x.json",
+                        expect=2)
     assert message.splitlines()[0] == "--de-popsize: '0' must be an integer in [1, 10000]"
     with pytest.raises(ValueError) as e:
-        calib.fit(det, task="cls", method="TS", de_popsize=0)
+        calib.fit(det, task="cls", method="TS", fitter="de", de_popsize=0)
     assert str(e.value) == message.splitlines()[0]
     # A setting the method does not use is refused, as the command line refuses it.
     message = cli.error("fit", "--data", path, "--task", "cls", "--method", "TS", "--scope",

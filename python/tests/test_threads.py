@@ -26,8 +26,9 @@ def test_other_threads_run_during_a_fit():
     ticker.start()
     start = time.perf_counter()
     try:
-        calib.ConfidenceCalibrator(method="DA-PS", scope="global").fit(logit, matched,
-                                                                       density=density)
+        # DE: a fit long enough to see (auto takes a few milliseconds).
+        calib.ConfidenceCalibrator(method="DA-PS", scope="global", fitter="de").fit(
+            logit, matched, density=density)
     finally:
         end = time.perf_counter()
         done.set()
