@@ -254,3 +254,35 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
   INFO(found.output);
   CHECK(found.exit_status == 0);
 }
+
+TEST_CASE("fit runs auto by default, and DE's flags name --fitter de", "[cli][fit][auto]") {
+  const auto val = (SimulatedVal("cli_fit_auto", 600) / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_auto");
+  const std::string base = "fit --data '" + val + "' --task cls --method DA-TS --scope classwise --thresholds 0.1,0.3 --quiet";
+  const auto implicit = RunCalib(base + " --out '" + (dir / "a.json").string() + "'");
+  const auto named = RunCalib(base + " --fitter auto --out '" + (dir / "b.json").string() + "'");
+  REQUIRE(implicit.exit_status == 0);
+  REQUIRE(named.exit_status == 0);
+  const json a = calib::test::LoadJson(dir / "a.json"), b = calib::test::LoadJson(dir / "b.json");
+  CHECK(a["fits"][0]["fit"]["fitter"] == "auto");
+  CHECK(a["fits"][0]["fit"]["settings"]["local"] == "newton");
+  for (size_t k = 0; k < 2; ++k) {
+    CHECK(a["fits"][k]["global"] == b["fits"][k]["global"]);
+    for (const auto& [name, c] : a["fits"][k]["classes"].items()) {
+      CHECK(c["params"] == b["fits"][k]["classes"][name]["params"]);
+      if (c["fallback"].is_null()) CHECK_FALSE(c["fit"]["starts"].empty());
+    }
+  }
+  const auto refused = RunCalib(base + " --de-popsize 20 --out '" + (dir / "c.json").string() + "'");
+  CHECK(refused.exit_status == 2);
+  CHECK(refused.output.find("--de-popsize does not apply here: it sets differential evolution (--fitter de)") !=
+        std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir / "c.json"));
+  // The regression default too: TS's exact search.
+  const auto reg = RunCalib("fit --data '" + val + "' --task reg --method TS --scope global --thresholds 0.3 --quiet --out '" +
+                            (dir / "r.json").string() + "'");
+  REQUIRE(reg.exit_status == 0);
+  const json r = calib::test::LoadJson(dir / "r.json");
+  CHECK(r["fits"][0]["fit"]["fitter"] == "auto");
+  CHECK(r["fits"][0]["fit"]["settings"]["search"] == "exact scale");
+}
