@@ -52,9 +52,19 @@ constexpr double kDeGenerationsIsotonic = 2.4;
 constexpr double kDeGenerationsMca = 12;
 constexpr double kNloptEvaluationsSmooth = 2800;
 // auto's local Newton solves: evaluations (value, gradient and Hessian) per
-// fit, and their cost against a value-and-gradient evaluation.
-constexpr double kAutoEvaluations = 24;
-constexpr double kAutoHessianFactor = 1.5;
+// fit by the map's number of density gains (the default data's 12-threshold
+// fits, global and class-wise: TS, PS, Beta 10-14; DA-TS 24; DA-PS 73),
+// and their cost against a value-and-gradient evaluation (BM_Objective_*:
+// 1.05-1.4). Its exact scale search on the MCA costs about 90 evaluations.
+constexpr double kAutoEvaluationsByGains[] = {12, 24, 73};
+constexpr double kAutoHessianFactor = 1.2;
+constexpr double kAutoScaleSearchEvaluations = 90;
+
+double AutoEvaluations(const maps::MethodTraits& t) {
+  int gains = 0;
+  for (int j = 0; j < t.num_params; ++j) gains += t.params[static_cast<size_t>(j)].density_gain ? 1 : 0;
+  return kAutoEvaluationsByGains[std::min(gains, 2)];
+}
 
 double PerRow(const maps::MethodTraits& t, double base) {
   if (t.task == Task::kRegression) return t.density_aware ? base * kRegDensityAwareFactor : base;
@@ -114,7 +124,7 @@ double ExpectedFitSeconds(const ClassificationFitOptions& o, std::int64_t rows) 
   }
   const double gradient = PerRow(t, kClsGradient), value = PerRow(t, kClsValue);
   switch (o.fitter) {
-    case Fitter::kAuto: return n * kAutoEvaluations * kAutoHessianFactor * gradient;
+    case Fitter::kAuto: return n * AutoEvaluations(t) * kAutoHessianFactor * gradient;
     case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, kDeGenerationsSmooth) * value +
@@ -135,8 +145,10 @@ double ExpectedFitSeconds(const RegressionFitOptions& o, std::int64_t rows) {
   const double polish = mca ? 0.0 : 2 * CeresEvaluations(t.num_params) * gradient;
   switch (o.fitter) {
     case Fitter::kAuto:
-      if (!mca) return n * kAutoEvaluations * kAutoHessianFactor * gradient;
-      return n * DeEvaluations(o.de, t.num_params, kDeGenerationsMca) * value;
+      if (!mca) return n * AutoEvaluations(t) * kAutoHessianFactor * gradient;
+      // TS: the scale search alone; Depth, DA-TS: DE first.
+      return n * value * (kAutoScaleSearchEvaluations +
+                          (t.num_params > 1 ? DeEvaluations(o.de, t.num_params, kDeGenerationsMca) : 0.0));
     case Fitter::kCeres: return n * CeresEvaluations(t.num_params) * gradient;
     case Fitter::kDe:
       return n * (DeEvaluations(o.de, t.num_params, mca ? kDeGenerationsMca : kDeGenerationsSmooth) * value +

@@ -308,9 +308,10 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
                            task.output, previous != nullptr ? results[*previous].minima : std::vector<std::vector<double>>{});
   };
   const auto cost = [&](std::int64_t n) { return ExpectedFitSeconds(options, n); };
-  // auto starts each output's fit from the previous threshold's optimum of
-  // its group and output: those run in threshold order (docs/fitting.md).
-  if (options.fitter == Fitter::kAuto) {
+  // auto starts each output's Gaussian-NLL fit from the previous threshold's
+  // minima of its group and output: those run in threshold order
+  // (docs/fitting.md). Its MCA searches start from no previous fit.
+  if (options.fitter == Fitter::kAuto && options.loss == VarianceLoss::kGaussianNll) {
     fit_internal::RunGridChains(fit_internal::ThresholdChains(tasks, plans), tasks, plans, cost,
                                 options.parallel_thresholds, input.path, fit);
   } else {
