@@ -172,12 +172,12 @@ std::vector<NamedStart> SmoothStarts(const std::vector<double>& identity, const 
                                      const std::vector<std::vector<double>>& warm, const Bounds& bounds,
                                      bool with_grid) {
   std::vector<NamedStart> starts;
-  for (size_t i = 0; i < warm.size(); ++i) starts.push_back({"warm-" + std::to_string(i + 1), warm[i], {}});
+  for (size_t i = 0; i < warm.size(); ++i) starts.push_back({"warm-" + std::to_string(i + 1), warm[i], {}, {}});
   std::vector<size_t> gain;
   for (size_t j = 0; j < gains.size(); ++j)
     if (gains[j]) gain.push_back(j);
-  if (!gain.empty()) starts.push_back({"naive", identity, gains});
-  starts.push_back({"identity", identity, {}});
+  if (!gain.empty()) starts.push_back({"naive", identity, gains, {}});
+  starts.push_back({"identity", identity, {}, {}});
   if (!with_grid) return starts;
   // Each gain below (-), at 0 (0) or above (+): the grid of 3^g points but
   // the naive start's (all at 0), in the order of a base-3 count.
