@@ -18,6 +18,8 @@
 
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/detections_file.hpp"
+#include "density_files.hpp"
+#include "nuscenes_fixture.hpp"
 #include "support.hpp"
 
 namespace calib {
@@ -43,6 +45,7 @@ mode_t KindOf(const fs::path& p) {
 // A small detections file and a TS artefact fitted on it, shared by the cases.
 struct Fixture {
   fs::path dir, data, artefact;
+  fs::path features, with_queries, density_model;  // for the density commands
   std::string exported;  // `calib export --format json` of the artefact to a regular file
 };
 
@@ -62,6 +65,22 @@ const Fixture& Setup() {
     REQUIRE(test::RunCalib("export --artefact " + Q(x.artefact) + " --format json --out " + Q(plain)).exit_status == 0);
     x.exported = ReadAll(plain);
     REQUIRE(!x.exported.empty());
+    const Detections d = test::SmallDetections(120);
+    density::RowMatrixXf q(120, 2);
+    std::vector<int> labels(120);
+    for (int i = 0; i < 120; ++i) {
+      labels[i] = d.label(i);
+      q(i, 0) = static_cast<float>(d.label(i) + 0.01 * (i % 7));
+      q(i, 1) = static_cast<float>(0.02 * (i % 5) - d.label(i));
+    }
+    x.features = x.dir / "features.h5";
+    test::WriteFeatures(x.features, q, labels, d.class_names);
+    x.with_queries = x.dir / "with-queries.h5";
+    io::WriteDetections(x.with_queries, d);
+    test::AddQueries(x.with_queries, q);
+    x.density_model = x.dir / "model.h5";
+    REQUIRE(test::RunCalib("density fit --features " + Q(x.features) + " --estimator gda --quiet --out " +
+                           Q(x.density_model)).exit_status == 0);
     return x;
   }();
   return f;
@@ -257,6 +276,11 @@ TEST_CASE("a failed write to standard output or to an output exits 1 naming it",
       "synth --out " + Q(f.dir / "full-synth") + " --samples 20 --shift-samples 10 --no-shift",
       "sweep --data " + data + " --methods cls:TS --scopes global --thresholds 0.1 --out " + Q(sweep),
       "report " + Q(sweep),
+      "match --pred " + Q(test::NuScenesFixtureDir() / "ties.results.json") + " --gt " +
+          Q(test::NuScenesFixtureDir() / "ties.gt.json") + " --out " + Q(f.dir / "full-match.h5"),
+      "density fit --features " + Q(f.features) + " --estimator gda --out " + Q(f.dir / "full-density.h5"),
+      "density score --model " + Q(f.density_model) + " --data " + Q(f.with_queries) + " --out " +
+          Q(f.dir / "full-scored.h5"),
       "--help",
       "--version",
   };
