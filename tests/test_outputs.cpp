@@ -52,7 +52,8 @@ struct Fixture {
 const Fixture& Setup() {
   static const Fixture f = [] {
     Fixture x;
-    x.dir = test::TempDir("outputs");
+    // One folder per process: ctest runs each case as its own process, in parallel.
+    x.dir = test::TempDir("outputs-" + std::to_string(getpid()));
     x.data = x.dir / "d.h5";
     io::WriteDetections(x.data, test::SmallDetections(120));
     x.artefact = x.dir / "ts.json";

@@ -75,8 +75,10 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     extra = [text for key in (search or {}) for text in flags[key]]
     # The DE settings set the de fitter; without them, the default (auto).
     fitter = "de" if search and any(key.startswith("de_") for key in search) else "auto"
+    # IR and HB are fitted in closed form: the command line refuses --fitter for them.
+    fitter_flags = [] if method in ("IR", "HB") else ["--fitter", fitter]
     want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
-                         ["--task", "cls", "--method", method, "--scope", scope, "--fitter", fitter, *extra])
+                         ["--task", "cls", "--method", method, "--scope", scope, *fitter_flags, *extra])
     est = calib.ConfidenceCalibrator(method=method, scope=scope, fitter=fitter, search=search).fit(
         fit_rows["logit"], fit_rows["matched"], label=fit_rows["label"],
         density=fit_rows["density"])
