@@ -10,6 +10,7 @@ add_library(calib::cli_options ALIAS calib_cli_options)
 add_library(calib_report STATIC
   report/scan.cpp
   report/rank.cpp
+  report/intervals.cpp
   report/tables.cpp
   report/svg.cpp
   report/plots.cpp
@@ -23,6 +24,7 @@ add_library(calib::report ALIAS calib_report)
 add_executable(calib
   main.cpp
   commands/apply.cpp
+  commands/bootstrap_flags.cpp
   commands/bootstrap_table.cpp
   commands/density.cpp
   commands/detection_table.cpp
@@ -33,6 +35,7 @@ add_executable(calib
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp
+  commands/sweep_bootstrap.cpp
   commands/synth.cpp
   commands/table.cpp
   commands/validate.cpp)

@@ -41,11 +41,7 @@ for size in $sizes; do
     done
   done
   n=$(/usr/bin/python3 -c "import h5py,sys; print(h5py.File(sys.argv[1])['detections/logit'].size)" "$file")
-  awk -v size="$size" -v n="$n" -v reps="$replicates" '
-    function median(a, k,   i, j, t) {
-      for (i = 1; i <= k; ++i) for (j = i + 1; j <= k; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
-      return (k % 2) ? a[(k + 1) / 2] : (a[k / 2] + a[k / 2 + 1]) / 2
-    }
+  awk -v size="$size" -v n="$n" -v reps="$replicates" "$awk_median"'
     FNR == 1 { file++ }
     file == 1 { pw[FNR] = $1; pc[FNR] = $2; k = FNR }
     file == 2 { bw[FNR] = $1; bc[FNR] = $2 }

@@ -22,3 +22,11 @@ work_dir() {
   fi
   mkdir -p "$work"
 }
+
+# An awk function, median(a, k): the median of a[1..k] (sorts a). Prepend it
+# to an awk program: awk "$awk_median"'...'.
+awk_median='
+  function median(a, k,   i, j, t) {
+    for (i = 1; i <= k; ++i) for (j = i + 1; j <= k; ++j) if (a[j] < a[i]) { t = a[i]; a[i] = a[j]; a[j] = t }
+    return (k % 2) ? a[(k + 1) / 2] : (a[k / 2] + a[k / 2 + 1]) / 2
+  }'

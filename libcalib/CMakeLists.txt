@@ -6,6 +6,7 @@ add_library(calib_core
   src/bootstrap_statistics.cpp
   src/calibrators.cpp
   src/density.cpp
+  src/detection_bootstrap.cpp
   src/detection_metrics.cpp
   src/detections.cpp
   src/golden_vectors.cpp
@@ -20,6 +21,7 @@ add_library(calib_core
   src/evaluate_artefact.cpp
   src/evaluate_bootstrap.cpp
   src/evaluate_detection.cpp
+  src/evaluate_detection_bootstrap.cpp
   src/rng.cpp
   src/simulate.cpp
   src/simulate_raw.cpp

@@ -27,6 +27,7 @@ add_executable(calib_tests
   test_density_gmm.cpp
   test_density_model.cpp
   test_deflate_filter.cpp
+  test_detection_bootstrap.cpp
   test_detection_golden.cpp
   test_detection_io.cpp
   test_match_bad_input.cpp
@@ -47,11 +48,13 @@ add_executable(calib_tests
   test_onnx_wire.cpp
   test_outputs.cpp
   test_report.cpp
+  test_report_intervals.cpp
   test_rng.cpp
   test_schedule.cpp
   test_sha256.cpp
   test_simulate.cpp
-  test_sweep.cpp)
+  test_sweep.cpp
+  test_sweep_bootstrap.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
 target_link_libraries(calib_tests PRIVATE calib::density calib::kernels calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain

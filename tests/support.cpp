@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 namespace calib::test {
 
@@ -23,6 +24,20 @@ nlohmann::json LoadJson(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot open " + path.string());
   return nlohmann::json::parse(in);
+}
+
+std::string ReadAll(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::map<std::string, std::string> SweepMetrics(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "metrics"))
+    if (e.path().extension() == ".json") out[e.path().filename().string()] = ReadAll(e.path());
+  return out;
 }
 
 bool Close(const std::optional<double>& actual, const nlohmann::json& expected, double rel) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -15,6 +16,10 @@ namespace calib::test {
 std::filesystem::path TempDir(const std::string& name);
 
 nlohmann::json LoadJson(const std::filesystem::path& path);
+// A file's whole text ("" when it cannot be read).
+std::string ReadAll(const std::filesystem::path& path);
+// A sweep folder's metrics/*.json texts by file name.
+std::map<std::string, std::string> SweepMetrics(const std::filesystem::path& dir);
 
 // |a - b| <= 1e-9 * max(1, |b|), or both absent (JSON null / nullopt).
 bool Close(const std::optional<double>& actual, const nlohmann::json& expected,

@@ -13,20 +13,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using calib::test::ReadAll;
 
-// metrics/*.json by name.
-std::map<std::string, std::string> Metrics(const fs::path& dir) {
-  std::map<std::string, std::string> out;
-  for (const auto& e : fs::directory_iterator(dir / "metrics"))
-    if (e.path().extension() == ".json") out[e.path().filename().string()] = ReadAll(e.path());
-  return out;
-}
+std::map<std::string, std::string> Metrics(const fs::path& dir) { return calib::test::SweepMetrics(dir); }
 
 struct SweepData {
   fs::path root;

@@ -21,6 +21,11 @@ std::string WithInterval(const std::optional<double>& value, const std::optional
   return text + " [" + FormatValue(interval->lo, decimals) + ", " + FormatValue(interval->hi, decimals) + "]";
 }
 
+std::string IntervalText(const std::optional<Interval>& interval, int decimals) {
+  if (!interval) return "-";
+  return "[" + FormatValue(interval->lo, decimals) + ", " + FormatValue(interval->hi, decimals) + "]";
+}
+
 std::string Percent(double confidence) {
   std::ostringstream s;
   s << std::setprecision(6) << 100.0 * confidence << " %";
@@ -59,9 +64,8 @@ void PrintPairedComparisons(std::ostream& out, const std::vector<PairedCompariso
   table.header = {"a", "b", "figure", "a - b", "interval", "a better in", "verdict"};
   for (const PairedComparison& c : comparisons) {
     const int decimals = DecimalsOf(c.metric);
-    std::string interval = "-", share = "-", verdict = "-";
+    std::string interval = IntervalText(c.interval, decimals), share = "-", verdict = "-";
     if (c.interval) {
-      interval = "[" + FormatValue(c.interval->lo, decimals) + ", " + FormatValue(c.interval->hi, decimals) + "]";
       verdict = c.interval->hi < 0.0 ? "better" : c.interval->lo > 0.0 ? "worse" : "no clear difference";
     }
     if (c.share_a_better) share = FormatValue(100.0 * *c.share_a_better, 1) + " %";
@@ -69,6 +73,39 @@ void PrintPairedComparisons(std::ostream& out, const std::vector<PairedCompariso
                           interval, share, verdict});
   }
   table.Print(out);
+}
+
+void PrintDetectionIntervals(std::ostream& out, const std::vector<std::string>& labels,
+                             const std::vector<const DetectionQuality*>& points,
+                             const std::vector<DetectionIntervals>& intervals,
+                             const std::vector<DetectionComparison>& comparisons, double confidence) {
+  out << "\ndetection quality with " << Percent(confidence)
+      << " intervals (the same resamples; a resample's figures are the devkit's on its frames as distinct "
+         "samples)\n";
+  TextTable table;
+  table.header = {"figure"};
+  for (const std::string& label : labels) table.header.push_back(label);
+  std::vector<std::string> map = {"mAP"}, nds = {"NDS"};
+  for (size_t k = 0; k < points.size(); ++k) {
+    map.push_back(WithInterval(points[k]->mean_ap, intervals[k].mean_ap, 4));
+    nds.push_back(WithInterval(points[k]->nd_score, intervals[k].nd_score, 4));
+  }
+  table.rows = {map, nds};
+  table.Print(out);
+  if (comparisons.empty()) return;
+  out << "\npaired comparisons of detection quality (higher is better; better or worse only where the "
+      << Percent(confidence) << " interval of a - b excludes 0)\n";
+  TextTable pairs;
+  pairs.header = {"a", "b", "figure", "a - b", "interval", "a better in", "verdict"};
+  for (const DetectionComparison& c : comparisons) {
+    const PairedValues& v = c.values;
+    std::string share = "-", verdict = "-";
+    if (v.interval) verdict = v.interval->lo > 0.0 ? "better" : v.interval->hi < 0.0 ? "worse" : "no clear difference";
+    if (v.share_a_better) share = FormatValue(100.0 * *v.share_a_better, 1) + " %";
+    pairs.rows.push_back({labels[c.a], labels[c.b], c.metric == "mean_ap" ? "mAP" : "NDS",
+                          FormatValue(v.difference, 4), IntervalText(v.interval, 4), share, verdict});
+  }
+  pairs.Print(out);
 }
 
 }  // namespace calib::app

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "calib/bootstrap_intervals.hpp"
+#include "calib/detection_bootstrap.hpp"
 #include "calib/io/bootstrap_json.hpp"
 
 namespace calib::app {
@@ -22,5 +23,13 @@ void PrintIntervalTable(std::ostream& out, const std::vector<std::string>& label
 // verdict: better or worse only where the interval excludes 0.
 void PrintPairedComparisons(std::ostream& out, const std::vector<PairedComparison>& comparisons,
                             const std::vector<std::string>& labels, double confidence);
+
+// mAP and NDS of each ranking with their intervals, then their paired
+// comparisons (higher is better: better only where the interval of a - b
+// lies above 0).
+void PrintDetectionIntervals(std::ostream& out, const std::vector<std::string>& labels,
+                             const std::vector<const DetectionQuality*>& points,
+                             const std::vector<DetectionIntervals>& intervals,
+                             const std::vector<DetectionComparison>& comparisons, double confidence);
 
 }  // namespace calib::app

@@ -6,6 +6,7 @@
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/evaluate_detection.hpp"
+#include "calib/evaluate_detection_bootstrap.hpp"
 #include "calib/io/detection_json.hpp"
 #include "calib/io/predictions_file.hpp"
 #include "calib/grid.hpp"
@@ -15,6 +16,7 @@
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
+#include "commands/bootstrap_flags.hpp"
 #include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
 #include "commands/detection_table.hpp"
@@ -33,30 +35,9 @@ struct EvaluateFlags {
   std::string json;
   std::string mca_variant = "design";
   bool no_curves = false;
-  // The frame bootstrap (DESIGN section 14): resamples, 0 for none.
-  int bootstrap = 0;
-  std::optional<double> confidence;
-  std::optional<std::string> interval;
-  std::optional<std::uint64_t> bootstrap_seed;
+  BootstrapFlags bootstrap;  // the frame bootstrap (DESIGN section 14)
   std::optional<double> detection_fit;  // default: the grid's lowest threshold
 };
-
-// The bootstrap's settings, checked: --confidence, --interval and
-// --bootstrap-seed only with --bootstrap.
-BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
-  if (flags.bootstrap == 0 && flags.confidence)
-    ThrowUsage("--confidence does not apply here: it sets the intervals of --bootstrap, which is not given");
-  if (flags.bootstrap == 0 && flags.bootstrap_seed)
-    ThrowUsage("--bootstrap-seed does not apply here: it seeds the resamples of --bootstrap, which is not given");
-  if (flags.bootstrap == 0 && flags.interval)
-    ThrowUsage("--interval does not apply here: it reads the intervals of --bootstrap, which is not given");
-  BootstrapOptions options;
-  options.replicates = flags.bootstrap;
-  if (flags.confidence) options.confidence = *flags.confidence;
-  if (flags.interval) options.interval = ParseIntervalKind(*flags.interval, "--interval");
-  if (flags.bootstrap_seed) options.seed = *flags.bootstrap_seed;
-  return options;
-}
 
 std::string GridSummary(const std::vector<double>& grid) {
   std::ostringstream s;
@@ -118,14 +99,6 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", flags.data);
-  // The resamples, of the part's frames: before the input takes `sample`.
-  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags);
-  std::optional<EvaluateBootstrap> boot;
-  if (flags.bootstrap > 0) boot.emplace(d.sample, rows, bootstrap_options, artefacts.size() + 1);
-  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
-    if (!boot) return std::nullopt;
-    return boot->For(k);
-  };
   // Detection quality's inputs are gathered before the evaluation input
   // takes the detections' arrays.
   std::optional<DetectionInput> detection_input;
@@ -133,6 +106,15 @@ int RunEvaluate(const EvaluateFlags& flags) {
   if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
     detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
   }
+  // The resamples, of the part's frames (those of its ground truth too):
+  // before the input takes `sample`.
+  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags.bootstrap);
+  std::optional<EvaluateBootstrap> boot;
+  if (flags.bootstrap.bootstrap > 0) boot.emplace(d.sample, rows, bootstrap_options, artefacts.size() + 1, GroundTruthFrames(detection_input));
+  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
+    if (!boot) return std::nullopt;
+    return boot->For(k);
+  };
   const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
   if (flags.detection_fit && artefacts.empty()) {
     ThrowUsage("--detection-fit does not apply here: it picks the fit of an --artefact, and none is given");
@@ -181,6 +163,9 @@ int RunEvaluate(const EvaluateFlags& flags) {
   for (const Artefact& a : artefacts) artefact_ptrs.push_back(&a);
   const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
                                                             artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
+  std::optional<DetectionBootstrapResults> detection_boot;
+  if (boot && detection.input)
+    detection_boot = BootstrapDetectionScores(detection, artefact_ptrs, flags.artefacts, fit_threshold, d, rows, *boot);
 
   io::EvaluationContext ctx;
   ctx.path = flags.data;
@@ -226,6 +211,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
         }
         PrintDetectionComparison(std::cout, labels, all);
       }
+      if (detection_boot) {
+        std::vector<const DetectionQuality*> all = {&detection.detector};
+        for (const DetectionQuality& q : detection.artefacts) all.push_back(&q);
+        PrintDetectionIntervals(std::cout, labels, all, detection_boot->intervals, detection_boot->comparisons,
+                                boot->confidence());
+      }
     } else if (!detection.absent_reason.empty()) {
       std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
     }
@@ -234,7 +225,10 @@ int RunEvaluate(const EvaluateFlags& flags) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
     if (boot) io::AddIntervalsToJson(intervals[0], nullptr, &out);
-    if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
+    if (detection.input) {
+      out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
+      if (detection_boot) io::AddDetectionIntervalsToJson(detection_boot->intervals[0], nullptr, &out["detection"]);
+    }
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -254,6 +248,8 @@ int RunEvaluate(const EvaluateFlags& flags) {
               reranked ? "artefact " + flags.artefacts[k] + " at threshold " + std::to_string(fit_threshold)
                        : detection.input->score_source);
           r["detection"] = q;
+          if (detection_boot)
+            io::AddDetectionIntervalsToJson(detection_boot->intervals[k + 1], nullptr, &r["detection"]);
         }
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
@@ -266,7 +262,8 @@ int RunEvaluate(const EvaluateFlags& flags) {
       if (artefacts.size() > 1) out["results"] = results;
     }
     if (boot) {
-      out["comparisons"] = io::ComparisonsToJson(comparisons, labels);
+      out["comparisons"] = io::ComparisonsToJson(
+          comparisons, labels, detection_boot ? detection_boot->comparisons : std::vector<DetectionComparison>{});
       out["bootstrap"] = io::BootstrapRecordToJson(record);
     }
     const std::string text = out.dump(1) + "\n";
@@ -305,16 +302,7 @@ Command RegisterEvaluate(CLI::App& app) {
       ->check(RealIn(0.0, false, 1.0, false));
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
-  app.add_option("--bootstrap", flags->bootstrap,
-                 "B: percentile intervals of every figure from B resamples of the frames (sample values), "
-                 "and paired comparisons (docs/metrics.md)")
-      ->check(IntegerIn(1, 100'000));
-  app.add_option("--confidence", flags->confidence, "of the --bootstrap intervals, in (0, 1) (default 0.95)")
-      ->check(RealIn(0.0, true, 1.0, true));
-  app.add_option("--interval", flags->interval,
-                 "percentile (default: the resamples' quantiles) or basic (those reflected about the figure)");
-  app.add_option("--bootstrap-seed", flags->bootstrap_seed, "seed of the --bootstrap resamples (default 0)")
-      ->check(Seed());
+  AddBootstrapFlags(app, &flags->bootstrap);
   return [flags]() { return RunEvaluate(*flags); };
 }
 

@@ -34,7 +34,9 @@
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
 #include "calib/version.hpp"
+#include "commands/bootstrap_flags.hpp"
 #include "commands/commands.hpp"
+#include "commands/sweep_bootstrap.hpp"
 #include "commands/sweep_fingerprint.hpp"
 #include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
@@ -59,6 +61,7 @@ struct SweepFlags {
   // calib fit's defaults.
   MethodSettingFlags settings;
   bool full_curves = false;
+  BootstrapFlags bootstrap;  // intervals and paired comparisons in the metrics
 };
 
 struct FitJob {
@@ -334,9 +337,10 @@ struct SharedGlobal {
   Verdict verdict;
 };
 
-// The detector's own evaluation of a split, computed once by the first job
+// A job's evaluation of a split (the detector's, or a naive job's that its
+// density-aware jobs compare with), computed once by the first job
 // that needs it.
-struct SharedDetectorEvaluation {
+struct SharedEvaluation {
   std::once_flag once;
   std::optional<Evaluation> evaluation;
 };
@@ -351,7 +355,8 @@ json SweepSettingsSummary(const SweepFlags& f, const std::vector<double>& grid) 
           {"gamma", f.gammas ? json(*f.gammas) : json("default")},
           {"fitter", f.settings.fitter},
           {"seed", f.settings.seed},
-          {"calib_fraction", f.calib_fraction}};
+          {"calib_fraction", f.calib_fraction},
+          {"bootstrap", f.bootstrap.bootstrap}};
 }
 
 // Whether a job's outputs were all kept, written anew, or redone, and why.
@@ -379,6 +384,7 @@ int RunSweep(const SweepFlags& f) {
   const std::vector<double> grid = ParseThresholdGrid(f.thresholds, "--thresholds");
   const Fitter fitter = ParseFitter(f.settings.fitter, "--fitter");
   const std::vector<FitJob> fits = PlanFits(f);
+  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(f.bootstrap);
   const fs::path dir(f.out);
   RefuseCollidingPaths(f, dir);
 
@@ -409,6 +415,16 @@ int RunSweep(const SweepFlags& f) {
   const std::string val_sha = std::move(val_read.sha256);
   std::vector<Eigen::Index> test_rows =
       SelectNonEmptyPart(val->sample, Part::kTest, f.calib_fraction, "--calib-fraction", f.data);
+  // With --bootstrap, each split's resamples (of its frames, drawn before an
+  // input takes the `sample` column), one set of figures for each job (0
+  // the uncalibrated detector): splits[s]'s are boots[s]'s.
+  std::vector<std::shared_ptr<EvaluateBootstrap>> boots;
+  const auto draw_resamples = [&](const Detections& d, const std::vector<Eigen::Index>& rows) {
+    boots.push_back(bootstrap_options.replicates > 0
+                        ? std::make_shared<EvaluateBootstrap>(d.sample, rows, bootstrap_options, fits.size() + 1)
+                        : nullptr);
+  };
+  draw_resamples(*val, test_rows);
   auto test_input = std::make_shared<const EvaluationInput>(MakeEvaluationInput(*val, test_rows));
   std::vector<Split> splits = {
       {"val-test", f.data, Part::kTest, val, std::move(test_rows), val_sha, std::move(test_input)}};
@@ -416,6 +432,7 @@ int RunSweep(const SweepFlags& f) {
     io::HashedDetections read = io::ReadAndHashDetections(s);
     std::vector<Eigen::Index> all(static_cast<size_t>(read.detections.size()));
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Eigen::Index>(i);
+    draw_resamples(read.detections, all);
     auto input = std::make_shared<const EvaluationInput>(
         MakeEvaluationInput(read.detections, all, ArtefactInputs{true, true}));
     auto d = std::make_shared<const Detections>(std::move(read.detections));
@@ -444,7 +461,8 @@ int RunSweep(const SweepFlags& f) {
   // evaluates it. Obtained in an isolated region, so that a thread waiting
   // inside it for its own fits never starts the other job, which would wait
   // on the same flag.
-  std::map<std::string, SharedGlobal> shared_globals;  // by the global job's id
+  // By job id: these global jobs, and with --bootstrap the naive jobs below.
+  std::map<std::string, SharedGlobal> shared_globals;
   std::map<std::string, const FitJob*> global_sibling;  // class-wise id -> global job
   std::map<std::string, size_t> classwise_job;           // global id -> its class-wise job
   for (const FitJob& job : fits) {
@@ -456,6 +474,26 @@ int RunSweep(const SweepFlags& f) {
         global_sibling[other.id] = &job;
         classwise_job[job.id] = c + 1;  // job numbers count the uncalibrated one as 0
         shared_globals[job.id];
+      }
+    }
+  }
+  // With --bootstrap, each density-aware job's naive job (the job number of
+  // its method's baseline of the same task and scope; 0 for none), whose
+  // artefact and evaluations it compares with on the same resamples: that
+  // artefact is shared as the global ones are (obtained by whichever job
+  // asks first).
+  std::vector<size_t> naive_job(total_jobs, 0);
+  for (size_t j = 1; bootstrap_options.replicates > 0 && j < total_jobs; ++j) {
+    const FitJob& aware = fits[j - 1];
+    const maps::MethodTraits& traits = aware.task == Task::kClassification
+                                           ? maps::TraitsOf(*ParseClsMethod(aware.method))
+                                           : maps::TraitsOf(*ParseRegMethod(aware.method));
+    if (!traits.density_aware) continue;
+    for (size_t n = 1; n < total_jobs; ++n) {
+      const FitJob& naive = fits[n - 1];
+      if (naive.task == aware.task && naive.method == traits.baseline && naive.scope == aware.scope) {
+        naive_job[j] = n;
+        shared_globals[naive.id];
       }
     }
   }
@@ -483,16 +521,41 @@ int RunSweep(const SweepFlags& f) {
   // metrics, and the family every artefact leaves alone (a classification
   // artefact's regression metrics are the detector's, and the reverse), so
   // that family is computed once per split instead of once per job
-  // (EvaluateOnGrid's `detector`). Computed in an isolated region, as the
-  // shared global fits below, so that a thread waiting inside it never
-  // starts another job that would wait on the same flag.
-  std::vector<SharedDetectorEvaluation> detector_evaluations(splits.size());
-  auto detector_evaluation = [&](const Split& s) -> const Evaluation& {
-    SharedDetectorEvaluation& shared = detector_evaluations[static_cast<size_t>(&s - splits.data())];
+  // (EvaluateOnGrid's `detector`). Kept likewise, with --bootstrap: a naive
+  // job's evaluations, which its density-aware jobs compare with. Computed
+  // in an isolated region, as the shared global fits below, so that a thread
+  // waiting inside it never starts another job that would wait on the same
+  // flag. Job j's evaluation of split s is shared_evaluations[j][s].
+  std::vector<bool> shared_evaluation(total_jobs, false);
+  shared_evaluation[0] = true;
+  for (size_t n : naive_job)
+    if (n > 0) shared_evaluation[n] = true;
+  std::vector<std::vector<SharedEvaluation>> shared_evaluations(total_jobs);
+  for (size_t j = 0; j < total_jobs; ++j)
+    if (shared_evaluation[j]) shared_evaluations[j] = std::vector<SharedEvaluation>(splits.size());
+  const auto split_index = [&](const Split& s) { return static_cast<size_t>(&s - splits.data()); };
+  std::function<const Evaluation&(size_t, const Artefact*, const std::string&, const Split&)> job_evaluation;
+  const auto compute_evaluation = [&](size_t j, const Artefact* a, const std::string& path, const Split& s) {
+    std::optional<GridBootstrap> boot;
+    if (boots[split_index(s)]) boot.emplace(boots[split_index(s)]->For(j));
+    if (j == 0)
+      return EvaluateOnGrid(*s.input, {*s.data, s.path, s.rows}, nullptr, "", grid, options, nullptr,
+                            boot ? &*boot : nullptr);
+    const Evaluation& detector = job_evaluation(0, nullptr, "", s);
+    return EvaluateOnGrid(*s.input, {*s.data, s.path, s.rows}, a, path, grid, options, &detector,
+                          boot ? &*boot : nullptr);
+  };
+  // Job j's evaluation of split s: the shared one where others read it,
+  // else `scratch` holds it.
+  const auto evaluation_of = [&](size_t j, const Artefact* a, const std::string& path, const Split& s,
+                                 std::optional<Evaluation>* scratch) -> const Evaluation& {
+    if (shared_evaluation[j]) return job_evaluation(j, a, path, s);
+    return scratch->emplace(compute_evaluation(j, a, path, s));
+  };
+  job_evaluation = [&](size_t j, const Artefact* a, const std::string& path, const Split& s) -> const Evaluation& {
+    SharedEvaluation& shared = shared_evaluations[j][split_index(s)];
     std::call_once(shared.once, [&] {
-      tbb::this_task_arena::isolate([&] {
-        shared.evaluation = EvaluateOnGrid(*s.input, {*s.data, s.path, s.rows}, nullptr, "", grid, options);
-      });
+      tbb::this_task_arena::isolate([&] { shared.evaluation = compute_evaluation(j, a, path, s); });
     });
     return *shared.evaluation;
   };
@@ -500,7 +563,7 @@ int RunSweep(const SweepFlags& f) {
   // The fingerprint of job `id`'s metrics file of split s; `method` is the
   // artefact's (none for the detector as is), `fit` its fit's fingerprint.
   using MethodId = std::variant<ClsMethod, RegMethod>;
-  auto metrics_fingerprint = [&](const std::optional<MethodId>& method, const Fingerprint& fit,
+  auto metrics_fingerprint = [&](size_t j, const std::optional<MethodId>& method, const Fingerprint& fit,
                                  const Split& s) {
     Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
@@ -510,6 +573,12 @@ int RunSweep(const SweepFlags& f) {
     if (method) {
       const std::string application = MapApplicationOf(*method);
       if (!application.empty()) wanted["evaluation"]["map_application"] = application;
+    }
+    if (bootstrap_options.replicates > 0) {
+      const size_t n = naive_job[j];
+      wanted["bootstrap"] = SweepBootstrapFingerprint(
+          bootstrap_options, n > 0 ? fits[n - 1].id : "",
+          n > 0 ? fingerprint(fits[n - 1], {val_sha, f.calib_fraction}) : json(nullptr));
     }
     return wanted;
   };
@@ -525,10 +594,12 @@ int RunSweep(const SweepFlags& f) {
   // still says what it was to make.
   {
     json outputs = json::object();
-    for (const Split& s : splits) outputs[metrics_name("uncalibrated", s)] = metrics_fingerprint(std::nullopt, nullptr, s);
-    for (const FitJob& job : fits) {
+    for (const Split& s : splits) outputs[metrics_name("uncalibrated", s)] = metrics_fingerprint(0, std::nullopt, nullptr, s);
+    for (size_t j = 1; j < total_jobs; ++j) {
+      const FitJob& job = fits[j - 1];
       const Fingerprint fit = fingerprint(job, {val_sha, f.calib_fraction});
-      for (const Split& s : splits) outputs[metrics_name(job.id, s)] = metrics_fingerprint(method_of(job), fit, s);
+      for (const Split& s : splits)
+        outputs[metrics_name(job.id, s)] = metrics_fingerprint(j, method_of(job), fit, s);
     }
     json manifest = {{"schema", kSweepRunSchema},
                      {"schema_version", 1},
@@ -539,20 +610,24 @@ int RunSweep(const SweepFlags& f) {
   }
 
   // Writes the metrics file unless one with the same fingerprint is there.
-  auto evaluate = [&](const Artefact* a, const std::string& artefact_path, const Fingerprint& fit,
+  auto artefact_path = [&](const FitJob& job) { return dir / "artefacts" / (job.id + ".json"); };
+  // The artefact of a job another job also reads (shared_globals), obtained
+  // once (assigned below).
+  std::function<SharedGlobal&(const FitJob&)> shared_global;
+
+  // Writes the metrics file of job `job` (0: the detector), of artefact `a`.
+  auto evaluate = [&](size_t job, const Artefact* a, const std::string& path_of_a, const Fingerprint& fit,
                       const std::string& id, const Split& s) {
     const fs::path out = dir / "metrics" / metrics_name(id, s);
     const Fingerprint wanted =
-        metrics_fingerprint(a ? std::optional<MethodId>(a->method) : std::nullopt, fit, s);
+        metrics_fingerprint(job, a ? std::optional<MethodId>(a->method) : std::nullopt, fit, s);
     const json stored = StoredFingerprint(out, "calib.evaluation");
     Verdict v = Judge(stored, wanted);
     if (v.keep) return v;
     if (stored.is_object()) v.why = MetricsDifferences(stored, wanted, s.name);
     const EvaluationInput& base = *s.input;
-    const Evaluation& detector = detector_evaluation(s);
-    const Evaluation e = a == nullptr ? detector
-                                      : EvaluateOnGrid(base, {*s.data, s.path, s.rows}, a, artefact_path,
-                                                       grid, options, &detector);
+    std::optional<Evaluation> scratch;
+    const Evaluation& e = evaluation_of(job, a, path_of_a, s, &scratch);
     io::EvaluationContext ctx;
     ctx.path = s.path;
     ctx.sha256 = s.sha256;
@@ -571,6 +646,18 @@ int RunSweep(const SweepFlags& f) {
                        {"method", std::string(a->MethodName())}, {"scope", std::string(ScopeName(a->scope))},
                        {"gamma", a->gamma}};
     }
+    if (const EvaluateBootstrap* boot = boots[split_index(s)].get()) {
+      NaiveEvaluation naive;
+      if (const size_t n = naive_job[job]; n > 0) {
+        const FitJob& naive_fit = fits[n - 1];
+        naive.index = n;
+        naive.id = naive_fit.id;
+        naive.artefact = &*shared_global(naive_fit).artefact;
+        naive.evaluation = &job_evaluation(n, naive.artefact, artefact_path(naive_fit).string(), s);
+      }
+      AddSweepBootstrapToJson(*boot, job, id, a, e, job_evaluation(0, nullptr, "", s),
+                              naive.artefact ? &naive : nullptr, &j);
+    }
     j["fingerprint"] = wanted;
     io::WriteTextAtomically(out, j.dump() + "\n");  // compact: no indentation
     return v;
@@ -584,7 +671,6 @@ int RunSweep(const SweepFlags& f) {
   // (RegressionFitOptions::global_fits); it is asked only for a new fit.
   const ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction,
                             static_cast<std::int64_t>(calib_rows.size())};
-  auto artefact_path = [&](const FitJob& job) { return dir / "artefacts" / (job.id + ".json"); };
   auto fingerprint_path_of = [&](const FitJob& job) { return dir / "fingerprints" / (job.id + ".json"); };
   auto obtain = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v,
                     const std::function<const Artefact*()>& global_fits) {
@@ -628,11 +714,19 @@ int RunSweep(const SweepFlags& f) {
         json{{"schema", "calib.fingerprint"}, {"id", job.id}, {"fingerprint", wanted}}.dump(1) + "\n");
   };
 
-  auto shared_global = [&](const FitJob& job) -> SharedGlobal& {
+  // A class-wise job's global fits: its global sibling's artefact.
+  auto global_fits_of = [&](const FitJob& job) {
+    std::function<const Artefact*()> global_fits;
+    const auto sibling = global_sibling.find(job.id);
+    if (sibling != global_sibling.end())
+      global_fits = [&, sibling] { return &*shared_global(*sibling->second).artefact; };
+    return global_fits;
+  };
+  shared_global = [&](const FitJob& job) -> SharedGlobal& {
     SharedGlobal& g = shared_globals.at(job.id);
     std::call_once(g.once, [&] {
       tbb::this_task_arena::isolate([&] {
-        g.artefact = obtain(job, fingerprint(job, {val_sha, f.calib_fraction}), &g.verdict, nullptr);
+        g.artefact = obtain(job, fingerprint(job, {val_sha, f.calib_fraction}), &g.verdict, global_fits_of(job));
       });
     });
     return g;
@@ -645,7 +739,7 @@ int RunSweep(const SweepFlags& f) {
     std::string id = "uncalibrated";
     std::vector<Verdict> verdicts;
     if (j == 0) {
-      for (const Split& s : splits) verdicts.push_back(evaluate(nullptr, "", nullptr, id, s));
+      for (const Split& s : splits) verdicts.push_back(evaluate(0, nullptr, "", nullptr, id, s));
     } else {
       const FitJob& job = fits[j - 1];
       id = job.id;
@@ -658,17 +752,13 @@ int RunSweep(const SweepFlags& f) {
         v = g.verdict;
         a = &*g.artefact;
       } else {
-        const auto sibling = global_sibling.find(job.id);
-        std::function<const Artefact*()> global_fits;
-        if (sibling != global_sibling.end())
-          global_fits = [&] { return &*shared_global(*sibling->second).artefact; };
-        own = obtain(job, wanted, &v, global_fits);
+        own = obtain(job, wanted, &v, global_fits_of(job));
         a = &*own;
       }
       if (!v.keep) store(job, wanted, *a);
       verdicts.push_back(v);
       const std::string path = artefact_path(job).string();
-      for (const Split& s : splits) verdicts.push_back(evaluate(a, path, wanted, job.id, s));
+      for (const Split& s : splits) verdicts.push_back(evaluate(j, a, path, wanted, job.id, s));
     }
     // The expected cost of what ran: the fit unless its artefact was kept,
     // and each evaluation not kept.
@@ -714,6 +804,7 @@ Command RegisterSweep(CLI::App& app) {
       ->capture_default_str();
   app.add_flag("--full-curves", f->full_curves,
                "also write every class's reliability bins and coverage curves at every threshold");
+  AddBootstrapFlags(app, &f->bootstrap);
   return [f]() { return RunSweep(*f); };
 }
 

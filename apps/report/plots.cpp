@@ -32,6 +32,15 @@ int ThresholdIndex(const Result& r, double t) {
 
 std::string Caption(const std::string& text) { return "<p class='caption'>" + Escape(text) + "</p>"; }
 
+// The captions' sentence on error bars, where a chart's series has some.
+std::string ErrorBarsNote(bool any_bars) {
+  return any_bars ? " Error bars: each figure's bootstrap interval (calib sweep --bootstrap; docs/sweep.md)." : "";
+}
+
+bool HasBars(const std::vector<Series>& lines) {
+  return std::any_of(lines.begin(), lines.end(), [](const Series& l) { return !l.bars.empty(); });
+}
+
 }  // namespace
 
 std::string SummaryScope(const std::vector<Result>& sorted, const std::string& task) {
@@ -107,12 +116,21 @@ std::string ShiftCharts(const std::vector<Result>& sorted, const std::string& ta
       const Result* clean = Find(sorted, id, kInDistributionSplit);
       const Result* any = clean;
       Series line;
-      if (clean && clean->Metric(metric)) line.points.emplace_back(0, *clean->Metric(metric));
+      // Each point with its interval where the sweep ran with --bootstrap.
+      const auto add = [&](const Result& r, double x) {
+        if (!r.Metric(metric)) return;
+        line.points.emplace_back(x, *r.Metric(metric));
+        if (const auto i = r.bootstrap.Interval(metric)) {
+          line.bars.push_back({x, i->lo, i->hi});
+          top = std::max(top, i->hi);
+        }
+      };
+      if (clean) add(*clean, 0);
       for (int s : severities) {
         const Result* r = Find(sorted, id, corruption + "-" + std::to_string(s));
         if (!r) continue;
         any = r;
-        if (r->Metric(metric)) line.points.emplace_back(s, *r->Metric(metric));
+        add(*r, s);
       }
       if (!any || line.points.empty()) continue;
       const Series style = Line(*any, dashed);
@@ -128,6 +146,8 @@ std::string ShiftCharts(const std::vector<Result>& sorted, const std::string& ta
   }
   std::ostringstream html;
   html << HtmlLegend(legend) << "<div class='grid'>";
+  bool any_bars = false;
+  for (const auto& lines : charts) any_bars = any_bars || HasBars(lines);
   size_t k = 0;
   for (const auto& [corruption, severities] : corruptions) {
     Axes a;
@@ -148,7 +168,8 @@ std::string ShiftCharts(const std::vector<Result>& sorted, const std::string& ta
        << Caption(DisplayName(metric) + " of the " + lineup.scope +
                   " calibrators against corruption severity (clean = the val test part); naive methods dashed, "
                   "density-aware solid, one colour per family. Density-aware lines use the gamma with the lowest "
-                  "in-distribution figure; the other scope is in the table below.");
+                  "in-distribution figure; the other scope is in the table below." +
+                  ErrorBarsNote(any_bars));
   return html.str();
 }
 
@@ -195,6 +216,10 @@ std::string GammaCharts(const std::vector<Result>& sorted, const std::string& ta
           if (r.split != kInDistributionSplit) continue;
           any = &r;
           if (auto v = figure(r.id)) line.points.emplace_back(r.gamma, *v);
+          if (const auto i = shifted ? std::nullopt : r.bootstrap.Interval(metric)) {
+            line.bars.push_back({r.gamma, i->lo, i->hi});
+            top = std::max(top, i->hi);
+          }
         }
         if (!any) continue;
         std::sort(line.points.begin(), line.points.end());
@@ -203,7 +228,7 @@ std::string GammaCharts(const std::vector<Result>& sorted, const std::string& ta
         line.markers = true;
         const std::string naive_id = NaiveId(*any);
         if (auto v = figure(naive_id)) {
-          Series ref{NaiveOf(method) + " " + scope + " (no density)", line.colour, true, false, {{g0, *v}, {g1, *v}}};
+          Series ref{NaiveOf(method) + " " + scope + " (no density)", line.colour, true, false, {{g0, *v}, {g1, *v}}, {}};
           top = std::max(top, *v);
           lines.push_back(ref);
         }
@@ -232,13 +257,16 @@ std::string GammaCharts(const std::vector<Result>& sorted, const std::string& ta
     }
   }
   html << HtmlLegend(legend) << "<div class='grid'>";
+  bool any_bars = false;
   for (auto& [a, lines] : charts) {
     FitY(a, top);
     html << SvgChart(a, lines);
+    any_bars = any_bars || HasBars(lines);
   }
   html << "</div>"
        << Caption(DisplayName(metric) + " against the density weight gamma, per density-aware method (solid, "
-                  "dots at the gammas swept); dashed: its naive method, which ignores the density.");
+                  "dots at the gammas swept); dashed: its naive method, which ignores the density." +
+                  ErrorBarsNote(any_bars));
   return html.str();
 }
 

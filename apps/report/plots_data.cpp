@@ -60,7 +60,7 @@ Series MahalanobisCdf(const Detections& d, const std::vector<Eigen::Index>& tps,
 }
 
 Series ChiSquare3() {
-  Series s{"chi-square(3) (ideal)", "#aaaaaa", true, false, {}};
+  Series s{"chi-square(3) (ideal)", "#aaaaaa", true, false, {}, {}};
   for (int k = 0; k < kCdfPoints; ++k) s.points.emplace_back(k * kCdfStep, math::ChiSquareCdf(k * kCdfStep, 3));
   return s;
 }
@@ -141,7 +141,7 @@ DataCharts DrawDataCharts(const std::vector<Result>& sorted, const std::filesyst
           if (!a) continue;
           try {
             CheckSameClasses(*a, d, u->data_path);
-            Series s{RowLabel(*r), FamilyColour(family), dashed, false, {}};
+            Series s{RowLabel(*r), FamilyColour(family), dashed, false, {}, {}};
             lines.push_back(MahalanobisCdf(d, tps, CalibratedVariances(*a, *a->FitAt(t), d, tps, u->data_path), s));
           } catch (const Error& e) {
             notes.push_back(split + ", " + id + ": " + e.what() + "; its Mahalanobis CDF is left out");

@@ -96,6 +96,7 @@ Result ResultFromJson(const json& j, const fs::path& file) {
       Bad(file, "artefact.task '" + r.task + "' is neither classification nor regression");
     if (a.contains("gamma") && a["gamma"].is_number()) r.gamma = a["gamma"].get<double>();
   }
+  r.bootstrap = BootstrapFiguresFromJson(j, file);
   return r;
 }
 

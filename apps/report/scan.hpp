@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "report/intervals.hpp"
+
 namespace calib::report {
 
 // One metrics file: one calibrator (or the detector as is) on one split.
@@ -24,6 +26,7 @@ struct Result {
   std::string data_path, data_part;  // the split's detections file and part
   double calib_fraction = 0.4;
   std::filesystem::path file;
+  BootstrapFigures bootstrap;  // intervals and comparisons (calib sweep --bootstrap)
 
   std::optional<double> Metric(const std::string& name) const;
   // From the method table (the uncalibrated detector is neither).

@@ -95,6 +95,14 @@ std::string SvgChart(const Axes& a, const std::vector<Series>& series) {
     for (const auto& [x, y] : line.points)
       if (std::isfinite(x) && std::isfinite(y)) s << X(x) << "," << Y(y) << " ";
     s << "'><title>" << Escape(line.label) << "</title></polyline>";
+    for (const ErrorBar& b : line.bars) {
+      if (!std::isfinite(b.x) || !std::isfinite(b.lo) || !std::isfinite(b.hi)) continue;
+      const double x = X(b.x), lo = Y(b.lo), hi = Y(b.hi);
+      s << "<path class='error-bar' fill='none' stroke='" << line.colour << "' stroke-width='1.2' d='M" << x - 3
+        << "," << hi << "H" << x + 3 << "M" << x << "," << hi << "V" << lo << "M" << x - 3 << "," << lo << "H"
+        << x + 3 << "'><title>" << Escape(line.label) << ": [" << Number(b.lo) << ", " << Number(b.hi)
+        << "]</title></path>";
+    }
     if (line.markers)
       for (const auto& [x, y] : line.points)
         if (std::isfinite(x) && std::isfinite(y))

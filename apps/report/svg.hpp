@@ -7,12 +7,18 @@
 
 namespace calib::report {
 
+// A figure's interval at x (calib sweep --bootstrap), drawn as an error bar.
+struct ErrorBar {
+  double x = 0, lo = 0, hi = 0;
+};
+
 struct Series {
   std::string label;
   std::string colour;
   bool dashed = false;   // naive methods and references are dashed
   bool markers = false;  // dots at the points (e.g. few gamma values)
   std::vector<std::pair<double, double>> points;  // non-finite points are skipped
+  std::vector<ErrorBar> bars;                      // in the series' colour
 };
 
 inline Series Styled(std::string label, std::string colour, bool dashed = false) {

@@ -25,6 +25,48 @@ bool IsBest(const std::vector<std::vector<size_t>>& best, size_t column, size_t 
 
 std::string FamilyOfResult(const Result& r) { return r.calibrated ? FamilyOf(r.method) : "uncalibrated"; }
 
+std::optional<double> HalfWidthOf(const Result* r, const std::string& figure) {
+  if (r == nullptr) return std::nullopt;
+  const auto i = r->bootstrap.Interval(figure);
+  return i ? std::optional<double>(i->HalfWidth()) : std::nullopt;
+}
+
+// A density-aware figure against its naive method's: with the bootstrap,
+// better or worse only where the paired interval of a - b excludes 0 (every
+// figure here is an error); without, by the figures alone.
+Mark MarkAgainst(const Result& r, const Result& naive, const std::string& metric) {
+  const auto a = r.Metric(metric), b = naive.Metric(metric);
+  if (!a || !b) return Mark::kNone;
+  if (!r.bootstrap.present) return *a < *b ? Mark::kBetter : Mark::kWorse;
+  const auto i = r.bootstrap.Against(naive.id, metric);
+  if (!i) return Mark::kNone;
+  return i->hi < 0 ? Mark::kBetter : i->lo > 0 ? Mark::kWorse : Mark::kNone;
+}
+
+// Sets t.intervals (and its confidence) where a row has a half-width, and
+// gives every row one half-width a value otherwise.
+void FinishIntervals(const std::vector<Result>& sorted, Table* t) {
+  for (Table::Row& row : t->rows) {
+    row.half_widths.resize(row.values.size());
+    for (const auto& h : row.half_widths) t->intervals = t->intervals || h.has_value();
+  }
+  for (const Result& r : sorted)
+    if (r.bootstrap.present) t->confidence = r.bootstrap.confidence;
+}
+
+// "7.146" or, with its half-width, "7.146" + pm + "0.474".
+std::string WithHalfWidth(const Table::Row& row, size_t c, const std::string& pm) {
+  std::string text = Fixed(row.values[c]);
+  if (row.values[c] && c < row.half_widths.size() && row.half_widths[c]) text += pm + Fixed(row.half_widths[c]);
+  return text;
+}
+
+std::string Percent(double confidence) {
+  std::ostringstream s;
+  s << std::setprecision(6) << 100.0 * confidence << " %";
+  return s.str();
+}
+
 }  // namespace
 
 std::vector<std::vector<size_t>> BestRows(const Table& t) {
@@ -56,17 +98,16 @@ Table InDistributionTable(const std::vector<Result>& sorted, const std::string& 
   t.name = task;
   for (const auto& r : sorted) {
     if (r.split != kInDistributionSplit || (r.calibrated && r.task != task)) continue;
-    Table::Row row{RowLabel(r), FamilyOfResult(r), {}, {}};
+    Table::Row row{RowLabel(r), FamilyOfResult(r), {}, {}, {}};
     const Result* naive = r.calibrated ? Find(sorted, NaiveId(r), kInDistributionSplit) : nullptr;
     for (const auto& m : metrics) {
       row.values.push_back(r.Metric(m));
-      Mark mark = Mark::kNone;
-      if (naive && row.values.back() && naive->Metric(m))
-        mark = *row.values.back() < *naive->Metric(m) ? Mark::kBetter : Mark::kWorse;
-      row.marks.push_back(mark);
+      row.half_widths.push_back(HalfWidthOf(&r, m));
+      row.marks.push_back(naive ? MarkAgainst(r, *naive, m) : Mark::kNone);
     }
     t.rows.push_back(std::move(row));
   }
+  FinishIntervals(sorted, &t);
   return t;
 }
 
@@ -86,7 +127,7 @@ Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, con
         std::none_of(ids.begin(), ids.end(), [&](const Result* x) { return x->id == r.id; }))
       ids.push_back(&r);
   for (const Result* id : ids) {
-    Table::Row row{RowLabel(*id), FamilyOfResult(*id), {}, {}};
+    Table::Row row{RowLabel(*id), FamilyOfResult(*id), {}, {}, {}};
     double all = 0;
     int count = 0;
     for (const auto& [c, splits] : corruptions) {
@@ -104,6 +145,7 @@ Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, con
     row.marks.push_back(Mark::kNone);
     t.rows.push_back(std::move(row));
   }
+  FinishIntervals(sorted, &t);  // means over splits: no interval of their own
   return t;
 }
 
@@ -129,25 +171,29 @@ std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::st
     t.columns.push_back(c.str() + " shift");
   }
   for (const auto& [method, scope] : keys) {
-    Table::Row row{method + " " + scope, FamilyOf(method), {}, {}};
+    Table::Row row{method + " " + scope, FamilyOf(method), {}, {}, {}};
     for (double g : gammas) {
       std::optional<double> in_distribution, shift;
+      const Result* in_result = nullptr;
       double sum = 0;
       int n = 0;
       for (const auto& r : sorted) {
         if (!r.calibrated || r.method != method || r.scope != scope || r.gamma != g || r.task != task) continue;
         const auto v = r.Metric(metric);
-        if (r.split == kInDistributionSplit) in_distribution = v;
+        if (r.split == kInDistributionSplit) in_distribution = v, in_result = &r;
         else if (v && ParseShiftSplit(r.split)) sum += *v, ++n;
       }
       if (n) shift = sum / n;
       row.values.push_back(in_distribution);
       row.values.push_back(shift);
+      row.half_widths.push_back(HalfWidthOf(in_result, metric));
+      row.half_widths.push_back(std::nullopt);  // a mean over splits
       row.marks.push_back(Mark::kNone);
       row.marks.push_back(Mark::kNone);
     }
     t.rows.push_back(std::move(row));
   }
+  FinishIntervals(sorted, &t);
   return t;
 }
 
@@ -160,6 +206,23 @@ std::vector<Table> AllTables(const std::vector<Result>& sorted) {
                                      std::pair<std::string, std::string>{"regression", "mca_xyz"}})
     if (auto g = GammaTable(sorted, task, metric)) tables.push_back(std::move(*g));
   return tables;
+}
+
+std::string Legend(const Table& t) {
+  std::string text = "Bold: the lowest figure of the column.";
+  if (t.intervals)
+    text += " ±: half the width of the figure's " + Percent(t.confidence) +
+            " bootstrap interval (resamples of the frames); means over splits carry none.";
+  const bool marked = std::any_of(t.rows.begin(), t.rows.end(), [](const Table::Row& r) {
+    return std::any_of(r.marks.begin(), r.marks.end(), [](Mark m) { return m != Mark::kNone; });
+  });
+  if (marked || t.name == "classification" || t.name == "regression") {
+    text += " (better)/(worse): a density-aware row against its naive method of the same scope";
+    text += t.intervals ? ", only where the " + Percent(t.confidence) +
+                              " interval of their paired difference excludes 0."
+                        : " (figures alone: the sweep ran without --bootstrap).";
+  }
+  return text;
 }
 
 std::string Markdown(const Table& t) {
@@ -175,15 +238,14 @@ std::string Markdown(const Table& t) {
     s << "| " << row.label << " |";
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
-      s << " " << (b ? "**" : "") << Fixed(row.values[c]) << (b ? "**" : "");
+      s << " " << (b ? "**" : "") << WithHalfWidth(row, c, " ± ") << (b ? "**" : "");
       if (row.marks[c] == Mark::kBetter) s << " (better)";
       if (row.marks[c] == Mark::kWorse) s << " (worse)";
       s << " |";
     }
     s << "\n";
   }
-  s << "\nBold: the lowest figure of the column. (better)/(worse): a density-aware row against its naive "
-       "method of the same scope.\n";
+  s << "\n" << Legend(t) << "\n";
   return s.str();
 }
 
@@ -192,6 +254,8 @@ std::string Csv(const Table& t) {
   std::ostringstream s;
   s << "row";
   for (const auto& c : t.columns) s << "," << c;
+  if (t.intervals)
+    for (const auto& c : t.columns) s << "," << c << "_half_width";
   s << ",marks\n" << std::setprecision(17);
   for (size_t r = 0; r < t.rows.size(); ++r) {
     const auto& row = t.rows[r];
@@ -204,6 +268,10 @@ std::string Csv(const Table& t) {
       if (row.marks[c] == Mark::kBetter) add(t.columns[c] + ":better");
       if (row.marks[c] == Mark::kWorse) add(t.columns[c] + ":worse");
       if (IsBest(best, c, r)) add(t.columns[c] + ":best");
+    }
+    for (size_t c = 0; t.intervals && c < row.values.size(); ++c) {
+      s << ",";
+      if (row.half_widths[c]) s << *row.half_widths[c];
     }
     s << "," << marks << "\n";
   }
@@ -229,13 +297,13 @@ std::string Latex(const Table& t) {
     s << escape(row.label);
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
-      s << " & " << (b ? "\\textbf{" : "") << Fixed(row.values[c]) << (b ? "}" : "");
+      s << " & " << (b ? "\\textbf{" : "") << WithHalfWidth(row, c, " $\\pm$ ") << (b ? "}" : "");
       if (row.marks[c] == Mark::kBetter) s << "$\\downarrow$";
       if (row.marks[c] == Mark::kWorse) s << "$\\uparrow$";
     }
     s << " \\\\\n";
   }
-  s << "\\bottomrule\n\\end{tabular}\n";
+  s << "\\bottomrule\n\\end{tabular}\n% " << Legend(t) << "\n";
   return s.str();
 }
 
@@ -252,14 +320,14 @@ std::string Html(const Table& t) {
       << "'></span>" << Escape(row.label) << "</th>";
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
-      s << "<td" << (b ? " class='best' title='lowest in the column'" : "") << ">" << Fixed(row.values[c]);
+      s << "<td" << (b ? " class='best' title='lowest in the column'" : "") << ">" << Escape(WithHalfWidth(row, c, " ± "));
       if (row.marks[c] == Mark::kBetter) s << "<span class='better' title='better than its naive method'>&#9660;</span>";
       else if (row.marks[c] == Mark::kWorse) s << "<span class='worse' title='worse than its naive method'>&#9650;</span>";
       s << "</td>";
     }
     s << "</tr>";
   }
-  s << "</tbody></table>";
+  s << "</tbody></table><p class='table-legend'>" << Escape(Legend(t)) << "</p>";
   return s.str();
 }
 

@@ -20,8 +20,15 @@ struct Table {
     std::string family;  // colour key: the method family, or "uncalibrated"
     std::vector<std::optional<double>> values;
     std::vector<Mark> marks;
+    // Each value's half-width of its bootstrap interval (calib sweep
+    // --bootstrap), nullopt where it has none; empty without any.
+    std::vector<std::optional<double>> half_widths;
   };
   std::vector<Row> rows;
+  // With intervals (some half-width), of this confidence: the marks then
+  // come from the paired intervals, not from the figures alone.
+  bool intervals = false;
+  double confidence = 0.95;
 };
 
 // Per column, the rows holding the smallest figure (every metric here is an
@@ -44,6 +51,8 @@ std::vector<Table> AllTables(const std::vector<Result>& sorted);
 // "D-ECE %" for dece; other names as given.
 std::string DisplayName(const std::string& column);
 
+// What the table's marks and half-widths mean, one sentence each.
+std::string Legend(const Table& t);
 std::string Markdown(const Table& t);
 std::string Csv(const Table& t);
 std::string Latex(const Table& t);

@@ -54,18 +54,45 @@ void AddIntervalsToJson(const EvaluationIntervals& intervals, const ReplicateFig
       {"per_threshold", std::move(each)}};
 }
 
-json ComparisonsToJson(const std::vector<PairedComparison>& comparisons, const std::vector<std::string>& labels) {
+void AddDetectionIntervalsToJson(const DetectionIntervals& intervals, const DetectionReplicates* replicates,
+                                 json* detection) {
+  if (!detection->is_object()) throw Error(ErrorCode::kOther, "AddDetectionIntervalsToJson: not a detection member");
+  (*detection)["intervals"] = {{"mean_ap", IntervalJson(intervals.mean_ap)},
+                               {"nd_score", IntervalJson(intervals.nd_score)}};
+  if (replicates == nullptr) return;
+  const auto values = [](const std::vector<double>& v) {
+    json out = json::array();
+    for (double x : v) out.push_back(std::isnan(x) ? json(nullptr) : json(x));
+    return out;
+  };
+  (*detection)["replicates"] = {{"mean_ap", values(replicates->mean_ap)}, {"nd_score", values(replicates->nd_score)}};
+}
+
+namespace {
+
+json ComparisonJson(size_t a, size_t b, std::string_view metric, const std::optional<double>& difference,
+                    const std::optional<Interval>& interval, const std::optional<double>& share_a_better,
+                    const std::vector<std::string>& labels) {
+  if (a >= labels.size() || b >= labels.size())
+    throw Error(ErrorCode::kOther, "ComparisonsToJson: a comparison of an evaluation without a label");
+  return {{"a", labels[a]},
+          {"b", labels[b]},
+          {"metric", std::string(metric)},
+          {"difference", difference ? json(*difference) : json(nullptr)},
+          {"interval", IntervalJson(interval)},
+          {"share_a_better", share_a_better ? json(*share_a_better) : json(nullptr)}};
+}
+
+}  // namespace
+
+json ComparisonsToJson(const std::vector<PairedComparison>& comparisons, const std::vector<std::string>& labels,
+                       const std::vector<DetectionComparison>& detection) {
   json out = json::array();
-  for (const PairedComparison& c : comparisons) {
-    if (c.a >= labels.size() || c.b >= labels.size())
-      throw Error(ErrorCode::kOther, "ComparisonsToJson: a comparison of an evaluation without a label");
-    out.push_back({{"a", labels[c.a]},
-                   {"b", labels[c.b]},
-                   {"metric", std::string(kMetricNames[c.metric])},
-                   {"difference", c.difference ? json(*c.difference) : json(nullptr)},
-                   {"interval", IntervalJson(c.interval)},
-                   {"share_a_better", c.share_a_better ? json(*c.share_a_better) : json(nullptr)}});
-  }
+  for (const PairedComparison& c : comparisons)
+    out.push_back(ComparisonJson(c.a, c.b, kMetricNames[c.metric], c.difference, c.interval, c.share_a_better, labels));
+  for (const DetectionComparison& c : detection)
+    out.push_back(ComparisonJson(c.a, c.b, c.metric, c.values.difference, c.values.interval, c.values.share_a_better,
+                                 labels));
   return out;
 }
 

@@ -75,27 +75,46 @@ EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures&
   return out;
 }
 
+PairedValues ComparePairedValues(std::optional<double> point_a, std::optional<double> point_b,
+                                 std::span<const double> replicates_a, std::span<const double> replicates_b,
+                                 bool higher_better, double confidence, IntervalKind kind) {
+  if (replicates_a.size() != replicates_b.size() || replicates_a.empty())
+    throw Error(ErrorCode::kOther, "ComparePairedValues: the replicates are of other resamples");
+  PairedValues out;
+  if (!point_a || !point_b) return out;
+  out.difference = *point_a - *point_b;
+  std::vector<double> differences(replicates_a.size());
+  size_t better = 0;
+  for (size_t r = 0; r < replicates_a.size(); ++r) {
+    const double x = replicates_a[r], y = replicates_b[r];
+    differences[r] = x - y;
+    better += (higher_better ? x > y : x < y) ? 1 : 0;
+  }
+  out.interval = BootstrapInterval(std::move(differences), *out.difference, confidence, kind);
+  if (out.interval) out.share_a_better = static_cast<double>(better) / static_cast<double>(replicates_a.size());
+  return out;
+}
+
 PairedComparison ComparePaired(size_t a, size_t b, const Evaluation& point_a, const Evaluation& point_b,
                                const ReplicateFigures& replicates_a, const ReplicateFigures& replicates_b,
                                int metric, double confidence, IntervalKind kind) {
   if (replicates_a.replicates() != replicates_b.replicates())
     throw Error(ErrorCode::kOther, "ComparePaired: the replicates are of other resamples");
+  const auto headlines = [&](const ReplicateFigures& f) {
+    std::vector<double> v(static_cast<size_t>(f.replicates()));
+    for (int r = 0; r < f.replicates(); ++r) v[static_cast<size_t>(r)] = f.Headline(r, metric);
+    return v;
+  };
+  const PairedValues values = ComparePairedValues(point_a.metrics[metric], point_b.metrics[metric],
+                                                  headlines(replicates_a), headlines(replicates_b),
+                                                  /*higher_better=*/false, confidence, kind);
   PairedComparison out;
   out.a = a;
   out.b = b;
   out.metric = metric;
-  if (!point_a.metrics[metric] || !point_b.metrics[metric]) return out;
-  out.difference = *point_a.metrics[metric] - *point_b.metrics[metric];
-  const int replicates = replicates_a.replicates();
-  std::vector<double> differences(static_cast<size_t>(replicates));
-  int better = 0;
-  for (int r = 0; r < replicates; ++r) {
-    const double x = replicates_a.Headline(r, metric), y = replicates_b.Headline(r, metric);
-    differences[static_cast<size_t>(r)] = x - y;
-    better += x < y ? 1 : 0;
-  }
-  out.interval = BootstrapInterval(std::move(differences), *out.difference, confidence, kind);
-  if (out.interval) out.share_a_better = static_cast<double>(better) / replicates;
+  out.difference = values.difference;
+  out.interval = values.interval;
+  out.share_a_better = values.share_a_better;
   return out;
 }
 

@@ -9,23 +9,19 @@
 #include "calib/error.hpp"
 #include "calib/math.hpp"
 #include "calib/matching.hpp"
+#include "detection_metrics_detail.hpp"
 #include "numpy_semantics.hpp"
 
 namespace calib {
-namespace {
 
 using nuscenes::kNumClasses;
 using nuscenes::kNumDistances;
 using nuscenes::kNumTpErrors;
 using nuscenes::kRecallPoints;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// The devkit's DetectionMetricData: the curves interpolated at 101 recall
-// points.
-struct MetricData {
-  std::vector<double> precision, confidence;
-  std::array<std::vector<double>, kNumTpErrors> tp;
-};
+namespace detection_detail {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 MetricData NoPredictions() {
   MetricData md;
@@ -34,6 +30,8 @@ MetricData NoPredictions() {
   for (auto& t : md.tp) t.assign(kRecallPoints, 1.0);
   return md;
 }
+
+namespace {
 
 // angle_diff(x, y, period) of the devkit's common/utils.py.
 double AngleDiff(double x, double y, double period) {
@@ -53,7 +51,8 @@ double ScaleError(const BoxArray& gt, Eigen::Index g, const BoxArray& pred, Eige
   return 1 - intersection / union_volume;
 }
 
-// The five TP errors of one match, in TP_METRICS order.
+}  // namespace
+
 std::array<double, kNumTpErrors> TpValues(const BoxSet& pred, Eigen::Index p, const BoxSet& gt,
                                           Eigen::Index g, double distance, double period) {
   const double dvx = pred.velocity(p, 0) - gt.velocity(g, 0);
@@ -65,10 +64,29 @@ std::array<double, kNumTpErrors> TpValues(const BoxSet& pred, Eigen::Index p, co
           gt_attribute < 0 ? kNaN : 1.0 - (gt_attribute == pred.attribute(p) ? 1.0 : 0.0)};
 }
 
+namespace {
+
 std::vector<double> Reversed(std::vector<double> v) {
   std::reverse(v.begin(), v.end());
   return v;
 }
+
+}  // namespace
+
+void TpCurves(const std::vector<double>& match_conf,
+              const std::array<std::vector<double>, kNumTpErrors>& match_values, MetricData* md) {
+  // Each error's cumulative mean, interpolated at the curve's confidences
+  // (reversed: np.interp needs increasing abscissae).
+  const std::vector<double> conf_ascending = Reversed(md->confidence);
+  const std::vector<double> match_conf_ascending = Reversed(match_conf);
+  for (int e = 0; e < kNumTpErrors; ++e) {
+    const std::vector<double> cum = Reversed(numpy::CumMean(match_values[static_cast<size_t>(e)]));
+    md->tp[static_cast<size_t>(e)] =
+        Reversed(numpy::Interp(conf_ascending, match_conf_ascending, cum, cum.front(), cum.back()));
+  }
+}
+
+namespace {
 
 // The devkit's accumulate for one class at one threshold, from the matches
 // already made; the TP errors only where `with_tp` (the 2 m threshold, the
@@ -105,16 +123,7 @@ MetricData Accumulate(const MatchIndex& index, const Matches& m, int label, cons
   const std::vector<double> recall_points = numpy::Linspace01(kRecallPoints);
   md.precision = numpy::Interp(recall_points, recall, precision, precision.front(), 0.0);
   md.confidence = numpy::Interp(recall_points, recall, conf, conf.front(), 0.0);
-  if (!with_tp) return md;
-  // Each error's cumulative mean, interpolated at the curve's confidences
-  // (reversed: np.interp needs increasing abscissae).
-  const std::vector<double> conf_ascending = Reversed(md.confidence);
-  const std::vector<double> match_conf_ascending = Reversed(match_conf);
-  for (int e = 0; e < kNumTpErrors; ++e) {
-    const std::vector<double> cum = Reversed(numpy::CumMean(match_values[static_cast<size_t>(e)]));
-    md.tp[static_cast<size_t>(e)] =
-        Reversed(numpy::Interp(conf_ascending, match_conf_ascending, cum, cum.front(), cum.back()));
-  }
+  if (with_tp) TpCurves(match_conf, match_values, &md);
   return md;
 }
 
@@ -158,7 +167,21 @@ double NanMean(const std::array<double, kNumClasses>& v) {
   return count ? sum / count : kNaN;
 }
 
-// DetectionMetrics' summaries of the per-class figures.
+}  // namespace
+
+void StoreClassFigures(const MetricData& md, int c, int t, DetectionQuality* q) {
+  q->label_aps[static_cast<size_t>(c)][static_cast<size_t>(t)] = CalcAp(md);
+  if (t != nuscenes::kTpDistanceIndex) return;
+  const auto& rule = nuscenes::DetectionClasses()[static_cast<size_t>(c)];
+  for (int e = 0; e < kNumTpErrors; ++e) {
+    const auto error = static_cast<nuscenes::TpError>(e);
+    const bool computed = (error != nuscenes::TpError::kOrientation || rule.orientation_error) &&
+                          (error != nuscenes::TpError::kVelocity || rule.velocity_error) &&
+                          (error != nuscenes::TpError::kAttribute || rule.attribute_error);
+    q->label_tp_errors[static_cast<size_t>(c)][static_cast<size_t>(e)] = computed ? CalcTp(md, e) : kNaN;
+  }
+}
+
 void Summarise(DetectionQuality& q) {
   for (int c = 0; c < kNumClasses; ++c) {
     const auto& aps = q.label_aps[static_cast<size_t>(c)];
@@ -178,7 +201,11 @@ void Summarise(DetectionQuality& q) {
   q.nd_score = (nuscenes::kMeanApWeight * q.mean_ap + score_sum) / (nuscenes::kMeanApWeight + kNumTpErrors);
 }
 
-}  // namespace
+}  // namespace detection_detail
+
+using detection_detail::Accumulate;
+using detection_detail::MetricData;
+using detection_detail::NoPredictions;
 
 DetectionQuality EvaluateDetectionQuality(const BoxSet& predictions, const Eigen::ArrayXd& score,
                                           const BoxSet& ground_truth,
@@ -206,18 +233,9 @@ DetectionQuality EvaluateDetectionQuality(const BoxSet& predictions, const Eigen
         label < 0 ? NoPredictions()
                   : Accumulate(index, matches[static_cast<size_t>(t)], label, predictions, score, ground_truth,
                                classes[static_cast<size_t>(c)].orientation_period, with_tp);
-    q.label_aps[static_cast<size_t>(c)][static_cast<size_t>(t)] = CalcAp(md);
-    if (!with_tp) return;
-    const auto& rule = classes[static_cast<size_t>(c)];
-    for (int e = 0; e < kNumTpErrors; ++e) {
-      const auto error = static_cast<nuscenes::TpError>(e);
-      const bool computed = (error != nuscenes::TpError::kOrientation || rule.orientation_error) &&
-                            (error != nuscenes::TpError::kVelocity || rule.velocity_error) &&
-                            (error != nuscenes::TpError::kAttribute || rule.attribute_error);
-      q.label_tp_errors[static_cast<size_t>(c)][static_cast<size_t>(e)] = computed ? CalcTp(md, e) : kNaN;
-    }
+    detection_detail::StoreClassFigures(md, c, t, &q);
   });
-  Summarise(q);
+  detection_detail::Summarise(q);
   q.n_predictions = predictions.size();
   q.n_ground_truth = ground_truth.size();
   const Matches& at_tp = matches[static_cast<size_t>(nuscenes::kTpDistanceIndex)];

@@ -23,8 +23,9 @@ const BootstrapOptions& CheckedRule(const BootstrapOptions& rule) {
 }  // namespace
 
 EvaluateBootstrap::EvaluateBootstrap(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
-                                     const BootstrapOptions& options, size_t evaluations)
-    : frames_(IndexFrames(sample, rows)),
+                                     const BootstrapOptions& options, size_t evaluations,
+                                     std::span<const std::int64_t> more_frames)
+    : frames_(IndexFrames(sample, rows, more_frames)),
       resamples_(Resamples::Draw(frames_.size(), Checked(options).replicates, options.seed)),
       confidence_(options.confidence),
       interval_(options.interval),
@@ -33,8 +34,9 @@ EvaluateBootstrap::EvaluateBootstrap(const Int64Array& sample, const std::vector
 
 EvaluateBootstrap::EvaluateBootstrap(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
                                      const std::vector<std::vector<std::int64_t>>& draws,
-                                     const BootstrapOptions& rule, const std::string& what, size_t evaluations)
-    : frames_(IndexFrames(sample, rows)),
+                                     const BootstrapOptions& rule, const std::string& what, size_t evaluations,
+                                     std::span<const std::int64_t> more_frames)
+    : frames_(IndexFrames(sample, rows, more_frames)),
       resamples_(Resamples::FromDraws(frames_.size(), draws, what)),
       confidence_(CheckedRule(rule).confidence),
       interval_(rule.interval),

@@ -15,6 +15,20 @@ namespace calib::numpy {
 // last index, else the linear interpolation between j and j + 1 in numpy's
 // form (slope * (x - xp[j]) + fp[j], and from the right end where that is
 // NaN). x below xp[0] gives `left`, above xp.back() `right`.
+// np.interp's value at x on the segment from (x0, y0) to (x1, y1), where x0
+// is the last abscissa <= x and x1 the next: y0 where x0 == x, else numpy's
+// slope * (x - x0) + y0 (from the right end where that is NaN).
+inline double InterpSegment(double x, double x0, double x1, double y0, double y1) {
+  if (x0 == x) return y0;
+  const double slope = (y1 - y0) / (x1 - x0);
+  double r = slope * (x - x0) + y0;
+  if (std::isnan(r)) {
+    r = slope * (x - x1) + y1;
+    if (std::isnan(r) && y0 == y1) r = y0;
+  }
+  return r;
+}
+
 inline double InterpOne(double x, const double* xp, const double* fp, std::ptrdiff_t n,
                         double left, double right) {
   if (std::isnan(x)) return x;
@@ -28,14 +42,8 @@ inline double InterpOne(double x, const double* xp, const double* fp, std::ptrdi
     if (x >= xp[mid]) lo = mid + 1; else hi = mid;
   }
   const std::ptrdiff_t j = lo - 1;
-  if (j == n - 1 || xp[j] == x) return fp[j];
-  const double slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]);
-  double r = slope * (x - xp[j]) + fp[j];
-  if (std::isnan(r)) {
-    r = slope * (x - xp[j + 1]) + fp[j + 1];
-    if (std::isnan(r) && fp[j] == fp[j + 1]) r = fp[j];
-  }
-  return r;
+  if (j == n - 1) return fp[j];
+  return InterpSegment(x, xp[j], xp[j + 1], fp[j], fp[j + 1]);
 }
 
 inline std::vector<double> Interp(const std::vector<double>& x, const std::vector<double>& xp,

@@ -10,10 +10,17 @@
 
 namespace calib {
 
-FrameIndex IndexFrames(const Int64Array& sample, const std::vector<Eigen::Index>& rows) {
+std::int32_t FrameIndex::FrameOf(std::int64_t value) const {
+  const auto at = std::lower_bound(sample.begin(), sample.end(), value);
+  return at == sample.end() || *at != value ? -1 : static_cast<std::int32_t>(at - sample.begin());
+}
+
+FrameIndex IndexFrames(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
+                       std::span<const std::int64_t> more_frames) {
   FrameIndex frames;
-  frames.sample.reserve(rows.size());
+  frames.sample.reserve(rows.size() + more_frames.size());
   for (Eigen::Index row : rows) frames.sample.push_back(sample(row));
+  frames.sample.insert(frames.sample.end(), more_frames.begin(), more_frames.end());
   std::sort(frames.sample.begin(), frames.sample.end());
   frames.sample.erase(std::unique(frames.sample.begin(), frames.sample.end()), frames.sample.end());
   if (frames.sample.size() > static_cast<size_t>(std::numeric_limits<std::int32_t>::max()))

@@ -12,6 +12,7 @@
 #include "calib/evaluate_bootstrap.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/evaluate_detection.hpp"
+#include "calib/evaluate_detection_bootstrap.hpp"
 #include "calib/io/detection_json.hpp"
 #include "calib/grid.hpp"
 #include "options/flag_text.hpp"
@@ -73,6 +74,15 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
 
   const Detections& d = det.d;
   const auto rows = app::SelectNonEmptyPart(d.sample, part, calib_fraction, "calib_fraction", det.Source());
+  const std::string source = det.Source();
+  // Detection quality where the detections keep their ground truth (as in
+  // calib evaluate); its samples are frames of the resamples too.
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (det.truth) {
+    detection_input = MakeDetectionInput(d, *det.truth, rows, part, calib_fraction, source, &detection_absent);
+  }
+  const std::vector<std::int64_t> truth_frames = GroundTruthFrames(detection_input);
   std::optional<EvaluateBootstrap> boot;
   BootstrapOptions o;
   o.replicates = request.replicates;
@@ -80,16 +90,15 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   o.interval = app::ParseIntervalKind(request.interval, "--interval");
   o.seed = request.seed;
   if (request.draws) {
-    boot.emplace(d.sample, rows, *request.draws, o, "bootstrap", artefacts.size() + 1);
+    boot.emplace(d.sample, rows, *request.draws, o, "bootstrap", artefacts.size() + 1, truth_frames);
   } else if (request.replicates > 0) {
-    boot.emplace(d.sample, rows, o, artefacts.size() + 1);
+    boot.emplace(d.sample, rows, o, artefacts.size() + 1, truth_frames);
   }
   const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
     if (!boot) return std::nullopt;
     return boot->For(k);
   };
   const EvaluationInput input = MakeEvaluationInput(d, rows);
-  const std::string source = det.Source();
   const EvaluationRows evaluated{d, source, rows};
   const std::optional<GridBootstrap> own = grid_bootstrap(0);
   const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
@@ -116,19 +125,6 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   const auto add_intervals = [&](size_t k, nlohmann::json* doc) {
     if (boot) io::AddIntervalsToJson(intervals[k], request.with_replicates ? &boot->Replicates(k) : nullptr, doc);
   };
-  const auto add_bootstrap = [&](nlohmann::json* doc) {
-    if (!boot) return;
-    (*doc)["comparisons"] = io::ComparisonsToJson(boot->Comparisons(given, points), labels);
-    (*doc)["bootstrap"] = io::BootstrapRecordToJson(io::BootstrapRecordOf(*boot));
-  };
-
-  // Detection quality where the detections keep their ground truth (as in
-  // calib evaluate).
-  std::optional<DetectionInput> detection_input;
-  std::string detection_absent;
-  if (det.truth) {
-    detection_input = MakeDetectionInput(d, *det.truth, rows, part, calib_fraction, source, &detection_absent);
-  }
   if (detection_fit && artefacts.empty()) {
     ThrowUsage("detection_fit does not apply here: it picks the fit of an artefact, and none is given");
   }
@@ -141,6 +137,24 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   }
   const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
                                                             artefact_ptrs, artefact_names, fit_threshold, d, rows);
+  std::optional<DetectionBootstrapResults> detection_boot;
+  if (boot && detection.input)
+    detection_boot = BootstrapDetectionScores(detection, artefact_ptrs, artefact_names, fit_threshold, d, rows, *boot);
+  const auto add_bootstrap = [&](nlohmann::json* doc) {
+    if (!boot) return;
+    (*doc)["comparisons"] =
+        io::ComparisonsToJson(boot->Comparisons(given, points), labels,
+                              detection_boot ? detection_boot->comparisons : std::vector<DetectionComparison>{});
+    (*doc)["bootstrap"] = io::BootstrapRecordToJson(io::BootstrapRecordOf(*boot));
+  };
+  // The `detection` member of evaluation k's document.
+  const auto detection_json = [&](size_t k, const DetectionQuality& q, const std::string& score_source) {
+    nlohmann::json j = io::DetectionQualityToJson(q, score_source);
+    if (detection_boot)
+      io::AddDetectionIntervalsToJson(detection_boot->intervals[k],
+                                      request.with_replicates ? &detection_boot->replicates[k] : nullptr, &j);
+    return j;
+  };
 
   io::EvaluationContext ctx;
   ctx.path = det.path;
@@ -155,7 +169,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   ctx.mca_variant = mca_variant;
   nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
   add_intervals(0, &out);
-  if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
+  if (detection.input) out["detection"] = detection_json(0, detection.detector, detection.input->score_source);
   if (artefacts.empty()) {
     add_bootstrap(&out);
     return out;
@@ -174,8 +188,8 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
     nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
     add_intervals(k + 1, &r);
     if (detection.input) {
-      r["detection"] = io::DetectionQualityToJson(
-          detection.artefacts[k], a.task() == Task::kClassification
+      r["detection"] = detection_json(
+          k + 1, detection.artefacts[k], a.task() == Task::kClassification
                                       ? "artefact " + name + " at threshold " + std::to_string(fit_threshold)
                                       : detection.input->score_source);
     }

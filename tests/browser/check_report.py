@@ -35,6 +35,8 @@ class Dom(HTMLParser):
         self.table = None
         self.row = None
         self.cell = None
+        self.bars = []  # error bars: (section, title)
+        self.bar = None
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -54,10 +56,15 @@ class Dom(HTMLParser):
             self.row = []
         if tag in ("td", "th") and self.row is not None:
             self.cell = {"tag": tag, "class": a.get("class", ""), "text": ""}
+        if tag == "path" and "error-bar" in a.get("class", "").split():
+            self.bar = [self.section, ""]
         if tag == "span" and self.cell is not None:
             self.cell["class"] += " has-" + a.get("class", "")
 
     def handle_endtag(self, tag):
+        if tag == "path" and self.bar is not None:
+            self.bars.append(tuple(self.bar))
+            self.bar = None
         if tag in ("td", "th") and self.cell is not None:
             self.row.append(self.cell)
             self.cell = None
@@ -70,6 +77,8 @@ class Dom(HTMLParser):
             self.section = None
 
     def handle_data(self, data):
+        if self.bar is not None:
+            self.bar[1] += data
         if self.cell is not None:
             self.cell["text"] += data
 
@@ -107,7 +116,12 @@ def check_table(dom, results, name, task, metrics):
             v = m["metrics"].get(metric)
             cell = row[k + 1]
             shown = cell["text"].replace("\u25bc", "").replace("\u25b2", "").strip()
-            check(shown == ("-" if v is None else "%.3f" % v), "%s %s %s: %r for %r" % (name, text, metric, shown, v))
+            # With --bootstrap: the figure and half its interval's width.
+            interval = (m.get("intervals") or {}).get(metric)
+            want_text = "-" if v is None else "%.3f" % v
+            if v is not None and interval:
+                want_text += " \u00b1 %.3f" % ((interval[1] - interval[0]) / 2)
+            check(shown == want_text, "%s %s %s: %r for %r" % (name, text, metric, shown, want_text))
             check(("best" in cell["class"].split()) == (v == low), "%s %s %s: best mark wrong" % (name, text, metric))
             a = m.get("artefact")
             naive = None
@@ -115,7 +129,14 @@ def check_table(dom, results, name, task, metrics):
                 naive = by_label.get(a["method"][3:] + " " + a["scope"])
             want = ""
             if naive and v is not None and naive["metrics"].get(metric) is not None:
-                want = "better" if v < naive["metrics"][metric] else "worse"
+                if "bootstrap" not in m:
+                    want = "better" if v < naive["metrics"][metric] else "worse"
+                else:
+                    # Only where the paired interval against the naive method excludes 0.
+                    pair = [c for c in m.get("comparisons", [])
+                            if c["b"] == naive["label"] and c["metric"] == metric]
+                    iv = pair[0]["interval"] if pair else None
+                    want = "" if not iv else "better" if iv[1] < 0 else "worse" if iv[0] > 0 else ""
             got = "better" if "has-better" in cell["class"] else "worse" if "has-worse" in cell["class"] else ""
             check(got == want, "%s %s %s: mark %r, expected %r" % (name, text, metric, got, want))
 
@@ -166,6 +187,25 @@ def png_pixels(path):
     return width, height, colours, inked / float(width * height)
 
 
+def check_error_bars(dom, results):
+    """The shift and gamma charts draw error bars, each the interval of some
+    metrics file of its line's label (titles print 3 significant digits;
+    gamma lines are labelled by method and scope, without the gamma)."""
+    known = set()
+    for m in results:
+        for metric in ("dece", "mca_xyz"):
+            iv = (m.get("intervals") or {}).get(metric)
+            if iv:
+                bounds = "[%.3g, %.3g]" % (iv[0], iv[1])
+                known.add("%s: %s" % (label(m), bounds))
+                known.add("%s: %s" % (label(m).split(" g=")[0], bounds))
+    for section in ("shift", "gamma"):
+        bars = [title for s, title in dom.bars if s == section]
+        check(len(bars) > 0, "section %s: no error bars" % section)
+        for title in bars:
+            check(title in known, "section %s: error bar %r is no metrics file's interval" % (section, title))
+
+
 def main():
     dom_path, results_dir, png, log = sys.argv[1:5]
     dom = Dom()
@@ -178,6 +218,7 @@ def main():
     check(dom.charts.get("headline", 0) == 0, "the headline holds charts; it should hold the tables")
     check_table(dom, results, "classification", "classification", ["dece", "laece", "laace"])
     check_table(dom, results, "regression", "regression", ["mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"])
+    check_error_bars(dom, results)
     check(dom.scripts == 0, "the page holds %d scripts" % dom.scripts)
     check(not dom.external, "external resources: %r" % dom.external)
     errors = [l for l in open(log, errors="replace") if "CONSOLE" in l or "Uncaught" in l]

@@ -18,7 +18,7 @@ cd "$work"
 "$calib" synth --out data --samples 300 --shift-samples 150 >/dev/null
 "$calib" sweep --data data/val.h5 --shift data/shift/fog-*.h5 data/shift/snow-*.h5 --out res \
   --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres --jobs 2 \
-  --methods cls:TS,cls:DA-TS,cls:IR,cls:DA-IR,cls:HB,reg:Depth,reg:TS,reg:DA-TS 2>/dev/null | tail -1
+  --methods cls:TS,cls:DA-TS,cls:IR,cls:DA-IR,cls:HB,reg:Depth,reg:TS,reg:DA-TS --bootstrap 30 2>/dev/null | tail -1
 
 # Compact metrics files: under 100 kB on average, no per-class curves unless asked.
 files=$(ls res/metrics/*.json | wc -l)

@@ -47,6 +47,20 @@ struct EvaluationIntervals {
 EvaluationIntervals IntervalsOf(const Evaluation& point, const ReplicateFigures& replicates, double confidence,
                                 IntervalKind kind = IntervalKind::kPercentile);
 
+// Two figures of the same rows on the same resamples compared: a - b of the
+// figures, the interval (of `kind`) of the resamples' differences, and the
+// share of the resamples in which a is better (lower, or where `higher_better`
+// higher; a tie is not better). Null members where a figure is null, or NaN
+// on a resample.
+struct PairedValues {
+  std::optional<double> difference;
+  std::optional<Interval> interval;
+  std::optional<double> share_a_better;
+};
+PairedValues ComparePairedValues(std::optional<double> point_a, std::optional<double> point_b,
+                                 std::span<const double> replicates_a, std::span<const double> replicates_b,
+                                 bool higher_better, double confidence, IntervalKind kind);
+
 // Two evaluations of the same rows on the same resamples compared: a - b of
 // a headline figure, the interval of the replicates' differences and the
 // share of the resamples in which a is lower (better: every metric here is

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "calib/bootstrap.hpp"
@@ -15,17 +16,20 @@ namespace calib {
 
 class EvaluateBootstrap {
  public:
-  // Resamples drawn as `options` says, of the frames of `rows`; one figure
-  // set for each of `evaluations` (the detector first).
+  // Resamples drawn as `options` says, of the frames of `rows` and
+  // `more_frames` (IndexFrames: the part's ground-truth samples, where
+  // detection quality is measured); one figure set for each of
+  // `evaluations` (the detector first).
   EvaluateBootstrap(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
-                    const BootstrapOptions& options, size_t evaluations);
+                    const BootstrapOptions& options, size_t evaluations,
+                    std::span<const std::int64_t> more_frames = {});
   // Given resamples (draws[r]: the frames resample r draws, indices into the
   // part's sample values ascending; Resamples::FromDraws's rules, errors
   // naming `what`), with the intervals of `rule` (its confidence and
   // interval; its replicates and seed are the draws').
   EvaluateBootstrap(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
                     const std::vector<std::vector<std::int64_t>>& draws, const BootstrapOptions& rule,
-                    const std::string& what, size_t evaluations);
+                    const std::string& what, size_t evaluations, std::span<const std::int64_t> more_frames = {});
 
   // What EvaluateOnGrid takes for evaluation k (0: the detector, evaluated
   // first).
@@ -43,6 +47,8 @@ class EvaluateBootstrap {
   IntervalKind interval() const { return interval_; }
   std::optional<std::uint64_t> seed() const { return seed_; }  // none: given resamples
   std::int64_t frames() const { return frames_.size(); }
+  const FrameIndex& Frames() const { return frames_; }
+  const Resamples& Draws() const { return resamples_; }
   const ReplicateFigures& Replicates(size_t k) const { return replicates_.at(k); }
 
  private:

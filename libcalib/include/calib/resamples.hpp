@@ -13,6 +13,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -29,10 +30,16 @@ struct FrameIndex {
   // adjacent.
   std::vector<std::int64_t> by_frame;
   std::int64_t size() const { return static_cast<std::int64_t>(sample.size()); }
+  // The frame of sample value `value`, or -1 when it is none of them.
+  std::int32_t FrameOf(std::int64_t value) const;
 };
 
-// The frames of `rows` of `sample` (position j of the result is rows[j]).
-FrameIndex IndexFrames(const Int64Array& sample, const std::vector<Eigen::Index>& rows);
+// The frames of `rows` of `sample` (position j of the result is rows[j]),
+// and of `more_frames` (the sample values of the part's ground truth: a
+// frame whose objects were all missed has no detection row, yet is a frame
+// of the part).
+FrameIndex IndexFrames(const Int64Array& sample, const std::vector<Eigen::Index>& rows,
+                       std::span<const std::int64_t> more_frames = {});
 
 class Resamples {
  public:

@@ -11,6 +11,7 @@
 
 #include "calib/bootstrap.hpp"
 #include "calib/bootstrap_intervals.hpp"
+#include "calib/detection_bootstrap.hpp"
 #include "calib/evaluate_bootstrap.hpp"
 
 namespace calib::io {
@@ -24,10 +25,19 @@ namespace calib::io {
 void AddIntervalsToJson(const EvaluationIntervals& intervals, const ReplicateFigures* replicates,
                         nlohmann::json* evaluation);
 
+// Adds `intervals` {mean_ap, nd_score: [lo, hi] or null} to a `detection`
+// member (DetectionQualityToJson's), and with `replicates` also
+// `replicates` {mean_ap, nd_score: [B values]}.
+void AddDetectionIntervalsToJson(const DetectionIntervals& intervals, const DetectionReplicates* replicates,
+                                 nlohmann::json* detection);
+
 // [{a, b, metric, difference, interval, share_a_better}], a and b by
-// labels[index] (index 0 the uncalibrated detector).
+// labels[index] (index 0 the uncalibrated detector): the calibration
+// figures' comparisons, then those of mAP and NDS (whose share_a_better
+// counts a higher).
 nlohmann::json ComparisonsToJson(const std::vector<PairedComparison>& comparisons,
-                                 const std::vector<std::string>& labels);
+                                 const std::vector<std::string>& labels,
+                                 const std::vector<DetectionComparison>& detection = {});
 
 struct BootstrapRecord {
   int replicates = 0;
