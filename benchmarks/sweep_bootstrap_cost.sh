@@ -7,7 +7,8 @@
 # falls on both alike), each into a fresh --out folder so that nothing is
 # kept. Prints the median wall and CPU time (user + system) of each and the
 # ratio of the medians. A fresh sweep refits every artefact, so the ratio is
-# that of the whole job, fits included, as the main job runs it.
+# that of the whole job, fits included, as the main job runs it. The last
+# run's folders (out-plain-RUNS, out-boot-RUNS) stay in WORKDIR.
 # Usage: benchmarks/sweep_bootstrap_cost.sh [RUNS] [WORKDIR]
 #   REPLICATES (200) the resamples, SWEEP_ARGS extra sweep flags (e.g.
 #   "--methods cls:TS,cls:DA-TS --gamma 0.2" for a quick check); CALIB_BIN
@@ -36,7 +37,7 @@ for run in $(seq "$runs"); do
       --shift "$work"/data/shift/*.h5 --out "$out" --jobs 2 "${extra_args[@]}" "${flags[@]}" >/dev/null 2>&1
     end=$(date +%s%N)
     echo "$(( (end - start) / 1000000 )) $(awk '{ print ($1 + $2) * 1000 }' "$work/cpu")" >>"$work/$kind.times"
-    rm -rf "$out"
+    [ "$run" = "$runs" ] || rm -rf "$out"  # the last run's results stay in WORKDIR
   done
 done
 awk -v reps="$replicates" -v load="$(cut -d' ' -f1-3 /proc/loadavg)" "$awk_median"'

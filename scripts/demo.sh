@@ -22,9 +22,12 @@ echo
 # The default route, auto (docs/fitting.md): Newton from several starts on
 # the smooth objectives, never above DE's optimum. The gamma ablation: every
 # density-aware method at gamma 0.1 ... 0.5 (0.2, the classification
-# default, and 0.3, the regression default, among them).
+# default, and 0.3, the regression default, among them). --bootstrap 200:
+# every figure with its 95 % interval over resamples of the frames, and the
+# tables' better/worse marks only where the paired interval excludes 0
+# (docs/sweep.md, "Intervals").
 "$calib" sweep --data "$data/val.h5" --shift "$data"/shift/*.h5 --out "$results" \
-  --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5
+  --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5 --bootstrap 200
 echo
 "$calib" report "$results"
 echo

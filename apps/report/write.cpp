@@ -27,6 +27,7 @@ constexpr const char* kStyle =
     "table.figures th.label{text-align:left;font-weight:normal}table.figures thead th{border-bottom:1px solid #999}"
     "td.best{font-weight:bold;background:#e8f3e8}.better{color:#1a7f37;font-size:9px;margin-left:2px}"
     ".worse{color:#c0392b;font-size:9px;margin-left:2px}"
+    ".table-legend{color:#555;font-size:12px;max-width:1100px;margin:2px 0 10px}"
     ".swatch{display:inline-block;width:9px;height:9px;border-radius:2px;margin-right:5px}"
     ".grid{display:flex;flex-wrap:wrap;gap:4px}.caption{color:#555;font-size:12px;max-width:1100px}"
     ".legend{display:flex;flex-wrap:wrap;gap:4px 14px;font-size:12px;margin:4px 0}"
@@ -42,7 +43,9 @@ const Table* Named(const std::vector<Table>& tables, const std::string& name) {
 std::string Key() {
   return "<p class='meta'><b>Bold</b> on green: the lowest (best) figure of the column. "
          "<span class='better'>&#9660;</span> / <span class='worse'>&#9650;</span>: a density-aware calibrator "
-         "better / worse than its naive method of the same scope. All figures are errors in percent, the mean "
+         "better / worse than its naive method of the same scope (after calib sweep --bootstrap: only where the "
+         "paired interval excludes 0, and each figure reads x ± half its interval). All figures are errors in "
+         "percent, the mean "
          "over the threshold grid of the class average.</p>";
 }
 
