@@ -14,6 +14,7 @@ add_library(calib_report STATIC
   report/svg.cpp
   report/plots.cpp
   report/plots_data.cpp
+  report/split_data.cpp
   report/write.cpp
   commands/sweep_fingerprint.cpp)
 target_include_directories(calib_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -32,7 +33,10 @@ add_executable(calib
   commands/match.cpp
   commands/methods.cpp
   commands/report.cpp
+  commands/source_flags.cpp
   commands/sweep.cpp
+  commands/sweep_detection.cpp
+  commands/sweep_inputs.cpp
   commands/synth.cpp
   commands/table.cpp
   commands/validate.cpp)

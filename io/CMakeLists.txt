@@ -16,6 +16,7 @@ add_library(calib_io
   src/density_model_file.cpp
   src/detection_json.cpp
   src/detections_file.cpp
+  src/detections_source.cpp
   src/detections_wire.cpp
   src/evaluation_json.cpp
   src/export_header.cpp
@@ -26,6 +27,7 @@ add_library(calib_io
   src/guarded_child.cpp
   src/guarded_h5_reader.cpp
   src/hdf5_writer.cpp
+  src/match_cache.cpp
   src/nuscenes_json.cpp
   src/onnx_calibrator.cpp
   src/onnx_graph.cpp

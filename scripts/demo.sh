@@ -14,16 +14,19 @@ data=${CALIB_DATA_DIR:-$root/data}
 results=${CALIB_RESULTS_DIR:-$root/results}
 bash "$root/scripts/build.sh"
 calib="$build/bin/calib"
-"$calib" synth --out "$data"
+# --raw: each split's raw predictions and ground truth too (data/raw/), which
+# the evaluation and the sweep start from (matched as the nuScenes devkit
+# does; docs/detection-metrics.md), so that the tables carry mAP and NDS.
+"$calib" synth --out "$data" --raw
 echo
-"$calib" evaluate --data "$data/val.h5" --part test --thresholds 0.05:0.60:0.05 \
+"$calib" evaluate --data "$data/raw/val.h5" --part test --thresholds 0.05:0.60:0.05 \
   --json "$data/val-test-uncalibrated.json"
 echo
 # Ceres for the smooth objectives keeps the sweep in minutes; IR, HB, DA-IR
 # and the MCA fits use their own routes (docs/sweep.md). The gamma ablation:
 # every density-aware method at gamma 0.1 ... 0.5 (0.2, the classification
 # default, and 0.3, the regression default, among them).
-"$calib" sweep --data "$data/val.h5" --shift "$data"/shift/*.h5 --out "$results" \
+"$calib" sweep --data "$data/raw/val.h5" --shift "$data"/raw/shift/*.h5 --out "$results" \
   --fitter ceres --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5
 echo
 "$calib" report "$results"

@@ -32,6 +32,9 @@ add_executable(calib_tests
   test_match_bad_input.cpp
   nuscenes_fixture.cpp
   test_detections_file.cpp
+  test_detections_source.cpp
+  test_cli_source.cpp
+  test_sweep_raw.cpp
   test_evaluate.cpp
   test_export_apply.cpp
   test_fit_classification.cpp

@@ -93,9 +93,52 @@ TEST_CASE("in-distribution table marks the lowest figure and density-aware rows 
   CHECK(best[0] == std::vector<size_t>{2});
   CHECK(best[1] == std::vector<size_t>{0, 1});
   const std::string html = Html(t);
-  CHECK(html.find("<td class='best' title='lowest in the column'>5.000</td>") != std::string::npos);
+  CHECK(html.find("<td class='best' title='best in the column'>5.000</td>") != std::string::npos);
   CHECK(Markdown(t).find("| PS global | **5.000** | - |") != std::string::npos);
   CHECK(Csv(t).find("PS global,5,,dece:best") != std::string::npos);
+}
+
+TEST_CASE("mAP and NDS count higher as better: best marks, marks against naive, the shift summary", "[report]") {
+  std::vector<Result> r = {
+      Make("uncalibrated", "val-test", "", "", "", 0, {{"dece", 10}, {"map", 40}, {"nds", 50}}),
+      Make("cls-TS-global", "val-test", "classification", "TS", "global", 0.2, {{"dece", 8}, {"map", 40}, {"nds", 50}}),
+      Make("cls-DA-TS-global-g0.2", "val-test", "classification", "DA-TS", "global", 0.2,
+           {{"dece", 6}, {"map", 41}, {"nds", 49}}),
+      // Shifted: TS's mAP 30 and 20 (mean 25), DA-TS 33 and 21 (mean 27); the
+      // uncalibrated row on fog-1 only; no NDS for DA-TS on snow-1.
+      Make("uncalibrated", "fog-1", "", "", "", 0, {{"dece", 12}, {"map", 30}, {"nds", 40}}),
+      Make("cls-TS-global", "fog-1", "classification", "TS", "global", 0.2, {{"dece", 11}, {"map", 30}, {"nds", 40}}),
+      Make("cls-TS-global", "snow-1", "classification", "TS", "global", 0.2, {{"dece", 13}, {"map", 20}, {"nds", 30}}),
+      Make("cls-DA-TS-global-g0.2", "fog-1", "classification", "DA-TS", "global", 0.2,
+           {{"dece", 9}, {"map", 33}, {"nds", 42}}),
+      Make("cls-DA-TS-global-g0.2", "snow-1", "classification", "DA-TS", "global", 0.2, {{"dece", 7}, {"map", 21}}),
+  };
+  SortResults(r);
+  const Table t = InDistributionTable(r, "classification", {"dece", "map", "nds"});
+  REQUIRE(t.rows.size() == 3);
+  CHECK(t.rows[2].label == "DA-TS global g=0.2");
+  CHECK(t.rows[2].marks[0] == Mark::kBetter);  // D-ECE 6 below TS's 8
+  CHECK(t.rows[2].marks[1] == Mark::kBetter);  // mAP 41 above TS's 40
+  CHECK(t.rows[2].marks[2] == Mark::kWorse);   // NDS 49 below TS's 50
+  const auto best = BestRows(t);
+  CHECK(best[0] == std::vector<size_t>{2});     // the lowest D-ECE
+  CHECK(best[1] == std::vector<size_t>{2});     // the highest mAP
+  CHECK(best[2] == std::vector<size_t>{0, 1});  // NDS ties at 50
+  // The arrow points the way the figure moved: up for DA-TS's higher mAP.
+  const std::string html = Html(t);
+  CHECK(html.find("<td class='best' title='best in the column'>41.000<span class='better' "
+                  "title='better than its naive method'>&#9650;</span></td>") != std::string::npos);
+  CHECK(html.find("49.000<span class='worse' title='worse than its naive method'>&#9660;</span>") !=
+        std::string::npos);
+  CHECK(Latex(t).find("41.000}$\\uparrow$") != std::string::npos);
+
+  const Table shift = ShiftSummaryTable(r, "classification", {"dece", "map", "nds"});
+  REQUIRE(shift.rows.size() == 3);
+  CHECK(shift.rows[0].label == "uncalibrated");
+  CHECK(shift.rows[0].values == std::vector<std::optional<double>>{12.0, 30.0, 40.0});
+  CHECK(shift.rows[1].values == std::vector<std::optional<double>>{12.0, 25.0, 35.0});
+  // NDS: the mean over the splits that have it (fog-1's 42 alone).
+  CHECK(shift.rows[2].values == std::vector<std::optional<double>>{8.0, 27.0, 42.0});
 }
 
 TEST_CASE("shift table averages severities per corruption, then corruptions", "[report]") {

@@ -14,6 +14,7 @@
 #include "calib/error.hpp"
 #include "calib/io/density_model_file.hpp"
 #include "calib/io/detections_file.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/io/features_file.hpp"
 #include "calib/io/sha256.hpp"
 #include "commands/commands.hpp"
@@ -34,7 +35,7 @@ struct DensityFitFlags {
 };
 
 struct DensityScoreFlags {
-  std::string model, data, features, out;
+  std::string model, data, ground_truth, query, features, out;
   int threads = 0;
   bool quiet = false;
 };
@@ -179,16 +180,34 @@ int RunDensityScore(const DensityScoreFlags& f) {
   RefuseOutputOverInput(f.out, "--out", f.model, "--model");
   if (!f.features.empty()) RefuseOutputOverInput(f.out, "--out", f.features, "--features");
   const density::DensityModel model = io::ReadDensityModel(f.model);
-  io::ReadOptions options;
-  options.datasets = io::OptionalDatasets::None();
-  options.datasets.z_dens = true;
-  const Detections d = io::ReadDetections(f.data, options);
+  // Raw predictions are matched, and the output is the matched detections
+  // file with the density (so it may not replace an input).
+  const io::DetectionsSource source{f.data, f.ground_truth, f.query};
+  const io::SourceForm form = io::FormOf(source);
+  const bool raw = form != io::SourceForm::kDetectionsFile;
+  io::DetectionsRequest request;
+  if (!raw) {
+    request.datasets = io::OptionalDatasets::None();
+    request.datasets.z_dens = true;
+  }
+  request.truth = request.query = raw;
+  for (const auto& [flag, path] : source.Given())
+    if (raw) RefuseOutputOverInput(f.out, "--out", path.string(), flag);
+  const io::LoadedDetections loaded = io::LoadDetections(source, form, request);
+  const Detections& d = loaded.detections;
   CheckClasses(model, d, f.data, f.model);
+  if (raw && !loaded.query && f.features.empty()) {
+    ThrowInvalidData(f.data + ": the predictions carry no query features (/predictions/query, or query_index keys "
+                     "with --query); give --features with the file that holds them");
+  }
+  std::optional<io::MatchedFile> matched;
+  if (raw) matched.emplace(loaded);
+  const std::filesystem::path data = matched ? matched->path() : std::filesystem::path(f.data);
   const io::QueryFeatures queries = io::ReadDetectionQueries(
-      f.data, d.size(), f.features.empty() ? std::nullopt : std::optional<std::filesystem::path>(f.features));
+      data, d.size(), f.features.empty() ? std::nullopt : std::optional<std::filesystem::path>(f.features));
   const std::vector<int> labels(d.label.data(), d.label.data() + d.size());
   const Eigen::VectorXd density = density::NormalizedDensity(model, queries.queries, labels, queries.source);
-  io::WriteDensityCopy(f.data, f.out, density.array(), d.z_dens.has_value());
+  io::WriteDensityCopy(data, f.out, density.array(), d.z_dens.has_value());
   if (f.quiet) return 0;
   const Eigen::Index n = density.size();
   std::cout << "calib density score: wrote " << f.out << " (" << n << " detections, density";
@@ -224,7 +243,13 @@ void RegisterDensityFit(CLI::App& app, DensityFitFlags& f) {
 
 void RegisterDensityScore(CLI::App& app, DensityScoreFlags& f) {
   app.add_option("--model", f.model, "density model (calib density fit)")->required();
-  app.add_option("--data", f.data, "detections file whose queries are scored")->required();
+  app.add_option("--data", f.data,
+                 "detections file whose queries are scored, or raw predictions (a calib.predictions file, or a "
+                 "nuScenes results JSON with --gt), matched first")
+      ->required();
+  app.add_option("--gt", f.ground_truth,
+                 "ground truth of raw --data: a file holding /ground_truth, or the devkit's EvalBoxes JSON");
+  app.add_option("--query", f.query, "HDF5 file whose /query rows a results JSON's query_index keys name");
   app.add_option("--features", f.features,
                  "the queries, from this file's /features/query or /predictions/query, row "
                  "/detections/prediction_index of each detection (default: /detections/query of --data)");

@@ -7,7 +7,7 @@
 #include "calib/evaluate_artefact.hpp"
 #include "calib/evaluate_detection.hpp"
 #include "calib/io/detection_json.hpp"
-#include "calib/io/predictions_file.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -18,6 +18,7 @@
 #include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
 #include "commands/detection_table.hpp"
+#include "commands/source_flags.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
 
@@ -25,7 +26,7 @@ namespace calib::app {
 namespace {
 
 struct EvaluateFlags {
-  std::string data;
+  SourceFlags source;
   std::string part = "all";
   double calib_fraction = 0.4;
   std::optional<std::string> thresholds;  // default: the artefact's grid, else the paper's
@@ -76,7 +77,8 @@ int RunEvaluate(const EvaluateFlags& flags) {
   const Part part = ParsePart(flags.part, "--part");
   if (flags.no_curves && flags.json.empty())
     ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");
-  RefuseOutputOverInput(flags.json, "--json", flags.data, "--data");
+  RefuseOutputOverSource(flags.json, "--json", flags.source);
+  const std::string& data = flags.source.data;
   for (const auto& path : flags.artefacts) RefuseOutputOverInput(flags.json, "--json", path, "--artefact");
   EvaluationOptions options;
   options.mca_variant = ParseMcaVariant(flags.mca_variant, "--mca-variant");
@@ -107,17 +109,17 @@ int RunEvaluate(const EvaluateFlags& flags) {
     read.datasets.density = read.datasets.z_dens = read.datasets.density || a.traits().density_aware;
   }
   // The JSON names its input by hash: computed while the guarded child
-  // reads (commands/fit.cpp).
-  std::string sha256;
-  Detections d;
-  if (flags.json.empty()) {
-    d = io::ReadDetections(flags.data, read);
-  } else {
-    io::HashedDetections read_in = io::ReadAndHashDetections(flags.data, read);
-    d = std::move(read_in.detections);
-    sha256 = std::move(read_in.sha256);
-  }
-  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", flags.data);
+  // reads (commands/fit.cpp). The ground truth comes with a matched file
+  // (/ground_truth) or a raw source, for detection quality.
+  io::DetectionsRequest request;
+  request.datasets = read.datasets;
+  request.float32_boxes = read.float32_boxes;
+  request.truth = true;
+  request.hash = !flags.json.empty();
+  io::LoadedDetections loaded = io::LoadDetections(SourceOf(flags.source), request);
+  Detections d = std::move(loaded.detections);
+  const std::string sha256 = std::move(loaded.sha256);
+  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", data);
   // The resamples, of the part's frames: before the input takes `sample`.
   const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags);
   std::optional<EvaluateBootstrap> boot;
@@ -130,8 +132,9 @@ int RunEvaluate(const EvaluateFlags& flags) {
   // takes the detections' arrays.
   std::optional<DetectionInput> detection_input;
   std::string detection_absent;
-  if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
-    detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
+  if (loaded.truth) {
+    detection_input = MakeDetectionInput(d, *loaded.truth, rows, part, flags.calib_fraction, data, &detection_absent);
+    loaded.truth.reset();
   }
   const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
   if (flags.detection_fit && artefacts.empty()) {
@@ -149,12 +152,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
   for (const Artefact& a : artefacts)
     (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
   const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
-  const EvaluationRows evaluated{d, flags.data, rows};
+  const EvaluationRows evaluated{d, data, rows};
   const std::optional<GridBootstrap> own = grid_bootstrap(0);
   const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
-    CheckSameClasses(artefacts[k], d, flags.data);
+    CheckSameClasses(artefacts[k], d, data);
     // The family an artefact leaves alone is the detector's, from e.
     const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
     calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options,
@@ -183,7 +186,8 @@ int RunEvaluate(const EvaluateFlags& flags) {
                                                             artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
 
   io::EvaluationContext ctx;
-  ctx.path = flags.data;
+  ctx.path = data;
+  ctx.source = io::SourceRecord(loaded, request.match);
   ctx.part = std::string(PartName(part));
   ctx.calib_fraction = flags.calib_fraction;
   ctx.n_detections = static_cast<Eigen::Index>(rows.size());
@@ -195,7 +199,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
 
   const bool json_to_stdout = flags.json == "-";
   if (!json_to_stdout) {
-    std::cout << "calib evaluate: " << flags.data << " (part " << ctx.part << ", "
+    std::cout << "calib evaluate: " << data << (loaded.raw() ? " (matched on the fly)" : "") << " (part " << ctx.part << ", "
               << rows.size() << " detections, " << GridSummary(thresholds) << ")\n"
               << "confidence: "
               << (input.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
@@ -284,7 +288,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
 
 Command RegisterEvaluate(CLI::App& app) {
   auto flags = std::make_shared<EvaluateFlags>();
-  app.add_option("--data", flags->data, "detections file (HDF5)")->required();
+  AddSourceFlags(app, flags->source, "the detections to measure");
   app.add_option("--part", flags->part, "calib, test or all (the sequential split by sample)")
       ->capture_default_str();
   app.add_option("--calib-fraction", flags->calib_fraction,

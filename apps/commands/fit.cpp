@@ -6,9 +6,10 @@
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_regression.hpp"
 #include "calib/io/artefact_json.hpp"
-#include "calib/io/detections_file.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
+#include "commands/source_flags.hpp"
 #include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
 
@@ -16,7 +17,8 @@ namespace calib::app {
 namespace {
 
 struct FitFlags {
-  std::string data, task, method, scope, out;
+  SourceFlags source;
+  std::string task, method, scope, out;
   std::string thresholds = "0.05:0.60:0.05";
   std::optional<double> gamma;
   std::string part = "calib";
@@ -50,13 +52,16 @@ struct FitInput {
 FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
   const Part part = ParsePart(f.part, "--part");
   FitInput in;
-  io::ReadOptions read;
-  read.datasets = datasets;
-  io::HashedDetections read_in = io::ReadAndHashDetections(f.data, read);
-  in.d = std::move(read_in.detections);
-  in.rows = SelectNonEmptyPart(in.d.sample, part, f.calib_fraction, "--calib-fraction", f.data);
-  in.input.path = f.data;
-  in.input.sha256 = std::move(read_in.sha256);
+  io::DetectionsRequest request;
+  request.datasets = datasets;
+  request.hash = true;
+  io::LoadedDetections loaded = io::LoadDetections(SourceOf(f.source), request);
+  in.d = std::move(loaded.detections);
+  in.rows = SelectNonEmptyPart(in.d.sample, part, f.calib_fraction, "--calib-fraction", f.source.data);
+  in.input.path = f.source.data;
+  in.input.sha256 = std::move(loaded.sha256);
+  const nlohmann::json source = io::SourceRecord(loaded, request.match);
+  if (!source.is_null()) in.input.source = source.dump();
   in.input.part = std::string(PartName(part));
   in.input.calib_fraction = f.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
@@ -66,7 +71,7 @@ FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
 void PrintHeader(const FitFlags& f, const Artefact& a, const FitInput& in, const std::string& objective) {
   std::cout << "calib fit: " << TaskName(a.task()) << " " << a.MethodName() << " " << ScopeName(a.scope)
             << " (gamma " << a.gamma << ", fitter " << f.settings.fitter << ", objective " << objective
-            << ") on " << f.data << " part " << in.input.part << " (" << in.rows.size()
+            << ") on " << f.source.data << " part " << in.input.part << " (" << in.rows.size()
             << " detections)\n";
 }
 
@@ -84,7 +89,7 @@ void PrintFitLine(const ThresholdFit& fit, const Artefact& a, const std::string&
 
 template <typename Method>
 FitTarget<Method> TargetOf(const FitFlags& f, Method method, double default_gamma) {
-  RefuseOutputOverInput(f.out, "--out", f.data, "--data");
+  RefuseOutputOverSource(f.out, "--out", f.source);
   return {method, ParseScope(f.scope, "--scope"), f.gamma.value_or(default_gamma),
           ParseThresholdGrid(f.thresholds, "--thresholds"), ParseFitter(f.settings.fitter, "--fitter")};
 }
@@ -143,7 +148,7 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
 
 Command RegisterFit(CLI::App& app) {
   auto f = std::make_shared<FitFlags>();
-  app.add_option("--data", f->data, "detections file (HDF5)")->required();
+  AddSourceFlags(app, f->source, "the detections to fit on");
   app.add_option("--task", f->task, "cls (confidences) or reg (box variances)")->required();
   app.add_option("--method", f->method, "cls: " + maps::MethodNameList<ClsMethod>() + "; reg: " + maps::MethodNameList<RegMethod>())->required();
   app.add_option("--scope", f->scope, "global or classwise")->required();

@@ -6,8 +6,8 @@
 #include <iostream>
 
 #include "calib/error.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/io/predictions_file.hpp"
-#include "calib/io/raw_input.hpp"
 #include "calib/matching.hpp"
 #include "commands/commands.hpp"
 #include "options/flag_text.hpp"
@@ -39,24 +39,29 @@ int RunMatch(const MatchFlags& flags) {
   for (const auto& [in, flag] : {std::pair{flags.pred, "--pred"}, std::pair{flags.gt, "--gt"}, std::pair{flags.query, "--query"}}) {
     if (!in.empty()) RefuseOutputOverInput(flags.out, "--out", in, flag);
   }
-  RawDetections raw = io::ReadRawInput({flags.pred, flags.gt, flags.query});
-  const Eigen::Index n_predictions = raw.predictions.size(), n_ground_truth = raw.ground_truth.size();
-  const size_t n_samples = raw.sample_tokens.size();
-  const MatchedDetections m = MatchToDetections(std::move(raw), options, flags.pred);
-  io::WriteOptions write;
-  write.deflate_level = flags.deflate;
-  io::WriteMatchedDetections(flags.out, m, write);
+  io::DetectionsSource source;
+  source.data = flags.pred;
+  source.ground_truth = flags.gt;
+  source.query = flags.query;
+  source.data_flag = "--pred";
+  io::DetectionsRequest request;
+  request.truth = request.query = true;
+  request.match = options;
+  const io::LoadedDetections m = io::LoadDetections(source, io::RawFormOf(source.data), request);
+  io::WriteMatchedSource(flags.out, m, flags.deflate);
+  const Eigen::Index n_predictions = m.raw_predictions, n_ground_truth = m.raw_ground_truth;
+  const size_t n_samples = m.raw_samples;
 
   const Detections& d = m.detections;
   const Eigen::Index matched = (d.matched != 0).count();
   std::cout << "calib match: " << n_predictions << " predictions, " << n_ground_truth << " ground-truth boxes";
   if (n_samples > 0) std::cout << " over " << n_samples << " samples";
-  std::cout << "\n  kept " << d.size() << " predictions and " << m.truth.ground_truth.size() << " ground-truth boxes ("
+  std::cout << "\n  kept " << d.size() << " predictions and " << m.truth->ground_truth.size() << " ground-truth boxes ("
             << (options.class_range ? "class ranges of detection_cvpr_2019" : "no class range")
             << ", num_pts > 0 or unknown)\n  matched " << matched << " at " << options.match_distance
             << " m (precision " << std::fixed << std::setprecision(3)
             << (d.size() ? static_cast<double>(matched) / static_cast<double>(d.size()) : 0.0) << ", recall "
-            << (m.truth.ground_truth.size() ? static_cast<double>(matched) / static_cast<double>(m.truth.ground_truth.size()) : 0.0)
+            << (m.truth->ground_truth.size() ? static_cast<double>(matched) / static_cast<double>(m.truth->ground_truth.size()) : 0.0)
             << ")\nwrote " << flags.out << "\n";
   return 0;
 }

@@ -35,7 +35,9 @@
 #include "calib/split.hpp"
 #include "calib/version.hpp"
 #include "commands/commands.hpp"
+#include "commands/sweep_detection.hpp"
 #include "commands/sweep_fingerprint.hpp"
+#include "commands/sweep_inputs.hpp"
 #include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
 
@@ -46,8 +48,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 struct SweepFlags {
-  std::string data, out;
-  std::vector<std::string> shifts;
+  SweepSourceFlags inputs;  // --data, --shift and their raw partners
+  std::string out;
   std::string methods = "all";
   std::string scopes = "global,classwise";
   std::string thresholds = "0.05:0.60:0.05";
@@ -287,6 +289,8 @@ struct Split {
   // depend on the artefact): a shifted file's arrays are taken from `data`
   // into it, but for those artefacts read again (ArtefactInputs).
   std::shared_ptr<const EvaluationInput> input;
+  nlohmann::json source;  // a raw source's record (io::SourceRecord), else null
+  std::shared_ptr<const SplitDetectionQuality> detection;
 };
 
 // Why a metrics file is redone: its split's own members named with the split
@@ -307,25 +311,6 @@ std::vector<std::string> MetricsDifferences(const json& stored, const Fingerprin
   return why;
 }
 
-// Refuses inputs the sweep would write over, and shifted files whose metrics
-// would share a name.
-void RefuseCollidingPaths(const SweepFlags& f, const fs::path& dir) {
-  std::vector<std::pair<std::string, std::string>> inputs = {{"--data", f.data}};
-  for (const auto& s : f.shifts) inputs.emplace_back("--shift", s);
-  std::map<std::string, std::string> split_names = {{"val-test", f.data}};
-  for (const auto& [flag, path] : inputs) {
-    RefuseOutputOverInput(f.out, "--out", path, flag);
-    RefuseOutputOverInput((dir / "sweep.log").string(), "--out", path, flag);
-    if (flag != "--shift") continue;
-    const std::string name = fs::path(path).stem().string();
-    const auto [at, fresh] = split_names.emplace(name, path);
-    if (!fresh) {
-      ThrowUsage("--shift " + path + ": its split name '" + name + "' is also that of " + at->second +
-                 " (metrics are named by split); give each split file once, under distinct names");
-    }
-  }
-}
-
 // The global artefact of one method and gamma that the sweep also fits
 // class-wise (RunSweep, "shared_global").
 struct SharedGlobal {
@@ -343,15 +328,21 @@ struct SharedDetectorEvaluation {
 
 // What a sweep was asked for, as its manifest shows it to a reader.
 json SweepSettingsSummary(const SweepFlags& f, const std::vector<double>& grid) {
-  return {{"data", f.data},
-          {"shifts", f.shifts},
-          {"methods", f.methods},
-          {"scopes", f.scopes},
-          {"thresholds", grid},
-          {"gamma", f.gammas ? json(*f.gammas) : json("default")},
-          {"fitter", f.settings.fitter},
-          {"seed", f.settings.seed},
-          {"calib_fraction", f.calib_fraction}};
+  json summary = {{"data", f.inputs.data},
+                  {"shifts", f.inputs.shifts},
+                  {"methods", f.methods},
+                  {"scopes", f.scopes},
+                  {"thresholds", grid},
+                  {"gamma", f.gammas ? json(*f.gammas) : json("default")},
+                  {"fitter", f.settings.fitter},
+                  {"seed", f.settings.seed},
+                  {"calib_fraction", f.calib_fraction}};
+  // Raw sources' partners, where given.
+  if (!f.inputs.ground_truth.empty()) summary["gt"] = f.inputs.ground_truth;
+  if (!f.inputs.query.empty()) summary["query"] = f.inputs.query;
+  if (!f.inputs.shift_ground_truths.empty()) summary["shift_gt"] = f.inputs.shift_ground_truths;
+  if (!f.inputs.shift_queries.empty()) summary["shift_query"] = f.inputs.shift_queries;
+  return summary;
 }
 
 // Whether a job's outputs were all kept, written anew, or redone, and why.
@@ -380,7 +371,7 @@ int RunSweep(const SweepFlags& f) {
   const Fitter fitter = ParseFitter(f.settings.fitter, "--fitter");
   const std::vector<FitJob> fits = PlanFits(f);
   const fs::path dir(f.out);
-  RefuseCollidingPaths(f, dir);
+  const std::vector<SweepSource> sources = PlanSweepSources(f.inputs, dir);
 
   // The options of each fit, built as calib fit builds them (and checked
   // before any work starts).
@@ -402,25 +393,43 @@ int RunSweep(const SweepFlags& f) {
   for (const char* sub : {"artefacts", "metrics", "fingerprints"}) fs::create_directories(dir / sub, ec);
   if (ec) throw Error(ErrorCode::kOther, "--out " + f.out + ": cannot create the folder (" + ec.message() + ")");
 
-  // The validation file serves the fits (calibration part) and the test-part
-  // evaluation; every shifted file is evaluated whole. Each is hashed once.
-  io::HashedDetections val_read = io::ReadAndHashDetections(f.data);
+  // The validation source serves the fits (calibration part) and the
+  // test-part evaluation; every shifted source is evaluated whole. Each is
+  // hashed once, and a raw one matched once (sweep_inputs.hpp). Detection
+  // quality's inputs are gathered before the evaluation input takes the
+  // arrays.
+  const fs::path log = dir / "sweep.log";
+  auto detection_of = [&](const Detections& d, const std::optional<DetectionTruth>& truth,
+                          const std::vector<Eigen::Index>& rows, Part part, const std::string& path) {
+    std::string absent;
+    std::optional<DetectionInput> in;
+    if (truth) in = MakeDetectionInput(d, *truth, rows, part, f.calib_fraction, path, &absent);
+    return std::make_shared<const SplitDetectionQuality>(std::move(in), std::move(absent));
+  };
+  io::LoadedDetections val_read = LoadSweepSource(sources[0], log);
+  const nlohmann::json val_source = io::SourceRecord(val_read, io::DetectionsRequest{}.match);
   auto val = std::make_shared<const Detections>(std::move(val_read.detections));
   const std::string val_sha = std::move(val_read.sha256);
   std::vector<Eigen::Index> test_rows =
-      SelectNonEmptyPart(val->sample, Part::kTest, f.calib_fraction, "--calib-fraction", f.data);
+      SelectNonEmptyPart(val->sample, Part::kTest, f.calib_fraction, "--calib-fraction", f.inputs.data);
+  auto val_detection = detection_of(*val, val_read.truth, test_rows, Part::kTest, f.inputs.data);
+  val_read.truth.reset();
   auto test_input = std::make_shared<const EvaluationInput>(MakeEvaluationInput(*val, test_rows));
-  std::vector<Split> splits = {
-      {"val-test", f.data, Part::kTest, val, std::move(test_rows), val_sha, std::move(test_input)}};
-  for (const auto& s : f.shifts) {
-    io::HashedDetections read = io::ReadAndHashDetections(s);
+  std::vector<Split> splits = {{"val-test", f.inputs.data, Part::kTest, val, std::move(test_rows), val_sha,
+                                std::move(test_input), val_source, std::move(val_detection)}};
+  for (size_t k = 1; k < sources.size(); ++k) {
+    const SweepSource& source = sources[k];
+    const std::string path = source.source.data.string();
+    io::LoadedDetections read = LoadSweepSource(source, log);
     std::vector<Eigen::Index> all(static_cast<size_t>(read.detections.size()));
     for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Eigen::Index>(i);
+    auto detection = detection_of(read.detections, read.truth, all, Part::kAll, path);
+    read.truth.reset();
     auto input = std::make_shared<const EvaluationInput>(
         MakeEvaluationInput(read.detections, all, ArtefactInputs{true, true}));
     auto d = std::make_shared<const Detections>(std::move(read.detections));
-    splits.push_back({fs::path(s).stem().string(), s, Part::kAll, d, std::move(all),
-                      std::move(read.sha256), std::move(input)});
+    splits.push_back({source.name, path, Part::kAll, d, std::move(all), std::move(read.sha256), std::move(input),
+                      io::SourceRecord(read, io::DetectionsRequest{}.match), std::move(detection)});
   }
   const std::vector<Eigen::Index> calib_rows = SelectPart(val->sample, Part::kCalib, f.calib_fraction);
 
@@ -505,6 +514,9 @@ int RunSweep(const SweepFlags& f) {
     Fingerprint wanted = EvaluationFingerprint(
         {s.sha256, std::string(PartName(s.part)), f.calib_fraction}, grid, options, fit);
     wanted["full_curves"] = f.full_curves;  // what the file holds
+    // Detection quality where the split has ground truth, and the fit whose
+    // confidences re-rank it (sweep_detection.hpp).
+    wanted["detection"] = s.detection->available() ? json{{"fit_threshold", grid.front()}} : json(nullptr);
     // The instruction set (or "scalar") that the last bits of the artefact's
     // outputs depend on, where they depend on one (calib/artefact.hpp).
     if (method) {
@@ -564,8 +576,10 @@ int RunSweep(const SweepFlags& f) {
     ctx.variance_source = a && a->task() == Task::kRegression ? "artefact" : base.variance_source;
     ctx.regression_absent_reason = base.regression_absent_reason;
     ctx.curves = f.full_curves ? io::CurveDetail::kPerClass : io::CurveDetail::kPooled;
+    ctx.source = s.source;
     json j = io::EvaluationToJson(e, s.data->class_names, ctx);
     j["split"] = s.name;
+    if (s.detection->available()) j["detection"] = s.detection->Member(a, artefact_path, grid.front(), *s.data, s.rows);
     if (a) {
       j["artefact"] = {{"id", id}, {"task", std::string(TaskName(a->task()))},
                        {"method", std::string(a->MethodName())}, {"scope", std::string(ScopeName(a->scope))},
@@ -582,8 +596,9 @@ int RunSweep(const SweepFlags& f) {
   // gives a class-wise job's global artefact of the same method and gamma,
   // whose fits it takes instead of fitting them again
   // (RegressionFitOptions::global_fits); it is asked only for a new fit.
-  const ArtefactInput input{f.data, val_sha, "calib", f.calib_fraction,
-                            static_cast<std::int64_t>(calib_rows.size())};
+  const ArtefactInput input{f.inputs.data, val_sha, "calib", f.calib_fraction,
+                            static_cast<std::int64_t>(calib_rows.size()),
+                            val_source.is_null() ? std::string() : val_source.dump()};
   auto artefact_path = [&](const FitJob& job) { return dir / "artefacts" / (job.id + ".json"); };
   auto fingerprint_path_of = [&](const FitJob& job) { return dir / "fingerprints" / (job.id + ".json"); };
   auto obtain = [&](const FitJob& job, const Fingerprint& wanted, Verdict* v,
@@ -693,8 +708,18 @@ int RunSweep(const SweepFlags& f) {
 
 Command RegisterSweep(CLI::App& app) {
   auto f = std::make_shared<SweepFlags>();
-  app.add_option("--data", f->data, "validation file: fits on its calibration part, evaluates its test part")->required();
-  app.add_option("--shift", f->shifts, "shifted files, each evaluated whole");
+  app.add_option("--data", f->inputs.data,
+                 "validation split: fits on its calibration part, evaluates its test part; a detections file, or "
+                 "raw predictions (a calib.predictions file, or a nuScenes results JSON with --gt), matched once "
+                 "into DIR/matched/")
+      ->required();
+  app.add_option("--gt", f->inputs.ground_truth, "ground truth of raw --data (as calib match --gt)");
+  app.add_option("--query", f->inputs.query, "HDF5 file of the query rows of a results JSON --data");
+  app.add_option("--shift", f->inputs.shifts, "shifted splits, each evaluated whole (detections files or raw predictions)");
+  app.add_option("--shift-gt", f->inputs.shift_ground_truths,
+                 "ground truth of raw --shift files: once (for every one) or once per --shift, in their order");
+  app.add_option("--shift-query", f->inputs.shift_queries,
+                 "query rows of results JSON --shift files: once, or once per --shift");
   app.add_option("--out", f->out, "results folder (artefacts/, fingerprints/, metrics/, sweep.log)")->required();
   app.add_option("--methods", f->methods, "all, or cls:NAME,reg:NAME,...")->capture_default_str();
   app.add_option("--scopes", f->scopes, "global,classwise")->capture_default_str();

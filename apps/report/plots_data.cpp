@@ -8,13 +8,13 @@
 #include "calib/artefact.hpp"
 #include "calib/error.hpp"
 #include "calib/io/artefact_json.hpp"
-#include "calib/io/detections_file.hpp"
 #include "calib/math.hpp"
 #include "calib/metrics.hpp"
 #include "calib/split.hpp"
 #include "options/flag_text.hpp"
 #include "report/plots.hpp"
 #include "report/rank.hpp"
+#include "report/split_data.hpp"
 
 namespace calib::report {
 namespace {
@@ -114,7 +114,10 @@ DataCharts DrawDataCharts(const std::vector<Result>& sorted, const std::filesyst
     Detections d;
     std::vector<Eigen::Index> rows;
     try {
-      d = io::ReadDetections(u->data_path);
+      std::string why;
+      std::optional<Detections> loaded = LoadSplitDetections(*u, artefact_dir.parent_path(), &why);
+      if (!loaded) throw Error(ErrorCode::kInvalidData, why);
+      d = std::move(*loaded);
       rows = SelectPart(d.sample, ParsePart(u->data_part, "input.part"), u->calib_fraction);
     } catch (const Error& e) {
       notes.push_back(split + ": " + e.what() + "; its Mahalanobis CDF and density histogram are left out");

@@ -82,8 +82,19 @@ Result ResultFromJson(const json& j, const fs::path& file) {
     const json& in = j["input"];
     r.data_path = in.value("path", std::string());
     r.data_part = in.value("part", std::string());
+    r.data_sha256 = in.value("sha256", std::string());
+    if (in.contains("source") && in["source"].is_object()) r.data_source = in["source"];
     if (in.contains("calib_fraction") && in["calib_fraction"].is_number())
       r.calib_fraction = in["calib_fraction"].get<double>();
+  }
+  // Detection quality (DESIGN section 12), in percent as the tables show it.
+  if (j.contains("detection") && j["detection"].is_object()) {
+    const json& q = j["detection"];
+    for (const auto& [key, name] : {std::pair{"mean_ap", "map"}, std::pair{"nd_score", "nds"}}) {
+      if (!q.contains(key) || q[key].is_null()) continue;
+      if (!q[key].is_number()) Bad(file, std::string("detection.") + key + " is neither a number nor null");
+      r.metrics[name] = 100 * q[key].get<double>();
+    }
   }
   if (j.contains("artefact")) {
     const json& a = j["artefact"];

@@ -18,10 +18,15 @@ struct Result {
   std::string task;  // "classification" or "regression" (calibrated only)
   std::string method, scope;
   double gamma = 0;
-  std::map<std::string, double> metrics;  // headline figures; absent ones missing
+  // Headline figures; absent ones missing. Beside the calibration figures,
+  // detection quality's "map" and "nds" (in percent) where the split has
+  // ground truth.
+  std::map<std::string, double> metrics;
   std::vector<double> thresholds;
   nlohmann::json pooled_curves;  // null when the file has none
   std::string data_path, data_part;  // the split's detections file and part
+  std::string data_sha256;            // its digest as measured (empty: not recorded)
+  nlohmann::json data_source;         // a raw source's record (input.source), else null
   double calib_fraction = 0.4;
   std::filesystem::path file;
 

@@ -25,14 +25,21 @@ bool IsBest(const std::vector<std::vector<size_t>>& best, size_t column, size_t 
 
 std::string FamilyOfResult(const Result& r) { return r.calibrated ? FamilyOf(r.method) : "uncalibrated"; }
 
+// Whether a marked figure lies above its naive method's: better means lower
+// for an error, higher for mAP and NDS.
+bool ValueRose(const std::string& column, Mark mark) { return (mark == Mark::kBetter) == HigherIsBetter(column); }
+
 }  // namespace
+
+bool HigherIsBetter(const std::string& column) { return column == "map" || column == "nds"; }
 
 std::vector<std::vector<size_t>> BestRows(const Table& t) {
   std::vector<std::vector<size_t>> best(t.columns.size());
   for (size_t c = 0; c < t.columns.size(); ++c) {
+    const double sign = HigherIsBetter(t.columns[c]) ? -1 : 1;
     std::optional<double> low;
     for (const auto& row : t.rows)
-      if (c < row.values.size() && row.values[c] && (!low || *row.values[c] < *low)) low = row.values[c];
+      if (c < row.values.size() && row.values[c] && (!low || sign * *row.values[c] < sign * *low)) low = row.values[c];
     for (size_t r = 0; r < t.rows.size() && low; ++r)
       if (c < t.rows[r].values.size() && t.rows[r].values[c] == low) best[c].push_back(r);
   }
@@ -43,7 +50,7 @@ std::string DisplayName(const std::string& column) {
   static const std::map<std::string, std::string> names = {
       {"dece", "D-ECE %"},     {"laece", "LaECE %"},    {"laace", "LaACE %"},  {"nll", "NLL"},
       {"brier", "Brier"},      {"mca_xyz", "MCA xyz %"}, {"mca_lwh", "MCA lwh %"}, {"mca_yaw", "MCA yaw %"},
-      {"ks_xyz", "KS xyz %"}};
+      {"ks_xyz", "KS xyz %"},  {"map", "mAP %"},       {"nds", "NDS %"}};
   const auto it = names.find(column);
   return it == names.end() ? column : it->second;
 }
@@ -61,8 +68,10 @@ Table InDistributionTable(const std::vector<Result>& sorted, const std::string& 
     for (const auto& m : metrics) {
       row.values.push_back(r.Metric(m));
       Mark mark = Mark::kNone;
-      if (naive && row.values.back() && naive->Metric(m))
-        mark = *row.values.back() < *naive->Metric(m) ? Mark::kBetter : Mark::kWorse;
+      if (naive && row.values.back() && naive->Metric(m) && *row.values.back() != *naive->Metric(m)) {
+        const bool lower = *row.values.back() < *naive->Metric(m);
+        mark = lower != HigherIsBetter(m) ? Mark::kBetter : Mark::kWorse;
+      }
       row.marks.push_back(mark);
     }
     t.rows.push_back(std::move(row));
@@ -151,11 +160,46 @@ std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::st
   return t;
 }
 
+Table ShiftSummaryTable(const std::vector<Result>& sorted, const std::string& task,
+                        const std::vector<std::string>& metrics) {
+  Table t{"shift-summary-" + task,
+          std::string(task == "classification" ? "Classification" : "Regression") +
+              " under shift (mean over the shifted splits)",
+          metrics, {}};
+  std::vector<std::string> ids;  // in ranked order
+  for (const auto& r : sorted)
+    if (ParseShiftSplit(r.split) && (!r.calibrated || r.task == task) &&
+        std::find(ids.begin(), ids.end(), r.id) == ids.end())
+      ids.push_back(r.id);
+  for (const std::string& id : ids) {
+    const Result* first = nullptr;
+    std::vector<double> sums(metrics.size(), 0.0);
+    std::vector<int> counts(metrics.size(), 0);
+    for (const auto& r : sorted) {
+      if (r.id != id || !ParseShiftSplit(r.split)) continue;
+      if (!first) first = &r;
+      for (size_t m = 0; m < metrics.size(); ++m)
+        if (const auto v = r.Metric(metrics[m])) sums[m] += *v, ++counts[m];
+    }
+    Table::Row row{RowLabel(*first), FamilyOfResult(*first), {}, {}};
+    for (size_t m = 0; m < metrics.size(); ++m) {
+      row.values.push_back(counts[m] ? std::optional<double>(sums[m] / counts[m]) : std::nullopt);
+      row.marks.push_back(Mark::kNone);
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
 std::vector<Table> AllTables(const std::vector<Result>& sorted) {
-  std::vector<Table> tables = {InDistributionTable(sorted, "classification", {"dece", "laece", "laace"}),
-                               InDistributionTable(sorted, "regression", {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"}),
-                               ShiftTable(sorted, "classification", "dece"),
-                               ShiftTable(sorted, "regression", "mca_xyz")};
+  // The paper's columns: calibration error beside detection quality (mAP and
+  // NDS, where the splits have ground truth), in distribution and under shift.
+  std::vector<Table> tables = {
+      InDistributionTable(sorted, "classification", {"dece", "laece", "laace", "map", "nds"}),
+      InDistributionTable(sorted, "regression", {"mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"}),
+      ShiftSummaryTable(sorted, "classification", {"dece", "laece", "map", "nds"}),
+      ShiftTable(sorted, "classification", "dece"),
+      ShiftTable(sorted, "regression", "mca_xyz")};
   for (const auto& [task, metric] : {std::pair<std::string, std::string>{"classification", "dece"},
                                      std::pair<std::string, std::string>{"regression", "mca_xyz"}})
     if (auto g = GammaTable(sorted, task, metric)) tables.push_back(std::move(*g));
@@ -182,8 +226,8 @@ std::string Markdown(const Table& t) {
     }
     s << "\n";
   }
-  s << "\nBold: the lowest figure of the column. (better)/(worse): a density-aware row against its naive "
-       "method of the same scope.\n";
+  s << "\nBold: the best figure of the column (the lowest error; the highest mAP and NDS). (better)/(worse): a "
+       "density-aware row against its naive method of the same scope.\n";
   return s.str();
 }
 
@@ -230,8 +274,7 @@ std::string Latex(const Table& t) {
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
       s << " & " << (b ? "\\textbf{" : "") << Fixed(row.values[c]) << (b ? "}" : "");
-      if (row.marks[c] == Mark::kBetter) s << "$\\downarrow$";
-      if (row.marks[c] == Mark::kWorse) s << "$\\uparrow$";
+      if (row.marks[c] != Mark::kNone) s << (ValueRose(t.columns[c], row.marks[c]) ? "$\\uparrow$" : "$\\downarrow$");
     }
     s << " \\\\\n";
   }
@@ -252,9 +295,11 @@ std::string Html(const Table& t) {
       << "'></span>" << Escape(row.label) << "</th>";
     for (size_t c = 0; c < row.values.size(); ++c) {
       const bool b = IsBest(best, c, r);
-      s << "<td" << (b ? " class='best' title='lowest in the column'" : "") << ">" << Fixed(row.values[c]);
-      if (row.marks[c] == Mark::kBetter) s << "<span class='better' title='better than its naive method'>&#9660;</span>";
-      else if (row.marks[c] == Mark::kWorse) s << "<span class='worse' title='worse than its naive method'>&#9650;</span>";
+      s << "<td" << (b ? " class='best' title='best in the column'" : "") << ">" << Fixed(row.values[c]);
+      // The arrow shows which way the figure moved from its naive method's.
+      const char* arrow = ValueRose(t.columns[c], row.marks[c]) ? "&#9650;" : "&#9660;";
+      if (row.marks[c] == Mark::kBetter) s << "<span class='better' title='better than its naive method'>" << arrow << "</span>";
+      else if (row.marks[c] == Mark::kWorse) s << "<span class='worse' title='worse than its naive method'>" << arrow << "</span>";
       s << "</td>";
     }
     s << "</tr>";

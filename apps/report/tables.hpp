@@ -24,14 +24,22 @@ struct Table {
   std::vector<Row> rows;
 };
 
-// Per column, the rows holding the smallest figure (every metric here is an
-// error: lower is better); ties all count as best.
+// Whether a column's figure is better high (detection quality: map, nds)
+// rather than low (every error).
+bool HigherIsBetter(const std::string& column);
+
+// Per column, the rows holding the best figure (the smallest error, the
+// largest mAP or NDS); ties all count as best.
 std::vector<std::vector<size_t>> BestRows(const Table& t);
 
 // The val-test rows of one task (and the uncalibrated detector), density-aware
-// rows marked against their naive method of the same scope.
+// rows marked against their naive method of the same scope (no mark where
+// the two are equal).
 Table InDistributionTable(const std::vector<Result>& sorted, const std::string& task,
                           const std::vector<std::string>& metrics);
+// Per calibrator the mean of each of `metrics` over the shifted splits.
+Table ShiftSummaryTable(const std::vector<Result>& sorted, const std::string& task,
+                        const std::vector<std::string>& metrics);
 // Per corruption the mean of `metric` over its severities, and the mean over corruptions.
 Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, const std::string& metric);
 // Each density-aware method and scope: `metric` in distribution and mean over

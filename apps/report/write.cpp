@@ -40,10 +40,12 @@ const Table* Named(const std::vector<Table>& tables, const std::string& name) {
 }
 
 std::string Key() {
-  return "<p class='meta'><b>Bold</b> on green: the lowest (best) figure of the column. "
-         "<span class='better'>&#9660;</span> / <span class='worse'>&#9650;</span>: a density-aware calibrator "
-         "better / worse than its naive method of the same scope. All figures are errors in percent, the mean "
-         "over the threshold grid of the class average.</p>";
+  return "<p class='meta'><b>Bold</b> on green: the best figure of the column (the lowest error, the highest "
+         "mAP or NDS). <span class='better'>green</span> / <span class='worse'>red</span> triangle: a density-aware "
+         "calibrator better / worse than its naive method of the same scope, pointing the way the figure moved. "
+         "Figures in percent: the errors are the mean over the threshold grid of the class average; mAP and NDS "
+         "(nuScenes detection quality, every detection of the part) are \"-\" for a split without ground "
+         "truth.</p>";
 }
 
 }  // namespace
@@ -73,7 +75,7 @@ std::string Page(const std::string& title, const std::vector<Result>& sorted, co
        << ShiftCharts(sorted, "classification", "dece")
        << "<h3>Regression: MCA of the centre against severity</h3>" << ShiftCharts(sorted, "regression", "mca_xyz")
        << "<details><summary>Tables: mean over severities per corruption, all scopes</summary><div class='tables'>";
-  for (const char* name : {"shift-classification", "shift-regression"})
+  for (const char* name : {"shift-summary-classification", "shift-classification", "shift-regression"})
     if (const Table* t = Named(tables, name)) html << Html(*t);
   html << "</div></details></section>";
 

@@ -95,6 +95,7 @@ json ArtefactToJson(const Artefact& a) {
                   {"part", a.input.part},
                   {"calib_fraction", a.input.calib_fraction},
                   {"n_detections", a.input.n_detections}};
+  if (!a.input.source.empty()) out["input"]["source"] = json::parse(a.input.source);
   json fits = json::array();
   for (const ThresholdFit& f : a.fits) {
     json jf;

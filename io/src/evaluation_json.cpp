@@ -135,6 +135,7 @@ json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class
                   {"calib_fraction", ctx.calib_fraction},
                   {"n_detections", ctx.n_detections}};
   if (!ctx.sha256.empty()) out["input"]["sha256"] = ctx.sha256;
+  if (!ctx.source.is_null()) out["input"]["source"] = ctx.source;
   out["sources"] = {{"confidence", ctx.confidence_source}, {"variance", ctx.variance_source}};
   out["mca_variant"] = ctx.mca_variant;
   json thresholds = json::array();

@@ -73,22 +73,28 @@ void WritePredictionsFile(const std::filesystem::path& path, const RawDetections
 
 void WriteMatchedDetections(const std::filesystem::path& path, const MatchedDetections& m,
                             const WriteOptions& options) {
+  WriteMatchedDetections(path, m.detections, m.truth, m.query, options);
+}
+
+void WriteMatchedDetections(const std::filesystem::path& path, const Detections& detections,
+                            const DetectionTruth& truth, const std::optional<QueryArray>& query,
+                            const WriteOptions& options) {
   detail::WriteHdf5Atomically(path, [&](H5::H5File& file) {
-    detail::WriteDetectionsInto(file, m.detections, options);
-    WriteNames(file, m.truth.attribute_names);
+    detail::WriteDetectionsInto(file, detections, options);
+    WriteNames(file, truth.attribute_names);
     H5::Group group = file.openGroup("detections");
     // Detection quality re-ranks by these exact scores: float64 always.
     WriteOptions exact = options;
     exact.floats = FloatStorage::kFloat64;
     detail::DatasetWriter w(group, exact);
-    w.Floats("score", m.truth.score);
-    w.Matrix("velocity", m.truth.velocity);
-    w.Column("attribute", m.truth.attribute, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
-    if (m.query) w.Float32Rows("query", m.query->data(), m.query->rows(), m.query->cols());
-    WriteGroundTruth(file, m.truth.ground_truth, exact);
+    w.Floats("score", truth.score);
+    w.Matrix("velocity", truth.velocity);
+    w.Column("attribute", truth.attribute, H5::PredType::STD_I32LE, H5::PredType::NATIVE_INT);
+    if (query) w.Float32Rows("query", query->data(), query->rows(), query->cols());
+    WriteGroundTruth(file, truth.ground_truth, exact);
     H5::Group gt = file.openGroup("ground_truth");
-    detail::WriteStringAttribute(gt, "class_range", {m.truth.class_range ? "detection_cvpr_2019" : "none"}, true);
-    WriteSamples(file, m.truth.sample_tokens, options);
+    detail::WriteStringAttribute(gt, "class_range", {truth.class_range ? "detection_cvpr_2019" : "none"}, true);
+    WriteSamples(file, truth.sample_tokens, options);
   });
 }
 

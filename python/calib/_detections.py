@@ -133,13 +133,22 @@ for _name in _ROW_FIELDS + _BOX_FIELDS:
 del _name
 
 
-def read_detections(path):
-    """Reads and validates a detections file (DESIGN section 3).
+def read_detections(path, ground_truth=None, query=None):
+    """Reads and validates detections, the way every command reads --data:
+    a detections file (DESIGN section 3), or raw predictions (a
+    calib.predictions file, or a nuScenes results JSON with `ground_truth`,
+    the devkit's EvalBoxes JSON, and `query` for its query_index rows)
+    matched on the fly with section 11's defaults (calib.match for other
+    settings). Raw predictions keep their ground truth, so calib.evaluate
+    reports detection quality; `sha256` is then the source's digest.
 
     Raises FileNotFoundError when there is no such file and ValueError, with
     calib validate's message (file, dataset, row, rule), when it breaks the schema.
     """
-    return Detections._wrap(_calib.Detections.read(os.fspath(path)))
+    def given(p):
+        return "" if p is None else os.fspath(p)
+
+    return Detections._wrap(_calib.Detections.read(os.fspath(path), given(ground_truth), given(query)))
 
 
 def as_detections(data, what="detections"):

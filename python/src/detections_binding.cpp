@@ -8,6 +8,7 @@
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/io/predictions_file.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
@@ -73,7 +74,30 @@ void Validate(const Detections& d) {
   if (auto v = FindRowViolation(d, 0, d.size())) RejectArgument(*v);
 }
 
-std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
+}  // namespace
+
+io::DetectionsSource PythonSource(const std::string& data, const std::string& data_arg,
+                                  const std::string& ground_truth, const std::string& query) {
+  for (const std::string& partner : {ground_truth, query}) {
+    std::error_code ec;
+    if (!partner.empty() && !std::filesystem::is_regular_file(partner, ec)) throw MissingFile(partner + ": no such file");
+  }
+  io::DetectionsSource source;
+  source.data = data;
+  source.ground_truth = ground_truth;
+  source.query = query;
+  source.data_flag = data_arg;
+  source.ground_truth_flag = "ground_truth";
+  source.query_flag = "query";
+  return source;
+}
+
+namespace {
+
+// Through the one loader (io/detections_source.hpp): a detections file, or
+// raw predictions (with `ground_truth`, `query`) matched on the fly.
+std::shared_ptr<DetectionsHandle> Read(const std::string& path, const std::string& ground_truth,
+                                       const std::string& query) {
   auto h = std::make_shared<DetectionsHandle>();
   h->path = path;
   {
@@ -84,11 +108,18 @@ std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
       throw MissingFile(path + ": cannot open as an HDF5 file (does it exist, and is it a "
                                "detections file written with h5py or HDF5?)");
     }
-    io::HashedDetections read = io::ReadAndHashDetections(path);
-    h->d = std::move(read.detections);
-    h->sha256 = std::move(read.sha256);
-    h->truth = io::ReadDetectionTruth(path);
-    if (h->truth && h->truth->prediction_index.size() == h->d.size()) h->d.prediction_index = h->truth->prediction_index;
+    const io::DetectionsSource source = PythonSource(path, "path", ground_truth, query);
+    const io::SourceForm form = io::FormOf(source);
+    io::DetectionsRequest request;
+    request.hash = request.truth = true;
+    request.query = form != io::SourceForm::kDetectionsFile;
+    io::LoadedDetections loaded = io::LoadDetections(source, form, request);
+    h->d = std::move(loaded.detections);
+    h->sha256 = std::move(loaded.sha256);
+    h->truth = std::move(loaded.truth);
+    h->query = std::move(loaded.query);
+    const nlohmann::json record = io::SourceRecord(loaded, request.match);
+    if (!record.is_null()) h->source = record.dump();
   }
   return h;
 }
@@ -147,7 +178,7 @@ void RegisterDetections(py::module_& m) {
   using H = DetectionsHandle;
   py::class_<H, std::shared_ptr<H>>(m, "Detections",
                                     "Validated detections of one split (see calib.Detections)")
-      .def_static("read", &Read, py::arg("path"))
+      .def_static("read", &Read, py::arg("path"), py::arg("ground_truth") = "", py::arg("query") = "")
       .def_static("from_arrays", &FromArrays, py::arg("class_names"), py::arg("sample"),
                   py::arg("label"), py::arg("logit"), py::arg("matched"), py::arg("center_dist"),
                   py::arg("ego_dist"), py::arg("density"), py::arg("z_dens"), py::arg("mean"),

@@ -145,6 +145,7 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
   io::EvaluationContext ctx;
   ctx.path = det.path;
   ctx.sha256 = det.sha256;
+  if (!det.source.empty()) ctx.source = nlohmann::json::parse(det.source);
   ctx.part = std::string(PartName(part));
   ctx.calib_fraction = calib_fraction;
   ctx.n_detections = static_cast<Eigen::Index>(rows.size());

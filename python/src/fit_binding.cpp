@@ -77,6 +77,7 @@ ArtefactInput InputOf(const DetectionsHandle& det, const FitArguments& f, Part p
   ArtefactInput in;
   in.path = det.path;
   in.sha256 = det.sha256;
+  in.source = det.source;
   in.part = std::string(PartName(part));
   in.calib_fraction = f.calib_fraction;
   in.n_detections = static_cast<std::int64_t>(rows);

@@ -4,8 +4,8 @@
 #include <pybind11/stl.h>
 
 #include "calib/error.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/io/predictions_file.hpp"
-#include "calib/io/raw_input.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 
@@ -28,18 +28,19 @@ void RegisterMatch(py::module_& m) {
         }
         auto h = std::make_shared<DetectionsHandle>();
         py::gil_scoped_release unlocked;
-        for (const auto& path : {predictions, ground_truth, query}) {
-          if (!path.empty() && !std::filesystem::is_regular_file(path)) throw MissingFile(path + ": no such file");
-        }
-        RawDetections raw = io::ReadRawInput({predictions, ground_truth, query}, {}, "predictions", "ground_truth");
-        MatchedDetections matched = MatchToDetections(std::move(raw), options, predictions);
+        if (!std::filesystem::is_regular_file(predictions)) throw MissingFile(predictions + ": no such file");
+        // Through the one loader, as raw predictions whatever their form.
+        const io::DetectionsSource source = PythonSource(predictions, "predictions", ground_truth, query);
+        io::DetectionsRequest request;
+        request.truth = request.query = true;
+        request.match = options;
+        io::LoadedDetections matched = io::LoadDetections(source, io::RawFormOf(source.data), request);
         if (!out.empty()) {
-          io::WriteMatchedDetections(out, matched);
+          io::WriteMatchedSource(out, matched, io::WriteOptions{}.deflate_level);
           h->path = out;
         }
         h->d = std::move(matched.detections);
         h->truth = std::move(matched.truth);
-        h->truth->prediction_index = *h->d.prediction_index;
         h->query = std::move(matched.query);
         return h;
       },

@@ -104,3 +104,33 @@ def test_detections_without_ground_truth_have_no_detection_member(golden):
     assert not det.has_ground_truth
     assert det.prediction_index is None
     assert "detection" not in calib.evaluate(det, curves=False)
+
+
+def test_read_detections_takes_raw_predictions_as_every_command_does(nuscenes, cli, tmp_path):
+    """The one loader: read_detections of raw predictions (either form) equals
+    calib.match's result and `calib evaluate --data` on the same raw input."""
+    results, gt = nuscenes / "random_medium.results.json", nuscenes / "random_medium.gt.json"
+    det = calib.read_detections(results, ground_truth=gt)
+    matched = calib.match(results, gt)
+    assert det.has_ground_truth
+    for field in ("sample", "label", "logit", "matched", "prediction_index", "center_dist"):
+        np.testing.assert_array_equal(getattr(det, field), getattr(matched, field))
+    doc = calib.evaluate(det, curves=False)
+    from_cli = cli.json("evaluate", "--data", results, "--gt", gt, "--json", "-", "--no-curves")
+    for member in ("metrics", "per_threshold", "detection", "input"):
+        assert doc[member] == from_cli[member], member
+    assert doc["input"]["source"]["form"] == "nuscenes-json"
+    assert doc["input"]["source"]["files"][1]["path"] == str(gt)
+    _check_summary(doc["detection"], _expected(nuscenes, "random_medium")["metrics_summary"])
+    # A fit names the raw source in its artefact.
+    art = calib.fit(det, task="cls", method="TS", scope="global", thresholds="0.3")
+    assert art.to_dict()["input"]["source"]["form"] == "nuscenes-json"
+    # A detections file takes no ground truth.
+    out = tmp_path / "m.h5"
+    calib.match(results, gt, out=out)
+    with pytest.raises(ValueError, match="ground_truth does not apply here"):
+        calib.read_detections(out, ground_truth=gt)
+    with pytest.raises(ValueError, match="is a nuScenes results JSON"):
+        calib.read_detections(results)
+    with pytest.raises(FileNotFoundError):
+        calib.read_detections(results, ground_truth=tmp_path / "missing.json")

@@ -84,6 +84,19 @@ def label(m):
     return text
 
 
+HIGHER_IS_BETTER = ("map", "nds")
+
+
+def figure(m, metric):
+    """A result's figure as the tables show it: detection quality (mAP,
+    NDS) in percent from the `detection` member, the rest from `metrics`."""
+    if metric in HIGHER_IS_BETTER:
+        q = m.get("detection") or {}
+        v = q.get({"map": "mean_ap", "nds": "nd_score"}[metric])
+        return None if v is None else 100 * v
+    return m["metrics"].get(metric)
+
+
 def check_table(dom, results, name, task, metrics):
     rows = dom.tables.get(name)
     check(rows is not None, "no table " + name)
@@ -96,26 +109,28 @@ def check_table(dom, results, name, task, metrics):
     body = rows[1:]  # the first row is the header
     check(len(body) == len(by_label), "%s: %d rows, %d results" % (name, len(body), len(by_label)))
     for k, metric in enumerate(metrics):
-        values = [m["metrics"].get(metric) for m in by_label.values()]
-        low = min(v for v in values if v is not None)
+        values = [v for v in (figure(m, metric) for m in by_label.values()) if v is not None]
+        best = (max if metric in HIGHER_IS_BETTER else min)(values) if values else None
         for row in body:
             text = row[0]["text"].strip()
             m = by_label.get(text)
             check(m is not None, "%s: row %r has no metrics file" % (name, text))
             if m is None:
                 continue
-            v = m["metrics"].get(metric)
+            v = figure(m, metric)
             cell = row[k + 1]
             shown = cell["text"].replace("\u25bc", "").replace("\u25b2", "").strip()
             check(shown == ("-" if v is None else "%.3f" % v), "%s %s %s: %r for %r" % (name, text, metric, shown, v))
-            check(("best" in cell["class"].split()) == (v == low), "%s %s %s: best mark wrong" % (name, text, metric))
+            check(("best" in cell["class"].split()) == (v is not None and v == best),
+                  "%s %s %s: best mark wrong" % (name, text, metric))
             a = m.get("artefact")
             naive = None
             if a and a["method"].startswith("DA-"):
                 naive = by_label.get(a["method"][3:] + " " + a["scope"])
             want = ""
-            if naive and v is not None and naive["metrics"].get(metric) is not None:
-                want = "better" if v < naive["metrics"][metric] else "worse"
+            w = figure(naive, metric) if naive else None
+            if v is not None and w is not None and v != w:
+                want = "better" if (v > w) == (metric in HIGHER_IS_BETTER) else "worse"
             got = "better" if "has-better" in cell["class"] else "worse" if "has-worse" in cell["class"] else ""
             check(got == want, "%s %s %s: mark %r, expected %r" % (name, text, metric, got, want))
 
@@ -176,7 +191,8 @@ def main():
         check(dom.charts.get(section, 0) >= 1, "section %s: no chart (%r)" % (section, dom.charts))
     check("headline" in dom.charts, "no headline section")
     check(dom.charts.get("headline", 0) == 0, "the headline holds charts; it should hold the tables")
-    check_table(dom, results, "classification", "classification", ["dece", "laece", "laace"])
+    check_table(dom, results, "classification", "classification", ["dece", "laece", "laace", "map", "nds"])
+    check(any(m.get("detection") for m in results), "no metrics file carries detection quality")
     check_table(dom, results, "regression", "regression", ["mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"])
     check(dom.scripts == 0, "the page holds %d scripts" % dom.scripts)
     check(not dom.external, "external resources: %r" % dom.external)

@@ -15,8 +15,9 @@ fi
 rm -rf "$work"
 mkdir -p "$work"
 cd "$work"
-"$calib" synth --out data --samples 300 --shift-samples 150 >/dev/null
-"$calib" sweep --data data/val.h5 --shift data/shift/fog-*.h5 data/shift/snow-*.h5 --out res \
+# From raw predictions (matched by the sweep), so that the tables carry mAP and NDS.
+"$calib" synth --out data --samples 300 --shift-samples 150 --raw >/dev/null
+"$calib" sweep --data data/raw/val.h5 --shift data/raw/shift/fog-*.h5 data/raw/shift/snow-*.h5 --out res \
   --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres --jobs 2 \
   --methods cls:TS,cls:DA-TS,cls:IR,cls:DA-IR,cls:HB,reg:Depth,reg:TS,reg:DA-TS 2>/dev/null | tail -1
 

@@ -153,6 +153,10 @@ struct ArtefactInput {
   std::string path, sha256, part;
   double calib_fraction = 0.4;
   std::int64_t n_detections = 0;
+  // A raw source's record as JSON text (form, files with their SHA-256,
+  // match settings: io::SourceRecord); empty for a detections file, whose
+  // sha256 above is the file's own.
+  std::string source = {};
 };
 
 struct Artefact {

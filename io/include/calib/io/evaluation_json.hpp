@@ -22,6 +22,9 @@ enum class CurveDetail {
 struct EvaluationContext {
   std::string path;
   std::string sha256;  // empty: not recorded
+  // A raw source's record (io::SourceRecord: form, files, match); null for
+  // a detections file.
+  nlohmann::json source;
   std::string part;
   double calib_fraction = 0.4;
   Eigen::Index n_detections = 0;  // rows of the part

@@ -53,6 +53,10 @@ void WritePredictionsFile(const std::filesystem::path& path, const RawDetections
 // where given, /ground_truth and /samples/token, atomically.
 void WriteMatchedDetections(const std::filesystem::path& path, const MatchedDetections& m,
                             const WriteOptions& options = {});
+// The same from its parts.
+void WriteMatchedDetections(const std::filesystem::path& path, const Detections& detections,
+                            const DetectionTruth& truth, const std::optional<QueryArray>& query,
+                            const WriteOptions& options = {});
 
 // What detection quality needs of a detections file beyond section 3
 // (raw_boxes.hpp, DetectionTruth), or nullopt when it has no /ground_truth.
