@@ -88,7 +88,7 @@ TEST_CASE("fit is deterministic across thread counts", "[cli][fit][determinism]"
   const auto dir = calib::test::TempDir("cli_fit_threads");
   auto fit = [&](int threads) {
     const auto out = dir / ("t" + std::to_string(threads) + ".json");
-    const auto r = RunCalib("fit --data '" + val + "' --task cls --method DA-PS --scope classwise --thresholds 0.1 --de-updating deferred --threads " + std::to_string(threads) + " --seed 4 --out '" + out.string() + "' --quiet");
+    const auto r = RunCalib("fit --data '" + val + "' --task cls --method DA-PS --scope classwise --thresholds 0.1 --fitter de --de-updating deferred --threads " + std::to_string(threads) + " --seed 4 --out '" + out.string() + "' --quiet");
     REQUIRE(r.exit_status == 0);
     json j = calib::test::LoadJson(out);
     return j["fits"][0];
@@ -233,10 +233,11 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
                     "' " + extra);
   };
   const auto ceres = fit("TS", "--fitter ceres");
-  const auto polish = fit("PS", "");  // de polishes with Ceres by default
+  const auto polish = fit("PS", "--fitter de");  // de polishes with Ceres by default
   const auto closed_form = fit("HB", "");
-  const auto unpolished = fit("TS", "--de-polish none");
+  const auto unpolished = fit("TS", "--fitter de --de-polish none");
   const auto nlopt = fit("DA-TS", "--fitter nlopt");
+  const auto automatic = fit("DA-PS", "");  // auto (the default) never uses Ceres
   unsetenv("CALIB_CERES_MODULE");
   for (const auto* r : {&ceres, &polish}) {
     INFO(r->output);
@@ -244,7 +245,7 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
     CHECK(r->output.find(missing + " (absent)") != std::string::npos);
     CHECK(r->output.find("--de-polish none") != std::string::npos);
   }
-  for (const auto* r : {&closed_form, &unpolished, &nlopt}) {
+  for (const auto* r : {&closed_form, &unpolished, &nlopt, &automatic}) {
     INFO(r->output);
     CHECK(r->exit_status == 0);
   }
@@ -252,4 +253,36 @@ TEST_CASE("without the Ceres module only the fits that refine with Ceres fail", 
   const auto found = fit("TS", "--fitter ceres");
   INFO(found.output);
   CHECK(found.exit_status == 0);
+}
+
+TEST_CASE("fit runs auto by default, and DE's flags name --fitter de", "[cli][fit][auto]") {
+  const auto val = (SimulatedVal("cli_fit_auto", 600) / "val.h5").string();
+  const auto dir = calib::test::TempDir("cli_fit_auto");
+  const std::string base = "fit --data '" + val + "' --task cls --method DA-TS --scope classwise --thresholds 0.1,0.3 --quiet";
+  const auto implicit = RunCalib(base + " --out '" + (dir / "a.json").string() + "'");
+  const auto named = RunCalib(base + " --fitter auto --out '" + (dir / "b.json").string() + "'");
+  REQUIRE(implicit.exit_status == 0);
+  REQUIRE(named.exit_status == 0);
+  const json a = calib::test::LoadJson(dir / "a.json"), b = calib::test::LoadJson(dir / "b.json");
+  CHECK(a["fits"][0]["fit"]["fitter"] == "auto");
+  CHECK(a["fits"][0]["fit"]["settings"]["local"] == "newton");
+  for (size_t k = 0; k < 2; ++k) {
+    CHECK(a["fits"][k]["global"] == b["fits"][k]["global"]);
+    for (const auto& [name, c] : a["fits"][k]["classes"].items()) {
+      CHECK(c["params"] == b["fits"][k]["classes"][name]["params"]);
+      if (c["fallback"].is_null()) CHECK_FALSE(c["fit"]["starts"].empty());
+    }
+  }
+  const auto refused = RunCalib(base + " --de-popsize 20 --out '" + (dir / "c.json").string() + "'");
+  CHECK(refused.exit_status == 2);
+  CHECK(refused.output.find("--de-popsize does not apply here: it sets differential evolution (--fitter de)") !=
+        std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir / "c.json"));
+  // The regression default too: TS's exact search.
+  const auto reg = RunCalib("fit --data '" + val + "' --task reg --method TS --scope global --thresholds 0.3 --quiet --out '" +
+                            (dir / "r.json").string() + "'");
+  REQUIRE(reg.exit_status == 0);
+  const json r = calib::test::LoadJson(dir / "r.json");
+  CHECK(r["fits"][0]["fit"]["fitter"] == "auto");
+  CHECK(r["fits"][0]["fit"]["settings"]["search"] == "exact scale");
 }
