@@ -11,7 +11,8 @@
 # the fetched mirror; tests/golden/nuscenes/README.md). Prints the medians:
 #   calib  `calib match --pred raw/val.h5` then `calib evaluate` on its
 #          output (both whole processes; evaluate measures calibration and
-#          detection quality), wall and CPU;
+#          detection quality), wall and CPU; and `calib evaluate --data
+#          raw/val.h5` alone (one process, matched on the fly);
 #   devkit benchmarks/devkit_detection.py: its accumulate + calc_ap +
 #          calc_tp over every class and distance (DetectionEval.evaluate),
 #          and its whole process (json load, EvalBoxes, filters, metrics);
@@ -50,6 +51,9 @@ calib_run() {
     "$work/t_match" "$work/t_eval" >> "$work/calib_times"
   awk '{ print $4 }' "$work/t_match" >> "$work/rss_match"
   awk '{ print $4 }' "$work/t_eval" >> "$work/rss_eval"
+  # One process: evaluate on the raw predictions (matched on the fly).
+  /usr/bin/time -f '%e %U %S %M' -o "$work/t_one" "$calib" evaluate --data "$raw/val.h5" --json "$work/e1.json" >/dev/null
+  awk '{ printf "%.3f %.3f %d\n", $1, $2 + $3, $4 }' "$work/t_one" >> "$work/one_times"
 }
 devkit_run() {
   local t0 t1
@@ -72,15 +76,21 @@ calib_cpu=$(median_of "$work/calib_times" 2)
 devkit_metrics=$(median_of "$work/devkit_times" 1)
 devkit_process=$(median_of "$work/devkit_times" 3)
 printf 'calib match + evaluate (two processes): median wall %8.2f s, CPU %8.2f s\n' "$calib_wall" "$calib_cpu"
+printf 'calib evaluate on raw (one process):     median wall %8.2f s, CPU %8.2f s, peak RSS %.0f MiB\n' \
+  "$(median_of "$work/one_times" 1)" "$(median_of "$work/one_times" 2)" "$(( $(median_of "$work/one_times" 3) / 1024 ))"
 printf 'devkit accumulate + calc_ap + calc_tp:  median      %8.2f s\n' "$devkit_metrics"
 printf 'devkit whole process (load, filter, metrics): median %8.2f s\n' "$devkit_process"
 awk -v c="$calib_wall" -v m="$devkit_metrics" -v p="$devkit_process" 'BEGIN {
   printf "ratio devkit metrics / calib wall: %.1fx; devkit process / calib wall: %.1fx\n", m / c, p / c }'
+awk -v c="$(median_of "$work/one_times" 1)" -v m="$devkit_metrics" -v p="$devkit_process" 'BEGIN {
+  printf "ratio devkit metrics / calib one-process wall: %.1fx; devkit process / it: %.1fx\n", m / c, p / c }'
 
 # The same figures: calib's evaluate --json against the devkit's summary.
 "$py" -c "
 import json
 c = json.load(open('$work/e.json'))['detection']; d = json.load(open('$work/devkit.json'))
+one = json.load(open('$work/e1.json'))['detection']
+print('calib evaluate on raw: detection member %s that of match + evaluate' % ('equal to' if one == c else 'DIFFERENT from'))
 ok = abs(c['mean_ap'] - d['mean_ap']) <= 1e-9 and abs(c['nd_score'] - d['nd_score']) <= 1e-9
 print('figures: calib mAP %.10f NDS %.10f, devkit mAP %.10f NDS %.10f: %s' % (
     c['mean_ap'], c['nd_score'], d['mean_ap'], d['nd_score'], 'equal to 1e-9' if ok else 'DIFFERENT'))"

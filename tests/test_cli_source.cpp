@@ -2,6 +2,8 @@
 // as it reads the detections file calib match writes of them: the same
 // figures, fits and outputs; partners that do not fit the form are usage
 // errors naming the flags.
+#include <sys/stat.h>
+
 #include <catch2/catch.hpp>
 #include <functional>
 #include <fstream>
@@ -130,7 +132,15 @@ TEST_CASE("a source's partners must fit its form, and no command writes over a r
     int status;
     std::vector<std::string> fragments;
   };
+  // A FIFO is refused without being opened (opening it would block), as
+  // data alone, beside --gt, and as calib match's predictions.
+  const fs::path fifo = dir / "fifo.json";
+  fs::remove(fifo);
+  REQUIRE(mkfifo(fifo.c_str(), 0600) == 0);
   const std::vector<Case> cases = {
+      {"evaluate --data " + Q(fifo), 3, {"fifo.json: is not a regular file"}},
+      {"evaluate --data " + Q(fifo) + " --gt " + Q(d.gt), 3, {"fifo.json: is not a regular file"}},
+      {"match --pred " + Q(fifo) + " --gt " + Q(d.gt) + " --out " + Q(dir / "m.h5"), 3, {"fifo.json"}},
       {"evaluate --data " + Q(d.matched) + " --gt " + Q(d.gt), 2, {"--gt does not apply here", "matched already"}},
       {"evaluate --data " + Q(d.results), 2, {"--gt: ", "is a nuScenes results JSON"}},
       {"evaluate --data " + Q(d.h5) + " --query " + Q(d.h5), 2, {"--query: only a results JSON"}},
@@ -148,4 +158,5 @@ TEST_CASE("a source's partners must fit its form, and no command writes over a r
     for (const auto& f : c.fragments) CHECK(r.output.find(f) != std::string::npos);
   }
   CHECK(!fs::exists(dir / "none.json"));
+  CHECK(!fs::exists(dir / "m.h5"));
 }

@@ -18,6 +18,7 @@
 #include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
 #include "commands/detection_table.hpp"
+#include "commands/heap_policy.hpp"
 #include "commands/source_flags.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
@@ -74,6 +75,9 @@ std::string ArtefactLabel(const Artefact& a) {
 }
 
 int RunEvaluate(const EvaluateFlags& flags) {
+  // The input's columns (and a raw source's, once matched) are freed as the
+  // evaluation's are gathered: kept in the heap, their pages serve those.
+  KeepFreedMemoryForReuse();
   const Part part = ParsePart(flags.part, "--part");
   if (flags.no_curves && flags.json.empty())
     ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");

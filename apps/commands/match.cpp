@@ -1,6 +1,5 @@
 // calib match: raw predictions + ground truth -> a section-3 detections file
 // (DESIGN section 11).
-#include <malloc.h>
 
 #include <iomanip>
 #include <iostream>
@@ -10,6 +9,7 @@
 #include "calib/io/predictions_file.hpp"
 #include "calib/matching.hpp"
 #include "commands/commands.hpp"
+#include "commands/heap_policy.hpp"
 #include "options/flag_text.hpp"
 
 namespace calib::app {
@@ -24,10 +24,8 @@ struct MatchFlags {
 
 int RunMatch(const MatchFlags& flags) {
   // The input's arrays are freed as the output's are gathered: kept in the
-  // heap rather than unmapped, their pages serve the output without a fault
-  // each (about 10 us a page on a virtual machine).
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // heap, their pages serve the output without a fault each.
+  KeepFreedMemoryForReuse();
   MatchOptions options;
   options.match_distance = flags.match_distance;
   if (flags.class_range == "none") {

@@ -21,6 +21,14 @@
 namespace calib::io {
 namespace {
 
+// Only a regular file's content is looked at: opening a FIFO would block,
+// and a device never ends. Anything else goes to the reader, which refuses
+// it naming the rule ("is not a regular file", "cannot open").
+bool IsRegularFile(const std::filesystem::path& path) {
+  struct stat info {};
+  return stat(path.c_str(), &info) == 0 && S_ISREG(info.st_mode);
+}
+
 // Whether `path` holds an HDF5 superblock signature where the format allows
 // one (offset 0, then 512, 1024, 2048, ... : a user block before it).
 bool HasHdf5Signature(const std::filesystem::path& path) {
@@ -113,6 +121,14 @@ LoadedDetections LoadDetectionsFile(const DetectionsSource& source, const Detect
 }
 
 LoadedDetections LoadRawSource(const DetectionsSource& source, SourceForm form, const DetectionsRequest& request) {
+  // Each input is refused before a reader opens it (a FIFO would block).
+  for (const auto& [flag, path] : source.Given()) {
+    struct stat info {};
+    if (stat(path.c_str(), &info) == 0 && !S_ISREG(info.st_mode)) {
+      ThrowInvalidData(path.string() + ": is not a regular file; " + flag + " names a file of raw predictions or "
+                       "their ground truth");
+    }
+  }
   LoadedDetections out;
   out.form = form;
   out.files = {{"predictions", source.data, ""}};
@@ -170,6 +186,7 @@ bool DetectionsRequest::IsValid(std::string* why) const {
 }
 
 SourceForm DataFormOf(const std::filesystem::path& data) {
+  if (!IsRegularFile(data)) return SourceForm::kDetectionsFile;
   if (LooksLikeJson(data)) return SourceForm::kNuScenesJson;
   return IsPredictionsFile(data) ? SourceForm::kPredictionsHdf5 : SourceForm::kDetectionsFile;
 }
@@ -192,6 +209,10 @@ SourceForm FormOf(const DetectionsSource& source) {
     ThrowInvalidData(data + ": cannot open (" + std::strerror(errno) + "); " + source.data_flag +
                      " names a detections file or raw predictions");
   }
+  if (source.Given().size() > 1 && !S_ISREG(info.st_mode)) {
+    ThrowInvalidData(data + ": is not a regular file; " + source.data_flag +
+                     " names a detections file or raw predictions");
+  }
   for (const auto& [flag, path] : source.Given()) {
     if (flag == source.data_flag) continue;
     ThrowUsage(flag + " does not apply here: " + data + " (" + source.data_flag +
@@ -203,7 +224,8 @@ SourceForm FormOf(const DetectionsSource& source) {
 }
 
 SourceForm RawFormOf(const std::filesystem::path& predictions) {
-  return LooksLikeJson(predictions) ? SourceForm::kNuScenesJson : SourceForm::kPredictionsHdf5;
+  return IsRegularFile(predictions) && LooksLikeJson(predictions) ? SourceForm::kNuScenesJson
+                                                                  : SourceForm::kPredictionsHdf5;
 }
 
 LoadedDetections LoadDetections(const DetectionsSource& source, const DetectionsRequest& request) {
