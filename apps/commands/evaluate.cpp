@@ -8,7 +8,7 @@
 #include "calib/evaluate_detection.hpp"
 #include "calib/evaluate_detection_bootstrap.hpp"
 #include "calib/io/detection_json.hpp"
-#include "calib/io/predictions_file.hpp"
+#include "calib/io/detections_source.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
@@ -20,6 +20,8 @@
 #include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
 #include "commands/detection_table.hpp"
+#include "commands/heap_policy.hpp"
+#include "commands/source_flags.hpp"
 #include "commands/table.hpp"
 #include "options/flag_text.hpp"
 
@@ -27,7 +29,7 @@ namespace calib::app {
 namespace {
 
 struct EvaluateFlags {
-  std::string data;
+  SourceFlags source;
   std::string part = "all";
   double calib_fraction = 0.4;
   std::optional<std::string> thresholds;  // default: the artefact's grid, else the paper's
@@ -54,10 +56,14 @@ std::string ArtefactLabel(const Artefact& a) {
 }
 
 int RunEvaluate(const EvaluateFlags& flags) {
+  // The input's columns (and a raw source's, once matched) are freed as the
+  // evaluation's are gathered: kept in the heap, their pages serve those.
+  KeepFreedMemoryForReuse();
   const Part part = ParsePart(flags.part, "--part");
   if (flags.no_curves && flags.json.empty())
     ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");
-  RefuseOutputOverInput(flags.json, "--json", flags.data, "--data");
+  RefuseOutputOverSource(flags.json, "--json", flags.source);
+  const std::string& data = flags.source.data;
   for (const auto& path : flags.artefacts) RefuseOutputOverInput(flags.json, "--json", path, "--artefact");
   EvaluationOptions options;
   options.mca_variant = ParseMcaVariant(flags.mca_variant, "--mca-variant");
@@ -88,23 +94,24 @@ int RunEvaluate(const EvaluateFlags& flags) {
     read.datasets.density = read.datasets.z_dens = read.datasets.density || a.traits().density_aware;
   }
   // The JSON names its input by hash: computed while the guarded child
-  // reads (commands/fit.cpp).
-  std::string sha256;
-  Detections d;
-  if (flags.json.empty()) {
-    d = io::ReadDetections(flags.data, read);
-  } else {
-    io::HashedDetections read_in = io::ReadAndHashDetections(flags.data, read);
-    d = std::move(read_in.detections);
-    sha256 = std::move(read_in.sha256);
-  }
-  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", flags.data);
+  // reads (commands/fit.cpp). The ground truth comes with a matched file
+  // (/ground_truth) or a raw source, for detection quality.
+  io::DetectionsRequest request;
+  request.datasets = read.datasets;
+  request.float32_boxes = read.float32_boxes;
+  request.truth = true;
+  request.hash = !flags.json.empty();
+  io::LoadedDetections loaded = io::LoadDetections(SourceOf(flags.source), request);
+  Detections d = std::move(loaded.detections);
+  const std::string sha256 = std::move(loaded.sha256);
+  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", data);
   // Detection quality's inputs are gathered before the evaluation input
   // takes the detections' arrays.
   std::optional<DetectionInput> detection_input;
   std::string detection_absent;
-  if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
-    detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
+  if (loaded.truth) {
+    detection_input = MakeDetectionInput(d, *loaded.truth, rows, part, flags.calib_fraction, data, &detection_absent);
+    loaded.truth.reset();
   }
   // The resamples, of the part's frames (those of its ground truth too):
   // before the input takes `sample`.
@@ -131,12 +138,12 @@ int RunEvaluate(const EvaluateFlags& flags) {
   for (const Artefact& a : artefacts)
     (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
   const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
-  const EvaluationRows evaluated{d, flags.data, rows};
+  const EvaluationRows evaluated{d, data, rows};
   const std::optional<GridBootstrap> own = grid_bootstrap(0);
   const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
-    CheckSameClasses(artefacts[k], d, flags.data);
+    CheckSameClasses(artefacts[k], d, data);
     // The family an artefact leaves alone is the detector's, from e.
     const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
     calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options,
@@ -168,7 +175,8 @@ int RunEvaluate(const EvaluateFlags& flags) {
     detection_boot = BootstrapDetectionScores(detection, artefact_ptrs, flags.artefacts, fit_threshold, d, rows, *boot);
 
   io::EvaluationContext ctx;
-  ctx.path = flags.data;
+  ctx.path = data;
+  ctx.source = io::SourceRecord(loaded, request.match);
   ctx.part = std::string(PartName(part));
   ctx.calib_fraction = flags.calib_fraction;
   ctx.n_detections = static_cast<Eigen::Index>(rows.size());
@@ -180,7 +188,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
 
   const bool json_to_stdout = flags.json == "-";
   if (!json_to_stdout) {
-    std::cout << "calib evaluate: " << flags.data << " (part " << ctx.part << ", "
+    std::cout << "calib evaluate: " << data << (loaded.raw() ? " (matched on the fly)" : "") << " (part " << ctx.part << ", "
               << rows.size() << " detections, " << GridSummary(thresholds) << ")\n"
               << "confidence: "
               << (input.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
@@ -281,7 +289,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
 
 Command RegisterEvaluate(CLI::App& app) {
   auto flags = std::make_shared<EvaluateFlags>();
-  app.add_option("--data", flags->data, "detections file (HDF5)")->required();
+  AddSourceFlags(app, flags->source, "the detections to measure");
   app.add_option("--part", flags->part, "calib, test or all (the sequential split by sample)")
       ->capture_default_str();
   app.add_option("--calib-fraction", flags->calib_fraction,
