@@ -25,11 +25,13 @@ add_executable(calib
   commands/apply.cpp
   commands/bootstrap_table.cpp
   commands/density.cpp
+  commands/density_scoring.cpp
   commands/detection_table.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
   commands/match.cpp
+  commands/match_density.cpp
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp

@@ -24,6 +24,7 @@ add_library(calib_core
   src/simulate.cpp
   src/simulate_raw.cpp
   src/split.cpp
+  src/z_source.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)
 target_include_directories(calib_core PUBLIC

@@ -51,7 +51,8 @@ add_executable(calib_tests
   test_schedule.cpp
   test_sha256.cpp
   test_simulate.cpp
-  test_sweep.cpp)
+  test_sweep.cpp
+  test_z_source.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
 target_link_libraries(calib_tests PRIVATE calib::density calib::kernels calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain

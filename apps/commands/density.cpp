@@ -17,6 +17,7 @@
 #include "calib/io/features_file.hpp"
 #include "calib/io/sha256.hpp"
 #include "commands/commands.hpp"
+#include "commands/density_scoring.hpp"
 #include "options/flag_text.hpp"
 
 namespace calib::app {
@@ -155,40 +156,22 @@ int RunDensityFit(const DensityFitFlags& f) {
   return 0;
 }
 
-// The detections' classes must be the model's: the same names, or as many
-// classes when the model's training file named none ("0", "1", ...).
-void CheckClasses(const density::DensityModel& m, const Detections& d, const std::string& data,
-                  const std::string& model_path) {
-  bool numbered = true;
-  for (int c = 0; c < m.num_classes(); ++c) numbered = numbered && m.class_names[static_cast<size_t>(c)] == std::to_string(c);
-  const bool same = numbered ? d.num_classes() == m.num_classes() : d.class_names == m.class_names;
-  if (same) return;
-  auto list = [](const std::vector<std::string>& names) {
-    std::string out;
-    for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
-    return out;
-  };
-  ThrowInvalidData(data + ": root attribute 'class_names' (" + list(d.class_names) + ") is not the classes of " +
-                   model_path + " (" + list(m.class_names) +
-                   "); score detections of the detector and classes the model was fitted on");
-}
-
 int RunDensityScore(const DensityScoreFlags& f) {
   const auto limit = ThreadLimit(f.threads);
   // --out may be --data itself: the in-place update keeps every dataset.
   RefuseOutputOverInput(f.out, "--out", f.model, "--model");
   if (!f.features.empty()) RefuseOutputOverInput(f.out, "--out", f.features, "--features");
-  const density::DensityModel model = io::ReadDensityModel(f.model);
+  const ScoringModel model = ReadScoringModel(f.model);
   io::ReadOptions options;
   options.datasets = io::OptionalDatasets::None();
   options.datasets.z_dens = true;
   const Detections d = io::ReadDetections(f.data, options);
-  CheckClasses(model, d, f.data, f.model);
+  CheckModelClasses(model, d.class_names, f.data);
   const io::QueryFeatures queries = io::ReadDetectionQueries(
       f.data, d.size(), f.features.empty() ? std::nullopt : std::optional<std::filesystem::path>(f.features));
   const std::vector<int> labels(d.label.data(), d.label.data() + d.size());
-  const Eigen::VectorXd density = density::NormalizedDensity(model, queries.queries, labels, queries.source);
-  io::WriteDensityCopy(f.data, f.out, density.array(), d.z_dens.has_value());
+  const Eigen::ArrayXd density = ScoreQueries(model, queries.queries, labels, queries.source);
+  io::WriteDensityCopy(f.data, f.out, density, d.z_dens.has_value(), model.ref);
   if (f.quiet) return 0;
   const Eigen::Index n = density.size();
   std::cout << "calib density score: wrote " << f.out << " (" << n << " detections, density";
@@ -197,7 +180,7 @@ int RunDensityScore(const DensityScoreFlags& f) {
               << 100.0 * static_cast<double>((density.array() == 0).count()) / static_cast<double>(n) << " % at 0, "
               << 100.0 * static_cast<double>((density.array() == 1).count()) / static_cast<double>(n) << " % at 1";
   }
-  std::cout << ")\n";
+  std::cout << "; " << model.ref.estimator << " model " << model.ref.sha256 << ")\n";
   if (d.z_dens) {
     std::cout << "  removed /detections/z_dens: it would take precedence over the new density in "
                  "every density-aware fit\n";

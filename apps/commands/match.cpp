@@ -4,19 +4,21 @@
 
 #include <iomanip>
 #include <iostream>
+#include <optional>
 
 #include "calib/error.hpp"
 #include "calib/io/predictions_file.hpp"
 #include "calib/io/raw_input.hpp"
 #include "calib/matching.hpp"
 #include "commands/commands.hpp"
+#include "commands/match_density.hpp"
 #include "options/flag_text.hpp"
 
 namespace calib::app {
 namespace {
 
 struct MatchFlags {
-  std::string pred, gt, query, out;
+  std::string pred, gt, query, out, density_model;
   double match_distance = 2.0;
   std::string class_range = "detection_cvpr_2019";
   int deflate = 0;
@@ -36,13 +38,23 @@ int RunMatch(const MatchFlags& flags) {
     ThrowUsage("--class-range: '" + flags.class_range +
                "' is not a class-range setting; use detection_cvpr_2019 (the devkit's ranges, the default) or none");
   }
-  for (const auto& [in, flag] : {std::pair{flags.pred, "--pred"}, std::pair{flags.gt, "--gt"}, std::pair{flags.query, "--query"}}) {
+  for (const auto& [in, flag] : {std::pair{flags.pred, "--pred"}, std::pair{flags.gt, "--gt"},
+                                 std::pair{flags.query, "--query"}, std::pair{flags.density_model, "--density-model"}}) {
     if (!in.empty()) RefuseOutputOverInput(flags.out, "--out", in, flag);
   }
+  // The model first: a model that cannot be used fails before the matching's work.
+  std::optional<ScoringModel> model;
+  if (!flags.density_model.empty()) model = ReadScoringModel(flags.density_model);
   RawDetections raw = io::ReadRawInput({flags.pred, flags.gt, flags.query});
   const Eigen::Index n_predictions = raw.predictions.size(), n_ground_truth = raw.ground_truth.size();
   const size_t n_samples = raw.sample_tokens.size();
-  const MatchedDetections m = MatchToDetections(std::move(raw), options, flags.pred);
+  MatchedDetections m = MatchToDetections(std::move(raw), options, flags.pred);
+  std::string replaced;
+  if (model) {
+    const std::string queries = flags.query.empty() ? flags.pred + ": dataset '/predictions/query'"
+                                                    : flags.query + ": dataset '/query' (by query_index)";
+    replaced = ScoreMatchedQueries(*model, queries, &m);
+  }
   io::WriteOptions write;
   write.deflate_level = flags.deflate;
   io::WriteMatchedDetections(flags.out, m, write);
@@ -57,7 +69,14 @@ int RunMatch(const MatchFlags& flags) {
             << " m (precision " << std::fixed << std::setprecision(3)
             << (d.size() ? static_cast<double>(matched) / static_cast<double>(d.size()) : 0.0) << ", recall "
             << (m.truth.ground_truth.size() ? static_cast<double>(matched) / static_cast<double>(m.truth.ground_truth.size()) : 0.0)
-            << ")\nwrote " << flags.out << "\n";
+            << ")\n";
+  if (model) {
+    std::cout << "  density of every query scored by the " << model->ref.estimator << " model " << flags.density_model
+              << " (sha256 " << model->ref.sha256 << ")";
+    if (!replaced.empty()) std::cout << "; the predictions' own " << replaced << " replaced";
+    std::cout << "\n";
+  }
+  std::cout << "wrote " << flags.out << "\n";
   return 0;
 }
 
@@ -70,6 +89,8 @@ Command RegisterMatch(CLI::App& app) {
                  "ground truth: a file holding /ground_truth, or the devkit's serialised EvalBoxes JSON "
                  "(default: the predictions file's own /ground_truth)");
   app.add_option("--query", flags->query, "HDF5 file whose /query rows a results JSON's query_index keys name");
+  app.add_option("--density-model", flags->density_model,
+                 "density model (calib density fit): write the normalised density of every query (DESIGN section 13)");
   app.add_option("--match-distance", flags->match_distance,
                  "centre distance (m) of the file's matched/center_dist/gt labels; a match is closer than it")
       ->check(RealIn(0.0, true, 1e6, false))

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "calib/io/detections_file.hpp"
+#include "calib/io/features_file.hpp"
 #include "commands/commands.hpp"
 
 namespace calib::app {
@@ -15,6 +16,8 @@ Command RegisterValidate(CLI::App& app) {
     io::ReadOptions read;
     read.float32_boxes = true;
     const Detections d = io::ReadDetections(*path, read);
+    // The queries too, where the file has them: every feature finite.
+    const std::optional<io::QueryFeatures> query = io::ReadOwnQueries(*path, d.size());
     // Distinct samples by sorting a copy: a std::set costs a node per row.
     std::vector<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
     std::sort(samples.begin(), samples.end());
@@ -43,8 +46,16 @@ Command RegisterValidate(CLI::App& app) {
         any = true;
       }
     }
+    if (query) {
+      std::cout << " query [" << query->queries.rows() << ", " << query->queries.cols() << "]";
+      any = true;
+    }
     if (!any) std::cout << " none";
     std::cout << "\n";
+    if (d.density_model) {
+      std::cout << "  density scored by the " << d.density_model->estimator << " density model "
+                << d.density_model->sha256 << "\n";
+    }
     const std::string missing = DescribeMissingBoxes(d);
     if (!missing.empty() && (d.mean || d.var || d.gt || d.f32.mean || d.f32.var || d.f32.gt)) {
       std::cout << "  note: regression metrics and fits " << missing << "\n";

@@ -357,6 +357,7 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   a.gamma = options.gamma;
   a.class_names = d.class_names;
   a.input = input;
+  fit_internal::RecordDensityModel(d, &a);
   const std::vector<double> grid =
       options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
   const Settings settings = SettingsOf(options, BoundsFor(options));

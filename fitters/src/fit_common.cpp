@@ -7,6 +7,7 @@
 #include "calib/error.hpp"
 #include "calib/fitters/schedule.hpp"
 #include "calib/math.hpp"
+#include "calib/z_source.hpp"
 #include "calib/kernels/kernels.hpp"
 #include "ceres_module.hpp"
 
@@ -72,20 +73,25 @@ std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector
 std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
                                        ThresholdFit* fit) {
   std::vector<double> z(selected.size(), 0.0);
-  if (d.z_dens) {
-    fit->density_from_file = true;
-    for (size_t j = 0; j < selected.size(); ++j) z[j] = (*d.z_dens)(selected[j]);
+  fit->z_source = ZSourceOf(d);
+  const Eigen::ArrayXd& values = *ZSourceValues(d, fit->z_source);
+  if (!maps::TraitsOf(fit->z_source).standardised) {
+    for (size_t j = 0; j < selected.size(); ++j) z[j] = values(selected[j]);
     return z;
   }
   std::vector<int> labels;
   std::vector<double> q;
   for (Eigen::Index i : selected) {
     labels.push_back(d.label(i));
-    q.push_back((*d.density)(i));
+    q.push_back(values(i));
   }
   fit->density = FitDensityStandardiser(labels, q, d.num_classes());
   for (size_t j = 0; j < selected.size(); ++j) z[j] = fit->density->Z(labels[j], q[j]);
   return z;
+}
+
+void RecordDensityModel(const Detections& d, Artefact* a) {
+  if (a->DensityAware() && maps::TraitsOf(ZSourceOf(d)).records_model) a->density_model = d.density_model;
 }
 
 namespace {
@@ -164,7 +170,7 @@ std::vector<ThresholdPlan> PlanGrid(size_t count, bool parallel, const std::stri
 namespace {
 
 bool SameDensity(const ThresholdFit& a, const ThresholdFit& b) {
-  if (a.density_from_file != b.density_from_file || a.density.has_value() != b.density.has_value())
+  if (a.z_source != b.z_source || a.density.has_value() != b.density.has_value())
     return false;
   if (!a.density) return true;
   const DensityStandardiser &x = *a.density, &y = *b.density;
@@ -205,7 +211,8 @@ bool CanReuseGlobal(const Artefact& global, const Artefact& header,
                     std::uint64_t seed) {
   const ArtefactInput &a = global.input, &b = header.input;
   if (global.scope != Scope::kGlobal || global.method != header.method || global.gamma != header.gamma ||
-      global.class_names != header.class_names || a.path != b.path || a.sha256 != b.sha256 ||
+      global.class_names != header.class_names || global.density_model != header.density_model ||
+      a.path != b.path || a.sha256 != b.sha256 ||
       a.part != b.part || a.calib_fraction != b.calib_fraction || a.n_detections != b.n_detections ||
       global.fits.size() != plans.size()) {
     return false;

@@ -37,6 +37,10 @@ std::vector<Eigen::Index> RowsAtThreshold(const Detections& d, const std::vector
 std::vector<double> StandardiseDensity(const Detections& d, const std::vector<Eigen::Index>& selected,
                                        ThresholdFit* fit);
 
+// Records in `a` the density model that scored its fits' density, where
+// they take z from a scored density (z source "model").
+void RecordDensityModel(const Detections& d, Artefact* a);
+
 // The rows one fit uses: all of a threshold's (label -1) or one class's,
 // with their standardised density.
 struct FitRows {

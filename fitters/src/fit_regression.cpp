@@ -265,6 +265,7 @@ Artefact FitRegressionArtefact(const Detections& d, const std::vector<Eigen::Ind
   a.gamma = options.gamma;
   a.class_names = d.class_names;
   a.input = input;
+  fit_internal::RecordDensityModel(d, &a);
   const std::vector<double> grid = options.thresholds.empty() ? DefaultThresholds() : options.thresholds;
   const Settings settings = SettingsOf(options);
   // Every (threshold, global or class, output) fit is a task of its own,

@@ -95,6 +95,7 @@ json ArtefactToJson(const Artefact& a) {
                   {"part", a.input.part},
                   {"calib_fraction", a.input.calib_fraction},
                   {"n_detections", a.input.n_detections}};
+  if (a.density_model) out["density_model"] = {{"sha256", a.density_model->sha256}, {"estimator", a.density_model->estimator}};
   json fits = json::array();
   for (const ThresholdFit& f : a.fits) {
     json jf;
@@ -104,7 +105,7 @@ json ArtefactToJson(const Artefact& a) {
     // statistics of its own carries the pooled ones, marked "pooled".
     json density = json::object();
     if (a.DensityAware()) {
-      jf["density_source"] = f.density_from_file ? "z_dens" : "density";
+      jf["density_source"] = maps::TraitsOf(f.z_source).name;
       if (f.density) {
         for (size_t c = 0; c < a.class_names.size(); ++c) {
           const auto& s = f.density->per_class[c];

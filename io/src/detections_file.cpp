@@ -186,6 +186,40 @@ std::optional<std::pair<size_t, size_t>> FirstDuplicate(const std::vector<std::s
   return best;
 }
 
+// The density model that scored /detections/density, where its attributes
+// name one: both attributes or neither, a sha256 of 64 lowercase
+// hexadecimal digits and an estimator's name.
+std::optional<DensityModelRef> DensityModelOf(const H5::Group& group, const ReadContext& ctx) {
+  if (!group.nameExists("density") || group.childObjType("density") != H5O_TYPE_DATASET) return std::nullopt;
+  const H5::DataSet ds = group.openDataSet("density");
+  const char* sha = kDensityModelShaAttribute;
+  const char* estimator = kDensityModelEstimatorAttribute;
+  const bool has_sha = ds.attrExists(sha), has_estimator = ds.attrExists(estimator);
+  if (!has_sha && !has_estimator) return std::nullopt;
+  if (has_sha != has_estimator) {
+    Reject(ctx.name, "density", -1,
+           std::string("has the attribute '") + (has_sha ? sha : estimator) + "' without '" +
+               (has_sha ? estimator : sha) + "'; a scored density names its model by both (calib density score "
+               "writes them)");
+  }
+  auto text = [&](const char* name) {
+    const H5::Attribute attr = ds.openAttribute(name);
+    const std::vector<std::string> v = ReadStringAttribute(attr, ctx, name);
+    if (attr.getTypeClass() != H5T_STRING || v.size() != 1 || v[0].empty() || !IsValidUtf8(v[0])) {
+      Reject(ctx.name, "density", -1, std::string("attribute '") + name + "' must be one non-empty UTF-8 string");
+    }
+    return v[0];
+  };
+  DensityModelRef m{text(sha), text(estimator)};
+  bool hex = m.sha256.size() == 64;
+  for (char c : m.sha256) hex = hex && ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'));
+  if (!hex) {
+    Reject(ctx.name, "density", -1, std::string("attribute '") + sha +
+                                        "' must be 64 lowercase hexadecimal digits (the model file's sha256)");
+  }
+  return m;
+}
+
 // --- datasets -----------------------------------------------------------------
 
 struct DatasetShape {
@@ -459,6 +493,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
   CheckDeclaredSize(logit, logit_shape, ctx, "logit");
   const auto n = static_cast<Eigen::Index>(logit_shape.rows);
   DatasetReader reader(group, ctx, n, out);
+  if (ctx.options.datasets.density) d.density_model = DensityModelOf(group, ctx);
   out.Attributes(d);
 
   using detail::WireColumn;
@@ -702,6 +737,7 @@ void detail::WriteDetectionsInto(H5::H5File& file, const Detections& d, const Wr
   w.Floats("center_dist", d.center_dist);
   if (d.ego_dist) w.Floats("ego_dist", *d.ego_dist);
   if (d.density) w.Floats("density", *d.density);
+  if (d.density && d.density_model) detail::WriteDensityModelAttributes(group, *d.density_model);
   if (d.z_dens) w.Floats("z_dens", *d.z_dens);
   if (d.mean) w.Matrix("mean", *d.mean);
   if (d.var) w.Matrix("var", *d.var);
@@ -774,13 +810,21 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
 }
 
 void WriteDensityCopy(const std::filesystem::path& source, const std::filesystem::path& out,
-                      const Eigen::ArrayXd& density, bool remove_z_dens) {
+                      const Eigen::ArrayXd& density, bool remove_z_dens,
+                      const std::optional<DensityModelRef>& model) {
   WriteCopyWith(source, out, "adding the density to a copy of", "the density",
                 [&](H5::Group& group, detail::DatasetWriter& w) {
                   if (group.nameExists("density")) group.unlink("density");
                   if (remove_z_dens && group.nameExists("z_dens")) group.unlink("z_dens");
                   w.Floats("density", density);
+                  if (model) detail::WriteDensityModelAttributes(group, *model);
                 });
+}
+
+void detail::WriteDensityModelAttributes(H5::Group& group, const DensityModelRef& model) {
+  H5::DataSet density = group.openDataSet("density");
+  WriteStringAttribute(density, kDensityModelShaAttribute, {model.sha256}, true);
+  WriteStringAttribute(density, kDensityModelEstimatorAttribute, {model.estimator}, true);
 }
 
 }  // namespace calib::io

@@ -210,6 +210,9 @@ void WireWriter::Attributes(const Detections& d) {
   Text(d.corruption);
   Count(d.severity ? 1 : 0);
   Count(static_cast<std::uint64_t>(d.severity.value_or(0)));
+  Count(d.density_model ? 1 : 0);
+  Text(d.density_model ? d.density_model->sha256 : "");
+  Text(d.density_model ? d.density_model->estimator : "");
 }
 
 void WireWriter::BeginColumn(WireColumn column, WireType type, std::uint64_t rows,
@@ -253,13 +256,19 @@ Detections ReadWire(const std::vector<int>& fds, const std::string& name, bool f
     std::string corruption = r.Text();
     const bool has_severity = r.Count() != 0;
     const auto severity = static_cast<std::int64_t>(r.Count());
+    const bool has_model = r.Count() != 0;
+    DensityModelRef model;
+    model.sha256 = r.Text();
+    model.estimator = r.Text();
     if (part == 0) {
       d.class_names = std::move(class_names);
       d.split = std::move(split);
       d.corruption = std::move(corruption);
       if (has_severity) d.severity = severity;
+      if (has_model) d.density_model = std::move(model);
     } else if (class_names != d.class_names || split != d.split || corruption != d.corruption ||
-               has_severity != d.severity.has_value() || (has_severity && severity != *d.severity)) {
+               has_severity != d.severity.has_value() || (has_severity && severity != *d.severity) ||
+               has_model != d.density_model.has_value() || (has_model && model != *d.density_model)) {
       r.Fail();
     }
 

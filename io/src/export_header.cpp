@@ -76,7 +76,7 @@ std::string MapTypeOf(Method m, const char* list) {
 
 // Per-class density statistics where the method standardises raw density.
 void WriteDensityTables(std::ostream& o, const Artefact& a, const ThresholdFit& f) {
-  if (!a.DensityAware() || f.density_from_file || !f.density) return;
+  if (!a.DensityAware() || !maps::TraitsOf(f.z_source).standardised || !f.density) return;
   std::vector<double> mu, sigma;
   for (size_t c = 0; c < a.class_names.size(); ++c) {
     const DensityStats& s = f.density->StatsOf(static_cast<int>(c));
@@ -89,10 +89,20 @@ void WriteDensityTables(std::ostream& o, const Artefact& a, const ThresholdFit& 
     << "inline constexpr double kDensitySigma[kNumClasses] = {" << NumList(sigma) << "};\n\n";
 }
 
+// Where the density is scored by a model: the model the `density` argument
+// must come from (nothing for the other z sources).
+std::string DensityModelLines(const Artefact& a, const ThresholdFit& f) {
+  if (!a.DensityAware() || !maps::TraitsOf(f.z_source).records_model || !a.density_model) return "";
+  return "// The density model (calib density fit) whose normalised density `density` must\n"
+         "// be: its file's sha256 and estimator.\n"
+         "inline constexpr const char* kDensityModelSha256 = \"" + a.density_model->sha256 + "\";\n"
+         "inline constexpr const char* kDensityModelEstimator = " + Quoted(a.density_model->estimator) + ";\n";
+}
+
 // The line of Calibrate that computes z.
 std::string DeviationLine(const Artefact& a, const ThresholdFit& f) {
   if (!a.DensityAware()) return "";
-  if (f.density_from_file) return "  const double z = density;\n";
+  if (!maps::TraitsOf(f.z_source).standardised) return "  const double z = density;\n";
   return "  const double z = detail::StandardisedDensity(density, kDensityMu[label], "
          "kDensitySigma[label]);\n";
 }
@@ -339,6 +349,7 @@ std::string CHeaderExport(const Artefact& a, const ThresholdFit& f, const Export
     << "// What Calibrate's `density` argument is: \"raw\" (the detector's normalised\n"
        "// density, standardised here), \"z_dens\" (already standardised) or \"ignored\".\n"
     << "inline constexpr const char* kDensityInput = \"" << DensityInputName(a, f) << "\";\n"
+    << DensityModelLines(a, f)
     << "inline constexpr int kNumClasses = " << a.class_names.size() << ";\n"
     << "inline constexpr const char* kClassNames[kNumClasses] = {" << List(a.class_names, Quoted)
     << "};\n\n";

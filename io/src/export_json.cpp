@@ -56,7 +56,7 @@ json ReducedRecord(const json& record) {
 
 const char* DensityInputName(const Artefact& a, const ThresholdFit& f) {
   if (!a.DensityAware()) return "ignored";
-  return f.density_from_file ? "z_dens" : "raw";
+  return maps::TraitsOf(f.z_source).density_input;
 }
 
 GoldenVectors ExportGoldenVectors(const Artefact& a, const ThresholdFit& f, const ExportSource& source) {

@@ -19,7 +19,8 @@ std::string Num(double v) {
 
 std::vector<std::string> OnnxInputNames(const Artefact& a, const ThresholdFit& f) {
   const bool density = a.DensityAware();
-  const bool raw_density = density && !f.density_from_file;
+  const maps::ZSourceTraits& z = maps::TraitsOf(f.z_source);
+  const bool raw_density = density && z.standardised;
   const bool label = a.scope == Scope::kClasswise || raw_density;
   std::vector<std::string> names;
   if (a.task() == Task::kClassification) {
@@ -29,7 +30,7 @@ std::vector<std::string> OnnxInputNames(const Artefact& a, const ThresholdFit& f
   }
   if (label) names.push_back("label");
   if (a.task() == Task::kRegression && a.traits().uses_ego_distance) names.push_back("ego_dist");
-  if (density) names.push_back(raw_density ? "density" : "z_dens");
+  if (density) names.push_back(z.onnx_input);
   return names;
 }
 
@@ -74,6 +75,8 @@ std::vector<std::pair<std::string, std::string>> ModelMetadata(const Artefact& a
   add("threshold", Num(f.threshold));
   add("gamma", Num(a.gamma));
   add("density_input", DensityInputName(a, f));
+  if (a.DensityAware() && maps::TraitsOf(f.z_source).records_model && a.density_model)
+    add("density_model_sha256", a.density_model->sha256);
   add("class_names", classes);
   add("inputs", inputs);
   add("precision", options.precision == OnnxPrecision::kFloat64 ? "float64" : "float32");

@@ -1,5 +1,8 @@
 #include "calib/io/features_file.hpp"
 
+#include <cmath>
+#include <sstream>
+
 #include "calib/error.hpp"
 #include "guarded_h5_reader.hpp"
 
@@ -77,25 +80,37 @@ QueryFeatures ReadTrainingFeatures(const std::filesystem::path& path) {
   return out;
 }
 
+std::optional<QueryFeatures> ReadOwnQueries(const std::filesystem::path& detections, Eigen::Index rows) {
+  const std::string own = "/detections/query";
+  detail::H5ReadRequest request;
+  request.datasets = {own};
+  detail::H5Contents c = detail::ReadH5Guarded(detections, request, "a detections file");
+  const H5Array* a = c.Dataset(own);
+  if (!a) return std::nullopt;
+  QueryFeatures out;
+  out.source = {DatasetName(detections, own), DatasetName(detections, "/detections/label")};
+  out.queries = QueriesOf(*a, out.source.name);
+  if (out.queries.rows() != rows) {
+    ThrowInvalidData(out.source.name + " has " + std::to_string(out.queries.rows()) +
+                     " rows but the file has " + std::to_string(rows) + " detections; give one query per detection");
+  }
+  density::CheckFinite(out.queries, out.source);
+  out.storage = c.mapping;
+  return out;
+}
+
 QueryFeatures ReadDetectionQueries(const std::filesystem::path& detections, Eigen::Index rows,
                                    const std::optional<std::filesystem::path>& features) {
-  const std::string own = "/detections/query", index = "/detections/prediction_index";
+  const std::string index = "/detections/prediction_index";
   QueryFeatures out;
   if (!features) {
-    detail::H5ReadRequest request;
-    request.datasets = {own};
-    detail::H5Contents c = detail::ReadH5Guarded(detections, request, "a detections file");
-    out.source = {DatasetName(detections, own), DatasetName(detections, "/detections/label")};
-    out.queries = QueriesOf(Required(c, detections, own,
-                                     "write the queries there, or give --features with the file that "
-                                     "holds them (aligned by /detections/prediction_index)"),
-                            out.source.name);
-    if (out.queries.rows() != rows) {
-      ThrowInvalidData(out.source.name + " has " + std::to_string(out.queries.rows()) +
-                       " rows but the file has " + std::to_string(rows) + " detections; give one query per detection");
+    std::optional<QueryFeatures> own = ReadOwnQueries(detections, rows);
+    if (!own) {
+      ThrowInvalidData(DatasetName(detections, "/detections/query") +
+                       " is missing; write the queries there, or give --features with the file that holds them "
+                       "(aligned by /detections/prediction_index)");
     }
-    out.storage = c.mapping;
-    return out;
+    return std::move(*own);
   }
   detail::H5ReadRequest own_request;
   own_request.datasets = {index};
@@ -125,7 +140,16 @@ QueryFeatures ReadDetectionQueries(const std::filesystem::path& detections, Eige
   const auto gather = [&](auto matrix) {
     for (Eigen::Index i = 0; i < rows; ++i) {
       const Eigen::Index p = positions.i64()[i];
-      for (Eigen::Index j = 0; j < all.cols(); ++j) (*matrix)(i, j) = static_cast<typename std::decay_t<decltype(*matrix)>::Scalar>(all.at(p, j));
+      for (Eigen::Index j = 0; j < all.cols(); ++j) {
+        const double v = all.at(p, j);
+        if (!std::isfinite(v)) {
+          std::ostringstream msg;
+          msg << out.source.name << ", row " << p << ", column " << j << " (the query of detection " << i
+              << "): the feature is " << v << "; every query feature must be finite (drop or repair the row)";
+          ThrowInvalidData(msg.str());
+        }
+        (*matrix)(i, j) = static_cast<typename std::decay_t<decltype(*matrix)>::Scalar>(v);
+      }
     }
     out.queries = density::FeatureView(*matrix);
     out.storage = matrix;

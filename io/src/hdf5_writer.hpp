@@ -32,6 +32,10 @@ void WriteHdf5Atomically(const std::filesystem::path& path, const std::function<
 // The section-3 attributes and /detections of `d` (detections_file.cpp).
 void WriteDetectionsInto(H5::H5File& file, const Detections& d, const WriteOptions& options);
 
+// The attributes of `group`'s dataset `density` that name the model which
+// scored it (kDensityModelShaAttribute, kDensityModelEstimatorAttribute).
+void WriteDensityModelAttributes(H5::Group& group, const DensityModelRef& model);
+
 class DatasetWriter {
  public:
   DatasetWriter(H5::Group& group, const WriteOptions& options) : group_(group), options_(options) {}

@@ -407,6 +407,9 @@ void AttachQuery(Predictions& p, const std::vector<std::int64_t>& query_index, c
     ThrowUsage(results_name + ": the predictions carry query_index; name the HDF5 file holding /query (--query FILE)");
   }
   const QueryArray all = ReadQueryFile(options.query_file, options.hdf5);
+  if (const auto v = FindQueryViolation(all, "query")) {
+    ThrowInvalidData(options.query_file.string() + ": dataset '/query', row " + std::to_string(v->row) + ": " + v->rule);
+  }
   p.query = QueryArray(p.size(), all.cols());
   for (Eigen::Index i = 0; i < p.size(); ++i) {
     const std::int64_t q = query_index[static_cast<size_t>(i)];

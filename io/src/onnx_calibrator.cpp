@@ -52,12 +52,13 @@ Value PerClass(const Rows& r, const std::vector<double>& values, std::vector<std
   return Value(g, g.Op("Gather", {g.Reals(values, std::move(dims)), r.label}, {{"axis", 0}}));
 }
 
-// z: the density standardised with the class's statistics, or z_dens as is;
-// 0 for the methods that ignore it.
+// z as the fit's z source computes it (standardised with the class's
+// statistics, or as given); 0 for the methods that ignore it.
 Value DensityDeviation(const Artefact& a, const ThresholdFit& f, const std::map<std::string, Feed>& feeds,
                        const Rows& r) {
   if (!a.DensityAware()) return Value(0.0);
-  if (f.density_from_file) return RealInput(*r.g, feeds.at("z_dens"));
+  const std::string input = maps::TraitsOf(f.z_source).onnx_input;
+  if (!maps::TraitsOf(f.z_source).standardised) return RealInput(*r.g, feeds.at(input));
   std::vector<double> mu, sigma;
   for (size_t c = 0; c < a.class_names.size(); ++c) {
     const DensityStats& s = f.density->StatsOf(static_cast<int>(c));
@@ -65,8 +66,9 @@ Value DensityDeviation(const Artefact& a, const ThresholdFit& f, const std::map<
     sigma.push_back(s.sigma);
   }
   const auto classes = static_cast<std::int64_t>(a.class_names.size());
-  return maps::StandardisedDensity(RealInput(*r.g, feeds.at("density")), PerClass(r, mu, {classes}),
-                                   PerClass(r, sigma, {classes}));
+  // The arguments in the order of the graph's nodes since the first export.
+  return maps::Deviation(f.z_source, RealInput(*r.g, feeds.at(input)), PerClass(r, mu, {classes}),
+                         PerClass(r, sigma, {classes}));
 }
 
 // Replaces invalid rows by NaN, rounds to float32 and names the output.

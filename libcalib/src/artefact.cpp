@@ -8,6 +8,7 @@
 
 #include "calib/error.hpp"
 #include "calib/kernels/kernels.hpp"
+#include "calib/z_source.hpp"
 
 namespace calib {
 
@@ -25,25 +26,13 @@ void CheckArtefactInputs(const Artefact& a, const ThresholdFit& f, const Detecti
                          const std::string& source) {
   CheckSameClasses(a, d, source);
   const maps::MethodTraits& t = a.traits();
-  if (t.density_aware && f.density_from_file && !d.z_dens) {
-    ThrowInvalidData(source + ": the artefact standardised density with z_dens; the file has no "
-                              "/detections/z_dens");
-  }
-  if (t.density_aware && !f.density_from_file && !d.density) {
-    ThrowInvalidData(source + ": " + t.name + " needs /detections/density; the file has none");
-  }
+  CheckZSourceInput(a, f, d, source);
   if (t.uses_ego_distance && !d.ego_dist) {
     ThrowInvalidData(source + ": " + t.name + " needs /detections/ego_dist; the file has none");
   }
 }
 
 namespace {
-
-double DensityDeviation(const Artefact& a, const ThresholdFit& f, const Detections& d,
-                        Eigen::Index i) {
-  if (!a.DensityAware()) return 0.0;
-  return f.density_from_file ? (*d.z_dens)(i) : f.density->Z(d.label(i), (*d.density)(i));
-}
 
 [[noreturn]] void ThrowNonFinite(const std::string& source, Eigen::Index row, const char* what,
                                  double value) {
@@ -146,7 +135,7 @@ BoxArray CalibratedVariancesOf(const Artefact& a, const ThresholdFit& f, const D
     for (size_t j = 0; j < m; ++j) {
       const Eigen::Index i = rows[at[j]];
       e[j] = d.ego_dist ? (*d.ego_dist)(i) : 0.0;
-      z[j] = DensityDeviation(a, f, d, i);
+      z[j] = DensityDeviationOf(a, f, d, i);
     }
     for (int k = 0; k < kBoxDims; ++k) {
       for (size_t j = 0; j < m; ++j) v[j] = var_at(at[j], k);
@@ -224,7 +213,7 @@ Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, c
     for (size_t j = 0; j < rows.size(); ++j) {
       const Eigen::Index i = rows[j];
       const auto& c = std::get<ClassificationCalibrator>(f.SetFor(a.scope, CheckedLabel(a, d, i, source)));
-      out(static_cast<Eigen::Index>(j)) = c.Apply(d.logit(i), DensityDeviation(a, f, d, i));
+      out(static_cast<Eigen::Index>(j)) = c.Apply(d.logit(i), DensityDeviationOf(a, f, d, i));
     }
   } else {
     // A smooth map: each parameter set's rows through the SIMD pass.
@@ -235,7 +224,7 @@ Eigen::ArrayXd CalibratedConfidences(const Artefact& a, const ThresholdFit& f, c
       for (size_t j = 0; j < m; ++j) {
         const Eigen::Index i = rows[at[j]];
         l[j] = d.logit(i);
-        z[j] = DensityDeviation(a, f, d, i);
+        z[j] = DensityDeviationOf(a, f, d, i);
       }
       pass(l.data(), z.data(), m, c.gamma, c.params.data(), s.data());
       for (size_t j = 0; j < m; ++j) out(static_cast<Eigen::Index>(at[j])) = s[j];

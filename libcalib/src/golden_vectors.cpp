@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "calib/rng.hpp"
+#include "calib/z_source.hpp"
 
 namespace calib {
 namespace {
@@ -24,7 +25,7 @@ double LogitOf(double p) { return std::log(p / (1.0 - p)); }
 // where the method ignores density).
 std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int c) {
   if (!a.DensityAware()) return {0.0};
-  if (f.density_from_file || !f.density) return {-1.5, 0.0, 1.5};
+  if (!maps::TraitsOf(f.z_source).standardised || !f.density) return {-1.5, 0.0, 1.5};
   const DensityStats& s = f.density->StatsOf(c);
   std::vector<double> out;
   for (double k : {-1.5, 0.0, 1.5}) out.push_back(std::clamp(s.mu + k * s.sigma, 0.0, 1.0));
@@ -34,7 +35,7 @@ std::vector<double> ProbeDensities(const Artefact& a, const ThresholdFit& f, int
 // The interval random probes draw the density argument from.
 std::pair<double, double> DensityRange(const Artefact& a, const ThresholdFit& f, int c) {
   if (!a.DensityAware()) return {0.0, 0.0};
-  if (f.density_from_file || !f.density) return {-3.0, 3.0};
+  if (!maps::TraitsOf(f.z_source).standardised || !f.density) return {-3.0, 3.0};
   const DensityStats& s = f.density->StatsOf(c);
   return {std::clamp(s.mu - 3.0 * s.sigma, 0.0, 1.0), std::clamp(s.mu + 3.0 * s.sigma, 0.0, 1.0)};
 }
@@ -131,8 +132,8 @@ GoldenVectors MakeGoldenVectors(const Artefact& a, const ThresholdFit& f) {
   d.class_names = a.class_names;
   d.label = g.label;
   if (a.DensityAware()) {
-    if (f.density_from_file) d.z_dens = g.density;
-    else d.density = g.density;
+    ZSourceDataset(d, f.z_source) = g.density;
+    d.density_model = a.density_model;
   }
   std::vector<Eigen::Index> rows(static_cast<size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) rows[static_cast<size_t>(i)] = i;

@@ -129,6 +129,18 @@ std::optional<Violation> FindBoxViolation(const BoxSet& b, int num_classes, int 
   return std::nullopt;
 }
 
+std::optional<Violation> FindQueryViolation(const QueryArray& query, const std::string& dataset) {
+  if (query.allFinite()) return std::nullopt;  // the vectorised pass; the row only when one fails
+  for (Eigen::Index i = 0; i < query.rows(); ++i) {
+    for (Eigen::Index j = 0; j < query.cols(); ++j) {
+      if (IsFinite(query(i, j))) continue;
+      return At(dataset, i, "column " + std::to_string(j) + " is " + Num(query(i, j)) +
+                                "; every query feature must be finite (drop or repair the row)");
+    }
+  }
+  return std::nullopt;
+}
+
 std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_classes,
                                                  int num_attributes) {
   const std::string dataset = "predictions";
@@ -149,6 +161,7 @@ std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_c
   }
   if (p.query) {
     if (auto v = LengthViolation(dataset, p.query->rows(), n, "query")) return v;
+    if (auto v = FindQueryViolation(*p.query, dataset + "/query")) return v;
   }
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!(p.score(i) >= 0.0 && p.score(i) <= 1.0)) {

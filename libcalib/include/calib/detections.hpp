@@ -51,6 +51,10 @@ struct Detections {
   // Optional; std::nullopt when the file lacks the dataset.
   std::optional<Eigen::ArrayXd> ego_dist;
   std::optional<Eigen::ArrayXd> density;
+  // Where `density` was scored from the queries by a density model (`calib
+  // density score`, `calib match --density-model`): that model (the
+  // attributes model_sha256 and model_estimator of /detections/density).
+  std::optional<DensityModelRef> density_model;
   std::optional<Eigen::ArrayXd> z_dens;
   std::optional<BoxArray> mean;
   std::optional<BoxArray> var;  // sigma^2; column 6 is the yaw concentration

@@ -94,9 +94,13 @@ double QuaternionYaw(double w, double x, double y, double z);
 std::optional<Violation> FindBoxViolation(const BoxSet& boxes, int num_classes, int num_attributes,
                                           const std::string& dataset);
 
+// The first non-finite entry of query features (row and column), or none;
+// `dataset` names them in the violation.
+std::optional<Violation> FindQueryViolation(const QueryArray& query, const std::string& dataset);
+
 // The same, plus the predictions' rules (score in [0, 1], finite logit,
-// positive finite var, density in [0, 1], finite z_dens, one row each) or
-// the ground truth's (num_pts >= -1).
+// positive finite var, density in [0, 1], finite z_dens, finite query, one
+// row each) or the ground truth's (num_pts >= -1).
 std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_classes,
                                                  int num_attributes);
 std::optional<Violation> FindGroundTruthViolation(const GroundTruth& g, int num_classes,

@@ -68,6 +68,11 @@ struct LoadOptions {
   // finds the fit at 0.3. Grids are rounded to 1e-12, so any value below half
   // their spacing is safe; 0 demands the exact double, as `calib apply` does.
   double threshold_tolerance = 1e-9;
+  // The sha256 of the density model (calib density fit) the deployment
+  // scores its queries with. Set: an artefact whose density-aware fit was
+  // fitted on another model's density, or on a density no model scored, is
+  // refused. Unset: not checked (density_model_sha256() tells).
+  std::optional<std::string> density_model_sha256{};
 
   bool IsValid(std::string* error) const {
     if (threshold && !std::isfinite(*threshold)) {
@@ -134,6 +139,22 @@ inline Artefact Load(const nlohmann::json& j, const std::string& source, const L
   return a;
 }
 
+// Refuses a density-aware fit whose density another model scored than the
+// one LoadOptions::density_model_sha256 names.
+inline void CheckDensityModel(const Artefact& a, const ThresholdFit& f, const LoadOptions& options,
+                              const std::string& source) {
+  if (!options.density_model_sha256 || !a.DensityAware()) return;
+  const std::string& want = *options.density_model_sha256;
+  if (!maps::TraitsOf(f.z_source).records_model || !a.density_model)
+    throw LoadError(source + ": density_source: is " + maps::TraitsOf(f.z_source).name +
+                    ", a density no model scored, but LoadOptions::density_model_sha256 expects the "
+                    "density of model " + want + "; fit the artefact on that model's density");
+  if (a.density_model->sha256 != want)
+    throw LoadError(source + ": density_model.sha256: is " + a.density_model->sha256 +
+                    ", but the deployed density model is " + want +
+                    "; fit the artefact on the density of the deployed model");
+}
+
 // The fit LoadOptions selects: the one fit, or the nearest within tolerance.
 inline const ThresholdFit& Choose(const Artefact& a, const LoadOptions& options,
                                   const std::string& source) {
@@ -166,6 +187,9 @@ class FitInfo {
   // The fit's threshold: detections with sigmoid(logit) >= threshold took part.
   double threshold() const { return threshold_; }
   DensityInput density_input() const { return density_input_; }
+  // Where the fit's density is scored by a density model: that model file's
+  // sha256 (the deployment must score its queries with it); else empty.
+  const std::string& density_model_sha256() const { return density_model_sha256_; }
   const std::vector<std::string>& class_names() const { return class_names_; }
   int num_classes() const { return static_cast<int>(class_names_.size()); }
   // The label of a class name, or -1.
@@ -180,9 +204,11 @@ class FitInfo {
     gamma_ = a.gamma;
     threshold_ = f.threshold;
     class_names_ = a.class_names;
-    density_input_ = !a.DensityAware()      ? DensityInput::kIgnored
-                     : f.density_from_file ? DensityInput::kStandardised
-                                           : DensityInput::kRaw;
+    const maps::ZSourceTraits& z = maps::TraitsOf(f.z_source);
+    density_input_ = !a.DensityAware() ? DensityInput::kIgnored
+                     : z.standardised  ? DensityInput::kRaw
+                                       : DensityInput::kStandardised;
+    density_model_sha256_ = a.DensityAware() && z.records_model && a.density_model ? a.density_model->sha256 : "";
     stats_.clear();
     if (density_input_ == DensityInput::kRaw)
       for (int c = 0; c < num_classes(); ++c) stats_.push_back(f.density->StatsOf(c));
@@ -205,6 +231,7 @@ class FitInfo {
   double gamma_ = 0.0, threshold_ = 0.0;
   std::vector<std::string> class_names_;
   DensityInput density_input_ = DensityInput::kIgnored;
+  std::string density_model_sha256_;
   std::vector<DensityStats> stats_;  // per class where kRaw
 };
 
@@ -232,6 +259,7 @@ class ConfidenceCalibrator : public detail::FitInfo {
                                        const std::string& source = "artefact") {
     const Artefact a = detail::Load(artefact, source, options, Task::kClassification);
     const ThresholdFit& f = detail::Choose(a, options, source);
+    detail::CheckDensityModel(a, f, options, source);
     ConfidenceCalibrator out;
     out.Init(a, f);
     out.method_ = std::get<Method>(a.method);
@@ -305,6 +333,7 @@ class VarianceCalibrator : public detail::FitInfo {
                                      const std::string& source = "artefact") {
     const Artefact a = detail::Load(artefact, source, options, Task::kRegression);
     const ThresholdFit& f = detail::Choose(a, options, source);
+    detail::CheckDensityModel(a, f, options, source);
     VarianceCalibrator out;
     out.Init(a, f);
     out.method_ = std::get<Method>(a.method);

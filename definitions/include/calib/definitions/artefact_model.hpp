@@ -15,12 +15,14 @@
 #include <vector>
 
 #include "calib/definitions/maps.hpp"
+#include "calib/definitions/z_sources.hpp"
 
 namespace calib {
 
 using maps::ClsMethod;
 using maps::RegMethod;
 using maps::Task;
+using maps::ZSource;
 
 enum class Scope { kGlobal, kClasswise };
 
@@ -136,8 +138,10 @@ struct ClassFit {
 
 struct ThresholdFit {
   double threshold = 0.0;
-  std::optional<DensityStandardiser> density;  // density-aware methods on raw density
-  bool density_from_file = false;              // z_dens used as is
+  // Density-aware methods: where z comes from (z_sources.hpp), and the
+  // statistics of the sources that standardise.
+  ZSource z_source = ZSource::kStandardised;
+  std::optional<DensityStandardiser> density;
   ParameterSet global;
   std::int64_t n = 0;             // calibration detections (true positives for regression)
   std::vector<ClassFit> classes;  // class-wise scope: one per class
@@ -147,6 +151,14 @@ struct ThresholdFit {
   const ParameterSet& SetFor(Scope scope, int label) const {
     return scope == Scope::kClasswise ? classes[static_cast<std::size_t>(label)].set : global;
   }
+};
+
+// The density model (`calib density fit`) that scored a density: the model
+// file's sha256 and its estimator (z source "model").
+struct DensityModelRef {
+  std::string sha256, estimator;
+  bool operator==(const DensityModelRef& o) const { return sha256 == o.sha256 && estimator == o.estimator; }
+  bool operator!=(const DensityModelRef& o) const { return !(*this == o); }
 };
 
 struct ArtefactInput {
@@ -162,6 +174,8 @@ struct Artefact {
   double gamma = 0.2;
   std::vector<std::string> class_names;
   ArtefactInput input;
+  // Where fits take z from a scored density (ZSource::kScored): its model.
+  std::optional<DensityModelRef> density_model;
   std::vector<ThresholdFit> fits;
 
   Task task() const {

@@ -276,7 +276,7 @@ inline constexpr double kProbeDistances[] = {0.0, 1.0, 50.0, 200.0};
 // z values a set meets: standardised densities 0, 0.5 and 1, or z_dens -5..5.
 inline std::vector<double> ProbeDeviations(const ThresholdFit& f, int label, bool density_aware) {
   if (!density_aware) return {0.0};
-  if (f.density_from_file || !f.density) return {-5.0, 0.0, 5.0};
+  if (!maps::TraitsOf(f.z_source).standardised || !f.density) return {-5.0, 0.0, 5.0};
   return {f.density->Z(label, 0.0), f.density->Z(label, 0.5), f.density->Z(label, 1.0)};
 }
 
@@ -306,6 +306,19 @@ inline void CheckFiniteOutputs(const Reader& r, const ParameterSet& set, const T
                        " at input " + std::to_string(var) + ", ego distance " + std::to_string(d) +
                        ", z " + std::to_string(z) + "): the fit is degenerate; refit the artefact");
         }
+}
+
+// The density model's fingerprint: a sha256 (64 lowercase hexadecimal
+// digits) and the estimator's name.
+inline DensityModelRef ModelRef(const Reader& r, const json& j) {
+  DensityModelRef m;
+  m.sha256 = r.String(r.Member(j, "density_model", "sha256"), "density_model.sha256");
+  bool hex = m.sha256.size() == 64;
+  for (char c : m.sha256) hex = hex && ((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'));
+  if (!hex) r.Fail("density_model.sha256", "must be 64 lowercase hexadecimal digits (a model file's sha256)");
+  m.estimator = r.String(r.Member(j, "density_model", "estimator"), "density_model.estimator");
+  if (m.estimator.empty()) r.Fail("density_model.estimator", "must name the estimator (gda, gmm, flow, ...)");
+  return m;
 }
 
 // The entry of class `name` in a per-class object.
@@ -348,9 +361,14 @@ inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& 
   if (density_aware) {
     const json* source = r.Optional(jf, "density_source");
     const std::string src = source ? r.String(*source, where + ".density_source") : "density";
-    if (src == "z_dens") {
-      f.density_from_file = true;
-    } else if (src == "density") {
+    const std::optional<ZSource> z_source = maps::FindZSource(src);
+    if (!z_source)
+      r.Fail(where + ".density_source", "is '" + Quoted(src) + "'; must be one of " + maps::ZSourceNameList());
+    f.z_source = *z_source;
+    if (maps::TraitsOf(f.z_source).records_model && !a.density_model)
+      r.Fail(where + ".density_source", "is '" + src + "', but the artefact has no 'density_model' (the "
+                                        "fingerprint of the model that scored the density); refit it");
+    if (maps::TraitsOf(f.z_source).standardised) {
       DensityStandardiser s;
       s.pooled = Stats(r, r.Member(jf, where, "density_pooled"), where + ".density_pooled");
       const json& per_class = r.Member(jf, where, "density");
@@ -362,8 +380,6 @@ inline ThresholdFit ReadFit(const Reader& r, const json& jf, const std::string& 
         else s.per_class.emplace_back(Stats(r, entry, w));
       }
       f.density = std::move(s);
-    } else {
-      r.Fail(where + ".density_source", "must be density or z_dens");
     }
   }
   f.fit = Record(r, r.Member(jf, where, "fit"), where + ".fit");
@@ -457,6 +473,7 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
     if (const json* v = r.Optional(*in, "n_detections"))
       a.input.n_detections = r.Count(*v, "input.n_detections");
   }
+  if (const json* m = r.Optional(j, "density_model")) a.density_model = artefact_reader::ModelRef(r, *m);
   const json& fits = r.Member(j, "", "fits");
   if (!fits.is_array() || fits.empty()) r.Fail("fits", "must be a non-empty array");
   for (std::size_t k = 0; k < fits.size(); ++k) {
@@ -464,6 +481,13 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
     ThresholdFit f = artefact_reader::ReadFit(r, fits[k], where, a);
     if (a.FitAt(f.threshold)) r.Fail(where + ".threshold", "repeats an earlier threshold");
     a.fits.push_back(std::move(f));
+  }
+  if (a.density_model) {
+    bool scored = false;
+    for (const ThresholdFit& f : a.fits) scored = scored || (a.DensityAware() && maps::TraitsOf(f.z_source).records_model);
+    if (!scored)
+      r.Fail("density_model", "is given, but no fit takes its density from a model (density_source "
+                              "'model'); the artefact is corrupt or hand-edited: refit it");
   }
   return a;
 }

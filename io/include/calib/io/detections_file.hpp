@@ -11,6 +11,10 @@ namespace calib::io {
 
 inline constexpr const char* kDetectionsSchema = "calib.detections";
 inline constexpr int kDetectionsSchemaVersion = 1;
+// The attributes of /detections/density that name the density model which
+// scored it (Detections::density_model): its file's sha256 and estimator.
+inline constexpr const char* kDensityModelShaAttribute = "model_sha256";
+inline constexpr const char* kDensityModelEstimatorAttribute = "model_estimator";
 
 // How a read protects the calib process from libhdf5. HDF5 1.10 trusts every
 // byte of a file: a corrupt one can crash it (segmentation fault, heap
@@ -111,10 +115,12 @@ void WriteCalibratedCopy(const std::filesystem::path& source, const std::filesys
                          const std::optional<BoxArray>& var);
 
 // The same with /detections/density (float64, section 13's normalised query
-// density) added or replaced: what `calib density score` writes. With
-// `remove_z_dens`, /detections/z_dens is removed (it takes precedence over
-// density in every density-aware fit, so it would be stale).
+// density) added or replaced: what `calib density score` writes, with the
+// attributes that name `model` where given. With `remove_z_dens`,
+// /detections/z_dens is removed (it takes precedence over density in every
+// density-aware fit, so it would be stale).
 void WriteDensityCopy(const std::filesystem::path& source, const std::filesystem::path& out,
-                      const Eigen::ArrayXd& density, bool remove_z_dens);
+                      const Eigen::ArrayXd& density, bool remove_z_dens,
+                      const std::optional<DensityModelRef>& model = std::nullopt);
 
 }  // namespace calib::io

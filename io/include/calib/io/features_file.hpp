@@ -27,6 +27,11 @@ struct QueryFeatures {
 // for a missing dataset, a wrong shape or type, or label count mismatch.
 QueryFeatures ReadTrainingFeatures(const std::filesystem::path& path);
 
+// /detections/query of a detections file of `rows` detections, checked
+// ([rows, D], float, every feature finite), or nullopt where the file has
+// none. Throws Error(kInvalidData) naming the file, dataset, row and column.
+std::optional<QueryFeatures> ReadOwnQueries(const std::filesystem::path& detections, Eigen::Index rows);
+
 // The queries of the `rows` detections of `detections` (whose labels the
 // caller has): /detections/query, or, with `features`, rows
 // /detections/prediction_index of that file's /features/query (or
