@@ -36,6 +36,7 @@ add_executable(calib
   commands/report.cpp
   commands/sweep.cpp
   commands/synth.cpp
+  commands/synth_queries.cpp
   commands/table.cpp
   commands/validate.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

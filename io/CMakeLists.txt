@@ -34,6 +34,7 @@ add_library(calib_io
   src/predictions_file.cpp
   src/predictions_writer.cpp
   src/protobuf_wire.cpp
+  src/query_writer.cpp
   src/raw_input.cpp
   src/sha256.cpp
   src/sha256_ni.cpp)

@@ -23,6 +23,7 @@ add_library(calib_core
   src/rng.cpp
   src/simulate.cpp
   src/simulate_raw.cpp
+  src/simulate_queries.cpp
   src/split.cpp
   src/z_source.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)

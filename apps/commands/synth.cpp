@@ -12,9 +12,12 @@
 #include "calib/io/detections_file.hpp"
 #include "calib/io/nuscenes_json.hpp"
 #include "calib/io/predictions_file.hpp"
+#include "calib/io/query_writer.hpp"
 #include "calib/math.hpp"
 #include "calib/simulate.hpp"
+#include "calib/simulate_queries.hpp"
 #include "calib/simulate_raw.hpp"
+#include "commands/synth_queries.hpp"
 #include "commands/commands.hpp"
 #include "options/flag_text.hpp"
 
@@ -28,6 +31,8 @@ struct SynthFlags {
   bool float64 = false;
   bool raw = false;       // also raw predictions + ground truth (calib.predictions)
   bool raw_json = false;  // and their nuScenes JSON forms
+  int query_dim = 0;      // query features of dimension D (0: none)
+  bool query_features = false;  // at kDefaultQueryDim unless query_dim says
 };
 
 struct SplitJob {
@@ -46,7 +51,11 @@ std::string SplitLabel(const SplitJob& job) {
 // with --raw-json, the results and ground-truth JSON beside it. Raw files
 // store float64 (the two forms then hold the same doubles).
 std::string WriteRawSplit(const SynthFlags& flags, const SplitJob& job, std::mutex& hdf5) {
-  const RawDetections raw = SimulateRawSplit(flags.sim, job.corruption, job.severity);
+  RawDetections raw = SimulateRawSplit(flags.sim, job.corruption, job.severity);
+  if (flags.query_dim > 0) {
+    raw.predictions.query = SimulateQueries(raw.predictions.label, *raw.predictions.density, flags.query_dim,
+                                            flags.sim.seed, QueryStream(job.corruption, job.severity, true));
+  }
   const std::filesystem::path h5 = job.raw.string() + ".h5";
   {
     std::lock_guard<std::mutex> lock(hdf5);
@@ -63,7 +72,8 @@ std::string WriteRawSplit(const SynthFlags& flags, const SplitJob& job, std::mut
   return line.str() + "\n";
 }
 
-int RunSynth(const SynthFlags& flags) {
+int RunSynth(SynthFlags flags) {
+  if (flags.query_features && flags.query_dim == 0) flags.query_dim = kDefaultQueryDim;
   std::string why;
   if (!flags.sim.IsValid(&why)) ThrowUsage("synth: " + why);
   if (flags.raw_json && !flags.raw) ThrowUsage("--raw-json: it writes the JSON forms beside --raw's files; add --raw");
@@ -106,9 +116,16 @@ int RunSynth(const SynthFlags& flags) {
         tp_above += d.matched(i);
       }
     }
+    const QueryArray query = flags.query_dim > 0
+                                 ? SplitQueries(d, flags.sim, flags.query_dim, job.corruption, job.severity)
+                                 : QueryArray();
     {
       std::lock_guard<std::mutex> lock(hdf5);
-      io::WriteDetections(job.path, d, write);
+      if (flags.query_dim > 0) {
+        io::WriteDetectionsWithQueries(job.path, d, query, write);
+      } else {
+        io::WriteDetections(job.path, d, write);
+      }
     }
     std::ostringstream line;
     line << std::left << std::setw(24) << SplitLabel(job) << std::right << std::setw(8)
@@ -122,9 +139,10 @@ int RunSynth(const SynthFlags& flags) {
     if (flags.raw) lines[j] += WriteRawSplit(flags, job, hdf5);
   });
   for (const auto& line : lines) std::cout << line;
+  if (flags.query_dim > 0) std::cout << WriteTrainingFeatures(dir, flags.sim, flags.query_dim);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << "synth: wrote " << jobs.size() << " files to " << dir.string() << " in "
+  std::cout << "synth: wrote " << jobs.size() + (flags.query_dim > 0 ? 1 : 0) << " files to " << dir.string() << " in "
             << std::setprecision(1) << seconds << " s (seed " << flags.sim.seed << ")\n";
   return 0;
 }
@@ -154,6 +172,13 @@ Command RegisterSynth(CLI::App& app) {
                "DIR/raw/, for calib match");
   app.add_flag("--raw-json", flags->raw_json,
                "with --raw: also the nuScenes JSON forms (NAME.results.json, NAME.gt.json) beside them");
+  app.add_flag("--query-features", flags->query_features,
+               "also write query features (D = " + std::to_string(kDefaultQueryDim) +
+                   "): /detections/query in every split, /predictions/query in --raw's files, and the training "
+                   "true positives' DIR/features/train.h5 for calib density fit");
+  app.add_option("--query-dim", flags->query_dim,
+                 "the query features' dimension D (256 as the paper's decoder); implies --query-features")
+      ->check(IntegerIn(1, kMaxQueryDim));
   return [flags]() { return RunSynth(*flags); };
 }
 

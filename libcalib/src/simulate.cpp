@@ -92,7 +92,11 @@ bool SimulationOptions::IsValid(std::string* error) const {
   return true;
 }
 
-Detections SimulateSplit(const SimulationOptions& options, int corruption, int severity) {
+namespace {
+
+// A split on random stream `stream`.
+Detections SimulateSplitOn(const SimulationOptions& options, int corruption, int severity,
+                           std::uint64_t stream) {
   std::string why;
   if (!options.IsValid(&why)) ThrowUsage("simulation: " + why);
   const bool shifted = corruption >= 0;
@@ -104,7 +108,7 @@ Detections SimulateSplit(const SimulationOptions& options, int corruption, int s
   const CorruptionProfile& profile = shifted ? Corruptions()[corruption] : none;
   const double strength = shifted ? severity / 3.0 : 0.0;
   const int frames = shifted ? options.shift_samples : options.samples;
-  Rng rng(options.seed, shifted ? 1 + 3 * corruption + (severity - 1) : 0);
+  Rng rng(options.seed, stream);
 
   // Rows are appended to plain vectors, then moved into the arrays.
   std::vector<std::int64_t> sample;
@@ -237,6 +241,19 @@ Detections SimulateSplit(const SimulationOptions& options, int corruption, int s
   out.var = to_box(var);
   out.gt = to_box(gt);
   return out;
+}
+
+}  // namespace
+
+Detections SimulateSplit(const SimulationOptions& options, int corruption, int severity) {
+  const bool shifted = corruption >= 0;
+  return SimulateSplitOn(options, corruption, severity,
+                         shifted ? static_cast<std::uint64_t>(1 + 3 * corruption + (severity - 1)) : 0);
+}
+
+Detections SimulateTrainingSplit(const SimulationOptions& options) {
+  // Stream 50: apart from the validation split (0) and the shifted ones (1..24).
+  return SimulateSplitOn(options, -1, 0, 50);
 }
 
 }  // namespace calib

@@ -45,4 +45,9 @@ struct SimulationOptions {
 // split. The same options and split give the same bits.
 Detections SimulateSplit(const SimulationOptions& options, int corruption, int severity);
 
+// An in-distribution split of `options.samples` frames like the validation
+// split, on a random stream of its own: the detector's training data (its
+// true positives' query features are what a density model is fitted on).
+Detections SimulateTrainingSplit(const SimulationOptions& options);
+
 }  // namespace calib
