@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job: set up, build the calib program (no tests, no benchmarks),
-# synthesise the default simulated detector caches into data/, print the
+# synthesise the default simulated detector caches (with query features)
+# into data/, fit a gda query density and score every split with it, print the
 # uncalibrated detector's calibration on the test part of the validation
 # split, then sweep every method x scope (fitted on the calibration part,
 # evaluated on the test part and on all 24 shifted splits) and write the
@@ -14,7 +15,16 @@ data=${CALIB_DATA_DIR:-$root/data}
 results=${CALIB_RESULTS_DIR:-$root/results}
 bash "$root/scripts/build.sh"
 calib="$build/bin/calib"
-"$calib" synth --out "$data"
+"$calib" synth --out "$data" --query-features
+echo
+# The query density (docs/density.md): gda fitted on the training true
+# positives' queries, every split's density scored from its own queries
+# (in place), so that the density-aware fits and the report's density
+# histograms use it.
+"$calib" density fit --features "$data/features/train.h5" --estimator gda --out "$data/density-gda.h5"
+for split in "$data/val.h5" "$data"/shift/*.h5; do
+  "$calib" density score --model "$data/density-gda.h5" --data "$split" --out "$split" --quiet
+done
 echo
 "$calib" evaluate --data "$data/val.h5" --part test --thresholds 0.05:0.60:0.05 \
   --json "$data/val-test-uncalibrated.json"
