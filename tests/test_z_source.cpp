@@ -241,3 +241,50 @@ TEST_CASE("calib validate refuses a non-finite query", "[zsource][cli]") {
   CHECK(bad.exit_status == 3);
   CHECK_THAT(bad.output, Contains("inf.h5: dataset '/detections/query', row 17, column 1"));
 }
+
+TEST_CASE("calib match --density-model on a results JSON scores the --query rows its query_index names", "[zsource][match][cli]") {
+  const fs::path dir = test::TempDir("z_source_match_json");
+  const fs::path fixtures = test::NuScenesFixtureDir();
+  // Box k takes query row 7 - k of an [8, 4] /query.
+  std::string results = ReadText(fixtures / "ties.results.json");
+  int k = 0;
+  for (size_t at = results.find(R"("sample_token")"); at != std::string::npos; at = results.find(R"("sample_token")", at + 20)) {
+    const std::string key = R"("query_index": )" + std::to_string(7 - k) + ", ";
+    results.insert(at, key);
+    at += key.size();
+    ++k;
+  }
+  REQUIRE(k == 8);
+  std::ofstream(dir / "q.results.json") << results;
+  const auto write_query = [&](const fs::path& path, const RowMatrixXf& q) {
+    H5::H5File f(path.string(), H5F_ACC_TRUNC);
+    test::WriteMatrix(f, "/query", q);
+  };
+  RowMatrixXf q(8, 4);
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 4; ++j) q(i, j) = static_cast<float>(0.25 * i - 0.5 * j);
+  write_query(dir / "query.h5", q);
+  RowMatrixXf bad = q;
+  bad(6, 1) = std::numeric_limits<float>::quiet_NaN();
+  write_query(dir / "nan.h5", bad);
+  WriteTraining(dir / "train.h5", 10, 9);
+  REQUIRE(RunCalib("density fit --features " + Q(dir / "train.h5") + " --estimator gda --quiet --out " + Q(dir / "m.h5")).exit_status == 0);
+  const std::string base = "match --pred " + Q(dir / "q.results.json") + " --gt " + Q(fixtures / "ties.gt.json") +
+                           " --density-model " + Q(dir / "m.h5");
+  const auto nan = RunCalib(base + " --query " + Q(dir / "nan.h5") + " --out " + Q(dir / "never.h5"));
+  INFO(nan.output);
+  CHECK(nan.exit_status == 3);
+  CHECK_THAT(nan.output, Contains("nan.h5: dataset '/query', row 6"));
+  CHECK_THAT(nan.output, Contains("column 1"));
+  CHECK_FALSE(fs::exists(dir / "never.h5"));
+  const auto ok = RunCalib(base + " --query " + Q(dir / "query.h5") + " --out " + Q(dir / "dets.h5"));
+  INFO(ok.output);
+  REQUIRE(ok.exit_status == 0);
+  const Detections d = io::ReadDetections(dir / "dets.h5");
+  REQUIRE(d.density);
+  REQUIRE(d.density_model);
+  // Each kept box's density is the library's on its own /detections/query row.
+  const io::QueryFeatures own = io::ReadDetectionQueries(dir / "dets.h5", d.size(), std::nullopt);
+  const std::vector<int> labels(d.label.data(), d.label.data() + d.size());
+  CHECK((d.density->matrix() - NormalizedDensity(io::ReadDensityModel(dir / "m.h5"), own.queries, labels)).cwiseAbs().maxCoeff() == 0.0);
+}
