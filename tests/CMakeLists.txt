@@ -27,6 +27,7 @@ add_executable(calib_tests
   test_density_gmm.cpp
   test_density_model.cpp
   test_deflate_filter.cpp
+  test_detection_bootstrap.cpp
   test_detection_golden.cpp
   test_detection_io.cpp
   test_match_bad_input.cpp
@@ -48,11 +49,13 @@ add_executable(calib_tests
   test_onnx_wire.cpp
   test_outputs.cpp
   test_report.cpp
+  test_report_intervals.cpp
   test_rng.cpp
   test_schedule.cpp
   test_sha256.cpp
   test_simulate.cpp
   test_sweep.cpp
+  test_sweep_bootstrap.cpp
   test_synth_queries.cpp
   test_z_source.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
