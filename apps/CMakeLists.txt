@@ -28,11 +28,13 @@ add_executable(calib
   commands/bootstrap_flags.cpp
   commands/bootstrap_table.cpp
   commands/density.cpp
+  commands/density_scoring.cpp
   commands/detection_table.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
   commands/match.cpp
+  commands/match_density.cpp
   commands/methods.cpp
   commands/report.cpp
   commands/source_flags.cpp
@@ -41,6 +43,7 @@ add_executable(calib
   commands/sweep_detection.cpp
   commands/sweep_inputs.cpp
   commands/synth.cpp
+  commands/synth_queries.cpp
   commands/table.cpp
   commands/validate.cpp)
 target_include_directories(calib PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -25,7 +25,9 @@ add_library(calib_core
   src/rng.cpp
   src/simulate.cpp
   src/simulate_raw.cpp
+  src/simulate_queries.cpp
   src/split.cpp
+  src/z_source.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/version.cpp)
 add_library(calib::core ALIAS calib_core)
 target_include_directories(calib_core PUBLIC

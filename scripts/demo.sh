@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # The main job: set up, build the calib program (no tests, no benchmarks),
-# synthesise the default simulated detector caches into data/, print the
+# synthesise the default simulated detector's raw predictions and ground truth
+# (with query features) into data/, fit a gda query density, match every split
+# and score its density with the model (data/matched/), print the
 # uncalibrated detector's calibration on the test part of the validation
 # split, then sweep every method x scope (fitted on the calibration part,
 # evaluated on the test part and on all 24 shifted splits) and write the
@@ -14,12 +16,24 @@ data=${CALIB_DATA_DIR:-$root/data}
 results=${CALIB_RESULTS_DIR:-$root/results}
 bash "$root/scripts/build.sh"
 calib="$build/bin/calib"
-# --raw: each split's raw predictions and ground truth too (data/raw/), which
-# the evaluation and the sweep start from (matched as the nuScenes devkit
-# does; docs/detection-metrics.md), so that the tables carry mAP and NDS.
-"$calib" synth --out "$data" --raw
+# --raw: each split's raw predictions and ground truth too (data/raw/);
+# --query-features: each detection's query feature and the training split's
+# (data/features/train.h5).
+"$calib" synth --out "$data" --raw --query-features
 echo
-"$calib" evaluate --data "$data/raw/val.h5" --part test --thresholds 0.05:0.60:0.05 \
+# The query density (docs/density.md): gda fitted on the training true
+# positives' queries. Then each split's raw predictions are matched to its
+# ground truth as the nuScenes devkit does (docs/detection-metrics.md), and
+# the kept predictions' density scored from their queries by that model, into
+# data/matched/: the files the evaluation and the sweep read, whose
+# /ground_truth gives the tables their mAP and NDS.
+"$calib" density fit --features "$data/features/train.h5" --estimator gda --out "$data/density-gda.h5"
+mkdir -p "$data/matched/shift"
+for raw in "$data/raw/val.h5" "$data"/raw/shift/*.h5; do
+  "$calib" match --pred "$raw" --density-model "$data/density-gda.h5" --out "$data/matched/${raw#"$data/raw/"}" --quiet
+done
+echo
+"$calib" evaluate --data "$data/matched/val.h5" --part test --thresholds 0.05:0.60:0.05 \
   --json "$data/val-test-uncalibrated.json"
 echo
 # The default route, auto (docs/fitting.md): Newton from several starts on
@@ -29,7 +43,7 @@ echo
 # every figure with its 95 % interval over resamples of the frames, and the
 # tables' better/worse marks only where the paired interval excludes 0
 # (docs/sweep.md, "Intervals").
-"$calib" sweep --data "$data/raw/val.h5" --shift "$data"/raw/shift/*.h5 --out "$results" \
+"$calib" sweep --data "$data/matched/val.h5" --shift "$data"/matched/shift/*.h5 --out "$results" \
   --jobs 2 --gamma 0.1,0.2,0.3,0.4,0.5 --bootstrap 200
 echo
 "$calib" report "$results"

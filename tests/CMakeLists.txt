@@ -58,7 +58,9 @@ add_executable(calib_tests
   test_sha256.cpp
   test_simulate.cpp
   test_sweep.cpp
-  test_sweep_bootstrap.cpp)
+  test_sweep_bootstrap.cpp
+  test_synth_queries.cpp
+  test_z_source.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
 target_link_libraries(calib_tests PRIVATE calib::density calib::kernels calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain

@@ -1,8 +1,10 @@
 #include <algorithm>
 #include <iostream>
+#include <optional>
 #include <vector>
 
 #include "calib/io/detections_source.hpp"
+#include "calib/io/features_file.hpp"
 #include "commands/commands.hpp"
 
 namespace calib::app {
@@ -12,7 +14,7 @@ struct ValidateFlags {
   std::string file, ground_truth, query;
 };
 
-void PrintDatasets(const Detections& d) {
+void PrintDatasets(const Detections& d, const std::optional<io::QueryFeatures>& query) {
   std::cout << "\n  optional datasets:";
   const std::pair<const char*, bool> optional[] = {
       {"ego_dist", d.ego_dist.has_value()}, {"density", d.density.has_value()},
@@ -29,8 +31,16 @@ void PrintDatasets(const Detections& d) {
       any = true;
     }
   }
+  if (query) {
+    std::cout << " query [" << query->queries.rows() << ", " << query->queries.cols() << "]";
+    any = true;
+  }
   if (!any) std::cout << " none";
   std::cout << "\n";
+  if (d.density_model) {
+    std::cout << "  density scored by the " << d.density_model->estimator << " density model "
+              << d.density_model->sha256 << "\n";
+  }
   const std::string missing = DescribeMissingBoxes(d);
   if (!missing.empty() && (d.mean || d.var || d.gt || d.f32.mean || d.f32.var || d.f32.gt)) {
     std::cout << "  note: regression metrics and fits " << missing << "\n";
@@ -50,6 +60,10 @@ int RunValidate(const ValidateFlags& f) {
   request.float32_boxes = true;
   const io::LoadedDetections loaded = io::LoadDetections(source, request);
   const Detections& d = loaded.detections;
+  // A detections file's queries too, where it has them: every feature finite
+  // (raw predictions' are checked by their readers).
+  std::optional<io::QueryFeatures> query;
+  if (!loaded.raw()) query = io::ReadOwnQueries(f.file, d.size());
   // Distinct samples by sorting a copy: a std::set costs a node per row.
   std::vector<std::int64_t> samples(d.sample.data(), d.sample.data() + d.size());
   std::sort(samples.begin(), samples.end());
@@ -69,7 +83,7 @@ int RunValidate(const ValidateFlags& f) {
     std::cout << ", corruption " << d.corruption;
     if (d.severity) std::cout << " severity " << *d.severity;
   }
-  PrintDatasets(d);
+  PrintDatasets(d, query);
   return 0;
 }
 
