@@ -9,9 +9,12 @@ add_library(calib_fitters
   src/fit_common.cpp
   src/fit_cost.cpp
   src/fit_regression.cpp
+  src/fit_request.cpp
   src/fit_result.cpp
+  src/fit_settings.cpp
   src/nlopt_search.cpp
   src/schedule.cpp
+  src/setting_text.cpp
   src/sobol.cpp)
 add_library(calib::fitters ALIAS calib_fitters)
 target_include_directories(calib_fitters PUBLIC

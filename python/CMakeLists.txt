@@ -10,10 +10,13 @@ pybind11_add_module(calib_python MODULE NO_EXTRAS
   src/artefact_binding.cpp
   src/detections_binding.cpp
   src/errors.cpp
+  src/estimator_binding.cpp
   src/evaluate_binding.cpp
   src/fit_binding.cpp
   src/json_convert.cpp
-  src/module.cpp)
+  src/module.cpp
+  src/python_values.cpp
+  src/settings_binding.cpp)
 target_link_libraries(calib_python PRIVATE calib::cli_options calib::io calib::fitters TBB::tbb)
 set_target_properties(calib_python PROPERTIES
   OUTPUT_NAME _calib

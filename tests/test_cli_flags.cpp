@@ -30,8 +30,9 @@ const std::string kEvaluate = "evaluate --data absent.h5 ";
 }  // namespace
 
 TEST_CASE("fractions lie in (0, 1), both ends open", "[cli][flags]") {
-  for (const char* bad : {"nan", "2", "-1", "0", "1", "inf", "0.4x", ""})
+  for (const char* bad : {"nan", "2", "-1", "0", "1", "inf", "0.4x"})
     Usage(kSweep + "--calib-fraction '" + bad + "'", {"--calib-fraction", "in (0, 1)"});
+  Usage(kSweep + "--calib-fraction ''", {"--calib-fraction has an empty value"});
   Usage(kFit + "--calib-fraction 0", {"--calib-fraction", "in (0, 1)"});
   Usage(kEvaluate + "--calib-fraction 1", {"--calib-fraction", "in (0, 1)"});
 }
@@ -145,7 +146,7 @@ TEST_CASE("numbers are plain decimal; empty values, repeats and unused flags are
   Usage(kFit + "--de-popsize +20", {"--de-popsize", "must be an integer in [1, "});
   Usage(kFit + "--de-popsize -0", {"--de-popsize", "must be an integer in [1, "});
   Usage(kFit + "--bounds ''", {"--bounds has an empty value"});
-  Usage(kFit + "--seed ''", {"--seed: '' must be an integer"});
+  Usage(kFit + "--seed ''", {"--seed has an empty value"});
   Usage(kFit + "--quiet --quiet", {"--quiet is given 2 times; give it once"});
   Usage(kFit + "--seed 1 --seed 2", {"--seed", "At Most 1"});
   const std::string fit = "fit --data absent.h5 --out never.json --task cls --scope global ";

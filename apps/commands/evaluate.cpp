@@ -12,6 +12,7 @@
 #include "calib/split.hpp"
 #include "commands/commands.hpp"
 #include "commands/table.hpp"
+#include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
 
 namespace calib::app {
@@ -184,7 +185,7 @@ Command RegisterEvaluate(CLI::App& app) {
       ->capture_default_str();
   app.add_option("--calib-fraction", flags->calib_fraction,
                  "share of the samples that form the calibration part, in (0, 1)")
-      ->check(RealIn(0.0, true, 1.0, true))
+      ->check(SettingValidator("calib-fraction"))
       ->capture_default_str();
   app.add_option("--thresholds", flags->thresholds,
                  "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05 (default: the first artefact's grid, "

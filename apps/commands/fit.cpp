@@ -16,12 +16,9 @@ namespace calib::app {
 namespace {
 
 struct FitFlags {
-  std::string data, task, method, scope, out;
-  std::string thresholds = "0.05:0.60:0.05";
-  std::optional<double> gamma;
-  std::string part = "calib";
-  double calib_fraction = 0.4;
-  MethodSettingFlags settings;
+  std::string data, out;
+  // Every fit setting, registered from the table (options/fit_options.hpp).
+  FitSettingFlags settings;
   bool quiet = false;
 };
 
@@ -47,25 +44,25 @@ struct FitInput {
 // the guarded child reads (the hash's thread starts after the fork: a thread
 // running at a fork can hold a lock the child then waits on forever, as one
 // did under AddressSanitizer, whose allocator has no fork handler).
-FitInput LoadFitInput(const FitFlags& f, const io::OptionalDatasets& datasets) {
-  const Part part = ParsePart(f.part, "--part");
+FitInput LoadFitInput(const FitFlags& f, const FitRequest& r, const io::OptionalDatasets& datasets) {
   FitInput in;
   io::ReadOptions read;
   read.datasets = datasets;
   io::HashedDetections read_in = io::ReadAndHashDetections(f.data, read);
   in.d = std::move(read_in.detections);
-  in.rows = SelectNonEmptyPart(in.d.sample, part, f.calib_fraction, "--calib-fraction", f.data);
+  in.rows = SelectNonEmptyPart(in.d.sample, r.part, r.calib_fraction, "--calib-fraction", f.data);
   in.input.path = f.data;
   in.input.sha256 = std::move(read_in.sha256);
-  in.input.part = std::string(PartName(part));
-  in.input.calib_fraction = f.calib_fraction;
+  in.input.part = std::string(PartName(r.part));
+  in.input.calib_fraction = r.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
   return in;
 }
 
-void PrintHeader(const FitFlags& f, const Artefact& a, const FitInput& in, const std::string& objective) {
+void PrintHeader(const FitFlags& f, Fitter fitter, const Artefact& a, const FitInput& in,
+                 const std::string& objective) {
   std::cout << "calib fit: " << TaskName(a.task()) << " " << a.MethodName() << " " << ScopeName(a.scope)
-            << " (gamma " << a.gamma << ", fitter " << f.settings.fitter << ", objective " << objective
+            << " (gamma " << a.gamma << ", fitter " << FitterName(fitter) << ", objective " << objective
             << ") on " << f.data << " part " << in.input.part << " (" << in.rows.size()
             << " detections)\n";
 }
@@ -82,25 +79,17 @@ void PrintFitLine(const ThresholdFit& fit, const Artefact& a, const std::string&
   std::cout << "\n";
 }
 
-template <typename Method>
-FitTarget<Method> TargetOf(const FitFlags& f, Method method, double default_gamma) {
-  RefuseOutputOverInput(f.out, "--out", f.data, "--data");
-  return {method, ParseScope(f.scope, "--scope"), f.gamma.value_or(default_gamma),
-          ParseThresholdGrid(f.thresholds, "--thresholds"), ParseFitter(f.settings.fitter, "--fitter")};
-}
-
-int RunFitRegression(const FitFlags& f, const CLI::App& app) {
-  const RegressionFitOptions o = MakeRegressionFitOptions(
-      f.settings, TargetOf(f, ParseRegMethodFlag(f.method, "--method (--task reg)"), kDefaultRegGamma), &app);
+int RunFitRegression(const FitFlags& f, const FitRequest& r) {
+  const RegressionFitOptions& o = r.regression;
   const std::string objective(VarianceLossName(o.loss));
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.mean = datasets.var = datasets.gt = datasets.ego_dist = true;
   datasets.density = datasets.z_dens = true;
-  const FitInput in = LoadFitInput(f, datasets);
+  const FitInput in = LoadFitInput(f, r, datasets);
   const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
-    PrintHeader(f, a, in, objective);
+    PrintHeader(f, o.fitter, a, in, objective);
     for (const auto& fit : a.fits) {
       std::ostringstream params;
       params << std::setprecision(4);
@@ -118,21 +107,21 @@ int RunFitRegression(const FitFlags& f, const CLI::App& app) {
   return 0;
 }
 
-int RunFit(const FitFlags& f, const CLI::App& app) {
-  if (f.task == "reg") return RunFitRegression(f, app);
-  if (f.task != "cls") ThrowUsage("--task: '" + f.task + "' must be cls or reg");
-  const ClassificationFitOptions o = MakeClassificationFitOptions(
-      f.settings, TargetOf(f, ParseClsMethodFlag(f.method, "--method (--task cls)"), kDefaultClsGamma), &app);
+int RunFit(const FitFlags& f) {
+  RefuseOutputOverInput(f.out, "--out", f.data, "--data");
+  const FitRequest r = MakeFitRequest(f.settings.Given(), Spelling::kFlag);
+  if (r.task == Task::kRegression) return RunFitRegression(f, r);
+  const ClassificationFitOptions& o = r.classification;
   const std::string objective(ConfidenceLossName(o.loss));
   // A confidence fit reads logits, labels and matches, and the density
   // only for the density-aware methods.
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.density = datasets.z_dens = IsDensityAware(o.method);
-  const FitInput in = LoadFitInput(f, datasets);
+  const FitInput in = LoadFitInput(f, r, datasets);
   const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
-    PrintHeader(f, a, in, objective);
+    PrintHeader(f, o.fitter, a, in, objective);
     for (const auto& fit : a.fits) PrintFitLine(fit, a, ParamsText(std::get<ClassificationCalibrator>(fit.global)), objective);
     std::cout << "wrote " << f.out << "\n";
   }
@@ -144,21 +133,10 @@ int RunFit(const FitFlags& f, const CLI::App& app) {
 Command RegisterFit(CLI::App& app) {
   auto f = std::make_shared<FitFlags>();
   app.add_option("--data", f->data, "detections file (HDF5)")->required();
-  app.add_option("--task", f->task, "cls (confidences) or reg (box variances)")->required();
-  app.add_option("--method", f->method, "cls: " + maps::MethodNameList<ClsMethod>() + "; reg: " + maps::MethodNameList<RegMethod>())->required();
-  app.add_option("--scope", f->scope, "global or classwise")->required();
   app.add_option("--out", f->out, "artefact to write (JSON)")->required();
-  app.add_option("--thresholds", f->thresholds, "GRID of fit thresholds")->capture_default_str();
-  app.add_option("--gamma", f->gamma,
-                 "phi_gamma gain of the density-aware methods, in [0, 1) (default 0.2 cls, 0.3 reg)")
-      ->check(RealIn(0.0, false, 1.0, true));
-  app.add_option("--part", f->part, "calib, test or all")->capture_default_str();
-  app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part, in (0, 1)")
-      ->check(RealIn(0.0, true, 1.0, true))
-      ->capture_default_str();
-  RegisterMethodSettingFlags(app, &f->settings);
+  f->settings.RegisterAll(app);
   app.add_flag("--quiet", f->quiet, "print nothing on success");
-  return [f, &app]() { return RunFit(*f, app); };
+  return [f]() { return RunFit(*f); };
 }
 
 }  // namespace calib::app

@@ -50,16 +50,36 @@ struct SweepFlags {
   std::vector<std::string> shifts;
   std::string methods = "all";
   std::string scopes = "global,classwise";
-  std::string thresholds = "0.05:0.60:0.05";
   std::optional<std::string> gammas;  // absent: 0.2 for cls, 0.3 for reg
   std::string shard = "1/1";
   int jobs = 1;
-  double calib_fraction = 0.4;
-  // --fitter, --seed and --da-ir-search; the other method settings keep
-  // calib fit's defaults.
-  MethodSettingFlags settings;
+  // --thresholds, --fitter, --seed, --da-ir-search and --calib-fraction,
+  // from the fit settings' table; the other settings keep their defaults.
+  FitSettingFlags settings;
   bool full_curves = false;
+  // From `settings`, resolved before the run (SweepSettings).
+  std::vector<double> grid;
+  double calib_fraction = 0.4;
+  std::string fitter;
+  std::uint64_t seed = 0;
 };
+
+// The table's value of sweep setting `name`: the text given, else the default.
+std::string SweepSettingText(const SweepFlags& f, std::string_view name) {
+  const std::string* text = f.settings.Text(name);
+  return text ? *text : SettingDefault(FitSettingNamed(name));
+}
+
+// Resolves the settings every job shares, checked by the table.
+void SweepSettings(SweepFlags* f) {
+  f->grid = ParseThresholdGrid(SweepSettingText(*f, "thresholds"), "--thresholds");
+  f->calib_fraction = CheckedReal("calib-fraction", SettingInput::Text(SweepSettingText(*f, "calib-fraction")),
+                                  Spelling::kFlag);
+  f->fitter = SweepSettingText(*f, "fitter");
+  ParseFitter(f->fitter, "--fitter");
+  f->seed = std::get<std::uint64_t>(CheckedSetting(
+      FitSettingNamed("seed"), SettingInput::Text(SweepSettingText(*f, "seed")), Spelling::kFlag));
+}
 
 struct FitJob {
   Task task;
@@ -102,7 +122,8 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
   for (const auto& s : ParseList(f.scopes, "--scopes")) scopes.push_back(ParseScope(s, "--scopes"));
   std::vector<double> gammas;
   if (f.gammas) {
-    for (const auto& g : ParseList(*f.gammas, "--gamma")) gammas.push_back(ParseReal(g, "--gamma", 0.0, false, 1.0, true));
+    for (const auto& g : ParseList(*f.gammas, "--gamma"))
+      gammas.push_back(CheckedReal("gamma", SettingInput::Text(g), Spelling::kFlag));
     for (size_t a = 0; a < gammas.size(); ++a)
       for (size_t b = 0; b < a; ++b)
         if (GammaText(gammas[a]) == GammaText(gammas[b]))
@@ -142,6 +163,38 @@ Fitter SweepFitter(const FitJob& job, Fitter requested) {
   if (job.task == Task::kRegression) return Fitter::kDe;  // MCA is not smooth
   const ClsMethod m = *ParseClsMethod(job.method);
   return IsSmooth(m) || maps::TraitsOf(m).num_params == 0 ? requested : Fitter::kDe;
+}
+
+// The settings of one job: what the sweep was given, its target and gain,
+// and its route (SweepFitter).
+FitSettingInputs JobSettings(const SweepFlags& f, const FitJob& job, Fitter requested) {
+  FitSettingInputs in = f.settings.Given();
+  in.Give("task", SettingInput::Text(job.task == Task::kClassification ? "cls" : "reg"));
+  in.Give("method", SettingInput::Text(job.method));
+  in.Give("scope", SettingInput::Text(std::string(ScopeName(job.scope))));
+  in.Give("gamma", SettingInput::Real(job.gamma));
+  in.Give("fitter", SettingInput::Text(std::string(FitterName(SweepFitter(job, requested)))));
+  return in;
+}
+
+// A setting given to the sweep that none of its jobs uses is a usage error,
+// with the reason the first job gives (--da-ir-search without DA-IR).
+void RefuseUnusedSweepSettings(const SweepFlags& f, const std::vector<FitJob>& jobs, Fitter requested) {
+  for (const FitSetting& s : FitSettingTable()) {
+    if (f.settings.Text(s.name) == nullptr || jobs.empty()) continue;
+    std::string first_reason;
+    bool used = false;
+    for (const FitJob& job : jobs) {
+      const FitRequest r = MakeFitRequest(JobSettings(f, job, requested), Spelling::kFlag, UnusedSettings::kIgnore);
+      const FitContext c = r.task == Task::kClassification ? ContextOf(r.classification) : ContextOf(r.regression);
+      const std::string why = UnusedBecause(s, c, Spelling::kFlag);
+      used = used || why.empty();
+      if (first_reason.empty()) first_reason = why;
+    }
+    if (!used)
+      ThrowUsage(SettingLabel(s, Spelling::kFlag) + " does not apply here: no job of the sweep uses it (" +
+                 first_reason + ")");
+  }
 }
 
 // The fingerprint stored in a JSON file of `schema` at `path`: null when the
@@ -349,8 +402,8 @@ json SweepSettingsSummary(const SweepFlags& f, const std::vector<double>& grid) 
           {"scopes", f.scopes},
           {"thresholds", grid},
           {"gamma", f.gammas ? json(*f.gammas) : json("default")},
-          {"fitter", f.settings.fitter},
-          {"seed", f.settings.seed},
+          {"fitter", f.fitter},
+          {"seed", f.seed},
           {"calib_fraction", f.calib_fraction}};
 }
 
@@ -376,21 +429,20 @@ JobOutcome Outcome(const std::vector<Verdict>& verdicts) {
 
 int RunSweep(const SweepFlags& f) {
   const auto [shard, shards] = ParseShard(f.shard, "--shard");
-  const std::vector<double> grid = ParseThresholdGrid(f.thresholds, "--thresholds");
-  const Fitter fitter = ParseFitter(f.settings.fitter, "--fitter");
+  const std::vector<double>& grid = f.grid;
+  const Fitter fitter = ParseFitter(f.fitter, "--fitter");
   const std::vector<FitJob> fits = PlanFits(f);
+  RefuseUnusedSweepSettings(f, fits, fitter);
   const fs::path dir(f.out);
   RefuseCollidingPaths(f, dir);
 
   // The options of each fit, built as calib fit builds them (and checked
   // before any work starts).
   auto cls_options = [&](const FitJob& job) {
-    return MakeClassificationFitOptions(
-        f.settings, {*ParseClsMethod(job.method), job.scope, job.gamma, grid, SweepFitter(job, fitter)});
+    return MakeFitRequest(JobSettings(f, job, fitter), Spelling::kFlag, UnusedSettings::kIgnore).classification;
   };
   auto reg_options = [&](const FitJob& job) {
-    return MakeRegressionFitOptions(
-        f.settings, {*ParseRegMethod(job.method), job.scope, job.gamma, grid, SweepFitter(job, fitter)});
+    return MakeFitRequest(JobSettings(f, job, fitter), Spelling::kFlag, UnusedSettings::kIgnore).regression;
   };
   auto fingerprint = [&](const FitJob& job, const FitData& data) {
     return job.task == Task::kClassification ? FitFingerprint(cls_options(job), data)
@@ -698,23 +750,17 @@ Command RegisterSweep(CLI::App& app) {
   app.add_option("--out", f->out, "results folder (artefacts/, fingerprints/, metrics/, sweep.log)")->required();
   app.add_option("--methods", f->methods, "all, or cls:NAME,reg:NAME,...")->capture_default_str();
   app.add_option("--scopes", f->scopes, "global,classwise")->capture_default_str();
-  app.add_option("--thresholds", f->thresholds, "GRID")->capture_default_str();
   app.add_option("--gamma", f->gammas,
                  "gammas in [0, 1) for the density-aware methods, e.g. 0.1,0.2,0.3 (default 0.2 cls, 0.3 reg)");
-  app.add_option("--fitter", f->settings.fitter,
-                 "de, nlopt or ceres (ceres applies to smooth objectives; others use de)")
-      ->capture_default_str();
-  app.add_option("--da-ir-search", f->settings.da_ir_search, "DA-IR's search: angle or full (as calib fit)")
-      ->capture_default_str();
   app.add_option("--jobs", f->jobs, "threads of the sweep: jobs at once, and the fits inside them")->check(IntegerIn(1, 1024))->capture_default_str();
   app.add_option("--shard", f->shard, "K/N: run the K-th of N fixed slices of the jobs")->capture_default_str();
-  app.add_option("--seed", f->settings.seed, "seed of every fit")->check(Seed())->capture_default_str();
-  app.add_option("--calib-fraction", f->calib_fraction, "share of samples in the calibration part, in (0, 1)")
-      ->check(RealIn(0.0, true, 1.0, true))
-      ->capture_default_str();
+  f->settings.Register(app, {"thresholds", "fitter", "da-ir-search", "seed", "calib-fraction"});
   app.add_flag("--full-curves", f->full_curves,
                "also write every class's reliability bins and coverage curves at every threshold");
-  return [f]() { return RunSweep(*f); };
+  return [f]() {
+    SweepSettings(f.get());
+    return RunSweep(*f);
+  };
 }
 
 }  // namespace calib::app

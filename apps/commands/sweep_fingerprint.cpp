@@ -1,5 +1,6 @@
 #include "commands/sweep_fingerprint.hpp"
 
+#include "calib/fitters/fit_settings.hpp"
 #include "calib/version.hpp"
 #include "options/flag_text.hpp"
 
@@ -38,17 +39,17 @@ json CeresJson(const CeresOptions& c) {
           {"parameter_tolerance", c.parameter_tolerance}};
 }
 
-// The route's members: what the chosen fitter reads. DE polishes with Ceres.
-void AddRoute(json* fp, Fitter fitter, std::uint64_t seed, const DeOptions& de, const NloptOptions& nlopt,
+// The route's members: what the chosen fitter reads (the settings table
+// says which settings a fit uses, fit_settings.hpp). DE polishes with Ceres.
+void AddRoute(json* fp, const FitContext& c, std::uint64_t seed, const DeOptions& de, const NloptOptions& nlopt,
               const CeresOptions& ceres, bool smooth) {
-  (*fp)["fitter"] = std::string(FitterName(fitter));
+  (*fp)["fitter"] = std::string(FitterName(c.fitter));
+  if (SettingAffects("seed", c)) (*fp)["seed"] = seed;
   json settings;
-  if (fitter == Fitter::kDe) {
-    (*fp)["seed"] = seed;
+  if (SettingAffects("de-strategy", c)) {
     settings["de"] = DeJson(de);
     if (de.polish && smooth) settings["ceres"] = CeresJson(ceres);
-  } else if (fitter == Fitter::kNlopt) {
-    (*fp)["seed"] = seed;
+  } else if (SettingAffects("nlopt-algorithm", c)) {
     settings["nlopt"] = NloptJson(nlopt);
   } else {
     settings["ceres"] = CeresJson(ceres);
@@ -68,31 +69,33 @@ json Common(const FitData& data, const std::vector<double>& thresholds, double g
 }  // namespace
 
 Fingerprint FitFingerprint(const ClassificationFitOptions& o, const FitData& data) {
+  const FitContext c = ContextOf(o);
   json fp = Common(data, o.thresholds, o.gamma, o.scope);
   fp["method"] = "cls:" + std::string(ClsMethodName(o.method));
   fp["objective"] = std::string(ConfidenceLossName(o.loss));
   fp["min_class_samples"] = o.min_class_samples;
-  if (o.method == ClsMethod::kHB) fp["hb_bins"] = o.hb_bins;
-  if (o.method == ClsMethod::kIR || o.method == ClsMethod::kHB) {
+  if (SettingAffects("hb-bins", c)) fp["hb_bins"] = o.hb_bins;
+  if (!SettingAffects("fitter", c)) {
     fp["fitter"] = "closed form";
     return fp;
   }
   json bounds = json::object();
   for (const auto& [name, range] : o.bounds) bounds[name] = {range.first, range.second};
-  fp["bounds"] = bounds;
+  if (SettingAffects("bounds", c)) fp["bounds"] = bounds;
   // Only where it applies, so that the other methods' stored results stay valid.
-  if (HasAngleSearch(o.method)) fp["feature_search"] = std::string(FeatureSearchName(o.feature_search));
-  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
+  if (SettingAffects("da-ir-search", c)) fp["feature_search"] = std::string(FeatureSearchName(o.feature_search));
+  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
   return fp;
 }
 
 Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data) {
+  const FitContext c = ContextOf(o);
   json fp = Common(data, o.thresholds, o.gamma, o.scope);
   fp["method"] = "reg:" + std::string(RegMethodName(o.method));
   fp["objective"] = std::string(VarianceLossName(o.loss));
-  if (o.loss == VarianceLoss::kMca) fp["mca_variant"] = std::string(McaVariantName(o.mca_variant));
+  if (SettingAffects("mca-variant", c)) fp["mca_variant"] = std::string(McaVariantName(o.mca_variant));
   fp["min_class_samples"] = o.min_class_samples;
-  AddRoute(&fp, o.fitter, o.seed, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll);
+  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll);
   return fp;
 }
 

@@ -1,4 +1,5 @@
 #include "calib/fitters/differential_evolution.hpp"
+#include "calib/fitters/fit_settings.hpp"
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -348,22 +349,20 @@ std::string_view DeUpdatingName(DeUpdating u) {
 }
 
 bool DeOptions::IsValid(std::string* error) const {
-  if (popsize < 1 || popsize > kMaxPopsize) {
-    *error = "popsize must lie in [1, " + std::to_string(kMaxPopsize) + "]";
-  } else if (!(mutation_lo >= 0.0 && mutation_lo <= mutation_hi && mutation_hi <= 2.0)) {
-    *error = "mutation must satisfy 0 <= lo <= hi <= 2";
-  } else if (!(recombination >= 0.0 && recombination <= 1.0)) {
-    *error = "recombination must lie in [0, 1]";
-  } else if (!(tol >= 0.0) || !(atol >= 0.0) || !std::isfinite(tol) || !std::isfinite(atol)) {
-    *error = "tol and atol must be finite and >= 0";
-  } else if (maxiter < 1) {
-    *error = "maxiter must be >= 1";
-  } else if (threads < 0) {
-    *error = "threads must be >= 0";
-  } else {
-    return true;
+  // The ranges of the settings table (fit_settings.hpp), the same the
+  // command line and Python check.
+  if (!InSettingRange("de-popsize", popsize, "popsize", error) ||
+      !InSettingRange("de-recombination", recombination, "recombination", error) ||
+      !InSettingRange("de-tol", tol, "tol", error) || !InSettingRange("de-atol", atol, "atol", error) ||
+      !InSettingRange("de-maxiter", maxiter, "maxiter", error) ||
+      !InSettingRange("threads", threads, "threads", error))
+    return false;
+  // F = 0 never leaves the base vector; dithering draws from [lo, hi).
+  if (!(mutation_lo >= 0.0 && mutation_lo <= mutation_hi && mutation_hi > 0.0 && mutation_hi <= 2.0)) {
+    *error = "mutation must satisfy 0 <= lo <= hi <= 2 with hi > 0";
+    return false;
   }
-  return false;
+  return true;
 }
 
 FitResult DifferentialEvolution(const Objective& objective, const Bounds& bounds,

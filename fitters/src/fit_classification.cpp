@@ -1,4 +1,5 @@
 #include "calib/fitters/fit_classification.hpp"
+#include "calib/fitters/fit_settings.hpp"
 
 
 #include <charconv>
@@ -271,11 +272,8 @@ bool HasAngleSearch(ClsMethod method) {
 }
 
 std::string_view FitterName(Fitter f) {
-  switch (f) {
-    case Fitter::kDe: return "de";
-    case Fitter::kNlopt: return "nlopt";
-    case Fitter::kCeres: return "ceres";
-  }
+  for (const auto& [fitter, name] : kFitterNames)
+    if (fitter == f) return name;
   return "?";
 }
 
@@ -297,18 +295,15 @@ std::vector<double> IdentityParameters(ClsMethod method) {
 }
 
 bool ClassificationFitOptions::IsValid(std::string* error) const {
-  if (!(gamma >= 0.0 && gamma < 1.0)) {
-    *error = "gamma must lie in [0, 1) so that phi stays positive";
+  if (!maps::IsAdmissibleGain(gamma)) {
+    *error = std::string("gamma must lie in ") + maps::kGainRangeText + " so that phi stays positive";
     return false;
   }
-  if (min_class_samples < 1) {
-    *error = "min_class_samples must be >= 1";
+  // The ranges of the settings table (fit_settings.hpp), the same the
+  // command line and Python check.
+  if (!InSettingRange("min-class-samples", min_class_samples, "min_class_samples", error) ||
+      !InSettingRange("hb-bins", hb_bins, "hb_bins", error))
     return false;
-  }
-  if (hb_bins < 1) {
-    *error = "hb_bins must be >= 1";
-    return false;
-  }
   const maps::MethodTraits& t = maps::TraitsOf(method);
   if (fitter == Fitter::kCeres && t.kind != maps::FitKind::kSmooth && t.num_params > 0) {
     *error = std::string(ClsMethodName(method)) +

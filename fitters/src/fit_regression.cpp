@@ -1,4 +1,5 @@
 #include "calib/fitters/fit_regression.hpp"
+#include "calib/fitters/fit_settings.hpp"
 
 
 #include <algorithm>
@@ -226,14 +227,11 @@ FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& sli
 }
 
 bool RegressionFitOptions::IsValid(std::string* error) const {
-  if (!(gamma >= 0.0 && gamma < 1.0)) {
-    *error = "gamma must lie in [0, 1) so that phi stays positive";
+  if (!maps::IsAdmissibleGain(gamma)) {
+    *error = std::string("gamma must lie in ") + maps::kGainRangeText + " so that phi stays positive";
     return false;
   }
-  if (min_class_samples < 1) {
-    *error = "min_class_samples must be >= 1";
-    return false;
-  }
+  if (!InSettingRange("min-class-samples", min_class_samples, "min_class_samples", error)) return false;
   if (fitter == Fitter::kCeres && loss == VarianceLoss::kMca) {
     *error = "the MCA objective is not smooth: fit it with de or nlopt, or use "
              "--objective gaussian-nll with ceres";

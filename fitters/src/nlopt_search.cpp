@@ -1,4 +1,5 @@
 #include "calib/fitters/nlopt_search.hpp"
+#include "calib/fitters/fit_settings.hpp"
 
 #include <algorithm>
 #include <array>
@@ -119,10 +120,7 @@ PhaseResult RunPhase(nlopt::opt& opt, std::vector<double> x, CallbackData& data,
 std::string_view NloptAlgorithmName(NloptAlgorithm a) { return kNames[static_cast<size_t>(a)]; }
 
 bool NloptOptions::IsValid(std::string* error) const {
-  if (max_evaluations < 1) {
-    *error = "max_evaluations must be >= 1";
-    return false;
-  }
+  if (!InSettingRange("nlopt-maxeval", max_evaluations, "max_evaluations", error)) return false;
   if (!(ftol_rel >= 0.0) || !(xtol_rel >= 0.0)) {
     *error = "ftol_rel and xtol_rel must be >= 0";
     return false;

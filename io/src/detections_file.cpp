@@ -90,32 +90,6 @@ std::optional<std::uint64_t> CheckedProduct(std::uint64_t a, std::uint64_t b, st
 
 // --- attributes -------------------------------------------------------------
 
-// Well-formed UTF-8 (no overlong forms, surrogates or values above U+10FFFF):
-// names travel into JSON outputs, which must be UTF-8.
-bool IsValidUtf8(const std::string& s) {
-  size_t i = 0;
-  while (i < s.size()) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    int extra;
-    std::uint32_t cp;
-    if (c < 0x80) { ++i; continue; }
-    if ((c & 0xE0) == 0xC0) { extra = 1; cp = c & 0x1F; }
-    else if ((c & 0xF0) == 0xE0) { extra = 2; cp = c & 0x0F; }
-    else if ((c & 0xF8) == 0xF0) { extra = 3; cp = c & 0x07; }
-    else return false;
-    if (i + static_cast<size_t>(extra) >= s.size()) return false;  // truncated sequence
-    for (int k = 1; k <= extra; ++k) {
-      const auto b = static_cast<unsigned char>(s[i + static_cast<size_t>(k)]);
-      if ((b & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (b & 0x3F);
-    }
-    const std::uint32_t min[] = {0, 0x80, 0x800, 0x10000};
-    if (cp < min[extra] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += static_cast<size_t>(extra) + 1;
-  }
-  return true;
-}
-
 hsize_t ElementCount(const H5::DataSpace& space) {
   return static_cast<hsize_t>(space.getSimpleExtentNpoints());
 }
@@ -180,27 +154,6 @@ std::optional<std::int64_t> OptionalInteger(const H5::H5File& file, const ReadCo
   attr.read(H5::PredType::NATIVE_INT64, &v);
   ctx.heartbeat();
   return v;
-}
-
-// Index pairs (first, second) of the earliest repeated name: the smallest
-// `second` whose name occurs before it, as a pairwise scan would find, in
-// O(n log n).
-std::optional<std::pair<size_t, size_t>> FirstDuplicate(const std::vector<std::string>& names) {
-  std::vector<size_t> order(names.size());
-  std::iota(order.begin(), order.end(), size_t{0});
-  std::stable_sort(order.begin(), order.end(),
-                   [&](size_t a, size_t b) { return names[a] < names[b]; });
-  std::optional<std::pair<size_t, size_t>> best;
-  for (size_t k = 1; k < order.size(); ++k) {
-    // Within a run of equal names `order` ascends, so the run's first two
-    // entries are its first occurrence and its first repeat.
-    const bool repeat = names[order[k]] == names[order[k - 1]];
-    const bool run_start = k < 2 || names[order[k - 1]] != names[order[k - 2]];
-    if (repeat && run_start && (!best || order[k] < best->second)) {
-      best = std::pair{order[k - 1], order[k]};
-    }
-  }
-  return best;
 }
 
 // --- datasets -----------------------------------------------------------------
@@ -422,27 +375,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
     }
     d.class_names = ReadStringAttribute(attr, ctx, "class_names");
   }
-  if (d.class_names.empty()) {
-    Reject(ctx.name, "class_names", -1, "is empty; it must name every class index");
-  }
-  for (size_t c = 0; c < d.class_names.size(); ++c) {
-    // An empty name cannot head a table row or key a JSON object; it is also
-    // what libhdf5 returns for a string whose global-heap entry is damaged.
-    if (d.class_names[c].empty()) {
-      Reject(ctx.name, "class_names", -1,
-             "entry " + std::to_string(c) + " is empty; every class needs a name");
-    }
-    if (!IsValidUtf8(d.class_names[c])) {
-      Reject(ctx.name, "class_names", -1,
-             "entry " + std::to_string(c) + " is not valid UTF-8; write the names as UTF-8 text "
-             "(h5py does for Python str)");
-    }
-  }
-  if (const auto dup = FirstDuplicate(d.class_names)) {
-    const auto [e, c] = *dup;
-    Reject(ctx.name, "class_names", -1, "entries " + std::to_string(e) + " and " + std::to_string(c) +
-                                            " are both '" + d.class_names[c] + "'; names must be distinct");
-  }
+  if (const auto v = FindClassNamesViolation(d.class_names)) Reject(ctx.name, v->dataset, v->row, v->rule);
   d.split = OptionalString(file, ctx, "split").value_or("");
   d.corruption = OptionalString(file, ctx, "corruption").value_or("");
   for (auto [name, value] : {std::pair{"split", &d.split}, std::pair{"corruption", &d.corruption}}) {

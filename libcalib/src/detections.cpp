@@ -1,6 +1,8 @@
 #include "calib/detections.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <limits>
 #include <sstream>
 
@@ -94,6 +96,27 @@ bool AllRowsValid(const Detections& d, Eigen::Index begin, Eigen::Index end) {
   boxes(d.gt, IsFinite, true);
   boxes(d.f32.gt, IsFinite, true);
   return ok;
+}
+
+// Index pairs (first, second) of the earliest repeated name: the smallest
+// `second` whose name occurs before it, as a pairwise scan would find, in
+// O(n log n).
+std::optional<std::pair<size_t, size_t>> FirstDuplicate(const std::vector<std::string>& names) {
+  std::vector<size_t> order(names.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t a, size_t b) { return names[a] < names[b]; });
+  std::optional<std::pair<size_t, size_t>> best;
+  for (size_t k = 1; k < order.size(); ++k) {
+    // Within a run of equal names `order` ascends, so the run's first two
+    // entries are its first occurrence and its first repeat.
+    const bool repeat = names[order[k]] == names[order[k - 1]];
+    const bool run_start = k < 2 || names[order[k - 1]] != names[order[k - 2]];
+    if (repeat && run_start && (!best || order[k] < best->second)) {
+      best = std::pair{order[k - 1], order[k]};
+    }
+  }
+  return best;
 }
 
 }  // namespace
@@ -218,6 +241,51 @@ std::optional<Violation> FindRowViolation(const Detections& d, Eigen::Index begi
                                "a matched row needs a finite ground-truth box"))
         return v;
     }
+  }
+  return std::nullopt;
+}
+
+bool IsValidUtf8(std::string_view s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    int extra;
+    std::uint32_t cp;
+    if (c < 0x80) { ++i; continue; }
+    if ((c & 0xE0) == 0xC0) { extra = 1; cp = c & 0x1F; }
+    else if ((c & 0xF0) == 0xE0) { extra = 2; cp = c & 0x0F; }
+    else if ((c & 0xF8) == 0xF0) { extra = 3; cp = c & 0x07; }
+    else return false;
+    if (i + static_cast<size_t>(extra) >= s.size()) return false;  // truncated sequence
+    for (int k = 1; k <= extra; ++k) {
+      const auto b = static_cast<unsigned char>(s[i + static_cast<size_t>(k)]);
+      if ((b & 0xC0) != 0x80) return false;
+      cp = (cp << 6) | (b & 0x3F);
+    }
+    const std::uint32_t min[] = {0, 0x80, 0x800, 0x10000};
+    if (cp < min[extra] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
+    i += static_cast<size_t>(extra) + 1;
+  }
+  return true;
+}
+
+std::optional<Violation> FindClassNamesViolation(const std::vector<std::string>& names) {
+  if (names.empty()) return Violation{"class_names", -1, "is empty; it must name every class index"};
+  for (size_t c = 0; c < names.size(); ++c) {
+    // An empty name cannot head a table row or key a JSON object; it is also
+    // what libhdf5 returns for a string whose global-heap entry is damaged.
+    if (names[c].empty())
+      return Violation{"class_names", -1, "entry " + std::to_string(c) + " is empty; every class needs a name"};
+    if (!IsValidUtf8(names[c]))
+      return Violation{"class_names", -1,
+                       "entry " + std::to_string(c) +
+                           " is not valid UTF-8; write the names as UTF-8 text (h5py does for Python str)"};
+  }
+  if (const auto dup = FirstDuplicate(names)) {
+    const auto [e, c] = *dup;
+    return Violation{"class_names", -1,
+                     "entries " + std::to_string(e) + " and " + std::to_string(c) + " are both '" + names[c] +
+                         "'; names must be distinct"};
   }
   return std::nullopt;
 }

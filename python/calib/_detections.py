@@ -11,36 +11,64 @@ _ROW_FIELDS = ("sample", "label", "logit", "matched", "center_dist", "ego_dist",
 _BOX_FIELDS = ("mean", "var", "gt", "var_calibrated")
 
 
-def _numbers(name, x, box):
+def _array(name, x, owner):
+    """np.asarray(x), as a ValueError naming the argument where numpy cannot
+    make one array of it (ragged lists, objects)."""
+    try:
+        return np.asarray(x)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{owner}: argument '{name}' is not an array of numbers ({e})") from None
+
+
+def _numbers(name, x, box, owner="Detections"):
     """x as float64 (a copy only where it is not float64 already)."""
-    a = np.asarray(x)
+    a = _array(name, x, owner)
     if a.dtype.kind not in "fiu":
-        raise ValueError(f"Detections: argument '{name}' must hold numbers; got dtype {a.dtype}")
+        raise ValueError(f"{owner}: argument '{name}' must hold numbers; got dtype {a.dtype}")
     if box and (a.ndim != 2 or a.shape[1] != 7):
-        raise ValueError(f"Detections: argument '{name}' must have shape [N, 7] "
+        raise ValueError(f"{owner}: argument '{name}' must have shape [N, 7] "
                          f"(x, y, z, l, w, h, yaw); got shape {list(a.shape)}")
     if not box and a.ndim != 1:
-        raise ValueError(f"Detections: argument '{name}' must be one-dimensional, [N]; "
+        raise ValueError(f"{owner}: argument '{name}' must be one-dimensional, [N]; "
                          f"got shape {list(a.shape)}")
     return a.astype(np.float64, copy=False)
 
 
-def _integers(name, x, dtype, rule, allow_bool=False):
+def _integers(name, x, dtype, rule, allow_bool=False, owner="Detections"):
     """x as `dtype`, refusing values that the cast would change (the
     library then checks the rules of DESIGN section 3 on what is left)."""
-    a = np.asarray(x)
+    a = _array(name, x, owner)
     if a.dtype.kind not in ("iub" if allow_bool else "iu"):
-        raise ValueError(f"Detections: argument '{name}' must hold integers; got dtype {a.dtype}")
+        raise ValueError(f"{owner}: argument '{name}' must hold integers; got dtype {a.dtype}")
     if a.ndim != 1:
-        raise ValueError(f"Detections: argument '{name}' must be one-dimensional, [N]; "
+        raise ValueError(f"{owner}: argument '{name}' must be one-dimensional, [N]; "
                          f"got shape {list(a.shape)}")
     if a.dtype.kind != "b" and a.size:
         info = np.iinfo(dtype)
         outside = np.flatnonzero((a < info.min) | (a > info.max))
         if outside.size:
             row = int(outside[0])
-            raise ValueError(f"Detections: argument '{name}', row {row}: {rule(int(a[row]))}")
+            raise ValueError(f"{owner}: argument '{name}', row {row}: {rule(int(a[row]))}")
     return a.astype(dtype, copy=False)
+
+
+def _zero_one(name, x, owner):
+    """0/1 labels given as int, float or bool (as scikit-learn takes them),
+    as uint8; any other value is refused naming the row."""
+    a = _array(name, x, owner)
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"{owner}: argument '{name}' must hold 0/1 labels as int, float or bool; "
+                         f"got dtype {a.dtype}")
+    if a.ndim != 1:
+        raise ValueError(f"{owner}: argument '{name}' must be one-dimensional, [N]; "
+                         f"got shape {list(a.shape)}")
+    if a.dtype.kind != "b":
+        bad = np.flatnonzero((a != 0) & (a != 1))
+        if bad.size:
+            row = int(bad[0])
+            raise ValueError(f"{owner}: argument '{name}', row {row}: {name} is {a[row].item()!r}; "
+                             "it must be 0 or 1 (int, float or bool)")
+    return a.astype(np.uint8)
 
 
 class Detections:
@@ -63,10 +91,11 @@ class Detections:
                  ego_dist=None, density=None, z_dens=None, mean=None, var=None, gt=None,
                  score_calibrated=None, var_calibrated=None, split="", corruption="",
                  severity=None):
-        if isinstance(class_names, str) or not all(isinstance(c, str) for c in class_names):
-            raise ValueError("Detections: argument 'class_names' must be a list of str, "
-                             "one name per class index")
-        num_classes = len(class_names)
+        # class_names, split, corruption and severity are checked by the
+        # library as the reader checks a file's attributes.
+        if isinstance(class_names, np.ndarray):
+            class_names = class_names.tolist()
+        num_classes = len(class_names) if isinstance(class_names, (list, tuple)) else 0
         optional = {}
         for name, value in (("ego_dist", ego_dist), ("density", density), ("z_dens", z_dens),
                             ("score_calibrated", score_calibrated)):
@@ -75,7 +104,7 @@ class Detections:
                             ("var_calibrated", var_calibrated)):
             optional[name] = None if value is None else _numbers(name, value, box=True)
         self._h = _calib.Detections.from_arrays(
-            class_names=list(class_names),
+            class_names=class_names,
             sample=_integers("sample", sample, np.int64,
                              lambda v: f"sample is {v}; it must fit a signed 64-bit integer"),
             label=_integers("label", label, np.int32,
@@ -85,8 +114,7 @@ class Detections:
             matched=_integers("matched", matched, np.uint8,
                               lambda v: f"matched is {v}; it must be 0 or 1", allow_bool=True),
             center_dist=_numbers("center_dist", center_dist, box=False),
-            split=str(split), corruption=str(corruption),
-            severity=None if severity is None else int(severity), **optional)
+            split=split, corruption=corruption, severity=severity, **optional)
 
     @classmethod
     def _wrap(cls, handle):

@@ -3,26 +3,33 @@
 An estimator fits on exactly the rows it is given: no threshold and no
 calibration/test split (the caller chose the rows), and it standardises the
 density per class with the statistics of those rows (population standard
-deviation, as calib fit does). Underneath, fit() runs calib's fit at the
-single threshold 0, which keeps every row, and keeps the artefact
-(`artefact_`), so a fitted estimator can be saved and deployed like any
-artefact. Parameters follow scikit-learn's convention: the constructor
-stores them as given and checks nothing; fit() checks them.
+deviation, as calib fit does). fit() hands the arrays to the library, which
+fits one calibrator on them (the fit `calib fit --part all --thresholds 0`
+makes of the same rows, to the bit) and keeps the artefact (`artefact_`),
+so a fitted estimator can be saved and deployed like any artefact.
+Parameters follow scikit-learn's convention: the constructor stores them as
+given and checks nothing; fit() checks them through calib's settings table,
+as the command line checks its flags (a parameter left at its default is no
+request; one set to something else that the method, scope or fitter does not
+use is refused, as the flag would be).
 """
 
 import inspect
 
 import numpy as np
 
-from ._detections import Detections
-from ._evaluate import SEARCH_SETTINGS
-from ._evaluate import fit as _fit
+from . import _calib
+from ._artefact import Artefact
+from ._detections import _integers, _numbers, _zero_one
 
-# sigmoid(logit) >= 0 holds for every finite logit: the threshold that keeps all rows.
-_EVERY_ROW = 0.0
+# Without class_names the classes are 0..max(label): at most this many.
+_MAX_IMPLICIT_CLASSES = 65536
 
 
 class _Estimator:
+    # The constructor parameters that are fit settings (the rest: class_names, search).
+    _SETTINGS = ()
+
     @classmethod
     def _param_names(cls):
         signature = inspect.signature(cls.__init__)
@@ -46,60 +53,73 @@ class _Estimator:
         args = ", ".join(f"{k}={v!r}" for k, v in self.get_params().items())
         return f"calib.{type(self).__name__}({args})"
 
+    def _owner(self, method):
+        return f"{type(self).__name__}.{method}"
+
+    def _settings(self):
+        return {name: getattr(self, name) for name in self._SETTINGS}
+
     def _check_fitted(self):
         if getattr(self, "artefact_", None) is None:
             raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit first")
 
-    def _labels(self, label, n, fitting):
-        """Labels as given, or class 0 for every row when there are none."""
+    def _labels(self, owner, label, n, fitting):
+        """Labels as int32, or class 0 for every row when there are none."""
         if label is None:
             if not fitting and self.n_classes_ > 1:
-                raise ValueError(f"label: this {type(self).__name__} was fitted on "
-                                 f"{self.n_classes_} classes; pass the label of every row")
+                raise ValueError(f"{owner}: argument 'label': this {type(self).__name__} was fitted "
+                                 f"on {self.n_classes_} classes; pass the label of every row")
             return np.zeros(n, dtype=np.int32)
+        label = _integers("label", label, np.int32,
+                          lambda v: f"label {v} is outside the 32-bit class indices", owner=owner)
+        if label.shape[0] != n:
+            raise ValueError(f"{owner}: argument 'label' has {label.shape[0]} rows, not {n}; "
+                             "give one label a row")
         return label
 
-    def _fit_on(self, task, det, **settings):
-        """calib fit on every row of `det` (threshold 0, part all)."""
-        search = {} if self.search is None else dict(self.search)
-        unknown = sorted(set(search) - set(SEARCH_SETTINGS))
-        if unknown:
-            raise ValueError(f"{type(self).__name__}: search has {', '.join(map(repr, unknown))}; "
-                             f"its keys are {', '.join(SEARCH_SETTINGS)}")
-        self.artefact_ = _fit(det, task=task, method=self.method, scope=self.scope,
-                              thresholds=[_EVERY_ROW], gamma=self.gamma, fitter=self.fitter,
-                              objective=self.objective, seed=self.seed, part="all",
-                              min_class_samples=self.min_class_samples, threads=self.threads,
-                              **settings, **search)
-        self.n_classes_ = len(det.class_names)
-        return self
-
-    def _class_names(self, label):
+    def _class_names(self, owner, label):
         """The class_names given, else one name per class index, "0", "1",
         ...: as many as the largest label needs."""
         if self.class_names is not None:
-            return list(self.class_names)
-        a = np.asarray(label)
-        if a.dtype.kind in "iu" and a.size and a.max() >= 0:
-            n = int(a.max()) + 1
-        else:
-            n = 1  # invalid labels are reported by Detections, naming the row
+            names = self.class_names
+            return names.tolist() if isinstance(names, np.ndarray) else names
+        n = int(label.max()) + 1 if label.size and label.max() >= 0 else 1
+        if n > _MAX_IMPLICIT_CLASSES:
+            row = int(np.argmax(label))
+            raise ValueError(f"{owner}: argument 'label', row {row}: label {n - 1} would need {n} class "
+                             f"names (the classes are 0..max(label), at most {_MAX_IMPLICIT_CLASSES}); "
+                             "pass class_names")
         return [str(k) for k in range(n)]
+
+
+def _rows_of(owner, first, n, **arrays):
+    """Every array given has the rows of `first`."""
+    for name, a in arrays.items():
+        if a is not None and a.shape[0] != n:
+            raise ValueError(f"{owner}: argument '{name}' has {a.shape[0]} rows but {first} has {n}; "
+                             "give one row per detection")
+
+
+def _optional(name, x, owner, box=False):
+    return None if x is None else _numbers(name, x, box=box, owner=owner)
 
 
 class ConfidenceCalibrator(_Estimator):
     """Calibrates detection confidences: fit(logit, matched), predict_proba(logit).
 
-    method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (DESIGN section 6). scope:
-    "global" or "classwise" (a class with fewer than min_class_samples rows
-    uses the global map). gamma: phi_gamma gain of the density-aware methods.
-    fitter: "de", "nlopt" or "ceres". objective: "nll" or "brier".
-    class_names: the names of the label values (None: "0", "1", ...); give
-    your files' names to apply `artefact_` to them with the command line.
-    search: None, or a dict of calib.fit's search settings (bounds,
-    de_popsize, de_tol, ..., nlopt_algorithm, da_ir_search), e.g.
+    method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR, Beta (DESIGN section 6).
+    scope: "global" or "classwise" (a class with fewer than
+    min_class_samples rows uses the global map). gamma: phi_gamma gain of
+    the density-aware methods. fitter: "de", "nlopt" or "ceres". objective:
+    "nll" or "brier". class_names: the names of the label values (None:
+    "0", "1", ...); give your files' names to apply `artefact_` to them with
+    the command line. search: None, or a dict of calib.fit's search settings
+    (bounds, de_popsize, de_tol, ..., nlopt_algorithm, da_ir_search), e.g.
     {"de_popsize": 30, "da_ir_search": "full"}.
     """
+
+    _SETTINGS = ("method", "scope", "gamma", "fitter", "seed", "objective", "min_class_samples",
+                 "hb_bins", "threads")
 
     def __init__(self, method="DA-PS", scope="classwise", gamma=0.2, fitter="de", seed=0,
                  objective="nll", min_class_samples=50, hb_bins=15, threads=0, class_names=None,
@@ -116,32 +136,35 @@ class ConfidenceCalibrator(_Estimator):
         self.class_names = class_names
         self.search = search
 
-    def _rows(self, logit, matched, label, density, z_dens, class_names):
-        logit = np.asarray(logit)
-        n = logit.shape[0] if logit.ndim else 0
-        return Detections(sample=np.zeros(n, dtype=np.int64), label=label, logit=logit,
-                          matched=np.zeros(n, dtype=np.uint8) if matched is None else matched,
-                          center_dist=np.zeros(n), density=density, z_dens=z_dens,
-                          class_names=class_names)
-
     def fit(self, logit, matched, label=None, density=None, z_dens=None):
         """Fits on every row. logit [N] (score = sigmoid(logit)), matched [N]
-        (1 for a true positive), label [N] class indices (None: one class),
-        density [N] in [0, 1] (the density-aware methods), or z_dens [N],
-        an already standardised density used as is. Returns self."""
-        n = np.asarray(logit).shape[0] if np.ndim(logit) else 0
-        label = self._labels(label, n, fitting=True)
-        names = self._class_names(label)
-        det = self._rows(logit, matched, label, density, z_dens, names)
-        return self._fit_on("cls", det, hb_bins=self.hb_bins)
+        (1 for a true positive: int, float or bool), label [N] class indices
+        (None: one class), density [N] in [0, 1] (the density-aware methods),
+        or z_dens [N], an already standardised density used as is. Returns self."""
+        owner = self._owner("fit")
+        logit = _numbers("logit", logit, box=False, owner=owner)
+        n = logit.shape[0]
+        matched = _zero_one("matched", matched, owner)
+        label = self._labels(owner, label, n, fitting=True)
+        density, z_dens = _optional("density", density, owner), _optional("z_dens", z_dens, owner)
+        _rows_of(owner, "logit", n, matched=matched, density=density, z_dens=z_dens)
+        names = self._class_names(owner, label)
+        handle = _calib.fit_confidence(logit, matched, label, density, z_dens, names,
+                                       self._settings(), self.search, owner)
+        self.artefact_ = Artefact._wrap(handle)
+        self.n_classes_ = len(self.artefact_.class_names)
+        return self
 
     def predict_proba(self, logit, label=None, density=None, z_dens=None):
         """Calibrated confidences [N] (float64) of the rows given."""
         self._check_fitted()
-        n = np.asarray(logit).shape[0] if np.ndim(logit) else 0
-        det = self._rows(logit, None, self._labels(label, n, fitting=False), density, z_dens,
-                         self.artefact_.class_names)
-        return self.artefact_.apply(det, _EVERY_ROW)
+        owner = self._owner("predict_proba")
+        logit = _numbers("logit", logit, box=False, owner=owner)
+        n = logit.shape[0]
+        label = self._labels(owner, label, n, fitting=False)
+        density, z_dens = _optional("density", density, owner), _optional("z_dens", z_dens, owner)
+        _rows_of(owner, "logit", n, density=density, z_dens=z_dens)
+        return _calib.apply_confidence(self.artefact_._h, logit, label, density, z_dens, owner)
 
 
 class VarianceCalibrator(_Estimator):
@@ -153,6 +176,9 @@ class VarianceCalibrator(_Estimator):
     kappa). objective: "mca" or "gaussian-nll". class_names and search: as
     for ConfidenceCalibrator.
     """
+
+    _SETTINGS = ("method", "scope", "gamma", "fitter", "seed", "objective", "mca_variant",
+                 "min_class_samples", "threads")
 
     def __init__(self, method="DA-TS", scope="classwise", gamma=0.3, fitter="de", seed=0,
                  objective="mca", mca_variant="design", min_class_samples=50, threads=0,
@@ -169,33 +195,36 @@ class VarianceCalibrator(_Estimator):
         self.class_names = class_names
         self.search = search
 
-    @staticmethod
-    def _rows(var, label, density, ego_dist, z_dens, class_names, mean=None, gt=None):
-        var = np.asarray(var)
-        n = var.shape[0] if var.ndim else 0
-        return Detections(sample=np.zeros(n, dtype=np.int64), label=label,
-                          logit=np.zeros(n), matched=np.ones(n, dtype=np.uint8),
-                          center_dist=np.zeros(n), mean=mean, var=var, gt=gt,
-                          density=density, ego_dist=ego_dist, z_dens=z_dens,
-                          class_names=class_names)
-
     def fit(self, mean, var, gt, label=None, density=None, ego_dist=None, z_dens=None):
         """Fits on every row: mean, var, gt [N, 7]; label [N] (None: one
         class); density [N] in [0, 1] (DA-TS) or z_dens [N]; ego_dist [N]
         (Depth). Returns self."""
-        n = np.asarray(var).shape[0] if np.ndim(var) else 0
-        label = self._labels(label, n, fitting=True)
-        names = self._class_names(label)
-        det = self._rows(var, label, density, ego_dist, z_dens, names, mean=mean, gt=gt)
-        return self._fit_on("reg", det, mca_variant=self.mca_variant)
+        owner = self._owner("fit")
+        var = _numbers("var", var, box=True, owner=owner)
+        n = var.shape[0]
+        mean, gt = _numbers("mean", mean, box=True, owner=owner), _numbers("gt", gt, box=True, owner=owner)
+        label = self._labels(owner, label, n, fitting=True)
+        density, z_dens = _optional("density", density, owner), _optional("z_dens", z_dens, owner)
+        ego_dist = _optional("ego_dist", ego_dist, owner)
+        _rows_of(owner, "var", n, mean=mean, gt=gt, density=density, z_dens=z_dens, ego_dist=ego_dist)
+        names = self._class_names(owner, label)
+        handle = _calib.fit_variance(mean, var, gt, label, density, ego_dist, z_dens, names,
+                                     self._settings(), self.search, owner)
+        self.artefact_ = Artefact._wrap(handle)
+        self.n_classes_ = len(self.artefact_.class_names)
+        return self
 
     def transform(self, var, label=None, density=None, ego_dist=None, z_dens=None):
         """Calibrated variances [N, 7] (kappa in column 6) of the rows given."""
         self._check_fitted()
-        n = np.asarray(var).shape[0] if np.ndim(var) else 0
-        det = self._rows(var, self._labels(label, n, fitting=False), density, ego_dist, z_dens,
-                         self.artefact_.class_names)
-        return self.artefact_.apply(det, _EVERY_ROW)
+        owner = self._owner("transform")
+        var = _numbers("var", var, box=True, owner=owner)
+        n = var.shape[0]
+        label = self._labels(owner, label, n, fitting=False)
+        density, z_dens = _optional("density", density, owner), _optional("z_dens", z_dens, owner)
+        ego_dist = _optional("ego_dist", ego_dist, owner)
+        _rows_of(owner, "var", n, density=density, z_dens=z_dens, ego_dist=ego_dist)
+        return _calib.apply_variance(self.artefact_._h, var, label, density, ego_dist, z_dens, owner)
 
     def fit_transform(self, mean, var, gt, label=None, density=None, ego_dist=None, z_dens=None):
         """fit, then transform of the same rows."""

@@ -1,26 +1,36 @@
-"""evaluate and fit: `calib evaluate --json` and `calib fit` on objects."""
+"""evaluate and fit: `calib evaluate --json` and `calib fit` on objects.
 
-import numbers
+Every setting goes to calib's settings table as it is given (the table
+checks types, ranges and applicability, as it checks the command line's
+flags), so the keywords' refusals and messages are the flags' with the
+keyword's name.
+"""
+
 import os
+
+import numpy as np
 
 from . import _calib
 from ._artefact import Artefact
 from ._detections import as_detections
 
+# The keywords of the search settings (an estimator's `search`), from the table.
+SEARCH_SETTINGS = tuple(s["keyword"] for s in _calib.fit_settings() if s["group"] == "search")
 
-def _grid_text(thresholds, what="thresholds"):
-    """GRID text ("0.3", "0.1,0.3", "0.05:0.60:0.05") from a string, a number
-    or a sequence of numbers (written with repr, which keeps every bit)."""
-    if thresholds is None or isinstance(thresholds, str):
-        return thresholds
-    if isinstance(thresholds, numbers.Real):
-        return repr(float(thresholds))
-    try:
-        values = [float(t) for t in thresholds]
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: expected GRID text, a number or a sequence of numbers; "
-                         f"got {thresholds!r}") from None
-    return ",".join(repr(v) for v in values)
+
+def _artefact_handles(artefacts):
+    if isinstance(artefacts, (str, os.PathLike, Artefact)) or not hasattr(artefacts, "__iter__"):
+        raise ValueError(f"artefacts: expected a sequence of calib.Artefact objects or file paths; "
+                         f"got {type(artefacts).__name__}")
+    named = []
+    for k, a in enumerate(artefacts):
+        if isinstance(a, (str, os.PathLike)):
+            a = Artefact.load(a)
+        elif not isinstance(a, Artefact):
+            raise ValueError(f"artefacts[{k}]: expected calib.Artefact or a file path; "
+                             f"got {type(a).__name__}")
+        named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
+    return named
 
 
 def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_variant="design",
@@ -34,90 +44,42 @@ def evaluate(detections, part="all", thresholds=None, calib_fraction=0.4, mca_va
     or artefact file paths, each applied at every threshold (the result is
     then the first artefact's, with `results` holding all when there are
     several). curves=False leaves out reliability bins and coverage curves
-    (`--no-curves`).
+    (`--no-curves`). part, thresholds, calib_fraction and mca_variant are
+    checked as `calib fit` checks them (ValueError naming the keyword).
     """
     det = as_detections(detections)
-    named = []
-    for k, a in enumerate(artefacts):
-        if isinstance(a, (str, os.PathLike)):
-            a = Artefact.load(a)
-        elif not isinstance(a, Artefact):
-            raise ValueError(f"artefacts[{k}]: expected calib.Artefact or a file path; "
-                             f"got {type(a).__name__}")
-        named.append((a._h, a.path or f"in-memory artefact {k + 1}"))
-    return _calib.evaluate(det._h, part=str(part), thresholds=_grid_text(thresholds),
-                           calib_fraction=float(calib_fraction), mca_variant=str(mca_variant),
-                           artefacts=named, keep_curves=bool(curves))
+    named = _artefact_handles(artefacts)
+    if not isinstance(curves, (bool, np.bool_)):
+        raise ValueError(f"curves: expected a bool, got {type(curves).__name__} {curves!r}")
+    return _calib.evaluate(det._h, part=part, thresholds=thresholds, calib_fraction=calib_fraction,
+                           mca_variant=mca_variant, artefacts=named, keep_curves=bool(curves))
 
 
-_TASKS = {"cls": "cls", "classification": "cls", "reg": "reg", "regression": "reg"}
+_TASKS = {"classification": "cls", "regression": "reg"}
 
 
-def _non_negative_int(value, name):
-    if isinstance(value, bool) or int(value) != value or value < 0:
-        raise ValueError(f"--{name}: {value!r} must be a non-negative integer")
-    return int(value)
-
-
-# The keywords of calib.fit that are `calib fit` flags of the same name
-# (underscores for dashes), passed as the flags' text only when given.
-SEARCH_SETTINGS = ("bounds", "de_strategy", "de_popsize", "de_mutation", "de_recombination",
-                   "de_tol", "de_atol", "de_maxiter", "de_init", "de_updating", "de_polish",
-                   "nlopt_algorithm", "nlopt_maxeval", "da_ir_search")
-
-
-def _flag_text(name, value):
-    """The command line's text of a search setting: numbers with repr (every
-    bit kept), de_mutation also as a pair (lo, hi), bounds also as a dict
-    {parameter: (lo, hi)}; anything else as str."""
-    def number(v):
-        # int() and float() first: numpy's scalars print their type in numpy 2.
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            return str(v)
-        return str(int(v)) if isinstance(v, numbers.Integral) else repr(float(v))
-    if name == "bounds" and isinstance(value, dict):
-        return ",".join(f"{k}={number(lo)}:{number(hi)}" for k, (lo, hi) in value.items())
-    if name == "de_mutation" and isinstance(value, (tuple, list)):
-        return ",".join(number(v) for v in value)
-    return number(value)
-
-
-def fit(detections, *, task, method, scope="global", thresholds="0.05:0.60:0.05", gamma=None,
-        fitter="de", objective=None, seed=0, part="calib", calib_fraction=0.4,
-        min_class_samples=50, hb_bins=15, mca_variant="design", threads=0, bounds=None,
-        de_strategy=None, de_popsize=None, de_mutation=None, de_recombination=None, de_tol=None,
-        de_atol=None, de_maxiter=None, de_init=None, de_updating=None, de_polish=None,
-        nlopt_algorithm=None, nlopt_maxeval=None, da_ir_search=None):
+def fit(detections, *, task, method, scope="global", thresholds=None, gamma=None, fitter=None,
+        objective=None, seed=None, part=None, calib_fraction=None, min_class_samples=None,
+        hb_bins=None, mca_variant=None, threads=None, bounds=None, de_strategy=None,
+        de_popsize=None, de_mutation=None, de_recombination=None, de_tol=None, de_atol=None,
+        de_maxiter=None, de_init=None, de_updating=None, de_polish=None, nlopt_algorithm=None,
+        nlopt_maxeval=None, da_ir_search=None):
     """What `calib fit` writes, as a calib.Artefact: the same settings on the
     same file give the same artefact (all but the recorded wall times).
 
-    task: "cls" or "reg". method: TS, PS, IR, HB, DA-TS, DA-PS, DA-IR (cls);
-    Depth, TS, DA-TS (reg). gamma: None for 0.2 (cls) or 0.3 (reg).
-    objective: None for nll (cls) or mca (reg); brier, gaussian-nll.
-    The fit runs on `part` of the sequential split by sample.
-    bounds ("T=0.1:10" or {"T": (0.1, 10)}), de_strategy, de_popsize,
-    de_mutation (F or (lo, hi)), de_recombination, de_tol, de_atol,
-    de_maxiter, de_init, de_updating, de_polish, nlopt_algorithm,
-    nlopt_maxeval and da_ir_search are the `calib fit` flags of those names
-    (docs/fitting.md), None for the flag's default; as there, one that the
-    method or fitter does not use is refused. Raises ValueError for bad
-    arguments or data and calib.FitError (a ValueError) when a fit cannot
-    succeed.
+    Every keyword is the `calib fit` flag of the same name (underscores for
+    dashes, docs/fitting.md); None leaves it out, so the flag's default
+    applies (`calib._calib.fit_settings()` lists them). task: "cls" or "reg"
+    (or "classification", "regression"). method: TS, PS, IR, HB, DA-TS,
+    DA-PS, DA-IR, Beta (cls); Depth, TS, DA-TS (reg). thresholds: GRID text,
+    a number or a sequence of numbers. bounds: "T=0.1:10" or {"T": (0.1, 10)};
+    de_mutation: F, "lo,hi" or a pair. As on the command line, a value out of
+    range is refused, and so is a setting the task, method, scope or fitter
+    does not use (e.g. hb_bins with TS). Raises ValueError for bad arguments
+    or data and calib.FitError (a ValueError) when a fit cannot succeed.
     """
-    arguments = locals()
-    flags = [("--" + name.replace("_", "-"), _flag_text(name, arguments[name]))
-             for name in SEARCH_SETTINGS if arguments[name] is not None]
+    settings = {name: value for name, value in locals().items() if name != "detections"}
     det = as_detections(detections)
-    if task not in _TASKS:
-        raise ValueError(f"--task: {task!r} must be cls or reg")
-    handle = _calib.fit(
-        det._h, task=_TASKS[task], method=str(method), scope=str(scope),
-        thresholds=_grid_text(thresholds) or "0.05:0.60:0.05",
-        gamma=None if gamma is None else float(gamma), fitter=str(fitter),
-        objective="" if objective is None else str(objective),
-        seed=_non_negative_int(seed, "seed"), part=str(part),
-        calib_fraction=float(calib_fraction),
-        min_class_samples=_non_negative_int(min_class_samples, "min-class-samples"),
-        hb_bins=int(hb_bins), mca_variant=str(mca_variant),
-        threads=_non_negative_int(threads, "threads"), flags=flags)
-    return Artefact._wrap(handle)
+    if isinstance(task, str):
+        settings["task"] = _TASKS.get(task, task)
+    return Artefact._wrap(_calib.fit(det._h, **settings))

@@ -16,5 +16,6 @@ struct ArtefactHandle {
 void RegisterArtefact(pybind11::module_& m);
 void RegisterFit(pybind11::module_& m);
 void RegisterEvaluate(pybind11::module_& m);
+void RegisterEstimators(pybind11::module_& m);
 
 }  // namespace calib::python

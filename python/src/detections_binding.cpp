@@ -8,69 +8,16 @@
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
+#include "array_input.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 #include "numpy_views.hpp"
+#include "python_values.hpp"
 
 namespace py = pybind11;
 
 namespace calib::python {
 namespace {
-
-// The argument forms of the Python layer (python/calib/_detections.py):
-// it has already checked dtypes and ranges, and made every array one of these.
-using Int64In = py::array_t<std::int64_t, py::array::forcecast>;
-using Int32In = py::array_t<std::int32_t, py::array::forcecast>;
-using ByteIn = py::array_t<std::uint8_t, py::array::forcecast>;
-using DoubleIn = py::array_t<double, py::array::forcecast>;
-
-template <typename EigenVector, typename NumpyIn>
-EigenVector CopyVector(const NumpyIn& in) {
-  const auto v = in.template unchecked<1>();
-  EigenVector out(v.shape(0));
-  for (py::ssize_t i = 0; i < v.shape(0); ++i) out(i) = v(i);
-  return out;
-}
-
-BoxArray CopyBoxes(const DoubleIn& in) {
-  const auto v = in.unchecked<2>();
-  BoxArray out(v.shape(0), kBoxDims);
-  for (int k = 0; k < kBoxDims; ++k)
-    for (py::ssize_t i = 0; i < v.shape(0); ++i) out(i, k) = v(i, k);
-  return out;
-}
-
-std::optional<Eigen::ArrayXd> OptionalVector(const std::optional<DoubleIn>& in) {
-  if (!in) return std::nullopt;
-  return CopyVector<Eigen::ArrayXd>(*in);
-}
-std::optional<BoxArray> OptionalBoxes(const std::optional<DoubleIn>& in) {
-  if (!in) return std::nullopt;
-  return CopyBoxes(*in);
-}
-
-[[noreturn]] void RejectArgument(const Violation& v) {
-  std::ostringstream msg;
-  msg << "Detections: argument '" << v.dataset << "'";
-  if (v.row >= 0) msg << ", row " << v.row;
-  msg << ": " << v.rule;
-  ThrowInvalidData(msg.str());
-}
-
-// The checks of the reader (DESIGN section 3) on detections from arrays.
-void Validate(const Detections& d) {
-  for (size_t c = 0; c < d.class_names.size(); ++c) {
-    for (size_t e = 0; e < c; ++e) {
-      if (d.class_names[e] == d.class_names[c]) {
-        RejectArgument({"class_names", -1,
-                        "entries " + std::to_string(e) + " and " + std::to_string(c) + " are both '" +
-                            d.class_names[c] + "'; names must be distinct"});
-      }
-    }
-  }
-  if (auto v = FindShapeViolation(d)) RejectArgument(*v);
-  if (auto v = FindRowViolation(d, 0, d.size())) RejectArgument(*v);
-}
 
 std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
   auto h = std::make_shared<DetectionsHandle>();
@@ -91,19 +38,21 @@ std::shared_ptr<DetectionsHandle> Read(const std::string& path) {
 }
 
 std::shared_ptr<DetectionsHandle> FromArrays(
-    std::vector<std::string> class_names, const Int64In& sample, const Int32In& label,
+    py::handle class_names, const Int64In& sample, const Int32In& label,
     const DoubleIn& logit, const ByteIn& matched, const DoubleIn& center_dist,
     const std::optional<DoubleIn>& ego_dist, const std::optional<DoubleIn>& density,
     const std::optional<DoubleIn>& z_dens, const std::optional<DoubleIn>& mean,
     const std::optional<DoubleIn>& var, const std::optional<DoubleIn>& gt,
     const std::optional<DoubleIn>& score_calibrated, const std::optional<DoubleIn>& var_calibrated,
-    std::string split, std::string corruption, std::optional<std::int64_t> severity) {
+    py::handle split, py::handle corruption, py::handle severity) {
   auto h = std::make_shared<DetectionsHandle>();
   Detections& d = h->d;
-  d.class_names = std::move(class_names);
-  d.split = std::move(split);
-  d.corruption = std::move(corruption);
-  d.severity = severity;
+  // The attributes as the reader checks them (a str that is not UTF-8, a
+  // bool for the severity, None for the class names: ValueError).
+  d.class_names = ClassNamesOf(class_names, "Detections: argument 'class_names'");
+  d.split = Utf8Text(split, "Detections: argument 'split'");
+  d.corruption = Utf8Text(corruption, "Detections: argument 'corruption'");
+  d.severity = OptionalInteger(severity, "Detections: argument 'severity'");
   d.sample = CopyVector<Int64Array>(sample);
   d.label = CopyVector<Eigen::ArrayXi>(label);
   d.logit = CopyVector<Eigen::ArrayXd>(logit);
@@ -118,7 +67,7 @@ std::shared_ptr<DetectionsHandle> FromArrays(
   d.gt = OptionalBoxes(gt);
   d.var_calibrated = OptionalBoxes(var_calibrated);
   py::gil_scoped_release unlocked;
-  Validate(d);
+  CheckArrays(d, "Detections");
   return h;
 }
 

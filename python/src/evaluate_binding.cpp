@@ -11,7 +11,9 @@
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/grid.hpp"
+#include "calib/fitters/fit_settings.hpp"
 #include "options/flag_text.hpp"
+#include "settings_binding.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
 #include "detections_handle.hpp"
@@ -35,23 +37,48 @@ std::string ArtefactLabel(const Artefact& a) {
 
 std::vector<double> GridOf(const std::optional<std::string>& text,
                            const std::vector<NamedArtefact>& artefacts) {
-  if (text) return ParseThresholdGrid(*text, "--thresholds");
+  if (text) return ParseThresholdGrid(*text, "thresholds");
   if (artefacts.empty()) return DefaultThresholds();
   std::vector<double> grid;
   for (const auto& f : artefacts.front().first->a.fits) grid.push_back(f.threshold);
   return grid;
 }
 
-nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& part_text,
-                              const std::optional<std::string>& thresholds_text,
-                              double calib_fraction, const std::string& mca_variant,
+// The evaluation's settings, checked by the fit settings' table as
+// calib.fit's are (settings_binding.hpp); None for thresholds is the first
+// artefact's grid, else the paper's.
+struct EvaluateSettings {
+  Part part = Part::kAll;
+  std::optional<std::string> thresholds;
+  double calib_fraction = 0.4;
+  std::string mca_variant;
+};
+
+EvaluateSettings SettingsOf(py::handle part, py::handle thresholds, py::handle calib_fraction,
+                            py::handle mca_variant) {
+  const auto text = [](std::string_view name, py::handle v) {
+    return std::get<std::string>(
+        CheckedSetting(FitSettingNamed(name), SettingInputOf(FitSettingNamed(name), v), Spelling::kKeyword));
+  };
+  EvaluateSettings s;
+  s.part = ParsePart(text("part", part), "part");
+  if (!thresholds.is_none()) s.thresholds = text("thresholds", thresholds);
+  s.calib_fraction =
+      CheckedReal("calib-fraction", SettingInputOf(FitSettingNamed("calib-fraction"), calib_fraction), Spelling::kKeyword);
+  s.mca_variant = text("mca-variant", mca_variant);
+  ParseMcaVariant(s.mca_variant, "mca_variant");
+  return s;
+}
+
+nlohmann::json EvaluateToJson(const DetectionsHandle& det, const EvaluateSettings& settings,
                               const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
-  const Part part = ParsePart(part_text, "--part");
-  const std::vector<double> thresholds = GridOf(thresholds_text, artefacts);
+  const Part part = settings.part;
+  const double calib_fraction = settings.calib_fraction;
+  const std::string& mca_variant = settings.mca_variant;
+  const std::vector<double> thresholds = GridOf(settings.thresholds, artefacts);
   for (const auto& [h, name] : artefacts) RequireFitsAt(h->a, name, thresholds);
-  app::CheckRealIn(calib_fraction, "calib_fraction", 0.0, true, 1.0, true);
   EvaluationOptions options;
-  options.mca_variant = app::ParseMcaVariant(mca_variant, "--mca-variant");
+  options.mca_variant = ParseMcaVariant(mca_variant, "mca_variant");
   options.keep_curves = keep_curves;
 
   const Detections& d = det.d;
@@ -110,15 +137,13 @@ nlohmann::json EvaluateToJson(const DetectionsHandle& det, const std::string& pa
 void RegisterEvaluate(py::module_& m) {
   m.def(
       "evaluate",
-      [](const DetectionsHandle& det, const std::string& part,
-         const std::optional<std::string>& thresholds, double calib_fraction,
-         const std::string& mca_variant, const std::vector<NamedArtefact>& artefacts,
-         bool keep_curves) {
+      [](const DetectionsHandle& det, py::handle part, py::handle thresholds, py::handle calib_fraction,
+         py::handle mca_variant, const std::vector<NamedArtefact>& artefacts, bool keep_curves) {
+        const EvaluateSettings settings = SettingsOf(part, thresholds, calib_fraction, mca_variant);
         nlohmann::json out;
         {
           py::gil_scoped_release unlocked;
-          out = EvaluateToJson(det, part, thresholds, calib_fraction, mca_variant, artefacts,
-                               keep_curves);
+          out = EvaluateToJson(det, settings, artefacts, keep_curves);
         }
         return JsonToPython(out);
       },

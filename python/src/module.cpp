@@ -7,6 +7,7 @@
 #include "calib/version.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
+#include "settings_binding.hpp"
 
 PYBIND11_MODULE(_calib, m) {
   m.doc() = "calib's compiled core (use the calib package, not this module)";
@@ -16,4 +17,6 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterArtefact(m);
   calib::python::RegisterFit(m);
   calib::python::RegisterEvaluate(m);
+  calib::python::RegisterEstimators(m);
+  calib::python::RegisterSettings(m);
 }

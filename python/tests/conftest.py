@@ -49,6 +49,17 @@ def golden():
     return GOLDEN
 
 
+def as_keywords(message):
+    """A command-line message as Python gives it: every flag of the fit
+    settings' table (--de-popsize) named by its keyword (de_popsize), the
+    only difference the table allows between the two."""
+    import re
+
+    import calib
+    flags = {s["flag"]: s["keyword"] for s in calib._calib.fit_settings()}
+    return re.sub(r"--[a-z][a-z-]*", lambda m: flags.get(m.group(0), m.group(0)), message)
+
+
 def without_seconds(doc):
     """The artefact document without its wall times (the only members that
     differ between two runs of the same fit)."""

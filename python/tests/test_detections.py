@@ -136,7 +136,7 @@ def test_shapes_dtypes_and_overflowing_integers():
         calib.Detections(**small(matched=np.array([256, 0, 1, 0, 1])))
     with pytest.raises(ValueError, match=r"entries 0 and 1 are both 'car'"):
         calib.Detections(**small(class_names=["car", "car"]))
-    with pytest.raises(ValueError, match=r"class_names is empty"):
+    with pytest.raises(ValueError, match=r"argument 'class_names' is empty"):
         calib.Detections(**small(class_names=[], label=np.zeros(5, int) - 1))
 
 

@@ -22,7 +22,7 @@ def test_parameters_follow_scikit_learn():
     # The constructor stores what it is given; fit checks it.
     bad = calib.ConfidenceCalibrator(method="nonsense")
     assert bad.method == "nonsense"
-    with pytest.raises(ValueError, match=r"--method \(--task cls\): 'nonsense' is not a classification method; use TS, PS"):
+    with pytest.raises(ValueError, match=r"^method \(task cls\): 'nonsense' is not a classification method; use TS, PS"):
         bad.fit(np.zeros(3), np.array([0, 1, 0]))
     v = calib.VarianceCalibrator(scope="global")
     assert v.get_params()["method"] == "DA-TS" and v.get_params()["gamma"] == 0.3

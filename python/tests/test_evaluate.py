@@ -7,6 +7,8 @@ import pytest
 
 import calib
 
+from conftest import as_keywords
+
 
 @pytest.mark.parametrize("name,args", [
     ("val_f32", dict(part="test")),
@@ -79,4 +81,4 @@ def test_errors_carry_the_cli_message(cli, golden):
                            (dict(thresholds="1.5"), ["--thresholds", "1.5"])]:
         with pytest.raises(ValueError) as e:
             calib.evaluate(det, **py_args)
-        assert str(e.value) == cli.error("evaluate", "--data", path, *flags, expect=2)
+        assert str(e.value) == as_keywords(cli.error("evaluate", "--data", path, *flags, expect=2))

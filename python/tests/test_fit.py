@@ -8,7 +8,7 @@ import pytest
 
 import calib
 
-from conftest import without_seconds
+from conftest import as_keywords, without_seconds
 
 CASES = [
     dict(task="cls", method="TS", scope="global"),
@@ -87,9 +87,9 @@ def test_errors(golden, tmp_path, cli):
     a = calib.fit(det, task="cls", method="TS", scope="global", thresholds=[0.2])
     with pytest.raises(ValueError, match=r"threshold 0.3: artefact has no fit at that threshold; its grid is 0.2"):
         a.apply(det, 0.3)
-    with pytest.raises(ValueError, match=r"^--method \(--task cls\): 'XX' is not a classification method; use TS, PS"):
+    with pytest.raises(ValueError, match=r"^method \(task cls\): 'XX' is not a classification method; use TS, PS"):
         calib.fit(det, task="cls", method="XX")
-    with pytest.raises(ValueError, match=r"--scope: 'both' is not one of global, classwise"):
+    with pytest.raises(ValueError, match=r"^scope: 'both' is not one of global, classwise"):
         calib.fit(det, task="cls", method="TS", scope="both")
     # Nothing has sigmoid(logit) >= 0.9999: the fit fails (the CLI exits 4).
     message = cli.error("fit", "--data", path, "--task", "cls", "--method", "TS", "--scope",
@@ -134,15 +134,15 @@ def test_search_settings_as_python_values_and_their_errors(golden, tmp_path, cli
     assert message.splitlines()[0] == "--de-popsize: '0' must be an integer in [1, 10000]"
     with pytest.raises(ValueError) as e:
         calib.fit(det, task="cls", method="TS", de_popsize=0)
-    assert str(e.value) == message.splitlines()[0]
+    assert str(e.value) == as_keywords(message.splitlines()[0])
     # A setting the method does not use is refused, as the command line refuses it.
     message = cli.error("fit", "--data", path, "--task", "cls", "--method", "TS", "--scope",
                         "global", "--da-ir-search", "full", "--out", tmp_path / "x.json",
                         expect=2)
     with pytest.raises(ValueError) as e:
         calib.fit(det, task="cls", method="TS", da_ir_search="full")
-    assert str(e.value) == message
-    with pytest.raises(ValueError, match=r"^--nlopt-maxeval does not apply here: it sets NLopt"):
+    assert str(e.value) == as_keywords(message)
+    with pytest.raises(ValueError, match=r"^nlopt_maxeval does not apply here: it sets NLopt \(fitter nlopt\)"):
         calib.fit(det, task="reg", method="TS", nlopt_maxeval=100)
 
 

@@ -17,7 +17,7 @@ def fitted(golden, tmp_path_factory):
     out = {}
     for task, method, scope in [("cls", "DA-TS", "classwise"), ("cls", "IR", "global"), ("reg", "Depth", "global")]:
         a = calib.fit(det, task=task, method=method, scope=scope, thresholds=[0.1, 0.3], seed=3,
-                      fitter="de" if task == "reg" else "ceres")
+                      fitter="de" if task == "reg" else None if method == "IR" else "ceres")
         path = tmp_path_factory.mktemp("onnx") / f"{task}-{method}-{scope}.json"
         a.save(path)
         out[(task, method, scope)] = calib.Artefact.load(path)

@@ -90,6 +90,16 @@ std::optional<Violation> FindRowViolation(const Detections& d,
 // Checks shapes and attributes (equal lengths, at least one class name).
 std::optional<Violation> FindShapeViolation(const Detections& d);
 
+// Well-formed UTF-8 (no overlong forms, surrogates or values above
+// U+10FFFF): names travel into JSON outputs, which must be UTF-8.
+bool IsValidUtf8(std::string_view s);
+
+// The rules of DESIGN section 3 on class_names, for every path that takes
+// them (the file reader, Python's Detections and estimators): at least one
+// name, every name non-empty (it heads a table row and keys a JSON object)
+// and valid UTF-8, no name twice.
+std::optional<Violation> FindClassNamesViolation(const std::vector<std::string>& names);
+
 // Detections that `mean`, `var` and `gt` mark as partially present, or an
 // empty string when all three or none are there. Used to explain why the
 // regression figures are absent.

@@ -442,7 +442,8 @@ inline Artefact ArtefactFromJson(const nlohmann::json& j, const std::string& sou
   else if (scope == "classwise") a.scope = Scope::kClasswise;
   else r.Fail("scope", "is '" + Quoted(scope) + "'; expected global or classwise");
   a.gamma = r.Number(r.Member(j, "", "gamma"), "gamma");
-  if (!(a.gamma >= 0.0 && a.gamma < 1.0)) r.Fail("gamma", "must lie in [0, 1) so that phi stays positive");
+  if (!maps::IsAdmissibleGain(a.gamma))
+    r.Fail("gamma", std::string("must lie in ") + maps::kGainRangeText + " so that phi stays positive");
   const json& names = r.Member(j, "", "class_names");
   if (!names.is_array() || names.empty()) r.Fail("class_names", "must be a non-empty array");
   for (std::size_t i = 0; i < names.size(); ++i)

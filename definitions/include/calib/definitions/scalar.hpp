@@ -57,6 +57,17 @@ inline T PhiPrime(double gamma, const T& x) {
   return gamma * (1.0 - t * t);
 }
 
+// The gains phi_gamma admits: gamma in [0, 1), so that phi stays positive.
+// This is the one statement of gamma's range: the fit settings' table
+// (fitters/fit_settings.hpp, whence the command line, the sweep, Python and
+// the fit options' IsValid) and the artefact reader take it from here.
+inline constexpr double kGainLowest = 0.0;       // included
+inline constexpr double kGainUpperLimit = 1.0;  // excluded
+inline constexpr const char* kGainRangeText = "[0, 1)";
+inline constexpr bool IsAdmissibleGain(double gamma) {
+  return gamma >= kGainLowest && gamma < kGainUpperLimit;
+}
+
 // Probabilities are clipped here before a logarithm (DESIGN section 5).
 inline constexpr double kProbabilityClip = 1e-6;
 

@@ -18,6 +18,11 @@
 namespace calib {
 
 enum class Fitter { kDe, kNlopt, kCeres };
+// Every route with its name, in the order help and messages list them:
+// FitterName, ParseFitter and the settings table read this list, so a new
+// route is its enum value and one line here.
+inline constexpr std::pair<Fitter, std::string_view> kFitterNames[] = {
+    {Fitter::kDe, "de"}, {Fitter::kNlopt, "nlopt"}, {Fitter::kCeres, "ceres"}};
 std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres"
 
 // How an isotonic map of a feature linear in its parameters (DA-IR) searches
