@@ -15,6 +15,7 @@ add_executable(calib_tests
   test_cli.cpp
   test_cli_fit.cpp
   test_cli_flags.cpp
+  test_fit_settings.cpp
   test_coverage.cpp
   test_de.cpp
   test_deflate_filter.cpp

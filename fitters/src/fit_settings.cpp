@@ -72,6 +72,9 @@ bool SeedAffects(const FitContext& c) {
   return !ClosedForm(c) && (c.fitter == Fitter::kDe || c.fitter == Fitter::kNlopt);
 }
 
+// Threads: the same seed gives the same bits at any thread count.
+bool NeverAffects(const FitContext&) { return false; }
+
 // --- Defaults: the options structs' own ---
 
 std::string IntText(std::int64_t v) { return std::to_string(v); }
@@ -163,7 +166,7 @@ const FitSetting kTable[] = {
      &UnusedDaIrSearch, nullptr, [] { return std::string("angle, full"); }},
     {"threads", SettingKind::kInteger, SettingGroup::kSearch, 0, 1024, false, false,
      [] { return IntText(DeOptions{}.threads); }, false, "threads for DE population evaluation (0 = all)",
-     &UnusedDe, nullptr, nullptr},
+     &UnusedDe, &NeverAffects, nullptr},
 };
 
 std::string Canonical(std::string_view name) {

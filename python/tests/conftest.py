@@ -25,7 +25,7 @@ class Cli:
 
     def run(self, *args, expect=0):
         done = subprocess.run([self.binary, *map(str, args)], capture_output=True, text=True)
-        assert done.returncode == expect, (
+        assert expect is None or done.returncode == expect, (
             f"calib {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
         return done
 

@@ -9,6 +9,8 @@ import pytest
 
 import calib
 
+from conftest import without_seconds
+
 
 def test_parameters_follow_scikit_learn():
     c = calib.ConfidenceCalibrator()
@@ -34,6 +36,29 @@ def test_parameters_follow_scikit_learn():
     typo = calib.ConfidenceCalibrator(method="TS", scope="global", search={"popsize": 20})
     with pytest.raises(ValueError, match=r"search has 'popsize'; its keys are bounds, de_strategy"):
         typo.fit(np.zeros(3), np.array([0, 1, 0]))
+
+
+def same_fits(a, b):
+    """Two artefact documents with the same fits, parameters and records, but
+    for wall times and the input block (a file's path and hash, or none)."""
+    strip = lambda d: {k: v for k, v in without_seconds(d).items() if k != "input"}  # noqa: E731
+    return strip(a) == strip(b)
+
+
+def test_zero_one_labels_other_values_are_refused_with_the_row():
+    logit = np.zeros(4)
+    for matched, words in [(np.array([0, 1, 2, 1]), "row 2: matched is 2; it must be 0 or 1"),
+                           (np.array([0.0, 0.5, 1.0, 1.0]), "row 1: matched is 0.5; it must be 0 or 1"),
+                           (np.array([0.0, np.nan, 1.0, 1.0]), "row 1: matched is nan; it must be 0 or 1"),
+                           (np.array([0, -1, 1, 1]), "row 1: matched is -1; it must be 0 or 1"),
+                           (np.array(["0", "1", "0", "1"]), "must hold 0/1 labels as int, float or bool; got dtype <U1")]:
+        with pytest.raises(ValueError) as e:
+            calib.ConfidenceCalibrator(method="TS", scope="global").fit(logit, matched)
+        assert str(e.value).startswith("ConfidenceCalibrator.fit: argument 'matched'") and words in str(e.value)
+    with pytest.raises(ValueError, match=r"^ConfidenceCalibrator.fit: argument 'matched' has 3 rows but logit has 4"):
+        calib.ConfidenceCalibrator(method="TS", scope="global").fit(logit, [0, 1, 1])
+    with pytest.raises(ValueError, match=r"^ConfidenceCalibrator.fit: argument 'logit', row 2: logit is inf"):
+        calib.ConfidenceCalibrator(method="TS", scope="global").fit([0, 1, np.inf, 0], [0, 1, 1, 0])
 
 
 def rows_of(det, keep):
@@ -81,8 +106,16 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],
                             density=apply_rows["density"])
     assert got.shape == (len(apply_rows["logit"]),)
-    # Within 1e-6 as DESIGN asks; in fact the same bits (the same fit on the same doubles).
-    assert np.max(np.abs(got - want.score_calibrated)) <= 1e-6
+    # The same bits: the same fit on the same doubles, and the same artefact
+    # but for where its rows came from (a file there, arrays here).
+    np.testing.assert_array_equal(got, want.score_calibrated)
+    assert same_fits(est.artefact_.to_dict(), json.loads((tmp_path / "a.json").read_text()))
+    # 0/1 labels as int, float or bool, as scikit-learn takes them: the same fit.
+    for matched in (fit_rows["matched"].astype(np.int64), fit_rows["matched"].astype(np.float32),
+                    fit_rows["matched"].astype(bool)):
+        again = calib.ConfidenceCalibrator(method=method, scope=scope, search=search).fit(
+            fit_rows["logit"], matched, label=fit_rows["label"], density=fit_rows["density"])
+        assert same_fits(again.artefact_.to_dict(), est.artefact_.to_dict())
 
 
 @pytest.mark.parametrize("method,scope", [("DA-TS", "classwise"), ("Depth", "global"),
@@ -101,7 +134,8 @@ def test_variances_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, method,
     got = est.transform(apply_rows["var"], label=apply_rows["label"],
                         density=apply_rows["density"], ego_dist=apply_rows["ego_dist"])
     assert got.shape == (len(apply_rows["var"]), 7)
-    assert np.max(np.abs(got - want.var_calibrated) / want.var_calibrated) <= 1e-6
+    np.testing.assert_array_equal(got, want.var_calibrated)
+    assert same_fits(est.artefact_.to_dict(), json.loads((tmp_path / "a.json").read_text()))
     # With the file's class names, the estimator's artefact is one the CLI applies.
     est.artefact_.save(tmp_path / "est.json")
     cli.run("apply", "--data", tmp_path / "apply.h5", "--artefact", tmp_path / "est.json",
