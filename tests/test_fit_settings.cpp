@@ -16,12 +16,6 @@ using namespace calib;
 
 namespace {
 
-FitSettingInputs Inputs(std::initializer_list<std::pair<const char*, const char*>> given) {
-  FitSettingInputs in;
-  for (const auto& [name, text] : given) in.Give(name, SettingInput::Text(text));
-  return in;
-}
-
 // The usage message of a request, or "" when it is accepted.
 std::string Refusal(const FitSettingInputs& in, Spelling spelling = Spelling::kFlag) {
   try {

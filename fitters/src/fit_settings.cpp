@@ -88,7 +88,8 @@ const FitSetting kTable[] = {
     {"task", SettingKind::kChoice, SettingGroup::kTarget, 0, 0, false, false, nullptr, true,
      "cls (confidences) or reg (box variances)", nullptr, nullptr, [] { return std::string("cls, reg"); }},
     {"method", SettingKind::kChoice, SettingGroup::kTarget, 0, 0, false, false, nullptr, true,
-     "the calibrator (calib methods lists them)", nullptr, nullptr, nullptr},
+     "the calibrator (calib methods lists them)", nullptr, nullptr,
+     [] { return "cls: " + maps::MethodNameList<ClsMethod>() + "; reg: " + maps::MethodNameList<RegMethod>(); }},
     {"scope", SettingKind::kChoice, SettingGroup::kTarget, 0, 0, false, false, nullptr, true,
      "global or classwise", nullptr, nullptr, [] { return std::string("global, classwise"); }},
     // The data.

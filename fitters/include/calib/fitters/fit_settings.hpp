@@ -73,8 +73,8 @@ struct FitSetting {
   // Whether its value changes a fit that uses it (what the sweep's
   // fingerprint records). Null: whenever used.
   bool (*affects)(const FitContext& context) = nullptr;
-  // kChoice: the names it accepts ("de, nlopt, ceres"); null where they
-  // depend on the task (method, objective).
+  // kChoice: the names it accepts ("de, nlopt, ceres"; for the method,
+  // per task); null where the help lists them (objective).
   std::string (*choices)() = nullptr;
 };
 
