@@ -23,9 +23,13 @@ add_library(calib::report ALIAS calib_report)
 add_executable(calib
   main.cpp
   commands/apply.cpp
+  commands/bootstrap_table.cpp
+  commands/density.cpp
+  commands/detection_table.cpp
   commands/evaluate.cpp
   commands/export.cpp
   commands/fit.cpp
+  commands/match.cpp
   commands/methods.cpp
   commands/report.cpp
   commands/sweep.cpp

@@ -59,6 +59,8 @@ void RefuseRepeatsAndEmptyValues(const CLI::App& command) {
       if (value.empty() && option->get_items_expected_max() > 0)
         calib::ThrowUsage(name + " has an empty value; give it a value, or leave the flag out for its default");
   }
+  // A command's own subcommands (calib density fit | score) follow the rule too.
+  for (const CLI::App* nested : command.get_subcommands()) RefuseRepeatsAndEmptyValues(*nested);
 }
 
 }  // namespace
@@ -85,6 +87,9 @@ int Run(int argc, char** argv) {
   add("report", "tables (Markdown, CSV, LaTeX) from a sweep's results", calib::app::RegisterReport);
   add("export", "an artefact's fit as a C++ header or minimal JSON for deployment", calib::app::RegisterExport);
   add("methods", "list the calibrators, their parameters and bounds", calib::app::RegisterMethods);
+  add("density", "fit a query-density model or score detections' queries with one", calib::app::RegisterDensity);
+  add("match", "match raw predictions to ground truth into a detections file (nuScenes matching)",
+      calib::app::RegisterMatch);
 
   // An unknown command word would otherwise be reported as a missing one.
   if (argc > 1 && argv[1][0] != '-') {
@@ -93,7 +98,7 @@ int Run(int argc, char** argv) {
     for (auto& [sub, run] : commands) known = known || sub->get_name() == word;
     if (!known) {
       std::cerr << "calib: unknown command '" << word
-                << "'; the commands are synth, validate, evaluate, fit, apply, sweep, report, export, methods (calib --help)\n";
+                << "'; the commands are synth, validate, evaluate, fit, apply, sweep, report, export, methods, density, match (calib --help)\n";
       return static_cast<int>(calib::ErrorCode::kUsage);
     }
   }

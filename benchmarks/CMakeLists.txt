@@ -1,5 +1,5 @@
 find_package(ZLIB REQUIRED)  # bench_io.cpp makes its zlib streams
-add_executable(calib_benchmarks bench_metrics.cpp bench_fits.cpp bench_io.cpp bench_runtime.cpp)
+add_executable(calib_benchmarks bench_metrics.cpp bench_bootstrap.cpp bench_fits.cpp bench_io.cpp bench_runtime.cpp)
 target_link_libraries(calib_benchmarks PRIVATE calib::fitters calib::core calib::io calib::runtime benchmark::benchmark
                       TBB::tbb hdf5::hdf5 ZLIB::ZLIB)
 target_include_directories(calib_benchmarks SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
@@ -27,3 +27,27 @@ endif()
 add_executable(calib_runtime_throughput runtime_throughput.cpp)
 target_link_libraries(calib_runtime_throughput PRIVATE calib::runtime)
 set_target_properties(calib_runtime_throughput PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# The density model file's format measured (docs/choices.md): HDF5 against JSON.
+add_executable(calib_density_model_format density_model_format.cpp)
+target_link_libraries(calib_density_model_format PRIVATE calib::io calib::density nlohmann_json::nlohmann_json)
+set_target_properties(calib_density_model_format PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# The flow's engine measured (docs/choices.md, "The flow's engine"): calib's
+# Eigen RealNVP against the same network in libtorch's C++ API. Built only
+# where Debian's libtorch-dev is installed; calib itself does not use it.
+find_package(Torch QUIET)
+if(Torch_FOUND)
+  add_executable(calib_density_flow_engines density_flow_engines.cpp)
+  target_link_libraries(calib_density_flow_engines PRIVATE calib::density TBB::tbb ${TORCH_LIBRARIES})
+  # libtorch's headers are not warning-clean under -Wpedantic.
+  target_compile_options(calib_density_flow_engines PRIVATE -w)
+  set_target_properties(calib_density_flow_engines PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+else()
+  message(STATUS "calib_density_flow_engines not built: libtorch-dev (find_package(Torch)) not found")
+endif()
+# The nuScenes JSON read in MB/s, calib's reader against nlohmann-json
+# (benchmarks/detection_compare.sh runs it).
+add_executable(calib_bench_json bench_json_read.cpp)
+target_link_libraries(calib_bench_json PRIVATE calib::io calib::core nlohmann_json::nlohmann_json)
+set_target_properties(calib_bench_json PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

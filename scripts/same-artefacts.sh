@@ -3,8 +3,9 @@
 # detections file and checks that the artefacts are the same bytes but for
 # the recorded wall times ("seconds"): the check that a change to how
 # settings are parsed or checked (docs/choices.md, "Flags and fingerprints")
-# changed no fit. IR and HB take no fitter; DA-IR and the MCA fits take de
-# and nlopt; ceres fits the regression maps under --objective gaussian-nll.
+# changed no fit. IR and HB take no fitter; DA-IR and the MCA fits take
+# auto, de and nlopt; ceres and auto-nll (auto) fit the regression maps under
+# --objective gaussian-nll.
 #
 #   scripts/same-artefacts.sh OLD_CALIB NEW_CALIB DATA.h5 [WORK_DIR]
 #
@@ -17,21 +18,20 @@ work=${4:-$(mktemp -d)}
 mkdir -p "$work"
 cases=()
 for m in TS PS DA-TS DA-PS Beta; do
-  for f in de nlopt ceres; do cases+=("cls $m $f"); done
+  for f in auto de nlopt ceres; do cases+=("cls $m $f"); done
 done
 for m in IR HB; do cases+=("cls $m -"); done
-for f in de nlopt; do cases+=("cls DA-IR $f"); done
+for f in auto de nlopt; do cases+=("cls DA-IR $f"); done
 for m in Depth TS DA-TS; do
-  for f in de nlopt; do cases+=("reg $m $f"); done
-  cases+=("reg $m ceres")
+  for f in auto de nlopt ceres auto-nll; do cases+=("reg $m $f"); done
 done
 same=0 differ=0
 for c in "${cases[@]}"; do
   read -r task method fitter <<<"$c"
   for scope in global classwise; do
     route=()
-    [ "$fitter" != - ] && route=(--fitter "$fitter")
-    [ "$task" = reg ] && [ "$fitter" = ceres ] && route+=(--objective gaussian-nll)
+    [ "$fitter" != - ] && route=(--fitter "${fitter%-nll}")
+    [ "$task" = reg ] && { [ "$fitter" = ceres ] || [ "$fitter" = auto-nll ]; } && route+=(--objective gaussian-nll)
     id="$task-$method-$scope-$fitter"
     for side in old new; do
       bin=$old

@@ -10,18 +10,32 @@ add_executable(calib_tests
   support.cpp
   test_artefact.cpp
   test_beta.cpp
+  test_bootstrap.cpp
+  test_bootstrap_coverage.cpp
+  test_bootstrap_golden.cpp
   test_calibrators.cpp
   test_dair_angle.cpp
   test_cli.cpp
+  test_cli_density.cpp
   test_cli_fit.cpp
   test_cli_flags.cpp
   test_fit_settings.cpp
   test_coverage.cpp
   test_de.cpp
+  test_density_files.cpp
+  test_density_flow.cpp
+  test_density_gaussian.cpp
+  test_density_gmm.cpp
+  test_density_model.cpp
   test_deflate_filter.cpp
+  test_detection_golden.cpp
+  test_detection_io.cpp
+  test_match_bad_input.cpp
+  nuscenes_fixture.cpp
   test_detections_file.cpp
   test_evaluate.cpp
   test_export_apply.cpp
+  test_fit_auto.cpp
   test_fit_classification.cpp
   test_fit_regression.cpp
   test_kernels.cpp
@@ -42,7 +56,7 @@ add_executable(calib_tests
   test_sweep.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})
-target_link_libraries(calib_tests PRIVATE calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain
+target_link_libraries(calib_tests PRIVATE calib::density calib::kernels calib::report calib::io calib::fitters calib::core calib::cli_options calib::runtime Catch2::Catch2WithMain
                       hdf5::hdf5_cpp hdf5::hdf5 ZLIB::ZLIB nlohmann_json::nlohmann_json)
 target_compile_definitions(calib_tests PRIVATE
   CALIB_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden/data"

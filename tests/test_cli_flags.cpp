@@ -162,7 +162,9 @@ TEST_CASE("shards are K/N with 1 <= K <= N and nothing trailing", "[cli][flags]"
 
 TEST_CASE("unknown names are refused with the accepted ones", "[cli][flags]") {
   Usage(kFitReg + "--mca-variant bogus", {"--mca-variant", "design, uncertainty-toolbox"});
-  Usage(kFit + "--mca-variant bogus", {"--mca-variant", "does not apply"});
+  // Every value is checked before whether the fit uses it (fit_request.hpp).
+  Usage(kFit + "--mca-variant bogus", {"--mca-variant", "design, uncertainty-toolbox"});
+  Usage(kFit + "--mca-variant design", {"--mca-variant", "does not apply"});
   Usage(kEvaluate + "--mca-variant bogus", {"--mca-variant", "design, uncertainty-toolbox"});
   Usage(kFit + "--de-strategy best9bin", {"--de-strategy", "best1bin"});
   Usage(kFit + "--de-init grid", {"--de-init", "latinhypercube, sobol, random"});

@@ -59,9 +59,14 @@ FitSettingInputs InContext(const char* context) {
   FitSettingInputs in;
   in.Give("task", SettingInput::Text(c.substr(0, 3)));
   const auto space = c.find(' ', 4);
-  in.Give("method", SettingInput::Text(c.substr(4, space == std::string::npos ? std::string::npos : space - 4)));
+  const std::string method = c.substr(4, space == std::string::npos ? std::string::npos : space - 4);
+  in.Give("method", SettingInput::Text(method));
   in.Give("scope", SettingInput::Text(c.find("classwise") != std::string::npos ? "classwise" : "global"));
+  // The route named in the context; DE where none is named (the DE
+  // settings' own route) unless the method is fitted in closed form.
   if (c.find("nlopt") != std::string::npos) in.Give("fitter", SettingInput::Text("nlopt"));
+  else if (c.find("auto") != std::string::npos) in.Give("fitter", SettingInput::Text("auto"));
+  else if (method != "IR" && method != "HB") in.Give("fitter", SettingInput::Text("de"));
   return in;
 }
 
@@ -165,6 +170,11 @@ TEST_CASE("a setting the fit does not use is refused with its reason, flag or ke
       {"cls TS nlopt", "de-popsize", "20",
        "--de-popsize does not apply here: it sets differential evolution (--fitter de)",
        "de_popsize does not apply here: it sets differential evolution (fitter de)"},
+      {"cls TS auto", "de-popsize", "20",
+       "--de-popsize does not apply here: it sets differential evolution (--fitter de)",
+       "de_popsize does not apply here: it sets differential evolution (fitter de)"},
+      {"cls DA-IR auto", "threads", "2", "--threads does not apply here: it sets differential evolution (--fitter de)",
+       "threads does not apply here: it sets differential evolution (fitter de)"},
       {"cls TS", "nlopt-maxeval", "100", "--nlopt-maxeval does not apply here: it sets NLopt (--fitter nlopt)",
        "nlopt_maxeval does not apply here: it sets NLopt (fitter nlopt)"},
       {"cls IR", "fitter", "de", "--fitter does not apply here: IR is fitted in closed form; no fitter searches it",
@@ -213,7 +223,8 @@ TEST_CASE("the fingerprint changes exactly when a setting the fit uses changes",
       {"de-polish", "none"},      {"nlopt-algorithm", "GN_ISRES"}, {"nlopt-maxeval", "300"},
       {"da-ir-search", "full"},   {"threads", "2"},           {"mca-variant", "uncertainty-toolbox"}};
   const char* contexts[] = {"cls TS", "cls TS nlopt", "cls DA-TS classwise", "cls HB", "cls IR classwise",
-                            "cls DA-IR", "cls DA-IR nlopt", "cls Beta", "reg TS", "reg DA-TS nlopt", "reg Depth classwise"};
+                            "cls DA-IR", "cls DA-IR nlopt", "cls Beta", "reg TS", "reg DA-TS nlopt", "reg Depth classwise",
+                            "cls TS auto", "cls DA-PS classwise auto", "cls DA-IR auto", "reg DA-TS auto"};
   auto fingerprint = [](const FitSettingInputs& in) {
     const FitRequest r = MakeFitRequest(in, Spelling::kFlag, UnusedSettings::kIgnore);
     const app::FitData data{"sha", r.calib_fraction};
@@ -234,6 +245,12 @@ TEST_CASE("the fingerprint changes exactly when a setting the fit uses changes",
       // gamma and min_class_samples are recorded for every fit (the sweep
       // gives a density-free or global fit their defaults).
       const bool recorded_always = std::string(name) == "gamma" || std::string(name) == "min-class-samples";
+      // auto searches a non-smooth map (DA-IR, MCA) with DE's default
+      // settings, which its fingerprint records; every consumer refuses DE
+      // settings under auto (checked above), so the ignoring path, which
+      // would pass them on, never carries them there.
+      const bool auto_de = c.fitter == Fitter::kAuto && std::string(name).rfind("de-", 0) == 0;
+      if (auto_de) continue;
       if (affects || !recorded_always) CHECK((fingerprint(in) != base) == affects);
     }
   }

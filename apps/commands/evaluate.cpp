@@ -2,15 +2,22 @@
 #include <sstream>
 
 #include "calib/artefact.hpp"
+#include "calib/evaluate_bootstrap.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
+#include "calib/evaluate_detection.hpp"
+#include "calib/io/detection_json.hpp"
+#include "calib/io/predictions_file.hpp"
 #include "calib/grid.hpp"
 #include "calib/io/artefact_json.hpp"
 #include "calib/io/atomic_file.hpp"
+#include "calib/io/bootstrap_json.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/evaluation_json.hpp"
 #include "calib/split.hpp"
+#include "commands/bootstrap_table.hpp"
 #include "commands/commands.hpp"
+#include "commands/detection_table.hpp"
 #include "commands/table.hpp"
 #include "options/fit_options.hpp"
 #include "options/flag_text.hpp"
@@ -27,7 +34,30 @@ struct EvaluateFlags {
   std::string json;
   std::string mca_variant = "design";
   bool no_curves = false;
+  // The frame bootstrap (DESIGN section 14): resamples, 0 for none.
+  int bootstrap = 0;
+  std::optional<double> confidence;
+  std::optional<std::string> interval;
+  std::optional<std::uint64_t> bootstrap_seed;
+  std::optional<double> detection_fit;  // default: the grid's lowest threshold
 };
+
+// The bootstrap's settings, checked: --confidence, --interval and
+// --bootstrap-seed only with --bootstrap.
+BootstrapOptions BootstrapOptionsOf(const EvaluateFlags& flags) {
+  if (flags.bootstrap == 0 && flags.confidence)
+    ThrowUsage("--confidence does not apply here: it sets the intervals of --bootstrap, which is not given");
+  if (flags.bootstrap == 0 && flags.bootstrap_seed)
+    ThrowUsage("--bootstrap-seed does not apply here: it seeds the resamples of --bootstrap, which is not given");
+  if (flags.bootstrap == 0 && flags.interval)
+    ThrowUsage("--interval does not apply here: it reads the intervals of --bootstrap, which is not given");
+  BootstrapOptions options;
+  options.replicates = flags.bootstrap;
+  if (flags.confidence) options.confidence = *flags.confidence;
+  if (flags.interval) options.interval = ParseIntervalKind(*flags.interval, "--interval");
+  if (flags.bootstrap_seed) options.seed = *flags.bootstrap_seed;
+  return options;
+}
 
 std::string GridSummary(const std::vector<double>& grid) {
   std::ostringstream s;
@@ -89,6 +119,31 @@ int RunEvaluate(const EvaluateFlags& flags) {
     sha256 = std::move(read_in.sha256);
   }
   const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", flags.data);
+  // The resamples, of the part's frames: before the input takes `sample`.
+  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags);
+  std::optional<EvaluateBootstrap> boot;
+  if (flags.bootstrap > 0) boot.emplace(d.sample, rows, bootstrap_options, artefacts.size() + 1);
+  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
+    if (!boot) return std::nullopt;
+    return boot->For(k);
+  };
+  // Detection quality's inputs are gathered before the evaluation input
+  // takes the detections' arrays.
+  std::optional<DetectionInput> detection_input;
+  std::string detection_absent;
+  if (const std::optional<DetectionTruth> truth = io::ReadDetectionTruth(flags.data)) {
+    detection_input = MakeDetectionInput(d, *truth, rows, part, flags.calib_fraction, flags.data, &detection_absent);
+  }
+  const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
+  if (flags.detection_fit && artefacts.empty()) {
+    ThrowUsage("--detection-fit does not apply here: it picks the fit of an --artefact, and none is given");
+  }
+  for (size_t k = 0; k < artefacts.size() && flags.detection_fit; ++k) {
+    if (artefacts[k].FitAt(fit_threshold) == nullptr) {
+      ThrowUsage("--detection-fit: " + flags.artefacts[k] + " has no fit at threshold " + std::to_string(fit_threshold) +
+                 "; give one of its grid's thresholds");
+    }
+  }
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
@@ -96,14 +151,37 @@ int RunEvaluate(const EvaluateFlags& flags) {
     (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
   const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
   const EvaluationRows evaluated{d, flags.data, rows};
-  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options);
+  const std::optional<GridBootstrap> own = grid_bootstrap(0);
+  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
   std::vector<Evaluation> calibrated;
   for (size_t k = 0; k < artefacts.size(); ++k) {
     CheckSameClasses(artefacts[k], d, flags.data);
     // The family an artefact leaves alone is the detector's, from e.
-    calibrated.push_back(
-        EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options, &e));
+    const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
+    calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options,
+                                        &e, with ? &*with : nullptr));
   }
+  std::vector<std::string> labels = {"uncalibrated"};
+  std::vector<const Evaluation*> points = {&e};
+  std::vector<const Artefact*> given;
+  for (size_t k = 0; k < artefacts.size(); ++k) {
+    labels.push_back(ArtefactLabel(artefacts[k]));
+    points.push_back(&calibrated[k]);
+    given.push_back(&artefacts[k]);
+  }
+  std::vector<PairedComparison> comparisons;
+  std::vector<EvaluationIntervals> intervals;
+  io::BootstrapRecord record;
+  if (boot) {
+    intervals = boot->Intervals(points);
+    comparisons = boot->Comparisons(given, points);
+    record = io::BootstrapRecordOf(*boot);
+  }
+
+  std::vector<const Artefact*> artefact_ptrs;
+  for (const Artefact& a : artefacts) artefact_ptrs.push_back(&a);
+  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
+                                                            artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
 
   io::EvaluationContext ctx;
   ctx.path = flags.data;
@@ -129,21 +207,35 @@ int RunEvaluate(const EvaluateFlags& flags) {
     if (artefacts.empty()) {
       PrintEvaluationTable(std::cout, e, d.class_names);
     } else {
-      std::vector<std::string> labels = {"uncalibrated"};
-      std::vector<const Evaluation*> all = {&e};
-      for (size_t k = 0; k < artefacts.size(); ++k) {
-        labels.push_back(ArtefactLabel(artefacts[k]));
-        all.push_back(&calibrated[k]);
-      }
-      PrintComparisonTables(std::cout, labels, all, d.class_names);
+      PrintComparisonTables(std::cout, labels, points, d.class_names);
+    }
+    if (boot) {
+      PrintIntervalTable(std::cout, labels, points, intervals, record);
+      PrintPairedComparisons(std::cout, comparisons, labels, boot->confidence());
     }
     if (!input.regression_absent_reason.empty()) {
       std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
+    }
+    if (detection.input) {
+      PrintDetectionTable(std::cout, detection.detector, detection.input->score_source);
+      if (!artefacts.empty()) {
+        std::vector<std::string> labels = {"uncalibrated (" + detection.input->score_source + ")"};
+        std::vector<const DetectionQuality*> all = {&detection.detector};
+        for (size_t k = 0; k < artefacts.size(); ++k) {
+          labels.push_back(ArtefactLabel(artefacts[k]));
+          all.push_back(&detection.artefacts[k]);
+        }
+        PrintDetectionComparison(std::cout, labels, all);
+      }
+    } else if (!detection.absent_reason.empty()) {
+      std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
     }
   }
   if (!flags.json.empty()) {
     ctx.sha256 = sha256;
     nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
+    if (boot) io::AddIntervalsToJson(intervals[0], nullptr, &out);
+    if (detection.input) out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
     if (!artefacts.empty()) {
       nlohmann::json results = nlohmann::json::array({out});
       for (size_t k = 0; k < artefacts.size(); ++k) {
@@ -155,6 +247,15 @@ int RunEvaluate(const EvaluateFlags& flags) {
           c.variance_source = "artefact " + flags.artefacts[k];
         }
         nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
+        if (boot) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
+        if (detection.input) {
+          const bool reranked = artefacts[k].task() == Task::kClassification;
+          nlohmann::ordered_json q = io::DetectionQualityToJson(
+              detection.artefacts[k],
+              reranked ? "artefact " + flags.artefacts[k] + " at threshold " + std::to_string(fit_threshold)
+                       : detection.input->score_source);
+          r["detection"] = q;
+        }
         r["artefact"] = {{"path", flags.artefacts[k]},
                          {"task", std::string(TaskName(artefacts[k].task()))},
                          {"method", std::string(artefacts[k].MethodName())},
@@ -164,6 +265,10 @@ int RunEvaluate(const EvaluateFlags& flags) {
       }
       out = results[1];
       if (artefacts.size() > 1) out["results"] = results;
+    }
+    if (boot) {
+      out["comparisons"] = io::ComparisonsToJson(comparisons, labels);
+      out["bootstrap"] = io::BootstrapRecordToJson(record);
     }
     const std::string text = out.dump(1) + "\n";
     if (json_to_stdout) {
@@ -195,8 +300,22 @@ Command RegisterEvaluate(CLI::App& app) {
   app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
   app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
       ->capture_default_str();
+  app.add_option("--detection-fit", flags->detection_fit,
+                 "the threshold whose fit calibrates the scores that detection quality ranks, for files with "
+                 "/ground_truth (default: the lowest of the grid)")
+      ->check(RealIn(0.0, false, 1.0, false));
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
+  app.add_option("--bootstrap", flags->bootstrap,
+                 "B: percentile intervals of every figure from B resamples of the frames (sample values), "
+                 "and paired comparisons (docs/metrics.md)")
+      ->check(IntegerIn(1, 100'000));
+  app.add_option("--confidence", flags->confidence, "of the --bootstrap intervals, in (0, 1) (default 0.95)")
+      ->check(RealIn(0.0, true, 1.0, true));
+  app.add_option("--interval", flags->interval,
+                 "percentile (default: the resamples' quantiles) or basic (those reflected about the figure)");
+  app.add_option("--bootstrap-seed", flags->bootstrap_seed, "seed of the --bootstrap resamples (default 0)")
+      ->check(Seed());
   return [flags]() { return RunEvaluate(*flags); };
 }
 

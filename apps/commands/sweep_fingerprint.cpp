@@ -32,6 +32,14 @@ json NloptJson(const NloptOptions& n) {
           {"polish", n.polish}};
 }
 
+json MultiStartJson(const MultiStartOptions& m) {
+  return {{"quasi_random_starts", m.quasi_random_starts},
+          {"grid_below_rows", m.grid_below_rows},
+          {"agreement", m.agreement},
+          {"max_iterations", m.local.max_iterations},
+          {"gradient_tolerance", m.local.gradient_tolerance}};
+}
+
 json CeresJson(const CeresOptions& c) {
   return {{"max_iterations", c.max_iterations},
           {"function_tolerance", c.function_tolerance},
@@ -40,13 +48,17 @@ json CeresJson(const CeresOptions& c) {
 }
 
 // The route's members: what the chosen fitter reads (the settings table
-// says which settings a fit uses, fit_settings.hpp). DE polishes with Ceres.
+// says which settings a fit uses, fit_settings.hpp). DE polishes with Ceres;
+// auto runs Newton on a smooth objective and its own seeded search on the
+// others (DE for DA-IR; fit_internal::FitAutoMca for MCA).
 void AddRoute(json* fp, const FitContext& c, std::uint64_t seed, const DeOptions& de, const NloptOptions& nlopt,
-              const CeresOptions& ceres, bool smooth) {
+              const CeresOptions& ceres, const MultiStartOptions& multi_start, bool smooth) {
   (*fp)["fitter"] = std::string(FitterName(c.fitter));
   if (SettingAffects("seed", c)) (*fp)["seed"] = seed;
   json settings;
-  if (SettingAffects("de-strategy", c)) {
+  if (c.fitter == Fitter::kAuto && smooth) {
+    settings["auto"] = MultiStartJson(multi_start);
+  } else if (c.fitter == Fitter::kAuto || SettingAffects("de-strategy", c)) {
     settings["de"] = DeJson(de);
     if (de.polish && smooth) settings["ceres"] = CeresJson(ceres);
   } else if (SettingAffects("nlopt-algorithm", c)) {
@@ -84,7 +96,7 @@ Fingerprint FitFingerprint(const ClassificationFitOptions& o, const FitData& dat
   if (SettingAffects("bounds", c)) fp["bounds"] = bounds;
   // Only where it applies, so that the other methods' stored results stay valid.
   if (SettingAffects("da-ir-search", c)) fp["feature_search"] = std::string(FeatureSearchName(o.feature_search));
-  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, IsParametric(o.method));
+  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, o.multi_start, IsParametric(o.method));
   return fp;
 }
 
@@ -95,7 +107,7 @@ Fingerprint FitFingerprint(const RegressionFitOptions& o, const FitData& data) {
   fp["objective"] = std::string(VarianceLossName(o.loss));
   if (SettingAffects("mca-variant", c)) fp["mca_variant"] = std::string(McaVariantName(o.mca_variant));
   fp["min_class_samples"] = o.min_class_samples;
-  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, o.loss == VarianceLoss::kGaussianNll);
+  AddRoute(&fp, c, o.seed, o.de, o.nlopt, o.ceres, o.multi_start, o.loss == VarianceLoss::kGaussianNll);
   return fp;
 }
 

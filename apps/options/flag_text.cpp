@@ -3,9 +3,16 @@
 #include <filesystem>
 #include <sstream>
 
+#include "calib/bootstrap_intervals.hpp"
 #include "calib/error.hpp"
 
 namespace calib::app {
+
+IntervalKind ParseIntervalKind(std::string_view text, std::string_view flag) {
+  for (IntervalKind kind : {IntervalKind::kPercentile, IntervalKind::kBasic})
+    if (IntervalKindName(kind) == text) return kind;
+  ThrowUsage(std::string(flag) + ": '" + Quoted(std::string(text)) + "' is not one of percentile, basic");
+}
 
 std::pair<int, int> ParseShard(std::string_view text, std::string_view flag) {
   const std::string whole(text);

@@ -13,10 +13,14 @@
 #include <utility>
 #include <vector>
 
+#include "calib/bootstrap.hpp"
 #include "calib/fitters/setting_text.hpp"
 #include "calib/split.hpp"
 
 namespace calib::app {
+
+// --interval of calib evaluate: percentile or basic.
+IntervalKind ParseIntervalKind(std::string_view text, std::string_view flag);
 
 // "K/N" with 1 <= K <= N <= 100000, decimal digits only.
 std::pair<int, int> ParseShard(std::string_view text, std::string_view flag);

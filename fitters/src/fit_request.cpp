@@ -13,12 +13,39 @@ namespace {
 // default budget keeps its NLopt fit in minutes.
 constexpr int kDaIrNloptEvaluations = 2000;
 
+// The syntax of a named or structured setting's text, checked with the
+// other values before the target and applicability are judged, so that a
+// bad value gets its own message wherever it is given. The task-dependent
+// names (method, objective) are judged with the target.
+void CheckText(const FitSetting& s, const std::string& text, const std::string& label) {
+  const std::string_view n = s.name;
+  if (n == "thresholds") ParseThresholdGrid(text, label);
+  else if (n == "part") ParsePart(text, label);
+  else if (n == "scope") ParseScope(text, label);
+  else if (n == "fitter") ParseFitter(text, label);
+  else if (n == "mca-variant") ParseMcaVariant(text, label);
+  else if (n == "bounds") ParseBounds(text, label);
+  else if (n == "de-strategy") ParseDeStrategy(text, label);
+  else if (n == "de-mutation") ParseMutation(text, label);
+  else if (n == "de-init") ParseDeInit(text, label);
+  else if (n == "de-updating") ParseDeUpdating(text, label);
+  else if (n == "de-polish" && text != "ceres" && text != "none")
+    ThrowUsage(label + ": '" + Quoted(text) + "' must be ceres or none");
+  else if (n == "nlopt-algorithm") ParseNloptAlgorithm(text, label);
+  else if (n == "da-ir-search") ParseFeatureSearch(text, label);
+}
+
 // The checked values of the settings given, and the defaults of the rest.
 class Values {
  public:
   Values(const FitSettingInputs& given, Spelling spelling) : spelling_(spelling) {
-    for (const FitSetting& s : FitSettingTable())
-      if (const SettingInput* in = given.Find(s.name)) given_.emplace(s.name, CheckedSetting(s, *in, spelling));
+    for (const FitSetting& s : FitSettingTable()) {
+      const SettingInput* in = given.Find(s.name);
+      if (in == nullptr) continue;
+      FitSettingValue value = CheckedSetting(s, *in, spelling);
+      if (const auto* text = std::get_if<std::string>(&value)) CheckText(s, *text, SettingLabel(s, spelling));
+      given_.emplace(s.name, std::move(value));
+    }
   }
 
   bool Given(std::string_view name) const { return given_.count(name) > 0; }
@@ -90,10 +117,7 @@ void SetSearch(const Values& v, DeOptions* de, NloptOptions* nlopt) {
   de->maxiter = v.Int("de-maxiter");
   de->init = ParseDeInit(v.Text("de-init"), v.Label("de-init"));
   de->updating = ParseDeUpdating(v.Text("de-updating"), v.Label("de-updating"));
-  const std::string polish = v.Text("de-polish");
-  if (polish != "ceres" && polish != "none")
-    ThrowUsage(v.Label("de-polish") + ": '" + Quoted(polish) + "' must be ceres or none");
-  de->polish = polish == "ceres";
+  de->polish = v.Text("de-polish") == "ceres";  // ceres or none (CheckText)
   de->threads = v.Int("threads");
   nlopt->algorithm = ParseNloptAlgorithm(v.Text("nlopt-algorithm"), v.Label("nlopt-algorithm"));
 }

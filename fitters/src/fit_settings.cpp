@@ -66,10 +66,17 @@ std::string UnusedNlopt(const FitContext& c, Spelling s) {
   return c.fitter == Fitter::kNlopt ? "" : "it sets NLopt (" + Spell("fitter", s) + " nlopt)";
 }
 
+// A smooth objective: what auto solves by Newton (the others it searches
+// with a seeded route: DE for DA-IR, the scale search for MCA).
+bool Smooth(const FitContext& c) {
+  return Classification(c) ? IsSmooth(std::get<ClsMethod>(c.method)) : !c.mca_objective;
+}
+
 // The seed is accepted by every fit (and recorded), but only a seeded
 // route's result depends on it.
 bool SeedAffects(const FitContext& c) {
-  return !ClosedForm(c) && (c.fitter == Fitter::kDe || c.fitter == Fitter::kNlopt);
+  if (ClosedForm(c)) return false;
+  return c.fitter == Fitter::kDe || c.fitter == Fitter::kNlopt || (c.fitter == Fitter::kAuto && !Smooth(c));
 }
 
 // Threads: the same seed gives the same bits at any thread count.

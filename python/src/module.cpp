@@ -5,6 +5,7 @@
 
 #include "artefact_handle.hpp"
 #include "calib/version.hpp"
+#include "density_binding.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
 #include "settings_binding.hpp"
@@ -19,4 +20,6 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterEvaluate(m);
   calib::python::RegisterEstimators(m);
   calib::python::RegisterSettings(m);
+  calib::python::RegisterDensity(m);
+  calib::python::RegisterMatch(m);
 }

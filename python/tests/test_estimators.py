@@ -14,7 +14,7 @@ from conftest import without_seconds
 
 def test_parameters_follow_scikit_learn():
     c = calib.ConfidenceCalibrator()
-    assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="de",
+    assert c.get_params() == dict(method="DA-PS", scope="classwise", gamma=0.2, fitter="auto",
                                   seed=0, objective="nll", min_class_samples=50, hb_bins=15,
                                   threads=0, class_names=None, search=None)
     assert c.set_params(method="TS", gamma=0.5) is c
@@ -98,9 +98,13 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     flags = {"da_ir_search": ["--da-ir-search", "full"], "de_popsize": ["--de-popsize", "6"],
              "bounds": ["--bounds", "a=0.2:4,b=-2:2"], "de_mutation": ["--de-mutation", "0.4,0.9"]}
     extra = [text for key in (search or {}) for text in flags[key]]
+    # The DE settings set the de fitter; without them, the default (auto).
+    fitter = "de" if search and any(key.startswith("de_") for key in search) else "auto"
+    # IR and HB are fitted in closed form: the command line refuses --fitter for them.
+    fitter_flags = [] if method in ("IR", "HB") else ["--fitter", fitter]
     want = cli_fit_apply(cli, tmp_path, fit_rows, apply_rows, names,
-                         ["--task", "cls", "--method", method, "--scope", scope, *extra])
-    est = calib.ConfidenceCalibrator(method=method, scope=scope, search=search).fit(
+                         ["--task", "cls", "--method", method, "--scope", scope, *fitter_flags, *extra])
+    est = calib.ConfidenceCalibrator(method=method, scope=scope, fitter=fitter, search=search).fit(
         fit_rows["logit"], fit_rows["matched"], label=fit_rows["label"],
         density=fit_rows["density"])
     got = est.predict_proba(apply_rows["logit"], label=apply_rows["label"],
@@ -113,7 +117,7 @@ def test_confidences_equal_the_cli_on_the_same_rows(cli, golden, tmp_path, metho
     # 0/1 labels as int, float or bool, as scikit-learn takes them: the same fit.
     for matched in (fit_rows["matched"].astype(np.int64), fit_rows["matched"].astype(np.float32),
                     fit_rows["matched"].astype(bool)):
-        again = calib.ConfidenceCalibrator(method=method, scope=scope, search=search).fit(
+        again = calib.ConfidenceCalibrator(method=method, scope=scope, fitter=fitter, search=search).fit(
             fit_rows["logit"], matched, label=fit_rows["label"], density=fit_rows["density"])
         assert same_fits(again.artefact_.to_dict(), est.artefact_.to_dict())
 

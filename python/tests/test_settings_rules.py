@@ -26,6 +26,7 @@ TABLE = {s["name"]: s for s in calib._calib.fit_settings()}
 # the setting in is the context its bad values are tried in.
 CONTEXTS = [
     dict(task="cls", method="TS", scope="global"),
+    dict(task="cls", method="TS", scope="global", fitter="de"),
     dict(task="cls", method="TS", scope="classwise"),
     dict(task="cls", method="DA-TS", scope="global"),
     dict(task="cls", method="HB", scope="global"),
@@ -149,7 +150,8 @@ def test_a_setting_the_fit_does_not_use_is_refused_alike(cli, tiny, context, key
     assert python_error(tiny, context, keyword, value) == as_keywords(message)
 
 
-TS = dict(task="cls", method="TS", scope="global")
+# The DE route, whose settings most of these tests give (auto, the default, takes none).
+TS = dict(task="cls", method="TS", scope="global", fitter="de")
 
 
 def test_python_values_the_command_line_cannot_be_given(tiny):
@@ -227,10 +229,10 @@ def test_estimator_parameters_pass_through_the_same_table(cli, golden, tmp_path)
         calib.ConfidenceCalibrator(method="TS", scope="global", hb_bins=20).fit(logit, matched)
     assert str(e.value) == as_keywords(message)
     for params, words in [(dict(seed=-1), "seed: '-1' must be an integer in [0, 18446744073709551615]"),
-                          (dict(threads=True), "threads: 'True' must be an integer in [0, 1024]"),
+                          (dict(threads=True, fitter="de"), "threads: 'True' must be an integer in [0, 1024]"),
                           (dict(min_class_samples=10 ** 10), "min_class_samples: '10000000000' must be an integer"),
                           (dict(gamma=float("inf"), method="DA-TS"), "gamma: 'inf' must be a number in [0, 1)"),
-                          (dict(fitter="adam"), "fitter: 'adam' is not one of de, nlopt, ceres"),
+                          (dict(fitter="adam"), "fitter: 'adam' is not one of auto, de, nlopt, ceres"),
                           (dict(class_names=["a", "a"]), "ConfidenceCalibrator.fit: argument 'class_names' entries 0 and 1")]:
         est = calib.ConfidenceCalibrator(**{"method": "TS", "scope": "global", **params})
         with pytest.raises(ValueError) as e:

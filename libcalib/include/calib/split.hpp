@@ -27,5 +27,11 @@ struct PartSampleCounts {
   size_t calib_samples = 0;
 };
 PartSampleCounts CountPartSamples(const Int64Array& sample, double fraction);
+// The rows of `values` (the sample values of other rows of the same split,
+// such as its ground truth) that fall in the part `sample`'s split defines:
+// below the test part's first sample value for the calibration part, at or
+// above it for the test part, every row for all.
+std::vector<Eigen::Index> SelectPartByValue(const Int64Array& values, const Int64Array& sample, Part part,
+                                            double fraction);
 
 }  // namespace calib

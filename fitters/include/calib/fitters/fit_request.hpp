@@ -22,7 +22,9 @@ struct FitRequest {
 
 // kRefuse: a setting given that the fit does not use is a usage Error
 // ("LABEL does not apply here: REASON"), as `calib fit` and Python refuse
-// it; kIgnore: it is left out (the sweep gives one route to every method).
+// it; kIgnore: it is not refused, and its value reaches the options' member
+// (which the fit does not read), as the sweep, which gives one route and
+// one gamma to every method, needs.
 enum class UnusedSettings { kRefuse, kIgnore };
 
 // Checks every setting given (syntax and range, in table order), then the

@@ -56,6 +56,17 @@ using ConfidenceMeanUnlessAbove = double (*)(const ConfidenceColumns& rows, doub
 // the sums of its derivatives when `gradient_sums` is not null.
 using VarianceNllSum = double (*)(const VarianceColumns& rows, double gamma, const double* params,
                                   double* gradient_sums);
+// The sums of the loss, of its gradient and of its Hessian by the parameters
+// (the packed upper triangle, maps::PackedIndex), for the Newton steps of the
+// auto fitter: d2L/dm2 dm dm' + dL/dm d2m, with the map's Hessian of m (or
+// of the calibrated output w). Its value and gradient are those of the sums
+// above up to the order of the additions.
+using ConfidenceSumWithHessian = double (*)(const ConfidenceColumns& rows, double gamma,
+                                            const double* params, double* gradient_sums,
+                                            double* hessian_sums);
+using VarianceNllSumWithHessian = double (*)(const VarianceColumns& rows, double gamma,
+                                             const double* params, double* gradient_sums,
+                                             double* hessian_sums);
 // |residual| standardised by the floored calibrated output, rows [begin, end)
 // into out[0, end - begin): |r| / sqrt(w), or |r| sqrt(w) for a concentration.
 using StandardisedResiduals = void (*)(const VarianceColumns& rows, std::size_t begin,
@@ -114,6 +125,59 @@ using CalibratedVariance = void (*)(const double* v, const double* ego_dist, con
                                     std::size_t n, double gamma, const double* params,
                                     double* out);
 
+// A sparse cells x frames table of the bootstrap's per-frame sums (libcalib's
+// bootstrap statistics): cell c's entries are [start[c], start[c + 1]),
+// each a frame and `width` values (width 0: none, each entry counts once).
+struct WeightedRuns {
+  const std::int64_t* start = nullptr;  // cells + 1
+  std::int64_t cells = 0;
+  const std::int32_t* frame = nullptr;
+  const double* value = nullptr;
+  int width = 0;
+};
+// Resamples summed at once: weights[f * kRunLanes + j] is frame f's weight
+// in resample j of a block.
+inline constexpr std::size_t kRunLanes = 8;
+// out[(c * max(width, 1) + v) * kRunLanes + j] = the sum over cell c's
+// entries, in order, of value v times the entry's frame weight in lane j
+// (width 0: of the weight). Products, then sums, each rounded (no fused
+// multiply-add): every instruction set gives the same bits.
+using WeightedRunSums = void (*)(const WeightedRuns& runs, const double* weights, double* out);
+inline constexpr int kMaxRunWidth = 4;
+// WeightedRunSums of a width-0 table from float weights (the same counts as
+// floats, weights[f * kRunLanes + j]), out in double: exact, and so the same
+// numbers, where every cell's count stays below 2^24 (the caller checks);
+// half the weights' bytes, which is what the pass waits for.
+using WeightCountsF32 = void (*)(const WeightedRuns& runs, const float* weights, double* out);
+
+// The bootstrap's KS statistic (libcalib/src/bootstrap.cpp): a class's true
+// positives in M^2 order, their frames, bands and chi-square CDF.
+struct KsRows {
+  const std::int32_t* frame = nullptr;
+  const std::int32_t* band = nullptr;
+  const double* cdf = nullptr;
+};
+// For blocks k < blocks of those rows, in each lane: with C = count[k *
+// stride + j] and C' = count[(k + 1) * stride + j] the weighted rows before
+// and after block k, and F, F' the CDF of its first and last row,
+// best[j] = max(best[j], C' - n F', n F - C) (the end rows' terms) and
+// bound[k * kRunLanes + j] = max(C' - n F, n F' - C) (a bound of every row's).
+using KsBoundsPass = void (*)(const double* count, std::size_t stride, std::int64_t blocks,
+                              const double* first_cdf, const double* last_cdf, const double* n,
+                              double* best, double* bound);
+// Rows [begin, end) selected at `band` (their band above it) in order, from
+// the weighted count count_before: after a row of weight w the count is C,
+// and best[j] = max(best[j], C - n F, n F - (C - w)).
+using KsWalkPass = void (*)(const KsRows& rows, std::int64_t begin, std::int64_t end, int band,
+                            const double* weights, const double* count_before, const double* n,
+                            double* best);
+// The miscalibration area of coverage counts (bucket q's count in lane j at
+// counts[q * kRunLanes + j], n[j] residuals) at `levels`: the segments of
+// calib::MiscalibrationSegment over the offsets C_q - n p_q, C the
+// cumulative counts, divided by n.
+using CoverageAreaPass = void (*)(const double* counts, const double* levels, std::size_t num_levels,
+                                  bool toolbox, const double* n, double* area);
+
 inline constexpr std::size_t kNumClsMethods = maps::ClassificationMaps::kSize;
 inline constexpr std::size_t kNumRegMethods = maps::RegressionMaps::kSize;
 
@@ -126,6 +190,9 @@ struct KernelTable {
   std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> nll_unless_above{};
   std::array<ConfidenceMeanUnlessAbove, kNumClsMethods> brier_unless_above{};
   std::array<VarianceNllSum, kNumRegMethods> gaussian_nll{};
+  std::array<ConfidenceSumWithHessian, kNumClsMethods> nll_hessian{};
+  std::array<ConfidenceSumWithHessian, kNumClsMethods> brier_hessian{};
+  std::array<VarianceNllSumWithHessian, kNumRegMethods> gaussian_nll_hessian{};
   std::array<StandardisedResiduals, kNumRegMethods> standardised_residuals{};
   std::array<StandardisedResidualCells, kNumRegMethods> standardised_residual_cells{};
   // TS and DA-TS only (null for Depth, whose a d + b can cancel: no relative
@@ -135,6 +202,12 @@ struct KernelTable {
   // smooth (their tables are looked up row by row).
   std::array<CalibratedConfidence, kNumClsMethods> calibrated_confidence{};
   std::array<CalibratedVariance, kNumRegMethods> calibrated_variance{};
+  // The bootstrap's weighted sums, indexed by width (null for widths 1, 3).
+  std::array<WeightedRunSums, kMaxRunWidth + 1> weighted_run_sums{};
+  WeightCountsF32 weight_counts_f32 = nullptr;
+  KsBoundsPass ks_bounds = nullptr;
+  KsWalkPass ks_walk = nullptr;
+  CoverageAreaPass coverage_area = nullptr;
 };
 
 // The table of the widest instruction set this CPU runs, chosen on first use;
