@@ -8,6 +8,7 @@
 #include "density_binding.hpp"
 #include "detections_handle.hpp"
 #include "errors.hpp"
+#include "settings_binding.hpp"
 
 PYBIND11_MODULE(_calib, m) {
   m.doc() = "calib's compiled core (use the calib package, not this module)";
@@ -17,6 +18,8 @@ PYBIND11_MODULE(_calib, m) {
   calib::python::RegisterArtefact(m);
   calib::python::RegisterFit(m);
   calib::python::RegisterEvaluate(m);
+  calib::python::RegisterEstimators(m);
+  calib::python::RegisterSettings(m);
   calib::python::RegisterDensity(m);
   calib::python::RegisterMatch(m);
 }

@@ -25,7 +25,7 @@ class Cli:
 
     def run(self, *args, expect=0):
         done = subprocess.run([self.binary, *map(str, args)], capture_output=True, text=True)
-        assert done.returncode == expect, (
+        assert expect is None or done.returncode == expect, (
             f"calib {' '.join(map(str, args))} exited {done.returncode}:\n{done.stderr}")
         return done
 
@@ -47,6 +47,17 @@ def cli():
 @pytest.fixture(scope="session")
 def golden():
     return GOLDEN
+
+
+def as_keywords(message):
+    """A command-line message as Python gives it: every flag of the fit
+    settings' table (--de-popsize) named by its keyword (de_popsize), the
+    only difference the table allows between the two."""
+    import re
+
+    import calib
+    flags = {s["flag"]: s["keyword"] for s in calib._calib.fit_settings()}
+    return re.sub(r"--[a-z][a-z-]*", lambda m: flags.get(m.group(0), m.group(0)), message)
 
 
 def without_seconds(doc):

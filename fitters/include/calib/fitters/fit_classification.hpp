@@ -22,7 +22,12 @@ namespace calib {
 // smooth objectives, the fastest method found to reach DE's optimum or
 // better for the others (docs/fitting.md); de: the paper's protocol.
 enum class Fitter { kDe, kNlopt, kCeres, kAuto };
-std::string_view FitterName(Fitter f);  // "de", "nlopt", "ceres", "auto"
+// Every route with its name, in the order help and messages list them:
+// FitterName, ParseFitter and the settings table read this list, so a new
+// route is its enum value and one line here.
+inline constexpr std::pair<Fitter, std::string_view> kFitterNames[] = {
+    {Fitter::kAuto, "auto"}, {Fitter::kDe, "de"}, {Fitter::kNlopt, "nlopt"}, {Fitter::kCeres, "ceres"}};
+std::string_view FitterName(Fitter f);  // "auto", "de", "nlopt", "ceres"
 
 // How an isotonic map of a feature linear in its parameters (DA-IR) searches
 // them: over the angle of its two weights alone (the loss does not change
