@@ -3,6 +3,7 @@
 // figures, fits and outputs; partners that do not fit the form are usage
 // errors naming the flags.
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <functional>
@@ -34,7 +35,8 @@ struct RawData {
 const RawData& Data() {
   static const RawData d = [] {
     RawData x;
-    x.dir = calib::test::TempDir("cli_source");
+    // One folder per process: ctest runs each case as its own process, in parallel.
+    x.dir = calib::test::TempDir("cli_source-" + std::to_string(getpid()));
     REQUIRE(RunCalib("synth --out " + Q(x.dir) + " --samples 200 --no-shift --seed 6 --raw --raw-json").exit_status == 0);
     x.h5 = x.dir / "raw" / "val.h5";
     x.results = x.dir / "raw" / "val.results.json";
