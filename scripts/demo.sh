@@ -30,7 +30,7 @@ echo
 "$calib" density fit --features "$data/features/train.h5" --estimator gda --out "$data/density-gda.h5"
 mkdir -p "$data/matched/shift"
 for raw in "$data/raw/val.h5" "$data"/raw/shift/*.h5; do
-  "$calib" match --pred "$raw" --density-model "$data/density-gda.h5" --out "$data/matched/${raw#"$data/raw/"}" --quiet
+  "$calib" match --pred "$raw" --density-model "$data/density-gda.h5" --out "$data/matched/${raw#"$data/raw/"}"
 done
 echo
 "$calib" evaluate --data "$data/matched/val.h5" --part test --thresholds 0.05:0.60:0.05 \
