@@ -84,7 +84,7 @@ class DatasetWriter {
   H5::DataSet Create(const char* name, Eigen::Index rows, Eigen::Index cols, const H5::DataType& type);
 
   H5::Group& group_;
-  const WriteOptions& options_;
+  const WriteOptions options_;  // a copy: callers pass temporaries (WriteOptions{})
 };
 
 }  // namespace calib::io::detail
