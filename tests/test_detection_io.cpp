@@ -129,9 +129,12 @@ TEST_CASE("the HDF5 and JSON forms of the same boxes give the same detections fi
                                           Fixture(name, "gt").string() + "' --out '" + out_json.string() + "'");
     INFO(r1.output);
     REQUIRE(r1.exit_status == 0);
-    const auto r2 = calib::test::RunCalib("match --pred '" + h5.string() + "' --out '" + out_h5.string() + "'");
+    CHECK(r1.output.find("wrote " + out_json.string()) != std::string::npos);
+    // --quiet: the same file, and nothing on the terminal.
+    const auto r2 = calib::test::RunCalib("match --quiet --pred '" + h5.string() + "' --out '" + out_h5.string() + "'");
     INFO(r2.output);
     REQUIRE(r2.exit_status == 0);
+    CHECK(r2.output.empty());
     const auto e1 = calib::test::RunCalib("evaluate --data '" + out_json.string() + "' --json - --no-curves");
     const auto e2 = calib::test::RunCalib("evaluate --data '" + out_h5.string() + "' --json - --no-curves");
     REQUIRE(e1.exit_status == 0);

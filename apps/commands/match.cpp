@@ -22,7 +22,32 @@ struct MatchFlags {
   double match_distance = 2.0;
   std::string class_range = "detection_cvpr_2019";
   int deflate = 0;
+  bool quiet = false;
 };
+
+// What the matching kept and matched, and what it scored (the terminal's
+// summary of a match).
+void PrintMatchSummary(const MatchFlags& flags, const MatchOptions& options, const io::LoadedDetections& m,
+                       const ScoringModel* model, const std::string& replaced) {
+  const Detections& d = m.detections;
+  const Eigen::Index matched = (d.matched != 0).count();
+  std::cout << "calib match: " << m.raw_predictions << " predictions, " << m.raw_ground_truth << " ground-truth boxes";
+  if (m.raw_samples > 0) std::cout << " over " << m.raw_samples << " samples";
+  std::cout << "\n  kept " << d.size() << " predictions and " << m.truth->ground_truth.size() << " ground-truth boxes ("
+            << (options.class_range ? "class ranges of detection_cvpr_2019" : "no class range")
+            << ", num_pts > 0 or unknown)\n  matched " << matched << " at " << options.match_distance
+            << " m (precision " << std::fixed << std::setprecision(3)
+            << (d.size() ? static_cast<double>(matched) / static_cast<double>(d.size()) : 0.0) << ", recall "
+            << (m.truth->ground_truth.size() ? static_cast<double>(matched) / static_cast<double>(m.truth->ground_truth.size()) : 0.0)
+            << ")\n";
+  if (model) {
+    std::cout << "  density of every query scored by the " << model->ref.estimator << " model " << flags.density_model
+              << " (sha256 " << model->ref.sha256 << ")";
+    if (!replaced.empty()) std::cout << "; the predictions' own " << replaced << " replaced";
+    std::cout << "\n";
+  }
+  std::cout << "wrote " << flags.out << "\n";
+}
 
 int RunMatch(const MatchFlags& flags) {
   // The input's arrays are freed as the output's are gathered: kept in the
@@ -59,27 +84,7 @@ int RunMatch(const MatchFlags& flags) {
     replaced = ScoreMatchedQueries(*model, queries, m.query, &m.detections);
   }
   io::WriteMatchedSource(flags.out, m, flags.deflate);
-  const Eigen::Index n_predictions = m.raw_predictions, n_ground_truth = m.raw_ground_truth;
-  const size_t n_samples = m.raw_samples;
-
-  const Detections& d = m.detections;
-  const Eigen::Index matched = (d.matched != 0).count();
-  std::cout << "calib match: " << n_predictions << " predictions, " << n_ground_truth << " ground-truth boxes";
-  if (n_samples > 0) std::cout << " over " << n_samples << " samples";
-  std::cout << "\n  kept " << d.size() << " predictions and " << m.truth->ground_truth.size() << " ground-truth boxes ("
-            << (options.class_range ? "class ranges of detection_cvpr_2019" : "no class range")
-            << ", num_pts > 0 or unknown)\n  matched " << matched << " at " << options.match_distance
-            << " m (precision " << std::fixed << std::setprecision(3)
-            << (d.size() ? static_cast<double>(matched) / static_cast<double>(d.size()) : 0.0) << ", recall "
-            << (m.truth->ground_truth.size() ? static_cast<double>(matched) / static_cast<double>(m.truth->ground_truth.size()) : 0.0)
-            << ")\n";
-  if (model) {
-    std::cout << "  density of every query scored by the " << model->ref.estimator << " model " << flags.density_model
-              << " (sha256 " << model->ref.sha256 << ")";
-    if (!replaced.empty()) std::cout << "; the predictions' own " << replaced << " replaced";
-    std::cout << "\n";
-  }
-  std::cout << "wrote " << flags.out << "\n";
+  if (!flags.quiet) PrintMatchSummary(flags, options, m, model ? &*model : nullptr, replaced);
   return 0;
 }
 
@@ -106,6 +111,7 @@ Command RegisterMatch(CLI::App& app) {
       ->check(IntegerIn(0, 9))
       ->capture_default_str();
   app.add_option("--out", flags->out, "detections file to write (HDF5, DESIGN section 3, with /ground_truth)")->required();
+  app.add_flag("--quiet", flags->quiet, "print nothing on success");
   return [flags]() { return RunMatch(*flags); };
 }
 
