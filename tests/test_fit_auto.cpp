@@ -17,6 +17,7 @@
 #include "calib/math.hpp"
 #include "calib/rng.hpp"
 #include "calib/simulate.hpp"
+#include "simulated_slices.hpp"
 #include "support.hpp"
 
 using namespace calib;
@@ -54,36 +55,17 @@ class Quadratic final : public Objective {
   double c_[2];
 };
 
+// The slices of these tests: a density term in the true logit, and (for the
+// variances) a density term in the true variance, so that every map's
+// density parameters have something to find.
 ConfidenceSlice RandomConfidences(int n, std::uint64_t seed) {
-  Rng rng(seed);
-  ConfidenceSlice s;
-  s.logit.resize(n);
-  s.z.resize(n);
-  s.y.resize(n);
-  for (int i = 0; i < n; ++i) {
-    s.logit(i) = rng.Normal(0.3, 2.0);
-    s.z(i) = rng.Normal();
-    s.y(i) = rng.Uniform() < math::Sigmoid(0.6 * s.logit(i) - 0.3 + 0.4 * std::tanh(2 * s.z(i))) ? 1.0 : 0.0;
-  }
-  return s;
+  return test::SimulateConfidences(n, seed, 0.3, [](double l, double z) { return 0.6 * l - 0.3 + 0.4 * std::tanh(2 * z); });
 }
 
 VarianceSlice RandomVariances(int n, std::uint64_t seed, bool yaw) {
-  Rng rng(seed);
-  VarianceSlice s;
-  s.yaw = yaw;
-  s.v.resize(n);
-  s.ego_dist.resize(n);
-  s.z.resize(n);
-  s.residual.resize(n);
-  for (int i = 0; i < n; ++i) {
-    s.v(i) = 0.05 * std::exp(rng.Normal(0, 0.5));
-    s.ego_dist(i) = rng.Uniform(2, 60);
-    s.z(i) = rng.Normal();
-    const double sd = yaw ? std::sqrt(1.3 / s.v(i)) : std::sqrt(0.7 * s.v(i) * (1 + 0.3 * std::tanh(s.z(i))));
-    s.residual(i) = rng.Normal(0, sd);
-  }
-  return s;
+  return test::SimulateVariances(n, yaw, seed, [yaw](double v, double, double z) {
+    return yaw ? 1.3 / v : 0.7 * v * (1 + 0.3 * std::tanh(z));
+  });
 }
 
 const Detections& SmallSplit() {

@@ -11,6 +11,7 @@
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/math.hpp"
 #include "calib/rng.hpp"
+#include "simulated_slices.hpp"
 #include "support.hpp"
 
 using namespace calib;
@@ -20,22 +21,6 @@ namespace {
 
 const ClassificationCalibrator& Cls(const ParameterSet& set) {
   return std::get<ClassificationCalibrator>(set);
-}
-
-// Draws outcomes from a known calibrated logit m(l, z).
-template <typename F>
-ConfidenceSlice Simulate(int n, std::uint64_t seed, F true_logit) {
-  Rng rng(seed);
-  ConfidenceSlice s;
-  s.logit.resize(n);
-  s.z.resize(n);
-  s.y.resize(n);
-  for (int i = 0; i < n; ++i) {
-    s.logit(i) = rng.Normal(0.5, 2.0);
-    s.z(i) = rng.Normal();
-    s.y(i) = rng.Uniform() < math::Sigmoid(true_logit(s.logit(i), s.z(i))) ? 1.0 : 0.0;
-  }
-  return s;
 }
 
 // Standard errors from the inverse observed Fisher information n * H, with H
@@ -138,7 +123,7 @@ TEST_CASE("known maps are recovered within their statistical error", "[fit][reco
   for (const Case& c : cases) {
     DYNAMIC_SECTION(ClsMethodName(c.method)) {
       const int n = 100000;
-      const ConfidenceSlice s = Simulate(n, 21, [&](double l, double z) {
+      const ConfidenceSlice s = test::SimulateConfidences(n, 21, 0.5, [&](double l, double z) {
         ClassificationCalibrator k;
         k.method = c.method;
         k.params = c.truth;
@@ -300,7 +285,7 @@ TEST_CASE("DE keeps the same trials when the objective stops rejected ones early
   // The confidence objectives stop a trial's pass once a partial mean passes
   // its target's energy; DE must then keep and drop exactly the trials it
   // keeps and drops with every energy in full: the same result, bit for bit.
-  const ConfidenceSlice s = Simulate(3000, 77, [](double l, double z) { return 0.7 * l - 0.3 + 0.4 * z; });
+  const ConfidenceSlice s = test::SimulateConfidences(3000, 77, 0.5, [](double l, double z) { return 0.7 * l - 0.3 + 0.4 * z; });
   for (ClsMethod m : {ClsMethod::kPS, ClsMethod::kDAPS}) {
     for (ConfidenceLoss loss : {ConfidenceLoss::kNll, ConfidenceLoss::kBrier}) {
       for (DeUpdating updating : {DeUpdating::kImmediate, DeUpdating::kDeferred}) {

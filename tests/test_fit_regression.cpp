@@ -16,6 +16,7 @@
 #include "calib/kernels/kernels.hpp"
 #include "calib/objectives/variance_objectives.hpp"
 #include "calib/rng.hpp"
+#include "simulated_slices.hpp"
 #include "support.hpp"
 
 using namespace calib;
@@ -38,28 +39,6 @@ double DirectMca(const std::vector<double>& r) {
   return 100 * area;
 }
 
-// Residuals drawn with true variance truth(v, d, z); predicted v log-normal.
-template <typename F>
-VarianceSlice Simulate(int n, bool yaw, std::uint64_t seed, F truth) {
-  Rng rng(seed);
-  VarianceSlice s;
-  s.yaw = yaw;
-  s.v.resize(n);
-  s.ego_dist.resize(n);
-  s.z.resize(n);
-  s.residual.resize(n);
-  for (int i = 0; i < n; ++i) {
-    s.ego_dist(i) = rng.Uniform(2, 60);
-    s.z(i) = rng.Normal();
-    const double sd = 0.3 * std::exp(rng.Normal(0, 0.4));
-    s.v(i) = yaw ? 1 / (sd * sd) : sd * sd;
-    const double true_var = truth(s.v(i), s.ego_dist(i), s.z(i));  // a variance, also for yaw
-    const double r = rng.Normal(0, std::sqrt(true_var));
-    s.residual(i) = yaw ? math::WrapAngle(r) : r;
-  }
-  return s;
-}
-
 RegressionFitOptions Options(RegMethod m, VarianceLoss loss = VarianceLoss::kMca) {
   RegressionFitOptions o;
   o.method = m;
@@ -70,7 +49,7 @@ RegressionFitOptions Options(RegMethod m, VarianceLoss loss = VarianceLoss::kMca
 }  // namespace
 
 TEST_CASE("the MCA objective equals the direct definition", "[reg][mca]") {
-  const VarianceSlice s = Simulate(5000, false, 1, [](double v, double, double) { return 1.7 * v; });
+  const VarianceSlice s = test::SimulateVariances(5000, false, 1, [](double v, double, double) { return 1.7 * v; });
   for (RegMethod m : kAllRegMethods) {
     const auto f = MakeVarianceObjective(m, VarianceLoss::kMca, s, 0.3);
     const std::map<RegMethod, std::vector<double>> params = {
@@ -87,7 +66,7 @@ TEST_CASE("the MCA objective equals the direct definition", "[reg][mca]") {
     CHECK(std::abs(f->Value(p.data()) - DirectMca(r)) <= 1e-12);
   }
   // Yaw: r = residual * sqrt(kappa').
-  const VarianceSlice y = Simulate(3000, true, 2, [](double k, double, double) { return 2.0 / k; });
+  const VarianceSlice y = test::SimulateVariances(3000, true, 2, [](double k, double, double) { return 2.0 / k; });
   const auto f = MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, y, 0.3);
   const double T = 0.7;
   std::vector<double> r;
@@ -123,7 +102,7 @@ TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit fo
   for (bool yaw : {false, true}) {
     // 9,000 rows: chunks of 4,096 in parallel, and more than 128 undecided
     // rows in a block of 1,024 (a third of the rows sit on a half-width).
-    VarianceSlice s = Simulate(9000, yaw, 41, [](double v, double, double z) {
+    VarianceSlice s = test::SimulateVariances(9000, yaw, 41, [](double v, double, double z) {
       return 1.3 * v * (1 + 0.3 * std::tanh(0.8 * z));
     });
     for (RegMethod m : {RegMethod::kTS, RegMethod::kDATS}) {
@@ -170,13 +149,13 @@ TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit fo
   }
   // Outside the float pass's range (a row's v above 1e15, a parameter above
   // 1e6) the double pass runs alone: the same definition.
-  VarianceSlice wide = Simulate(3000, false, 43, [](double v, double, double) { return v; });
+  VarianceSlice wide = test::SimulateVariances(3000, false, 43, [](double v, double, double) { return v; });
   wide.v(17) = 1e16;
   const double T = 1.1;
   CHECK_FALSE(McaFloatPassTakesRows(RegMethod::kTS, wide));
   CHECK(SameBits(MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, wide, gamma)->Value(&T),
                  DoublePassMca(RegMethod::kTS, wide, gamma, &T)));
-  const VarianceSlice plain = Simulate(3000, false, 44, [](double v, double, double) { return v; });
+  const VarianceSlice plain = test::SimulateVariances(3000, false, 44, [](double v, double, double) { return v; });
   const double huge = 2e6;
   REQUIRE(McaFloatPassTakesRows(RegMethod::kTS, plain));
   CHECK_FALSE(McaFloatPassTakesParams(RegMethod::kTS, &huge, gamma));
@@ -186,7 +165,7 @@ TEST_CASE("the MCA objective's float32 pass gives the double pass's value bit fo
 }
 
 TEST_CASE("MCA is near zero when calibrated and grows away from the truth", "[reg][mca]") {
-  const VarianceSlice s = Simulate(40000, false, 3, [](double v, double, double) { return v; });
+  const VarianceSlice s = test::SimulateVariances(40000, false, 3, [](double v, double, double) { return v; });
   const auto f = MakeVarianceObjective(RegMethod::kTS, VarianceLoss::kMca, s, 0.3);
   auto at = [&](double t) { return f->Value(&t); };
   CHECK(at(1.0) < 1.0);  // percent; sampling error about 0.25
@@ -202,7 +181,7 @@ TEST_CASE("TS recovers a known variance scale", "[reg][recovery]") {
       // The truth is v / T0 for variances, and a concentration v / T0 (a
       // variance T0 / v) for yaw.
       const double T0 = yaw ? 0.6 : 2.5;
-      const VarianceSlice s = Simulate(50000, yaw, 4, [&](double v, double, double) {
+      const VarianceSlice s = test::SimulateVariances(50000, yaw, 4, [&](double v, double, double) {
         return yaw ? T0 / v : v / T0;
       });
       for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
@@ -223,7 +202,7 @@ TEST_CASE("Gaussian-NLL TS has its closed-form optimum by every route", "[reg][g
   // d/dT of mean(0.5 log(v/T) + 0.5 r^2 T / v) = 0 gives T = 1 / mean(r^2 / v);
   // for a concentration, T = mean(kappa r^2).
   for (bool yaw : {false, true}) {
-    const VarianceSlice s = Simulate(8000, yaw, 5, [&](double v, double, double) { return yaw ? 1.4 / v : 0.6 * v; });
+    const VarianceSlice s = test::SimulateVariances(8000, yaw, 5, [&](double v, double, double) { return yaw ? 1.4 / v : 0.6 * v; });
     double acc = 0;
     for (Eigen::Index i = 0; i < s.size(); ++i)
       acc += yaw ? s.v(i) * s.residual(i) * s.residual(i) : s.residual(i) * s.residual(i) / s.v(i);
@@ -240,7 +219,7 @@ TEST_CASE("Gaussian-NLL TS has its closed-form optimum by every route", "[reg][g
 
 TEST_CASE("DA-TS recovers a density-dependent scale", "[reg][recovery]") {
   // True variance (1.6 v) phi(0.9 z), gamma 0.3.
-  const VarianceSlice s = Simulate(30000, false, 6, [](double v, double, double z) {
+  const VarianceSlice s = test::SimulateVariances(30000, false, 6, [](double v, double, double z) {
     return 1.6 * v * (1 + 0.3 * std::tanh(0.9 * z));
   });
   const FitResult ts = FitVarianceMap(Options(RegMethod::kTS), s, 8);
@@ -279,7 +258,7 @@ TEST_CASE("DA-TS recovers a density-dependent scale", "[reg][recovery]") {
 
 TEST_CASE("Depth recovers an affine variance-distance law", "[reg][recovery]") {
   const double a0 = 0.004, b0 = 0.02;
-  const VarianceSlice s = Simulate(60000, false, 7, [&](double, double d, double) { return a0 * d + b0; });
+  const VarianceSlice s = test::SimulateVariances(60000, false, 7, [&](double, double d, double) { return a0 * d + b0; });
   for (VarianceLoss loss : {VarianceLoss::kMca, VarianceLoss::kGaussianNll}) {
     const FitResult r = FitVarianceMap(Options(RegMethod::kDepth, loss), s, 9);
     INFO(r.BriefReport() << " a=" << r.x[0] << " b=" << r.x[1]);
