@@ -30,6 +30,7 @@ Needs Debian's python3-numpy, -scipy and -h5py (for comparison only).
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -112,12 +113,14 @@ def lbfgsb(f, x0, bounds):
 
 
 def scipy_confidence_fits(method, l, y, z):
-    """(DE value, DE seconds, L-BFGS-B best of identity and naive, seconds)."""
+    """(DE value, DE seconds, L-BFGS-B best of identity and naive, seconds,
+    L-BFGS-B CPU seconds)."""
     _, bounds, identity, gains = MAPS[method]
     f = nll_and_gradient(method, l, y, z)
     t0 = time.perf_counter()
     de = differential_evolution(lambda p: f(p)[0], bounds, seed=1)
     t1 = time.perf_counter()
+    cpu1 = time.process_time()
     best, _ = lbfgsb(f, identity, bounds)
     if gains:
         free = [j for j in range(len(bounds)) if j not in gains]
@@ -131,16 +134,25 @@ def scipy_confidence_fits(method, l, y, z):
         start = np.array(identity, float)
         start[free] = q
         best = min(best, lbfgsb(f, start, bounds)[0])
-    return float(de.fun), t1 - t0, best, time.perf_counter() - t1
+    return float(de.fun), t1 - t0, best, time.perf_counter() - t1, time.process_time() - cpu1
 
 
-def run_calib(args, calib_args, out, runs):
-    """Median wall seconds of `runs` calib processes, and the artefact."""
-    times = []
+def children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def run_calib(args, calib_args, out, runs, cpu=None):
+    """Median wall seconds of `runs` calib processes, and the artefact; the
+    median CPU seconds (user + system, every thread) appended to `cpu`."""
+    times, cpus = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        c0, t0 = children_cpu(), time.perf_counter()
         subprocess.run([args.calib] + calib_args + ["--out", out, "--quiet"], check=True)
         times.append(time.perf_counter() - t0)
+        cpus.append(children_cpu() - c0)
+    if cpu is not None:
+        cpu.append(statistics.median(cpus))
     with open(out) as f:
         return statistics.median(times), json.load(f)
 
@@ -174,11 +186,12 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
     print(f"{'configuration':<17} {'scipy DE s':>10} {'L-BFGS-B s':>10} {'auto s':>8} {'vs DE':>7} "
           f"{'vs LBFGSB':>9} {'max vs calib DE':>15} {'vs scipy DE':>11} {'vs LBFGSB':>10} {'fails':>6}")
     totals = [0.0, 0.0, 0.0]
+    cpu_totals = [0.0, 0.0]  # L-BFGS-B's fit CPU, calib's processes' CPU
     fails_all = 0
     for method, scope in (c.split(":") for c in args.configs.split(",")):
         if method not in MAPS:
             continue
-        scipy_de, scipy_lbfgsb, de_s, lb_s = {}, {}, 0.0, 0.0
+        scipy_de, scipy_lbfgsb, de_s, lb_s, lb_cpu = {}, {}, 0.0, 0.0, 0.0
         for k, t in enumerate(thresholds):
             keep = part & (expit(det["logit"]) >= t)
             l, y, c = det["logit"][keep], det["matched"][keep].astype(float), det["label"][keep]
@@ -186,10 +199,11 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
             for cls, m in groups(scope, c, n_classes, args.min_class_samples):
                 if scope == "classwise" and cls < 0:
                     continue
-                a, ta, b, tb = scipy_confidence_fits(method, l[m], y[m], z[m])
+                a, ta, b, tb, cb = scipy_confidence_fits(method, l[m], y[m], z[m])
                 scipy_de[(k, cls)], scipy_lbfgsb[(k, cls)] = a, b
                 de_s += ta
                 lb_s += tb
+                lb_cpu += cb
         common = ["fit", "--data", args.data, "--task", "cls", "--method", method, "--scope", scope,
                   "--thresholds", args.thresholds, "--calib-fraction", str(args.calib_fraction)]
         if scope == "classwise":
@@ -197,7 +211,9 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
         if method.startswith("DA-"):
             common += ["--gamma", str(CLS_GAMMA)]
         _, de = run_calib(args, common + ["--fitter", "de", "--seed", "1"], f"{tmp}/de.json", 1)
-        auto_s, auto = run_calib(args, common, f"{tmp}/auto.json", args.runs)
+        auto_cpu = []
+        auto_s, auto = run_calib(args, common, f"{tmp}/auto.json", args.runs, auto_cpu)
+        cpu_totals = [cpu_totals[0] + lb_cpu, cpu_totals[1] + auto_cpu[0]]
         value = lambda r: r["objective_value"]  # noqa: E731
         av, dv = record_values(auto, scope, value), record_values(de, scope, value)
         rel = lambda a, b: (a - b) / abs(b)  # noqa: E731
@@ -209,9 +225,15 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
         fails_all += fails
         totals = [totals[0] + de_s, totals[1] + lb_s, totals[2] + auto_s]
         print(f"{method + ' ' + scope:<17} {de_s:>10.2f} {lb_s:>10.2f} {auto_s:>8.3f} {de_s / auto_s:>6.1f}x "
-              f"{lb_s / auto_s:>8.1f}x {vs_de:>+15.1e} {vs_scipy:>+11.1e} {vs_lb:>+10.1e} {fails:>3}/{len(av)}")
+              f"{lb_s / auto_s:>8.1f}x {vs_de:>+15.1e} {vs_scipy:>+11.1e} {vs_lb:>+10.1e} {fails:>3}/{len(av)}"
+              f"   CPU: L-BFGS-B {lb_cpu:.2f} s, auto {auto_cpu[0]:.3f} s, {lb_cpu / auto_cpu[0]:.1f}x")
     print(f"{'all':<17} {totals[0]:>10.2f} {totals[1]:>10.2f} {totals[2]:>8.3f} {totals[0] / totals[2]:>6.1f}x "
           f"{totals[1] / totals[2]:>8.1f}x   (targets 30x, 3x; fits failing: {fails_all})")
+    # On a shared machine a short process waits for a core longer than it
+    # computes; the CPU seconds (calib's every thread, user + system; the
+    # Python process's own for L-BFGS-B) are the figure that load leaves alone.
+    print(f"{'all, CPU seconds':<17} L-BFGS-B {cpu_totals[0]:.2f} s, calib auto processes {cpu_totals[1]:.3f} s: "
+          f"{cpu_totals[0] / cpu_totals[1]:.1f}x (load now {os.getloadavg()[0]:.1f})")
 
 
 def variance_slices(det, n_classes, part, t, scope, min_samples):
