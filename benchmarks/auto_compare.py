@@ -263,9 +263,9 @@ def scipy_mca_fit(method, v, r, z, yaw):
     def objective(p):
         w = np.maximum(output(p), 1e-12)
         return cd.mca(abs_r * np.sqrt(w) if yaw else abs_r / np.sqrt(w))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = differential_evolution(objective, bounds, seed=1, polish=False)
-    return float(res.fun), time.perf_counter() - t0
+    return float(res.fun), time.perf_counter() - t0, time.process_time() - c0
 
 
 def compare_variance(args, det, n_classes, part, thresholds, tmp):
@@ -274,13 +274,15 @@ def compare_variance(args, det, n_classes, part, thresholds, tmp):
           f"{'vs scipy DE':>11} {'lower than calib DE':>19} {'fails':>6} {'above scipy DE':>14}")
     names = ["x", "y", "z", "l", "w", "h", "yaw"]
     totals = [0.0, 0.0]
+    cpu_totals = [0.0, 0.0]  # scipy DE's fit CPU, calib's processes' CPU
     for method, scope in (c.split(":") for c in args.reg_configs.split(",")):
-        scipy_de, de_s = {}, 0.0
+        scipy_de, de_s, de_cpu = {}, 0.0, 0.0
         for k, t in enumerate(thresholds):
             for cls, j, v, r, z, yaw in variance_slices(det, n_classes, part, t, scope, args.min_class_samples):
-                value, seconds = scipy_mca_fit(method, v, r, z, yaw)
+                value, seconds, cpu = scipy_mca_fit(method, v, r, z, yaw)
                 scipy_de[(k, cls, j)] = value
                 de_s += seconds
+                de_cpu += cpu
         common = ["fit", "--data", args.data, "--task", "reg", "--method", method, "--scope", scope,
                   "--thresholds", args.thresholds, "--calib-fraction", str(args.calib_fraction)]
         if scope == "classwise":
@@ -290,7 +292,9 @@ def compare_variance(args, det, n_classes, part, thresholds, tmp):
         # calib's DE at auto's own seed (the default): auto's DE and Depth
         # searches run it first (docs/fitting.md).
         _, de = run_calib(args, common + ["--fitter", "de"], f"{tmp}/de.json", 1)
-        auto_s, auto = run_calib(args, common, f"{tmp}/auto.json", args.runs)
+        auto_cpu = []
+        auto_s, auto = run_calib(args, common, f"{tmp}/auto.json", args.runs, auto_cpu)
+        cpu_totals = [cpu_totals[0] + de_cpu, cpu_totals[1] + auto_cpu[0]]
         outputs = lambda r: r["outputs"]  # noqa: E731
         av, dv = record_values(auto, scope, outputs), record_values(de, scope, outputs)
         diffs_de = [av[key][o] - dv[key][o] for key in av for o in names]
@@ -300,8 +304,11 @@ def compare_variance(args, det, n_classes, part, thresholds, tmp):
         print(f"{method + ' ' + scope:<17} {de_s:>10.2f} {auto_s:>8.3f} {de_s / auto_s:>6.1f}x "
               f"{max(diffs_de):>+15.1e} {max(diffs_scipy):>+11.1e} "
               f"{sum(d < -1e-9 for d in diffs_de):>12}/{len(diffs_de):<6} {fails:>3}/{len(diffs_de)} "
-              f"{sum(d > 1e-9 for d in diffs_scipy):>10}/{len(diffs_scipy)}")
+              f"{sum(d > 1e-9 for d in diffs_scipy):>10}/{len(diffs_scipy)}"
+              f"   CPU: scipy DE {de_cpu:.2f} s, auto {auto_cpu[0]:.3f} s, {de_cpu / auto_cpu[0]:.1f}x")
     print(f"{'all':<17} {totals[0]:>10.2f} {totals[1]:>8.3f} {totals[0] / totals[1]:>6.1f}x   (target 20x)")
+    print(f"{'all, CPU seconds':<17} scipy DE {cpu_totals[0]:.2f} s, calib auto processes {cpu_totals[1]:.3f} s: "
+          f"{cpu_totals[0] / cpu_totals[1]:.1f}x (load now {os.getloadavg()[0]:.1f})")
 
 
 def main():
