@@ -54,7 +54,7 @@ if(CALIB_BUILD_TESTS)
     COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(python_tests PROPERTIES
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;CALIB_BINARY=$<TARGET_FILE:calib>;CALIB_GOLDEN_DIR=${PROJECT_SOURCE_DIR}/tests/golden/data;CALIB_TEST_TMP=${CMAKE_CURRENT_BINARY_DIR}/tmp"
-    TIMEOUT 1200)
+    TIMEOUT 1200 COST 33)
   # cmake --install puts an importable package under a prefix.
   set(prefix ${CMAKE_CURRENT_BINARY_DIR}/install-test)
   add_test(NAME python_install

@@ -74,13 +74,16 @@ target_compile_definitions(calib_tests PRIVATE
   CALIB_DEPLOY_DIR="${CALIB_DEPLOY_DIR}")
 add_dependencies(calib_tests calib calib_deploy_fixtures)
 catch_discover_tests(calib_tests)
+# The slowest tests' costs, so that a parallel ctest starts them first (read
+# after the discovered tests are added; scripts/test-costs.sh writes it).
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
 
 # The report rendered in headless Chromium (Debian chromium, installed by
 # scripts/install-deps.sh --test): DOM, marks, screenshot not blank.
 add_test(NAME report_browser
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/test_report_browser.sh $<TARGET_FILE:calib>
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/report_browser)
-set_tests_properties(report_browser PROPERTIES TIMEOUT 600)
+set_tests_properties(report_browser PROPERTIES TIMEOUT 600 COST 15)
 
 # ONNX exports (calib export --format onnx) checked with Debian's python3-onnx
 # and run in onnxruntime (npm's onnxruntime-node, pinned by
@@ -89,7 +92,7 @@ set_tests_properties(report_browser PROPERTIES TIMEOUT 600)
 add_test(NAME onnx_export
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/onnx/run_tests.sh $<TARGET_FILE:calib> ${CALIB_DEPLOY_DIR}
                  ${CMAKE_CURRENT_BINARY_DIR}/tmp/onnx)
-set_tests_properties(onnx_export PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
+set_tests_properties(onnx_export PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77 COST 20)
 
 # A sweep's shards under real engines equal the single-process sweep
 # (tests/cluster): a one-node SLURM cluster (Debian slurm-wlm and munge, as
@@ -99,5 +102,5 @@ foreach(engine slurm parallel)
   add_test(NAME cluster_${engine}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster/test_cluster.sh ${engine} $<TARGET_FILE:calib>
                    ${CMAKE_CURRENT_BINARY_DIR}/tmp/cluster_${engine})
-  set_tests_properties(cluster_${engine} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  set_tests_properties(cluster_${engine} PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 COST 13)
 endforeach()
