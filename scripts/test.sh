@@ -19,11 +19,14 @@ if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
   # -O1 and no NDEBUG: assertions on, the libraries fast enough; -g1: stacks
   # with file and line, and a third less compile time than -g. The test
   # programs' own sources at -O0 (CALIB_TEST_COMPILE_OPTIONS): they compile
-  # 2.4x faster and their run time is in the libraries they call.
+  # 2.4x faster and their run time is in the libraries they call. Programs
+  # linked -no-pie: a position-independent calib under ASan makes 1.5 M
+  # relative relocations at every start (250 ms of CPU, against 140 ms), and
+  # the tests start calib and calib_tests thousands of times.
   CALIB_BUILD_DIR="$asan" CALIB_BUILD_TARGETS="calib calib_tests calib_deploy_tests" \
     bash "$root/scripts/build.sh" --all \
     -DCMAKE_CXX_FLAGS="$sanitize" -DCMAKE_C_FLAGS="$sanitize" \
-    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined -no-pie" \
     -DCMAKE_CXX_FLAGS_RELEASE="-O1 -g1" -DCMAKE_C_FLAGS_RELEASE="-O1 -g1" \
     -DCALIB_TEST_COMPILE_OPTIONS=-O0 \
     -DCALIB_BUILD_BENCHMARKS=OFF -DCALIB_BUILD_PYTHON=OFF
@@ -33,11 +36,13 @@ if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
   # onnxruntime and cluster tests (onnxruntime, SLURM and parallel are not
   # ours; calib's part of them, export, apply and sweep, runs in other
   # sanitized tests, and the ONNX reader's in calib_tests [onnx]), and
-  # four long fitting tests (10 min of the 2 cores under ASan, run above in
+  # eight long fitting tests (11 min of the 2 cores under ASan, run above in
   # the Release build) whose code every other fitting test under the
   # sanitizers runs too.
   slow="class-wise calibration lowers the test D-ECE|every NLopt global algorithm reaches the optimum"
   slow="$slow|Beta: every route lands on scipy's fit|class-wise variance calibration lowers the test MCA_xyz"
+  slow="$slow|TS recovers a known variance scale|Depth recovers an affine variance-distance law"
+  slow="$slow|known maps are recovered within their statistical error|DE keeps the same trials when the objective"
   ASAN_OPTIONS=detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1 \
   LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0" \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
