@@ -17,6 +17,7 @@ add_library(calib_report STATIC
   report/plots_data.cpp
   report/split_data.cpp
   report/write.cpp
+  report/estimator_table.cpp
   commands/sweep_fingerprint.cpp)
 target_include_directories(calib_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_report PUBLIC calib::io calib::cli_options)
@@ -40,6 +41,7 @@ add_executable(calib
   commands/source_flags.cpp
   commands/sweep.cpp
   commands/sweep_bootstrap.cpp
+  commands/sweep_density_ablation.cpp
   commands/sweep_detection.cpp
   commands/sweep_inputs.cpp
   commands/synth.cpp

@@ -142,16 +142,7 @@ int RunDensityFit(const DensityFitFlags& f) {
   if (!estimator) {
     ThrowUsage("--estimator " + f.estimator + ": unknown; use one of " + density::EstimatorNames());
   }
-  density::DensityFitRequest request;
-  request.estimator = estimator;
-  request.settings = SettingsFromFlags(*estimator, f);
-  request.seed = f.seed;
-  const io::QueryFeatures features = io::ReadTrainingFeatures(f.features);
-  request.class_names = features.class_names;
-  request.source = features.source;
-  density::DensityModel model = density::FitDensityModel(features.queries, features.labels, request);
-  model.input.path = f.features;
-  model.input.sha256 = io::Sha256OfFile(f.features);
+  const density::DensityModel model = FitModelOnFile(f.features, *estimator, SettingsFromFlags(*estimator, f), f.seed);
   io::WriteDensityModel(f.out, model);
   if (!f.quiet) PrintModel(model, f.out);
   return 0;
@@ -178,7 +169,7 @@ int RunDensityScore(const DensityScoreFlags& f) {
     if (raw) RefuseOutputOverInput(f.out, "--out", path.string(), flag);
   const io::LoadedDetections loaded = io::LoadDetections(source, form, request);
   const Detections& d = loaded.detections;
-  CheckModelClasses(model, d.class_names, f.data);
+  CheckModelClasses(model, d.class_names, f.data);  // before the queries' absence: the first thing to fix
   if (raw && !loaded.query && f.features.empty()) {
     ThrowInvalidData(f.data + ": the predictions carry no query features (/predictions/query, or query_index keys "
                      "with --query); give --features with the file that holds them");
@@ -186,11 +177,9 @@ int RunDensityScore(const DensityScoreFlags& f) {
   std::optional<io::MatchedFile> matched;
   if (raw) matched.emplace(loaded);
   const std::filesystem::path data = matched ? matched->path() : std::filesystem::path(f.data);
-  const io::QueryFeatures queries = io::ReadDetectionQueries(
-      data, d.size(), f.features.empty() ? std::nullopt : std::optional<std::filesystem::path>(f.features));
-  const std::vector<int> labels(d.label.data(), d.label.data() + d.size());
-  const Eigen::ArrayXd density = ScoreQueries(model, queries.queries, labels, queries.source);
-  io::WriteDensityCopy(data, f.out, density, d.z_dens.has_value(), model.ref);
+  const Eigen::ArrayXd density = ScoreIntoCopy(
+      model, d, data, f.data, f.features.empty() ? std::nullopt : std::optional<std::filesystem::path>(f.features),
+      f.out);
   if (f.quiet) return 0;
   const Eigen::Index n = density.size();
   std::cout << "calib density score: wrote " << f.out << " (" << n << " detections, density";

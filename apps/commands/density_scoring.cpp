@@ -2,6 +2,8 @@
 
 #include "calib/error.hpp"
 #include "calib/io/density_model_file.hpp"
+#include "calib/io/detections_file.hpp"
+#include "calib/io/features_file.hpp"
 #include "calib/io/sha256.hpp"
 
 namespace calib::app {
@@ -36,6 +38,32 @@ void CheckModelClasses(const ScoringModel& m, const std::vector<std::string>& cl
 Eigen::ArrayXd ScoreQueries(const ScoringModel& m, const density::FeatureView& queries,
                             const std::vector<int>& labels, const density::FeatureSource& source) {
   return density::NormalizedDensity(m.model, queries, labels, source).array();
+}
+
+density::DensityModel FitModelOnFile(const std::string& features, const density::EstimatorDefinition& estimator,
+                                     const density::Settings& settings, std::uint64_t seed) {
+  density::DensityFitRequest request;
+  request.estimator = &estimator;
+  request.settings = settings;
+  request.seed = seed;
+  const io::QueryFeatures read = io::ReadTrainingFeatures(features);
+  request.class_names = read.class_names;
+  request.source = read.source;
+  density::DensityModel model = density::FitDensityModel(read.queries, read.labels, request);
+  model.input.path = features;
+  model.input.sha256 = io::Sha256OfFile(features);
+  return model;
+}
+
+Eigen::ArrayXd ScoreIntoCopy(const ScoringModel& m, const Detections& d, const std::filesystem::path& data,
+                             const std::string& data_name, const std::optional<std::filesystem::path>& features,
+                             const std::filesystem::path& out) {
+  CheckModelClasses(m, d.class_names, data_name);
+  const io::QueryFeatures queries = io::ReadDetectionQueries(data, d.size(), features);
+  const std::vector<int> labels(d.label.data(), d.label.data() + d.size());
+  Eigen::ArrayXd density = ScoreQueries(m, queries.queries, labels, queries.source);
+  io::WriteDensityCopy(data, out, density, d.z_dens.has_value(), m.ref);
+  return density;
 }
 
 }  // namespace calib::app

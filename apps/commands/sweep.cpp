@@ -37,6 +37,7 @@
 #include "commands/bootstrap_flags.hpp"
 #include "commands/commands.hpp"
 #include "commands/sweep_bootstrap.hpp"
+#include "commands/sweep_density_ablation.hpp"
 #include "commands/sweep_detection.hpp"
 #include "commands/sweep_fingerprint.hpp"
 #include "commands/sweep_inputs.hpp"
@@ -62,6 +63,7 @@ struct SweepFlags {
   FitSettingFlags settings;
   bool full_curves = false;
   BootstrapFlags bootstrap;  // intervals and paired comparisons in the metrics
+  DensityAblationFlags ablation;  // --density-estimators: sub-sweeps per estimator
   // From `settings`, resolved before the run (SweepSettings).
   std::vector<double> grid;
   double calib_fraction = 0.4;
@@ -395,6 +397,7 @@ json SweepSettingsSummary(const SweepFlags& f, const std::vector<double>& grid) 
                   {"seed", f.seed},
                   {"calib_fraction", f.calib_fraction},
                   {"bootstrap", f.bootstrap.bootstrap}};
+  if (f.ablation.Requested()) summary["density_ablation"] = DensityAblationSummary(f.ablation);
   // Raw sources' partners, where given.
   if (!f.inputs.ground_truth.empty()) summary["gt"] = f.inputs.ground_truth;
   if (!f.inputs.query.empty()) summary["query"] = f.inputs.query;
@@ -876,9 +879,31 @@ Command RegisterSweep(CLI::App& app) {
   app.add_flag("--full-curves", f->full_curves,
                "also write every class's reliability bins and coverage curves at every threshold");
   AddBootstrapFlags(app, &f->bootstrap);
+  AddDensityAblationFlags(app, &f->ablation);
   return [f]() {
     SweepSettings(f.get());
-    return RunSweep(*f);
+    std::string density_aware;  // the jobs' density-aware methods, as --methods names them, each once
+    for (const FitJob& job : PlanFits(*f)) {
+      const bool cls = job.task == Task::kClassification;
+      const std::string item = (cls ? "cls:" : "reg:") + job.method;
+      if ((cls ? maps::TraitsOf(*ParseClsMethod(job.method)) : maps::TraitsOf(*ParseRegMethod(job.method))).density_aware &&
+          ("," + density_aware + ",").find("," + item + ",") == std::string::npos)
+        density_aware += (density_aware.empty() ? "" : ",") + item;
+    }
+    const DensityAblationPlan plan = PlanDensityAblation(f->ablation, density_aware);
+    const int status = RunSweep(*f);
+    if (status != 0 || !f->ablation.Requested()) return status;
+    return RunDensityAblation(plan, f->ablation, f->inputs, f->out, f->seed,
+                              [f](const SweepSourceFlags& inputs, const std::string& out, const std::string& methods,
+                                  const std::optional<std::string>& gammas) {
+                                SweepFlags sub = *f;
+                                sub.inputs = inputs;
+                                sub.out = out;
+                                sub.methods = methods;
+                                sub.gammas = gammas;
+                                sub.ablation = {};
+                                return RunSweep(sub);
+                              });
   };
 }
 

@@ -1,5 +1,7 @@
 #include "commands/sweep_fingerprint.hpp"
 
+#include <fstream>
+
 #include "calib/fitters/fit_settings.hpp"
 #include "calib/version.hpp"
 #include "options/flag_text.hpp"
@@ -145,6 +147,16 @@ std::vector<std::string> FingerprintDifferences(const Fingerprint& stored, const
   for (const auto& [key, value] : stored.items())
     if (!wanted.contains(key)) note(key);
   return why;
+}
+
+nlohmann::json ReadRecordOrNull(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const std::exception&) {
+    return nullptr;
+  }
 }
 
 }  // namespace calib::app

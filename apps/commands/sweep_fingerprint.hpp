@@ -4,6 +4,7 @@
 // otherwise says which members differ ("thresholds changed").
 #pragma once
 
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -21,6 +22,11 @@ using Fingerprint = nlohmann::json;
 // carry. `calib report` shows those results and no others.
 inline constexpr const char* kSweepRunFile = "sweep-run.json";
 inline constexpr const char* kSweepRunSchema = "calib.sweep-run";
+
+// A record a sweep wrote (a manifest, the estimator ablation's records),
+// or null when the file is missing or not JSON: a record that cannot be
+// read vouches for nothing.
+nlohmann::json ReadRecordOrNull(const std::filesystem::path& path);
 
 // The data a fit reads: the file's sha256 and its calibration part.
 struct FitData {

@@ -24,13 +24,6 @@ std::string PartnerOf(const std::vector<std::string>& given, size_t k, size_t sh
   return given[k];
 }
 
-std::string Timestamp() {
-  const std::time_t now = std::time(nullptr);
-  char buffer[32];
-  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buffer;
-}
-
 // Refuses every input the sweep would write over: DIR, sweep.log and the
 // matched files.
 void RefuseWritesOverInputs(const std::vector<SweepSource>& sources, const std::string& out, const fs::path& dir) {
@@ -46,6 +39,13 @@ void RefuseWritesOverInputs(const std::vector<SweepSource>& sources, const std::
 }
 
 }  // namespace
+
+std::string Timestamp() {
+  const std::time_t now = std::time(nullptr);
+  char buffer[32];
+  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buffer;
+}
 
 std::string SplitNameOf(const std::string& path) {
   std::string name = fs::path(path).stem().string();

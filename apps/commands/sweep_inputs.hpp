@@ -30,6 +30,9 @@ struct SweepSource {
   io::MatchCacheEntry cache;
 };
 
+// The time of a sweep.log line, UTC, as 2026-12-22T06:40:18Z.
+std::string Timestamp();
+
 // A shifted file's split name: its file name without extension, and
 // without a ".results" before it (calib synth's fog-1.results.json is fog-1).
 std::string SplitNameOf(const std::string& path);

@@ -46,17 +46,6 @@ Mark MarkAgainst(const Result& r, const Result& naive, const std::string& metric
   return i->hi < 0 ? by_direction(true) : i->lo > 0 ? by_direction(false) : Mark::kNone;
 }
 
-// Sets t.intervals (and its confidence) where a row has a half-width, and
-// gives every row one half-width a value otherwise.
-void FinishIntervals(const std::vector<Result>& sorted, Table* t) {
-  for (Table::Row& row : t->rows) {
-    row.half_widths.resize(row.values.size());
-    for (const auto& h : row.half_widths) t->intervals = t->intervals || h.has_value();
-  }
-  for (const Result& r : sorted)
-    if (r.bootstrap.present) t->confidence = r.bootstrap.confidence;
-}
-
 // "7.146" or, with its half-width, "7.146" + pm + "0.474".
 std::string WithHalfWidth(const Table::Row& row, size_t c, const std::string& pm) {
   std::string text = Fixed(row.values[c]);
@@ -74,6 +63,15 @@ std::string Percent(double confidence) {
 bool ValueRose(const std::string& column, Mark mark) { return (mark == Mark::kBetter) == HigherIsBetter(column); }
 
 }  // namespace
+
+void FinishIntervals(const std::vector<Result>& sorted, Table* t) {
+  for (Table::Row& row : t->rows) {
+    row.half_widths.resize(row.values.size());
+    for (const auto& h : row.half_widths) t->intervals = t->intervals || h.has_value();
+  }
+  for (const Result& r : sorted)
+    if (r.bootstrap.present) t->confidence = r.bootstrap.confidence;
+}
 
 bool HigherIsBetter(const std::string& column) { return column == "map" || column == "nds"; }
 
@@ -253,7 +251,8 @@ std::vector<Table> AllTables(const std::vector<Result>& sorted) {
 }
 
 std::string Legend(const Table& t) {
-  std::string text = "Bold: the best figure of the column (the lowest error; the highest mAP and NDS).";
+  std::string text = t.note + (t.note.empty() ? "" : " ") +
+                     "Bold: the best figure of the column (the lowest error; the highest mAP and NDS).";
   if (t.intervals)
     text += " ±: half the width of the figure's " + Percent(t.confidence) +
             " bootstrap interval (resamples of the frames); means over splits carry none.";

@@ -29,7 +29,12 @@ struct Table {
   // come from the paired intervals, not from the figures alone.
   bool intervals = false;
   double confidence = 0.95;
+  std::string note = "";  // what the table shows, before the legend's marks (empty: the name says it)
 };
+
+// Sets t.intervals (and its confidence) where a row has a half-width, and
+// gives every row one half-width a value otherwise.
+void FinishIntervals(const std::vector<Result>& sorted, Table* t);
 
 // Whether a column's figure is better high (detection quality: map, nds)
 // rather than low (every error).

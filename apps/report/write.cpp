@@ -6,6 +6,7 @@
 #include "calib/error.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/version.hpp"
+#include "report/estimator_table.hpp"
 #include "report/plots.hpp"
 #include "report/rank.hpp"
 #include "report/svg.hpp"
@@ -88,6 +89,15 @@ std::string Page(const std::string& title, const std::vector<Result>& sorted, co
   for (const char* name : {"gamma-classification", "gamma-regression"})
     if (const Table* t = Named(tables, name)) html << Html(*t);
   html << "</div></details></section>";
+  // The estimator ablation (calib sweep --density-estimators), where the sweep ran one.
+  const Table* by_estimator[] = {Named(tables, "density-estimators-classification"),
+                                 Named(tables, "density-estimators-regression")};
+  if (by_estimator[0] || by_estimator[1]) {
+    html << "<section id='estimators'><h2>Density estimator ablation</h2><div class='tables'>";
+    for (const Table* t : by_estimator)
+      if (t) html << Html(*t);
+    html << "</div></section>";
+  }
 
   html << "<section id='reliability'><h2>Detail: reliability diagrams</h2>"
        << CurveGrids(sorted, "classification", notes) << "</section>";
@@ -119,7 +129,8 @@ std::string Page(const std::string& title, const std::vector<Result>& sorted, co
 std::string WriteReport(const fs::path& dir) {
   Scan scan = ScanResults(dir);
   SortResults(scan.results);
-  const std::vector<Table> tables = AllTables(scan.results);
+  std::vector<Table> tables = AllTables(scan.results);
+  for (Table& t : DensityEstimatorTables(dir, scan.results, &scan.notes)) tables.push_back(std::move(t));
   const std::string page = Page(dir.string(), scan.results, tables, dir / "artefacts", scan.notes);
   const fs::path out = dir / "report";
   std::error_code ec;
