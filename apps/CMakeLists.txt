@@ -18,6 +18,7 @@ add_library(calib_report STATIC
   report/split_data.cpp
   report/write.cpp
   report/estimator_table.cpp
+  report/density_histogram.cpp
   commands/sweep_fingerprint.cpp)
 target_include_directories(calib_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(calib_report PUBLIC calib::io calib::cli_options)

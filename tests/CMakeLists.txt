@@ -62,6 +62,7 @@ add_executable(calib_tests
   test_sweep_bootstrap.cpp
   test_synth_queries.cpp
   test_sweep_density_ablation.cpp
+  test_density_histogram.cpp
   test_z_source.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(calib_tests PRIVATE ${CALIB_TEST_COMPILE_OPTIONS_LIST})

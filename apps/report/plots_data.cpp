@@ -12,6 +12,7 @@
 #include "calib/metrics.hpp"
 #include "calib/split.hpp"
 #include "options/flag_text.hpp"
+#include "report/density_histogram.hpp"
 #include "report/plots.hpp"
 #include "report/rank.hpp"
 #include "report/split_data.hpp"
@@ -19,20 +20,14 @@
 namespace calib::report {
 namespace {
 
-constexpr int kDensityBins = 20;
 constexpr int kCdfPoints = 61;    // M^2 at 0, 0.25, ..., 15
 constexpr double kCdfStep = 0.25;
 
 // Share of the detections at or above `t` in each density bin of [0, 1].
 std::vector<double> DensityHistogram(const Detections& d, const std::vector<Eigen::Index>& rows, double t) {
-  std::vector<double> bins(kDensityBins, 0.0);
+  std::vector<double> bins = DensityCounts(d, rows, t);
   double n = 0;
-  for (Eigen::Index i : rows) {
-    if (math::Sigmoid(d.logit(i)) < t) continue;
-    const double q = std::clamp((*d.density)(i), 0.0, 1.0);
-    bins[static_cast<size_t>(std::min(kDensityBins - 1, static_cast<int>(q * kDensityBins)))] += 1;
-    ++n;
-  }
+  for (double b : bins) n += b;
   for (double& b : bins) b /= std::max(n, 1.0);
   return bins;
 }
