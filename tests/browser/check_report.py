@@ -224,6 +224,20 @@ def check_error_bars(dom, results):
             check(title in known, "section %s: error bar %r is no metrics file's interval" % (section, title))
 
 
+def check_density_charts(dom, results):
+    """The density figure: one histogram chart per corruption (splits named
+    <corruption>-<severity>) whose uncalibrated split carries a density."""
+    corruptions = set()
+    for m in results:
+        split = m.get("split", "")
+        head, _, severity = split.rpartition("-")
+        if m.get("label") == "uncalibrated" and head and severity.isdigit():
+            corruptions.add(head)
+    check(dom.charts.get("density", 0) == len(corruptions),
+          "section density: %d charts for %d corruptions %r" % (dom.charts.get("density", 0), len(corruptions),
+                                                                sorted(corruptions)))
+
+
 def main():
     dom_path, results_dir, png, log = sys.argv[1:5]
     dom = Dom()
@@ -238,6 +252,7 @@ def main():
     check(any(m.get("detection") for m in results), "no metrics file carries detection quality")
     check_table(dom, results, "regression", "regression", ["mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"])
     check_error_bars(dom, results)
+    check_density_charts(dom, results)
     check(dom.scripts == 0, "the page holds %d scripts" % dom.scripts)
     check(not dom.external, "external resources: %r" % dom.external)
     errors = [l for l in open(log, errors="replace") if "CONSOLE" in l or "Uncaught" in l]
