@@ -79,6 +79,10 @@ TEST_CASE("sweep --density-estimators: refusals name the flag and write nothing"
       {" --density-estimators gda --train-features " + Q(dir / "none.h5"), "--train-features", "no such file"},
       {" --density-estimators gda --flow-epochs 2" + train, "--flow-epochs", "names no flow"},
       {" --density-estimators flow --flow-epochs 1.5" + train, "--flow-epochs", "1.5"},
+      {" --density-estimators gda,flow --gmm-components 3" + train, "--gmm-components", "names no gmm"},
+      {" --density-estimators gmm --gmm-components 0" + train, "--gmm-components", "0"},
+      {" --density-estimators gda --ablation-methods cls:TS" + train, "--ablation-methods",
+       "not a density-aware method of this sweep"},
       {train, "--train-features", "belongs to --density-estimators"},
   };
   for (const auto& c : cases) {
@@ -182,4 +186,34 @@ TEST_CASE("sweep --density-estimators: gda's cells equal a plain sweep on gda-sc
   CHECK_FALSE(CsvRow(csv, "cls TS global").empty());  // the naive reference row
   CHECK(std::stod(CsvRow(csv, "cls TS global").at(Column(csv, "flow dece val-test"))) ==
         LoadJson(dir / "res" / "metrics" / "cls-TS-global__val-test.json").at("metrics").at("dece").get<double>());
+}
+
+TEST_CASE("sweep --density-estimators on raw predictions: the queries of the predictions file", "[ablation][sweep][cli]") {
+  const fs::path dir = test::TempDir("ablation_raw");
+  REQUIRE(RunCalib("synth --out " + Q(dir) + " --samples 200 --shift-samples 80 --raw --query-features").exit_status == 0);
+  const std::string train = Q(dir / "features" / "train.h5");
+  const auto run = RunCalib("sweep --data " + Q(dir / "raw" / "val.h5") + " --shift " +
+                            Q(dir / "raw" / "shift" / "fog-3.h5") + " --out " + Q(dir / "res") +
+                            " --methods cls:DA-PS --scopes global --thresholds 0.1 --density-estimators gda "
+                            "--train-features " + train);
+  INFO(run.output);
+  REQUIRE(run.exit_status == 0);
+  // calib density score matches a raw split and scores it; a plain sweep on
+  // those files gives the ablation's figures.
+  const fs::path plain = dir / "plain";
+  fs::create_directories(plain / "shift");
+  REQUIRE(RunCalib("density fit --features " + train + " --estimator gda --quiet --out " + Q(plain / "gda.h5"))
+              .exit_status == 0);
+  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " + Q(dir / "raw" / "val.h5") +
+                   " --out " + Q(plain / "val.h5")).exit_status == 0);
+  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " +
+                   Q(dir / "raw" / "shift" / "fog-3.h5") + " --out " + Q(plain / "shift" / "fog-3.h5")).exit_status == 0);
+  REQUIRE(RunCalib("sweep --data " + Q(plain / "val.h5") + " --shift " + Q(plain / "shift" / "fog-3.h5") + " --out " +
+                   Q(plain / "res") + " --methods cls:DA-PS --scopes global --thresholds 0.1").exit_status == 0);
+  for (const std::string split : {"val-test", "fog-3"}) {
+    const std::string name = "cls-DA-PS-global-g0.2__" + split + ".json";
+    INFO(name);
+    CHECK(LoadJson(dir / "res" / "estimators" / "gda" / "metrics" / name).at("metrics") ==
+          LoadJson(plain / "res" / "metrics" / name).at("metrics"));
+  }
 }

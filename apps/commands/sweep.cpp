@@ -890,7 +890,7 @@ Command RegisterSweep(CLI::App& app) {
           ("," + density_aware + ",").find("," + item + ",") == std::string::npos)
         density_aware += (density_aware.empty() ? "" : ",") + item;
     }
-    const DensityAblationPlan plan = PlanDensityAblation(f->ablation, density_aware);
+    const DensityAblationPlan plan = PlanDensityAblation(f->ablation, density_aware, f->inputs);
     const int status = RunSweep(*f);
     if (status != 0 || !f->ablation.Requested()) return status;
     return RunDensityAblation(plan, f->ablation, f->inputs, f->out, f->seed,

@@ -1,5 +1,6 @@
 #include "commands/sweep_density_ablation.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <set>
@@ -92,10 +93,15 @@ fs::path DetectionsFileOf(const SweepSource& s) {
 void ObtainScored(const ScoringModel& m, const SweepSource& s, const fs::path& out, const std::string& estimator,
                   const fs::path& log) {
   const fs::path input = DetectionsFileOf(s);
+  // A matched raw split names its predictions' rows (prediction_index); the
+  // queries are the predictions file's /predictions/query at those rows.
+  std::optional<fs::path> features;
+  if (io::FormOf(s.source) == io::SourceForm::kPredictionsHdf5) features = s.source.data;
   const fs::path record = fs::path(out).replace_extension(".json");
   const json wanted = {{"schema", kScoredRecordSchema},
                        {"calib_version", std::string(Version())},
                        {"input_sha256", io::Sha256OfFile(input)},
+                       {"features_sha256", features ? io::Sha256OfFile(*features) : std::string()},
                        {"model_sha256", m.ref.sha256}};
   const std::string why = WhyRedo(out, record, wanted);
   if (!why.empty()) {
@@ -106,10 +112,33 @@ void ObtainScored(const ScoringModel& m, const SweepSource& s, const fs::path& o
     request.datasets.z_dens = true;
     const io::LoadedDetections loaded = io::LoadDetections(io::DetectionsSource{input, "", ""}, request);
     CreateFolder(out.parent_path());
-    ScoreIntoCopy(m, loaded.detections, input, input.string(), std::nullopt, out);
+    ScoreIntoCopy(m, loaded.detections, input, input.string(), features, out);
     WriteRecord(out, record, wanted);
   }
   LogLine(log, "density:" + estimator + ":" + s.name + " " + out.string(), why);
+}
+
+// The estimator settings the sweep takes a flag for, each one estimator's.
+struct SettingFlag {
+  const char* flag;
+  const char* estimator;
+  const char* setting;
+  std::optional<std::string> DensityAblationFlags::*value;
+};
+const SettingFlag kSettingFlags[] = {
+    {"--flow-epochs", "flow", "epochs", &DensityAblationFlags::flow_epochs},
+    {"--gmm-components", "gmm", "n_components", &DensityAblationFlags::gmm_components},
+};
+
+// Sets the settings `flags` gives for estimator `e` (usage errors naming
+// the flag for a value that is not a plain number in range).
+void ApplySettingFlags(const DensityAblationFlags& flags, DensityAblationPlan::Estimator* e) {
+  for (const SettingFlag& s : kSettingFlags) {
+    const std::optional<std::string>& text = flags.*s.value;
+    if (!text || e->definition->name != s.estimator) continue;
+    if (!IsPlainDecimal(*text, false)) ThrowUsage(std::string(s.flag) + ": '" + *text + "' is not a plain decimal number");
+    e->settings.Set(s.setting, *text, s.flag);
+  }
 }
 
 }  // namespace
@@ -126,16 +155,37 @@ void AddDensityAblationFlags(CLI::App& app, DensityAblationFlags* flags) {
   app.add_option("--train-features", flags->train_features,
                  "training queries of the ablation's density models (as calib density fit --features)");
   app.add_option("--flow-epochs", flags->flow_epochs, "the ablation's flow: epochs of training (default 60)");
+  app.add_option("--gmm-components", flags->gmm_components,
+                 "the ablation's gmm: components per class (default 1, which is gda up to --reg-covar)");
+  app.add_option("--ablation-methods", flags->methods,
+                 "the ablation's methods, some of the sweep's density-aware ones, e.g. cls:DA-PS,cls:DA-IR "
+                 "(default: all of them)");
   app.add_option("--ablation-gamma", flags->gammas,
                  "the ablation's gammas (default: 0.2 classification, 0.3 regression)");
 }
 
-DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const std::string& density_aware_methods) {
+// The ablation scores queries of detections files and calib.predictions
+// files; a results JSON's query rows are another file's /query, which
+// calib density score does not read.
+void RefuseResultsJson(const SweepSourceFlags& inputs) {
+  std::vector<std::pair<std::string, std::string>> given = {{"--data", inputs.data}};
+  for (const auto& s : inputs.shifts) given.emplace_back("--shift", s);
+  for (const auto& [flag, path] : given)
+    if (fs::is_regular_file(path) && io::DataFormOf(path) == io::SourceForm::kNuScenesJson)
+      ThrowUsage("--density-estimators: " + flag + " " + path + " is a nuScenes results JSON, whose queries "
+                 "the ablation cannot score; give detections files with /detections/query, or calib.predictions "
+                 "files with /predictions/query");
+}
+
+DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const std::string& density_aware_methods,
+                                        const SweepSourceFlags& inputs) {
   DensityAblationPlan plan;
   if (!flags.Requested()) {
     for (const auto& [given, name] : {std::pair{!flags.train_features.empty(), "--train-features"},
                                       std::pair{flags.flow_epochs.has_value(), "--flow-epochs"},
-                                      std::pair{flags.gammas.has_value(), "--ablation-gamma"}})
+                                      std::pair{flags.gmm_components.has_value(), "--gmm-components"},
+                                      std::pair{flags.gammas.has_value(), "--ablation-gamma"},
+                                      std::pair{flags.methods.has_value(), "--ablation-methods"}})
       if (given) ThrowUsage(std::string(name) + " does not apply here: it belongs to --density-estimators");
     return plan;
   }
@@ -144,17 +194,13 @@ DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const
     const density::EstimatorDefinition* e = density::FindEstimator(name);
     if (!e) ThrowUsage("--density-estimators: '" + name + "' is not an estimator; use some of " + density::EstimatorNames());
     if (!seen.insert(name).second) ThrowUsage("--density-estimators: " + name + " is listed twice");
-    DensityAblationPlan::Estimator item{e, density::DefaultSettings(*e), json::object()};
-    if (flags.flow_epochs && item.settings.Has("epochs") && name == "flow") {
-      if (!IsPlainDecimal(*flags.flow_epochs, false))
-        ThrowUsage("--flow-epochs: '" + *flags.flow_epochs + "' is not a plain decimal number");
-      item.settings.Set("epochs", *flags.flow_epochs, "--flow-epochs");
-      item.given["epochs"] = item.settings.Text("epochs");
-    }
+    DensityAblationPlan::Estimator item{e, density::DefaultSettings(*e)};
+    ApplySettingFlags(flags, &item);
     plan.estimators.push_back(std::move(item));
   }
-  if (flags.flow_epochs && !seen.count("flow"))
-    ThrowUsage("--flow-epochs does not apply here: --density-estimators names no flow");
+  for (const SettingFlag& s : kSettingFlags)
+    if ((flags.*s.value).has_value() && !seen.count(s.estimator))
+      ThrowUsage(std::string(s.flag) + " does not apply here: --density-estimators names no " + s.estimator);
   if (flags.train_features.empty())
     ThrowUsage("--density-estimators needs --train-features FILE: the training queries its density models are "
                "fitted on (/features/query, /features/label; calib synth --query-features writes "
@@ -164,8 +210,17 @@ DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const
   if (density_aware_methods.empty())
     ThrowUsage("--density-estimators does not apply here: no method of --methods uses the density (add e.g. "
                "cls:DA-TS)");
+  RefuseResultsJson(inputs);
   if (flags.gammas) ParseList(*flags.gammas, "--ablation-gamma");  // the sub-sweeps check the values
   plan.methods = density_aware_methods;
+  if (flags.methods) {
+    const std::vector<std::string> swept = ParseList(density_aware_methods, "--methods");
+    for (const std::string& m : ParseList(*flags.methods, "--ablation-methods"))
+      if (std::find(swept.begin(), swept.end(), m) == swept.end())
+        ThrowUsage("--ablation-methods: '" + m + "' is not a density-aware method of this sweep (" +
+                   density_aware_methods + ")");
+    plan.methods = *flags.methods;
+  }
   return plan;
 }
 
@@ -174,8 +229,10 @@ json DensityAblationSummary(const DensityAblationFlags& flags) {
             {"train_features", flags.train_features},
             // The report shows an estimator's sub-sweep only when its model was fitted on these.
             {"train_features_sha256", io::Sha256OfFile(flags.train_features)}};
-  if (flags.flow_epochs) s["flow_epochs"] = *flags.flow_epochs;
+  for (const SettingFlag& f : kSettingFlags)
+    if ((flags.*f.value).has_value()) s[std::string(f.flag).substr(2)] = *(flags.*f.value);
   s["gamma"] = flags.gammas ? json(*flags.gammas) : json("default");
+  s["methods"] = flags.methods ? json(*flags.methods) : json("density-aware");
   return s;
 }
 

@@ -26,8 +26,10 @@ namespace calib::app {
 struct DensityAblationFlags {
   std::string estimators;                  // --density-estimators; empty: no ablation
   std::string train_features;              // --train-features
-  std::optional<std::string> flow_epochs;  // --flow-epochs (flow's --epochs)
+  std::optional<std::string> flow_epochs;     // --flow-epochs (flow's --epochs)
+  std::optional<std::string> gmm_components;  // --gmm-components (gmm's --n-components)
   std::optional<std::string> gammas;       // --ablation-gamma; absent: the tasks' default gammas
+  std::optional<std::string> methods;      // --ablation-methods; absent: every density-aware method swept
   bool Requested() const { return !estimators.empty(); }
 };
 
@@ -37,18 +39,21 @@ void AddDensityAblationFlags(CLI::App& app, DensityAblationFlags* flags);
 struct DensityAblationPlan {
   struct Estimator {
     const density::EstimatorDefinition* definition = nullptr;
-    density::Settings settings;
-    nlohmann::json given;  // the settings changed from their defaults, by name
+    density::Settings settings;  // the defaults, with the sweep's setting flags
   };
   std::vector<Estimator> estimators;
   std::string methods;  // the sub-sweeps' --methods: the density-aware ones
 };
 
 // Usage errors (naming the flag) for an unknown or repeated estimator, a
-// missing --train-features, --flow-epochs without flow (or not a count),
-// ablation flags without --density-estimators, and no density-aware method
-// among `density_aware_methods` (cls:NAME,reg:NAME,... of the sweep's jobs).
-DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const std::string& density_aware_methods);
+// missing --train-features, --flow-epochs without flow or --gmm-components
+// without gmm (or either not a plain number in its setting's range),
+// ablation flags without --density-estimators, no density-aware method
+// among `density_aware_methods` (cls:NAME,reg:NAME,... of the sweep's jobs),
+// and an --ablation-methods item that is not one of them.
+// A results JSON among `inputs` is refused too (its queries are not scored).
+DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const std::string& density_aware_methods,
+                                        const SweepSourceFlags& inputs);
 
 // The flags as the sweep's manifest records them (calib report reads the
 // estimators from it).
