@@ -34,6 +34,21 @@ std::string ShiftArgs(const fs::path& folder) {
   return out;
 }
 
+// The plain pipeline: calib density fit gda on `train` into plain/gda.h5,
+// then calib density score of `val` into plain/val.h5 and of each shifted
+// split <name> of `shift_folder` into plain/shift/<name>.h5.
+void ScorePlainly(const std::string& train, const fs::path& val, const fs::path& shift_folder,
+                  const std::vector<std::string>& shifts, const fs::path& plain) {
+  fs::create_directories(plain / "shift");
+  REQUIRE(RunCalib("density fit --features " + train + " --estimator gda --quiet --out " + Q(plain / "gda.h5"))
+              .exit_status == 0);
+  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " + Q(val) + " --out " +
+                   Q(plain / "val.h5")).exit_status == 0);
+  for (const auto& s : shifts)
+    REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " +
+                     Q(shift_folder / (s + ".h5")) + " --out " + Q(plain / "shift" / (s + ".h5"))).exit_status == 0);
+}
+
 // The lines of sweep.log after the first `skip`.
 std::vector<std::string> LogLines(const fs::path& log, size_t skip = 0) {
   std::ifstream in(log);
@@ -114,15 +129,7 @@ TEST_CASE("sweep --density-estimators: gda's cells equal a plain sweep on gda-sc
   // The plain pipeline: calib density fit and score, then a sweep of the
   // density-aware methods on the scored files.
   const fs::path plain = dir / "plain";
-  fs::create_directories(plain / "shift");
-  REQUIRE(RunCalib("density fit --features " + train + " --estimator gda --quiet --out " + Q(plain / "gda.h5"))
-              .exit_status == 0);
-  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " + Q(dir / "val.h5") +
-                   " --out " + Q(plain / "val.h5")).exit_status == 0);
-  for (const char* s : kShifts)
-    REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " +
-                     Q(dir / "shift" / (std::string(s) + ".h5")) + " --out " + Q(plain / "shift" / (std::string(s) + ".h5")))
-                .exit_status == 0);
+  ScorePlainly(train, dir / "val.h5", dir / "shift", {std::begin(kShifts), std::end(kShifts)}, plain);
   REQUIRE(RunCalib("sweep --data " + Q(plain / "val.h5") + ShiftArgs(plain / "shift") + " --out " +
                    Q(plain / "res") + " --methods cls:DA-TS,cls:DA-IR --scopes global --thresholds 0.1,0.3 "
                    "--fitter ceres --jobs 2").exit_status == 0);
@@ -201,13 +208,7 @@ TEST_CASE("sweep --density-estimators on raw predictions: the queries of the pre
   // calib density score matches a raw split and scores it; a plain sweep on
   // those files gives the ablation's figures.
   const fs::path plain = dir / "plain";
-  fs::create_directories(plain / "shift");
-  REQUIRE(RunCalib("density fit --features " + train + " --estimator gda --quiet --out " + Q(plain / "gda.h5"))
-              .exit_status == 0);
-  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " + Q(dir / "raw" / "val.h5") +
-                   " --out " + Q(plain / "val.h5")).exit_status == 0);
-  REQUIRE(RunCalib("density score --quiet --model " + Q(plain / "gda.h5") + " --data " +
-                   Q(dir / "raw" / "shift" / "fog-3.h5") + " --out " + Q(plain / "shift" / "fog-3.h5")).exit_status == 0);
+  ScorePlainly(train, dir / "raw" / "val.h5", dir / "raw" / "shift", {"fog-3"}, plain);
   REQUIRE(RunCalib("sweep --data " + Q(plain / "val.h5") + " --shift " + Q(plain / "shift" / "fog-3.h5") + " --out " +
                    Q(plain / "res") + " --methods cls:DA-PS --scopes global --thresholds 0.1").exit_status == 0);
   for (const std::string split : {"val-test", "fog-3"}) {
