@@ -224,6 +224,46 @@ def check_error_bars(dom, results):
             check(title in known, "section %s: error bar %r is no metrics file's interval" % (section, title))
 
 
+def check_estimator_table(dom, results_dir):
+    """The density estimator ablation (calib sweep --density-estimators): per
+    estimator of the manifest, each density-aware classification row's D-ECE
+    on the val test part (with half its interval) and its mean over the
+    severity-3 splits, from DIR/estimators/<name>/metrics/."""
+    manifest = json.load(open(os.path.join(results_dir, "sweep-run.json")))
+    ablation = manifest["settings"].get("density_ablation")
+    check(ablation is not None, "the sweep ran no estimator ablation")
+    rows = dom.tables.get("density-estimators-classification")
+    check(rows is not None, "no table density-estimators-classification")
+    if not ablation or not rows:
+        return
+    header = [c["text"].strip() for c in rows[0]]
+    body = {r[0]["text"].strip(): r for r in rows[1:]}
+    seen = 0
+    for name in ablation["estimators"]:
+        files = glob.glob(os.path.join(results_dir, "estimators", name, "metrics", "cls-DA-*.json"))
+        by_id = {}
+        for path in files:
+            m = json.load(open(path))
+            by_id.setdefault(m["label"], {})[m["split"]] = m
+        for ident, splits in by_id.items():
+            m = splits["val-test"]
+            row = body.get("cls " + label(m))
+            check(row is not None, "estimator table: no row for %s" % ident)
+            if row is None:
+                continue
+            v = m["metrics"]["dece"]
+            iv = (m.get("intervals") or {}).get("dece")
+            want = "%.3f" % v + (" \u00b1 %.3f" % ((iv[1] - iv[0]) / 2) if iv else "")
+            shown = row[header.index(name + " dece val-test")]["text"].strip()
+            check(shown == want, "estimator table %s %s val-test: %r for %r" % (name, ident, shown, want))
+            sev3 = [s["metrics"]["dece"] for k, s in splits.items() if k.endswith("-3")]
+            want3 = "%.3f" % (sum(sev3) / len(sev3)) if sev3 else "-"
+            shown3 = row[header.index(name + " dece sev-3")]["text"].strip()
+            check(shown3 == want3, "estimator table %s %s sev-3: %r for %r" % (name, ident, shown3, want3))
+            seen += 1
+    check(seen >= 2, "estimator table: %d density-aware rows checked" % seen)
+
+
 def check_density_charts(dom, results):
     """The density figure: one histogram chart per corruption (splits named
     <corruption>-<severity>) whose uncalibrated split carries a density."""
@@ -253,6 +293,7 @@ def main():
     check_table(dom, results, "regression", "regression", ["mca_xyz", "mca_lwh", "mca_yaw", "ks_xyz"])
     check_error_bars(dom, results)
     check_density_charts(dom, results)
+    check_estimator_table(dom, results_dir)
     check(dom.scripts == 0, "the page holds %d scripts" % dom.scripts)
     check(not dom.external, "external resources: %r" % dom.external)
     errors = [l for l in open(log, errors="replace") if "CONSOLE" in l or "Uncaught" in l]

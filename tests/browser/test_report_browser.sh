@@ -16,10 +16,13 @@ rm -rf "$work"
 mkdir -p "$work"
 cd "$work"
 # From raw predictions (matched by the sweep), so that the tables carry mAP and NDS.
-"$calib" synth --out data --samples 300 --shift-samples 150 --raw >/dev/null
+# With query features, for the density estimator ablation's table (gda only: cheap).
+"$calib" synth --out data --samples 300 --shift-samples 150 --raw --query-features >/dev/null
 "$calib" sweep --data data/raw/val.h5 --shift data/raw/shift/fog-*.h5 data/raw/shift/snow-*.h5 --out res \
   --thresholds 0.1,0.3 --gamma 0.1,0.2 --fitter ceres --jobs 2 \
-  --methods cls:TS,cls:DA-TS,cls:IR,cls:DA-IR,cls:HB,reg:Depth,reg:TS,reg:DA-TS --bootstrap 30 2>/dev/null | tail -1
+  --methods cls:TS,cls:DA-TS,cls:IR,cls:DA-IR,cls:HB,reg:Depth,reg:TS,reg:DA-TS --bootstrap 30 \
+  --density-estimators gda --train-features data/features/train.h5 --ablation-methods cls:DA-TS,cls:DA-IR \
+  2>/dev/null | tail -1
 
 # Compact metrics files: under 100 kB on average, no per-class curves unless asked.
 files=$(ls res/metrics/*.json | wc -l)
