@@ -98,6 +98,8 @@ TEST_CASE("sweep --density-estimators: refusals name the flag and write nothing"
       {" --density-estimators gmm --gmm-components 0" + train, "--gmm-components", "0"},
       {" --density-estimators gda --ablation-methods cls:TS" + train, "--ablation-methods",
        "not a density-aware method of this sweep"},
+      {" --density-estimators gda --ablation-methods cls:DA-TS --da-ir-search full" + train, "--da-ir-search",
+       "the estimators' sweeps of cls:DA-TS"},
       {train, "--train-features", "belongs to --density-estimators"},
   };
   for (const auto& c : cases) {

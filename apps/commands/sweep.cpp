@@ -891,18 +891,31 @@ Command RegisterSweep(CLI::App& app) {
         density_aware += (density_aware.empty() ? "" : ",") + item;
     }
     const DensityAblationPlan plan = PlanDensityAblation(f->ablation, density_aware, f->inputs);
+    // An estimator's sub-sweep: this sweep's flags on its scored splits.
+    auto sub_sweep = [f](const SweepSourceFlags& inputs, const std::string& out, const std::string& methods,
+                         const std::optional<std::string>& gammas) {
+      SweepFlags sub = *f;
+      sub.inputs = inputs;
+      sub.out = out;
+      sub.methods = methods;
+      sub.gammas = gammas;
+      sub.ablation = {};
+      return sub;
+    };
+    if (f->ablation.Requested()) {  // its flags checked before any work, as the sweep's
+      const SweepFlags sub = sub_sweep(f->inputs, f->out, plan.methods, f->ablation.gammas);
+      try {
+        RefuseUnusedSweepSettings(sub, PlanFits(sub), ParseFitter(sub.fitter, "--fitter"));
+      } catch (const Error& e) {
+        ThrowUsage("--density-estimators: the estimators' sweeps of " + plan.methods + ": " + e.what());
+      }
+    }
     const int status = RunSweep(*f);
     if (status != 0 || !f->ablation.Requested()) return status;
     return RunDensityAblation(plan, f->ablation, f->inputs, f->out, f->seed,
-                              [f](const SweepSourceFlags& inputs, const std::string& out, const std::string& methods,
+                              [&](const SweepSourceFlags& inputs, const std::string& out, const std::string& methods,
                                   const std::optional<std::string>& gammas) {
-                                SweepFlags sub = *f;
-                                sub.inputs = inputs;
-                                sub.out = out;
-                                sub.methods = methods;
-                                sub.gammas = gammas;
-                                sub.ablation = {};
-                                return RunSweep(sub);
+                                return RunSweep(sub_sweep(inputs, out, methods, gammas));
                               });
   };
 }
