@@ -100,6 +100,7 @@ TEST_CASE("sweep --density-estimators: refusals name the flag and write nothing"
        "not a density-aware method of this sweep"},
       {" --density-estimators gda --ablation-methods cls:DA-TS --da-ir-search full" + train, "--da-ir-search",
        "the estimators' sweeps of cls:DA-TS"},
+      {" --density-estimators gda --ablation-gamma 0.2,-1" + train, "--ablation-gamma: not a gamma: '-1'", "[0, 1)"},
       {train, "--train-features", "belongs to --density-estimators"},
   };
   for (const auto& c : cases) {

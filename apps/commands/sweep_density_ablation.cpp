@@ -6,6 +6,7 @@
 #include <set>
 
 #include "calib/error.hpp"
+#include "calib/fitters/fit_settings.hpp"
 #include "calib/fitters/setting_text.hpp"
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/density_model_file.hpp"
@@ -211,7 +212,19 @@ DensityAblationPlan PlanDensityAblation(const DensityAblationFlags& flags, const
     ThrowUsage("--density-estimators does not apply here: no method of --methods uses the density (add e.g. "
                "cls:DA-TS)");
   RefuseResultsJson(inputs);
-  if (flags.gammas) ParseList(*flags.gammas, "--ablation-gamma");  // the sub-sweeps check the values
+  // Each value checked as --gamma's are, under this flag's name (the
+  // sub-sweeps would name --gamma).
+  if (flags.gammas) {
+    for (const std::string& g : ParseList(*flags.gammas, "--ablation-gamma")) {
+      try {
+        CheckedReal("gamma", SettingInput::Text(g), Spelling::kFlag);
+      } catch (const Error& e) {
+        std::string why = e.what();
+        if (why.rfind("--gamma: ", 0) == 0) why.erase(0, 9);
+        ThrowUsage("--ablation-gamma: not a gamma: " + why);
+      }
+    }
+  }
   plan.methods = density_aware_methods;
   if (flags.methods) {
     const std::vector<std::string> swept = ParseList(density_aware_methods, "--methods");
