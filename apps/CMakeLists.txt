@@ -42,6 +42,10 @@ add_executable(calib
   commands/sweep_bootstrap.cpp
   commands/sweep_detection.cpp
   commands/sweep_inputs.cpp
+  commands/sweep_outputs.cpp
+  commands/sweep_plan.cpp
+  commands/sweep_progress.cpp
+  commands/sweep_run.cpp
   commands/synth.cpp
   commands/synth_queries.cpp
   commands/table.cpp
