@@ -45,6 +45,7 @@ add_executable(calib
   commands/sweep_outputs.cpp
   commands/sweep_plan.cpp
   commands/sweep_progress.cpp
+  commands/sweep_refit.cpp
   commands/sweep_run.cpp
   commands/synth.cpp
   commands/synth_queries.cpp

@@ -60,6 +60,7 @@ add_executable(calib_tests
   test_simulate.cpp
   test_sweep.cpp
   test_sweep_bootstrap.cpp
+  test_sweep_refit.cpp
   test_synth_queries.cpp
   test_z_source.cpp)
 target_include_directories(calib_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -58,6 +58,7 @@ Command RegisterSweep(CLI::App& app) {
   app.add_flag("--full-curves", f->full_curves,
                "also write every class's reliability bins and coverage curves at every threshold");
   AddBootstrapFlags(app, &f->bootstrap);
+  AddRefitFlags(app, &f->refit);
   return [f]() {
     SweepSettings(f.get());
     return RunSweep(*f);

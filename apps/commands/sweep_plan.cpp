@@ -138,6 +138,7 @@ nlohmann::json SweepSettingsSummary(const SweepFlags& f, const std::vector<doubl
                   {"seed", f.seed},
                   {"calib_fraction", f.calib_fraction},
                   {"bootstrap", f.bootstrap.bootstrap}};
+  if (f.refit.replicates > 0) summary["refit_bootstrap"] = f.refit.replicates;
   // Raw sources' partners, where given.
   if (!f.inputs.ground_truth.empty()) summary["gt"] = f.inputs.ground_truth;
   if (!f.inputs.query.empty()) summary["query"] = f.inputs.query;

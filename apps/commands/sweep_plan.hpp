@@ -12,6 +12,7 @@
 #include "calib/fitters/fit_classification.hpp"
 #include "commands/bootstrap_flags.hpp"
 #include "commands/sweep_inputs.hpp"
+#include "commands/sweep_refit.hpp"
 #include "options/fit_options.hpp"
 
 namespace calib::app {
@@ -29,6 +30,7 @@ struct SweepFlags {
   FitSettingFlags settings;
   bool full_curves = false;
   BootstrapFlags bootstrap;  // intervals and paired comparisons in the metrics
+  RefitFlags refit;          // the spread of the test figures over refits
   // From `settings`, resolved before the run (SweepSettings).
   std::vector<double> grid;
   double calib_fraction = 0.4;

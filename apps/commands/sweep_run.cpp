@@ -36,6 +36,7 @@
 #include "commands/sweep_inputs.hpp"
 #include "commands/sweep_outputs.hpp"
 #include "commands/sweep_progress.hpp"
+#include "commands/sweep_refit.hpp"
 #include "options/flag_text.hpp"
 
 namespace calib::app {
@@ -44,6 +45,9 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using MethodId = std::variant<ClsMethod, RegMethod>;
+// A job's refits (--refit-bootstrap), fitted when its first metrics file
+// that needs them is written.
+using Refits = std::optional<std::vector<Artefact>>;
 
 // Expected seconds of evaluating one artefact of `task` (none: the
 // uncalibrated detector) on a split of `rows` detections at `thresholds`
@@ -122,6 +126,7 @@ class SweepRun {
   void PlanSharedEvaluations();
   void EstimateCosts();
   void WriteManifest() const;
+  void WriteRefitDraws() const;
 
   // A job's fit: its options, as calib fit builds them, and fingerprint.
   ClassificationFitOptions ClsOptions(const FitJob& job) const;
@@ -129,6 +134,7 @@ class SweepRun {
   Fingerprint FitFingerprintOf(const FitJob& job, const FitData& data) const;
   Fingerprint FitFingerprintOf(const FitJob& job) const { return FitFingerprintOf(job, {val_sha_, f_.calib_fraction}); }
   double EvaluateCost(size_t j, size_t s) const;
+  double RefitCost(size_t j) const;
 
   // Evaluations of a split, shared or not.
   size_t SplitIndex(const Split& s) const { return static_cast<size_t>(&s - splits_.data()); }
@@ -145,7 +151,11 @@ class SweepRun {
   void AddBootstrap(size_t job, const Artefact* a, const std::string& id, const Evaluation& e, const Split& s,
                     json* doc);
   Verdict EvaluateOnSplit(size_t job, const Artefact* a, const std::string& path_of_a, const Fingerprint& fit,
-                          const std::string& id, const Split& s);
+                          const std::string& id, const Split& s, Refits* refits = nullptr);
+
+  // --refit-bootstrap: a job's refits, and the spread of their figures.
+  const std::vector<Artefact>& RefitsOf(const FitJob& job, Refits* refits) const;
+  json RefitSpread(const FitJob& job, Refits* refits, const Split& s);
 
   // A job's artefact: kept, or fitted anew and stored.
   fs::path ArtefactPath(const FitJob& job) const { return dir_ / "artefacts" / (job.id + ".json"); }
@@ -167,6 +177,7 @@ class SweepRun {
   Fitter fitter_ = Fitter::kAuto;
   std::vector<FitJob> fits_;
   BootstrapOptions bootstrap_options_;
+  RefitOptions refit_options_;
   fs::path dir_;
   std::vector<SweepSource> sources_;
 
@@ -180,11 +191,13 @@ class SweepRun {
   // With --bootstrap, each split's resamples, one set of figures for each
   // job: splits_[s]'s are boots_[s]'s.
   std::vector<std::shared_ptr<EvaluateBootstrap>> boots_;
+  // With --refit-bootstrap, the calibration part's resamples.
+  std::optional<RefitResamples> refit_resamples_;
 
   // This shard's jobs and their expected costs (EstimateCosts).
   size_t total_jobs_ = 0;
   std::vector<size_t> mine_;
-  std::vector<double> fit_cost_, cost_;
+  std::vector<double> fit_cost_, refit_cost_, cost_;
   std::optional<Progress> progress_;
 
   // What jobs share (PlanSharedFits, PlanNaivePairs, PlanSharedEvaluations).
@@ -211,6 +224,7 @@ int SweepRun::Run() {
   EstimateCosts();
   PlanSharedEvaluations();
   WriteManifest();
+  WriteRefitDraws();
   artefact_input_ = {f_.inputs.data, val_sha_, "calib", f_.calib_fraction,
                      static_cast<std::int64_t>(calib_rows_.size()),
                      val_source_.is_null() ? std::string() : val_source_.dump()};
@@ -230,6 +244,7 @@ void SweepRun::PlanJobs() {
   fits_ = PlanFits(f_);
   RefuseUnusedSweepSettings(f_, fits_, fitter_);
   bootstrap_options_ = BootstrapOptionsOf(f_.bootstrap);
+  refit_options_ = RefitOptionsOf(f_.refit);
   dir_ = fs::path(f_.out);
   sources_ = PlanSweepSources(f_.inputs, dir_);
   for (const FitJob& job : fits_) FitFingerprintOf(job, {});
@@ -265,6 +280,7 @@ void SweepRun::LoadSplits() {
   LoadValidationSplit();
   for (size_t k = 1; k < sources_.size(); ++k) LoadShiftedSplit(sources_[k]);
   calib_rows_ = SelectPart(val_->sample, Part::kCalib, f_.calib_fraction);
+  if (refit_options_.replicates > 0) refit_resamples_.emplace(val_->sample, calib_rows_, refit_options_);
 }
 
 // Detection quality's inputs are gathered before the evaluation input takes
@@ -371,8 +387,20 @@ double SweepRun::EvaluateCost(size_t j, size_t s) const {
                                    j == 0 ? std::nullopt : std::optional<Task>(fits_[j - 1].task));
 }
 
+// With --refit-bootstrap, R more fits of job j (each a whole fit: refits
+// share no global fits) and R more evaluations of every split.
+double SweepRun::RefitCost(size_t j) const {
+  if (j == 0 || refit_options_.replicates == 0) return 0.0;
+  const FitJob& job = fits_[j - 1];
+  double one = job.task == Task::kClassification ? ExpectedArtefactSeconds(*val_, calib_rows_, ClsOptions(job))
+                                                 : ExpectedArtefactSeconds(*val_, calib_rows_, RegOptions(job));
+  for (size_t s = 0; s < splits_.size(); ++s) one += EvaluateCost(j, s);
+  return refit_options_.replicates * one;
+}
+
 void SweepRun::EstimateCosts() {
   fit_cost_.assign(mine_.size(), 0.0);
+  refit_cost_.assign(mine_.size(), 0.0);
   cost_.assign(mine_.size(), 0.0);
   for (size_t k = 0; k < mine_.size(); ++k) {
     if (mine_[k] > 0) {
@@ -385,7 +413,8 @@ void SweepRun::EstimateCosts() {
       if (sibling != classwise_job_.end() && std::count(mine_.begin(), mine_.end(), sibling->second) > 0)
         fit_cost_[k] = 0.0;
     }
-    cost_[k] = fit_cost_[k];
+    refit_cost_[k] = RefitCost(mine_[k]);
+    cost_[k] = fit_cost_[k] + refit_cost_[k];
     for (size_t s = 0; s < splits_.size(); ++s) cost_[k] += EvaluateCost(mine_[k], s);
   }
   progress_.emplace(cost_, f_.jobs, dir_ / "sweep.log");
@@ -474,6 +503,8 @@ Fingerprint SweepRun::MetricsFingerprint(size_t j, const std::optional<MethodId>
     const std::string application = MapApplicationOf(*method);
     if (!application.empty()) wanted["evaluation"]["map_application"] = application;
   }
+  // The refits' settings; their fits' are the fit's own (`fit`).
+  if (method && refit_options_.replicates > 0) wanted["refit_bootstrap"] = RefitFingerprint(refit_options_);
   if (bootstrap_options_.replicates > 0) {
     const size_t n = naive_job_[j];
     wanted["bootstrap"] = SweepBootstrapFingerprint(bootstrap_options_, n > 0 ? fits_[n - 1].id : "",
@@ -529,10 +560,53 @@ void SweepRun::AddBootstrap(size_t job, const Artefact* a, const std::string& id
                           naive.artefact ? &naive : nullptr, doc);
 }
 
+// Refit r of a job: its fit's options on resample r's rows of the
+// validation file (no global fits shared: a class-wise refit fits its own,
+// as calib fit does), recorded as a fit of the calibration part.
+const std::vector<Artefact>& SweepRun::RefitsOf(const FitJob& job, Refits* refits) const {
+  if (*refits) return **refits;
+  refits->emplace();
+  for (int r = 0; r < refit_options_.replicates; ++r) {
+    const std::vector<Eigen::Index> rows = refit_resamples_->Rows(r);
+    ArtefactInput input = artefact_input_;
+    input.n_detections = static_cast<std::int64_t>(rows.size());
+    if (job.task == Task::kClassification)
+      (*refits)->push_back(FitClassificationArtefact(*val_, rows, ClsOptions(job), input));
+    else
+      (*refits)->push_back(FitRegressionArtefact(*val_, rows, RegOptions(job), input));
+  }
+  return **refits;
+}
+
+// The `refit_spread` member of job's metrics file of split s: each refit
+// evaluated as the job's own artefact is (the detector's family shared).
+json SweepRun::RefitSpread(const FitJob& job, Refits* refits, const Split& s) {
+  const Evaluation& detector = SharedJobEvaluation(0, nullptr, "", s);
+  const std::string label = ArtefactPath(job).string() + " (refit)";
+  std::vector<MetricValues> figures;
+  for (const Artefact& refit : RefitsOf(job, refits))
+    figures.push_back(
+        EvaluateOnGrid(*s.input, {*s.data, s.path, s.rows}, &refit, label, grid_, options_, &detector).metrics);
+  return RefitSpreadJson(figures, job.task, refit_options_);
+}
+
+// DIR/refit-draws.json: which frames each refit drew, for a reader who
+// wants to redo one; none without --refit-bootstrap (an old one would
+// describe no result of this run).
+void SweepRun::WriteRefitDraws() const {
+  const fs::path path = dir_ / kRefitDrawsFile;
+  if (!refit_resamples_) {
+    std::error_code no_throw;
+    fs::remove(path, no_throw);
+    return;
+  }
+  io::WriteTextAtomically(path, refit_resamples_->DrawsJson().dump() + "\n");
+}
+
 // Writes the metrics file of job `job` (0: the detector), of artefact `a`,
 // on split s, unless one with the same fingerprint is there.
 Verdict SweepRun::EvaluateOnSplit(size_t job, const Artefact* a, const std::string& path_of_a,
-                                  const Fingerprint& fit, const std::string& id, const Split& s) {
+                                  const Fingerprint& fit, const std::string& id, const Split& s, Refits* refits) {
   const fs::path out = dir_ / "metrics" / MetricsName(id, s);
   const Fingerprint wanted = MetricsFingerprint(job, a ? std::optional<MethodId>(a->method) : std::nullopt, fit, s);
   const json stored = StoredFingerprint(out, "calib.evaluation");
@@ -543,6 +617,7 @@ Verdict SweepRun::EvaluateOnSplit(size_t job, const Artefact* a, const std::stri
   const Evaluation& e = EvaluationOf(job, a, path_of_a, s, &scratch);
   json j = MetricsJson(e, a, path_of_a, id, s);
   AddBootstrap(job, a, id, e, s, &j);
+  if (refits && refit_options_.replicates > 0) j["refit_spread"] = RefitSpread(fits_[job - 1], refits, s);
   j["fingerprint"] = wanted;
   io::WriteTextAtomically(out, j.dump() + "\n");  // compact: no indentation
   return v;
@@ -637,7 +712,8 @@ std::vector<Verdict> SweepRun::RunFitJob(size_t j) {
   if (!v.keep) Store(job, wanted, *a);
   std::vector<Verdict> verdicts = {v};
   const std::string path = ArtefactPath(job).string();
-  for (const Split& s : splits_) verdicts.push_back(EvaluateOnSplit(j, a, path, wanted, job.id, s));
+  Refits refits;
+  for (const Split& s : splits_) verdicts.push_back(EvaluateOnSplit(j, a, path, wanted, job.id, s, &refits));
   return verdicts;
 }
 
@@ -656,8 +732,13 @@ void SweepRun::RunJob(size_t k) {
   // and each evaluation not kept.
   double spent = j > 0 && !verdicts.front().keep ? fit_cost_[k] : 0.0;
   const size_t first_split = j > 0 ? 1 : 0;
-  for (size_t s = 0; s < splits_.size(); ++s)
-    if (!verdicts[first_split + s].keep) spent += EvaluateCost(j, s);
+  bool refitted = false;
+  for (size_t s = 0; s < splits_.size(); ++s) {
+    if (verdicts[first_split + s].keep) continue;
+    spent += EvaluateCost(j, s);
+    refitted = true;
+  }
+  if (refitted) spent += refit_cost_[k];
   const JobOutcome outcome = Outcome(verdicts);
   progress_->Done(k, j == 0 ? "uncalibrated" : fits_[j - 1].id, outcome.status,
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), spent,
