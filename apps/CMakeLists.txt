@@ -11,6 +11,7 @@ add_library(calib_report STATIC
   report/scan.cpp
   report/rank.cpp
   report/intervals.cpp
+  report/refit.cpp
   report/tables.cpp
   report/svg.cpp
   report/plots.cpp

@@ -54,6 +54,7 @@ add_executable(calib_tests
   test_outputs.cpp
   test_report.cpp
   test_report_intervals.cpp
+  test_report_refit.cpp
   test_rng.cpp
   test_schedule.cpp
   test_sha256.cpp

@@ -108,6 +108,7 @@ Result ResultFromJson(const json& j, const fs::path& file) {
     if (a.contains("gamma") && a["gamma"].is_number()) r.gamma = a["gamma"].get<double>();
   }
   r.bootstrap = BootstrapFiguresFromJson(j, file);
+  r.refit = RefitFiguresFromJson(j, file);
   return r;
 }
 

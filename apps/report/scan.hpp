@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "report/intervals.hpp"
+#include "report/refit.hpp"
 
 namespace calib::report {
 
@@ -32,6 +33,7 @@ struct Result {
   double calib_fraction = 0.4;
   std::filesystem::path file;
   BootstrapFigures bootstrap;  // intervals and comparisons (calib sweep --bootstrap)
+  RefitFigures refit;          // the refits' intervals (calib sweep --refit-bootstrap)
 
   std::optional<double> Metric(const std::string& name) const;
   // From the method table (the uncalibrated detector is neither).

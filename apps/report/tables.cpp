@@ -31,6 +31,12 @@ std::optional<double> HalfWidthOf(const Result* r, const std::string& figure) {
   return i ? std::optional<double>(i->HalfWidth()) : std::nullopt;
 }
 
+std::optional<double> RefitHalfWidthOf(const Result* r, const std::string& figure) {
+  if (r == nullptr) return std::nullopt;
+  const auto i = r->refit.Interval(figure);
+  return i ? std::optional<double>(i->HalfWidth()) : std::nullopt;
+}
+
 // A density-aware figure against its naive method's: with the bootstrap,
 // better or worse only where the paired interval of a - b excludes 0;
 // without, by the figures alone (equal figures: no mark). Lower is better for
@@ -55,12 +61,21 @@ void FinishIntervals(const std::vector<Result>& sorted, Table* t) {
   }
   for (const Result& r : sorted)
     if (r.bootstrap.present) t->confidence = r.bootstrap.confidence;
+  for (Table::Row& row : t->rows) {
+    row.refit_half_widths.resize(row.values.size());
+    for (const auto& h : row.refit_half_widths) t->refit = t->refit || h.has_value();
+  }
+  for (const Result& r : sorted)
+    if (r.refit.present) t->refit_replicates = r.refit.replicates, t->refit_confidence = r.refit.confidence;
 }
 
-// "7.146" or, with its half-width, "7.146" + pm + "0.474".
+// "7.146" or, with its half-width, "7.146" + pm + "0.474", and with its
+// refits' half-width " (refit" + pm + "0.120)".
 std::string WithHalfWidth(const Table::Row& row, size_t c, const std::string& pm) {
   std::string text = Fixed(row.values[c]);
   if (row.values[c] && c < row.half_widths.size() && row.half_widths[c]) text += pm + Fixed(row.half_widths[c]);
+  if (row.values[c] && c < row.refit_half_widths.size() && row.refit_half_widths[c])
+    text += " (refit" + pm + Fixed(row.refit_half_widths[c]) + ")";
   return text;
 }
 
@@ -107,11 +122,12 @@ Table InDistributionTable(const std::vector<Result>& sorted, const std::string& 
   t.name = task;
   for (const auto& r : sorted) {
     if (r.split != kInDistributionSplit || (r.calibrated && r.task != task)) continue;
-    Table::Row row{RowLabel(r), FamilyOfResult(r), {}, {}, {}};
+    Table::Row row{RowLabel(r), FamilyOfResult(r), {}, {}, {}, {}};
     const Result* naive = r.calibrated ? Find(sorted, NaiveId(r), kInDistributionSplit) : nullptr;
     for (const auto& m : metrics) {
       row.values.push_back(r.Metric(m));
       row.half_widths.push_back(HalfWidthOf(&r, m));
+      row.refit_half_widths.push_back(RefitHalfWidthOf(&r, m));
       row.marks.push_back(naive ? MarkAgainst(r, *naive, m) : Mark::kNone);
     }
     t.rows.push_back(std::move(row));
@@ -136,7 +152,7 @@ Table ShiftTable(const std::vector<Result>& sorted, const std::string& task, con
         std::none_of(ids.begin(), ids.end(), [&](const Result* x) { return x->id == r.id; }))
       ids.push_back(&r);
   for (const Result* id : ids) {
-    Table::Row row{RowLabel(*id), FamilyOfResult(*id), {}, {}, {}};
+    Table::Row row{RowLabel(*id), FamilyOfResult(*id), {}, {}, {}, {}};
     double all = 0;
     int count = 0;
     for (const auto& [c, splits] : corruptions) {
@@ -180,7 +196,7 @@ std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::st
     t.columns.push_back(c.str() + " shift");
   }
   for (const auto& [method, scope] : keys) {
-    Table::Row row{method + " " + scope, FamilyOf(method), {}, {}, {}};
+    Table::Row row{method + " " + scope, FamilyOf(method), {}, {}, {}, {}};
     for (double g : gammas) {
       std::optional<double> in_distribution, shift;
       const Result* in_result = nullptr;
@@ -197,6 +213,8 @@ std::optional<Table> GammaTable(const std::vector<Result>& sorted, const std::st
       row.values.push_back(shift);
       row.half_widths.push_back(HalfWidthOf(in_result, metric));
       row.half_widths.push_back(std::nullopt);  // a mean over splits
+      row.refit_half_widths.push_back(RefitHalfWidthOf(in_result, metric));
+      row.refit_half_widths.push_back(std::nullopt);
       row.marks.push_back(Mark::kNone);
       row.marks.push_back(Mark::kNone);
     }
@@ -227,7 +245,7 @@ Table ShiftSummaryTable(const std::vector<Result>& sorted, const std::string& ta
       for (size_t m = 0; m < metrics.size(); ++m)
         if (const auto v = r.Metric(metrics[m])) sums[m] += *v, ++counts[m];
     }
-    Table::Row row{RowLabel(*first), FamilyOfResult(*first), {}, {}, {}};
+    Table::Row row{RowLabel(*first), FamilyOfResult(*first), {}, {}, {}, {}};
     for (size_t m = 0; m < metrics.size(); ++m) {
       row.values.push_back(counts[m] ? std::optional<double>(sums[m] / counts[m]) : std::nullopt);
       row.marks.push_back(Mark::kNone);
@@ -257,6 +275,11 @@ std::string Legend(const Table& t) {
   if (t.intervals)
     text += " ±: half the width of the figure's " + Percent(t.confidence) +
             " bootstrap interval (resamples of the frames); means over splits carry none.";
+  if (t.refit)
+    text += " (refit ± ...): half the width of the figure's " + Percent(t.refit_confidence) + " interval over " +
+            std::to_string(t.refit_replicates) +
+            " refits of the calibrator on resamples of the calibration frames (calib sweep --refit-bootstrap): "
+            "the spread the calibration split and the optimiser cause; means over splits carry none.";
   const bool marked = std::any_of(t.rows.begin(), t.rows.end(), [](const Table::Row& r) {
     return std::any_of(r.marks.begin(), r.marks.end(), [](Mark m) { return m != Mark::kNone; });
   });
@@ -300,6 +323,8 @@ std::string Csv(const Table& t) {
   for (const auto& c : t.columns) s << "," << c;
   if (t.intervals)
     for (const auto& c : t.columns) s << "," << c << "_half_width";
+  if (t.refit)
+    for (const auto& c : t.columns) s << "," << c << "_refit_half_width";
   s << ",marks\n" << std::setprecision(17);
   for (size_t r = 0; r < t.rows.size(); ++r) {
     const auto& row = t.rows[r];
@@ -316,6 +341,10 @@ std::string Csv(const Table& t) {
     for (size_t c = 0; t.intervals && c < row.values.size(); ++c) {
       s << ",";
       if (row.half_widths[c]) s << *row.half_widths[c];
+    }
+    for (size_t c = 0; t.refit && c < row.values.size(); ++c) {
+      s << ",";
+      if (row.refit_half_widths[c]) s << *row.refit_half_widths[c];
     }
     s << "," << marks << "\n";
   }

@@ -23,12 +23,19 @@ struct Table {
     // Each value's half-width of its bootstrap interval (calib sweep
     // --bootstrap), nullopt where it has none; empty without any.
     std::vector<std::optional<double>> half_widths;
+    // Each value's half-width of its refits' interval (calib sweep
+    // --refit-bootstrap), nullopt where it has none; empty without any.
+    std::vector<std::optional<double>> refit_half_widths;
   };
   std::vector<Row> rows;
   // With intervals (some half-width), of this confidence: the marks then
   // come from the paired intervals, not from the figures alone.
   bool intervals = false;
   double confidence = 0.95;
+  // With refit intervals (some refit half-width): R and their confidence.
+  bool refit = false;
+  int refit_replicates = 0;
+  double refit_confidence = 0.95;
 };
 
 // Whether a column's figure is better high (detection quality: map, nds)
