@@ -12,7 +12,10 @@
 # Usage: benchmarks/sweep_bootstrap_cost.sh [RUNS] [WORKDIR]
 #   REPLICATES (200) the resamples, SWEEP_ARGS extra sweep flags (e.g.
 #   "--methods cls:TS,cls:DA-TS --gamma 0.2" for a quick check); CALIB_BIN
-#   the binary.
+#   the binary; DATA a folder holding val.h5 and shift/*.h5 to sweep instead
+#   of synth's default data (e.g. a copy of the main job's data/matched);
+#   WITH_FLAGS the flags of the second sweep instead of --bootstrap
+#   REPLICATES (benchmarks/sweep_refit_cost.sh passes --refit-bootstrap R).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 calib=${CALIB_BIN:-$root/build/bin/calib}
@@ -22,30 +25,32 @@ source "$root/benchmarks/lib.sh"
 work_dir "${2:-}"
 replicates=${REPLICATES:-200}
 read -r -a extra_args <<<"${SWEEP_ARGS:---gamma 0.1,0.2,0.3,0.4,0.5}"
+read -r -a with_flags <<<"${WITH_FLAGS:---bootstrap $replicates}"
+data=${DATA:-$work/data}
 
 echo "machine: $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg); runs: $runs; binary: $calib"
-[ -f "$work/data/val.h5" ] || "$calib" synth --out "$work/data" >/dev/null
+[ -f "$data/val.h5" ] || "$calib" synth --out "$data" >/dev/null
 : >"$work/plain.times" && : >"$work/boot.times"
 for run in $(seq "$runs"); do
   for kind in plain boot; do
     flags=()
-    [ "$kind" = boot ] && flags=(--bootstrap "$replicates")
+    [ "$kind" = boot ] && flags=("${with_flags[@]}")
     out=$work/out-$kind-$run
     rm -rf "$out"
     start=$(date +%s%N)
-    /usr/bin/time -f '%U %S' -o "$work/cpu" "$calib" sweep --data "$work/data/val.h5" \
-      --shift "$work"/data/shift/*.h5 --out "$out" --jobs 2 "${extra_args[@]}" "${flags[@]}" >/dev/null 2>&1
+    /usr/bin/time -f '%U %S' -o "$work/cpu" "$calib" sweep --data "$data/val.h5" \
+      --shift "$data"/shift/*.h5 --out "$out" --jobs 2 "${extra_args[@]}" "${flags[@]}" >/dev/null 2>&1
     end=$(date +%s%N)
     echo "$(( (end - start) / 1000000 )) $(awk '{ print ($1 + $2) * 1000 }' "$work/cpu")" >>"$work/$kind.times"
     [ "$run" = "$runs" ] || rm -rf "$out"  # the last run's results stay in WORKDIR
   done
 done
-awk -v reps="$replicates" -v load="$(cut -d' ' -f1-3 /proc/loadavg)" "$awk_median"'
+awk -v with="${with_flags[*]}" -v load="$(cut -d' ' -f1-3 /proc/loadavg)" "$awk_median"'
   FNR == 1 { file++ }
   file == 1 { pw[FNR] = $1; pc[FNR] = $2; k = FNR }
   file == 2 { bw[FNR] = $1; bc[FNR] = $2 }
   END {
     mpw = median(pw, k); mpc = median(pc, k); mbw = median(bw, k); mbc = median(bc, k)
-    printf "sweep: %.1f s wall, %.1f s CPU; --bootstrap %d: %.1f s wall, %.1f s CPU;", mpw / 1000, mpc / 1000, reps, mbw / 1000, mbc / 1000
+    printf "sweep: %.1f s wall, %.1f s CPU; %s: %.1f s wall, %.1f s CPU;", mpw / 1000, mpc / 1000, with, mbw / 1000, mbc / 1000
     printf " ratio %.2f wall, %.2f CPU (medians of %d runs; load at the end %s)\n", mbw / mpw, mbc / mpc, k, load
   }' "$work/plain.times" "$work/boot.times"
