@@ -570,10 +570,16 @@ const std::vector<Artefact>& SweepRun::RefitsOf(const FitJob& job, Refits* refit
     const std::vector<Eigen::Index> rows = refit_resamples_->Rows(r);
     ArtefactInput input = artefact_input_;
     input.n_detections = static_cast<std::int64_t>(rows.size());
-    if (job.task == Task::kClassification)
-      (*refits)->push_back(FitClassificationArtefact(*val_, rows, ClsOptions(job), input));
-    else
-      (*refits)->push_back(FitRegressionArtefact(*val_, rows, RegOptions(job), input));
+    try {
+      if (job.task == Task::kClassification)
+        (*refits)->push_back(FitClassificationArtefact(*val_, rows, ClsOptions(job), input));
+      else
+        (*refits)->push_back(FitRegressionArtefact(*val_, rows, RegOptions(job), input));
+    } catch (const Error& e) {
+      // Which refit failed, so that it can be redone by hand (refit-draws.json).
+      throw Error(e.code(), job.id + ", refit " + std::to_string(r) + " of --refit-bootstrap (frames in " +
+                                (dir_ / kRefitDrawsFile).string() + "): " + e.what());
+    }
   }
   return **refits;
 }
