@@ -56,33 +56,114 @@ std::string ArtefactLabel(const Artefact& a) {
   return s.str();
 }
 
-int RunEvaluate(const EvaluateFlags& flags) {
+// One run of calib evaluate, as short steps in the order Run calls them:
+// check the flags, read the artefacts, load the detections, draw the
+// resamples, evaluate calibration and detection quality, then print and
+// write. Every check of a flag keeps its place in that order, so a bad
+// input gives the same error as before.
+class EvaluateRun {
+ public:
+  explicit EvaluateRun(const EvaluateFlags& flags) : flags_(flags), data_(flags.source.data) {}
+  int Run();
+
+ private:
+  void CheckFlags();
+  void ReadArtefacts();
+  io::DetectionsRequest Request() const;
+  void Load();
+  void DrawResamples();
+  void CheckDetectionFit() const;
+  std::optional<GridBootstrap> GridBootstrapFor(size_t k);
+  void EvaluateCalibration();
+  void EvaluateDetection();
+  void FillContext();
+  void PrintCalibration() const;
+  void PrintDetection() const;
+  nlohmann::json ArtefactJson(size_t k) const;
+  nlohmann::json Json() const;
+  void WriteJson() const;
+
+  const EvaluateFlags& flags_;
+  const std::string& data_;
+  Part part_ = Part::kAll;
+  EvaluationOptions options_;
+  std::vector<Artefact> artefacts_;
+  std::vector<double> thresholds_;
+  double fit_threshold_ = 0;
+
+  // The detections (Load): the part's rows, detection quality's inputs.
+  io::DetectionsRequest request_;
+  io::LoadedDetections loaded_;
+  Detections d_;
+  std::string sha256_;
+  std::vector<Eigen::Index> rows_;
+  std::optional<DetectionInput> detection_input_;
+  std::string detection_absent_;
+  std::optional<EvaluateBootstrap> boot_;
+
+  // The figures (EvaluateCalibration, EvaluateDetection): 0 the detector,
+  // k + 1 artefacts_[k].
+  std::optional<EvaluationInput> input_;
+  Evaluation e_;
+  std::vector<Evaluation> calibrated_;
+  std::vector<std::string> labels_ = {"uncalibrated"};
+  std::vector<const Evaluation*> points_;
+  std::vector<const Artefact*> given_;
+  std::vector<PairedComparison> comparisons_;
+  std::vector<EvaluationIntervals> intervals_;
+  io::BootstrapRecord record_;
+  std::optional<DetectionResults> detection_;
+  std::optional<DetectionBootstrapResults> detection_boot_;
+  io::EvaluationContext ctx_;
+};
+
+int EvaluateRun::Run() {
   // The input's columns (and a raw source's, once matched) are freed as the
   // evaluation's are gathered: kept in the heap, their pages serve those.
   KeepFreedMemoryForReuse();
-  const Part part = ParsePart(flags.part, "--part");
-  if (flags.no_curves && flags.json.empty())
-    ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");
-  RefuseOutputOverSource(flags.json, "--json", flags.source);
-  const std::string& data = flags.source.data;
-  for (const auto& path : flags.artefacts) RefuseOutputOverInput(flags.json, "--json", path, "--artefact");
-  EvaluationOptions options;
-  options.mca_variant = ParseMcaVariant(flags.mca_variant, "--mca-variant");
-  options.keep_curves = !flags.no_curves;
-  std::vector<Artefact> artefacts;
-  for (const auto& path : flags.artefacts) artefacts.push_back(io::ReadArtefact(path));
-  const std::vector<double> thresholds =
-      flags.thresholds ? ParseThresholdGrid(*flags.thresholds, "--thresholds")
-      : artefacts.empty() ? DefaultThresholds()
-                          : [&] {
-                              std::vector<double> grid;
-                              for (const auto& f : artefacts.front().fits) grid.push_back(f.threshold);
-                              return grid;
-                            }();
-  for (size_t k = 0; k < artefacts.size(); ++k) RequireFitsAt(artefacts[k], flags.artefacts[k], thresholds);
+  CheckFlags();
+  ReadArtefacts();
+  Load();
+  DrawResamples();
+  CheckDetectionFit();
+  EvaluateCalibration();
+  EvaluateDetection();
+  FillContext();
+  if (flags_.json != "-") {
+    PrintCalibration();
+    PrintDetection();
+  }
+  if (!flags_.json.empty()) WriteJson();
+  return 0;
+}
 
-  // Only what is measured is read: artefacts also need the inputs of their
-  // maps (ego distance, density).
+void EvaluateRun::CheckFlags() {
+  part_ = ParsePart(flags_.part, "--part");
+  if (flags_.no_curves && flags_.json.empty())
+    ThrowUsage("--no-curves does not apply here: it leaves the curves out of --json, which is not given");
+  RefuseOutputOverSource(flags_.json, "--json", flags_.source);
+  for (const auto& path : flags_.artefacts) RefuseOutputOverInput(flags_.json, "--json", path, "--artefact");
+  options_.mca_variant = ParseMcaVariant(flags_.mca_variant, "--mca-variant");
+  options_.keep_curves = !flags_.no_curves;
+}
+
+// The artefacts, and the grid: --thresholds, else the first artefact's,
+// else the paper's; every artefact must have a fit at each.
+void EvaluateRun::ReadArtefacts() {
+  for (const auto& path : flags_.artefacts) artefacts_.push_back(io::ReadArtefact(path));
+  if (flags_.thresholds) {
+    thresholds_ = ParseThresholdGrid(*flags_.thresholds, "--thresholds");
+  } else if (artefacts_.empty()) {
+    thresholds_ = DefaultThresholds();
+  } else {
+    for (const auto& f : artefacts_.front().fits) thresholds_.push_back(f.threshold);
+  }
+  for (size_t k = 0; k < artefacts_.size(); ++k) RequireFitsAt(artefacts_[k], flags_.artefacts[k], thresholds_);
+}
+
+// Only what is measured is read: artefacts also need the inputs of their
+// maps (ego distance, density).
+io::DetectionsRequest EvaluateRun::Request() const {
   io::ReadOptions read;
   // Float32 boxes stay float32: the metrics and the variance maps widen each
   // value exactly as they read it.
@@ -90,7 +171,7 @@ int RunEvaluate(const EvaluateFlags& flags) {
   // The ego distance and the density only where an artefact's map reads
   // them.
   read.datasets.ego_dist = read.datasets.density = read.datasets.z_dens = false;
-  for (const Artefact& a : artefacts) {
+  for (const Artefact& a : artefacts_) {
     read.datasets.ego_dist = read.datasets.ego_dist || a.traits().uses_ego_distance;
     read.datasets.density = read.datasets.z_dens = read.datasets.density || a.traits().density_aware;
   }
@@ -101,189 +182,211 @@ int RunEvaluate(const EvaluateFlags& flags) {
   request.datasets = read.datasets;
   request.float32_boxes = read.float32_boxes;
   request.truth = true;
-  request.hash = !flags.json.empty();
-  io::LoadedDetections loaded = io::LoadDetections(SourceOf(flags.source), request);
-  Detections d = std::move(loaded.detections);
-  const std::string sha256 = std::move(loaded.sha256);
-  const auto rows = SelectNonEmptyPart(d.sample, part, flags.calib_fraction, "--calib-fraction", data);
+  request.hash = !flags_.json.empty();
+  return request;
+}
+
+void EvaluateRun::Load() {
+  request_ = Request();
+  loaded_ = io::LoadDetections(SourceOf(flags_.source), request_);
+  d_ = std::move(loaded_.detections);
+  sha256_ = std::move(loaded_.sha256);
+  rows_ = SelectNonEmptyPart(d_.sample, part_, flags_.calib_fraction, "--calib-fraction", data_);
   // Detection quality's inputs are gathered before the evaluation input
   // takes the detections' arrays.
-  std::optional<DetectionInput> detection_input;
-  std::string detection_absent;
-  if (loaded.truth) {
-    detection_input = MakeDetectionInput(d, *loaded.truth, rows, part, flags.calib_fraction, data, &detection_absent);
-    loaded.truth.reset();
+  if (loaded_.truth) {
+    detection_input_ =
+        MakeDetectionInput(d_, *loaded_.truth, rows_, part_, flags_.calib_fraction, data_, &detection_absent_);
+    loaded_.truth.reset();
   }
-  // The resamples, of the part's frames (those of its ground truth too):
-  // before the input takes `sample`.
-  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags.bootstrap);
-  std::optional<EvaluateBootstrap> boot;
-  if (flags.bootstrap.bootstrap > 0) boot.emplace(d.sample, rows, bootstrap_options, artefacts.size() + 1, GroundTruthFrames(detection_input));
-  const auto grid_bootstrap = [&](size_t k) -> std::optional<GridBootstrap> {
-    if (!boot) return std::nullopt;
-    return boot->For(k);
-  };
-  const double fit_threshold = flags.detection_fit.value_or(thresholds.front());
-  if (flags.detection_fit && artefacts.empty()) {
+}
+
+// The resamples, of the part's frames (those of its ground truth too):
+// before the input takes `sample`.
+void EvaluateRun::DrawResamples() {
+  const BootstrapOptions bootstrap_options = BootstrapOptionsOf(flags_.bootstrap);
+  if (flags_.bootstrap.bootstrap > 0)
+    boot_.emplace(d_.sample, rows_, bootstrap_options, artefacts_.size() + 1, GroundTruthFrames(detection_input_));
+}
+
+std::optional<GridBootstrap> EvaluateRun::GridBootstrapFor(size_t k) {
+  if (!boot_) return std::nullopt;
+  return boot_->For(k);
+}
+
+void EvaluateRun::CheckDetectionFit() const {
+  if (flags_.detection_fit && artefacts_.empty()) {
     ThrowUsage("--detection-fit does not apply here: it picks the fit of an --artefact, and none is given");
   }
-  for (size_t k = 0; k < artefacts.size() && flags.detection_fit; ++k) {
-    if (artefacts[k].FitAt(fit_threshold) == nullptr) {
-      ThrowUsage("--detection-fit: " + flags.artefacts[k] + " has no fit at threshold " + std::to_string(fit_threshold) +
-                 "; give one of its grid's thresholds");
+  for (size_t k = 0; k < artefacts_.size() && flags_.detection_fit; ++k) {
+    if (artefacts_[k].FitAt(*flags_.detection_fit) == nullptr) {
+      ThrowUsage("--detection-fit: " + flags_.artefacts[k] + " has no fit at threshold " +
+                 std::to_string(*flags_.detection_fit) + "; give one of its grid's thresholds");
     }
   }
+}
+
+void EvaluateRun::EvaluateCalibration() {
+  fit_threshold_ = flags_.detection_fit.value_or(thresholds_.front());
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
-  for (const Artefact& a : artefacts)
+  for (const Artefact& a : artefacts_)
     (a.task() == Task::kClassification ? keep.confidence_maps : keep.variance_maps) = true;
-  const EvaluationInput input = MakeEvaluationInput(d, rows, keep);
-  const EvaluationRows evaluated{d, data, rows};
-  const std::optional<GridBootstrap> own = grid_bootstrap(0);
-  const Evaluation e = EvaluateOnGrid(input, evaluated, nullptr, "", thresholds, options, nullptr, own ? &*own : nullptr);
-  std::vector<Evaluation> calibrated;
-  for (size_t k = 0; k < artefacts.size(); ++k) {
-    CheckSameClasses(artefacts[k], d, data);
-    // The family an artefact leaves alone is the detector's, from e.
-    const std::optional<GridBootstrap> with = grid_bootstrap(k + 1);
-    calibrated.push_back(EvaluateOnGrid(input, evaluated, &artefacts[k], flags.artefacts[k], thresholds, options,
-                                        &e, with ? &*with : nullptr));
+  input_.emplace(MakeEvaluationInput(d_, rows_, keep));
+  const EvaluationRows evaluated{d_, data_, rows_};
+  const std::optional<GridBootstrap> own = GridBootstrapFor(0);
+  e_ = EvaluateOnGrid(*input_, evaluated, nullptr, "", thresholds_, options_, nullptr, own ? &*own : nullptr);
+  for (size_t k = 0; k < artefacts_.size(); ++k) {
+    CheckSameClasses(artefacts_[k], d_, data_);
+    // The family an artefact leaves alone is the detector's, from e_.
+    const std::optional<GridBootstrap> with = GridBootstrapFor(k + 1);
+    calibrated_.push_back(EvaluateOnGrid(*input_, evaluated, &artefacts_[k], flags_.artefacts[k], thresholds_,
+                                         options_, &e_, with ? &*with : nullptr));
   }
-  std::vector<std::string> labels = {"uncalibrated"};
-  std::vector<const Evaluation*> points = {&e};
-  std::vector<const Artefact*> given;
-  for (size_t k = 0; k < artefacts.size(); ++k) {
-    labels.push_back(ArtefactLabel(artefacts[k]));
-    points.push_back(&calibrated[k]);
-    given.push_back(&artefacts[k]);
+  points_ = {&e_};
+  for (size_t k = 0; k < artefacts_.size(); ++k) {
+    labels_.push_back(ArtefactLabel(artefacts_[k]));
+    points_.push_back(&calibrated_[k]);
+    given_.push_back(&artefacts_[k]);
   }
-  std::vector<PairedComparison> comparisons;
-  std::vector<EvaluationIntervals> intervals;
-  io::BootstrapRecord record;
-  if (boot) {
-    intervals = boot->Intervals(points);
-    comparisons = boot->Comparisons(given, points);
-    record = io::BootstrapRecordOf(*boot);
+  if (boot_) {
+    intervals_ = boot_->Intervals(points_);
+    comparisons_ = boot_->Comparisons(given_, points_);
+    record_ = io::BootstrapRecordOf(*boot_);
   }
+}
 
-  std::vector<const Artefact*> artefact_ptrs;
-  for (const Artefact& a : artefacts) artefact_ptrs.push_back(&a);
-  const DetectionResults detection = EvaluateDetectionScores(std::move(detection_input), detection_absent,
-                                                            artefact_ptrs, flags.artefacts, fit_threshold, d, rows);
-  std::optional<DetectionBootstrapResults> detection_boot;
-  if (boot && detection.input)
-    detection_boot = BootstrapDetectionScores(detection, artefact_ptrs, flags.artefacts, fit_threshold, d, rows, *boot);
+void EvaluateRun::EvaluateDetection() {
+  detection_ = EvaluateDetectionScores(std::move(detection_input_), detection_absent_, given_, flags_.artefacts,
+                                       fit_threshold_, d_, rows_);
+  if (boot_ && detection_->input)
+    detection_boot_ = BootstrapDetectionScores(*detection_, given_, flags_.artefacts, fit_threshold_, d_, rows_, *boot_);
+}
 
-  io::EvaluationContext ctx;
-  ctx.path = data;
-  ctx.source = io::SourceRecord(loaded, request.match);
-  ctx.part = std::string(PartName(part));
-  ctx.calib_fraction = flags.calib_fraction;
-  ctx.n_detections = static_cast<Eigen::Index>(rows.size());
-  ctx.label = "uncalibrated";
-  ctx.confidence_source = input.confidence_source;
-  ctx.variance_source = input.variance_source;
-  ctx.regression_absent_reason = input.regression_absent_reason;
-  ctx.mca_variant = flags.mca_variant;
+void EvaluateRun::FillContext() {
+  ctx_.path = data_;
+  ctx_.source = io::SourceRecord(loaded_, request_.match);
+  ctx_.part = std::string(PartName(part_));
+  ctx_.calib_fraction = flags_.calib_fraction;
+  ctx_.n_detections = static_cast<Eigen::Index>(rows_.size());
+  ctx_.label = "uncalibrated";
+  ctx_.confidence_source = input_->confidence_source;
+  ctx_.variance_source = input_->variance_source;
+  ctx_.regression_absent_reason = input_->regression_absent_reason;
+  ctx_.mca_variant = flags_.mca_variant;
+  ctx_.sha256 = sha256_;  // empty without --json: it is hashed only for the JSON
+}
 
-  const bool json_to_stdout = flags.json == "-";
-  if (!json_to_stdout) {
-    std::cout << "calib evaluate: " << data << (loaded.raw() ? " (matched on the fly)" : "") << " (part " << ctx.part << ", "
-              << rows.size() << " detections, " << GridSummary(thresholds) << ")\n"
-              << "confidence: "
-              << (input.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
-              << ", variances: " << input.variance_source
-              << ", MCA: " << flags.mca_variant << "\n"
-              << "figures: mean over thresholds; the last row averages the classes present "
-                 "with equal weight; dets/TPs at the lowest threshold\n\n";
-    if (artefacts.empty()) {
-      PrintEvaluationTable(std::cout, e, d.class_names);
-    } else {
-      PrintComparisonTables(std::cout, labels, points, d.class_names);
-    }
-    if (boot) {
-      PrintIntervalTable(std::cout, labels, points, intervals, record);
-      PrintPairedComparisons(std::cout, comparisons, labels, boot->confidence());
-    }
-    if (!input.regression_absent_reason.empty()) {
-      std::cout << "\nregression metrics absent: " << input.regression_absent_reason << "\n";
-    }
-    if (detection.input) {
-      PrintDetectionTable(std::cout, detection.detector, detection.input->score_source);
-      if (!artefacts.empty()) {
-        std::vector<std::string> labels = {"uncalibrated (" + detection.input->score_source + ")"};
-        std::vector<const DetectionQuality*> all = {&detection.detector};
-        for (size_t k = 0; k < artefacts.size(); ++k) {
-          labels.push_back(ArtefactLabel(artefacts[k]));
-          all.push_back(&detection.artefacts[k]);
-        }
-        PrintDetectionComparison(std::cout, labels, all);
-      }
-      if (detection_boot) {
-        std::vector<const DetectionQuality*> all = {&detection.detector};
-        for (const DetectionQuality& q : detection.artefacts) all.push_back(&q);
-        PrintDetectionIntervals(std::cout, labels, all, detection_boot->intervals, detection_boot->comparisons,
-                                boot->confidence());
-      }
-    } else if (!detection.absent_reason.empty()) {
-      std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
-    }
+void EvaluateRun::PrintCalibration() const {
+  std::cout << "calib evaluate: " << data_ << (loaded_.raw() ? " (matched on the fly)" : "") << " (part "
+            << ctx_.part << ", " << rows_.size() << " detections, " << GridSummary(thresholds_) << ")\n"
+            << "confidence: " << (input_->confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
+            << ", variances: " << input_->variance_source << ", MCA: " << flags_.mca_variant << "\n"
+            << "figures: mean over thresholds; the last row averages the classes present "
+               "with equal weight; dets/TPs at the lowest threshold\n\n";
+  if (artefacts_.empty()) {
+    PrintEvaluationTable(std::cout, e_, d_.class_names);
+  } else {
+    PrintComparisonTables(std::cout, labels_, points_, d_.class_names);
   }
-  if (!flags.json.empty()) {
-    ctx.sha256 = sha256;
-    nlohmann::json out = io::EvaluationToJson(e, d.class_names, ctx);
-    if (boot) io::AddIntervalsToJson(intervals[0], nullptr, &out);
-    if (detection.input) {
-      out["detection"] = io::DetectionQualityToJson(detection.detector, detection.input->score_source);
-      if (detection_boot) io::AddDetectionIntervalsToJson(detection_boot->intervals[0], nullptr, &out["detection"]);
-    }
-    if (!artefacts.empty()) {
-      nlohmann::json results = nlohmann::json::array({out});
-      for (size_t k = 0; k < artefacts.size(); ++k) {
-        io::EvaluationContext c = ctx;
-        c.label = ArtefactLabel(artefacts[k]);
-        if (artefacts[k].task() == Task::kClassification) {
-          c.confidence_source = "artefact " + flags.artefacts[k];
-        } else {
-          c.variance_source = "artefact " + flags.artefacts[k];
-        }
-        nlohmann::json r = io::EvaluationToJson(calibrated[k], d.class_names, c);
-        if (boot) io::AddIntervalsToJson(intervals[k + 1], nullptr, &r);
-        if (detection.input) {
-          const bool reranked = artefacts[k].task() == Task::kClassification;
-          nlohmann::ordered_json q = io::DetectionQualityToJson(
-              detection.artefacts[k],
-              reranked ? "artefact " + flags.artefacts[k] + " at threshold " + std::to_string(fit_threshold)
-                       : detection.input->score_source);
-          r["detection"] = q;
-          if (detection_boot)
-            io::AddDetectionIntervalsToJson(detection_boot->intervals[k + 1], nullptr, &r["detection"]);
-        }
-        r["artefact"] = {{"path", flags.artefacts[k]},
-                         {"task", std::string(TaskName(artefacts[k].task()))},
-                         {"method", std::string(artefacts[k].MethodName())},
-                         {"scope", std::string(ScopeName(artefacts[k].scope))},
-                         {"gamma", artefacts[k].gamma}};
-        results.push_back(std::move(r));
-      }
-      out = results[1];
-      if (artefacts.size() > 1) out["results"] = results;
-    }
-    if (boot) {
-      out["comparisons"] = io::ComparisonsToJson(
-          comparisons, labels, detection_boot ? detection_boot->comparisons : std::vector<DetectionComparison>{});
-      out["bootstrap"] = io::BootstrapRecordToJson(record);
-    }
-    const std::string text = out.dump(1) + "\n";
-    if (json_to_stdout) {
-      std::cout << text;
-    } else {
-      io::WriteTextAtomically(flags.json, text);
-      std::cout << "\nwrote " << flags.json << "\n";
-    }
+  if (boot_) {
+    PrintIntervalTable(std::cout, labels_, points_, intervals_, record_);
+    PrintPairedComparisons(std::cout, comparisons_, labels_, boot_->confidence());
   }
-  return 0;
+  if (!input_->regression_absent_reason.empty()) {
+    std::cout << "\nregression metrics absent: " << input_->regression_absent_reason << "\n";
+  }
+}
+
+void EvaluateRun::PrintDetection() const {
+  const DetectionResults& detection = *detection_;
+  if (!detection.input) {
+    if (!detection.absent_reason.empty()) std::cout << "\ndetection quality absent: " << detection.absent_reason << "\n";
+    return;
+  }
+  PrintDetectionTable(std::cout, detection.detector, detection.input->score_source);
+  if (!artefacts_.empty()) {
+    std::vector<std::string> labels = {"uncalibrated (" + detection.input->score_source + ")"};
+    std::vector<const DetectionQuality*> all = {&detection.detector};
+    for (size_t k = 0; k < artefacts_.size(); ++k) {
+      labels.push_back(ArtefactLabel(artefacts_[k]));
+      all.push_back(&detection.artefacts[k]);
+    }
+    PrintDetectionComparison(std::cout, labels, all);
+  }
+  if (detection_boot_) {
+    std::vector<const DetectionQuality*> all = {&detection.detector};
+    for (const DetectionQuality& q : detection.artefacts) all.push_back(&q);
+    PrintDetectionIntervals(std::cout, labels_, all, detection_boot_->intervals, detection_boot_->comparisons,
+                            boot_->confidence());
+  }
+}
+
+// Artefact k's result: its figures, intervals and detection quality.
+nlohmann::json EvaluateRun::ArtefactJson(size_t k) const {
+  io::EvaluationContext c = ctx_;
+  c.label = ArtefactLabel(artefacts_[k]);
+  if (artefacts_[k].task() == Task::kClassification) {
+    c.confidence_source = "artefact " + flags_.artefacts[k];
+  } else {
+    c.variance_source = "artefact " + flags_.artefacts[k];
+  }
+  nlohmann::json r = io::EvaluationToJson(calibrated_[k], d_.class_names, c);
+  if (boot_) io::AddIntervalsToJson(intervals_[k + 1], nullptr, &r);
+  if (detection_->input) {
+    const bool reranked = artefacts_[k].task() == Task::kClassification;
+    nlohmann::ordered_json q = io::DetectionQualityToJson(
+        detection_->artefacts[k], reranked ? "artefact " + flags_.artefacts[k] + " at threshold " +
+                                                 std::to_string(fit_threshold_)
+                                           : detection_->input->score_source);
+    r["detection"] = q;
+    if (detection_boot_) io::AddDetectionIntervalsToJson(detection_boot_->intervals[k + 1], nullptr, &r["detection"]);
+  }
+  r["artefact"] = {{"path", flags_.artefacts[k]},
+                   {"task", std::string(TaskName(artefacts_[k].task()))},
+                   {"method", std::string(artefacts_[k].MethodName())},
+                   {"scope", std::string(ScopeName(artefacts_[k].scope))},
+                   {"gamma", artefacts_[k].gamma}};
+  return r;
+}
+
+// The detector's result; with artefacts, the first artefact's, and with two
+// or more every result under `results`.
+nlohmann::json EvaluateRun::Json() const {
+  nlohmann::json out = io::EvaluationToJson(e_, d_.class_names, ctx_);
+  if (boot_) io::AddIntervalsToJson(intervals_[0], nullptr, &out);
+  if (detection_->input) {
+    out["detection"] = io::DetectionQualityToJson(detection_->detector, detection_->input->score_source);
+    if (detection_boot_) io::AddDetectionIntervalsToJson(detection_boot_->intervals[0], nullptr, &out["detection"]);
+  }
+  if (!artefacts_.empty()) {
+    nlohmann::json results = nlohmann::json::array({out});
+    for (size_t k = 0; k < artefacts_.size(); ++k) results.push_back(ArtefactJson(k));
+    out = results[1];
+    if (artefacts_.size() > 1) out["results"] = results;
+  }
+  if (boot_) {
+    out["comparisons"] = io::ComparisonsToJson(
+        comparisons_, labels_, detection_boot_ ? detection_boot_->comparisons : std::vector<DetectionComparison>{});
+    out["bootstrap"] = io::BootstrapRecordToJson(record_);
+  }
+  return out;
+}
+
+void EvaluateRun::WriteJson() const {
+  const std::string text = Json().dump(1) + "\n";
+  if (flags_.json == "-") {
+    std::cout << text;
+  } else {
+    io::WriteTextAtomically(flags_.json, text);
+    std::cout << "\nwrote " << flags_.json << "\n";
+  }
+}
+
+int RunEvaluate(const EvaluateFlags& flags) {
+  EvaluateRun run(flags);
+  return run.Run();
 }
 
 }  // namespace
