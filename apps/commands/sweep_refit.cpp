@@ -2,6 +2,8 @@
 #include "commands/sweep_refit.hpp"
 
 #include <cmath>
+#include <optional>
+#include <utility>
 
 #include "calib/bootstrap_intervals.hpp"
 #include "calib/error.hpp"
@@ -13,17 +15,16 @@ namespace {
 using nlohmann::json;
 
 // Mean and standard deviation with n - 1 in the denominator (numpy's
-// std(ddof=1)); the deviation is 0 for one value. Summed in index order,
-// so the figures do not depend on threads.
-std::pair<double, double> MeanAndDeviation(const std::vector<double>& values) {
+// std(ddof=1)); no deviation for one value (numpy's is NaN). Summed in
+// index order, so the figures do not depend on threads.
+std::pair<double, std::optional<double>> MeanAndDeviation(const std::vector<double>& values) {
   double sum = 0;
   for (double v : values) sum += v;
   const double mean = sum / static_cast<double>(values.size());
+  if (values.size() < 2) return {mean, std::nullopt};
   double squares = 0;
   for (double v : values) squares += (v - mean) * (v - mean);
-  const double deviation =
-      values.size() > 1 ? std::sqrt(squares / static_cast<double>(values.size() - 1)) : 0.0;
-  return {mean, deviation};
+  return {mean, std::sqrt(squares / static_cast<double>(values.size() - 1))};
 }
 
 // One figure's spread over the refits: null where a refit leaves it
@@ -38,7 +39,7 @@ json FigureSpread(const std::vector<MetricValues>& figures, int metric, double c
   const std::optional<Interval> interval = PercentileInterval(values, confidence);
   return {{"values", values},
           {"mean", mean},
-          {"sd", deviation},
+          {"sd", deviation ? json(*deviation) : json(nullptr)},
           {"interval", interval ? json{interval->lo, interval->hi} : json(nullptr)}};
 }
 
