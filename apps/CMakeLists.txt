@@ -11,6 +11,7 @@ add_library(calib_report STATIC
   report/scan.cpp
   report/rank.cpp
   report/intervals.cpp
+  report/refit.cpp
   report/tables.cpp
   report/svg.cpp
   report/plots.cpp
@@ -45,6 +46,11 @@ add_executable(calib
   commands/sweep_density_ablation.cpp
   commands/sweep_detection.cpp
   commands/sweep_inputs.cpp
+  commands/sweep_outputs.cpp
+  commands/sweep_plan.cpp
+  commands/sweep_progress.cpp
+  commands/sweep_refit.cpp
+  commands/sweep_run.cpp
   commands/synth.cpp
   commands/synth_queries.cpp
   commands/table.cpp

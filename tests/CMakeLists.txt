@@ -54,12 +54,14 @@ add_executable(calib_tests
   test_outputs.cpp
   test_report.cpp
   test_report_intervals.cpp
+  test_report_refit.cpp
   test_rng.cpp
   test_schedule.cpp
   test_sha256.cpp
   test_simulate.cpp
   test_sweep.cpp
   test_sweep_bootstrap.cpp
+  test_sweep_refit.cpp
   test_synth_queries.cpp
   test_sweep_density_ablation.cpp
   test_density_histogram.cpp

@@ -23,6 +23,9 @@ struct Table {
     // Each value's half-width of its bootstrap interval (calib sweep
     // --bootstrap), nullopt where it has none; empty without any.
     std::vector<std::optional<double>> half_widths;
+    // Each value's half-width of its refits' interval (calib sweep
+    // --refit-bootstrap), nullopt where it has none; empty without any.
+    std::vector<std::optional<double>> refit_half_widths = {};
   };
   std::vector<Row> rows;
   // With intervals (some half-width), of this confidence: the marks then
@@ -30,6 +33,10 @@ struct Table {
   bool intervals = false;
   double confidence = 0.95;
   std::string note = "";  // what the table shows, before the legend's marks (empty: the name says it)
+  // With refit intervals (some refit half-width): R and their confidence.
+  bool refit = false;
+  int refit_replicates = 0;
+  double refit_confidence = 0.95;
 };
 
 // Sets t.intervals (and its confidence) where a row has a half-width, and
