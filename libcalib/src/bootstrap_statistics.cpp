@@ -16,12 +16,14 @@ namespace {
 
 // Collects (cell, frame, sums) entries in frame order, then lays them out
 // cell by cell (a stable counting sort keeps the frames ascending within a
-// cell) and, for a width above 0, adds up a frame's entries of one cell (in
-// the order they came).
+// cell). For a width above 0, a frame's entries of one cell are added up as
+// they come (in that order): the rows come frame by frame, so the frame's
+// earlier entry of the cell is the cell's last one.
 class CellRunsBuilder {
  public:
   // `expected`: about how many entries will come (reserved).
-  CellRunsBuilder(std::int64_t cells, int width, size_t expected) : cells_(cells), width_(width) {
+  CellRunsBuilder(std::int64_t cells, int width, size_t expected)
+      : cells_(cells), width_(width), last_(width > 0 ? static_cast<size_t>(cells) : 0, -1) {
     cell_.reserve(expected);
     frame_.reserve(expected);
     value_.reserve(expected * static_cast<size_t>(width));
@@ -30,6 +32,13 @@ class CellRunsBuilder {
   // An entry with its `width` values.
   template <size_t Width>
   void Add(std::int64_t cell, std::int32_t frame, const std::array<double, Width>& values) {
+    std::int64_t& last = last_[static_cast<size_t>(cell)];
+    if (last >= 0 && frame_[static_cast<size_t>(last)] == frame) {
+      double* sums = value_.data() + static_cast<size_t>(last) * Width;
+      for (size_t v = 0; v < Width; ++v) sums[v] += values[v];
+      return;
+    }
+    last = static_cast<std::int64_t>(cell_.size());
     AddCount(cell, frame);
     for (double v : values) value_.push_back(v);
   }
@@ -46,7 +55,7 @@ class CellRunsBuilder {
     out.start.assign(static_cast<size_t>(cells_) + 1, 0);
     for (std::int64_t c : cell_) ++out.start[static_cast<size_t>(c) + 1];
     for (size_t c = 1; c < out.start.size(); ++c) out.start[c] += out.start[c - 1];
-    // Each entry straight to its place (cell_ reused as the cells' next slots).
+    // Each entry straight to its place.
     out.frame.resize(n);
     out.value.resize(n * width);
     std::vector<std::int64_t> next(out.start.begin(), out.start.end() - 1);
@@ -58,41 +67,13 @@ class CellRunsBuilder {
     std::vector<std::int64_t>().swap(cell_);
     std::vector<std::int32_t>().swap(frame_);
     std::vector<double>().swap(value_);
-    if (width > 0) MergeFrames(&out);
     return out;
   }
 
  private:
-  // A frame's entries of one cell, adjacent after the sort, into one.
-  static void MergeFrames(CellRuns* runs) {
-    const size_t width = static_cast<size_t>(runs->width);
-    size_t kept = 0;
-    std::int64_t begin = 0;
-    for (size_t c = 0; c + 1 < runs->start.size(); ++c) {
-      const std::int64_t end = runs->start[c + 1];
-      const size_t first = kept;
-      for (std::int64_t e = begin; e < end; ++e) {
-        const auto from = static_cast<size_t>(e);
-        if (kept > first && runs->frame[kept - 1] == runs->frame[from]) {
-          for (size_t v = 0; v < width; ++v) runs->value[(kept - 1) * width + v] += runs->value[from * width + v];
-          continue;
-        }
-        runs->frame[kept] = runs->frame[from];
-        for (size_t v = 0; v < width; ++v) runs->value[kept * width + v] = runs->value[from * width + v];
-        ++kept;
-      }
-      runs->start[c] = static_cast<std::int64_t>(first);
-      begin = end;
-    }
-    runs->start.back() = static_cast<std::int64_t>(kept);
-    runs->frame.resize(kept);
-    runs->value.resize(kept * width);
-    runs->frame.shrink_to_fit();
-    runs->value.shrink_to_fit();
-  }
-
   std::int64_t cells_;
   int width_;
+  std::vector<std::int64_t> last_;  // each cell's last entry (width > 0), -1 for none
   std::vector<std::int64_t> cell_;
   std::vector<std::int32_t> frame_;
   std::vector<double> value_;
@@ -178,33 +159,36 @@ void AddRegression(const EvaluationInput& in, const Sources& s, const CoverageLe
   tps->push_back({m2, p});
 }
 
-ClassStatistics BuildClass(const EvaluationInput& in, const FrameIndex& frames, const Sources& s,
-                           const std::vector<std::int64_t>& positions, const std::vector<std::int32_t>& band,
-                           int bands, const EvaluationOptions& options, bool classification, bool regression) {
-  const ClassificationOptions& o = options.classification;
-  const CoverageLevels& levels = LevelsOf(options.mca_variant);
-  const auto num_levels = static_cast<std::int64_t>(levels.levels.size());
-  const size_t rows = classification ? positions.size() : 0;
-  size_t true_positives = 0;
-  if (regression)
-    for (std::int64_t p : positions) true_positives += in.matched(static_cast<Eigen::Index>(p)) != 0;
-  CellRunsBuilder bins(classification ? static_cast<std::int64_t>(bands) * o.bins : 0, 2, rows);
-  CellRunsBuilder totals(classification ? bands : 0, 4, rows);
-  CellRunsBuilder coverage(regression ? static_cast<std::int64_t>(bands) * kBoxDims * num_levels : 0, 0,
-                           true_positives * kBoxDims);
+// One class's tables while its rows come in, frame by frame.
+struct ClassBuilder {
+  CellRunsBuilder bins, totals, coverage;
   std::vector<TruePositive> tps;
-  tps.reserve(true_positives);
-  for (std::int64_t p : positions) {
-    const std::int32_t frame = frames.of_row[static_cast<size_t>(p)];
-    const int b = band[static_cast<size_t>(p)];
-    if (classification) AddClassification(in, s, o, p, frame, b, &bins, &totals);
-    if (regression && in.matched(static_cast<Eigen::Index>(p)) != 0)
-      AddRegression(in, s, levels, p, frame, b, &coverage, &tps);
-  }
+};
+
+// Empty tables for a class of `rows` selected rows, `true_positives` of them
+// true positives.
+ClassBuilder StartClass(size_t rows, size_t true_positives, int bands, const EvaluationOptions& options,
+                        bool classification, bool regression) {
+  const ClassificationOptions& o = options.classification;
+  const auto num_levels = static_cast<std::int64_t>(LevelsOf(options.mca_variant).levels.size());
+  const size_t table_rows = classification ? rows : 0;
+  const size_t tp_rows = regression ? true_positives : 0;
+  ClassBuilder out{CellRunsBuilder(classification ? static_cast<std::int64_t>(bands) * o.bins : 0, 2, table_rows),
+                   CellRunsBuilder(classification ? bands : 0, 4, table_rows),
+                   CellRunsBuilder(regression ? static_cast<std::int64_t>(bands) * kBoxDims * num_levels : 0, 0,
+                                   tp_rows * kBoxDims),
+                   {}};
+  out.tps.reserve(tp_rows);
+  return out;
+}
+
+ClassStatistics FinishClass(ClassBuilder&& builder, const FrameIndex& frames, const std::vector<std::int32_t>& band,
+                            int bands) {
+  std::vector<TruePositive>& tps = builder.tps;
   ClassStatistics out;
-  out.bins = bins.Finish();
-  out.totals = totals.Finish();
-  out.coverage = coverage.Finish();
+  out.bins = builder.bins.Finish();
+  out.totals = builder.totals.Finish();
+  out.coverage = builder.coverage.Finish();
   std::sort(tps.begin(), tps.end(), [](const TruePositive& a, const TruePositive& b) {
     return a.m2 < b.m2 || (a.m2 == b.m2 && a.position < b.position);
   });
@@ -256,13 +240,34 @@ GroupStatistics BuildGroupStatistics(const EvaluationInput& in, const FrameIndex
         ascending_thresholds.begin());
   }
   const Sources sources = SourcesOf(in, overrides, band);
-  std::vector<std::vector<std::int64_t>> positions(static_cast<size_t>(in.num_classes));
-  for (std::int64_t p : frames.by_frame)
-    if (band[static_cast<size_t>(p)] >= 1) positions[static_cast<size_t>(in.label(p))].push_back(p);
+  // One pass over the rows in frame order, each into its class's tables (a
+  // class's rows come in the same order as class by class, and the rows'
+  // columns are read once, in order).
+  std::vector<size_t> rows(static_cast<size_t>(in.num_classes), 0), true_positives(rows.size(), 0);
+  for (std::int64_t p : frames.by_frame) {
+    if (band[static_cast<size_t>(p)] < 1) continue;
+    const auto c = static_cast<size_t>(in.label(p));
+    ++rows[c];
+    true_positives[c] += in.matched(static_cast<Eigen::Index>(p)) != 0;
+  }
+  std::vector<ClassBuilder> builders;
+  builders.reserve(rows.size());
+  for (size_t c = 0; c < rows.size(); ++c)
+    builders.push_back(StartClass(rows[c], true_positives[c], g.bands, options, g.classification, g.regression));
+  const ClassificationOptions& o = options.classification;
+  const CoverageLevels& levels = LevelsOf(options.mca_variant);
+  for (std::int64_t p : frames.by_frame) {
+    const int b = band[static_cast<size_t>(p)];
+    if (b < 1) continue;
+    ClassBuilder& k = builders[static_cast<size_t>(in.label(p))];
+    const std::int32_t frame = frames.of_row[static_cast<size_t>(p)];
+    if (g.classification) AddClassification(in, sources, o, p, frame, b, &k.bins, &k.totals);
+    if (g.regression && in.matched(static_cast<Eigen::Index>(p)) != 0)
+      AddRegression(in, sources, levels, p, frame, b, &k.coverage, &k.tps);
+  }
   g.classes.resize(static_cast<size_t>(in.num_classes));
   tbb::parallel_for(0, in.num_classes, [&](int c) {
-    g.classes[static_cast<size_t>(c)] = BuildClass(in, frames, sources, positions[static_cast<size_t>(c)], band,
-                                                   g.bands, options, g.classification, g.regression);
+    g.classes[static_cast<size_t>(c)] = FinishClass(std::move(builders[static_cast<size_t>(c)]), frames, band, g.bands);
   });
   return g;
 }
