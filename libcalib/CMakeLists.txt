@@ -2,6 +2,7 @@ configure_file(src/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/version.cpp @ONLY)
 add_library(calib_core
   src/artefact.cpp
   src/bootstrap.cpp
+  src/bootstrap_cost.cpp
   src/bootstrap_intervals.cpp
   src/bootstrap_statistics.cpp
   src/calibrators.cpp

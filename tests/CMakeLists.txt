@@ -11,6 +11,7 @@ add_executable(calib_tests
   test_artefact.cpp
   test_beta.cpp
   test_bootstrap.cpp
+  test_bootstrap_cost.cpp
   test_bootstrap_coverage.cpp
   test_bootstrap_golden.cpp
   test_calibrators.cpp

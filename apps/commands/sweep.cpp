@@ -23,6 +23,7 @@
 
 #include "calib/error.hpp"
 #include "calib/artefact.hpp"
+#include "calib/bootstrap_cost.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/fitters/fit_classification.hpp"
 #include "calib/fitters/fit_cost.hpp"
@@ -513,10 +514,12 @@ int RunSweep(const SweepFlags& f) {
   for (size_t j = 0; j < total_jobs; ++j)
     if (static_cast<int>(j % static_cast<size_t>(shards)) == shard - 1) mine.push_back(j);
   // The expected cost of job j's evaluation of split s (job 0: the
-  // uncalibrated detector).
+  // uncalibrated detector), its bootstrap included.
   auto evaluate_cost = [&](size_t j, size_t s) {
-    return ExpectedEvaluationSeconds(static_cast<std::int64_t>(splits[s].rows.size()), grid.size(),
-                                     j == 0 ? std::nullopt : std::optional<Task>(fits[j - 1].task));
+    const auto rows = static_cast<std::int64_t>(splits[s].rows.size());
+    const std::optional<Task> task = j == 0 ? std::nullopt : std::optional<Task>(fits[j - 1].task);
+    return ExpectedEvaluationSeconds(rows, grid.size(), task) +
+           ExpectedBootstrapSeconds(rows, grid.size(), bootstrap_options.replicates, task);
   };
   // The global artefact of each method and gamma the sweep also fits
   // class-wise, obtained once by whichever of its two jobs asks first (the
