@@ -12,7 +12,9 @@
 # Usage: benchmarks/sweep_bootstrap_cost.sh [RUNS] [WORKDIR]
 #   REPLICATES (200) the resamples, SWEEP_ARGS extra sweep flags (e.g.
 #   "--methods cls:TS,cls:DA-TS --gamma 0.2" for a quick check); CALIB_BIN
-#   the binary.
+#   the binary; DATA a folder of val.h5 and shift/*.h5 to sweep instead of
+#   `calib synth`'s (the main job's: scripts/demo.sh's data/matched, whose
+#   matched predictions carry density and ground truth).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 calib=${CALIB_BIN:-$root/build/bin/calib}
@@ -24,7 +26,8 @@ replicates=${REPLICATES:-200}
 read -r -a extra_args <<<"${SWEEP_ARGS:---gamma 0.1,0.2,0.3,0.4,0.5}"
 
 echo "machine: $(nproc) cores; load $(cut -d' ' -f1-3 /proc/loadavg); runs: $runs; binary: $calib"
-[ -f "$work/data/val.h5" ] || "$calib" synth --out "$work/data" >/dev/null
+data=${DATA:-$work/data}
+[ -f "$data/val.h5" ] || "$calib" synth --out "$data" >/dev/null
 : >"$work/plain.times" && : >"$work/boot.times"
 for run in $(seq "$runs"); do
   for kind in plain boot; do
@@ -33,8 +36,8 @@ for run in $(seq "$runs"); do
     out=$work/out-$kind-$run
     rm -rf "$out"
     start=$(date +%s%N)
-    /usr/bin/time -f '%U %S' -o "$work/cpu" "$calib" sweep --data "$work/data/val.h5" \
-      --shift "$work"/data/shift/*.h5 --out "$out" --jobs 2 "${extra_args[@]}" "${flags[@]}" >/dev/null 2>&1
+    /usr/bin/time -f '%U %S' -o "$work/cpu" "$calib" sweep --data "$data/val.h5" \
+      --shift "$data"/shift/*.h5 --out "$out" --jobs 2 "${extra_args[@]}" "${flags[@]}" >/dev/null 2>&1
     end=$(date +%s%N)
     echo "$(( (end - start) / 1000000 )) $(awk '{ print ($1 + $2) * 1000 }' "$work/cpu")" >>"$work/$kind.times"
     [ "$run" = "$runs" ] || rm -rf "$out"  # the last run's results stay in WORKDIR
