@@ -18,6 +18,7 @@
 #include <variant>
 
 #include "calib/artefact.hpp"
+#include "calib/bootstrap_cost.hpp"
 #include "calib/error.hpp"
 #include "calib/evaluate_artefact.hpp"
 #include "calib/fitters/fit_classification.hpp"
@@ -381,10 +382,12 @@ void SweepRun::PlanNaivePairs() {
 }
 
 // The expected cost of job j's evaluation of split s (job 0: the
-// uncalibrated detector).
+// uncalibrated detector), its bootstrap included.
 double SweepRun::EvaluateCost(size_t j, size_t s) const {
-  return ExpectedEvaluationSeconds(static_cast<std::int64_t>(splits_[s].rows.size()), grid_.size(),
-                                   j == 0 ? std::nullopt : std::optional<Task>(fits_[j - 1].task));
+  const auto rows = static_cast<std::int64_t>(splits_[s].rows.size());
+  const std::optional<Task> task = j == 0 ? std::nullopt : std::optional<Task>(fits_[j - 1].task);
+  return ExpectedEvaluationSeconds(rows, grid_.size(), task) +
+         ExpectedBootstrapSeconds(rows, grid_.size(), bootstrap_options_.replicates, task);
 }
 
 // With --refit-bootstrap, R more fits of job j (each a whole fit: refits
