@@ -13,6 +13,7 @@ add_library(calib_io
   src/atomic_file.cpp
   src/bootstrap_json.cpp
   src/deflate_filter.cpp
+  src/shuffle_filter.cpp
   src/density_model_file.cpp
   src/detection_json.cpp
   src/detections_file.cpp
@@ -98,7 +99,7 @@ int main(void) { return H5Z_register(0) == 0 && H5Zfilter_avail(H5Z_FILTER_DEFLA
 unset(CMAKE_REQUIRED_INCLUDES)
 unset(CMAKE_REQUIRED_DEFINITIONS)
 unset(CMAKE_REQUIRED_LIBRARIES)
-set_property(SOURCE src/deflate_filter.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE src/deflate_filter.cpp src/shuffle_filter.cpp APPEND PROPERTY COMPILE_DEFINITIONS
              "CALIB_HAVE_H5Z_REGISTER=$<BOOL:${CALIB_HAVE_H5Z_REGISTER}>")
 target_link_libraries(calib_io PUBLIC calib::core calib::density nlohmann_json::nlohmann_json
                       PRIVATE simdjson::simdjson ${CALIB_HDF5_LINK} PkgConfig::LIBDEFLATE ZLIB::ZLIB ${CMAKE_DL_LIBS}

@@ -28,10 +28,13 @@ add_executable(calib_tests
   test_density_gmm.cpp
   test_density_model.cpp
   test_deflate_filter.cpp
+  test_shuffle_filter.cpp
   test_detection_bootstrap.cpp
   test_detection_golden.cpp
   test_detection_io.cpp
   test_match_bad_input.cpp
+  test_match_index.cpp
+  test_raw_hash_beside.cpp
   nuscenes_fixture.cpp
   test_detections_file.cpp
   test_detections_source.cpp

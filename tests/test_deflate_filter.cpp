@@ -13,6 +13,7 @@
 #include <zlib.h>
 
 #include "../io/src/deflate_filter.hpp"
+#include "hdf5_filter_run.hpp"
 
 extern "C" {
 extern const H5Z_class2_t H5Z_DEFLATE[1];
@@ -20,27 +21,13 @@ extern const H5Z_class2_t H5Z_DEFLATE[1];
 
 namespace {
 
-struct Filtered {
-  std::size_t length = 0;               // the filter's return: 0 is failure
-  std::vector<unsigned char> bytes;     // the first `length` bytes of its buffer
-};
+using calib::test::Filtered;
 
-Filtered Run(H5Z_func_t filter, unsigned flags, unsigned level,
-             const std::vector<unsigned char>& input) {
-  std::size_t buf_size = input.empty() ? 1 : input.size();
-  void* buf = H5allocate_memory(buf_size, false);
-  if (!input.empty()) std::memcpy(buf, input.data(), input.size());
-  const unsigned cd[1] = {level};
-  Filtered out;
-  out.length = filter(flags, 1, cd, input.size(), &buf_size, &buf);
-  if (out.length > 0) {
-    // libhdf5's own deflate reports the input's size as the buffer's
-    // (smaller than an incompressible output); calib's the size allocated.
-    if (filter != H5Z_DEFLATE->filter) REQUIRE(buf_size >= out.length);
-    const auto* p = static_cast<const unsigned char*>(buf);
-    out.bytes.assign(p, p + out.length);
-  }
-  H5free_memory(buf);
+Filtered Run(H5Z_func_t filter, unsigned flags, unsigned level, const std::vector<unsigned char>& input) {
+  Filtered out = calib::test::RunFilter(filter, flags, level, input);
+  // libhdf5's own deflate reports the input's size as the buffer's (smaller
+  // than an incompressible output); calib's the size allocated.
+  if (out.length > 0 && filter != H5Z_DEFLATE->filter) REQUIRE(out.buf_size >= out.length);
   return out;
 }
 

@@ -21,6 +21,7 @@
 #include "calib/io/atomic_file.hpp"
 #include "calib/io/sha256.hpp"
 #include "deflate_filter.hpp"
+#include "shuffle_filter.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
 #include "h5_strings.hpp"
@@ -481,6 +482,7 @@ template <typename Open>
 void ReadToWire(const ReadContext& ctx, const Open& open, int result_fd) {
   H5::Exception::dontPrint();
   detail::UseLibdeflateForDeflate();
+  detail::UseFastUnshuffle();
   try {
     const H5::H5File file = open();
     detail::WireWriter out(result_fd);

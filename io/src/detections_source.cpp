@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 #include "calib/error.hpp"
@@ -136,8 +137,12 @@ LoadedDetections LoadRawSource(const DetectionsSource& source, SourceForm form, 
   if (!source.query.empty()) out.files.push_back({"query", source.query, ""});
   RawReadOptions read;
   read.preflight = request.preflight;
+  // The inputs are hashed while the guarded child reads the predictions
+  // (the second core is otherwise idle then); `files` is the hash's alone
+  // until the read returns.
+  const std::function<void()> hash = [&files = out.files] { HashSourceFiles(files); };
   RawDetections raw = ReadRawInput({source.data, source.ground_truth, source.query}, read, source.data_flag,
-                                   source.ground_truth_flag);
+                                   source.ground_truth_flag, request.hash ? hash : std::function<void()>{});
   out.raw_predictions = raw.predictions.size();
   out.raw_ground_truth = raw.ground_truth.size();
   out.raw_samples = raw.sample_tokens.size();
@@ -150,10 +155,7 @@ LoadedDetections LoadRawSource(const DetectionsSource& source, SourceForm form, 
     out.truth = std::move(m.truth);
   }
   if (request.query) out.query = std::move(m.query);
-  if (request.hash) {
-    HashSourceFiles(out.files);
-    out.sha256 = SourceDigest(form, out.files, request.match);
-  }
+  if (request.hash) out.sha256 = SourceDigest(form, out.files, request.match);
   return out;
 }
 

@@ -13,6 +13,7 @@
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
 #include "deflate_filter.hpp"
+#include "shuffle_filter.hpp"
 #include "guarded_child.hpp"
 #include "h5_strings.hpp"
 
@@ -251,6 +252,7 @@ void ChildRead(const std::string& name, std::uintmax_t file_bytes, const H5ReadR
                const std::string& kind, const Heartbeat& heartbeat, int fd) {
   H5::Exception::dontPrint();
   UseLibdeflateForDeflate();
+  UseFastUnshuffle();
   H5::H5File file;
   try {
     file.openFile(name, H5F_ACC_RDONLY);

@@ -5,6 +5,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -14,6 +15,7 @@
 #include "calib/error.hpp"
 #include "calib/math.hpp"
 #include "deflate_filter.hpp"
+#include "shuffle_filter.hpp"
 #include "guarded_child.hpp"
 #include "hdf5_strings.hpp"
 
@@ -242,6 +244,7 @@ void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawR
                   const Wanted& want, const detail::Heartbeat& heartbeat, int fd) {
   H5::Exception::dontPrint();
   detail::UseLibdeflateForDeflate();
+  detail::UseFastUnshuffle();
   try {
     H5::H5File file;
     try {
@@ -460,17 +463,21 @@ std::uintmax_t RegularFileSize(const std::string& name) {
 }
 
 // Runs the read (guarded unless asked not to) and returns its bundle's file.
-detail::ChildResult ReadGuarded(const std::string& name, const RawReadOptions& options, const Wanted& want) {
+// `beside` (or empty) runs in this process while the child reads, else after.
+detail::ChildResult ReadGuarded(const std::string& name, const RawReadOptions& options, const Wanted& want,
+                                const std::function<void()>& beside = {}) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
   const std::uintmax_t bytes = RegularFileSize(name);
   if (options.preflight == Preflight::kNone) {
     detail::ChildResult result = detail::MakeResultFile(name);
     ReadToBundle(name, bytes, options, want, [] {}, result.fd());
+    if (beside) beside();
     return result;
   }
   detail::GuardedChildOptions guard;
   guard.stall_seconds = options.stall_seconds;
+  guard.beside_child = beside;
   return detail::RunInGuardedChild(name, guard, [&](const detail::Heartbeat& heartbeat, int fd) {
     ReadToBundle(name, bytes, options, want, heartbeat, fd);
   });
@@ -490,9 +497,10 @@ bool RawReadOptions::IsValid(std::string* why) const {
   return true;
 }
 
-RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOptions& options) {
+RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOptions& options,
+                            const std::function<void()>& beside) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{true, true, false});
+  const detail::ChildResult result = ReadGuarded(name, options, Wanted{true, true, false}, beside);
   const detail::BundleReader bundle(result.fd(), name);
   RawFile out;
   out.raw = Assemble(bundle, name, true, &out.has_ground_truth);

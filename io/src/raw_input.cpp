@@ -5,7 +5,7 @@
 namespace calib::io {
 
 RawDetections ReadRawInput(const RawInputPaths& paths, const RawReadOptions& options, const std::string& pred_flag,
-                           const std::string& gt_flag) {
+                           const std::string& gt_flag, const std::function<void()>& beside) {
   const std::string pred = paths.predictions.string(), gt = paths.ground_truth.string();
   if (LooksLikeJson(paths.predictions)) {
     if (paths.ground_truth.empty()) {
@@ -19,13 +19,15 @@ RawDetections ReadRawInput(const RawInputPaths& paths, const RawReadOptions& opt
     NuScenesJsonOptions json;
     json.query_file = paths.query;
     json.hdf5 = options;
-    return ReadNuScenesJson(paths.predictions, paths.ground_truth, json);
+    RawDetections raw = ReadNuScenesJson(paths.predictions, paths.ground_truth, json);
+    if (beside) beside();
+    return raw;
   }
   if (!paths.query.empty()) {
     ThrowUsage("--query: only a results JSON names query rows (query_index); an HDF5 predictions file holds "
                "/predictions/query itself");
   }
-  RawFile file = ReadPredictionsFile(paths.predictions, options);
+  RawFile file = ReadPredictionsFile(paths.predictions, options, beside);
   if (paths.ground_truth.empty()) {
     if (!file.has_ground_truth) {
       ThrowUsage(gt_flag + ": " + pred + " (" + pred_flag + ") holds no /ground_truth; name the file that does");

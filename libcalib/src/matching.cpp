@@ -1,5 +1,6 @@
 #include "calib/matching.hpp"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -188,34 +189,53 @@ MatchIndex::MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score,
                             [&](Eigen::Index r) { return ids.gt[static_cast<size_t>(r)]; }, &gt_begin);
   gt_x_.resize(gt_sorted_.size());
   gt_y_.resize(gt_sorted_.size());
+  gt_label_.resize(gt_sorted_.size());
   for (size_t s = 0; s < gt_sorted_.size(); ++s) {
     gt_x_[s] = ground_truth.box(gt_sorted_[s], 0);
     gt_y_[s] = ground_truth.box(gt_sorted_[s], 1);
+    gt_label_[s] = ground_truth.label(gt_sorted_[s]);
   }
   IndexRuns(ids.pred, gt_begin);
 }
 
 void MatchIndex::IndexRuns(const std::vector<std::int64_t>& pred_sample_id, const std::vector<Eigen::Index>& gt_begin) {
+  // Two passes, so that neither chases rows at random more than once per
+  // prediction: first each prediction's run found in row order (its sample's
+  // ground truth is a contiguous stretch of gt_label_, sorted by label), into
+  // one record per row; then the records gathered in matching order. The
+  // runs are those of a scan in matching order: the same bits, and no
+  // thread writes another's slot (profiled: this was 8 % of `calib evaluate`
+  // on raw predictions, most of it cache misses).
+  struct RowRun {
+    double x, y;
+    Eigen::Index begin, end;
+  };
+  const auto rows = static_cast<size_t>(pred_.size());
+  std::vector<RowRun> by_row(rows);
+  const int* label_sorted = gt_label_.data();
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rows, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i < r.end(); ++i) {
+      const auto id = static_cast<size_t>(pred_sample_id[i]);
+      const int label = pred_.label(static_cast<Eigen::Index>(i));
+      const auto range = std::equal_range(label_sorted + gt_begin[id], label_sorted + gt_begin[id + 1], label);
+      by_row[i] = {pred_.box(static_cast<Eigen::Index>(i), 0), pred_.box(static_cast<Eigen::Index>(i), 1),
+                   range.first - label_sorted, range.second - label_sorted};
+    }
+  });
   const size_t n = order_.size();
   pred_x_.resize(n);
   pred_y_.resize(n);
   run_begin_.resize(n);
   run_end_.resize(n);
-  const Eigen::Index* sorted = gt_sorted_.data();
-  for (size_t k = 0; k < n; ++k) {
-    const Eigen::Index p = order_[k];
-    pred_x_[k] = pred_.box(p, 0);
-    pred_y_[k] = pred_.box(p, 1);
-    // This sample's ground truth of this class: a run of the sorted rows.
-    const auto id = static_cast<size_t>(pred_sample_id[static_cast<size_t>(p)]);
-    const int label = pred_.label(p);
-    const auto by_label = [this](Eigen::Index g, int c) { return gt_.label(g) < c; };
-    const Eigen::Index* begin = std::lower_bound(sorted + gt_begin[id], sorted + gt_begin[id + 1], label, by_label);
-    const Eigen::Index* end = begin;
-    while (end != sorted + gt_begin[id + 1] && gt_.label(*end) == label) ++end;
-    run_begin_[k] = begin - sorted;
-    run_end_[k] = end - sorted;
-  }
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k < r.end(); ++k) {
+      const RowRun& run = by_row[static_cast<size_t>(order_[k])];
+      pred_x_[k] = run.x;
+      pred_y_[k] = run.y;
+      run_begin_[k] = run.begin;
+      run_end_[k] = run.end;
+    }
+  });
 }
 
 std::span<const Eigen::Index> MatchIndex::ClassOrder(int label) const {

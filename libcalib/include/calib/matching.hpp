@@ -82,9 +82,10 @@ class MatchIndex {
   std::vector<Eigen::Index> label_begin_;   // order_[label_begin_[c], label_begin_[c + 1]) is class c
   std::vector<Eigen::Index> gt_count_;      // per label
   // Ground truth rows sorted by (sample id, label, row), and their centres
-  // in that order: a prediction's candidates are one contiguous run.
+  // and labels in that order: a prediction's candidates are one contiguous run.
   std::vector<Eigen::Index> gt_sorted_;
   std::vector<double> gt_x_, gt_y_;
+  std::vector<int> gt_label_;
   // Per position k of order_: the prediction's centre and its run of
   // candidates [run_begin_[k], run_end_[k]) in gt_sorted_ (matching walks
   // order_ in sequence, so these are read in sequence).

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 
 #include "calib/io/detections_file.hpp"
@@ -36,7 +37,11 @@ struct RawFile {
   RawDetections raw;
   bool has_ground_truth = false;
 };
-RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOptions& options = {});
+// `beside` (or empty) is this process's own work while the guarded child
+// reads (the input's hash), joined before the read returns; without a child
+// it runs after the read. The child's failure is reported before its own.
+RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOptions& options = {},
+                            const std::function<void()>& beside = {});
 
 // The ground truth of a file holding /ground_truth: a predictions file or a
 // detections file written by `calib match`. Its class and attribute names

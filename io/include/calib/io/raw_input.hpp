@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "calib/io/nuscenes_json.hpp"
@@ -21,8 +22,11 @@ struct RawInputPaths {
 // Reads and checks both. A results JSON takes a ground-truth JSON; an HDF5
 // predictions file an HDF5 ground truth (its own when `ground_truth` is
 // empty). A missing or mismatched partner is a usage Error naming the
-// flags `pred_flag` and `gt_flag`.
+// flags `pred_flag` and `gt_flag`. `beside` (or empty) runs while the
+// predictions file is read in its guarded child (ReadPredictionsFile), or
+// after the read where there is no child (a JSON, Preflight::kNone); once.
 RawDetections ReadRawInput(const RawInputPaths& paths, const RawReadOptions& options = {},
-                           const std::string& pred_flag = "--pred", const std::string& gt_flag = "--gt");
+                           const std::string& pred_flag = "--pred", const std::string& gt_flag = "--gt",
+                           const std::function<void()>& beside = {});
 
 }  // namespace calib::io
