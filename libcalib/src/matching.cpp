@@ -166,16 +166,28 @@ MatchIndex::MatchIndex(const BoxSet& predictions, const Eigen::ArrayXd& score,
   std::vector<Eigen::Index> all(static_cast<size_t>(n));
   std::iota(all.begin(), all.end(), Eigen::Index{0});
   order_ = CountingSort(all, num_labels, [&](Eigen::Index r) { return predictions.label(r); }, &label_begin_);
+  // The sort keys are gathered next to each row first: sorting the rows
+  // through the score and first-row arrays was a cache miss a comparison.
+  // The order is total (rows are distinct), so it is the same whatever the
+  // sort's algorithm.
+  struct SortKey {
+    double score;
+    Eigen::Index first_row, row;
+  };
   tbb::parallel_for(0, num_labels, [&](int c) {
-    const auto begin = order_.begin() + label_begin_[static_cast<size_t>(c)];
-    const auto end = order_.begin() + label_begin_[static_cast<size_t>(c) + 1];
-    std::sort(begin, end, [&](Eigen::Index a, Eigen::Index b) {
-      if (score(a) != score(b)) return score(a) > score(b);
-      const Eigen::Index fa = first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(a)])];
-      const Eigen::Index fb = first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(b)])];
-      if (fa != fb) return fa > fb;
-      return a > b;
+    const auto begin = static_cast<size_t>(label_begin_[static_cast<size_t>(c)]);
+    const auto end = static_cast<size_t>(label_begin_[static_cast<size_t>(c) + 1]);
+    std::vector<SortKey> keys(end - begin);
+    for (size_t k = begin; k < end; ++k) {
+      const Eigen::Index r = order_[k];
+      keys[k - begin] = {score(r), first_row[static_cast<size_t>(ids.pred[static_cast<size_t>(r)])], r};
+    }
+    std::sort(keys.begin(), keys.end(), [](const SortKey& a, const SortKey& b) {
+      if (a.score != b.score) return a.score > b.score;
+      if (a.first_row != b.first_row) return a.first_row > b.first_row;
+      return a.row > b.row;
     });
+    for (size_t k = begin; k < end; ++k) order_[k] = keys[k - begin].row;
   });
 
   std::vector<Eigen::Index> gt_all(static_cast<size_t>(ground_truth.size()));
@@ -252,16 +264,22 @@ void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_
   const auto last = static_cast<size_t>(label_begin_[static_cast<size_t>(label) + 1]);
   for (size_t k = first; k < last; ++k) {
     const double px = pred_x_[k], py = pred_y_[k];
-    double best = std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity(), best_squared = best;
     Eigen::Index best_at = -1;
     for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) {
       if (taken[static_cast<size_t>(s)]) continue;
       // np.linalg.norm(pred[:2] - gt[:2]): sqrt of the dot product, in that order.
       const double dx = px - gt_x_[static_cast<size_t>(s)];
       const double dy = py - gt_y_[static_cast<size_t>(s)];
-      const double d = std::sqrt(dx * dx + dy * dy);
+      const double squared = dx * dx + dy * dy;
+      // sqrt is monotone, so a candidate no nearer in squares is no nearer
+      // in distance; the root is taken only for the others, and compared as
+      // the devkit compares it (two squares may share a root: the first stays).
+      if (!(squared < best_squared)) continue;
+      const double d = std::sqrt(squared);
       if (d < best) {
         best = d;
+        best_squared = squared;
         best_at = s;
       }
     }
