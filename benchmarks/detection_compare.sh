@@ -84,6 +84,10 @@ awk -v c="$calib_wall" -v m="$devkit_metrics" -v p="$devkit_process" 'BEGIN {
   printf "ratio devkit metrics / calib wall: %.1fx; devkit process / calib wall: %.1fx\n", m / c, p / c }'
 awk -v c="$(median_of "$work/one_times" 1)" -v m="$devkit_metrics" -v p="$devkit_process" 'BEGIN {
   printf "ratio devkit metrics / calib one-process wall: %.1fx; devkit process / it: %.1fx\n", m / c, p / c }'
+# The devkit is single-threaded Python (its wall time is its CPU time); on a
+# shared machine calib's CPU time is the steadier figure.
+awk -v c="$(median_of "$work/one_times" 2)" -v m="$devkit_metrics" 'BEGIN {
+  printf "ratio devkit metrics / calib one-process CPU: %.1fx\n", m / c }'
 
 # The same figures: calib's evaluate --json against the devkit's summary.
 "$py" -c "
