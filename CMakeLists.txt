@@ -14,10 +14,11 @@ option(CALIB_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(CALIB_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(CALIB_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 # Options for the test programs' own sources only, after the build type's
-# flags. The sanitizer build of scripts/test.sh gives -O0: the test sources
-# (Catch2 2's header in each) then compile 2.4x faster, while the libraries
-# they test keep -O1 and the tests' run time stays in the libraries.
-set(CALIB_TEST_COMPILE_OPTIONS "" CACHE STRING "Extra compile options for the test programs' sources")
+# flags. By default -O1: the test sources (Catch2 2's header in each) compile
+# in 59 % of -O3's CPU time, and the tests' run time is in the libraries they
+# call, which keep the build type's flags. The sanitizer build of
+# scripts/test.sh gives -O0 (2.4x faster than -O1 under ASan).
+set(CALIB_TEST_COMPILE_OPTIONS "-O1" CACHE STRING "Extra compile options for the test programs' sources")
 separate_arguments(CALIB_TEST_COMPILE_OPTIONS_LIST UNIX_COMMAND "${CALIB_TEST_COMPILE_OPTIONS}")
 
 add_compile_options(-Wall -Wextra -Wpedantic)

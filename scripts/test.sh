@@ -36,13 +36,15 @@ if [ "${CALIB_SANITIZERS:-ON}" != OFF ]; then
   # onnxruntime and cluster tests (onnxruntime, SLURM and parallel are not
   # ours; calib's part of them, export, apply and sweep, runs in other
   # sanitized tests, and the ONNX reader's in calib_tests [onnx]), and
-  # eight long fitting tests (11 min of the 2 cores under ASan, run above in
-  # the Release build) whose code every other fitting test under the
-  # sanitizers runs too.
+  # eight long fitting tests and three long end-to-end ones (14 min of the 2
+  # cores under ASan, run above in the Release build) whose code other tests
+  # under the sanitizers run too (docs/robustness.md).
   slow="class-wise calibration lowers the test D-ECE|every NLopt global algorithm reaches the optimum"
   slow="$slow|Beta: every route lands on scipy's fit|class-wise variance calibration lowers the test MCA_xyz"
   slow="$slow|TS recovers a known variance scale|Depth recovers an affine variance-distance law"
   slow="$slow|known maps are recovered within their statistical error|DE keeps the same trials when the objective"
+  slow="$slow|gda's cells equal a plain sweep on gda-scored splits|end to end: features -> gda density"
+  slow="$slow|ties across frames and rows: copies of runs of equal scores"
   ASAN_OPTIONS=detect_leaks=1:detect_stack_use_after_return=1:check_initialization_order=1 \
   LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0" \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
