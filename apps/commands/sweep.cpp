@@ -40,7 +40,7 @@ std::string DensityAwareMethods(const SweepFlags& f) {
   for (const FitJob& job : PlanFits(f)) {
     const bool cls = job.task == Task::kClassification;
     const std::string item = (cls ? "cls:" : "reg:") + job.method;
-    if ((cls ? maps::TraitsOf(*ParseClsMethod(job.method)) : maps::TraitsOf(*ParseRegMethod(job.method))).density_aware &&
+    if (TraitsOfMethod(job.task, job.method).density_aware &&
         ("," + density_aware + ",").find("," + item + ",") == std::string::npos)
       density_aware += (density_aware.empty() ? "" : ",") + item;
   }

@@ -9,6 +9,12 @@
 #include "options/flag_text.hpp"
 
 namespace calib::app {
+
+const maps::MethodTraits& TraitsOfMethod(Task task, const std::string& method) {
+  return task == Task::kClassification ? maps::TraitsOf(*ParseClsMethod(method))
+                                       : maps::TraitsOf(*ParseRegMethod(method));
+}
+
 namespace {
 
 std::string GammaText(double g) {
@@ -57,8 +63,7 @@ std::vector<FitJob> PlanFits(const SweepFlags& f) {
   bool any_density_aware = false;
   for (const auto& [task, method] : methods) {
     const bool cls = task == Task::kClassification;
-    const maps::MethodTraits& traits = cls ? maps::TraitsOf(*ParseClsMethod(method))
-                                           : maps::TraitsOf(*ParseRegMethod(method));
+    const maps::MethodTraits& traits = TraitsOfMethod(task, method);
     const bool density_aware = traits.density_aware;
     any_density_aware = any_density_aware || density_aware;
     // A map gamma does not change (DA-IR) is fitted once, at the task's

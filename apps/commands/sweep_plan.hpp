@@ -51,6 +51,9 @@ struct FitJob {
 // The jobs in their canonical order (the order shards slice).
 std::vector<FitJob> PlanFits(const SweepFlags& f);
 
+// The traits (calib/maps) of a method the sweep names by task and name.
+const maps::MethodTraits& TraitsOfMethod(Task task, const std::string& method);
+
 // The settings of one job: what the sweep was given, its target and gain,
 // and its route (--fitter ceres falls back to DE where Ceres cannot fit).
 FitSettingInputs JobSettings(const SweepFlags& f, const FitJob& job, Fitter requested);

@@ -367,9 +367,7 @@ void SweepRun::PlanNaivePairs() {
   naive_job_.assign(total_jobs_, 0);
   for (size_t j = 1; bootstrap_options_.replicates > 0 && j < total_jobs_; ++j) {
     const FitJob& aware = fits_[j - 1];
-    const maps::MethodTraits& traits = aware.task == Task::kClassification
-                                           ? maps::TraitsOf(*ParseClsMethod(aware.method))
-                                           : maps::TraitsOf(*ParseRegMethod(aware.method));
+    const maps::MethodTraits& traits = TraitsOfMethod(aware.task, aware.method);
     if (!traits.density_aware) continue;
     for (size_t n = 1; n < total_jobs_; ++n) {
       const FitJob& naive = fits_[n - 1];
