@@ -11,8 +11,10 @@
 # the fetched mirror; tests/golden/nuscenes/README.md). Prints the medians:
 #   calib  `calib match --pred raw/val.h5` then `calib evaluate` on its
 #          output (both whole processes; evaluate measures calibration and
-#          detection quality), wall and CPU; and `calib evaluate --data
-#          raw/val.h5` alone (one process, matched on the fly);
+#          detection quality), wall and CPU; `calib evaluate --data
+#          raw/val.h5` alone (one process, matched on the fly); and the
+#          issue's comparison, match plus detection metrics as one process:
+#          `calib evaluate --data raw/val.h5 --detection-only`;
 #   devkit benchmarks/devkit_detection.py: its accumulate + calc_ap +
 #          calc_tp over every class and distance (DetectionEval.evaluate),
 #          and its whole process (json load, EvalBoxes, filters, metrics);
@@ -54,6 +56,10 @@ calib_run() {
   # One process: evaluate on the raw predictions (matched on the fly).
   /usr/bin/time -f '%e %U %S %M' -o "$work/t_one" "$calib" evaluate --data "$raw/val.h5" --json "$work/e1.json" >/dev/null
   awk '{ printf "%.3f %.3f %d\n", $1, $2 + $3, $4 }' "$work/t_one" >> "$work/one_times"
+  # Match plus detection metrics, the devkit's work, as one process.
+  /usr/bin/time -f '%e %U %S %M' -o "$work/t_det" "$calib" evaluate --data "$raw/val.h5" --detection-only \
+    --json "$work/d1.json" >/dev/null
+  awk '{ printf "%.3f %.3f %d\n", $1, $2 + $3, $4 }' "$work/t_det" >> "$work/det_times"
 }
 devkit_run() {
   local t0 t1
@@ -78,7 +84,11 @@ devkit_process=$(median_of "$work/devkit_times" 3)
 printf 'calib match + evaluate (two processes): median wall %8.2f s, CPU %8.2f s\n' "$calib_wall" "$calib_cpu"
 printf 'calib evaluate on raw (one process):     median wall %8.2f s, CPU %8.2f s, peak RSS %.0f MiB\n' \
   "$(median_of "$work/one_times" 1)" "$(median_of "$work/one_times" 2)" "$(( $(median_of "$work/one_times" 3) / 1024 ))"
+printf 'calib evaluate --detection-only on raw:  median wall %8.2f s, CPU %8.2f s, peak RSS %.0f MiB\n' \
+  "$(median_of "$work/det_times" 1)" "$(median_of "$work/det_times" 2)" "$(( $(median_of "$work/det_times" 3) / 1024 ))"
+echo "  its runs (wall CPU RSS-KiB): $(tr '\n' ';' < "$work/det_times")"
 printf 'devkit accumulate + calc_ap + calc_tp:  median      %8.2f s\n' "$devkit_metrics"
+echo "  its runs (metrics total process): $(tr '\n' ';' < "$work/devkit_times")"
 printf 'devkit whole process (load, filter, metrics): median %8.2f s\n' "$devkit_process"
 awk -v c="$calib_wall" -v m="$devkit_metrics" -v p="$devkit_process" 'BEGIN {
   printf "ratio devkit metrics / calib wall: %.1fx; devkit process / calib wall: %.1fx\n", m / c, p / c }'
@@ -88,13 +98,19 @@ awk -v c="$(median_of "$work/one_times" 1)" -v m="$devkit_metrics" -v p="$devkit
 # shared machine calib's CPU time is the steadier figure.
 awk -v c="$(median_of "$work/one_times" 2)" -v m="$devkit_metrics" 'BEGIN {
   printf "ratio devkit metrics / calib one-process CPU: %.1fx\n", m / c }'
+# The issue's figure: the devkit's metrics against calib's match plus
+# detection metrics as one whole process.
+awk -v w="$(median_of "$work/det_times" 1)" -v c="$(median_of "$work/det_times" 2)" -v m="$devkit_metrics" 'BEGIN {
+  printf "ratio devkit metrics / calib --detection-only: %.1fx by wall, %.1fx by CPU\n", m / w, m / c }'
 
 # The same figures: calib's evaluate --json against the devkit's summary.
 "$py" -c "
 import json
 c = json.load(open('$work/e.json'))['detection']; d = json.load(open('$work/devkit.json'))
 one = json.load(open('$work/e1.json'))['detection']
+only = json.load(open('$work/d1.json'))['detection']
 print('calib evaluate on raw: detection member %s that of match + evaluate' % ('equal to' if one == c else 'DIFFERENT from'))
+print('calib evaluate --detection-only: detection member %s that of match + evaluate' % ('equal to' if only == c else 'DIFFERENT from'))
 ok = abs(c['mean_ap'] - d['mean_ap']) <= 1e-9 and abs(c['nd_score'] - d['nd_score']) <= 1e-9
 print('figures: calib mAP %.10f NDS %.10f, devkit mAP %.10f NDS %.10f: %s' % (
     c['mean_ap'], c['nd_score'], d['mean_ap'], d['nd_score'], 'equal to 1e-9' if ok else 'DIFFERENT'))"

@@ -246,3 +246,57 @@ TEST_CASE("calib evaluate --artefact re-ranks by the artefact's scores for detec
   CHECK(bad.exit_status == 2);
   CHECK(bad.output.find("--detection-fit") != std::string::npos);
 }
+
+TEST_CASE("calib evaluate --detection-only reports the devkit's figures and nothing else",
+          "[detection][match][cli]") {
+  const auto dir = calib::test::TempDir("evaluate_detection_only");
+  const auto f = calib::test::LoadNuScenesFixture("barrier_cone");
+  const std::string raw = "--data '" + Fixture("barrier_cone", "results").string() + "' --gt '" +
+                          Fixture("barrier_cone", "gt").string() + "'";
+  // From the raw JSON forms (matched on the fly) and from a matched file.
+  const auto m = dir / "m.h5";
+  REQUIRE(calib::test::RunCalib("match --pred '" + Fixture("barrier_cone", "results").string() + "' --gt '" +
+                                Fixture("barrier_cone", "gt").string() + "' --out '" + m.string() + "'")
+              .exit_status == 0);
+  for (const std::string& data : {raw, "--data '" + m.string() + "'"}) {
+    INFO(data);
+    const auto only = calib::test::RunCalib("evaluate " + data + " --detection-only --json -");
+    INFO(only.output.substr(0, 2000));
+    REQUIRE(only.exit_status == 0);
+    const json j = json::parse(only.output);
+    CHECK(j["schema"] == "calib.evaluation");
+    CHECK(j["detection_only"] == true);
+    CHECK(!j.contains("metrics"));
+    CHECK(!j.contains("per_threshold"));
+    CheckSummaryJson(j["detection"], f.expected["metrics_summary"]);
+    // The same member as the full evaluation's, to the bit.
+    const auto full = calib::test::RunCalib("evaluate " + data + " --json - --no-curves");
+    REQUIRE(full.exit_status == 0);
+    CHECK(json::parse(full.output)["detection"] == j["detection"]);
+    const auto text = calib::test::RunCalib("evaluate " + data + " --detection-only");
+    CHECK(text.exit_status == 0);
+    CHECK(text.output.find("detection quality only") != std::string::npos);
+    CHECK(text.output.find("NDS") != std::string::npos);
+    CHECK(text.output.find("D-ECE") == std::string::npos);
+  }
+  // Flags that shape only calibration figures, and an input without ground
+  // truth: usage errors naming the flag, nothing written.
+  const auto plain = dir / "plain";
+  REQUIRE(calib::test::RunCalib("synth --out '" + plain.string() + "' --samples 60 --no-shift").exit_status == 0);
+  const auto out = dir / "out.json";
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {raw + " --thresholds 0.3", "--thresholds does not apply with --detection-only"},
+      {raw + " --mca-variant design", "--mca-variant does not apply with --detection-only"},
+      {raw + " --no-curves", "--no-curves does not apply with --detection-only"},
+      {raw + " --bootstrap 10", "--bootstrap does not apply with --detection-only"},
+      {"--data '" + (plain / "val.h5").string() + "'", "gives no detection quality"},
+  };
+  for (const auto& [args, fragment] : refused) {
+    INFO(args);
+    const auto r = calib::test::RunCalib("evaluate " + args + " --detection-only --json '" + out.string() + "'");
+    INFO(r.output);
+    CHECK(r.exit_status == 2);
+    CHECK(r.output.find(fragment) != std::string::npos);
+    CHECK(!std::filesystem::exists(out));
+  }
+}

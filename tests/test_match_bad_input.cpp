@@ -4,8 +4,11 @@
 
 #include <catch2/catch.hpp>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 
+#include "calib/error.hpp"
+#include "calib/io/detections_file.hpp"
 #include "calib/io/nuscenes_json.hpp"
 #include "calib/io/predictions_file.hpp"
 #include "nuscenes_fixture.hpp"
@@ -262,4 +265,73 @@ TEST_CASE("calib match's usage errors exit 2 naming the flag", "[match][bad-inpu
   CHECK(r3.exit_status == 2);
   CHECK(r3.output.find("--match-distance") != std::string::npos);
   CHECK(!fs::exists(dir / "o.h5"));
+}
+
+TEST_CASE("a predictions file read by two children reports what a read in one process reports",
+          "[match][bad-input]") {
+  // The guarded read splits a predictions file with ground truth between two
+  // children (the header and /predictions up to logit; var onwards and
+  // /ground_truth). Files with two faults, one in each stretch or both in
+  // one, must name the fault a sequential read meets first.
+  const fs::path dir = calib::test::TempDir("match_two_children");
+  const fs::path fixtures = calib::test::NuScenesFixtureDir();
+  const calib::RawDetections good =
+      calib::io::ReadNuScenesJson(fixtures / "random_small.results.json", fixtures / "random_small.gt.json");
+  const hsize_t n = static_cast<hsize_t>(good.predictions.size());
+  const hsize_t g = static_cast<hsize_t>(good.ground_truth.size());
+  // Replaces group/name by a [rows, cols] dataset of ones (cols 0: rank 1).
+  const auto replace = [](H5::H5File& f, const std::string& group, const std::string& name, hsize_t rows,
+                          hsize_t cols) {
+    H5::Group grp = f.openGroup(group);
+    if (grp.nameExists(name)) grp.unlink(name);
+    const hsize_t dims[2] = {rows, cols};
+    std::vector<double> ones(rows * std::max<hsize_t>(cols, 1), 1.0);
+    grp.createDataSet(name, H5::PredType::IEEE_F64LE, H5::DataSpace(cols == 0 ? 1 : 2, dims))
+        .write(ones.data(), H5::PredType::NATIVE_DOUBLE);
+  };
+  struct TwoFaults {
+    std::string name;
+    std::function<void(H5::H5File&)> edit;
+    std::string expected;  // the fault a sequential read meets first
+  };
+  const std::vector<TwoFaults> cases = {
+      {"box_and_var", [&](H5::H5File& f) { replace(f, "predictions", "box", n, 6); replace(f, "predictions", "var", n, 5); },
+       "'/predictions/box'"},
+      {"logit_and_gt", [&](H5::H5File& f) { replace(f, "predictions", "logit", 3, 0); replace(f, "ground_truth", "box", g, 6); },
+       "'/predictions/logit'"},
+      {"var_and_gt", [&](H5::H5File& f) { replace(f, "predictions", "var", n, 5); replace(f, "ground_truth", "box", g, 6); },
+       "'/predictions/var'"},
+      {"density_and_gt", [&](H5::H5File& f) { replace(f, "predictions", "density", 4, 0); replace(f, "ground_truth", "velocity", g, 3); },
+       "'/predictions/density'"},
+      {"gt_only", [&](H5::H5File& f) { replace(f, "ground_truth", "box", g, 6); }, "'/ground_truth/box'"},
+  };
+  for (const TwoFaults& c : cases) {
+    INFO("case " << c.name);
+    const fs::path p = dir / (c.name + ".h5");
+    calib::io::WritePredictionsFile(p, good);
+    {
+      H5::H5File f(p.string(), H5F_ACC_RDWR);
+      c.edit(f);
+    }
+    std::string guarded, sequential;
+    try {
+      calib::io::ReadPredictionsFile(p);
+    } catch (const calib::Error& e) {
+      guarded = e.what();
+    }
+    calib::io::RawReadOptions in_process;
+    in_process.preflight = calib::io::Preflight::kNone;
+    try {
+      calib::io::ReadPredictionsFile(p, in_process);
+    } catch (const calib::Error& e) {
+      sequential = e.what();
+    }
+    INFO(guarded);
+    CHECK(guarded.find(c.expected) != std::string::npos);
+    CHECK(guarded == sequential);
+    const auto r = calib::test::RunCalib("match --pred '" + p.string() + "' --out '" + (dir / "out.h5").string() + "'");
+    CHECK(r.exit_status == 3);
+    CHECK(r.output.find(c.expected) != std::string::npos);
+    CHECK(!fs::exists(dir / "out.h5"));
+  }
 }

@@ -40,6 +40,11 @@ struct EvaluateFlags {
   bool no_curves = false;
   BootstrapFlags bootstrap;  // the frame bootstrap (DESIGN section 14)
   std::optional<double> detection_fit;  // default: the grid's lowest threshold
+  // Detection quality alone (mAP, NDS, TP errors), no calibration figures.
+  bool detection_only = false;
+  // Flags with defaults, whether given (for --detection-only's refusals).
+  const CLI::Option* thresholds_option = nullptr;
+  const CLI::Option* mca_variant_option = nullptr;
 };
 
 std::string GridSummary(const std::vector<double>& grid) {
@@ -68,6 +73,8 @@ class EvaluateRun {
 
  private:
   void CheckFlags();
+  void CheckDetectionOnlyFlags() const;
+  void RequireDetectionQuality() const;
   void ReadArtefacts();
   io::DetectionsRequest Request() const;
   void Load();
@@ -78,7 +85,9 @@ class EvaluateRun {
   void EvaluateDetection();
   void FillContext();
   void PrintCalibration() const;
+  void PrintDetectionOnlyHeader() const;
   void PrintDetection() const;
+  nlohmann::json ResultJson(size_t k) const;
   nlohmann::json ArtefactJson(size_t k) const;
   nlohmann::json Json() const;
   void WriteJson() const;
@@ -124,13 +133,18 @@ int EvaluateRun::Run() {
   CheckFlags();
   ReadArtefacts();
   Load();
+  RequireDetectionQuality();
   DrawResamples();
   CheckDetectionFit();
   EvaluateCalibration();
   EvaluateDetection();
   FillContext();
   if (flags_.json != "-") {
-    PrintCalibration();
+    if (flags_.detection_only) {
+      PrintDetectionOnlyHeader();
+    } else {
+      PrintCalibration();
+    }
     PrintDetection();
   }
   if (!flags_.json.empty()) WriteJson();
@@ -145,6 +159,34 @@ void EvaluateRun::CheckFlags() {
   for (const auto& path : flags_.artefacts) RefuseOutputOverInput(flags_.json, "--json", path, "--artefact");
   options_.mca_variant = ParseMcaVariant(flags_.mca_variant, "--mca-variant");
   options_.keep_curves = !flags_.no_curves;
+  if (flags_.detection_only) CheckDetectionOnlyFlags();
+}
+
+// The flags that shape only calibration figures do nothing with
+// --detection-only: refused, as every flag that does not apply is.
+void EvaluateRun::CheckDetectionOnlyFlags() const {
+  const auto refuse = [](const std::string& flag, const std::string& why) {
+    ThrowUsage(flag + " does not apply with --detection-only: " + why);
+  };
+  if (flags_.thresholds_option && flags_.thresholds_option->count() > 0)
+    refuse("--thresholds", "detection quality uses every detection of the part, whatever the grid (pick an "
+                           "artefact's fit with --detection-fit)");
+  if (flags_.mca_variant_option && flags_.mca_variant_option->count() > 0)
+    refuse("--mca-variant", "it is a calibration figure's variant");
+  if (flags_.no_curves) refuse("--no-curves", "the curves are calibration figures");
+  if (flags_.bootstrap.bootstrap > 0)
+    refuse("--bootstrap", "its intervals are computed with the calibration figures' (leave --detection-only out)");
+}
+
+// --detection-only needs ground truth: a raw source, or a detections file
+// with /ground_truth.
+void EvaluateRun::RequireDetectionQuality() const {
+  if (!flags_.detection_only || detection_input_) return;
+  ThrowUsage("--detection-only: " + data_ + " gives no detection quality (" +
+             (detection_absent_.empty() ? std::string("it has no /ground_truth; give raw predictions with their "
+                                                      "ground truth, or a file written by calib match")
+                                        : detection_absent_) +
+             ")");
 }
 
 // The artefacts, and the grid: --thresholds, else the first artefact's,
@@ -183,6 +225,10 @@ io::DetectionsRequest EvaluateRun::Request() const {
   request.float32_boxes = read.float32_boxes;
   request.truth = true;
   request.hash = !flags_.json.empty();
+  if (flags_.detection_only) {
+    // Detection quality reads the boxes, the scores and /ground_truth only.
+    request.datasets.var = request.datasets.gt = request.datasets.var_calibrated = false;
+  }
   return request;
 }
 
@@ -228,6 +274,14 @@ void EvaluateRun::CheckDetectionFit() const {
 
 void EvaluateRun::EvaluateCalibration() {
   fit_threshold_ = flags_.detection_fit.value_or(thresholds_.front());
+  if (flags_.detection_only) {
+    for (size_t k = 0; k < artefacts_.size(); ++k) {
+      CheckSameClasses(artefacts_[k], d_, data_);
+      labels_.push_back(ArtefactLabel(artefacts_[k]));
+      given_.push_back(&artefacts_[k]);
+    }
+    return;
+  }
   // The input takes the detections' arrays rather than copying them, but for
   // those the artefacts read again (their maps' inputs).
   ArtefactInputs keep;
@@ -271,11 +325,17 @@ void EvaluateRun::FillContext() {
   ctx_.calib_fraction = flags_.calib_fraction;
   ctx_.n_detections = static_cast<Eigen::Index>(rows_.size());
   ctx_.label = "uncalibrated";
+  ctx_.sha256 = sha256_;  // empty without --json: it is hashed only for the JSON
+  if (!input_) return;  // --detection-only
   ctx_.confidence_source = input_->confidence_source;
   ctx_.variance_source = input_->variance_source;
   ctx_.regression_absent_reason = input_->regression_absent_reason;
   ctx_.mca_variant = flags_.mca_variant;
-  ctx_.sha256 = sha256_;  // empty without --json: it is hashed only for the JSON
+}
+
+void EvaluateRun::PrintDetectionOnlyHeader() const {
+  std::cout << "calib evaluate: " << data_ << (loaded_.raw() ? " (matched on the fly)" : "") << " (part "
+            << ctx_.part << ", " << rows_.size() << " detections): detection quality only\n";
 }
 
 void EvaluateRun::PrintCalibration() const {
@@ -323,16 +383,25 @@ void EvaluateRun::PrintDetection() const {
   }
 }
 
+// Result k's calibration figures (0 the detector, k + 1 artefact k), or
+// with --detection-only what names the result and its input.
+nlohmann::json EvaluateRun::ResultJson(size_t k) const {
+  io::EvaluationContext c = ctx_;
+  if (k > 0) {
+    c.label = ArtefactLabel(artefacts_[k - 1]);
+    if (artefacts_[k - 1].task() == Task::kClassification) {
+      c.confidence_source = "artefact " + flags_.artefacts[k - 1];
+    } else {
+      c.variance_source = "artefact " + flags_.artefacts[k - 1];
+    }
+  }
+  if (flags_.detection_only) return io::DetectionOnlyEvaluationToJson(d_.class_names, c);
+  return io::EvaluationToJson(k == 0 ? e_ : calibrated_[k - 1], d_.class_names, c);
+}
+
 // Artefact k's result: its figures, intervals and detection quality.
 nlohmann::json EvaluateRun::ArtefactJson(size_t k) const {
-  io::EvaluationContext c = ctx_;
-  c.label = ArtefactLabel(artefacts_[k]);
-  if (artefacts_[k].task() == Task::kClassification) {
-    c.confidence_source = "artefact " + flags_.artefacts[k];
-  } else {
-    c.variance_source = "artefact " + flags_.artefacts[k];
-  }
-  nlohmann::json r = io::EvaluationToJson(calibrated_[k], d_.class_names, c);
+  nlohmann::json r = ResultJson(k + 1);
   if (boot_) io::AddIntervalsToJson(intervals_[k + 1], nullptr, &r);
   if (detection_->input) {
     const bool reranked = artefacts_[k].task() == Task::kClassification;
@@ -354,7 +423,7 @@ nlohmann::json EvaluateRun::ArtefactJson(size_t k) const {
 // The detector's result; with artefacts, the first artefact's, and with two
 // or more every result under `results`.
 nlohmann::json EvaluateRun::Json() const {
-  nlohmann::json out = io::EvaluationToJson(e_, d_.class_names, ctx_);
+  nlohmann::json out = ResultJson(0);
   if (boot_) io::AddIntervalsToJson(intervals_[0], nullptr, &out);
   if (detection_->input) {
     out["detection"] = io::DetectionQualityToJson(detection_->detector, detection_->input->score_source);
@@ -400,20 +469,24 @@ Command RegisterEvaluate(CLI::App& app) {
                  "share of the samples that form the calibration part, in (0, 1)")
       ->check(SettingValidator("calib-fraction"))
       ->capture_default_str();
-  app.add_option("--thresholds", flags->thresholds,
-                 "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05 (default: the first artefact's grid, "
-                 "else 0.05:0.60:0.05)");
+  flags->thresholds_option =
+      app.add_option("--thresholds", flags->thresholds,
+                     "GRID: 0.3, 0.1,0.3 or 0.05:0.60:0.05 (default: the first artefact's grid, "
+                     "else 0.05:0.60:0.05)");
   app.add_option("--artefact", flags->artefacts,
                  "artefact(s) to apply at each threshold, compared side by side");
   app.add_option("--json", flags->json, "write machine-readable results to OUT, or - for stdout");
-  app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")
-      ->capture_default_str();
+  flags->mca_variant_option =
+      app.add_option("--mca-variant", flags->mca_variant, "design or uncertainty-toolbox")->capture_default_str();
   app.add_option("--detection-fit", flags->detection_fit,
                  "the threshold whose fit calibrates the scores that detection quality ranks, for files with "
                  "/ground_truth (default: the lowest of the grid)")
       ->check(RealIn(0.0, false, 1.0, false));
   app.add_flag("--no-curves", flags->no_curves,
                "leave reliability bins and coverage curves out of --json");
+  app.add_flag("--detection-only", flags->detection_only,
+               "detection quality alone (AP, mAP, TP errors, NDS; needs ground truth): no calibration figures, "
+               "and in --json no metrics, only `detection`");
   AddBootstrapFlags(app, &flags->bootstrap);
   return [flags]() { return RunEvaluate(*flags); };
 }

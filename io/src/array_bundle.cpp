@@ -3,9 +3,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstring>
 
 #include "calib/error.hpp"
+#include "joined_parallel_for.hpp"
 #include "page_advice.hpp"
 
 namespace calib::io::detail {
@@ -69,36 +72,83 @@ void BundleWriter::Values(std::uint64_t first, const void* data, std::uint64_t c
 
 void BundleWriter::Strings(const std::string& name, const std::vector<std::string>& values) {
   Begin(name, BundleType::kStrings, values.size(), 1);
+  // One write for the whole list (a write a string was 80,000 system calls
+  // for 40,000 sample tokens).
+  std::string bytes;
   for (const auto& s : values) {
-    Count(s.size());
-    Put(s.data(), s.size(), at_);
-    at_ += s.size();
+    const std::uint64_t n = s.size();
+    bytes.append(reinterpret_cast<const char*>(&n), sizeof n);
+    bytes += s;
   }
+  Put(bytes.data(), bytes.size(), at_);
+  at_ += bytes.size();
 }
 
-BundleReader::BundleReader(int fd, std::string name) : fd_(fd), name_(std::move(name)) {
+BundleReader::BundleReader(int fd, std::string name) : name_(std::move(name)) { Index(fd); }
+
+BundleReader::BundleReader(const std::vector<int>& fds, std::string name) : name_(std::move(name)) {
+  for (int fd : fds) Index(fd);
+}
+
+namespace {
+
+// Reads the index of a bundle through a buffer: a bundle's strings (40,000
+// sample tokens) were two preads each.
+class BufferedCursor {
+ public:
+  BufferedCursor(int fd, std::uint64_t size, const std::string& name) : fd_(fd), size_(size), name_(name) {}
+  std::uint64_t at() const { return at_; }
+  std::uint64_t left() const { return size_ - at_; }
+  void Skip(std::uint64_t n) { at_ += n; }
+  void Read(void* out, std::uint64_t n) {
+    if (n > left()) throw Error(ErrorCode::kOther, name_ + ": the reader's result is truncated");
+    auto* o = static_cast<char*>(out);
+    while (n > 0) {
+      if (at_ < begin_ || at_ >= begin_ + buffer_.size()) Fill();
+      const std::uint64_t take = std::min<std::uint64_t>(n, begin_ + buffer_.size() - at_);
+      std::memcpy(o, buffer_.data() + (at_ - begin_), take);
+      o += take;
+      at_ += take;
+      n -= take;
+    }
+  }
+
+ private:
+  void Fill() {
+    begin_ = at_;
+    buffer_.resize(static_cast<size_t>(std::min<std::uint64_t>(kBuffer, size_ - at_)));
+    PreadAll(fd_, buffer_.data(), buffer_.size(), begin_, name_);
+  }
+  static constexpr std::uint64_t kBuffer = 64 << 10;
+  int fd_;
+  std::uint64_t size_;
+  const std::string& name_;
+  std::uint64_t at_ = 0, begin_ = 0;
+  std::vector<char> buffer_;
+};
+
+}  // namespace
+
+void BundleReader::Index(int fd) {
   struct stat info {};
   if (fstat(fd, &info) != 0) throw Error(ErrorCode::kOther, name_ + ": cannot read the reader's result");
-  const auto size = static_cast<std::uint64_t>(info.st_size);
-  std::uint64_t at = 0;
+  BufferedCursor in(fd, static_cast<std::uint64_t>(info.st_size), name_);
   const auto count = [&] {
     std::uint64_t n = 0;
-    if (size - at < sizeof n) throw Error(ErrorCode::kOther, name_ + ": the reader's result is truncated");
-    PreadAll(fd_, &n, sizeof n, at, name_);
-    at += sizeof n;
+    in.Read(&n, sizeof n);
     return n;
   };
   const auto text = [&] {
     const std::uint64_t n = count();
-    if (n > size - at) throw Error(ErrorCode::kOther, name_ + ": the reader's result is truncated");
+    if (n > in.left()) throw Error(ErrorCode::kOther, name_ + ": the reader's result is truncated");
     std::string s(n, '\0');
-    PreadAll(fd_, s.data(), n, at, name_);
-    at += n;
+    in.Read(s.data(), n);
     return s;
   };
-  while (at < size) {
+  while (in.left() > 0) {
     const std::string key = text();
     BundleRecord r;
+    r.fd = fd;
     r.type = static_cast<BundleType>(count());
     r.rows = count();
     r.cols = count();
@@ -106,13 +156,15 @@ BundleReader::BundleReader(int fd, std::string name) : fd_(fd), name_(std::move(
       for (std::uint64_t i = 0; i < r.rows; ++i) r.strings.push_back(text());
     } else {
       const std::uint64_t element = ElementSize(r.type);
-      if (element == 0 || (r.cols != 0 && r.rows > (size - at) / element / r.cols)) {
+      if (element == 0 || (r.cols != 0 && r.rows > in.left() / element / r.cols)) {
         throw Error(ErrorCode::kOther, name_ + ": the reader's result is malformed");
       }
-      r.offset = at;
-      at += r.rows * r.cols * element;
+      r.offset = in.at();
+      in.Skip(r.rows * r.cols * element);
     }
-    records_[key] = std::move(r);
+    if (!records_.emplace(key, std::move(r)).second) {
+      throw Error(ErrorCode::kOther, name_ + ": the reader's result is malformed (" + key + " twice)");
+    }
   }
 }
 
@@ -126,10 +178,18 @@ void BundleReader::Copy(const std::string& key, void* out) const {
   const BundleRecord& r = At(key);
   const std::uint64_t bytes = r.rows * r.cols * ElementSize(r.type);
   // Faulting fresh pages one by one was most of a read's time: huge pages
-  // where the kernel has them, and the pages populated in one call.
+  // where the kernel has them, and the pages populated in one call. The
+  // copy of a large record (the kernel's page zeroing and copying, 0.4 s
+  // of the main thread for 1.1 M predictions) runs in blocks on every core.
   AdviseHugePages(out, bytes);
-  Populate(out, bytes);
-  PreadAll(fd_, out, bytes, r.offset, name_);
+  constexpr std::uint64_t kBlock = 4 << 20;
+  auto* bytes_out = static_cast<char*>(out);
+  // Threads joined before it returns: a guarded read may fork next.
+  JoinedParallelFor(static_cast<size_t>((bytes + kBlock - 1) / kBlock), [&](size_t b) {
+    const std::uint64_t from = b * kBlock, size = std::min(kBlock, bytes - from);
+    Populate(bytes_out + from, size);
+    PreadAll(r.fd, bytes_out + from, size, r.offset + from, name_);
+  });
 }
 
 }  // namespace calib::io::detail

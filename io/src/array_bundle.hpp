@@ -40,6 +40,7 @@ struct BundleRecord {
   BundleType type = BundleType::kI64;
   std::uint64_t rows = 0, cols = 0;
   std::uint64_t offset = 0;             // of the values in the memory file
+  int fd = -1;                          // the memory file that holds them
   std::vector<std::string> strings;     // kStrings
 };
 
@@ -48,13 +49,17 @@ class BundleReader {
   // Indexes every record of `fd`; bytes that are not a bundle give an Error
   // with ErrorCode::kOther naming `name`.
   BundleReader(int fd, std::string name);
+  // The records of several memory files (the parts of one read, each from a
+  // child of its own); a key in two of them is malformed.
+  BundleReader(const std::vector<int>& fds, std::string name);
   bool Has(const std::string& key) const { return records_.count(key) != 0; }
   const BundleRecord& At(const std::string& key) const;
-  // Copies a record's values into `out` (rows * cols elements of its type).
+  // Copies a record's values into `out` (rows * cols elements of its type),
+  // large records in blocks on every core.
   void Copy(const std::string& key, void* out) const;
 
  private:
-  int fd_;
+  void Index(int fd);
   std::string name_;
   std::map<std::string, BundleRecord> records_;
 };

@@ -27,6 +27,7 @@
 #include "h5_strings.hpp"
 #include "hdf5_writer.hpp"
 #include "joined_parallel_for.hpp"
+#include "row_checks.hpp"
 
 namespace calib::io {
 namespace {
@@ -493,22 +494,10 @@ void ReadToWire(const ReadContext& ctx, const Open& open, int result_fd) {
   }
 }
 
-// The shapes, then the row rules over blocks of rows checked in parallel;
-// the first violating row is the first of the first block that has one,
-// as a check from the top would find.
+// The shapes, then the row rules (in parallel blocks).
 void CheckRows(const std::string& name, const Detections& d) {
   if (auto v = FindShapeViolation(d)) Reject(name, *v);
-  constexpr Eigen::Index kBlock = 1 << 16;
-  const Eigen::Index n = d.size();
-  const auto blocks = static_cast<std::size_t>((n + kBlock - 1) / kBlock);
-  std::vector<std::optional<Violation>> found(blocks);
-  detail::JoinedParallelFor(blocks, [&](std::size_t b) {
-    const auto begin = static_cast<Eigen::Index>(b) * kBlock;
-    found[b] = FindRowViolation(d, begin, std::min(n, begin + kBlock));
-  });
-  for (const auto& v : found) {
-    if (v) Reject(name, *v);
-  }
+  if (auto v = detail::FirstRowViolation(d)) Reject(name, *v);
 }
 
 // The parts a guarded read is split into (ReadPart): with two or more box

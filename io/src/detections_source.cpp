@@ -18,6 +18,7 @@
 #include "calib/io/raw_input.hpp"
 #include "calib/io/sha256.hpp"
 #include "guarded_h5_reader.hpp"
+#include "row_checks.hpp"
 
 namespace calib::io {
 namespace {
@@ -67,7 +68,7 @@ bool IsPredictionsFile(const std::filesystem::path& path) {
 // the raw rules; this is the same check every detections file gets.
 void CheckMatchedRows(const std::string& name, const Detections& d) {
   std::optional<Violation> v = FindShapeViolation(d);
-  if (!v) v = FindRowViolation(d, 0, d.size());
+  if (!v) v = detail::FirstRowViolation(d);
   if (!v) return;
   std::string msg = name + ": matched detections, dataset '/detections/" + v->dataset + "'";
   if (v->row >= 0) msg += ", row " + std::to_string(v->row);

@@ -123,8 +123,10 @@ json PooledCurves(const Evaluation& e) {
 
 }  // namespace
 
-json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class_names,
-                      const EvaluationContext& ctx) {
+namespace {
+
+// What every evaluation JSON opens with: the schema, the label, the input.
+json EvaluationHeader(const EvaluationContext& ctx) {
   json out;
   out["schema"] = "calib.evaluation";
   out["schema_version"] = 1;
@@ -136,6 +138,21 @@ json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class
                   {"n_detections", ctx.n_detections}};
   if (!ctx.sha256.empty()) out["input"]["sha256"] = ctx.sha256;
   if (!ctx.source.is_null()) out["input"]["source"] = ctx.source;
+  return out;
+}
+
+}  // namespace
+
+json DetectionOnlyEvaluationToJson(const std::vector<std::string>& class_names, const EvaluationContext& ctx) {
+  json out = EvaluationHeader(ctx);
+  out["detection_only"] = true;
+  out["class_names"] = class_names;
+  return out;
+}
+
+json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class_names,
+                      const EvaluationContext& ctx) {
+  json out = EvaluationHeader(ctx);
   out["sources"] = {{"confidence", ctx.confidence_source}, {"variance", ctx.variance_source}};
   out["mca_variant"] = ctx.mca_variant;
   json thresholds = json::array();

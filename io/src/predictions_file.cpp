@@ -180,23 +180,54 @@ void ReadRootAttributes(const H5::H5File& file, const Source& src) {
   src.heartbeat();
 }
 
+// Which datasets of /predictions a part of a read takes: all, those before
+// var (in the order below), or var and those after it.
+enum class PredictionColumns { kAll, kBeforeVar, kFromVar };
+
+// The rows of `group`'s label dataset, for a part that does not read it (the
+// part that does checks it; its failure comes first), or -1.
+Eigen::Index LabelRows(const H5::Group& g) {
+  if (!g.nameExists("label") || g.childObjType("label") != H5O_TYPE_DATASET) return -1;
+  const H5::DataSpace space = g.openDataSet("label").getSpace();
+  if (space.getSimpleExtentNdims() != 1) return -1;
+  hsize_t rows = 0;
+  space.getSimpleExtentDims(&rows);
+  return static_cast<Eigen::Index>(rows);
+}
+
 // The datasets of one box group: the required ones, then the optional ones
 // where present.
-void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictions, const Source& src) {
+void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictions, const Source& src,
+                  PredictionColumns columns = PredictionColumns::kAll) {
   if (!file.nameExists(group_name)) {
     ThrowInvalidData(src.name + ": the group /" + group_name + " is missing (DESIGN section 11)");
   }
   const H5::Group g = file.openGroup(group_name);
   const std::string prefix = std::string(group_name) + "/";
+  const auto optional_in = [&](Eigen::Index n) {
+    return [&, n](const char* name, Eigen::Index cols, Kind kind) {
+      if (g.nameExists(name)) ReadDataset(g, group_name, name, n, cols, kind, src, prefix + name);
+    };
+  };
+  const auto read_from_var = [&](Eigen::Index n) {
+    const auto optional = optional_in(n);
+    optional("var", kBoxDims, Kind::kFloat);
+    optional("density", 1, Kind::kFloat);
+    optional("z_dens", 1, Kind::kFloat);
+    optional("query", 0, Kind::kFloat32);
+  };
+  if (columns == PredictionColumns::kFromVar) {
+    const Eigen::Index n = LabelRows(g);
+    if (n >= 0) read_from_var(n);
+    return;
+  }
   for (const char* required : {"sample", "label", "box"}) {
     if (!g.nameExists(required)) RejectDataset(src.name, prefix + required, -1, "is missing; it is required (DESIGN section 11)");
   }
   const Eigen::Index n = ReadDataset(g, group_name, "label", -1, 1, Kind::kInt32, src, prefix + "label");
   ReadDataset(g, group_name, "sample", n, 1, Kind::kInteger, src, prefix + "sample");
   ReadDataset(g, group_name, "box", n, kBoxDims, Kind::kFloat, src, prefix + "box");
-  const auto optional = [&](const char* name, Eigen::Index cols, Kind kind) {
-    if (g.nameExists(name)) ReadDataset(g, group_name, name, n, cols, kind, src, prefix + name);
-  };
+  const auto optional = optional_in(n);
   optional("velocity", 2, Kind::kFloat);
   optional("attribute", 1, Kind::kInt32);
   optional("ego_translation", 0, Kind::kFloat);
@@ -206,10 +237,7 @@ void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictio
     }
     optional("score", 1, Kind::kFloat);
     optional("logit", 1, Kind::kFloat);
-    optional("var", kBoxDims, Kind::kFloat);
-    optional("density", 1, Kind::kFloat);
-    optional("z_dens", 1, Kind::kFloat);
-    optional("query", 0, Kind::kFloat32);
+    if (columns == PredictionColumns::kAll) read_from_var(n);
   } else {
     optional("num_pts", 1, Kind::kInt32);
   }
@@ -238,7 +266,26 @@ void ReadSamples(const H5::H5File& file, const Source& src) {
 struct Wanted {
   bool predictions = false, ground_truth = false, detection_extras = false, query = false;
   bool ground_truth_required = false;  // else read only where present
+  bool header = true;  // the schema, the root attributes and /samples
+  PredictionColumns prediction_columns = PredictionColumns::kAll;
 };
+
+// A predictions file with its ground truth is read by two children at once
+// (1.1 M predictions and 1.3 M boxes were 0.7 s of inflating in one child):
+// the first reads the header and the predictions' datasets before var, the
+// second var and the datasets after it, then the ground truth, so that each
+// reads a consecutive stretch of the one child's order (about 100 and 140 MB
+// of deflated data here). The verdict of the first part that fails is then
+// the failure a read in one child reports.
+std::vector<Wanted> PartsOf(const Wanted& want) {
+  if (!want.predictions || !want.ground_truth || want.detection_extras || want.query) return {want};
+  Wanted first = want, second = want;
+  first.ground_truth = false;
+  first.prediction_columns = PredictionColumns::kBeforeVar;
+  second.header = false;
+  second.prediction_columns = PredictionColumns::kFromVar;
+  return {first, second};
+}
 
 void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawReadOptions& options,
                   const Wanted& want, const detail::Heartbeat& heartbeat, int fd) {
@@ -259,10 +306,12 @@ void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawR
       ReadDataset(file.openGroup("/"), "", "query", -1, 0, Kind::kFloat32, src, "query");
       return;
     }
-    CheckSchema(file, src, !want.predictions);
-    ReadRootAttributes(file, src);
-    ReadSamples(file, src);
-    if (want.predictions) ReadBoxGroup(file, "predictions", true, src);
+    if (want.header) {
+      CheckSchema(file, src, !want.predictions);
+      ReadRootAttributes(file, src);
+      ReadSamples(file, src);
+    }
+    if (want.predictions) ReadBoxGroup(file, "predictions", true, src, want.prediction_columns);
     if (want.ground_truth && (file.nameExists("ground_truth") || want.ground_truth_required)) {
       ReadBoxGroup(file, "ground_truth", false, src);
     }
@@ -288,6 +337,7 @@ class Assembler {
   Assembler(const detail::BundleReader& bundle, std::string name) : b_(bundle), name_(std::move(name)) {}
 
   bool Has(const std::string& key) const { return b_.Has(key); }
+  std::uint64_t Columns(const std::string& key) const { return b_.At(key).cols; }
   std::vector<std::string> Strings(const std::string& key) const { return b_.Has(key) ? b_.At(key).strings : std::vector<std::string>{}; }
 
   Eigen::ArrayXd Doubles(const std::string& key) const {
@@ -306,7 +356,9 @@ class Assembler {
     if (r.type != detail::BundleType::kI32) throw Error(ErrorCode::kOther, name_ + ": the reader's result has " + key + " of another type");
     Eigen::ArrayXi out(static_cast<Eigen::Index>(r.rows));
     b_.Copy(key, out.data());
-    for (Eigen::Index i = 0; i < out.size(); ++i) {
+    // One vectorised pass; the row loop only to name the first bad row.
+    const bool in_range = (out.cast<std::int64_t>() >= lo && out.cast<std::int64_t>() < hi).all();
+    for (Eigen::Index i = 0; i < out.size() && !in_range; ++i) {
       if (out(i) < lo || out(i) >= hi) RejectDataset(name_, key, i, "is " + std::to_string(out(i)) + "; " + rule);
     }
     return out;
@@ -361,21 +413,23 @@ void ReadBoxes(const Assembler& a, const std::string& group, const Names& names,
   }
   const std::int64_t samples = names.tokens.empty() ? (sample_ego ? sample_ego->rows() : -1)
                                                     : static_cast<std::int64_t>(names.tokens.size());
-  for (Eigen::Index i = 0; i < n && samples >= 0; ++i) {
+  const bool samples_in_range = samples < 0 || (b.sample >= 0 && b.sample < samples).all();
+  for (Eigen::Index i = 0; i < n && !samples_in_range; ++i) {
     if (b.sample(i) < 0 || b.sample(i) >= samples) {
       RejectDataset(file, group + "/sample", i,
                     "is " + std::to_string(b.sample(i)) + "; with /samples it must index them, in [0, " +
                         std::to_string(samples) + ")");
     }
   }
-  b.ego_offset.resize(n, 2);
-  if (a.Has(group + "/ego_translation")) {
-    const Eigen::ArrayXXd e = a.AnyMatrix(group + "/ego_translation");
-    if (e.cols() < 2 || e.cols() > 3) {
-      RejectDataset(file, group + "/ego_translation", -1, "must be [N, 2] or [N, 3]");
-    }
+  const std::string ego = group + "/ego_translation";
+  if (a.Has(ego) && a.Columns(ego) == 2) {
+    b.ego_offset = a.Matrix<2>(ego);  // no second copy
+  } else if (a.Has(ego)) {
+    const Eigen::ArrayXXd e = a.AnyMatrix(ego);
+    if (e.cols() < 2 || e.cols() > 3) RejectDataset(file, ego, -1, "must be [N, 2] or [N, 3]");
     b.ego_offset = e.leftCols(2);
   } else {
+    b.ego_offset.resize(n, 2);
     for (Eigen::Index i = 0; i < n; ++i) {
       b.ego_offset(i, 0) = b.box(i, 0) - (sample_ego ? (*sample_ego)(b.sample(i), 0) : 0.0);
       b.ego_offset(i, 1) = b.box(i, 1) - (sample_ego ? (*sample_ego)(b.sample(i), 1) : 0.0);
@@ -462,25 +516,45 @@ std::uintmax_t RegularFileSize(const std::string& name) {
   return static_cast<std::uintmax_t>(info.st_size);
 }
 
-// Runs the read (guarded unless asked not to) and returns its bundle's file.
-// `beside` (or empty) runs in this process while the child reads, else after.
-detail::ChildResult ReadGuarded(const std::string& name, const RawReadOptions& options, const Wanted& want,
-                                const std::function<void()>& beside = {}) {
+// The memory files of one read, open while its bundle is read.
+struct ReadResult {
+  std::vector<detail::ChildResult> files;
+  std::vector<int> fds() const {
+    std::vector<int> out;
+    for (const auto& f : files) out.push_back(f.fd());
+    return out;
+  }
+};
+
+// Runs the read (guarded unless asked not to), its parts in children of
+// their own, and returns their bundles' files. `beside` (or empty) runs in
+// this process while the children read, else after.
+ReadResult ReadGuarded(const std::string& name, const RawReadOptions& options, const Wanted& want,
+                       const std::function<void()>& beside = {}) {
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
   const std::uintmax_t bytes = RegularFileSize(name);
+  const std::vector<Wanted> parts = PartsOf(want);
+  ReadResult result;
   if (options.preflight == Preflight::kNone) {
-    detail::ChildResult result = detail::MakeResultFile(name);
-    ReadToBundle(name, bytes, options, want, [] {}, result.fd());
+    for (const Wanted& part : parts) {
+      result.files.push_back(detail::MakeResultFile(name));
+      ReadToBundle(name, bytes, options, part, [] {}, result.files.back().fd());
+    }
     if (beside) beside();
     return result;
   }
   detail::GuardedChildOptions guard;
   guard.stall_seconds = options.stall_seconds;
   guard.beside_child = beside;
-  return detail::RunInGuardedChild(name, guard, [&](const detail::Heartbeat& heartbeat, int fd) {
-    ReadToBundle(name, bytes, options, want, heartbeat, fd);
-  });
+  std::vector<detail::GuardedWork> works;
+  for (const Wanted& part : parts) {
+    works.push_back([&, part](const detail::Heartbeat& heartbeat, int fd) {
+      ReadToBundle(name, bytes, options, part, heartbeat, fd);
+    });
+  }
+  result.files = detail::RunInGuardedChildren(name, guard, works);
+  return result;
 }
 
 }  // namespace
@@ -500,8 +574,8 @@ bool RawReadOptions::IsValid(std::string* why) const {
 RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOptions& options,
                             const std::function<void()>& beside) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{true, true, false}, beside);
-  const detail::BundleReader bundle(result.fd(), name);
+  const ReadResult result = ReadGuarded(name, options, Wanted{true, true, false}, beside);
+  const detail::BundleReader bundle(result.fds(), name);
   RawFile out;
   out.raw = Assemble(bundle, name, true, &out.has_ground_truth);
   return out;
@@ -509,8 +583,8 @@ RawFile ReadPredictionsFile(const std::filesystem::path& path, const RawReadOpti
 
 RawDetections ReadGroundTruthFile(const std::filesystem::path& path, const RawReadOptions& options) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{false, true, false, false, true});
-  const detail::BundleReader bundle(result.fd(), name);
+  const ReadResult result = ReadGuarded(name, options, Wanted{false, true, false, false, true});
+  const detail::BundleReader bundle(result.fds(), name);
   bool has = false;
   RawDetections raw = Assemble(bundle, name, false, &has);
   return raw;
@@ -518,8 +592,8 @@ RawDetections ReadGroundTruthFile(const std::filesystem::path& path, const RawRe
 
 std::optional<DetectionTruth> ReadDetectionTruth(const std::filesystem::path& path, const RawReadOptions& options) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{false, true, true});
-  const detail::BundleReader bundle(result.fd(), name);
+  const ReadResult result = ReadGuarded(name, options, Wanted{false, true, true});
+  const detail::BundleReader bundle(result.fds(), name);
   const Assembler a(bundle, name);
   if (!a.Has("ground_truth/label")) return std::nullopt;
   bool has = false;
@@ -551,8 +625,8 @@ std::optional<DetectionTruth> ReadDetectionTruth(const std::filesystem::path& pa
 
 QueryArray ReadQueryFile(const std::filesystem::path& path, const RawReadOptions& options) {
   const std::string name = path.string();
-  const detail::ChildResult result = ReadGuarded(name, options, Wanted{false, false, false, true});
-  const detail::BundleReader bundle(result.fd(), name);
+  const ReadResult result = ReadGuarded(name, options, Wanted{false, false, false, true});
+  const detail::BundleReader bundle(result.fds(), name);
   return Assembler(bundle, name).Query("query");
 }
 

@@ -71,16 +71,33 @@ std::vector<Eigen::Index> CountingSort(const std::vector<Eigen::Index>& rows, st
 }
 
 // Rows `rows` of every column of `a`, a column at a time (the arrays are
-// column-major, so each pass reads one column and writes one).
+// column-major, so each pass reads one column and writes one), blocks of
+// rows on every core: on 1.1 M predictions the gathers into fresh arrays
+// (their page faults most of it) were a third of the serial time between
+// the read and the matching.
+constexpr size_t kGatherBlock = 1 << 16;
+
 template <typename Array>
 Array GatherRows(const Array& a, const std::vector<Eigen::Index>& rows) {
   Array out(static_cast<Eigen::Index>(rows.size()), a.cols());
-  for (Eigen::Index c = 0; c < a.cols(); ++c) {
+  const size_t blocks = (rows.size() + kGatherBlock - 1) / kGatherBlock;
+  tbb::parallel_for(size_t{0}, blocks * static_cast<size_t>(a.cols()), [&](size_t task) {
+    const auto c = static_cast<Eigen::Index>(task / blocks);
+    const size_t from = task % blocks * kGatherBlock, to = std::min(rows.size(), from + kGatherBlock);
     const auto* in = a.col(c).data();
     auto* o = out.col(c).data();
-    for (size_t k = 0; k < rows.size(); ++k) o[k] = in[rows[k]];
-  }
+    for (size_t k = from; k < to; ++k) o[k] = in[rows[k]];
+  });
   return out;
+}
+
+// f(k) for k in [0, n) on every core, in blocks (each k writes its own row).
+template <typename F>
+void ForEachRow(Eigen::Index n, const F& f) {
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, n, static_cast<Eigen::Index>(kGatherBlock)),
+                    [&](const tbb::blocked_range<Eigen::Index>& r) {
+                      for (Eigen::Index k = r.begin(); k < r.end(); ++k) f(k);
+                    });
 }
 
 std::string SampleName(const RawDetections& raw, std::int64_t sample) {
@@ -332,29 +349,31 @@ void CheckRawDetections(const RawDetections& raw, const std::string& source) {
   const int attributes = static_cast<int>(raw.attribute_names.size());
   if (auto v = FindPredictionViolation(raw.predictions, classes, attributes)) RejectViolation(source, *v);
   if (auto v = FindGroundTruthViolation(raw.ground_truth, classes, attributes)) RejectViolation(source, *v);
-  // The devkit's load_prediction allows at most 500 boxes per sample.
-  std::vector<Eigen::Index> rows(static_cast<size_t>(raw.predictions.size()));
-  std::iota(rows.begin(), rows.end(), Eigen::Index{0});
-  std::sort(rows.begin(), rows.end(), [&](Eigen::Index a, Eigen::Index b) {
-    return raw.predictions.sample(a) < raw.predictions.sample(b);
-  });
-  for (size_t k = 0; k < rows.size();) {
-    size_t e = k;
-    while (e < rows.size() && raw.predictions.sample(rows[e]) == raw.predictions.sample(rows[k])) ++e;
-    if (e - k > static_cast<size_t>(nuscenes::kMaxBoxesPerSample)) {
-      ThrowInvalidData(source + ": " + SampleName(raw, raw.predictions.sample(rows[k])) + " has " +
-                       std::to_string(e - k) + " predictions; the nuScenes benchmark allows at most " +
+  // The devkit's load_prediction allows at most 500 boxes per sample; the
+  // smallest sample over it is named. Counted through dense ids (a sort of
+  // 1.1 M rows was 35 ms of the serial path).
+  const SampleIds ids = DenseSampleIds(raw.predictions.sample, Int64Array());
+  std::vector<std::int64_t> boxes(static_cast<size_t>(ids.count), 0), first(static_cast<size_t>(ids.count), -1);
+  for (size_t i = 0; i < ids.pred.size(); ++i) {
+    const auto id = static_cast<size_t>(ids.pred[i]);
+    if (boxes[id]++ == 0) first[id] = static_cast<std::int64_t>(i);
+  }
+  for (size_t id = 0; id < boxes.size(); ++id) {
+    if (boxes[id] > nuscenes::kMaxBoxesPerSample) {
+      ThrowInvalidData(source + ": " + SampleName(raw, raw.predictions.sample(first[id])) + " has " +
+                       std::to_string(boxes[id]) + " predictions; the nuScenes benchmark allows at most " +
                        std::to_string(nuscenes::kMaxBoxesPerSample) +
                        " per sample (keep the highest-scoring 500)");
     }
-    k = e;
   }
 }
 
 namespace {
 
+// `pred` gives its sample, label and box columns to the output (moved, not
+// copied: it is not used after).
 Detections SectionThreeRows(const RawDetections& raw, const std::vector<Eigen::Index>& kept,
-                            const BoxSet& pred, const GroundTruth& gt, const Matches& m,
+                            BoxSet&& pred, const GroundTruth& gt, const Matches& m,
                             const MatchOptions& options) {
   const Predictions& p = raw.predictions;
   const auto n = static_cast<Eigen::Index>(kept.size());
@@ -363,33 +382,37 @@ Detections SectionThreeRows(const RawDetections& raw, const std::vector<Eigen::I
   d.split = raw.split;
   d.corruption = raw.corruption;
   d.severity = raw.severity;
-  d.sample = pred.sample;
-  d.label = pred.label;
   if (p.logit) {
     d.logit = GatherRows(*p.logit, kept);
   } else {
     d.logit.resize(n);
-    for (Eigen::Index k = 0; k < n; ++k) {
+    ForEachRow(n, [&](Eigen::Index k) {
       const double s = std::clamp(p.score(kept[static_cast<size_t>(k)]), options.logit_clip, 1.0 - options.logit_clip);
       d.logit(k) = std::log(s) - std::log1p(-s);
-    }
+    });
   }
   d.matched = (m.gt_row >= 0).cast<std::uint8_t>();
   d.center_dist = m.distance;
-  d.ego_dist = (pred.ego_offset.col(0) * pred.ego_offset.col(0) + pred.ego_offset.col(1) * pred.ego_offset.col(1)).sqrt();
-  d.mean = pred.box;
+  d.ego_dist.emplace(n);
+  ForEachRow(n, [&](Eigen::Index k) {
+    const double ex = pred.ego_offset(k, 0), ey = pred.ego_offset(k, 1);
+    (*d.ego_dist)(k) = std::sqrt(ex * ex + ey * ey);
+  });
   BoxArray gt_box(n, kBoxDims);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int c = 0; c < kBoxDims; ++c) {
     const double* in = gt.box.col(c).data();
     double* o = gt_box.col(c).data();
-    for (Eigen::Index k = 0; k < n; ++k) o[k] = m.gt_row(k) >= 0 ? in[m.gt_row(k)] : nan;
+    ForEachRow(n, [&](Eigen::Index k) { o[k] = m.gt_row(k) >= 0 ? in[m.gt_row(k)] : nan; });
   }
   d.gt = std::move(gt_box);
   d.prediction_index = Eigen::Map<const Int64Array>(kept.data(), n);
   if (p.density) d.density = GatherRows(*p.density, kept);
   if (p.z_dens) d.z_dens = GatherRows(*p.z_dens, kept);
   if (p.var) d.var = GatherRows(*p.var, kept);
+  d.sample = std::move(pred.sample);
+  d.label = std::move(pred.label);
+  d.mean = std::move(pred.box);
   return d;
 }
 
@@ -416,16 +439,17 @@ MatchedDetections MatchToDetections(RawDetections&& raw, const MatchOptions& opt
   BoxSet pred = TakeRows(static_cast<const BoxSet&>(p), kept);
   static_cast<BoxSet&>(p) = BoxSet{};
   out.truth.score = GatherRows(p.score, kept);
-  out.truth.velocity = pred.velocity;
-  out.truth.attribute = pred.attribute;
 
-  const MatchIndex index(pred, out.truth.score, out.truth.ground_truth,
-                         static_cast<int>(raw.class_names.size()));
-  const Matches m = index.Match(options.match_distance);
-  out.detections = SectionThreeRows(raw, kept, pred, out.truth.ground_truth, m, options);
+  const Matches m = MatchIndex(pred, out.truth.score, out.truth.ground_truth,
+                               static_cast<int>(raw.class_names.size()))
+                        .Match(options.match_distance);
+  out.truth.velocity = std::move(pred.velocity);
+  out.truth.attribute = std::move(pred.attribute);
+  const Eigen::Index kept_rows = pred.size();
+  out.detections = SectionThreeRows(raw, kept, std::move(pred), out.truth.ground_truth, m, options);
   if (p.query) {
-    out.query = QueryArray(pred.size(), p.query->cols());
-    for (Eigen::Index k = 0; k < pred.size(); ++k) out.query->row(k) = p.query->row(kept[static_cast<size_t>(k)]);
+    out.query = QueryArray(kept_rows, p.query->cols());
+    for (Eigen::Index k = 0; k < kept_rows; ++k) out.query->row(k) = p.query->row(kept[static_cast<size_t>(k)]);
   }
   return out;
 }

@@ -55,30 +55,35 @@ std::optional<Violation> BoxValueViolation(const BoxSet& b, Eigen::Index i, cons
 
 // Whether every row passes the box rules: one branch-free pass per column
 // (so that it vectorises); only where a row fails does the row loop run, to
-// name the first violation.
-bool AllBoxesValid(const BoxSet& b, int num_classes, int num_attributes) {
-  const Eigen::Index n = b.label.size();
+// name the first violation. One thread: the readers call it between two
+// guarded reads, and no pool thread may be running at a fork
+// (io/src/joined_parallel_for.hpp).
+bool BoxBlockValid(const BoxSet& b, int num_classes, int num_attributes, Eigen::Index from, Eigen::Index to) {
   unsigned bad = 0;
-  for (Eigen::Index i = 0; i < n; ++i) {
+  for (Eigen::Index i = from; i < to; ++i) {
     bad |= static_cast<unsigned>(b.label(i) < 0) | static_cast<unsigned>(b.label(i) >= num_classes) |
            static_cast<unsigned>(b.attribute(i) < -1) | static_cast<unsigned>(b.attribute(i) >= num_attributes);
   }
   for (int k = 0; k < kBoxDims; ++k) {
     const double* c = b.box.col(k).data();
     const bool size = k >= 3 && k <= 5;
-    for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index i = from; i < to; ++i) {
       bad |= static_cast<unsigned>(!(std::fabs(c[i]) <= kMax)) | static_cast<unsigned>(size && !(c[i] > 0));
     }
   }
   for (int k = 0; k < 2; ++k) {
     const double* v = b.velocity.col(k).data();
     const double* e = b.ego_offset.col(k).data();
-    for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index i = from; i < to; ++i) {
       bad |= static_cast<unsigned>(std::fabs(v[i]) == std::numeric_limits<double>::infinity()) |
              static_cast<unsigned>(!(std::fabs(e[i]) <= kMax));
     }
   }
   return bad == 0;
+}
+
+bool AllBoxesValid(const BoxSet& b, int num_classes, int num_attributes) {
+  return BoxBlockValid(b, num_classes, num_attributes, 0, b.label.size());
 }
 
 }  // namespace

@@ -45,4 +45,10 @@ struct EvaluationContext {
 nlohmann::json EvaluationToJson(const Evaluation& e, const std::vector<std::string>& class_names,
                                 const EvaluationContext& context);
 
+// The same header (schema, label, input) for `calib evaluate
+// --detection-only`: "detection_only": true, the class names, and no
+// calibration figures (the caller adds `detection`).
+nlohmann::json DetectionOnlyEvaluationToJson(const std::vector<std::string>& class_names,
+                                             const EvaluationContext& context);
+
 }  // namespace calib::io
