@@ -6,6 +6,7 @@
 #include <fstream>
 #include <functional>
 #include <initializer_list>
+#include <limits>
 
 #include "calib/error.hpp"
 #include "calib/io/detections_file.hpp"
@@ -267,12 +268,12 @@ TEST_CASE("calib match's usage errors exit 2 naming the flag", "[match][bad-inpu
   CHECK(!fs::exists(dir / "o.h5"));
 }
 
-TEST_CASE("a predictions file read by two children reports what a read in one process reports",
+TEST_CASE("a predictions file read by three children reports what a read in one process reports",
           "[match][bad-input]") {
-  // The guarded read splits a predictions file with ground truth between two
-  // children (the header and /predictions up to logit; var onwards and
-  // /ground_truth). Files with two faults, one in each stretch or both in
-  // one, must name the fault a sequential read meets first.
+  // The guarded read splits a predictions file with ground truth between
+  // three children (the header and /predictions up to logit; var onwards;
+  // /ground_truth). Files with two faults, in two stretches or both in one,
+  // must name the fault a sequential read meets first.
   const fs::path dir = calib::test::TempDir("match_two_children");
   const fs::path fixtures = calib::test::NuScenesFixtureDir();
   const calib::RawDetections good =
@@ -295,6 +296,8 @@ TEST_CASE("a predictions file read by two children reports what a read in one pr
     std::string expected;  // the fault a sequential read meets first
   };
   const std::vector<TwoFaults> cases = {
+      {"var_and_density", [&](H5::H5File& f) { replace(f, "predictions", "var", n, 5); replace(f, "predictions", "density", 4, 0); },
+       "'/predictions/var'"},
       {"box_and_var", [&](H5::H5File& f) { replace(f, "predictions", "box", n, 6); replace(f, "predictions", "var", n, 5); },
        "'/predictions/box'"},
       {"logit_and_gt", [&](H5::H5File& f) { replace(f, "predictions", "logit", 3, 0); replace(f, "ground_truth", "box", g, 6); },
@@ -304,6 +307,8 @@ TEST_CASE("a predictions file read by two children reports what a read in one pr
       {"density_and_gt", [&](H5::H5File& f) { replace(f, "predictions", "density", 4, 0); replace(f, "ground_truth", "velocity", g, 3); },
        "'/predictions/density'"},
       {"gt_only", [&](H5::H5File& f) { replace(f, "ground_truth", "box", g, 6); }, "'/ground_truth/box'"},
+      {"no_predictions", [&](H5::H5File& f) { f.unlink("predictions"); replace(f, "ground_truth", "box", g, 6); },
+       "the group /predictions is missing"},
   };
   for (const TwoFaults& c : cases) {
     INFO("case " << c.name);
@@ -334,4 +339,96 @@ TEST_CASE("a predictions file read by two children reports what a read in one pr
     CHECK(r.output.find(c.expected) != std::string::npos);
     CHECK(!fs::exists(dir / "out.h5"));
   }
+}
+
+TEST_CASE("the predictions' value rules name the first bad row, in one pass or in parallel blocks",
+          "[match][bad-input]") {
+  // A large set (several 65,536-row blocks) whose every value is valid, then
+  // one bad value per rule deep inside: the serial and the parallel checks
+  // name the same dataset, row and rule, and the reader refuses the file.
+  const Eigen::Index n = 200'003;
+  calib::Predictions p;
+  p.sample = calib::Int64Array::Zero(n);
+  p.label = Eigen::ArrayXi::Zero(n);
+  p.box = calib::BoxArray::Constant(n, calib::kBoxDims, 1.0);
+  p.velocity = calib::VelocityArray::Zero(n, 2);
+  p.attribute = Eigen::ArrayXi::Constant(n, -1);
+  p.ego_offset = calib::EgoOffsetArray::Zero(n, 2);
+  p.score = Eigen::ArrayXd::Constant(n, 0.5);
+  p.logit = Eigen::ArrayXd::Zero(n);
+  p.var = calib::BoxArray::Constant(n, calib::kBoxDims, 0.25);
+  p.density = Eigen::ArrayXd::Constant(n, 0.5);
+  p.z_dens = Eigen::ArrayXd::Zero(n);
+  using calib::RowPasses;
+  CHECK(!calib::FindPredictionViolation(p, 10, 0, RowPasses::kSerial));
+  CHECK(!calib::FindPredictionViolation(p, 10, 0, RowPasses::kParallel));
+  struct Bad {
+    std::function<void(calib::Predictions&)> edit;
+    std::string dataset;
+    Eigen::Index row;
+    std::string rule;
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<Bad> cases = {
+      {[](calib::Predictions& q) { q.score(150'001) = 1.5; }, "predictions/score", 150'001, "must lie in [0, 1]"},
+      {[](calib::Predictions& q) { q.score(70'000) = -0.0001; q.score(190'000) = 2; }, "predictions/score", 70'000, "[0, 1]"},
+      {[&](calib::Predictions& q) { (*q.logit)(131'072) = inf; }, "predictions/logit", 131'072, "must be finite"},
+      {[](calib::Predictions& q) { (*q.var)(65'536, 3) = 0.0; }, "predictions/var", 65'536, "column 3"},
+      {[](calib::Predictions& q) { (*q.var)(199'999, 6) = std::nan(""); }, "predictions/var", 199'999, "positive finite"},
+      {[](calib::Predictions& q) { (*q.density)(100'000) = 1.25; }, "predictions/density", 100'000, "[0, 1]"},
+      {[](calib::Predictions& q) { (*q.z_dens)(3) = std::nan(""); }, "predictions/z_dens", 3, "must be finite"},
+      {[](calib::Predictions& q) { q.box(120'000, 4) = -1.0; }, "predictions/box", 120'000, "column 4 (w)"},
+  };
+  for (const Bad& c : cases) {
+    INFO(c.dataset << " row " << c.row);
+    calib::Predictions q = p;
+    c.edit(q);
+    const auto serial = calib::FindPredictionViolation(q, 10, 0, RowPasses::kSerial);
+    const auto parallel = calib::FindPredictionViolation(q, 10, 0, RowPasses::kParallel);
+    REQUIRE(serial);
+    REQUIRE(parallel);
+    CHECK(serial->dataset == c.dataset);
+    CHECK(serial->row == c.row);
+    CHECK(serial->rule.find(c.rule) != std::string::npos);
+    CHECK(parallel->dataset == serial->dataset);
+    CHECK(parallel->row == serial->row);
+    CHECK(parallel->rule == serial->rule);
+  }
+}
+
+TEST_CASE("an HDF5 predictions file with a bad score, logit, var, density or z_dens is refused",
+          "[match][bad-input]") {
+  const fs::path dir = calib::test::TempDir("match_bad_values");
+  const fs::path fixtures = calib::test::NuScenesFixtureDir();
+  calib::RawDetections good =
+      calib::io::ReadNuScenesJson(fixtures / "random_small.results.json", fixtures / "random_small.gt.json");
+  const Eigen::Index n = good.predictions.size();
+  good.predictions.logit = Eigen::ArrayXd::Zero(n);
+  good.predictions.var = calib::BoxArray::Constant(n, calib::kBoxDims, 0.25);
+  good.predictions.density = Eigen::ArrayXd::Constant(n, 0.5);
+  good.predictions.z_dens = Eigen::ArrayXd::Zero(n);
+  const fs::path out = dir / "out.h5";
+  // Sets one value of /predictions/<name> (row, column) in a copy of the good file.
+  const auto with = [&](const std::string& name, hsize_t row, hsize_t col, double value) {
+    const fs::path p = dir / (name + ".h5");
+    calib::io::WritePredictionsFile(p, good);
+    H5::H5File f(p.string(), H5F_ACC_RDWR);
+    H5::DataSet ds = f.openGroup("predictions").openDataSet(name);
+    H5::DataSpace space = ds.getSpace();
+    const int rank = space.getSimpleExtentNdims();
+    const hsize_t start[2] = {row, col}, count[2] = {1, 1};
+    space.selectHyperslab(H5S_SELECT_SET, count, start);
+    H5::DataSpace one(rank, count);
+    ds.write(&value, H5::PredType::NATIVE_DOUBLE, one, space);
+    return p;
+  };
+  REQUIRE(calib::test::RunCalib("match --pred '" + with("score", 0, 0, 0.5).string() + "' --out '" + out.string() + "'")
+              .exit_status == 0);
+  fs::remove(out);
+  ExpectRefusedHdf5(with("score", 11, 0, 1.5), out, {"'/predictions/score', row 11", "must lie in [0, 1]"});
+  ExpectRefusedHdf5(with("logit", 12, 0, std::numeric_limits<double>::infinity()), out,
+                    {"'/predictions/logit', row 12", "must be finite"});
+  ExpectRefusedHdf5(with("var", 13, 2, -1.0), out, {"'/predictions/var', row 13", "column 2", "positive finite"});
+  ExpectRefusedHdf5(with("density", 14, 0, -0.5), out, {"'/predictions/density', row 14", "[0, 1]"});
+  ExpectRefusedHdf5(with("z_dens", 15, 0, std::nan("")), out, {"'/predictions/z_dens', row 15", "must be finite"});
 }

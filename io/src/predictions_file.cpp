@@ -270,21 +270,23 @@ struct Wanted {
   PredictionColumns prediction_columns = PredictionColumns::kAll;
 };
 
-// A predictions file with its ground truth is read by two children at once
-// (1.1 M predictions and 1.3 M boxes were 0.7 s of inflating in one child):
-// the first reads the header and the predictions' datasets before var, the
-// second var and the datasets after it, then the ground truth, so that each
-// reads a consecutive stretch of the one child's order (about 100 and 140 MB
-// of deflated data here). The verdict of the first part that fails is then
-// the failure a read in one child reports.
+// A predictions file with its ground truth is read by three children at
+// once (1.1 M predictions and 1.3 M boxes were 0.7 s of inflating in one
+// child): the header and the predictions' datasets before var; var and the
+// datasets after it; the ground truth (about 100, 45 and 95 MB of deflated
+// data here). Each reads a consecutive stretch of one child's order, so the
+// verdict of the first part that fails is the failure a read in one child
+// reports.
 std::vector<Wanted> PartsOf(const Wanted& want) {
   if (!want.predictions || !want.ground_truth || want.detection_extras || want.query) return {want};
-  Wanted first = want, second = want;
+  Wanted first = want, second = want, third = want;
   first.ground_truth = false;
   first.prediction_columns = PredictionColumns::kBeforeVar;
-  second.header = false;
+  second.header = third.header = false;
+  second.ground_truth = false;
   second.prediction_columns = PredictionColumns::kFromVar;
-  return {first, second};
+  third.predictions = false;
+  return {first, second, third};
 }
 
 void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawReadOptions& options,

@@ -275,6 +275,14 @@ std::span<const Eigen::Index> MatchIndex::ClassOrder(int label) const {
 
 Eigen::Index MatchIndex::GroundTruthCount(int label) const { return gt_count_[static_cast<size_t>(label)]; }
 
+// The devkit's match of the prediction at position k to ground truth s.
+void MatchIndex::Take(size_t k, Eigen::Index s, double distance, std::vector<std::uint8_t>& taken, Matches& out) const {
+  taken[static_cast<size_t>(s)] = 1;
+  const Eigen::Index p = order_[k];
+  out.gt_row(p) = gt_sorted_[static_cast<size_t>(s)];
+  out.distance(p) = distance;
+}
+
 void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken,
                             Matches& out) const {
   const auto first = static_cast<size_t>(label_begin_[static_cast<size_t>(label)]);
@@ -300,12 +308,69 @@ void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_
         best_at = s;
       }
     }
-    if (best < threshold) {
-      taken[static_cast<size_t>(best_at)] = 1;
-      const Eigen::Index p = order_[k];
-      out.gt_row(p) = gt_sorted_[static_cast<size_t>(best_at)];
-      out.distance(p) = best;
+    if (best < threshold) Take(k, best_at, best, taken, out);
+  }
+}
+
+// Only a ground truth box nearer than the threshold can be matched, and
+// the nearest untaken box is nearer than the threshold exactly when the
+// nearest untaken box among those nearer is (the same box, ties to the
+// first in run order either way). So several thresholds need the full runs
+// once: each threshold then walks the boxes nearer than the largest.
+MatchIndex::Near MatchIndex::NearerThan(double reach) const {
+  const size_t n = order_.size();
+  // A pair whose squares exceed reach^2 by more than rounding has a root of
+  // at least reach: the root is taken for the others only, and compared as
+  // MatchClass compares it.
+  const double reach_squared = reach * reach * (1 + 1e-12);
+  const auto near = [&](size_t k, Eigen::Index s, double* distance) {
+    const double dx = pred_x_[k] - gt_x_[static_cast<size_t>(s)];
+    const double dy = pred_y_[k] - gt_y_[static_cast<size_t>(s)];
+    const double squared = dx * dx + dy * dy;
+    if (!(squared < reach_squared)) return false;
+    *distance = std::sqrt(squared);
+    return *distance < reach;
+  };
+  Near out;
+  out.begin.assign(n + 1, 0);
+  constexpr size_t kBlock = 1 << 14;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k < r.end(); ++k) {
+      double d;
+      for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) out.begin[k + 1] += near(k, s, &d) ? 1 : 0;
     }
+  });
+  std::partial_sum(out.begin.begin(), out.begin.end(), out.begin.begin());
+  out.at.resize(static_cast<size_t>(out.begin[n]));
+  out.distance.resize(out.at.size());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t k = r.begin(); k < r.end(); ++k) {
+      auto j = static_cast<size_t>(out.begin[k]);
+      for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) {
+        double d;
+        if (!near(k, s, &d)) continue;
+        out.at[j] = s;
+        out.distance[j++] = d;
+      }
+    }
+  });
+  return out;
+}
+
+void MatchIndex::MatchClassNear(int label, double threshold, const Near& near, std::vector<std::uint8_t>& taken,
+                                Matches& out) const {
+  const auto first = static_cast<size_t>(label_begin_[static_cast<size_t>(label)]);
+  const auto last = static_cast<size_t>(label_begin_[static_cast<size_t>(label) + 1]);
+  for (size_t k = first; k < last; ++k) {
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Index best_at = -1;
+    for (auto j = static_cast<size_t>(near.begin[k]); j < static_cast<size_t>(near.begin[k + 1]); ++j) {
+      const Eigen::Index s = near.at[j];
+      if (taken[static_cast<size_t>(s)] || !(near.distance[j] < best)) continue;
+      best = near.distance[j];
+      best_at = s;
+    }
+    if (best < threshold) Take(k, best_at, best, taken, out);
   }
 }
 
@@ -322,9 +387,14 @@ std::vector<Matches> MatchIndex::Match(std::span<const double> thresholds) const
     taken[t].assign(static_cast<size_t>(gt_.size()), 0);
   }
   // Classes take disjoint ground truth and write disjoint rows.
+  if (t_count == 1) {
+    tbb::parallel_for(0, num_labels_, [&](int c) { MatchClass(c, thresholds[0], taken[0], out[0]); });
+    return out;
+  }
+  const Near near = NearerThan(*std::max_element(thresholds.begin(), thresholds.end()));
   tbb::parallel_for(size_t{0}, t_count * static_cast<size_t>(num_labels_), [&](size_t task) {
     const size_t t = task / static_cast<size_t>(num_labels_);
-    MatchClass(static_cast<int>(task % static_cast<size_t>(num_labels_)), thresholds[t], taken[t], out[t]);
+    MatchClassNear(static_cast<int>(task % static_cast<size_t>(num_labels_)), thresholds[t], near, taken[t], out[t]);
   });
   return out;
 }
@@ -347,8 +417,10 @@ void CheckRawDetections(const RawDetections& raw, const std::string& source) {
   BenchmarkClassOfLabels(raw.class_names, source + ": class_names");
   const int classes = static_cast<int>(raw.class_names.size());
   const int attributes = static_cast<int>(raw.attribute_names.size());
-  if (auto v = FindPredictionViolation(raw.predictions, classes, attributes)) RejectViolation(source, *v);
-  if (auto v = FindGroundTruthViolation(raw.ground_truth, classes, attributes)) RejectViolation(source, *v);
+  if (auto v = FindPredictionViolation(raw.predictions, classes, attributes, RowPasses::kParallel))
+    RejectViolation(source, *v);
+  if (auto v = FindGroundTruthViolation(raw.ground_truth, classes, attributes, RowPasses::kParallel))
+    RejectViolation(source, *v);
   // The devkit's load_prediction allows at most 500 boxes per sample; the
   // smallest sample over it is named. Counted through dense ids (a sort of
   // 1.1 M rows was 35 ms of the serial path).

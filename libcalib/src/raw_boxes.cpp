@@ -1,5 +1,8 @@
 #include "calib/raw_boxes.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -55,9 +58,7 @@ std::optional<Violation> BoxValueViolation(const BoxSet& b, Eigen::Index i, cons
 
 // Whether every row passes the box rules: one branch-free pass per column
 // (so that it vectorises); only where a row fails does the row loop run, to
-// name the first violation. One thread: the readers call it between two
-// guarded reads, and no pool thread may be running at a fork
-// (io/src/joined_parallel_for.hpp).
+// name the first violation.
 bool BoxBlockValid(const BoxSet& b, int num_classes, int num_attributes, Eigen::Index from, Eigen::Index to) {
   unsigned bad = 0;
   for (Eigen::Index i = from; i < to; ++i) {
@@ -82,8 +83,43 @@ bool BoxBlockValid(const BoxSet& b, int num_classes, int num_attributes, Eigen::
   return bad == 0;
 }
 
-bool AllBoxesValid(const BoxSet& b, int num_classes, int num_attributes) {
-  return BoxBlockValid(b, num_classes, num_attributes, 0, b.label.size());
+// The predictions' own value rules over rows [from, to), branch-free.
+bool PredictionBlockValid(const Predictions& p, Eigen::Index from, Eigen::Index to) {
+  unsigned bad = 0;
+  const double* score = p.score.data();
+  for (Eigen::Index i = from; i < to; ++i) bad |= static_cast<unsigned>(!((score[i] >= 0.0) & (score[i] <= 1.0)));
+  const auto finite = [&](const double* c) {
+    for (Eigen::Index i = from; i < to; ++i) bad |= static_cast<unsigned>(!(std::fabs(c[i]) <= kMax));
+  };
+  if (p.logit) finite(p.logit->data());
+  if (p.z_dens) finite(p.z_dens->data());
+  if (p.density) {
+    const double* q = p.density->data();
+    for (Eigen::Index i = from; i < to; ++i) bad |= static_cast<unsigned>(!((q[i] >= 0.0) & (q[i] <= 1.0)));
+  }
+  for (int k = 0; p.var && k < kBoxDims; ++k) {
+    const double* v = p.var->col(k).data();
+    for (Eigen::Index i = from; i < to; ++i) bad |= static_cast<unsigned>(!((v[i] > 0.0) & (v[i] <= kMax)));
+  }
+  return bad == 0;
+}
+
+// Whether `block_valid(from, to)` holds over [0, n): in one pass, or in
+// blocks on the pool.
+template <typename BlockValid>
+bool AllRows(Eigen::Index n, RowPasses passes, const BlockValid& block_valid) {
+  if (passes == RowPasses::kSerial) return block_valid(Eigen::Index{0}, n);
+  constexpr Eigen::Index kBlock = 1 << 16;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<Eigen::Index>(0, n, kBlock), true,
+      [&](const tbb::blocked_range<Eigen::Index>& r, bool valid) { return valid && block_valid(r.begin(), r.end()); },
+      [](bool x, bool y) { return x && y; });
+}
+
+bool AllBoxesValid(const BoxSet& b, int num_classes, int num_attributes, RowPasses passes) {
+  return AllRows(b.label.size(), passes, [&](Eigen::Index from, Eigen::Index to) {
+    return BoxBlockValid(b, num_classes, num_attributes, from, to);
+  });
 }
 
 }  // namespace
@@ -109,7 +145,7 @@ double QuaternionYaw(double w, double x, double y, double z) {
 }
 
 std::optional<Violation> FindBoxViolation(const BoxSet& b, int num_classes, int num_attributes,
-                                          const std::string& dataset) {
+                                          const std::string& dataset, RowPasses passes) {
   const Eigen::Index n = b.label.size();
   for (auto [rows, name] : {std::pair{b.sample.size(), "sample"}, std::pair{b.box.rows(), "box"},
                             std::pair{b.velocity.rows(), "velocity"},
@@ -117,7 +153,7 @@ std::optional<Violation> FindBoxViolation(const BoxSet& b, int num_classes, int 
                             std::pair{b.ego_offset.rows(), "ego_translation"}}) {
     if (auto v = LengthViolation(dataset, rows, n, name)) return v;
   }
-  if (AllBoxesValid(b, num_classes, num_attributes)) return std::nullopt;
+  if (AllBoxesValid(b, num_classes, num_attributes, passes)) return std::nullopt;
   for (Eigen::Index i = 0; i < n; ++i) {
     if (b.label(i) < 0 || b.label(i) >= num_classes) {
       return At(dataset + "/label", i,
@@ -147,9 +183,9 @@ std::optional<Violation> FindQueryViolation(const QueryArray& query, const std::
 }
 
 std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_classes,
-                                                 int num_attributes) {
+                                                 int num_attributes, RowPasses passes) {
   const std::string dataset = "predictions";
-  if (auto v = FindBoxViolation(p, num_classes, num_attributes, dataset)) return v;
+  if (auto v = FindBoxViolation(p, num_classes, num_attributes, dataset, passes)) return v;
   const Eigen::Index n = p.size();
   if (auto v = LengthViolation(dataset, p.score.size(), n, "score")) return v;
   if (p.logit) {
@@ -168,6 +204,8 @@ std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_c
     if (auto v = LengthViolation(dataset, p.query->rows(), n, "query")) return v;
     if (auto v = FindQueryViolation(*p.query, dataset + "/query")) return v;
   }
+  if (AllRows(n, passes, [&](Eigen::Index from, Eigen::Index to) { return PredictionBlockValid(p, from, to); }))
+    return std::nullopt;
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!(p.score(i) >= 0.0 && p.score(i) <= 1.0)) {
       return At(dataset + "/score", i, "score is " + Num(p.score(i)) + "; it must lie in [0, 1]");
@@ -196,9 +234,9 @@ std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_c
 }
 
 std::optional<Violation> FindGroundTruthViolation(const GroundTruth& g, int num_classes,
-                                                  int num_attributes) {
+                                                  int num_attributes, RowPasses passes) {
   const std::string dataset = "ground_truth";
-  if (auto v = FindBoxViolation(g, num_classes, num_attributes, dataset)) return v;
+  if (auto v = FindBoxViolation(g, num_classes, num_attributes, dataset, passes)) return v;
   if (auto v = LengthViolation(dataset, g.num_pts.size(), g.size(), "num_pts")) return v;
   for (Eigen::Index i = 0; i < g.size(); ++i) {
     if (g.num_pts(i) < -1) {

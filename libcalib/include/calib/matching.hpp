@@ -72,7 +72,18 @@ class MatchIndex {
   std::vector<Matches> Match(std::span<const double> thresholds) const;
 
  private:
+  // Per position k of order_, the ground truth of its run nearer than a
+  // reach, with the distances: [begin[k], begin[k + 1]) of `at` and
+  // `distance`, in run order.
+  struct Near {
+    std::vector<Eigen::Index> begin, at;
+    std::vector<double> distance;
+  };
+  Near NearerThan(double reach) const;
+  void Take(size_t k, Eigen::Index s, double distance, std::vector<std::uint8_t>& taken, Matches& out) const;
   void MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken, Matches& out) const;
+  void MatchClassNear(int label, double threshold, const Near& near, std::vector<std::uint8_t>& taken,
+                      Matches& out) const;
   void IndexRuns(const std::vector<std::int64_t>& pred_sample_id, const std::vector<Eigen::Index>& gt_begin);
 
   const BoxSet& pred_;

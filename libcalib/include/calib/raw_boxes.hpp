@@ -86,13 +86,20 @@ struct DetectionTruth {
 // unless its squared norm is within 1e-14 of 1, as pyquaternion does.
 double QuaternionYaw(double w, double x, double y, double z);
 
+// How the checks below pass over the rows when every row is valid (the
+// usual case; a failing row is then found by one loop that names it):
+// kSerial on this thread, kParallel in blocks on the TBB pool. The readers
+// check serially: they call these between two guarded reads, and no pool
+// thread may be running at a fork (io/src/joined_parallel_for.hpp).
+enum class RowPasses { kSerial, kParallel };
+
 // The first broken rule of a box set: finite centre, positive finite sizes,
 // finite yaw, label in [0, num_classes), attribute in [-1, num_attributes),
 // finite ego offset, velocity finite or NaN (not infinite), equal lengths.
 // `dataset` prefixes the dataset names of the violation ("predictions",
 // "ground_truth").
 std::optional<Violation> FindBoxViolation(const BoxSet& boxes, int num_classes, int num_attributes,
-                                          const std::string& dataset);
+                                          const std::string& dataset, RowPasses passes = RowPasses::kSerial);
 
 // The first non-finite entry of query features (row and column), or none;
 // `dataset` names them in the violation.
@@ -102,8 +109,8 @@ std::optional<Violation> FindQueryViolation(const QueryArray& query, const std::
 // positive finite var, density in [0, 1], finite z_dens, finite query, one
 // row each) or the ground truth's (num_pts >= -1).
 std::optional<Violation> FindPredictionViolation(const Predictions& p, int num_classes,
-                                                 int num_attributes);
+                                                 int num_attributes, RowPasses passes = RowPasses::kSerial);
 std::optional<Violation> FindGroundTruthViolation(const GroundTruth& g, int num_classes,
-                                                  int num_attributes);
+                                                  int num_attributes, RowPasses passes = RowPasses::kSerial);
 
 }  // namespace calib
