@@ -138,6 +138,11 @@ LoadedDetections LoadRawSource(const DetectionsSource& source, SourceForm form, 
   if (!source.query.empty()) out.files.push_back({"query", source.query, ""});
   RawReadOptions read;
   read.preflight = request.preflight;
+  // Only what the command uses is read (KeepRequested drops the rest after
+  // matching anyway).
+  read.var = request.datasets.var;
+  read.density = request.datasets.density || request.datasets.z_dens;
+  read.query = request.query;
   // The inputs are hashed while the guarded child reads the predictions
   // (the second core is otherwise idle then); `files` is the hash's alone
   // until the read returns.

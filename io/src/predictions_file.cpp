@@ -31,6 +31,7 @@ constexpr double kMaxCompressionRatio = 1032;
 struct Source {
   std::string name;
   std::uintmax_t file_bytes = 0;
+  const RawReadOptions& columns;  // which optional prediction columns are read
   Eigen::Index chunk_rows = 1 << 16;
   const detail::Heartbeat& heartbeat;
   detail::BundleWriter& out;
@@ -211,10 +212,10 @@ void ReadBoxGroup(const H5::H5File& file, const char* group_name, bool predictio
   };
   const auto read_from_var = [&](Eigen::Index n) {
     const auto optional = optional_in(n);
-    optional("var", kBoxDims, Kind::kFloat);
-    optional("density", 1, Kind::kFloat);
-    optional("z_dens", 1, Kind::kFloat);
-    optional("query", 0, Kind::kFloat32);
+    if (src.columns.var) optional("var", kBoxDims, Kind::kFloat);
+    if (src.columns.density) optional("density", 1, Kind::kFloat);
+    if (src.columns.density) optional("z_dens", 1, Kind::kFloat);
+    if (src.columns.query) optional("query", 0, Kind::kFloat32);
   };
   if (columns == PredictionColumns::kFromVar) {
     const Eigen::Index n = LabelRows(g);
@@ -277,7 +278,7 @@ struct Wanted {
 // data here). Each reads a consecutive stretch of one child's order, so the
 // verdict of the first part that fails is the failure a read in one child
 // reports.
-std::vector<Wanted> PartsOf(const Wanted& want) {
+std::vector<Wanted> PartsOf(const Wanted& want, const RawReadOptions& options) {
   if (!want.predictions || !want.ground_truth || want.detection_extras || want.query) return {want};
   Wanted first = want, second = want, third = want;
   first.ground_truth = false;
@@ -286,6 +287,8 @@ std::vector<Wanted> PartsOf(const Wanted& want) {
   second.ground_truth = false;
   second.prediction_columns = PredictionColumns::kFromVar;
   third.predictions = false;
+  // Nothing from var onwards is read: no child for it.
+  if (!options.var && !options.density && !options.query) return {first, third};
   return {first, second, third};
 }
 
@@ -302,7 +305,7 @@ void ReadToBundle(const std::string& name, std::uintmax_t file_bytes, const RawR
       ThrowInvalidData(name + ": cannot open as an HDF5 file (is it complete?)");
     }
     detail::BundleWriter out(fd);
-    const Source src{name, file_bytes, options.chunk_rows, heartbeat, out};
+    const Source src{name, file_bytes, options, options.chunk_rows, heartbeat, out};
     if (want.query) {
       if (!file.nameExists("query")) RejectDataset(name, "query", -1, "is missing; query_index keys name its rows");
       ReadDataset(file.openGroup("/"), "", "query", -1, 0, Kind::kFloat32, src, "query");
@@ -536,7 +539,7 @@ ReadResult ReadGuarded(const std::string& name, const RawReadOptions& options, c
   std::string why;
   if (!options.IsValid(&why)) throw Error(ErrorCode::kOther, name + ": read options: " + why);
   const std::uintmax_t bytes = RegularFileSize(name);
-  const std::vector<Wanted> parts = PartsOf(want);
+  const std::vector<Wanted> parts = PartsOf(want, options);
   ReadResult result;
   if (options.preflight == Preflight::kNone) {
     for (const Wanted& part : parts) {

@@ -22,6 +22,13 @@ struct RawReadOptions {
   Preflight preflight = Preflight::kGuardedChild;
   double stall_seconds = DefaultPreflightStallSeconds();
   Eigen::Index chunk_rows = 1 << 16;
+  // The predictions' optional columns an HDF5 read fills: one left out is
+  // neither read nor checked, and stays std::nullopt (a command reads only
+  // what it uses, as from a detections file). The nuScenes JSON reader
+  // parses every key either way.
+  bool var = true;
+  bool density = true;  // density and z_dens
+  bool query = true;
   bool IsValid(std::string* why) const;
 };
 
