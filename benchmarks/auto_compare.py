@@ -16,6 +16,12 @@ seven outputs): auto's MCA against calib's DE and scipy's
 differential_evolution (defaults without polish, seed 1: the MCA is
 piecewise constant), and the times likewise.
 
+With --in-process DIR (the directory holding the built `calib` Python
+package, e.g. build/python), calib's fits are also timed inside this Python
+process: `calib.fit` on the detections read once beforehand, on the same
+footing as scipy (arrays in memory, no process, no file read or hash); its
+objectives must equal the `calib fit` process's artefact to the bit.
+
 A confidence fit passes when auto <= calib DE (1 + 1e-9), <= scipy DE
 (1 + 1e-9) and <= L-BFGS-B (1 + 1e-7); a variance fit when auto <= calib's
 DE at the same seed + 1e-9 (the fits above scipy's DE, whose random numbers
@@ -157,6 +163,29 @@ def run_calib(args, calib_args, out, runs, cpu=None):
         return statistics.median(times), json.load(f)
 
 
+def in_process_fit(args, calib_args, runs):
+    """Median wall and CPU seconds of `runs` calib.fit calls in this process
+    with the settings of `calib_args` (the `calib fit` flags), and the
+    artefact's document."""
+    import calib  # noqa: E402 (from --in-process)
+    settings, k = {}, 0
+    flags = calib_args[1:]
+    while k < len(flags):
+        name, value = flags[k][2:].replace("-", "_"), flags[k + 1]
+        k += 2
+        if name == "data":
+            continue
+        settings[name] = float(value) if name in ("gamma", "calib_fraction") else (
+            int(value) if name in ("seed", "min_class_samples") else value)
+    walls, cpus = [], []
+    for _ in range(runs):
+        t0, c0 = time.perf_counter(), time.process_time()
+        artefact = calib.fit(args.in_process_detections, **settings)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls), statistics.median(cpus), artefact.to_dict()
+
+
 def record_values(artefact, scope, key):
     """{(threshold index, class or -1): value} of each fit's record."""
     out = {}
@@ -187,6 +216,7 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
           f"{'vs LBFGSB':>9} {'max vs calib DE':>15} {'vs scipy DE':>11} {'vs LBFGSB':>10} {'fails':>6}")
     totals = [0.0, 0.0, 0.0]
     cpu_totals = [0.0, 0.0]  # L-BFGS-B's fit CPU, calib's processes' CPU
+    in_process_totals, in_process_rows = [0.0, 0.0], []
     fails_all = 0
     for method, scope in (c.split(":") for c in args.configs.split(",")):
         if method not in MAPS:
@@ -215,6 +245,14 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
         auto_s, auto = run_calib(args, common, f"{tmp}/auto.json", args.runs, auto_cpu)
         cpu_totals = [cpu_totals[0] + lb_cpu, cpu_totals[1] + auto_cpu[0]]
         value = lambda r: r["objective_value"]  # noqa: E731
+        if args.in_process:
+            ip_s, ip_cpu, ip = in_process_fit(args, common, args.runs)
+            same = record_values(ip, scope, value) == record_values(auto, scope, value)
+            in_process_totals[0] += ip_s
+            in_process_totals[1] += ip_cpu
+            in_process_rows.append(f"{method + ' ' + scope:<17} in process: calib.fit {ip_s:.4f} s wall, "
+                                   f"{ip_cpu:.4f} s CPU; L-BFGS-B {lb_s:.3f} s: {lb_s / ip_s:.1f}x by wall; "
+                                   f"objectives {'equal to the process' if same else 'DIFFERENT from the process'}")
         av, dv = record_values(auto, scope, value), record_values(de, scope, value)
         rel = lambda a, b: (a - b) / abs(b)  # noqa: E731
         vs_de = max(rel(av[key], dv[key]) for key in av)
@@ -234,6 +272,11 @@ def compare_confidence(args, det, n_classes, part, thresholds, tmp):
     # Python process's own for L-BFGS-B) are the figure that load leaves alone.
     print(f"{'all, CPU seconds':<17} L-BFGS-B {cpu_totals[0]:.2f} s, calib auto processes {cpu_totals[1]:.3f} s: "
           f"{cpu_totals[0] / cpu_totals[1]:.1f}x (load now {os.getloadavg()[0]:.1f})")
+    if args.in_process:
+        print("\n".join(in_process_rows))
+        print(f"{'all, in process':<17} calib.fit {in_process_totals[0]:.3f} s wall, {in_process_totals[1]:.3f} s CPU; "
+              f"L-BFGS-B {totals[1]:.2f} s wall: {totals[1] / in_process_totals[0]:.1f}x by wall; "
+              f"by CPU {cpu_totals[0] / in_process_totals[1]:.1f}x")
 
 
 def variance_slices(det, n_classes, part, t, scope, min_samples):
@@ -323,7 +366,13 @@ def main():
                         "TS:classwise,PS:classwise,DA-TS:classwise,DA-PS:classwise,Beta:classwise")
     parser.add_argument("--reg-configs", default="TS:global,DA-TS:global,TS:classwise,DA-TS:classwise")
     parser.add_argument("--min-class-samples", type=int, default=50)
+    parser.add_argument("--in-process", default="",
+                        help="directory of the built calib Python package: also time calib.fit in this process")
     args = parser.parse_args()
+    if args.in_process:
+        sys.path.insert(0, args.in_process)
+        import calib  # noqa: E402
+        args.in_process_detections = calib.read_detections(args.data)
     det, n_classes = cd.read(args.data, ["sample", "label", "logit", "matched", "density", "mean", "var", "gt"])
     part = cd.calibration_part(det["sample"], args.calib_fraction)
     thresholds = cd.grid(args.thresholds) if ":" in args.thresholds else [float(t) for t in args.thresholds.split(",")]

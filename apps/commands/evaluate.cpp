@@ -309,6 +309,12 @@ void EvaluateRun::EvaluateCalibration() {
     comparisons_ = boot_->Comparisons(given_, points_);
     record_ = io::BootstrapRecordOf(*boot_);
   }
+  // The input's arrays are not needed again: released before detection
+  // quality builds its own (the peak of memory otherwise).
+  ctx_.confidence_source = input_->confidence_source;
+  ctx_.variance_source = input_->variance_source;
+  ctx_.regression_absent_reason = input_->regression_absent_reason;
+  input_.reset();
 }
 
 void EvaluateRun::EvaluateDetection() {
@@ -326,10 +332,6 @@ void EvaluateRun::FillContext() {
   ctx_.n_detections = static_cast<Eigen::Index>(rows_.size());
   ctx_.label = "uncalibrated";
   ctx_.sha256 = sha256_;  // empty without --json: it is hashed only for the JSON
-  if (!input_) return;  // --detection-only
-  ctx_.confidence_source = input_->confidence_source;
-  ctx_.variance_source = input_->variance_source;
-  ctx_.regression_absent_reason = input_->regression_absent_reason;
   ctx_.mca_variant = flags_.mca_variant;
 }
 
@@ -341,8 +343,8 @@ void EvaluateRun::PrintDetectionOnlyHeader() const {
 void EvaluateRun::PrintCalibration() const {
   std::cout << "calib evaluate: " << data_ << (loaded_.raw() ? " (matched on the fly)" : "") << " (part "
             << ctx_.part << ", " << rows_.size() << " detections, " << GridSummary(thresholds_) << ")\n"
-            << "confidence: " << (input_->confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
-            << ", variances: " << input_->variance_source << ", MCA: " << flags_.mca_variant << "\n"
+            << "confidence: " << (ctx_.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
+            << ", variances: " << ctx_.variance_source << ", MCA: " << flags_.mca_variant << "\n"
             << "figures: mean over thresholds; the last row averages the classes present "
                "with equal weight; dets/TPs at the lowest threshold\n\n";
   if (artefacts_.empty()) {
@@ -354,8 +356,8 @@ void EvaluateRun::PrintCalibration() const {
     PrintIntervalTable(std::cout, labels_, points_, intervals_, record_);
     PrintPairedComparisons(std::cout, comparisons_, labels_, boot_->confidence());
   }
-  if (!input_->regression_absent_reason.empty()) {
-    std::cout << "\nregression metrics absent: " << input_->regression_absent_reason << "\n";
+  if (!ctx_.regression_absent_reason.empty()) {
+    std::cout << "\nregression metrics absent: " << ctx_.regression_absent_reason << "\n";
   }
 }
 

@@ -317,8 +317,9 @@ void MatchIndex::MatchClass(int label, double threshold, std::vector<std::uint8_
 // nearest untaken box among those nearer is (the same box, ties to the
 // first in run order either way). So several thresholds need the full runs
 // once: each threshold then walks the boxes nearer than the largest.
-MatchIndex::Near MatchIndex::NearerThan(double reach) const {
+std::optional<MatchIndex::Near> MatchIndex::NearerThan(double reach) const {
   const size_t n = order_.size();
+  if (gt_sorted_.size() > static_cast<size_t>(std::numeric_limits<std::int32_t>::max())) return std::nullopt;
   // A pair whose squares exceed reach^2 by more than rounding has a root of
   // at least reach: the root is taken for the others only, and compared as
   // MatchClass compares it.
@@ -340,7 +341,12 @@ MatchIndex::Near MatchIndex::NearerThan(double reach) const {
       for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) out.begin[k + 1] += near(k, s, &d) ? 1 : 0;
     }
   });
-  std::partial_sum(out.begin.begin(), out.begin.end(), out.begin.begin());
+  std::uint64_t total = 0;
+  for (size_t k = 0; k <= n; ++k) {
+    total += out.begin[k];
+    if (total > std::numeric_limits<std::uint32_t>::max()) return std::nullopt;
+    out.begin[k] = static_cast<std::uint32_t>(total);
+  }
   out.at.resize(static_cast<size_t>(out.begin[n]));
   out.distance.resize(out.at.size());
   tbb::parallel_for(tbb::blocked_range<size_t>(0, n, kBlock), [&](const tbb::blocked_range<size_t>& r) {
@@ -349,7 +355,7 @@ MatchIndex::Near MatchIndex::NearerThan(double reach) const {
       for (Eigen::Index s = run_begin_[k]; s < run_end_[k]; ++s) {
         double d;
         if (!near(k, s, &d)) continue;
-        out.at[j] = s;
+        out.at[j] = static_cast<std::int32_t>(s);
         out.distance[j++] = d;
       }
     }
@@ -391,10 +397,15 @@ std::vector<Matches> MatchIndex::Match(std::span<const double> thresholds) const
     tbb::parallel_for(0, num_labels_, [&](int c) { MatchClass(c, thresholds[0], taken[0], out[0]); });
     return out;
   }
-  const Near near = NearerThan(*std::max_element(thresholds.begin(), thresholds.end()));
+  const std::optional<Near> near = NearerThan(*std::max_element(thresholds.begin(), thresholds.end()));
   tbb::parallel_for(size_t{0}, t_count * static_cast<size_t>(num_labels_), [&](size_t task) {
     const size_t t = task / static_cast<size_t>(num_labels_);
-    MatchClassNear(static_cast<int>(task % static_cast<size_t>(num_labels_)), thresholds[t], near, taken[t], out[t]);
+    const int c = static_cast<int>(task % static_cast<size_t>(num_labels_));
+    if (near) {
+      MatchClassNear(c, thresholds[t], *near, taken[t], out[t]);
+    } else {
+      MatchClass(c, thresholds[t], taken[t], out[t]);
+    }
   });
   return out;
 }

@@ -75,11 +75,14 @@ class MatchIndex {
   // Per position k of order_, the ground truth of its run nearer than a
   // reach, with the distances: [begin[k], begin[k + 1]) of `at` and
   // `distance`, in run order.
+  // 32-bit offsets and rows (a fifth of `calib evaluate`'s peak memory
+  // otherwise); std::nullopt where they do not fit.
   struct Near {
-    std::vector<Eigen::Index> begin, at;
+    std::vector<std::uint32_t> begin;
+    std::vector<std::int32_t> at;
     std::vector<double> distance;
   };
-  Near NearerThan(double reach) const;
+  std::optional<Near> NearerThan(double reach) const;
   void Take(size_t k, Eigen::Index s, double distance, std::vector<std::uint8_t>& taken, Matches& out) const;
   void MatchClass(int label, double threshold, std::vector<std::uint8_t>& taken, Matches& out) const;
   void MatchClassNear(int label, double threshold, const Near& near, std::vector<std::uint8_t>& taken,
