@@ -74,9 +74,9 @@ class MatchIndex {
  private:
   // Per position k of order_, the ground truth of its run nearer than a
   // reach, with the distances: [begin[k], begin[k + 1]) of `at` and
-  // `distance`, in run order.
-  // 32-bit offsets and rows (a fifth of `calib evaluate`'s peak memory
-  // otherwise); std::nullopt where they do not fit.
+  // `distance`, in run order. Offsets and rows are 32-bit (64-bit ones
+  // raised `calib evaluate`'s peak memory past 1.5x of its arrays);
+  // NearerThan gives std::nullopt where they do not fit.
   struct Near {
     std::vector<std::uint32_t> begin;
     std::vector<std::int32_t> at;
