@@ -85,6 +85,7 @@ class EvaluateRun {
   void EvaluateDetection();
   void FillContext();
   void PrintCalibration() const;
+  std::string Heading() const;
   void PrintDetectionOnlyHeader() const;
   void PrintDetection() const;
   nlohmann::json ResultJson(size_t k) const;
@@ -335,14 +336,18 @@ void EvaluateRun::FillContext() {
   ctx_.mca_variant = flags_.mca_variant;
 }
 
+// "calib evaluate: DATA (part P, N detections": the first line's start.
+std::string EvaluateRun::Heading() const {
+  return "calib evaluate: " + data_ + (loaded_.raw() ? " (matched on the fly)" : "") + " (part " + ctx_.part +
+         ", " + std::to_string(rows_.size()) + " detections";
+}
+
 void EvaluateRun::PrintDetectionOnlyHeader() const {
-  std::cout << "calib evaluate: " << data_ << (loaded_.raw() ? " (matched on the fly)" : "") << " (part "
-            << ctx_.part << ", " << rows_.size() << " detections): detection quality only\n";
+  std::cout << Heading() << "): detection quality only\n";
 }
 
 void EvaluateRun::PrintCalibration() const {
-  std::cout << "calib evaluate: " << data_ << (loaded_.raw() ? " (matched on the fly)" : "") << " (part "
-            << ctx_.part << ", " << rows_.size() << " detections, " << GridSummary(thresholds_) << ")\n"
+  std::cout << Heading() << ", " << GridSummary(thresholds_) << ")\n"
             << "confidence: " << (ctx_.confidence_source == "logit" ? "sigmoid(logit)" : "score_calibrated")
             << ", variances: " << ctx_.variance_source << ", MCA: " << flags_.mca_variant << "\n"
             << "figures: mean over thresholds; the last row averages the classes present "

@@ -121,10 +121,6 @@ json PooledCurves(const Evaluation& e) {
   return out;
 }
 
-}  // namespace
-
-namespace {
-
 // What every evaluation JSON opens with: the schema, the label, the input.
 json EvaluationHeader(const EvaluationContext& ctx) {
   json out;
