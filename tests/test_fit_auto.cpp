@@ -336,3 +336,63 @@ TEST_CASE("the artefact records auto's starts, evaluations and the one kept", "[
   for (const json& s : fit["starts"]) kept += s["kept"].get<bool>() ? 1 : 0;
   CHECK(kept == kBoxDims);
 }
+
+namespace {
+
+// The mean NLL of sigmoid(f(l)) written out here: log(1 + exp(m)) - y m.
+template <typename F>
+double HandNll(const ConfidenceSlice& s, F logit) {
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < s.size(); ++i) {
+    const double m = logit(s.logit(i));
+    sum += std::log1p(std::exp(-std::abs(m))) + std::max(m, 0.0) - s.y(i) * m;
+  }
+  return sum / static_cast<double>(s.size());
+}
+
+}  // namespace
+
+TEST_CASE("auto solves a one-basin NLL once and reaches its minimum", "[auto][one-basin]") {
+  const ConfidenceSlice s = RandomConfidences(3000, 41);
+  for (ClsMethod m : {ClsMethod::kTS, ClsMethod::kPS, ClsMethod::kBeta}) {
+    DYNAMIC_SECTION(ClsMethodName(m)) {
+      ClassificationFitOptions o;
+      o.method = m;
+      const FitResult automatic = FitConfidenceMap(o, s, 1);
+      INFO(automatic.BriefReport());
+      REQUIRE(automatic.starts.size() == 1);
+      CHECK(automatic.starts[0].start == "identity");
+      CHECK(automatic.converged);
+      CHECK_THAT(automatic.message, Catch::StartsWith("one basin"));
+      // DE with its polish (seed 1) is not lower.
+      o.fitter = Fitter::kDe;
+      CHECK(FitConfidenceMap(o, s, 1).value >= automatic.value * (1 - 1e-12));
+      // A brute-force grid over the box (log-spaced T; a and b) finds nothing lower.
+      if (m == ClsMethod::kTS) {
+        CHECK(HandNll(s, [&](double l) { return l / automatic.x[0]; }) == Approx(automatic.value).epsilon(1e-12));
+        for (int k = 0; k <= 4000; ++k) {
+          const double t = 0.05 * std::pow(400.0, k / 4000.0);
+          CHECK(HandNll(s, [t](double l) { return l / t; }) >= automatic.value * (1 - 1e-13));
+        }
+      }
+      if (m == ClsMethod::kPS) {
+        for (int i = 0; i <= 100; ++i)
+          for (int j = 0; j <= 100; ++j) {
+            const double a = 0.01 + 9.99 * i / 100.0, b = -10.0 + 0.2 * j;
+            CHECK(HandNll(s, [a, b](double l) { return a * l + b; }) >= automatic.value * (1 - 1e-13));
+          }
+      }
+    }
+  }
+  // From the previous threshold's minimum, the warm start alone.
+  ClassificationFitOptions o;
+  o.method = ClsMethod::kPS;
+  const FitResult first = FitConfidenceMap(o, s, 1);
+  const FitResult warm = FitConfidenceMap(o, s, 1, {first.x});
+  REQUIRE(warm.starts.size() == 1);
+  CHECK(warm.starts[0].start == "warm-1");
+  CHECK(warm.value == Approx(first.value).epsilon(1e-14));
+  // The density-aware maps keep the multi-start search.
+  o.method = ClsMethod::kDATS;
+  CHECK(FitConfidenceMap(o, s, 1).starts.size() >= 2);
+}

@@ -230,6 +230,18 @@ FitResult FitOverAngle(const ClassificationFitOptions& o, const Objective& objec
   return r;
 }
 
+// Whether the objective has no local minimum in the bounds box but the
+// global one. The NLL, softplus(m) - y m, is convex in the calibrated logit
+// m; PS's and Beta's m is linear in their parameters (Beta's features ln p
+// and ln(1 - p) are fixed per row), so their NLL is convex on the box; TS's
+// m = l / T is linear in 1 / T, so its NLL is convex in 1 / T and, 1 / T
+// being monotone, has a single basin in T. The density-aware maps' tanh
+// gains make basins; the Brier score is not convex in m.
+bool NllHasOneBasin(const ClassificationFitOptions& o) {
+  if (o.loss != ConfidenceLoss::kNll) return false;
+  return o.method == ClsMethod::kTS || o.method == ClsMethod::kPS || o.method == ClsMethod::kBeta;
+}
+
 }  // namespace
 
 // The auto route: Newton from the starts of a smooth map; a non-smooth one
@@ -251,7 +263,7 @@ FitResult FitAuto(const ClassificationFitOptions& o, const ConfidenceSlice& slic
   const maps::MethodTraits& t = maps::TraitsOf(o.method);
   std::vector<bool> gains;
   for (int j = 0; j < t.num_params; ++j) gains.push_back(t.params[static_cast<size_t>(j)].density_gain);
-  return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), o.multi_start);
+  return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), NllHasOneBasin(o), o.multi_start);
 }
 
 FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSlice& slice,

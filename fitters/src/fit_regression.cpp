@@ -217,7 +217,7 @@ FitResult FitVarianceMap(const RegressionFitOptions& o, const VarianceSlice& sli
       const maps::MethodTraits& t = maps::TraitsOf(o.method);
       std::vector<bool> gains;
       for (int j = 0; j < t.num_params; ++j) gains.push_back(t.params[static_cast<size_t>(j)].density_gain);
-      return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), o.multi_start);
+      return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), /*one_basin=*/false, o.multi_start);
     }
     case Fitter::kDe: {
       DeOptions de = o.de;

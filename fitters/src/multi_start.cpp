@@ -205,7 +205,21 @@ namespace calib {
 
 FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const std::vector<double>& identity,
                         const std::vector<bool>& gains, const std::vector<std::vector<double>>& warm,
-                        std::int64_t rows, const MultiStartOptions& options) {
+                        std::int64_t rows, bool one_basin, const MultiStartOptions& options) {
+  if (one_basin) {
+    // Any converged solve ends at the global minimum: a second start could
+    // only agree with it.
+    const NamedStart first = warm.empty() ? NamedStart{"identity", identity, {}, {}}
+                                          : NamedStart{"warm-1", warm.front(), {}, {}};
+    MultiStartOptions once = options;
+    once.quasi_random_starts = 0;
+    FitResult r = MultiStartNewton(objective, bounds, {first}, true, once);
+    if (r.converged) {
+      r.message = "one basin (a converged solve is the global minimum); " + r.starts.front().start +
+                  ": " + r.message.substr(r.message.find(": ") + 2);
+      return r;
+    }
+  }
   const bool small = rows < options.grid_below_rows;
   return MultiStartNewton(objective, bounds, SmoothStarts(identity, gains, warm, bounds, small), small, options);
 }

@@ -70,9 +70,13 @@ std::vector<NamedStart> SmoothStarts(const std::vector<double>& identity, const 
 
 // Auto's search of a smooth map's objective over `rows` rows: SmoothStarts
 // (the grid, and every start solved, below options.grid_below_rows) and
-// MultiStartNewton.
+// MultiStartNewton. With `one_basin` (the caller knows that the objective has
+// no local minimum in the box but the global one: docs/fitting.md, "One
+// basin"), a single solve from the first
+// warm start, else the identity, and the multi-start search only when that
+// solve does not converge.
 FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const std::vector<double>& identity,
                         const std::vector<bool>& gains, const std::vector<std::vector<double>>& warm,
-                        std::int64_t rows, const MultiStartOptions& options);
+                        std::int64_t rows, bool one_basin, const MultiStartOptions& options);
 
 }  // namespace calib
