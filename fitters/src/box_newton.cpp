@@ -136,6 +136,23 @@ double MoreDamping(double tau, const Point& p, const std::vector<int>& free) {
   return 1e-6 * std::max(scale, 1e-6);
 }
 
+// The damping after a trial step of scaled length `failed` did not reduce
+// the objective enough: the least of tau, 4 tau, 16 tau, ... (from
+// MoreDamping's start) whose step, clamped into the box, is at most a
+// quarter of `failed`. Raising the damping tenfold from a millionth of the
+// Hessian's scale barely shortens the step for the first few tries, and each
+// try costs an evaluation; the solves below cost none.
+double DampingForShorterStep(const ScaledProblem& problem, const Point& p, const std::vector<int>& free,
+                             double shift, double tau, double failed) {
+  double t = MoreDamping(tau, p, free);
+  for (int attempt = 0; attempt < 80; ++attempt, t *= 4.0) {
+    Vector d;
+    if (!DampedStep(p, free, shift + t, &d)) continue;
+    if (problem.StepTo(p, problem.Moved(p, d)).norm() <= 0.25 * failed) return t;
+  }
+  return t;
+}
+
 // Whether the Newton model at p (its Hessian positive definite on the free
 // parameters) promises a decrease below the rounding of f: half the Newton
 // decrement g' H^-1 g at most a few units of f's last place. The gradient
@@ -224,7 +241,7 @@ FitResult BoxNewton(const Objective& objective, const Bounds& bounds, const std:
         else if (ratio < 0.25) tau = MoreDamping(tau, at, free) / 2.5;
         moved = true;
       } else {
-        tau = MoreDamping(tau, at, free);
+        tau = DampingForShorterStep(problem, at, free, shift, tau, step.norm());
       }
     }
     if (!moved) {
