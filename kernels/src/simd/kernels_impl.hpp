@@ -173,6 +173,24 @@ struct SumsWithHessian : Sums<kParams> {
   }
 };
 
+// The logit and its derivatives: in one call where the map shares its
+// tanh between them (LogitGradientAndHessian), else Logit and
+// GradientAndHessian; the same bits either way.
+template <class Map, class = void>
+struct SharesTanh : std::false_type {};
+template <class Map>
+struct SharesTanh<Map, std::void_t<decltype(&Map::template LogitGradientAndHessian<Batch>)>> : std::true_type {};
+
+template <class Map>
+Batch LogitWithDerivatives(const double* p, const Batch& l, const Batch& z, double gamma, Batch* dm, Batch* d2m) {
+  if constexpr (SharesTanh<Map>::value) {
+    return Map::LogitGradientAndHessian(p, l, z, gamma, dm, d2m);
+  } else {
+    Map::GradientAndHessian(p, l, z, gamma, dm, d2m);
+    return Map::Logit(p, l, z, gamma);
+  }
+}
+
 template <class Map, Loss kLoss>
 double ConfidenceSumWithHessianOf(const ConfidenceColumns& rows, double gamma, const double* p,
                                   double* gradient_sums, double* hessian_sums) {
@@ -181,11 +199,13 @@ double ConfidenceSumWithHessianOf(const ConfidenceColumns& rows, double gamma, c
   ForEachBatch(
       rows.n,
       [&](const Mask* mask, const Batch& l, const Batch& z, const Batch& y) {
-        const Batch m = Map::Logit(p, l, z, gamma);
-        sums.value += Masked(LossOfLogit<kLoss>(m, y), mask);
         Batch dm[kParams], d2m[SumsWithHessian<kParams>::kPacked];
-        Map::GradientAndHessian(p, l, z, gamma, dm, d2m);
-        const Batch s = maps::Sigmoid(m);
+        const Batch m = LogitWithDerivatives<Map>(p, l, z, gamma, dm, d2m);
+        // One exponential for the loss and the sigmoid (the same bits as
+        // LossOfLogit and Sigmoid each computing it).
+        const Batch e = xsimd::exp(-xsimd::abs(m));
+        const Batch s = maps::SigmoidOfExp(m, e);
+        sums.value += Masked(kLoss == Loss::kNll ? maps::NllOfLogitOfExp(m, y, e) : (s - y) * (s - y), mask);
         const Batch ds = s * (1.0 - s);
         // NLL: dl/dm = s - y, d2l/dm2 = s (1 - s). Brier (s - y)^2:
         // dl/dm = 2 (s - y) s (1 - s), d2l/dm2 = 2 s (1 - s) (s (1 - s) + (s - y) (1 - 2 s)).

@@ -180,7 +180,20 @@ struct DaTsMap {
   template <typename X>
   static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
     using std::tanh;
+    GradientAndHessianAt(p, l, z, gamma, X(tanh(p[1] * z)), dm, d2m);
+  }
+  // Logit and GradientAndHessian from one tanh (the SIMD Hessian pass):
+  // the same bits as the two calls.
+  template <typename X>
+  static X LogitGradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    using std::tanh;
     const X t = tanh(p[1] * z);
+    GradientAndHessianAt(p, l, z, gamma, t, dm, d2m);
+    return l / (p[0] * PhiOfTanh(gamma, t));
+  }
+  template <typename X>
+  static void GradientAndHessianAt(const double* p, const X& l, const X& z, double gamma, const X& t, X* dm,
+                                   X* d2m) {
     GradientAt(p, l, z, gamma, t, dm);
     const X phi = PhiOfTanh(gamma, t);
     const X d1 = PhiPrimeOfTanh(gamma, t) * z;
@@ -219,7 +232,20 @@ struct DaPsMap {
   template <typename X>
   static void GradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
     using std::tanh;
+    GradientAndHessianAt(p, l, z, gamma, X(tanh(p[2] * z)), X(tanh(p[3] * z)), dm, d2m);
+  }
+  // Logit and GradientAndHessian from one tanh each (the SIMD Hessian
+  // pass): the same bits as the two calls.
+  template <typename X>
+  static X LogitGradientAndHessian(const double* p, const X& l, const X& z, double gamma, X* dm, X* d2m) {
+    using std::tanh;
     const X ta = tanh(p[2] * z), tb = tanh(p[3] * z);
+    GradientAndHessianAt(p, l, z, gamma, ta, tb, dm, d2m);
+    return p[0] * l * PhiOfTanh(gamma, ta) + p[1] * PhiOfTanh(gamma, tb);
+  }
+  template <typename X>
+  static void GradientAndHessianAt(const double* p, const X& l, const X& z, double gamma, const X& ta,
+                                   const X& tb, X* dm, X* d2m) {
     GradientAt(p, l, z, gamma, ta, tb, dm);
     for (int j = 0; j < 10; ++j) d2m[j] = X(0.0);
     d2m[2] = l * (PhiPrimeOfTanh(gamma, ta) * z);

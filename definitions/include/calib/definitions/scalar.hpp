@@ -36,10 +36,19 @@ inline T Select(const Condition& c, const T& a, const T& b) {
 // finite automatic derivative: with e = exp(-|u|), 1 / (1 + e) for u >= 0 and
 // e / (1 + e) below (the same bits as computing exp(-u) or exp(u) on each side).
 template <typename T>
+inline T SigmoidOfExp(const T& u, const T& e);
+
+template <typename T>
 inline T Sigmoid(const T& u) {
   using std::abs;
   using std::exp;
-  const T e = exp(-abs(u));
+  return SigmoidOfExp(u, T(exp(-abs(u))));
+}
+
+// Sigmoid(u) given e = exp(-|u|): a pass that needs the NLL too
+// (NllOfLogitOfExp) computes the exponential once, to the same bits.
+template <typename T>
+inline T SigmoidOfExp(const T& u, const T& e) {
   return Select(u >= 0.0, T(1.0 / (1.0 + e)), T(e / (1.0 + e)));
 }
 
@@ -110,12 +119,21 @@ inline T ClippedBrier(const T& s, double y, double clip = kProbabilityClip) {
 // everywhere (no clipping): softplus(m) - y m = max(m, 0) + log1p(exp(-|m|)) - y m.
 // y is a double, or of m's type when a SIMD batch carries several rows.
 template <typename T, typename Y>
+inline T NllOfLogitOfExp(const T& m, const Y& y, const T& e);
+
+template <typename T, typename Y>
 inline T NllOfLogit(const T& m, const Y& y) {
   using std::abs;
   using std::exp;
+  return NllOfLogitOfExp(m, y, T(exp(-abs(m))));
+}
+
+// NllOfLogit given e = exp(-|m|).
+template <typename T, typename Y>
+inline T NllOfLogitOfExp(const T& m, const Y& y, const T& e) {
   using std::log1p;
   const T positive_part = Select(m > 0.0, m, T(0.0));
-  return positive_part + log1p(exp(-abs(m))) - y * m;
+  return positive_part + log1p(e) - y * m;
 }
 
 // Brier score of the confidence sigmoid(m).
