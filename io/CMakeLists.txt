@@ -40,6 +40,7 @@ add_library(calib_io
   src/query_writer.cpp
   src/raw_input.cpp
   src/sha256.cpp
+  src/background_sha256.cpp
   src/sha256_ni.cpp)
 add_library(calib::io ALIAS calib_io)
 target_include_directories(calib_io PUBLIC

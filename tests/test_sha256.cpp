@@ -8,6 +8,7 @@
 #include "../io/src/sha256_engine.hpp"
 #include "../io/src/sha256_ni.hpp"
 #include "calib/error.hpp"
+#include "calib/io/background_sha256.hpp"
 #include "calib/io/detections_file.hpp"
 #include "calib/io/sha256.hpp"
 #include "support.hpp"
@@ -44,6 +45,33 @@ TEST_CASE("a read with its hash gives the detections and the file's digest", "[s
     FAIL("a JSON file was read as detections");
   } catch (const calib::Error& e) {
     CHECK(e.code() == calib::ErrorCode::kInvalidData);
+  }
+}
+
+TEST_CASE("a hash left running past the read gives the same digest", "[sha256][io]") {
+  const std::string path = std::string(CALIB_GOLDEN_DIR) + "/noreg.h5";
+  // coreutils' sha256sum of the committed file, as above.
+  const std::string expected = "cfe59bb3ae77e0cd4527f474e5f8960b1c0fb9a28c0736f6222c337119a70adb";
+  for (const auto preflight : {calib::io::Preflight::kGuardedChild, calib::io::Preflight::kNone}) {
+    calib::io::ReadOptions options;
+    options.preflight = preflight;
+    std::unique_ptr<calib::io::BackgroundSha256> hash;
+    const calib::Detections d = calib::io::ReadDetectionsHashingBeside(path, options, &hash);
+    REQUIRE(hash != nullptr);
+    // A second guarded read while the hash may still run: its fork waits
+    // for the hash (no thread at a fork) and reads the same rows.
+    const calib::Detections again = calib::io::ReadDetections(path, options);
+    CHECK(hash->Get() == expected);
+    REQUIRE(d.size() == again.size());
+    CHECK((d.logit == again.logit).all());
+  }
+  // A file that cannot be read fails at Get(), naming it.
+  calib::io::BackgroundSha256 missing(calib::test::TempDir("background_sha") / "absent.h5");
+  try {
+    missing.Get();
+    FAIL("a missing file was hashed");
+  } catch (const calib::Error& e) {
+    CHECK_THAT(e.what(), Catch::Contains("absent.h5") && Catch::Contains("cannot open to hash it"));
   }
 }
 

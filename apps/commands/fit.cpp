@@ -40,19 +40,24 @@ struct FitInput {
   Detections d;
   std::vector<Eigen::Index> rows;
   ArtefactInput input;
+  // A detections file's SHA-256, still running (input.sha256 empty).
+  std::shared_ptr<io::BackgroundSha256> pending_sha256;
 };
 
-// Reads the datasets the fit uses (`datasets`) and hashes the file while
-// the guarded child reads (the hash's thread starts after the fork: a thread
-// running at a fork can hold a lock the child then waits on forever, as one
-// did under AddressSanitizer, whose allocator has no fork handler).
+// Reads the datasets the fit uses (`datasets`) and hashes the file from
+// the guarded child's read on, beside the fit (the hash's thread starts
+// after the fork: a thread running at a fork can hold a lock the child then
+// waits on forever, as one did under AddressSanitizer, whose allocator has
+// no fork handler). SetInputHash joins it.
 FitInput LoadFitInput(const FitFlags& f, const FitRequest& r, const io::OptionalDatasets& datasets) {
   FitInput in;
   io::DetectionsRequest request;
   request.datasets = datasets;
   request.hash = true;
+  request.hash_in_background = true;
   io::LoadedDetections loaded = io::LoadDetections(SourceOf(f.source), request);
   in.d = std::move(loaded.detections);
+  in.pending_sha256 = std::move(loaded.pending_sha256);
   in.rows = SelectNonEmptyPart(in.d.sample, r.part, r.calib_fraction, "--calib-fraction", f.source.data);
   in.input.path = f.source.data;
   in.input.sha256 = std::move(loaded.sha256);
@@ -62,6 +67,12 @@ FitInput LoadFitInput(const FitFlags& f, const FitRequest& r, const io::Optional
   in.input.calib_fraction = r.calib_fraction;
   in.input.n_detections = static_cast<std::int64_t>(in.rows.size());
   return in;
+}
+
+// The artefact's record of its input's SHA-256, once the hash that ran
+// beside the fit has ended (before anything is written).
+void SetInputHash(FitInput& in, Artefact* a) {
+  if (in.pending_sha256) a->input.sha256 = in.input.sha256 = in.pending_sha256->Get();
 }
 
 void PrintHeader(const FitFlags& f, Fitter fitter, const Artefact& a, const FitInput& in,
@@ -90,8 +101,9 @@ int RunFitRegression(const FitFlags& f, const FitRequest& r) {
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.mean = datasets.var = datasets.gt = datasets.ego_dist = true;
   datasets.density = datasets.z_dens = true;
-  const FitInput in = LoadFitInput(f, r, datasets);
-  const Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
+  FitInput in = LoadFitInput(f, r, datasets);
+  Artefact a = FitRegressionArtefact(in.d, in.rows, o, in.input);
+  SetInputHash(in, &a);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
     PrintHeader(f, o.fitter, a, in, objective);
@@ -122,8 +134,9 @@ int RunFit(const FitFlags& f) {
   // only for the density-aware methods.
   io::OptionalDatasets datasets = io::OptionalDatasets::None();
   datasets.density = datasets.z_dens = IsDensityAware(o.method);
-  const FitInput in = LoadFitInput(f, r, datasets);
-  const Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
+  FitInput in = LoadFitInput(f, r, datasets);
+  Artefact a = FitClassificationArtefact(in.d, in.rows, o, in.input);
+  SetInputHash(in, &a);
   io::WriteArtefact(f.out, a);
   if (!f.quiet) {
     PrintHeader(f, o.fitter, a, in, objective);

@@ -623,6 +623,11 @@ HashedDetections ReadAndHashDetections(const std::filesystem::path& path,
   return out;
 }
 
+Detections ReadDetectionsHashingBeside(const std::filesystem::path& path, const ReadOptions& options,
+                                       std::unique_ptr<BackgroundSha256>* hash) {
+  return ReadDetectionsBeside(path, options, [&] { *hash = std::make_unique<BackgroundSha256>(path); });
+}
+
 Detections ReadDetectionsImage(const void* image, size_t size, const std::string& name,
                                const ReadOptions& options) {
   if (size == 0) ThrowInvalidData(name + ": is empty; a detections file is an HDF5 file");

@@ -104,7 +104,11 @@ LoadedDetections LoadDetectionsFile(const DetectionsSource& source, const Detect
   read.datasets = request.datasets;
   read.float32_boxes = request.float32_boxes;
   read.preflight = request.preflight;
-  if (request.hash) {
+  if (request.hash && request.hash_in_background) {
+    std::unique_ptr<BackgroundSha256> hash;
+    out.detections = ReadDetectionsHashingBeside(source.data, read, &hash);
+    out.pending_sha256 = std::move(hash);
+  } else if (request.hash) {
     HashedDetections hashed = ReadAndHashDetections(source.data, read);
     out.detections = std::move(hashed.detections);
     out.sha256 = out.files[0].sha256 = std::move(hashed.sha256);

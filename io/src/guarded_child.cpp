@@ -1,5 +1,7 @@
 #include "guarded_child.hpp"
 
+#include "background_hashes.hpp"
+
 #include <fcntl.h>
 #include <malloc.h>
 #include <poll.h>
@@ -62,7 +64,7 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
 
 // The child's whole life. Never returns: _exit skips atexit handlers and
 // the destructors of the parent's objects, and flushes none of its buffers.
-[[noreturn]] void ChildMain(int fd, int result_fd, const GuardedWork& work) {
+[[noreturn]] void ChildMain(int fd, int result_fd, size_t heap_bytes, const GuardedWork& work) {
   signal(SIGPIPE, SIG_IGN);
   // libhdf5 allocates and frees a buffer of about a chunk per chunk read;
   // glibc would map each afresh and hand it back, and every first touch of a
@@ -79,17 +81,16 @@ void ReportFailure(int fd, ErrorCode code, const std::string& message) {
   // the critical path of every read (docs/choices.md, "Fixed cost of a
   // process"). Advice only: where the kernel has no huge page to give, it
   // populates small pages as before.
-  constexpr size_t kHeap = 16 << 20;
-  if (void* heap = malloc(kHeap)) {
+  if (void* heap = heap_bytes > 0 ? malloc(heap_bytes) : nullptr) {
 #ifdef MADV_POPULATE_WRITE
     constexpr std::uintptr_t kPage = 4096, kHuge = 2 << 20;
     const auto at = reinterpret_cast<std::uintptr_t>(heap);
     const std::uintptr_t huge_begin = (at + kHuge - 1) / kHuge * kHuge;
-    const std::uintptr_t huge_end = (at + kHeap) / kHuge * kHuge;
+    const std::uintptr_t huge_end = (at + heap_bytes) / kHuge * kHuge;
     if (huge_end > huge_begin)
       madvise(reinterpret_cast<void*>(huge_begin), huge_end - huge_begin, MADV_HUGEPAGE);
     const auto begin = (at + kPage - 1) / kPage * kPage;
-    const auto end = (at + kHeap) / kPage * kPage;
+    const auto end = (at + heap_bytes) / kPage * kPage;
     madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_WRITE);
 #endif
     free(heap);
@@ -316,7 +317,8 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
     }
   } reaper{children};
   // Every child is forked before the parent's own thread starts (no thread
-  // of it exists at a fork).
+  // of it exists at a fork), and after any background hash has ended.
+  WaitForBackgroundHashes();
   for (size_t i = 0; i < works.size(); ++i) {
     int fds[2];
     if (pipe2(fds, O_CLOEXEC) != 0) {
@@ -336,7 +338,7 @@ std::vector<ChildResult> RunInGuardedChildren(const std::string& name,
       // The read ends of the earlier children's pipes are the parent's
       // business (their write ends were closed before this fork).
       for (size_t j = 0; j < i; ++j) close(children[j].pipe);
-      ChildMain(fds[1], results[i].fd(), works[i]);
+      ChildMain(fds[1], results[i].fd(), options.heap_bytes, works[i]);
     }
     close(fds[1]);
     children[i].pid = pid;

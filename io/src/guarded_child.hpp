@@ -29,6 +29,10 @@ struct GuardedChildOptions {
   // returns or throws. The child's failure is reported first; then an
   // exception of this work is rethrown.
   std::function<void()> beside_child;
+  // The heap faulted in at the child's start for libhdf5's chunk buffers
+  // (ChildMain); 0 for a child that reads no dataset (attributes only),
+  // where populating it would be most of the child's time.
+  size_t heap_bytes = size_t{16} << 20;
 };
 
 // The memory file (memfd) the child's work wrote its result to; closed with

@@ -438,6 +438,7 @@ H5Contents ReadH5Guarded(const std::filesystem::path& path, const H5ReadRequest&
   const auto file_bytes = static_cast<std::uintmax_t>(info.st_size);
   GuardedChildOptions guard;
   guard.stall_seconds = DefaultPreflightStallSeconds();
+  if (request.datasets.empty() && request.groups.empty()) guard.heap_bytes = 0;
   ChildResult result = RunInGuardedChild(name, guard, [&](const Heartbeat& heartbeat, int fd) {
     ChildRead(name, file_bytes, request, kind, heartbeat, fd);
   });

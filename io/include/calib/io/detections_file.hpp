@@ -3,9 +3,11 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <memory>
 #include <string>
 
 #include "calib/detections.hpp"
+#include "calib/io/background_sha256.hpp"
 
 namespace calib::io {
 
@@ -86,6 +88,12 @@ struct HashedDetections {
 };
 HashedDetections ReadAndHashDetections(const std::filesystem::path& path,
                                        const ReadOptions& options = {});
+
+// ReadDetections with the file's SHA-256 started beside the guarded child
+// (after its fork) and left running past the read: `*hash` owns it, and its
+// Get() gives the digest.
+Detections ReadDetectionsHashingBeside(const std::filesystem::path& path, const ReadOptions& options,
+                                       std::unique_ptr<BackgroundSha256>* hash);
 
 // The same for a file held in memory (an HDF5 file image of `size` bytes);
 // `name` stands for the file in messages.

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -60,6 +61,10 @@ struct DetectionsRequest {
   bool query = false;
   // The SHA-256 of every input file, and the source's digest (sha256 below).
   bool hash = false;
+  // With `hash`, a detections file's SHA-256 is left running past the read
+  // in LoadedDetections::pending_sha256 (sha256 stays empty) for the caller
+  // to join when it needs it; raw sources are hashed before the load returns.
+  bool hash_in_background = false;
   // Raw sources: the matching (section 11's defaults).
   MatchOptions match;
   Preflight preflight = Preflight::kGuardedChild;
@@ -84,6 +89,9 @@ struct LoadedDetections {
   // With `hash`: a detections file's SHA-256, or a raw source's digest
   // (SourceDigest) that names its inputs and matching in fingerprints.
   std::string sha256;
+  // With DetectionsRequest::hash_in_background, a detections file's hash
+  // still running: its Get() gives what sha256 (and files[0].sha256) would.
+  std::shared_ptr<BackgroundSha256> pending_sha256;
   // Raw sources: what was read before the filters.
   Eigen::Index raw_predictions = 0, raw_ground_truth = 0;
   size_t raw_samples = 0;
