@@ -3,6 +3,8 @@
 // figures (tests/golden/nuscenes), into the same bits as the detections file
 // calib match writes of it, and the cache serves a load only while its
 // inputs and settings are those it was made from.
+#include <H5Cpp.h>
+
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
@@ -196,6 +198,22 @@ TEST_CASE("the form is told by content, and partners that do not fit the form ar
              Catch::Contains("--gt: ") && Catch::Contains("is a nuScenes results JSON"));
   CHECK_THAT(ErrorOf([&] { io::FormOf(Source(h5, {}, h5)); }, ErrorCode::kUsage),
              Catch::Contains("--query: only a results JSON names query rows"));
+  // A lone HDF5 file is read as a detections file first and, refused for the
+  // predictions schema, as predictions: the same load as with its form named.
+  CheckSameLoad(io::LoadDetections(Source(h5), WithTruth()),
+                io::LoadDetections(Source(h5), io::SourceForm::kPredictionsHdf5, WithTruth()));
+  CHECK(io::LoadDetections(Source(detections)).form == io::SourceForm::kDetectionsFile);
+  // Any other schema keeps the detections reader's refusal.
+  const fs::path other = dir / "other.h5";
+  io::WriteDetections(other, calib::test::SmallDetections());
+  {
+    H5::H5File f(other.string(), H5F_ACC_RDWR);
+    f.removeAttr("schema");
+    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    f.createAttribute("schema", type, H5::DataSpace(H5S_SCALAR)).write(type, std::string("calib.artefact"));
+  }
+  CHECK_THAT(ErrorOf([&] { io::LoadDetections(Source(other)); }, ErrorCode::kInvalidData),
+             Catch::Contains("other.h5: root attribute 'schema': is \"calib.artefact\", not \"calib.detections\""));
   // A results JSON's ground truth must be JSON (the raw reader's rule, through the loader).
   CHECK_THAT(ErrorOf([&] { io::LoadDetections(Source(named_json, h5)); }, ErrorCode::kUsage),
              Catch::Contains("is not JSON"));

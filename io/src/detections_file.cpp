@@ -22,6 +22,7 @@
 #include "calib/io/sha256.hpp"
 #include "deflate_filter.hpp"
 #include "shuffle_filter.hpp"
+#include "detections_schema.hpp"
 #include "detections_wire.hpp"
 #include "guarded_child.hpp"
 #include "h5_strings.hpp"
@@ -370,8 +371,7 @@ void ReadUnchecked(const H5::H5File& file, const ReadContext& ctx, detail::WireW
   const auto schema = OptionalString(file, ctx, "schema");
   if (!schema) Reject(ctx.name, "schema", -1, "is missing; set it to \"calib.detections\"");
   if (*schema != kDetectionsSchema) {
-    Reject(ctx.name, "schema", -1, "is \"" + *schema + "\", not \"calib.detections\": this is not a "
-                               "detections file");
+    Reject(ctx.name, "schema", -1, detail::OtherSchemaRule(*schema));
   }
   const auto version = OptionalInteger(file, ctx, "schema_version");
   if (!version) Reject(ctx.name, "schema_version", -1, "is missing; set it to 1");
@@ -611,6 +611,15 @@ Detections ReadDetectionsBeside(const std::filesystem::path& path, const ReadOpt
 }
 
 }  // namespace
+
+std::string detail::OtherSchemaRule(const std::string& schema) {
+  return "is \"" + schema + "\", not \"calib.detections\": this is not a detections file";
+}
+
+bool detail::IsOtherSchemaRefusal(const Error& e, const std::string& name, const std::string& schema) {
+  return e.code() == ErrorCode::kInvalidData &&
+         std::string(e.what()) == name + ": root attribute 'schema': " + OtherSchemaRule(schema);
+}
 
 Detections ReadDetections(const std::filesystem::path& path, const ReadOptions& options) {
   return ReadDetectionsBeside(path, options, {});

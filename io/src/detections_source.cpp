@@ -17,6 +17,7 @@
 #include "calib/io/predictions_file.hpp"
 #include "calib/io/raw_input.hpp"
 #include "calib/io/sha256.hpp"
+#include "detections_schema.hpp"
 #include "guarded_h5_reader.hpp"
 #include "row_checks.hpp"
 
@@ -241,6 +242,19 @@ SourceForm RawFormOf(const std::filesystem::path& predictions) {
 }
 
 LoadedDetections LoadDetections(const DetectionsSource& source, const DetectionsRequest& request) {
+  // A lone HDF5 file is read as a detections file straight away; only when
+  // the reader refuses it for the predictions schema is it read as raw
+  // predictions. FormOf would have forked a guarded child for its schema
+  // first, which every detections file paid (docs/choices.md).
+  if (source.Given().size() == 1 && IsRegularFile(source.data) && !LooksLikeJson(source.data) &&
+      HasHdf5Signature(source.data)) {
+    try {
+      return LoadDetections(source, SourceForm::kDetectionsFile, request);
+    } catch (const Error& e) {
+      if (!detail::IsOtherSchemaRefusal(e, source.data.string(), kPredictionsSchema)) throw;
+    }
+    return LoadDetections(source, SourceForm::kPredictionsHdf5, request);
+  }
   return LoadDetections(source, FormOf(source), request);
 }
 
