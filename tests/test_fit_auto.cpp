@@ -396,3 +396,27 @@ TEST_CASE("auto solves a one-basin NLL once and reaches its minimum", "[auto][on
   o.method = ClsMethod::kDATS;
   CHECK(FitConfidenceMap(o, s, 1).starts.size() >= 2);
 }
+
+TEST_CASE("the naive start is the naive method's optimum and begins at the neighbour's", "[auto][naive]") {
+  const ConfidenceSlice s = RandomConfidences(20000, 43);  // above grid_below_rows: starts in pairs
+  ClassificationFitOptions o;
+  o.method = ClsMethod::kDATS;
+  const FitResult first = FitConfidenceMap(o, s, 1);
+  REQUIRE(first.naive.size() == 2);
+  CHECK(first.naive[1] == 0.0);  // s_T held at 0
+  // Its T is TS's optimum on the same slice.
+  ClassificationFitOptions ts = o;
+  ts.method = ClsMethod::kTS;
+  CHECK(first.naive[0] == Approx(FitConfidenceMap(ts, s, 1).x[0]).epsilon(1e-8));
+  // Begun there, the naive start needs fewer evaluations and ends where it did.
+  const FitResult again = FitConfidenceMap(o, s, 1, {}, first.naive);
+  auto naive_evaluations = [](const FitResult& r) {
+    for (const StartRecord& st : r.starts)
+      if (st.start == "naive") return st.evaluations;
+    return std::int64_t{-1};
+  };
+  REQUIRE(naive_evaluations(first) > 0);
+  CHECK(naive_evaluations(again) > 0);
+  CHECK(naive_evaluations(again) < naive_evaluations(first));
+  CHECK(again.value == Approx(first.value).epsilon(1e-12));
+}

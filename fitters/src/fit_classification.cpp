@@ -100,10 +100,12 @@ struct OneFit {
   ClassificationCalibrator calibrator;
   FitRecord record;
   std::vector<std::vector<double>> minima;  // auto: the next threshold's warm starts
+  std::vector<double> naive;                // auto: where its naive start begins
 };
 
 OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, std::uint64_t seed,
-              const Settings& settings, const std::vector<std::vector<double>>& warm) {
+              const Settings& settings, const std::vector<std::vector<double>>& warm,
+              const std::vector<double>& naive_from) {
   OneFit out;
   out.calibrator.method = o.method;
   out.calibrator.gamma = o.gamma;
@@ -123,7 +125,7 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
     return out;
   }
 
-  const FitResult r = FitConfidenceMap(o, slice, seed, warm);
+  const FitResult r = FitConfidenceMap(o, slice, seed, warm, naive_from);
   if (!std::isfinite(r.value)) {
     throw Error(ErrorCode::kFitFailed, std::string(traits.name) +
                                            ": the fit reached no finite objective value (" +
@@ -140,6 +142,7 @@ OneFit FitOne(const ClassificationFitOptions& o, const ConfidenceSlice& slice, s
   rec.message = r.message;
   rec.starts = r.starts;
   out.minima = r.minima;
+  out.naive = r.naive;
   rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -248,7 +251,7 @@ bool NllHasOneBasin(const ClassificationFitOptions& o) {
 // (DA-IR) searched by DE, as --fitter de searches it (docs/fitting.md: the
 // fastest search measured that reaches DE's optimum is DE itself).
 FitResult FitAuto(const ClassificationFitOptions& o, const ConfidenceSlice& slice, std::uint64_t seed,
-                  const std::vector<std::vector<double>>& warm) {
+                  const std::vector<std::vector<double>>& warm, const std::vector<double>& naive_from) {
   const Bounds bounds = BoundsFor(o);
   const std::vector<double> start = IdentityParameters(o.method);
   std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
@@ -263,12 +266,14 @@ FitResult FitAuto(const ClassificationFitOptions& o, const ConfidenceSlice& slic
   const maps::MethodTraits& t = maps::TraitsOf(o.method);
   std::vector<bool> gains;
   for (int j = 0; j < t.num_params; ++j) gains.push_back(t.params[static_cast<size_t>(j)].density_gain);
-  return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), NllHasOneBasin(o), o.multi_start);
+  return AutoSmoothFit(*objective, bounds, start, gains, warm, slice.size(), NllHasOneBasin(o), o.multi_start,
+                       naive_from);
 }
 
 FitResult FitConfidenceMap(const ClassificationFitOptions& o, const ConfidenceSlice& slice,
-                           std::uint64_t seed, const std::vector<std::vector<double>>& warm) {
-  if (o.fitter == Fitter::kAuto) return FitAuto(o, slice, seed, warm);
+                           std::uint64_t seed, const std::vector<std::vector<double>>& warm,
+                           const std::vector<double>& naive_from) {
+  if (o.fitter == Fitter::kAuto) return FitAuto(o, slice, seed, warm, naive_from);
   const Bounds bounds = BoundsFor(o);
   const std::vector<double> start = IdentityParameters(o.method);
   std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
@@ -415,10 +420,10 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   auto fit = [&](size_t i, const size_t* previous) {
     const fit_internal::GridTask& task = tasks[i];
     const fit_internal::FitRows& g = plans[task.threshold].groups[task.group];
-    const std::vector<std::vector<double>> warm =
-        previous != nullptr ? results[*previous].minima : std::vector<std::vector<double>>{};
-    results[i] = FitOne(options, Gather(d, g.rows, g.z),
-                        fit_internal::DeriveFitSeed(options.seed, task.threshold, g.label), settings, warm);
+    const OneFit none;
+    const OneFit& before = previous != nullptr ? results[*previous] : none;
+    results[i] = FitOne(options, Gather(d, g.rows, g.z), fit_internal::DeriveFitSeed(options.seed, task.threshold, g.label),
+                        settings, before.minima, before.naive);
   };
   const auto cost = [&](std::int64_t n) { return ExpectedFitSeconds(options, n); };
   // auto starts each fit from the previous threshold's optimum of its

@@ -41,6 +41,7 @@ FitResult SolveFrom(const Objective& objective, const Bounds& bounds, const Name
     FitResult r = BoxNewton(objective, bounds, held.x, local);
     r.evaluations += held.evaluations;
     r.generations += held.generations;
+    r.naive = held.x;
     return r;
   } catch (const Error& e) {
     if (e.code() != ErrorCode::kFitFailed) throw;
@@ -164,19 +165,22 @@ FitResult MultiStartNewton(const Objective& objective, const Bounds& bounds,
   best.starts = std::move(records);
   best.minima.clear();
   for (auto& m : minima) best.minima.push_back(std::move(m.second));
+  best.naive.clear();
+  for (size_t i = 0; i < starts.size(); ++i)
+    if (starts[i].name == "naive") best.naive = solved[i].naive;
   best.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return best;
 }
 
 std::vector<NamedStart> SmoothStarts(const std::vector<double>& identity, const std::vector<bool>& gains,
                                      const std::vector<std::vector<double>>& warm, const Bounds& bounds,
-                                     bool with_grid) {
+                                     bool with_grid, const std::vector<double>& naive_from) {
   std::vector<NamedStart> starts;
   for (size_t i = 0; i < warm.size(); ++i) starts.push_back({"warm-" + std::to_string(i + 1), warm[i], {}, {}});
   std::vector<size_t> gain;
   for (size_t j = 0; j < gains.size(); ++j)
     if (gains[j]) gain.push_back(j);
-  if (!gain.empty()) starts.push_back({"naive", identity, gains, {}});
+  if (!gain.empty()) starts.push_back({"naive", naive_from.empty() ? identity : naive_from, gains, {}});
   starts.push_back({"identity", identity, {}, {}});
   if (!with_grid) return starts;
   // Each gain below (-), at 0 (0) or above (+): the grid of 3^g points but
@@ -205,7 +209,8 @@ namespace calib {
 
 FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const std::vector<double>& identity,
                         const std::vector<bool>& gains, const std::vector<std::vector<double>>& warm,
-                        std::int64_t rows, bool one_basin, const MultiStartOptions& options) {
+                        std::int64_t rows, bool one_basin, const MultiStartOptions& options,
+                        const std::vector<double>& naive_from) {
   if (one_basin) {
     // Any converged solve ends at the global minimum: a second start could
     // only agree with it.
@@ -221,7 +226,8 @@ FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const 
     }
   }
   const bool small = rows < options.grid_below_rows;
-  return MultiStartNewton(objective, bounds, SmoothStarts(identity, gains, warm, bounds, small), small, options);
+  return MultiStartNewton(objective, bounds, SmoothStarts(identity, gains, warm, bounds, small, naive_from), small,
+                          options);
 }
 
 }  // namespace calib

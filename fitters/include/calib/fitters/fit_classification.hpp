@@ -91,9 +91,12 @@ struct ClassificationFitOptions {
 // what FitClassificationArtefact runs for each threshold and class. DE's
 // polish (Ceres) starts from DE's best member and from the identity map.
 // `warm` (auto only; may be empty): the neighbouring threshold's local
-// minima (its FitResult::minima), the first starts tried.
+// minima (its FitResult::minima), the first starts tried; `naive_from`
+// (auto only; may be empty): its naive optimum (FitResult::naive), where
+// the naive start begins.
 FitResult FitConfidenceMap(const ClassificationFitOptions& options, const ConfidenceSlice& slice,
-                           std::uint64_t seed, const std::vector<std::vector<double>>& warm = {});
+                           std::uint64_t seed, const std::vector<std::vector<double>>& warm = {},
+                           const std::vector<double>& naive_from = {});
 
 // Fits on `rows` of `d` (the calibration part). Throws Error: kInvalidData
 // when a density-aware method meets a file without density or z_dens,

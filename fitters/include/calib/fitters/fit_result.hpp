@@ -35,6 +35,10 @@ struct FitResult {
   // starts of the next threshold's fit.
   std::vector<StartRecord> starts;
   std::vector<std::vector<double>> minima;
+  // auto, a map with density gains: where the naive start's first solve
+  // (the gains held at 0) ended, the naive method's optimum; the next
+  // threshold's naive start begins there.
+  std::vector<double> naive;
 
   // One line: fitter, value, evaluations, generations, convergence, time.
   std::string BriefReport() const;

@@ -59,14 +59,15 @@ FitResult MultiStartNewton(const Objective& objective, const Bounds& bounds,
 // The default starts of a smooth map: the local minima of the neighbouring
 // threshold's fit ("warm-1", ...; `warm`, lowest first), the naive method's
 // optimum when the map has density gains (traits' density_gain, held at the
-// identity's 0), the identity, and, for a map with gains, the grid of the
+// identity's 0; its solve begins at `naive_from`, the neighbouring
+// threshold's naive optimum, or at the identity where that is empty), the identity, and, for a map with gains, the grid of the
 // gains at 0 or at 0.9 of either bound (3^g - 1 starts), the other
 // parameters the naive optimum's: where a gain saturates, phi(s z) is a step
 // in the sign of z, and the NLL has basins there that the other starts
 // miss; some appear only at some thresholds (docs/fitting.md).
 std::vector<NamedStart> SmoothStarts(const std::vector<double>& identity, const std::vector<bool>& gains,
                                      const std::vector<std::vector<double>>& warm, const Bounds& bounds,
-                                     bool with_grid);
+                                     bool with_grid, const std::vector<double>& naive_from = {});
 
 // Auto's search of a smooth map's objective over `rows` rows: SmoothStarts
 // (the grid, and every start solved, below options.grid_below_rows) and
@@ -77,6 +78,7 @@ std::vector<NamedStart> SmoothStarts(const std::vector<double>& identity, const 
 // solve does not converge.
 FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const std::vector<double>& identity,
                         const std::vector<bool>& gains, const std::vector<std::vector<double>>& warm,
-                        std::int64_t rows, bool one_basin, const MultiStartOptions& options);
+                        std::int64_t rows, bool one_basin, const MultiStartOptions& options,
+                        const std::vector<double>& naive_from = {});
 
 }  // namespace calib
