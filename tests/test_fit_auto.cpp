@@ -420,3 +420,35 @@ TEST_CASE("the naive start is the naive method's optimum and begins at the neigh
   CHECK(naive_evaluations(again) < naive_evaluations(first));
   CHECK(again.value == Approx(first.value).epsilon(1e-12));
 }
+
+TEST_CASE("back down the thresholds: a basin that opens above reaches the threshold below", "[auto][above][cli]") {
+  // Simulated data on which the forward chain alone ends the car class at
+  // threshold 0.3 in a basin 5.7e-7 above DE's (found by
+  // benchmarks/auto_compare.py on data of another seed than the default).
+  const auto dir = test::TempDir("auto_above");
+  REQUIRE(test::RunCalib("synth --out '" + dir.string() + "' --seed 7 --samples 3000 --no-shift --float64")
+              .exit_status == 0);
+  const std::string data = (dir / "val.h5").string();
+  const auto fit = [&](const std::string& args, const std::string& out) {
+    const auto r = test::RunCalib("fit --data '" + data + "' --task cls --method DA-TS --scope classwise --quiet --out '" +
+                                  (dir / out).string() + "' " + args);
+    INFO(r.output);
+    REQUIRE(r.exit_status == 0);
+    return test::LoadJson(dir / out);
+  };
+  const json automatic = fit("--thresholds 0.25,0.3,0.35", "auto.json");
+  const json de = fit("--thresholds 0.3 --fitter de --seed 1", "de.json");
+  const json& car = automatic["fits"][1]["classes"]["car"]["fit"];
+  REQUIRE(automatic["fits"][1]["threshold"] == 0.3);
+  const double de_value = de["fits"][0]["classes"]["car"]["fit"]["objective_value"].get<double>();
+  CHECK(car["objective_value"].get<double>() <= de_value * (1 + 1e-9));
+  // The forward starts end higher; the solve from 0.35's optimum is kept.
+  bool above_kept = false;
+  for (const json& s : car["starts"]) {
+    if (s["start"] == "above") above_kept = s["kept"].get<bool>();
+    else CHECK(s["objective_value"].get<double>() > de_value * (1 + 1e-7));
+  }
+  CHECK(above_kept);
+  CHECK(automatic["fits"][1]["classes"]["car"]["fit"]["settings"]["starts"] ==
+        "warm, naive, identity, gain grid, sobol; then the optimum above");
+}

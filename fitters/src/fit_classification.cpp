@@ -48,6 +48,18 @@ std::string DescribeBounds(ClsMethod m, const Bounds& b) {
   return s;
 }
 
+// Whether the objective has no local minimum in the bounds box but the
+// global one. The NLL, softplus(m) - y m, is convex in the calibrated logit
+// m; PS's and Beta's m is linear in their parameters (Beta's features ln p
+// and ln(1 - p) are fixed per row), so their NLL is convex on the box; TS's
+// m = l / T is linear in 1 / T, so its NLL is convex in 1 / T and, 1 / T
+// being monotone, has a single basin in T. The density-aware maps' tanh
+// gains make basins; the Brier score is not convex in m.
+bool NllHasOneBasin(const ClassificationFitOptions& o) {
+  if (o.loss != ConfidenceLoss::kNll) return false;
+  return o.method == ClsMethod::kTS || o.method == ClsMethod::kPS || o.method == ClsMethod::kBeta;
+}
+
 Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
   Settings s;
   s["gamma"] = o.gamma;
@@ -63,6 +75,10 @@ Settings SettingsOf(const ClassificationFitOptions& o, const Bounds& bounds) {
     fit_internal::AddRouteSettings(Fitter::kDe, o.de, o.nlopt, o.ceres, o.multi_start, false, &s);
   if (HasAngleSearch(o.method)) s["feature_search"] = std::string(FeatureSearchName(o.feature_search));
   if (o.fitter == Fitter::kCeres) s["start"] = std::string("identity");
+  if (o.fitter == Fitter::kAuto && IsSmooth(o.method)) {
+    s["starts"] = std::string(NllHasOneBasin(o) ? "warm, else identity (one basin)"
+                                                : "warm, naive, identity, gain grid, sobol; then the optimum above");
+  }
   return s;
 }
 
@@ -190,6 +206,55 @@ fit_internal::ThresholdPlan FitThreshold(const Detections& d, const std::vector<
   return plan;
 }
 
+// Whether x lies within 2 % of the box's width, in every parameter, of one
+// of `points`: in the basin of a minimum found already.
+bool NearAny(const std::vector<double>& x, const std::vector<std::vector<double>>& points, const Bounds& b) {
+  for (const std::vector<double>& p : points) {
+    bool near = p.size() == x.size();
+    for (size_t j = 0; near && j < x.size(); ++j)
+      near = std::abs(x[j] - p[j]) <= 0.02 * (b.upper[j] - b.lower[j]);
+    if (near) return true;
+  }
+  return false;
+}
+
+// The way back down a chain (auto, maps with basins; docs/fitting.md,
+// "Back down the thresholds"): where the threshold above ended far from
+// every minimum this threshold's fit found, one more solve here from the
+// optimum above ("above"), kept when it is lower by more than auto's
+// agreement. The forward chain hands each threshold the minima below it
+// only; a basin that opens at a higher threshold first reaches the lower
+// ones this way.
+void ReviseFromAbove(const ClassificationFitOptions& o, const ConfidenceSlice& slice, const OneFit& above,
+                     OneFit* here) {
+  const std::vector<double>& from = above.calibrator.params;
+  const Bounds bounds = BoundsFor(o);
+  if (from.empty() || NearAny(from, here->minima, bounds)) return;
+  const std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
+  FitResult r;
+  try {
+    r = BoxNewton(*objective, bounds, from, o.multi_start.local);
+  } catch (const Error& e) {
+    if (e.code() != ErrorCode::kFitFailed) throw;
+    return;
+  }
+  FitRecord& rec = here->record;
+  const double best = rec.objective_value;
+  const bool lower = r.value < best - o.multi_start.agreement * std::max(1.0, std::abs(best));
+  rec.evaluations += r.evaluations;
+  rec.generations += r.generations;
+  rec.seconds += r.seconds;
+  if (lower) {
+    for (StartRecord& s : rec.starts) s.kept = false;
+    here->calibrator.params = r.x;
+    here->minima.insert(here->minima.begin(), r.x);
+    rec.objective_value = r.value;
+    rec.converged = r.converged;
+    rec.message += "; then from the threshold above's optimum, lower: kept";
+  }
+  rec.starts.push_back({"", "above", r.value, r.evaluations, r.converged, lower});
+}
+
 }  // namespace
 
 namespace {
@@ -231,18 +296,6 @@ FitResult FitOverAngle(const ClassificationFitOptions& o, const Objective& objec
   }
   r.message += note.str();
   return r;
-}
-
-// Whether the objective has no local minimum in the bounds box but the
-// global one. The NLL, softplus(m) - y m, is convex in the calibrated logit
-// m; PS's and Beta's m is linear in their parameters (Beta's features ln p
-// and ln(1 - p) are fixed per row), so their NLL is convex on the box; TS's
-// m = l / T is linear in 1 / T, so its NLL is convex in 1 / T and, 1 / T
-// being monotone, has a single basin in T. The density-aware maps' tanh
-// gains make basins; the Brier score is not convex in m.
-bool NllHasOneBasin(const ClassificationFitOptions& o) {
-  if (o.loss != ConfidenceLoss::kNll) return false;
-  return o.method == ClsMethod::kTS || o.method == ClsMethod::kPS || o.method == ClsMethod::kBeta;
 }
 
 }  // namespace
@@ -429,8 +482,13 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   // auto starts each fit from the previous threshold's optimum of its
   // group: each group's thresholds run in order (docs/fitting.md).
   if (options.fitter == Fitter::kAuto && IsSmooth(options.method)) {
+    auto revisit = [&](size_t i, size_t above) {
+      const fit_internal::FitRows& g = plans[tasks[i].threshold].groups[tasks[i].group];
+      ReviseFromAbove(options, Gather(d, g.rows, g.z), results[above], &results[i]);
+    };
     fit_internal::RunGridChains(fit_internal::ThresholdChains(tasks, plans), tasks, plans, cost,
-                                options.parallel_thresholds, input.path, fit);
+                                options.parallel_thresholds, input.path, fit,
+                                NllHasOneBasin(options) ? std::function<void(size_t, size_t)>() : revisit);
   } else {
     fit_internal::RunGridTasks(tasks, plans, cost, options.parallel_thresholds, input.path,
                                [&](size_t i) { fit(i, nullptr); });

@@ -279,7 +279,8 @@ std::vector<std::vector<size_t>> ThresholdChains(const std::vector<GridTask>& ta
 void RunGridChains(const std::vector<std::vector<size_t>>& chains, const std::vector<GridTask>& tasks,
                    const std::vector<ThresholdPlan>& plans, const std::function<double(std::int64_t)>& cost,
                    bool parallel, const std::string& path,
-                   const std::function<void(size_t task, const size_t* previous)>& fit) {
+                   const std::function<void(size_t task, const size_t* previous)>& fit,
+                   const std::function<void(size_t task, size_t above)>& revisit) {
   std::vector<double> costs;
   costs.reserve(chains.size());
   for (const std::vector<size_t>& chain : chains) {
@@ -294,6 +295,8 @@ void RunGridChains(const std::vector<std::vector<size_t>>& chains, const std::ve
     RunLargestFirst(costs, parallel, [&](size_t c) {
       const std::vector<size_t>& chain = chains[c];
       for (size_t k = 0; k < chain.size(); ++k) fit(chain[k], k > 0 ? &chain[k - 1] : nullptr);
+      if (!revisit) return;
+      for (size_t k = chain.size(); k-- > 1;) revisit(chain[k - 1], chain[k]);
     });
   });
 }

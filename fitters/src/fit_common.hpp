@@ -130,11 +130,14 @@ std::vector<std::vector<size_t>> ThresholdChains(const std::vector<GridTask>& ta
 
 // RunGridTasks over chains: each chain runs as one task (its cost the sum of
 // its fits'), its fits in order on one thread, fit(task, previous) told the
-// chain's previous task (none for the first). A failing fit stops its chain.
+// chain's previous task (none for the first); then, with `revisit`, back
+// down the chain: revisit(task, above) for each task but the last, from the
+// second-to-last down, told the task after it. A failing fit stops its chain.
 void RunGridChains(const std::vector<std::vector<size_t>>& chains, const std::vector<GridTask>& tasks,
                    const std::vector<ThresholdPlan>& plans, const std::function<double(std::int64_t)>& cost,
                    bool parallel, const std::string& path,
-                   const std::function<void(size_t task, const size_t* previous)>& fit);
+                   const std::function<void(size_t task, const size_t* previous)>& fit,
+                   const std::function<void(size_t task, size_t above)>& revisit = {});
 
 // A DE polish that refines from DE's best member and from `start`, keeping
 // the better (see docs/fitting.md for why two starts).
