@@ -206,13 +206,13 @@ fit_internal::ThresholdPlan FitThreshold(const Detections& d, const std::vector<
   return plan;
 }
 
-// Whether x lies within 2 % of the box's width, in every parameter, of one
+// Whether x lies within 5 % of the box's width, in every parameter, of one
 // of `points`: in the basin of a minimum found already.
 bool NearAny(const std::vector<double>& x, const std::vector<std::vector<double>>& points, const Bounds& b) {
   for (const std::vector<double>& p : points) {
     bool near = p.size() == x.size();
     for (size_t j = 0; near && j < x.size(); ++j)
-      near = std::abs(x[j] - p[j]) <= 0.02 * (b.upper[j] - b.lower[j]);
+      near = std::abs(x[j] - p[j]) <= 0.05 * (b.upper[j] - b.lower[j]);
     if (near) return true;
   }
   return false;
