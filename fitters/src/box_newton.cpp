@@ -137,9 +137,9 @@ double MoreDamping(double tau, const Point& p, const std::vector<int>& free) {
 }
 
 // The damping after a trial step of scaled length `failed` did not reduce
-// the objective enough: the least of tau, 4 tau, 16 tau, ... (from
-// MoreDamping's start) whose step, clamped into the box, is at most a
-// quarter of `failed`. Raising the damping tenfold from a millionth of the
+// the objective enough: the least of t, 4 t, 16 t, ..., from t =
+// MoreDamping(tau) (ten times tau, or a millionth of the Hessian's scale),
+// whose step, clamped into the box, is at most a quarter of `failed`. Raising the damping tenfold from a millionth of the
 // Hessian's scale barely shortens the step for the first few tries, and each
 // try costs an evaluation; the solves below cost none.
 double DampingForShorterStep(const ScaledProblem& problem, const Point& p, const std::vector<int>& free,
