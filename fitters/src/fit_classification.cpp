@@ -219,17 +219,20 @@ bool NearAny(const std::vector<double>& x, const std::vector<std::vector<double>
 }
 
 // The way back down a chain (auto, maps with basins; docs/fitting.md,
-// "Back down the thresholds"): where the threshold above ended far from
-// every minimum this threshold's fit found, one more solve here from the
-// optimum above ("above"), kept when it is lower by more than auto's
-// agreement. The forward chain hands each threshold the minima below it
-// only; a basin that opens at a higher threshold first reaches the lower
-// ones this way.
+// "Back down the thresholds"): whether the threshold above ended far from
+// every minimum this threshold's fit found. The forward chain hands each
+// threshold the minima below it only; a basin that opens at a higher
+// threshold first reaches the lower ones this way.
+bool EndedElsewhereAbove(const ClassificationFitOptions& o, const OneFit& above, const OneFit& here) {
+  return !above.calibrator.params.empty() && !NearAny(above.calibrator.params, here.minima, BoundsFor(o));
+}
+
+// Then one more solve here (on `slice`) from the optimum above ("above"),
+// kept when it is lower by more than auto's agreement.
 void ReviseFromAbove(const ClassificationFitOptions& o, const ConfidenceSlice& slice, const OneFit& above,
                      OneFit* here) {
   const std::vector<double>& from = above.calibrator.params;
   const Bounds bounds = BoundsFor(o);
-  if (from.empty() || NearAny(from, here->minima, bounds)) return;
   const std::unique_ptr<Objective> objective = MakeConfidenceObjective(o.method, o.loss, slice, o.gamma);
   FitResult r;
   try {
@@ -247,7 +250,6 @@ void ReviseFromAbove(const ClassificationFitOptions& o, const ConfidenceSlice& s
   if (lower) {
     for (StartRecord& s : rec.starts) s.kept = false;
     here->calibrator.params = r.x;
-    here->minima.insert(here->minima.begin(), r.x);
     rec.objective_value = r.value;
     rec.converged = r.converged;
     rec.message += "; then from the threshold above's optimum, lower: kept";
@@ -483,6 +485,7 @@ Artefact FitClassificationArtefact(const Detections& d, const std::vector<Eigen:
   // group: each group's thresholds run in order (docs/fitting.md).
   if (options.fitter == Fitter::kAuto && IsSmooth(options.method)) {
     auto revisit = [&](size_t i, size_t above) {
+      if (!EndedElsewhereAbove(options, results[above], results[i])) return;
       const fit_internal::FitRows& g = plans[tasks[i].threshold].groups[tasks[i].group];
       ReviseFromAbove(options, Gather(d, g.rows, g.z), results[above], &results[i]);
     };
