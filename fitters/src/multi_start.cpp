@@ -220,8 +220,10 @@ FitResult AutoSmoothFit(const Objective& objective, const Bounds& bounds, const 
     once.quasi_random_starts = 0;
     FitResult r = MultiStartNewton(objective, bounds, {first}, true, once);
     if (r.converged) {
-      r.message = "one basin (a converged solve is the global minimum); " + r.starts.front().start +
-                  ": " + r.message.substr(r.message.find(": ") + 2);
+      // MultiStartNewton's "...; kept <start> (1 starts): <the solve's message>".
+      const size_t solve = r.message.find("): ");
+      r.message = "one basin (a converged solve is the global minimum); " + r.starts.front().start + ": " +
+                  (solve == std::string::npos ? r.message : r.message.substr(solve + 3));
       return r;
     }
   }
